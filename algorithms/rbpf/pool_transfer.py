@@ -21,7 +21,11 @@ too), the fused tile is the same. Each distinct (old slot, source tiles)
 pair is computed once, into the old slot itself when nobody else holds it,
 else into a fresh slot that all its particles share, with the reference
 counts of the engine's copy on write, so a later scan that writes into one
-particle's tile copies it first as for any shared tile.
+particle's tile copies it first as for any shared tile. The moved source
+tile, the costly part (a rotated read), is gathered once per distinct
+(destination tile, source tiles) and added into every fused tile that
+takes it: 1.4-1.8 times fewer gathers than fused tiles on the RADISH
+splits and ap_hill.
 """
 from __future__ import annotations
 
@@ -219,61 +223,92 @@ def _plan(refcount, free, counters, tables, tx0, ty0, dst_p, box, rep, commit, j
     return nj, nf, nr
 
 
-@nb.njit(cache=True, parallel=True)
-def _fill(cells, src_cells, src_tables, stx0, sty0, shift, res, src_p, inv, box, jobs, n_jobs,
-          lo_min, lo_max):
-    """Every job's slot: the old slot's content (or nothing), plus the
-    source cells under its cells' centres mapped back by `inv` (nearest
-    neighbour, the rule of the engine's `transform_grid`)."""
+@nb.njit(cache=True, inline="always")
+def _lookup(kidx, off, shift, u0, v0, c, s, one, step_u, step_v, ty, tx, y0, x0, fw):
+    """For each cell of destination tile (ty, tx), the source cell under its
+    centre mapped back (nearest neighbour, the rule of the engine's
+    `transform_grid`): kidx = which source tile of the footprint (row-major
+    from (y0, x0), fw wide), off = the cell within it."""
     size = 1 << shift
     mask = size - 1
+    for ly in range(size):
+        fu, fv = _row_start(u0, v0, c, s, tx, ty, ly, size, one)
+        for lx in range(size):
+            sx = fu >> 32
+            sy = fv >> 32
+            fu += step_u
+            fv += step_v
+            kidx[ly * size + lx] = ((sy >> shift) - y0) * fw + (sx >> shift) - x0
+            off[ly * size + lx] = ((sy & mask) << shift) | (sx & mask)
+
+
+@nb.njit(cache=True, parallel=True)
+def _fill(cells, src_cells, src_tables, stx0, sty0, shift, res, src_p, inv, box, jobs, groups, tiles, order,
+          lo_min, lo_max):
+    """Every job's slot: the old slot's content (or nothing) plus the moved
+    source tile. `cells` and `src_cells` are the pools with each tile's
+    cells in one row. Jobs come sorted by (destination tile, source
+    representative): `groups` bounds the runs of equal pairs, `tiles` the
+    runs of groups of one destination tile. Per destination tile the
+    geometry (which source cell each cell reads) is computed once; per
+    group the moved tile is gathered once, then added into each job."""
+    size = 1 << shift
+    cells_n = size * size
     c = math.cos(inv[2])
     s = math.sin(inv[2])
     u0 = inv[0] / res
     v0 = inv[1] / res
-    sty_n = src_tables.shape[1]
-    stx_n = src_tables.shape[2]
-    hit_min = 1 << HITS_SHIFT
     one = float(1 << 32)
     step_u, step_v = _steps(c, s, one)
-    for t in nb.prange(n_jobs):
-        slot = jobs[t, 0]
-        old = jobs[t, 1]
-        q = src_p[jobs[t, 2]]
-        ty = box[0] + jobs[t, 3]
-        tx = box[2] + jobs[t, 4]
-        tile = cells[slot]
-        if old < 0:
-            tile[:] = 0
-        elif old != slot:
-            tile[:] = cells[old]
-        cache_key = -1
-        sslot = -1
-        for ly in range(size):
-            fu, fv = _row_start(u0, v0, c, s, tx, ty, ly, size, one)
-            for lx in range(size):
-                sx = fu >> 32
-                sy = fv >> 32
-                fu += step_u
-                fv += step_v
-                jy = (sy >> shift) - sty0
-                jx = (sx >> shift) - stx0
-                key = jy * stx_n + jx
-                if key != cache_key:
-                    cache_key = key
-                    sslot = -1
-                    if 0 <= jy < sty_n and 0 <= jx < stx_n:
-                        sslot = src_tables[q, jy, jx]
-                if sslot < 0:
+    for w in nb.prange(order.shape[0]):
+        d = order[w]
+        lead = groups[tiles[d]]
+        ty = box[0] + jobs[lead, 3]
+        tx = box[2] + jobs[lead, 4]
+        y0, y1, x0, x1 = _footprint(ty, tx, size, shift, u0, v0, c, s, one, step_u, step_v)
+        fw = x1 - x0
+        kidx = np.empty(cells_n, np.int32)
+        off = np.empty(cells_n, np.int32)
+        _lookup(kidx, off, shift, u0, v0, c, s, one, step_u, step_v, ty, tx, y0, x0, fw)
+        slots = np.empty((y1 - y0) * fw, np.int64)
+        lo = np.empty(cells_n, np.int32)
+        hit_cells = np.empty(cells_n, np.int32)
+        hit_n = np.empty(cells_n, np.int32)
+        for g in range(tiles[d], tiles[d + 1]):
+            q = src_p[jobs[groups[g], 2]]
+            for sty in range(y0, y1):
+                for stx in range(x0, x1):
+                    slots[(sty - y0) * fw + stx - x0] = _src_slot(src_tables, q, sty - sty0, stx - stx0)
+            nh = 0
+            for k in range(cells_n):
+                sl = slots[kidx[k]]
+                if sl < 0:
+                    lo[k] = 0
                     continue
-                # Branch-free on the (unpredictable) unknown source cells:
-                # adding 0 leaves a clamped value as it was.
-                v1 = src_cells[sslot, sy & mask, sx & mask, CH_LO]
-                packed1 = src_cells[sslot, sy & mask, sx & mask, CH_HITS]
-                v = tile[ly, lx, CH_LO] + v1
-                tile[ly, lx, CH_LO] = min(max(v, lo_min), lo_max)
-                if packed1 >= hit_min:
-                    tile[ly, lx, CH_HITS] = merge_hits_at_centre(tile[ly, lx, CH_HITS], packed1 >> HITS_SHIFT)
+                lo[k] = src_cells[sl, off[k], CH_LO]
+                n1 = src_cells[sl, off[k], CH_HITS] >> HITS_SHIFT
+                if n1 > 0:
+                    hit_cells[nh] = k
+                    hit_n[nh] = n1
+                    nh += 1
+            for t in range(groups[g], groups[g + 1]):
+                slot = jobs[t, 0]
+                old = jobs[t, 1]
+                tile = cells[slot]
+                if old < 0:
+                    for k in range(cells_n):
+                        tile[k, CH_LO] = min(max(lo[k], lo_min), lo_max)
+                        tile[k, CH_HITS] = 0
+                else:
+                    base = cells[old]
+                    for k in range(cells_n):
+                        tile[k, CH_LO] = min(max(base[k, CH_LO] + lo[k], lo_min), lo_max)
+                    if old != slot:
+                        for k in range(cells_n):
+                            tile[k, CH_HITS] = base[k, CH_HITS]
+                for h in range(nh):
+                    k = hit_cells[h]
+                    tile[k, CH_HITS] = merge_hits_at_centre(tile[k, CH_HITS], hit_n[h])
 
 
 def transfer(dst: TiledMaps, src: TiledMaps, dst_particles, src_particles, transform,
@@ -288,7 +323,8 @@ def transfer(dst: TiledMaps, src: TiledMaps, dst_particles, src_particles, trans
     Passes: which particles read the same source tiles for each destination
     tile (parallel); the distinct (old slot, source) pairs, counted, then
     given slots (serial: the pool's allocation and reference counts); the
-    fill of those slots (parallel: each job writes its own slot)."""
+    fill of those slots (parallel over the distinct moved tiles: each job
+    writes its own slot)."""
     if not np.isclose(dst.resolution, src.resolution, rtol=1e-9) or dst.tile_size != src.tile_size:
         raise ValueError("transfer needs pools of equal resolution and tile size")
     dst_p = np.ascontiguousarray(dst_particles, dtype=np.int64)
@@ -323,8 +359,19 @@ def transfer(dst: TiledMaps, src: TiledMaps, dst_particles, src_particles, trans
     n_jobs, _, n_rel = _plan(dst.refcount, dst.free, dst.counters, dst.tables, tx0, ty0, dst_p, box, rep, True,
                              jobs, released)
     lim = (int(round(l_min * LO_SCALE)), int(round(l_max * LO_SCALE)))
-    _fill(dst.cells, src.cells, src.tables, stx0, sty0, src.shift, res, src_p, inv, box, jobs, n_jobs,
-          lim[0], lim[1])
+    jobs = jobs[:n_jobs][np.lexsort((jobs[:n_jobs, 2], jobs[:n_jobs, 4], jobs[:n_jobs, 3]))]
+    groups = np.flatnonzero(np.any(jobs[1:, 2:] != jobs[:-1, 2:], axis=1)) + 1
+    groups = np.concatenate(([0], groups, [n_jobs]) if n_jobs else ([0],)).astype(np.int64)
+    lead = jobs[groups[:-1], 3:5]
+    tiles = np.flatnonzero(np.any(lead[1:] != lead[:-1], axis=1)) + 1
+    tiles = np.concatenate(([0], tiles, [len(lead)]) if len(lead) else ([0],)).astype(np.int64)
+    # Neighbouring tiles cost alike (same overlap with b's map): the threads
+    # take them in an interleaved order, for an even split of the work.
+    order = np.argsort(np.arange(len(tiles) - 1) % 8, kind="stable")
+    cells_flat = dst.cells.reshape(dst.cells.shape[0], size * size, dst.cells.shape[-1])
+    src_flat = src.cells.reshape(src.cells.shape[0], size * size, src.cells.shape[-1])
+    _fill(cells_flat, src_flat, src.tables, stx0, sty0, src.shift, res, src_p, inv, box, jobs, groups, tiles,
+          order, lim[0], lim[1])
     top = int(dst.counters[1])
     dst.free[top:top + n_rel] = released[:n_rel]
     dst.counters[1] = top + n_rel

@@ -1,7 +1,7 @@
 """Benchmark of the grid RBPF (not a test): each RADISH corrected log run as
 ONE robot with simulated odometry noise, against the reference trajectory.
 
-    .venv/bin/python tests/benchmarks/bench_rbpf.py [--seeds-30 10,11,12,13,14,15,16]
+    .venv/bin/python tests/benchmarks/bench_rbpf.py [--seeds-30 10,11,...,29]
         [--seeds-other 10,11,12] [--only intel] [--write-log DIR] [--data-root DIR]
         [--params '{"clear_no_return": false}']
 
@@ -189,6 +189,14 @@ def child(name: str, particles: int, seed: int, args) -> dict:
     return row
 
 
+def median_ci(values, level: float = 0.95, draws: int = 20000) -> tuple[float, float]:
+    """Bootstrap percentile interval of the median (fixed generator: the
+    same runs give the same interval)."""
+    v = np.asarray(values, float)
+    meds = np.median(np.random.default_rng(0).choice(v, (draws, len(v))), axis=1)
+    return tuple(float(x) for x in np.percentile(meds, [50 * (1 - level), 50 * (1 + level)]))
+
+
 def summarise(rows: list[dict]) -> dict:
     def med(key):
         return statistics.median(r[key] for r in rows)
@@ -201,14 +209,15 @@ def summarise(rows: list[dict]) -> dict:
             "cpu_per_scan_ms": statistics.median(1e3 * r["cpu_s"] / r["processed"] for r in rows),
             "peak_rss_mb": max(r["peak_rss_mb"] for r in rows), "rss_ready_mb": med("rss_ready_mb"),
             "map_tiles_mb": med("map_tiles_mb"), "map_unshared_mb": med("map_unshared_mb"),
-            "ate_m": med("ate_m"), "ate_range": rng("ate_m"), "odom_ate_m": med("odom_ate_m"),
+            "ate_m": med("ate_m"), "ate_range": rng("ate_m"), "ate_median_ci": median_ci([r["ate_m"] for r in rows]),
+            "odom_ate_m": med("odom_ate_m"),
             "load": med("load_start")}
 
 
 def markdown(summaries: list[dict]) -> str:
     lines = ["| log | particles | seeds | scans processed | scans/s (median, range) | CPU ms/scan "
-             "| peak RSS MB (ready) | map tiles MB (unshared) | ATE m median (range) | odometry ATE m | load |",
-             "|---|--:|---|--:|--:|--:|--:|--:|--:|--:|--:|"]
+             "| peak RSS MB (ready) | map tiles MB (unshared) | ATE m median (range) | median 95% CI | odometry ATE m | load |",
+             "|---|--:|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|"]
     for s in summaries:
         lines.append(
             f"| {s['log']} | {s['particles']} | {','.join(map(str, s['seeds']))} | {s['processed']:.0f} "
@@ -216,13 +225,14 @@ def markdown(summaries: list[dict]) -> str:
             f"| {s['cpu_per_scan_ms']:.0f} | {s['peak_rss_mb']:.0f} ({s['rss_ready_mb']:.0f}) "
             f"| {s['map_tiles_mb']:.1f} ({s['map_unshared_mb']:.0f}) "
             f"| {s['ate_m']:.3f} ({s['ate_range'][0]:.3f}-{s['ate_range'][1]:.3f}) "
+            f"| {s['ate_median_ci'][0]:.3f}-{s['ate_median_ci'][1]:.3f} "
             f"| {s['odom_ate_m']:.2f} | {s['load']:.1f} |")
     return "\n".join(lines)
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--seeds-30", default="10,11,12,13,14,15,16", help="seeds of the 30-particle Intel runs")
+    ap.add_argument("--seeds-30", default=",".join(map(str, range(10, 30))), help="seeds of the 30-particle Intel runs (default 10-29)")
     ap.add_argument("--seeds-other", default="10,11,12", help="seeds of every other configuration")
     ap.add_argument("--only", choices=sorted(LOGS), help="one log only")
     ap.add_argument("--particles", type=int, choices=(10, 30, 100), help="one particle count only")
