@@ -59,7 +59,6 @@ points.
 """
 from __future__ import annotations
 
-
 import numpy as np
 
 from mrslam.datasets.streams import Dataset, Poses

@@ -19,7 +19,6 @@ fused map. Phases: the engine's, `map_merging` (relativePose attempts) and
 """
 from __future__ import annotations
 
-
 import numpy as np
 
 from mrslam.datasets.streams import Dataset, Poses

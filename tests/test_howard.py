@@ -261,5 +261,3 @@ def test_parameters_are_checked():
         HowardConfig(interleave="sideways")
     with pytest.raises(ValueError, match="initial_poses"):
         howard_method.run(ds, {"init": "oracle"}, seed=0)
-
-

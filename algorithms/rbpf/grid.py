@@ -268,7 +268,6 @@ class TiledMaps:
         (`pool_add`)."""
         from .pool_add import add_grids  # pool_add builds on this module
 
-
         add_grids(self, grids, owner, l_min, l_max)
 
     def add_moved(self, src: "TiledMaps", particles, src_particles, transform, l_min: float,
@@ -278,7 +277,6 @@ class TiledMaps:
         tiles directly and computing each distinct result tile once
         (`pool_transfer`). Returns the number of tiles computed."""
         from .pool_transfer import transfer  # pool_transfer builds on this module
-
 
         return transfer(self, src, particles, src_particles, transform, l_min, l_max)
 

@@ -3,9 +3,9 @@
 
 `TiledMaps.add` adds one grid to every particle; the hybrid method's batch
 update needs m^a(i) + lup(m^b(j(i))), a grid per group of particles. This
-module is that hook, built on the layout `grid` documents (tables of pool slots, reference counts, a free
-stack, int16 log-odds and packed endpoint statistics per cell): for each
-tile a group's grid touches, the group's particles that share a slot with
+module is that hook, built on the layout `grid` documents (tables of pool
+slots, reference counts, a free stack, int16 log-odds and packed endpoint
+statistics per cell): for each tile a group's grid touches, the group's particles that share a slot with
 particles outside the group get one private copy between them (copy on
 write), and the evidence is merged into it once. Particles of one group
 that shared a tile still share it afterwards.
@@ -21,17 +21,24 @@ from .grid import (CH_HITS, CH_LO, HITS_MAX, HITS_SHIFT, LO_SCALE, MEAN_BITS, ME
 
 
 @nb.njit(cache=True, inline="always")
-def merge_hits_at_centre(packed, n1):
-    """Endpoint statistics of a cell plus n1 endpoints at its centre (a
-    moved endpoint mean does not survive the rotation)."""
-    centre = MEAN_STEPS >> 1
+def merge_hits(packed, n1, m1x, m1y):
+    """Packed endpoint statistics of a cell plus n1 endpoints whose mean is
+    (m1x, m1y) in 1 / MEAN_STEPS of a cell."""
     n0 = packed >> HITS_SHIFT
     m0x = ((packed >> MEAN_BITS) & MEAN_MASK) + 0.5
     m0y = (packed & MEAN_MASK) + 0.5
     n = n0 + n1
-    qx = min(max(int((n0 * m0x + n1 * centre) / n), 0), MEAN_MASK)
-    qy = min(max(int((n0 * m0y + n1 * centre) / n), 0), MEAN_MASK)
+    qx = min(max(int((n0 * m0x + n1 * m1x) / n), 0), MEAN_MASK)
+    qy = min(max(int((n0 * m0y + n1 * m1y) / n), 0), MEAN_MASK)
     return (min(n, HITS_MAX) << HITS_SHIFT) | (qx << MEAN_BITS) | qy
+
+
+@nb.njit(cache=True, inline="always")
+def merge_hits_at_centre(packed, n1):
+    """`merge_hits` with the new endpoints at the cell's centre (a moved
+    endpoint mean does not survive the rotation)."""
+    centre = MEAN_STEPS >> 1
+    return merge_hits(packed, n1, centre, centre)
 
 
 @nb.njit(cache=True)
@@ -47,17 +54,8 @@ def _merge(cells, slot, q_lo, hits, mean, gy0, gy1, gx0, gx1, ix0, iy0, oy, ox, 
             cells[slot, ly, lx, CH_LO] = min(max(v, lo_min), lo_max)
             n1 = hits[r, c]
             if n1 > 0:
-                packed = cells[slot, ly, lx, CH_HITS]
-                n0 = packed >> HITS_SHIFT
-                m0x = ((packed >> MEAN_BITS) & MEAN_MASK) + 0.5
-                m0y = (packed & MEAN_MASK) + 0.5
-                n = n0 + n1
-                mx = (n0 * m0x + n1 * mean[r, c, 0] * MEAN_STEPS) / n
-                my = (n0 * m0y + n1 * mean[r, c, 1] * MEAN_STEPS) / n
-                qx = min(max(int(mx), 0), MEAN_MASK)
-                qy = min(max(int(my), 0), MEAN_MASK)
-                nn = min(n, HITS_MAX)
-                cells[slot, ly, lx, CH_HITS] = (nn << HITS_SHIFT) | (qx << MEAN_BITS) | qy
+                cells[slot, ly, lx, CH_HITS] = merge_hits(cells[slot, ly, lx, CH_HITS], n1,
+                                                          mean[r, c, 0] * MEAN_STEPS, mean[r, c, 1] * MEAN_STEPS)
 
 
 @nb.njit(cache=True)

@@ -179,6 +179,10 @@ def markdown(groups: list[list[dict]]) -> str:
     return "\n".join(lines)
 
 
+def _team_ape(r: dict) -> str:
+    return "n/a" if r["team_ape_m"] is None else f"{r['team_ape_m']:.3f}"
+
+
 def ratio_table(rows: list[dict]) -> str:
     """Per data set and seed: the two integrations and Howard / hybrid."""
     by = {(r["dataset"], r["seed"], r["variant"]): r for r in rows}
@@ -191,12 +195,8 @@ def ratio_table(rows: list[dict]) -> str:
             continue
         ratio = w["integration_s"] / h["integration_s"] if h["integration_s"] > 0 else float("nan")
         ratios.setdefault(name, []).append(ratio)
-
-        def ape(r):
-            return "n/a" if r["team_ape_m"] is None else f"{r['team_ape_m']:.3f}"
-
         lines.append(f"| {name} | {seed} | {h['integration_s']:.3f} | {w['integration_s']:.2f} | {ratio:.0f} "
-                     f"| {ape(h)} | {ape(w)} | {max(h['load_start'], w['load_start']):.1f} |")
+                     f"| {_team_ape(h)} | {_team_ape(w)} | {max(h['load_start'], w['load_start']):.1f} |")
     lines.append("")
     lines.append("Median ratio per data set: " + ", ".join(
         f"{k} {statistics.median(v):.0f}" for k, v in ratios.items()))
