@@ -27,6 +27,7 @@ import numba as nb
 import numpy as np
 
 from .dense import DenseGrid
+from .tile_memory import GrowingRows
 
 LO_SCALE = 1000.0
 CH_LO, CH_HITS = 0, 1
@@ -89,7 +90,7 @@ class TiledMaps:
         self.tile_size = int(tile_size)
         self.shift = int(tile_size).bit_length() - 1
         capacity = max(int(capacity), 1)
-        self.cells = np.empty((capacity, tile_size, tile_size, CHANNELS), np.int16)
+        self._rows = GrowingRows(capacity, (tile_size, tile_size, CHANNELS), np.int16)
         self.refcount = np.zeros(capacity, np.int32)
         self.free = np.empty(capacity, np.int32)
         self.counters = np.zeros(2, np.int64)  # [slots ever used, free stack height]
@@ -101,6 +102,11 @@ class TiledMaps:
     @property
     def n(self) -> int:
         return self.tables.shape[0]
+
+    @property
+    def cells(self) -> np.ndarray:
+        """The pool: (capacity, tile_size, tile_size, CHANNELS)."""
+        return self._rows.array
 
     @property
     def capacity(self) -> int:
@@ -118,14 +124,15 @@ class TiledMaps:
         missing = int(k) - self.available()
         if missing <= 0:
             return
-        # Grow by a quarter: resize zero-fills (commits) the new part. Resizing in
-        # place reallocates (mremap for large blocks), so there is no moment
-        # with two copies of the pool, as np.empty + copy would have.
+        # Grow by a quarter: committing memory costs about as much per page as
+        # the first write to it, so fewer, larger steps save only the calls.
         new_cap = max(self.capacity + self.capacity // 4, self.capacity + missing)
-        for name, shape in (("cells", (new_cap,) + self.cells.shape[1:]), ("refcount", (new_cap,)),
-                            ("free", (new_cap,))):
+        self._rows.grow(new_cap)
+        for name in ("refcount", "free"):          # 4 bytes a tile: copying is cheap
             a = getattr(self, name)
-            a.resize(shape, refcheck=False)
+            grown = np.zeros(new_cap, a.dtype)
+            grown[:len(a)] = a
+            setattr(self, name, grown)
 
     def cover(self, lo_xy, hi_xy, margin: int = 2) -> None:
         """Grow the tables so that the box [lo_xy, hi_xy] (map frame, metres)

@@ -30,6 +30,7 @@ splits and ap_hill.
 from __future__ import annotations
 
 import math
+import sys
 
 import numba as nb
 import numpy as np
@@ -37,8 +38,13 @@ import numpy as np
 from mrslam.algorithms.se2 import compose, inverse
 
 from .dense import DenseGrid
-from .grid import CH_HITS, CH_LO, HITS_SHIFT, LO_SCALE, TiledMaps, alloc_slot
+from .grid import CH_HITS, CH_LO, CHANNELS, HITS_SHIFT, LO_SCALE, TiledMaps, alloc_slot
 from .pool_add import merge_hits_at_centre, add_grids
+
+# The fill reads a cell's two int16 channels as one 32-bit word, log-odds in
+# the low half.
+if sys.byteorder != "little" or CH_LO != 0 or CHANNELS != 2:
+    raise ImportError("pool_transfer assumes little-endian cells (log-odds, endpoints)")
 
 # jobs[t] = (target slot, old slot or -1, k: index of the source particle to
 # read, i, j: destination tile box[0] + i, box[2] + j)
@@ -242,16 +248,25 @@ def _lookup(kidx, off, shift, u0, v0, c, s, one, step_u, step_v, ty, tx, y0, x0,
             off[ly * size + lx] = ((sy & mask) << shift) | (sx & mask)
 
 
+@nb.njit(cache=True, inline="always")
+def _lo(word):
+    """The log-odds half of a cell read as one 32-bit word (sign-extended)."""
+    return np.int32(np.int16(word & 0xFFFF))
+
+
 @nb.njit(cache=True, parallel=True)
-def _fill(cells, src_cells, src_tables, stx0, sty0, shift, res, src_p, inv, box, jobs, groups, tiles, order,
-          lo_min, lo_max):
+def _fill(cells, words, src_words, src_tables, stx0, sty0, shift, res, src_p, inv, box, jobs, groups, tiles,
+          order, lo_min, lo_max):
     """Every job's slot: the old slot's content (or nothing) plus the moved
-    source tile. `cells` and `src_cells` are the pools with each tile's
-    cells in one row. Jobs come sorted by (destination tile, source
+    source tile. `words` and `src_words` are the pools with each tile's
+    cells in one row of 32-bit words, log-odds in the low half and the
+    packed endpoints in the high half (`cells`: the same memory as int16
+    channels). Jobs come sorted by (destination tile, source
     representative): `groups` bounds the runs of equal pairs, `tiles` the
     runs of groups of one destination tile. Per destination tile the
     geometry (which source cell each cell reads) is computed once; per
-    group the moved tile is gathered once, then added into each job."""
+    group the footprint's source tiles are copied side by side into one
+    buffer, the moved tile gathered from it, then added into each job."""
     size = 1 << shift
     cells_n = size * size
     c = math.cos(inv[2])
@@ -268,25 +283,28 @@ def _fill(cells, src_cells, src_tables, stx0, sty0, shift, res, src_p, inv, box,
         y0, y1, x0, x1 = _footprint(ty, tx, size, shift, u0, v0, c, s, one, step_u, step_v)
         fw = x1 - x0
         kidx = np.empty(cells_n, np.int32)
-        off = np.empty(cells_n, np.int32)
-        _lookup(kidx, off, shift, u0, v0, c, s, one, step_u, step_v, ty, tx, y0, x0, fw)
-        slots = np.empty((y1 - y0) * fw, np.int64)
-        lo = np.empty(cells_n, np.int32)
+        at = np.empty(cells_n, np.int32)
+        _lookup(kidx, at, shift, u0, v0, c, s, one, step_u, step_v, ty, tx, y0, x0, fw)
+        for k in range(cells_n):
+            at[k] += kidx[k] * cells_n              # index into the footprint buffer
+        footprint = np.empty((y1 - y0) * fw * cells_n, np.int32)
+        moved = np.empty(cells_n, np.int32)
         hit_cells = np.empty(cells_n, np.int32)
         hit_n = np.empty(cells_n, np.int32)
         for g in range(tiles[d], tiles[d + 1]):
             q = src_p[jobs[groups[g], 2]]
             for sty in range(y0, y1):
                 for stx in range(x0, x1):
-                    slots[(sty - y0) * fw + stx - x0] = _src_slot(src_tables, q, sty - sty0, stx - stx0)
+                    u = ((sty - y0) * fw + stx - x0) * cells_n
+                    sl = _src_slot(src_tables, q, sty - sty0, stx - stx0)
+                    if sl < 0:
+                        footprint[u:u + cells_n] = 0
+                    else:
+                        footprint[u:u + cells_n] = src_words[sl]
             nh = 0
             for k in range(cells_n):
-                sl = slots[kidx[k]]
-                if sl < 0:
-                    lo[k] = 0
-                    continue
-                lo[k] = src_cells[sl, off[k], CH_LO]
-                n1 = src_cells[sl, off[k], CH_HITS] >> HITS_SHIFT
+                moved[k] = footprint[at[k]]
+                n1 = moved[k] >> (16 + HITS_SHIFT)
                 if n1 > 0:
                     hit_cells[nh] = k
                     hit_n[nh] = n1
@@ -294,21 +312,18 @@ def _fill(cells, src_cells, src_tables, stx0, sty0, shift, res, src_p, inv, box,
             for t in range(groups[g], groups[g + 1]):
                 slot = jobs[t, 0]
                 old = jobs[t, 1]
-                tile = cells[slot]
+                tile = words[slot]
                 if old < 0:
                     for k in range(cells_n):
-                        tile[k, CH_LO] = min(max(lo[k], lo_min), lo_max)
-                        tile[k, CH_HITS] = 0
+                        tile[k] = min(max(_lo(moved[k]), lo_min), lo_max) & 0xFFFF
                 else:
-                    base = cells[old]
+                    base = words[old]
                     for k in range(cells_n):
-                        tile[k, CH_LO] = min(max(base[k, CH_LO] + lo[k], lo_min), lo_max)
-                    if old != slot:
-                        for k in range(cells_n):
-                            tile[k, CH_HITS] = base[k, CH_HITS]
+                        lo = min(max(_lo(base[k]) + _lo(moved[k]), lo_min), lo_max)
+                        tile[k] = (base[k] & np.int32(-65536)) | (lo & 0xFFFF)
                 for h in range(nh):
                     k = hit_cells[h]
-                    tile[k, CH_HITS] = merge_hits_at_centre(tile[k, CH_HITS], hit_n[h])
+                    cells[slot, k, CH_HITS] = merge_hits_at_centre(cells[slot, k, CH_HITS], hit_n[h])
 
 
 def transfer(dst: TiledMaps, src: TiledMaps, dst_particles, src_particles, transform,
@@ -368,14 +383,20 @@ def transfer(dst: TiledMaps, src: TiledMaps, dst_particles, src_particles, trans
     # Neighbouring tiles cost alike (same overlap with b's map): the threads
     # take them in an interleaved order, for an even split of the work.
     order = np.argsort(np.arange(len(tiles) - 1) % 8, kind="stable")
-    cells_flat = dst.cells.reshape(dst.cells.shape[0], size * size, dst.cells.shape[-1])
-    src_flat = src.cells.reshape(src.cells.shape[0], size * size, src.cells.shape[-1])
-    _fill(cells_flat, src_flat, src.tables, stx0, sty0, src.shift, res, src_p, inv, box, jobs, groups, tiles,
+    cells_flat = dst.cells.reshape(dst.cells.shape[0], size * size, CHANNELS)
+    _fill(cells_flat, _words(dst), _words(src), src.tables, stx0, sty0, src.shift, res, src_p, inv, box, jobs, groups, tiles,
           order, lim[0], lim[1])
     top = int(dst.counters[1])
     dst.free[top:top + n_rel] = released[:n_rel]
     dst.counters[1] = top + n_rel
     return n_jobs
+
+
+def _words(maps: TiledMaps) -> np.ndarray:
+    """The pool as (capacity, cells per tile) 32-bit words: a cell's two
+    int16 channels, log-odds first, i.e. in the low half on this
+    little-endian layout."""
+    return maps.cells.view(np.int32).reshape(maps.capacity, -1)
 
 
 def warm_up() -> None:

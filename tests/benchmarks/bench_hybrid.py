@@ -3,7 +3,8 @@ own, the time of the integration (regeneration + batch update), and whole
 runs of the method.
 
     .venv/bin/python tests/benchmarks/bench_hybrid.py merge [--datasets ...] [--out FILE]
-    .venv/bin/python tests/benchmarks/bench_hybrid.py integration [--datasets ...] [--particles 30]
+    .venv/bin/python tests/benchmarks/bench_hybrid.py integration [--datasets ...] [--particles 30] \
+        [--pools mapped,numpy --repeats 5]
     .venv/bin/python tests/benchmarks/bench_hybrid.py run [--datasets ...] [--seeds 1,2,3]
     .venv/bin/python tests/benchmarks/bench_hybrid.py table FILE...      # Markdown from the JSON lines
 
@@ -187,42 +188,68 @@ def _hide(ds):
     return without_ground_truth(ds)
 
 
-def bench_integration(datasets, particles: int, at: float, out, seed: int = 1):
+def bench_integration(datasets, particles: int, at: float, out, seed: int = 1, pools=("mapped",),
+                      repeats: int = 1):
+    """The filter runs once to `at`; then, `repeats` times and alternating
+    over the pool kinds `pools`, a copy of that state (its tile pools
+    rebuilt as that kind) joins the other robots. Prints the paired ratio
+    of the kinds' integration wall times."""
+    import copy
+
     from mrslam.algorithms import hybrid_method
     from mrslam.algorithms.hybrid import HybridParams, HybridSLAM
     from mrslam.algorithms.interface import PhaseTimer
-    from mrslam.algorithms.rbpf import LaserGeometry
+    from mrslam.algorithms.rbpf import LaserGeometry, tile_memory
 
     with tempfile.TemporaryDirectory() as tmp:
         for name in datasets:
+            tile_memory.MAPPED = True
             ds = load(name, Path(tmp))
             hidden = _hide(ds)
             names = ds.robot_names()
             hp = HybridParams.from_dict({"particles": particles})
             lasers = {n: LaserGeometry.from_scans(ds.robots[n].scans) for n in names}
-            slam = HybridSLAM(lasers, hp, seed, PhaseTimer())
+            start = HybridSLAM(lasers, hp, seed, PhaseTimer())
             end = at * min(float(ds.robots[n].scans.t[-1]) for n in names)
             t_last = 0.0
             for t, n, odom, ranges in hybrid_method.readings(hidden):
                 if t > end:
                     break
-                slam.step(n, t, odom, ranges)
+                start.step(n, t, odom, ranges)
                 t_last = t
+            start.timer = None
             cov = np.diag([0.05 ** 2, 0.05 ** 2, np.radians(1.0) ** 2])
+            walls: dict = {}
+            for rep in range(repeats):
+                for pool in pools:
+                    tile_memory.MAPPED = pool == "mapped"
+                    slam = copy.deepcopy(start)
+                    for b in names[1:]:
+                        dst = slam.robots[names[0]].filter.maps if slam.joint is None else slam.joint.maps
+                        tiles_before = int(dst.counters[0])
+                        src = slam.robots[b].filter.maps
+                        src_refs = int(np.count_nonzero(src.tables >= 0))        # b's tile references
+                        src_distinct = len(src.unique_slots())
+                        ev = slam.merge(b, truth_between(ds, names[0], b), cov, t_last, into=names[0])
+                        walls.setdefault((b, pool), []).append(ev.integration_s)
+                        tiles_b = int(np.count_nonzero(slam.joint.maps.tables >= 0))
+                        rec = dict(dataset=name, robot=b, t=t_last, particles=particles, pool=pool, repeat=rep,
+                                   wall_s=ev.integration_s, cpu_s=ev.integration_cpu_s, tiles_held=tiles_b,
+                                   source_refs=src_refs, source_distinct=src_distinct,
+                                   tiles_computed=ev.tiles_computed,
+                                   pool_slots_used=int(slam.joint.maps.counters[0]) - tiles_before,
+                                   load=os.getloadavg()[0])
+                        print(json.dumps(rec), file=out, flush=True)
+                    del slam
+            tile_memory.MAPPED = True
             for b in names[1:]:
-                tiles_before = int(slam.robots[names[0]].filter.maps.counters[0]) if slam.joint is None else \
-                    int(slam.joint.maps.counters[0])
-                src = slam.robots[b].filter.maps
-                src_refs = int(np.count_nonzero(src.tables >= 0))        # b's tile references (all particles)
-                src_distinct = len(src.unique_slots())
-                ev = slam.merge(b, truth_between(ds, names[0], b), cov, t_last, into=names[0])
-                tiles_b = int(np.count_nonzero(slam.joint.maps.tables >= 0))
-                rec = dict(dataset=name, robot=b, t=t_last, particles=particles, wall_s=ev.integration_s,
-                           cpu_s=ev.integration_cpu_s, tiles_held=tiles_b, source_refs=src_refs,
-                           source_distinct=src_distinct, tiles_computed=ev.tiles_computed,
-                           pool_slots_used=int(slam.joint.maps.counters[0]) - tiles_before,
-                           load=os.getloadavg()[0])
-                print(json.dumps(rec), file=out, flush=True)
+                summary = {pool: float(np.median(walls[(b, pool)])) for pool in pools}
+                line = f"# {name} {b}: median wall " + ", ".join(f"{k} {v:.3f} s" for k, v in summary.items())
+                if len(pools) == 2:
+                    ratio = np.array(walls[(b, pools[1])]) / np.array(walls[(b, pools[0])])
+                    line += f"; {pools[1]} / {pools[0]} paired median {np.median(ratio):.2f} " \
+                            f"(range {ratio.min():.2f}-{ratio.max():.2f}, {repeats} repeats)"
+                print(line, file=sys.stderr, flush=True)
 
 
 def bench_runs(datasets, seeds, particles: int, out, extra: dict | None = None):
@@ -299,14 +326,19 @@ def table(paths) -> str:
         lines.append("")
     integ = [r for r in recs if "tiles_held" in r]
     if integ:
-        lines += ["| dataset | robot joined | at t [s] | particles | integration wall [s] | CPU [s] "
-                  "| b's tile refs / distinct | fused tiles computed | new pool tiles | load avg |",
-                  "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
-        for r in integ:
+        lines += ["| dataset | robot joined | at t [s] | particles | pool | joins | integration wall [s] "
+                  "(median, range) | CPU [s] | b's tile refs / distinct | fused tiles computed | new pool tiles "
+                  "| load avg |",
+                  "|---|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
+        keys = list(dict.fromkeys((r["dataset"], r["robot"], r.get("pool", "numpy")) for r in integ))
+        for key in keys:
+            rs = [r for r in integ if (r["dataset"], r["robot"], r.get("pool", "numpy")) == key]
+            r, walls = rs[0], [x["wall_s"] for x in rs]
             refs = f"{r['source_refs']} / {r['source_distinct']}" if "source_refs" in r else "-"
-            lines.append(f"| {r['dataset']} | {r['robot']} | {r['t']:.0f} | {r['particles']} | {r['wall_s']:.3f} | "
-                         f"{r['cpu_s']:.3f} | {refs} | {r.get('tiles_computed', '-')} | {r['pool_slots_used']} "
-                         f"| {r['load']:.1f} |")
+            lines.append(f"| {r['dataset']} | {r['robot']} | {r['t']:.0f} | {r['particles']} | {key[2]} | {len(rs)} "
+                         f"| {np.median(walls):.3f} ({min(walls):.3f}-{max(walls):.3f}) "
+                         f"| {np.median([x['cpu_s'] for x in rs]):.3f} | {refs} | {r.get('tiles_computed', '-')} "
+                         f"| {r['pool_slots_used']} | {max(x['load'] for x in rs):.1f} |")
         lines.append("")
     runs = [r for r in recs if "seed" in r and "frame" in r]
     if runs:
@@ -337,6 +369,9 @@ def main():
     ap.add_argument("--seeds", default="1")
     ap.add_argument("--params", default="{}", help="run: extra method params, JSON")
     ap.add_argument("--out", default=None)
+    ap.add_argument("--pools", default="mapped",
+                    help="integration: tile pool kinds to compare side by side (mapped, numpy)")
+    ap.add_argument("--repeats", type=int, default=1, help="integration: joins per pool kind")
     args = ap.parse_args()
     if args.part == "table":
         print(table(args.files))
@@ -346,7 +381,10 @@ def main():
     if args.part == "merge":
         bench_merge(datasets, [float(x) for x in args.times.split(",")], out)
     elif args.part == "integration":
-        bench_integration(datasets, args.particles, args.at, out)
+        pools = tuple(args.pools.split(","))
+        if not set(pools) <= {"mapped", "numpy"}:
+            sys.exit(f"--pools: mapped and/or numpy, got {args.pools}")
+        bench_integration(datasets, args.particles, args.at, out, pools=pools, repeats=args.repeats)
     else:
         bench_runs(datasets, [int(s) for s in args.seeds.split(",")], args.particles, out, json.loads(args.params))
 

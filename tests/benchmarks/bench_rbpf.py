@@ -4,6 +4,8 @@ ONE robot with simulated odometry noise, against the reference trajectory.
     .venv/bin/python tests/benchmarks/bench_rbpf.py [--seeds-30 10,11,...,29]
         [--seeds-other 10,11,12] [--only intel] [--write-log DIR] [--data-root DIR]
         [--params '{"clear_no_return": false}']
+    .venv/bin/python tests/benchmarks/bench_rbpf.py --only intel --particles 30 --seeds-30 10,11,12,13 \
+        --pools mapped,numpy            # the tile pool's memory, side by side
 
 The default seeds (10 and up) were not used while choosing the defaults of
 `RBPFParams` (seeds 0-9 were).
@@ -29,6 +31,12 @@ from numba's cache and run once on a toy scan before the clock starts.
 Scans/s is processed scans per wall second of the filter loop. The machine
 load average is recorded, since on a shared 2-CPU machine it moves the
 wall-clock figures more than anything else.
+
+--pools mapped,numpy runs every chosen (log, particles, seed) once with
+each kind of tile pool memory (`rbpf/tile_memory.py`: an anonymous mapping
+grown in place, or numpy's resize), alternating, and prints the paired
+ratios of scans/s and peak RSS; the maps are the same either way (the ATE
+column shows it).
 
 --write-log DIR writes, for each (log, seed), the exact noisy input as a
 CARMEN log (FLASER with the noisy odometry in both pose fields, plus ODOM
@@ -131,11 +139,13 @@ def write_noisy_log(path: Path, fl, odom: np.ndarray, params: dict, source: str,
 
 
 def run_one(name: str, particles: int, seed: int, root: Path, write_log: Path | None,
-            extra: dict | None = None) -> dict:
+            extra: dict | None = None, pool: str = "mapped") -> dict:
     import numba
 
     from mrslam.algorithms.interface import PhaseTimer
-    from mrslam.algorithms.rbpf import ParticleFilter, RBPFParams
+    from mrslam.algorithms.rbpf import ParticleFilter, RBPFParams, tile_memory
+
+    tile_memory.MAPPED = pool == "mapped"
 
     fl, laser, params = load(root / "radish" / LOGS[name])
     reference = fl.laser_pose
@@ -167,14 +177,16 @@ def run_one(name: str, particles: int, seed: int, root: Path, write_log: Path | 
         "resamplings": pf.resamplings, "phases_s": timer.totals,
         "ate_particles_m": [min(per_particle), max(per_particle)],
         "load_start": load0, "load_end": os.getloadavg()[0], "threads": numba.get_num_threads(),
+        "pool": pool,
     }
 
 
 # ---------------------------------------------------------------- the table (parent process)
 
 
-def child(name: str, particles: int, seed: int, args) -> dict:
-    cmd = [sys.executable, __file__, "--one", name, str(particles), str(seed), "--data-root", str(args.root)]
+def child(name: str, particles: int, seed: int, args, pool: str = "mapped") -> dict:
+    cmd = [sys.executable, __file__, "--one", name, str(particles), str(seed), "--data-root", str(args.root),
+           "--pools", pool]
     if args.write_log:
         cmd += ["--write-log", str(args.write_log)]
     if args.params:
@@ -184,7 +196,8 @@ def child(name: str, particles: int, seed: int, args) -> dict:
         sys.exit(f"run {name} N={particles} seed={seed} failed:\n{out.stderr}")
     row = json.loads(out.stdout.strip().splitlines()[-1])
     print(f"  {name:6s} N={particles:3d} seed={seed}: {row['processed']} scans, {row['scans_per_s']:.1f} scans/s, "
-          f"ATE {row['ate_m']:.3f} m, peak RSS {row['peak_rss_mb']:.0f} MB, load {row['load_start']:.1f}",
+          f"ATE {row['ate_m']:.3f} m, peak RSS {row['peak_rss_mb']:.0f} MB, load {row['load_start']:.1f}, "
+          f"pool {pool}",
           file=sys.stderr, flush=True)
     return row
 
@@ -230,6 +243,25 @@ def markdown(summaries: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def compare_pools(plan, pools, args) -> None:
+    """Each (log, particles, seed) once per pool kind, alternating; paired
+    ratios (second kind over first) of scans/s and peak RSS."""
+    print(f"| log | particles | seed | scans/s {pools[0]} | scans/s {pools[1]} | {pools[1]} / {pools[0]} "
+          f"| peak RSS MB {pools[0]} / {pools[1]} | ATE m {pools[0]} / {pools[1]} | load |")
+    print("|---|--:|--:|--:|--:|--:|--:|--:|--:|")
+    speed, rss = [], []
+    for name, n, seeds in plan:
+        for seed in seeds:
+            a, b = (child(name, n, seed, args, pool) for pool in pools)
+            speed.append(b["scans_per_s"] / a["scans_per_s"])
+            rss.append(b["peak_rss_mb"] / a["peak_rss_mb"])
+            print(f"| {name} | {n} | {seed} | {a['scans_per_s']:.1f} | {b['scans_per_s']:.1f} | {speed[-1]:.2f} "
+                  f"| {a['peak_rss_mb']:.0f} / {b['peak_rss_mb']:.0f} | {a['ate_m']:.3f} / {b['ate_m']:.3f} "
+                  f"| {a['load_start']:.1f} |", flush=True)
+    print(f"\nscans/s {pools[1]} / {pools[0]}: median {np.median(speed):.2f} (range {min(speed):.2f}-{max(speed):.2f}); "
+          f"peak RSS {pools[1]} / {pools[0]}: median {np.median(rss):.2f} (range {min(rss):.2f}-{max(rss):.2f})")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds-30", default=",".join(map(str, range(10, 30))), help="seeds of the 30-particle Intel runs (default 10-29)")
@@ -239,13 +271,18 @@ def main(argv=None) -> None:
     ap.add_argument("--write-log", type=Path, help="write each noisy input as a CARMEN log into this folder")
     ap.add_argument("--data-root", help="folder holding radish/ (default: MRSLAM_DATA_ROOT, data/, ../shared/datasets)")
     ap.add_argument("--params", help="RBPFParams other than the defaults, as JSON (e.g. for a sweep)")
+    ap.add_argument("--pools", default="mapped",
+                    help="tile pool memory: mapped or numpy; both (mapped,numpy) to compare them side by side")
     ap.add_argument("--one", nargs=3, metavar=("LOG", "PARTICLES", "SEED"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     args.root = data_root(args.data_root)
+    pools = args.pools.split(",")
+    if not pools or not set(pools) <= {"mapped", "numpy"} or len(set(pools)) != len(pools):
+        sys.exit(f"--pools: mapped, numpy or both, got {args.pools!r}")
     if args.one:
         name, n, seed = args.one
         print(json.dumps(run_one(name, int(n), int(seed), args.root, args.write_log,
-                                 json.loads(args.params) if args.params else None)))
+                                 json.loads(args.params) if args.params else None, pools[0])))
         return
     seeds30 = [int(s) for s in args.seeds_30.split(",")]
     other = [int(s) for s in args.seeds_other.split(",")]
@@ -256,9 +293,12 @@ def main(argv=None) -> None:
     print(f"machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, "
           f"numpy {np.__version__}, numba {numba.__version__} ({numba.config.NUMBA_NUM_THREADS} threads)",
           file=sys.stderr)
+    if len(pools) == 2:
+        compare_pools(plan, pools, args)
+        return
     summaries, rows = [], []
     for name, n, seeds in plan:
-        runs = [child(name, n, s, args) for s in seeds]
+        runs = [child(name, n, s, args, pools[0]) for s in seeds]
         rows += runs
         summaries.append(summarise(runs))
     print(markdown(summaries))
