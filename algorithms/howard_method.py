@@ -167,6 +167,7 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
             notes.append(f"never met the filter, left out of the common-frame result: {', '.join(unmerged)}")
     notes += _describe(hf, merged, cfg, init)
     return MethodResult(trajectories=trajectories, frame=frame, merges=merges, grid_map=grid_map,
+                        frame_origin=root if frame == "common" else None,
                         phases=dict(timer.totals), labels=labels, notes=notes)
 
 

@@ -77,9 +77,9 @@ def _result(slam: HybridSLAM, timer: PhaseTimer, hp: HybridParams) -> MethodResu
     for n in merged:
         t, pose = slam.trajectory(n)
         trajectories[n] = Poses(t=t, pose=compose(to_common, pose) if len(pose) else pose)
-    # Robot1's frame is the common one whenever it merged (the evaluator
-    # measures merges against robot1's start): a robot that joined the
-    # joint filter before robot1 did is related to robot1 only from then on.
+    # Robot1's frame is the common one whenever it merged (as for the other
+    # methods, so that merge errors compare across them): a robot that joined
+    # the joint filter before robot1 did is related to robot1 only from then on.
     t_common = next((e.t for e in slam.events if e.robot == common), -np.inf)
     merges = []
     for e in slam.events:
@@ -102,6 +102,6 @@ def _result(slam: HybridSLAM, timer: PhaseTimer, hp: HybridParams) -> MethodResu
     if common != slam.anchor:
         grid = warp_grid(grid, to_common)
     p = hp.rbpf
-    return MethodResult(trajectories=trajectories, frame="common", merges=merges,
+    return MethodResult(trajectories=trajectories, frame="common", merges=merges, frame_origin=common,
                         grid_map=grid.to_grid_map(occupied=p.occupied_threshold, free=0.0),
                         phases=timer.totals, notes=notes)

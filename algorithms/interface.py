@@ -42,6 +42,9 @@ class MethodResult:
     # start frame (no merge happened), so team metrics are unavailable.
     frame: str = "common"
     merges: list[Merge] = field(default_factory=list)
+    # The robot whose start frame the common frame is: the evaluator measures
+    # every merge relative to it. None: no robot's (then merges go unchecked).
+    frame_origin: str | None = None
     grid_map: GridMap | None = None
     landmarks: LandmarkMap | None = None
     # snapshots (t, landmarks in the common frame) the method chooses to

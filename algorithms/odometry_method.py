@@ -42,4 +42,5 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
                 trajectories[r] = Poses(t=odom.t, pose=odom.pose)
             frame, labels = "per_robot", []
     return MethodResult(trajectories=trajectories, frame=frame, merges=merges[1:],
+                        frame_origin=dataset.robot_names()[0] if frame == "common" else None,
                         phases=timer.totals, labels=labels)

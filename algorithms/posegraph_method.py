@@ -82,7 +82,8 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
         with timer.phase("mapping"):
             grid = grid_map(trajectories, {r: dataset.robots[r].scans for r in trajectories},
                             RBPFParams(resolution=float(p["grid_resolution"])))
-    return MethodResult(trajectories=trajectories, frame="common", merges=merges, grid_map=grid, landmarks=landmarks,
+    return MethodResult(trajectories=trajectories, frame="common", merges=merges, frame_origin=f"robot{first}",
+                        grid_map=grid, landmarks=landmarks,
                         landmark_history=history, landmark_origin=origin, phases=timer.totals,
                         labels=["offline smoother"], notes=notes)
 

@@ -83,7 +83,7 @@ def evaluate(dataset_mcap: Path, run_dir: Path) -> dict:
         for r, v in team_per.items():
             metrics[f"team_ape_rmse.{r}"] = v
 
-    _merge_metrics(info, ds, metrics)
+    _merge_metrics(info, ds, metrics, missing)
     grid, lms, history = _load_maps(run_dir / "maps.npz")
     if alignment is None and len(robots) >= 1 and info["frame"] == "common":
         _, _, alignment = tm.ape_team(pairs)
@@ -137,21 +137,23 @@ def _mean_or_none(values):
     return float(np.mean(vals)) if vals else None
 
 
-def _merge_metrics(info: dict, ds, metrics: dict) -> None:
-    first = ds.robot_names()[0]
-    gt = {r: rs.ground_truth for r, rs in ds.robots.items()}
-    if gt.get(first) is None:
+def _merge_metrics(info: dict, ds, metrics: dict, missing) -> None:
+    """Merge errors relative to the robot whose start frame is the common
+    frame (the run's `frame_origin`; robot1 whenever robot1 merged)."""
+    if not any(m["via"] != "oracle" for m in info["merges"]):
+        return
+    origin = info.get("frame_origin")
+    if origin is None:
+        missing("merge_trans_error", "the run does not say which robot's start frame is the common frame")
         return
     start = {r: (rs.ground_truth.pose[np.searchsorted(rs.ground_truth.t, rs.odom.t[0]).clip(0, len(rs.ground_truth) - 1)]
                  if rs.ground_truth is not None else None) for r, rs in ds.robots.items()}
+    errors = tm.merge_errors(info["merges"], start, origin)
     for m in info["merges"]:
         r = m["robot"]
-        if start.get(r) is None or m["via"] == "oracle":
-            continue
-        trans, rot = tm.merge_error(start[first], start[r], np.array(m["start_in_common"]), np.zeros(3))
-        metrics[f"merge_trans_error.{r}"] = trans
-        metrics[f"merge_rot_error.{r}"] = rot
-        metrics[f"merge_time.{r}"] = m["t"]
+        if r in errors:
+            metrics[f"merge_trans_error.{r}"], metrics[f"merge_rot_error.{r}"] = errors[r]
+            metrics[f"merge_time.{r}"] = m["t"]
 
 
 def write(out: dict, path: Path) -> None:

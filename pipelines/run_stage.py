@@ -75,6 +75,7 @@ def _result_json(result: MethodResult, ds: Dataset, method: str, seed: int, wall
         "status": "ok",
         "dataset": ds.name, "method": method, "seed": seed,
         "frame": result.frame,
+        "frame_origin": result.frame_origin,
         "merges": [{"robot": m.robot, "t": m.t, "start_in_common": list(map(float, m.start_in_common)),
                     "via": m.via} for m in result.merges],
         "labels": result.labels, "notes": result.notes,

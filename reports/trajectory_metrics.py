@@ -125,9 +125,27 @@ def rpe(pair, delta: float, unit: str) -> float:
 
 def merge_error(true_start_first: np.ndarray, true_start_r: np.ndarray, est_start_in_common: np.ndarray,
                 est_first_start_in_common: np.ndarray) -> tuple[float, float]:
-    """Translation and rotation error of the relative pose robot1 -> robot r
-    that a method estimated when it merged them (start frames)."""
+    """Translation and rotation error of the relative pose first robot ->
+    robot r that a method estimated when it merged them (start frames)."""
     true_rel = between(true_start_first, true_start_r)
     est_rel = between(est_first_start_in_common, est_start_in_common)
     err = between(true_rel, est_rel)
     return float(np.hypot(err[0], err[1])), float(abs(wrap(err[2])))
+
+
+def merge_errors(merges, true_starts: dict, origin: str | None) -> dict[str, tuple[float, float]]:
+    """Per robot of `merges` (dicts with robot, start_in_common, via):
+    translation and rotation error of its start frame relative to robot
+    `origin`'s, the robot whose start frame the method's common frame is.
+    Left out: oracle merges (the truth was given), robots without a true
+    start, and everything when `origin` is unknown or has no true start."""
+    if origin is None or true_starts.get(origin) is None:
+        return {}
+    out = {}
+    for m in merges:
+        r = m["robot"]
+        if m["via"] == "oracle" or r == origin or true_starts.get(r) is None:
+            continue
+        out[r] = merge_error(true_starts[origin], true_starts[r], np.asarray(m["start_in_common"], float),
+                             np.zeros(3))
+    return out

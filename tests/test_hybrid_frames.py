@@ -1,6 +1,6 @@
 """How the hybrid method reports frames and merges when the joint filter
 did not start with robot1: the result is re-expressed in robot1's start
-frame, which the evaluator measures merges against."""
+frame (`frame_origin`), which the evaluator measures merges against."""
 from __future__ import annotations
 
 import numpy as np
@@ -33,11 +33,22 @@ def test_a_joint_filter_started_by_robot2_is_reported_in_robot1s_frame():
     slam.merge("robot1", t21, COV, 9.0)
     res = hybrid_method._result(slam, PhaseTimer(), slam.params)
     assert res.frame == "common" and set(res.trajectories) == {"robot1", "robot2", "robot3"}
+    assert res.frame_origin == "robot1"
     by = {m.robot: m for m in res.merges}
     assert set(by) == {"robot2", "robot3"}
     assert np.allclose(by["robot2"].start_in_common, inverse(t21)) and by["robot2"].t == 9.0
     assert np.allclose(by["robot3"].start_in_common, compose(inverse(t21), t23)) and by["robot3"].t == 9.0
     assert np.allclose(res.trajectories["robot1"].pose[0], 0.0, atol=1e-2)
+
+
+def test_without_robot1_the_common_frame_is_the_anchors_and_the_result_says_so():
+    slam, _ = _team()
+    t23 = np.array([1.0, 2.0, 0.5])
+    slam.merge("robot3", t23, COV, 5.0, into="robot2")
+    res = hybrid_method._result(slam, PhaseTimer(), slam.params)
+    assert res.frame_origin == "robot2" and set(res.trajectories) == {"robot2", "robot3"}
+    assert [m.robot for m in res.merges] == ["robot3"] and np.allclose(res.merges[0].start_in_common, t23)
+    assert any("robot1 never merged" in n for n in res.notes)
 
 
 def test_robots_that_never_merged_are_left_out_and_named():

@@ -71,3 +71,21 @@ def test_merge_error_compares_relative_start_poses():
     assert trans < 1e-12 and rot < 1e-12
     trans, rot = tm.merge_error(s1, s2, true_rel + [0.3, 0.4, 0.1], np.zeros(3))
     assert trans == pytest.approx(0.5) and rot == pytest.approx(0.1)
+
+
+def test_merge_errors_are_relative_to_the_robot_whose_frame_is_the_common_one():
+    from mrslam.algorithms.se2 import between
+    s = {"robot1": np.array([0.0, 0.0, 0.0]), "robot2": np.array([5.0, 1.0, 1.0]),
+         "robot3": np.array([-2.0, 3.0, -0.5])}
+    # a method whose common frame is robot2's start, exactly right about robot3
+    merges = [{"robot": "robot3", "start_in_common": between(s["robot2"], s["robot3"]), "via": "map_merging"},
+              {"robot": "robot1", "start_in_common": between(s["robot2"], s["robot1"]) + [0.3, 0.4, 0.0],
+               "via": "map_merging"},
+              {"robot": "robot4", "start_in_common": np.zeros(3), "via": "oracle"}]
+    errors = tm.merge_errors(merges, s, "robot2")
+    assert set(errors) == {"robot1", "robot3"}
+    assert errors["robot3"][0] < 1e-12 and errors["robot3"][1] < 1e-12
+    assert errors["robot1"][0] == pytest.approx(0.5)
+    # measured against robot1 instead, robot3's right answer would look wrong
+    assert tm.merge_errors(merges[:1], s, "robot1")["robot3"][0] > 1.0
+    assert tm.merge_errors(merges, s, None) == {}

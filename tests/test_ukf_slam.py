@@ -3,6 +3,7 @@ encounters (synthetic and the simulated landmark_field), the method
 contract, and the inputs it refuses."""
 from __future__ import annotations
 
+import json
 
 import numpy as np
 import pytest
@@ -277,3 +278,12 @@ def test_the_workflow_runs_and_evaluates_the_method(landmark_field, tmp_path):
     out = evaluate_stage.evaluate(mcap, tmp_path / "run")
     m = out["metrics"]
     assert m["team_ape_rmse"] < 0.3 and m["landmark_rmse"] < 0.3 and m["merge_rot_error.robot2"] < np.radians(6)
+    # Merges are measured against the run's frame origin; a run that does not
+    # name it gets no merge errors, with the reason, rather than wrong ones.
+    assert info["frame_origin"] == "robot1"
+    run_json = tmp_path / "run" / "run.json"
+    stripped = {k: v for k, v in json.loads(run_json.read_text()).items() if k != "frame_origin"}
+    run_json.write_text(json.dumps(stripped))
+    out = evaluate_stage.evaluate(mcap, tmp_path / "run")
+    assert "merge_rot_error.robot2" not in out["metrics"]
+    assert "common frame" in out["unavailable"]["merge_trans_error"]

@@ -37,6 +37,7 @@ def to_method_result(run: SlamRun, dataset: Dataset) -> MethodResult:
     history = [(s.t, LandmarkMap(landmark_id=s.ids, xy=s.xy, sd=s.sd)) for s in run.snapshots]
     final = history[-1][1]
     return MethodResult(trajectories=trajectories, frame="common", merges=merges, landmarks=final,
+                        frame_origin=dataset.robot_names()[0],
                         landmark_history=history, landmark_origin=dict(run.origin), phases=dict(run.phases),
                         labels=labels, notes=notes(run))
 

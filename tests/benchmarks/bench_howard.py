@@ -30,7 +30,8 @@ Protocol:
   threads);
 - team APE: `ape_team` over the robots of the result (one SE(2) alignment
   for all), as the evaluate stage computes it; merge error: the relative
-  pose robot1 -> newcomer of each Merge against the truth (`merge_error`).
+  pose frame origin (robot1) -> newcomer of each Merge against the truth
+  (`merge_errors`, as the evaluate stage).
 The machine's load average is recorded: on a shared 2-CPU machine it moves
 the wall-clock figures more than anything else.
 """
@@ -109,7 +110,7 @@ def run_one(mcap: Path, variant: str, seed: int) -> dict:
     from mrslam.algorithms.interface import without_ground_truth
     from mrslam.datasets.mcap_io import read_dataset
     from mrslam.pipelines.run_stage import oracle_inputs
-    from mrslam.reports.trajectory_metrics import ape_per_robot, ape_team, associate, merge_error
+    from mrslam.reports.trajectory_metrics import ape_per_robot, ape_team, associate, merge_errors
 
     ds = read_dataset(mcap)
     params = dict(VARIANTS[variant])
@@ -123,11 +124,11 @@ def run_one(mcap: Path, variant: str, seed: int) -> dict:
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     pairs = {r: associate(ds.robots[r].ground_truth, p) for r, p in res.trajectories.items()}
     team = ape_team(pairs)[0] if res.frame == "common" and len(pairs) > 1 else None
-    first = ds.robot_names()[0]
     start = {r: rs.ground_truth.pose[0] for r, rs in ds.robots.items()}
-    merges = {m.robot: dict(zip(("trans_m", "rot_rad"), merge_error(start[first], start[m.robot],
-                                                                    m.start_in_common, np.zeros(3))), t=m.t)
-              for m in res.merges}
+    errors = merge_errors([{"robot": m.robot, "start_in_common": m.start_in_common, "via": m.via} for m in res.merges],
+                          start, res.frame_origin)
+    merges = {m.robot: dict(zip(("trans_m", "rot_rad"), errors[m.robot]), t=m.t)
+              for m in res.merges if m.robot in errors}
     return {"dataset": ds.name, "variant": variant, "seed": seed, "frame": res.frame,
             "robots": sorted(res.trajectories), "total_s": wall, "cpu_s": cpu,
             "integration_s": res.phases.get("integration", 0.0), "phases_s": res.phases,
