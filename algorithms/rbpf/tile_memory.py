@@ -2,18 +2,18 @@
 
 The pool grows often and sometimes by a lot at once (the hybrid method's
 batch update adds tens of thousands of fused tiles to robot a's pool).
-numpy's resize reallocates and zero-fills the new part through one page
-fault per 4 KiB page, or through huge-page faults that make the kernel
-compact memory first; on this project's machines that cost 30-130 ms for
-150 MB, most of an integration's budget. Here the pool lives in an
-anonymous mapping of reserved address space (no memory is committed for
-it), and growing commits the new pages in one `madvise(MADV_POPULATE_WRITE)`
-call (Linux 5.14+; elsewhere, by writing zeros), so the rows never move and
-the faults are taken in one batch. Measured side by side in
-tests/benchmarks/RESULTS.md (Hybrid, "Integration").
+numpy's resize reallocates and zero-fills the new part, faulting the new
+pages in one by one (or as huge pages that may make the kernel compact
+memory first): 70-85 ms for the 75 MB an ap_hill join adds. Here the pool
+lives in an anonymous mapping of reserved address space (no memory is
+committed for it) and growing commits the new pages in one
+`madvise(MADV_POPULATE_WRITE)` call, 8-10 ms for the same growth; the rows
+never move. Measured side by side in tests/benchmarks/RESULTS.md (Hybrid,
+"Integration"; RBPF, "pool memory").
 
-Where address space cannot be reserved (strict overcommit, a limit on the
-address space), the rows fall back to a numpy array grown by resize.
+Fallbacks: where address space cannot be reserved (strict overcommit, an
+address-space limit), a numpy array grown by resize; on kernels before
+5.14 (no populate call), the pages fault in on first write.
 """
 from __future__ import annotations
 
@@ -42,14 +42,17 @@ class GrowingRows:
         self._map: mmap.mmap | None = None
         self._committed = 0                       # bytes known to be populated
         rows = max(int(rows), 0)
-        try:
-            if not MAPPED:
-                raise OSError("mapping switched off")
+        if MAPPED:
             size = max(int(reserved_bytes), _page_ceil(rows * self.row_bytes))
-            self._map = mmap.mmap(-1, size, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS | _MAP_NORESERVE)
-            self._map.madvise(mmap.MADV_HUGEPAGE)
-        except (OSError, ValueError, AttributeError):
-            self._map = None
+            try:
+                self._map = mmap.mmap(-1, size, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS | _MAP_NORESERVE)
+            except (OSError, ValueError):
+                self._map = None
+            if self._map is not None:
+                try:
+                    self._map.madvise(mmap.MADV_HUGEPAGE)     # fewer, larger pages to commit
+                except (OSError, AttributeError):
+                    pass
         if self._map is None:
             self.array = np.zeros((rows,) + self.row_shape, self.dtype)
         else:
