@@ -124,8 +124,9 @@ class TiledMaps:
         missing = int(k) - self.available()
         if missing <= 0:
             return
-        # Grow by a quarter: committing memory costs about as much per page as
-        # the first write to it, so fewer, larger steps save only the calls.
+        # Grow by at least a quarter, so that a filter growing scan by scan
+        # commits its memory in a few large steps (one call each; the numpy
+        # fallback reallocates every time).
         new_cap = max(self.capacity + self.capacity // 4, self.capacity + missing)
         self._rows.grow(new_cap)
         for name in ("refcount", "free"):          # 4 bytes a tile: copying is cheap

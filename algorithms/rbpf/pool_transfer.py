@@ -384,8 +384,8 @@ def transfer(dst: TiledMaps, src: TiledMaps, dst_particles, src_particles, trans
     # take them in an interleaved order, for an even split of the work.
     order = np.argsort(np.arange(len(tiles) - 1) % 8, kind="stable")
     cells_flat = dst.cells.reshape(dst.cells.shape[0], size * size, CHANNELS)
-    _fill(cells_flat, _words(dst), _words(src), src.tables, stx0, sty0, src.shift, res, src_p, inv, box, jobs, groups, tiles,
-          order, lim[0], lim[1])
+    _fill(cells_flat, _words(dst), _words(src), src.tables, stx0, sty0, src.shift, res, src_p, inv, box, jobs,
+          groups, tiles, order, lim[0], lim[1])
     top = int(dst.counters[1])
     dst.free[top:top + n_rel] = released[:n_rel]
     dst.counters[1] = top + n_rel
