@@ -5,10 +5,11 @@
 update needs m^a(i) + lup(m^b(j(i))), a grid per group of particles. This
 module is that hook, built on the layout `grid` documents (tables of pool
 slots, reference counts, a free stack, int16 log-odds and packed endpoint
-statistics per cell): for each tile a group's grid touches, the group's particles that share a slot with
-particles outside the group get one private copy between them (copy on
-write), and the evidence is merged into it once. Particles of one group
-that shared a tile still share it afterwards.
+statistics per cell): for each tile a group's grid touches, the group's
+particles that share a slot with particles outside the group get one
+private copy between them (copy on write), and the evidence is merged into
+it once. Particles of one group that shared a tile still share it
+afterwards.
 """
 from __future__ import annotations
 

@@ -57,7 +57,7 @@ class GrowingRows:
             self.array = np.zeros((rows,) + self.row_shape, self.dtype)
         else:
             self.array = self._view(0)
-            self.array = self.grow(rows)
+            self.grow(rows)
 
     @property
     def mapped(self) -> bool:
@@ -68,8 +68,7 @@ class GrowingRows:
         return flat.reshape((rows,) + self.row_shape)
 
     def grow(self, rows: int) -> np.ndarray:
-        """A view of at least the current rows and at most `rows`: exactly
-        `rows` unless that is fewer than there are."""
+        """The view grown to `rows` rows (as it is if it has that many)."""
         rows = int(rows)
         if rows <= len(self.array):
             return self.array
