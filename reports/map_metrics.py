@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy import ndimage
+from scipy.spatial import cKDTree
 
 from mrslam.datasets.streams import GridMap, LandmarkMap
 
@@ -26,38 +27,54 @@ def landmark_rmse(est: LandmarkMap, truth: LandmarkMap, alignment: Alignment) ->
 
 def occupied_points(grid: GridMap) -> np.ndarray:
     rows, cols = np.nonzero(grid.occupancy > 0)
+    return _cell_centres(grid, rows, cols)
+
+
+def _cell_centres(grid: GridMap, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
     return np.column_stack([grid.origin[0] + (cols + 0.5) * grid.resolution,
                             grid.origin[1] + (rows + 0.5) * grid.resolution])
+
+
+def obstacle_surface(truth: GridMap) -> np.ndarray:
+    """Occupied cells next to a free one (4-neighbourhood): what a range
+    sensor can hit. The inside of a solid obstacle is never observed, so a
+    true map that fills its obstacles must not count those cells as missed."""
+    occupied = truth.occupancy > 0
+    return occupied & ndimage.binary_dilation(truth.occupancy == 0)
 
 
 def occupancy_precision_recall(est: GridMap, truth: GridMap, alignment: Alignment,
                                tolerance: float = 0.1) -> tuple[float, float]:
     """Precision: share of estimated occupied cells within `tolerance` of a
-    true occupied cell. Recall: share of true occupied cells within
-    `tolerance` of an estimated one, counted only where the estimate mapped
-    anything (known cells), so unexplored areas are not held against it."""
+    true occupied cell. Recall: share of the true obstacle surface
+    (`obstacle_surface`) within `tolerance` of an estimated occupied cell,
+    counted only where the estimate mapped anything (known cells), so
+    unexplored areas are not held against it.
+
+    Distances are between cell centres in the plane, not on either grid's
+    lattice: snapping estimated points to the true grid's cells made the
+    answer depend on the two resolutions (with 0.1 m true cells and a 0.1 m
+    tolerance, an estimated wall point in the diagonal neighbour of a true
+    wall cell was rejected however close to it it lay)."""
     pts = occupied_points(est)
     if len(pts) == 0:
         return float("nan"), float("nan")
     c, s = np.cos(alignment.rotation), np.sin(alignment.rotation)
     pts = pts @ np.array([[c, s], [-s, c]]) + alignment.translation
-    true_occ = truth.occupancy > 0
-    dist_to_true = ndimage.distance_transform_edt(~true_occ) * truth.resolution
-    idx = np.floor((pts - np.asarray(truth.origin)) / truth.resolution).astype(int)
-    inside = (idx[:, 0] >= 0) & (idx[:, 0] < true_occ.shape[1]) & (idx[:, 1] >= 0) & (idx[:, 1] < true_occ.shape[0])
-    near = np.zeros(len(pts), bool)
-    near[inside] = dist_to_true[idx[inside, 1], idx[inside, 0]] <= tolerance
-    precision = float(near.mean())
-    # recall over true occupied cells the estimate could have seen
-    est_mask = np.zeros_like(true_occ)
-    est_mask[idx[inside, 1], idx[inside, 0]] = True
-    dist_to_est = ndimage.distance_transform_edt(~est_mask) * truth.resolution
-    known = _known_region(est, truth, alignment)
-    relevant = true_occ & known
+    precision = float(_within(pts, occupied_points(truth), tolerance).mean())
+    relevant = obstacle_surface(truth) & _known_region(est, truth, alignment)
     if not relevant.any():
         return precision, float("nan")
-    recall = float((dist_to_est[relevant] <= tolerance).mean())
+    recall = float(_within(_cell_centres(truth, *np.nonzero(relevant)), pts, tolerance).mean())
     return precision, recall
+
+
+def _within(query: np.ndarray, points: np.ndarray, tolerance: float) -> np.ndarray:
+    """For each query point, whether some point lies within `tolerance`."""
+    if len(points) == 0:
+        return np.zeros(len(query), bool)
+    distance, _ = cKDTree(points).query(query, distance_upper_bound=tolerance)
+    return distance <= tolerance
 
 
 def _known_region(est: GridMap, truth: GridMap, alignment: Alignment) -> np.ndarray:
