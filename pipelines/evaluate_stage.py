@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mrslam.datasets.ground_truth import true_start_pose
 from mrslam.datasets.mcap_io import atomic_output, read_dataset, read_trajectories
 from mrslam.datasets.streams import GridMap, LandmarkMap
 from mrslam.reports import map_metrics as mm
@@ -146,8 +147,7 @@ def _merge_metrics(info: dict, ds, metrics: dict, missing) -> None:
     if origin is None:
         missing("merge_trans_error", "the run does not say which robot's start frame is the common frame")
         return
-    start = {r: (rs.ground_truth.pose[np.searchsorted(rs.ground_truth.t, rs.odom.t[0]).clip(0, len(rs.ground_truth) - 1)]
-                 if rs.ground_truth is not None else None) for r, rs in ds.robots.items()}
+    start = {r: true_start_pose(rs) if rs.ground_truth is not None else None for r, rs in ds.robots.items()}
     errors = tm.merge_errors(info["merges"], start, origin)
     for m in info["merges"]:
         r = m["robot"]

@@ -18,8 +18,8 @@ import numpy as np
 
 from mrslam.algorithms.compile_clock import compile_seconds
 from mrslam.algorithms.interface import MethodResult, without_ground_truth
-from mrslam.datasets.detections import interpolate_poses
 from mrslam.datasets.errors import ConfigError
+from mrslam.datasets.ground_truth import true_start_pose
 from mrslam.datasets.mcap_io import atomic_output, read_dataset, write_trajectories
 from mrslam.datasets.streams import Dataset
 
@@ -56,11 +56,7 @@ def applicability(module, ds: Dataset, params: dict) -> str | None:
 
 def oracle_inputs(module, ds: Dataset, params: dict) -> dict:
     if _wants_initial_poses(module, params):
-        starts = {}
-        for r, rs in ds.robots.items():
-            pose, inside = interpolate_poses(rs.ground_truth, rs.odom.t[:1])
-            starts[r] = pose[0] if inside[0] else rs.ground_truth.pose[0]
-        return {"initial_poses": starts}
+        return {"initial_poses": {r: true_start_pose(rs) for r, rs in ds.robots.items()}}
     return {}
 
 

@@ -108,6 +108,7 @@ def warm_up(ds) -> None:
 def run_one(mcap: Path, variant: str, seed: int) -> dict:
     from mrslam.algorithms import howard_method, hybrid_method
     from mrslam.algorithms.interface import without_ground_truth
+    from mrslam.datasets.ground_truth import true_start_pose
     from mrslam.datasets.mcap_io import read_dataset
     from mrslam.pipelines.run_stage import oracle_inputs
     from mrslam.reports.trajectory_metrics import ape_per_robot, ape_team, associate, merge_errors
@@ -124,7 +125,7 @@ def run_one(mcap: Path, variant: str, seed: int) -> dict:
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     pairs = {r: associate(ds.robots[r].ground_truth, p) for r, p in res.trajectories.items()}
     team = ape_team(pairs)[0] if res.frame == "common" and len(pairs) > 1 else None
-    start = {r: rs.ground_truth.pose[0] for r, rs in ds.robots.items()}
+    start = {r: true_start_pose(rs) for r, rs in ds.robots.items()}
     errors = merge_errors([{"robot": m.robot, "start_in_common": m.start_in_common, "via": m.via} for m in res.merges],
                           start, res.frame_origin)
     merges = {m.robot: dict(zip(("trans_m", "rot_rad"), errors[m.robot]), t=m.t)

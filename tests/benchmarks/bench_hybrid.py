@@ -74,17 +74,11 @@ def load(name: str, tmp: Path):
     return build(entry, data_root())
 
 
-def true_start(rs) -> np.ndarray:
-    from mrslam.datasets.detections import interpolate_poses
-
-    pose, inside = interpolate_poses(rs.ground_truth, rs.odom.t[:1])
-    return pose[0] if inside[0] else rs.ground_truth.pose[0]
-
-
 def truth_between(ds, a: str, b: str) -> np.ndarray:
     from mrslam.algorithms.se2 import between
+    from mrslam.datasets.ground_truth import true_start_pose
 
-    return between(true_start(ds.robots[a]), true_start(ds.robots[b]))
+    return between(true_start_pose(ds.robots[a]), true_start_pose(ds.robots[b]))
 
 
 # ---------------------------------------------------------------- merge accuracy
@@ -96,11 +90,12 @@ def true_map_snapshots(rs, times, frame, usable_range: float, every: int = 2):
     from mrslam.algorithms.rbpf import LaserGeometry, ParticleFilter, RBPFParams
     from mrslam.algorithms.se2 import between, compose
     from mrslam.datasets.detections import interpolate_poses
+    from mrslam.datasets.ground_truth import true_start_pose
 
     pf = ParticleFilter(RBPFParams(particles=1, usable_range=usable_range), LaserGeometry.from_scans(rs.scans))
     sel = np.arange(0, len(rs.scans), every)
     pose, inside = interpolate_poses(rs.ground_truth, rs.scans.t[sel])
-    poses = compose(np.asarray(frame, float), between(true_start(rs), pose))
+    poses = compose(np.asarray(frame, float), between(true_start_pose(rs), pose))
     out, k = [], 0
     for t_snap in times:
         while k < len(sel) and rs.scans.t[sel[k]] <= t_snap:
@@ -254,6 +249,7 @@ def bench_integration(datasets, particles: int, at: float, out, seed: int = 1, p
 
 def bench_runs(datasets, seeds, particles: int, out, extra: dict | None = None):
     from mrslam.algorithms import hybrid_method
+    from mrslam.datasets.ground_truth import true_start_pose
     from mrslam.reports import map_metrics as mm
     from mrslam.reports import trajectory_metrics as tm
 
@@ -279,7 +275,7 @@ def bench_runs(datasets, seeds, particles: int, out, extra: dict | None = None):
                 first = ds.robot_names()[0]
                 rec["merges"] = []
                 for m in res.merges:
-                    trans, rot = tm.merge_error(true_start(ds.robots[first]), true_start(ds.robots[m.robot]),
+                    trans, rot = tm.merge_error(true_start_pose(ds.robots[first]), true_start_pose(ds.robots[m.robot]),
                                                 m.start_in_common, np.zeros(3))
                     rec["merges"].append(dict(robot=m.robot, t=m.t, trans_err=trans, rot_err=rot))
                 print(json.dumps(rec), file=out, flush=True)
