@@ -19,7 +19,7 @@ RPE_METRES = 1.0
 RPE_FRAMES = 10
 
 
-def _load_maps(path: Path) -> tuple[GridMap | None, LandmarkMap | None, list]:
+def load_maps(path: Path) -> tuple[GridMap | None, LandmarkMap | None, list]:
     with np.load(path) as z:
         grid = None
         if "grid" in z:
@@ -85,7 +85,7 @@ def evaluate(dataset_mcap: Path, run_dir: Path) -> dict:
             metrics[f"team_ape_rmse.{r}"] = v
 
     _merge_metrics(info, ds, metrics, missing)
-    grid, lms, history = _load_maps(run_dir / "maps.npz")
+    grid, lms, history = load_maps(run_dir / "maps.npz")
     if alignment is None and len(robots) >= 1 and info["frame"] == "common":
         _, _, alignment = tm.ape_team(pairs)
     if lms is not None and ds.landmark_map is not None and alignment is not None:

@@ -11,9 +11,11 @@ import numpy as np
 
 from mrslam.datasets.convert import converter_version
 from mrslam.datasets.mcap_io import read_dataset, read_trajectories
+from mrslam.pipelines.evaluate_stage import load_maps
 from mrslam.reports import figures, render
 from mrslam.reports.aggregate import flat_metrics, load_evaluations
 from mrslam.reports.claims import evaluate_claims, load_claims
+from mrslam.reports.map_metrics import map_agreement
 
 
 def _runs_for_figures(results: Path, dataset: str, methods: list[str], seed: int) -> dict:
@@ -41,6 +43,21 @@ def _phases(per_seed: dict, dataset: str) -> dict[str, dict[str, float]]:
     return out
 
 
+def _map_figure(path: Path, title: str, maps: Path, ds, run) -> Path | None:
+    """The run's occupancy grid: against the true map where the data set
+    has one and the run a common frame (aligned as the evaluate stage
+    aligns it), else on its own."""
+    grid, _, _ = load_maps(maps)
+    if grid is None:
+        return None
+    if ds.grid_map is not None and run is not None and run[1] == "common":
+        refs = {r: rs.ground_truth for r, rs in ds.robots.items() if rs.ground_truth is not None}
+        alignment = figures.team_alignment(refs, run[0])
+        if alignment is not None:
+            return figures.map_against_truth(path, title, ds.grid_map, map_agreement(grid, ds.grid_map, alignment))
+    return figures.grid(path, title, grid.occupancy)
+
+
 def build_report(results: Path, evaluations: list[Path], comparisons: list[list[str]], out_dir: Path,
                  claims_path: Path | None = None) -> dict:
     per_seed = load_evaluations(evaluations)
@@ -64,10 +81,10 @@ def build_report(results: Path, evaluations: list[Path], comparisons: list[list[
             if phases:
                 figs[dataset].append(figures.timing_bars(fd / f"{dataset}_timing.png", dataset, phases))
             for m in methods:
-                maps = results / "runs" / dataset / m / f"seed{seed}" / "maps.npz"
-                with np.load(maps) as z:
-                    if "grid" in z:
-                        figs[dataset].append(figures.grid(fd / f"{dataset}_{m}_map.png", f"{dataset}: {m} map (seed {seed})", z["grid"]))
+                fig = _map_figure(fd / f"{dataset}_{m}_map.png", f"{dataset}: {m} map (seed {seed})",
+                                  results / "runs" / dataset / m / f"seed{seed}" / "maps.npz", ds, runs.get(m))
+                if fig is not None:
+                    figs[dataset].append(fig)
         provenance = {"converter": converter_version(), "datasets": ", ".join(sorted(per_seed)),
                       "seeds": ", ".join(str(s) for s in sorted({s for d in per_seed.values() for r in d.values() for s in r}))}
         md = render.markdown(flat, claims, figs, tmp, provenance)

@@ -9,11 +9,21 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from mrslam.datasets.streams import Dataset, Poses  # noqa: E402
+from mrslam.datasets.streams import Dataset, GridMap, Poses  # noqa: E402
 
 from . import trajectory_metrics as tm  # noqa: E402
+from .map_metrics import MapAgreement  # noqa: E402
 
 COLORS = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+
+
+def team_alignment(refs: dict[str, Poses], est: dict[str, Poses]) -> tm.Alignment | None:
+    """The one alignment of a common-frame estimate to the world, as the
+    evaluate stage finds it; None without a robot that has ground truth."""
+    robots = sorted(r for r in est if r in refs)
+    if not robots:
+        return None
+    return tm.ape_team({r: tm.associate(refs[r], est[r]) for r in robots})[2]
 
 
 def _aligned(refs: dict[str, Poses], est: dict[str, Poses], frame: str) -> dict[str, np.ndarray]:
@@ -21,7 +31,7 @@ def _aligned(refs: dict[str, Poses], est: dict[str, Poses], frame: str) -> dict[
     method has a common frame, else each robot aligned on its own."""
     robots = [r for r in est if r in refs]
     if frame == "common" and robots:
-        _, _, al = tm.ape_team({r: tm.associate(refs[r], est[r]) for r in robots})
+        al = team_alignment(refs, est)
         return {r: al.apply(est[r].pose) for r in robots}
     out = {}
     for r in robots:
@@ -97,6 +107,30 @@ def grid(path: Path, title: str, occupancy: np.ndarray) -> Path:
     ax.set_title(title, fontsize=9)
     ax.set_xticks([])
     ax.set_yticks([])
+    return _save(fig, path)
+
+
+def map_against_truth(path: Path, title: str, truth: GridMap, agreement: MapAgreement) -> Path:
+    """The estimated walls over the true map: those within the tolerance of
+    a true wall, those that are not (precision's misses), and the true
+    obstacle surface the estimate saw but did not map (recall's misses)."""
+    fig, ax = plt.subplots(figsize=(5, 5.3))
+    occupied = truth.occupancy > 0
+    h, w = occupied.shape
+    extent = (truth.origin[0], truth.origin[0] + w * truth.resolution,
+              truth.origin[1], truth.origin[1] + h * truth.resolution)
+    ax.imshow(np.where(occupied, 0.8, 1.0), origin="lower", cmap="gray", vmin=0, vmax=1, extent=extent)
+    size = max(0.5, min(4.0, 4000.0 / max(1, len(agreement.walls))))
+    layers = ((agreement.walls[agreement.wall_true], COLORS[0], "estimated wall, true"),
+              (agreement.walls[~agreement.wall_true], COLORS[1], "estimated wall, not in the true map"),
+              (agreement.surface[~agreement.surface_found], "red", "true wall seen, not mapped"))
+    for xy, colour, label in layers:
+        ax.scatter(xy[:, 0], xy[:, 1], s=size, color=colour, marker="s", linewidths=0, label=f"{label} ({len(xy)})")
+    ax.set_title(f"{title}\nprecision {agreement.precision:.2f}, recall {agreement.recall:.2f}", fontsize=9)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), markerscale=4, frameon=False)
     return _save(fig, path)
 
 

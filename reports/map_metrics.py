@@ -5,6 +5,8 @@ team alignment found from the trajectories (so a map is judged in the same
 frame its robots are)."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
@@ -43,13 +45,30 @@ def obstacle_surface(truth: GridMap) -> np.ndarray:
     return occupied & ndimage.binary_dilation(truth.occupancy == 0)
 
 
-def occupancy_precision_recall(est: GridMap, truth: GridMap, alignment: Alignment,
-                               tolerance: float = 0.1) -> tuple[float, float]:
-    """Precision: share of estimated occupied cells within `tolerance` of a
-    true occupied cell. Recall: share of the true obstacle surface
-    (`obstacle_surface`) within `tolerance` of an estimated occupied cell,
-    counted only where the estimate mapped anything (known cells), so
-    unexplored areas are not held against it.
+@dataclass(frozen=True)
+class MapAgreement:
+    """Where an estimated occupancy grid and the true one agree, in the true
+    map's frame: the estimate's occupied cell centres (`walls`, flagged
+    `wall_true` when within the tolerance of a true occupied cell) and the
+    true obstacle surface the estimate could have seen (`surface`, flagged
+    `surface_found` when within the tolerance of an estimated wall)."""
+
+    walls: np.ndarray
+    wall_true: np.ndarray
+    surface: np.ndarray
+    surface_found: np.ndarray
+
+    @property
+    def precision(self) -> float:
+        return float(self.wall_true.mean()) if len(self.walls) else float("nan")
+
+    @property
+    def recall(self) -> float:
+        return float(self.surface_found.mean()) if len(self.walls) and len(self.surface) else float("nan")
+
+
+def map_agreement(est: GridMap, truth: GridMap, alignment: Alignment, tolerance: float = 0.1) -> MapAgreement:
+    """The cells behind `occupancy_precision_recall`.
 
     Distances are between cell centres in the plane, not on either grid's
     lattice: snapping estimated points to the true grid's cells made the
@@ -57,16 +76,24 @@ def occupancy_precision_recall(est: GridMap, truth: GridMap, alignment: Alignmen
     tolerance, an estimated wall point in the diagonal neighbour of a true
     wall cell was rejected however close to it it lay)."""
     pts = occupied_points(est)
-    if len(pts) == 0:
-        return float("nan"), float("nan")
     c, s = np.cos(alignment.rotation), np.sin(alignment.rotation)
     pts = pts @ np.array([[c, s], [-s, c]]) + alignment.translation
-    precision = float(_within(pts, occupied_points(truth), tolerance).mean())
     relevant = obstacle_surface(truth) & _known_region(est, truth, alignment)
-    if not relevant.any():
-        return precision, float("nan")
-    recall = float(_within(_cell_centres(truth, *np.nonzero(relevant)), pts, tolerance).mean())
-    return precision, recall
+    surface = _cell_centres(truth, *np.nonzero(relevant))
+    return MapAgreement(walls=pts, wall_true=_within(pts, occupied_points(truth), tolerance),
+                        surface=surface, surface_found=_within(surface, pts, tolerance))
+
+
+def occupancy_precision_recall(est: GridMap, truth: GridMap, alignment: Alignment,
+                               tolerance: float = 0.1) -> tuple[float, float]:
+    """Precision: share of estimated occupied cells within `tolerance` of a
+    true occupied cell. Recall: share of the true obstacle surface
+    (`obstacle_surface`) within `tolerance` of an estimated occupied cell,
+    counted only where the estimate mapped anything (known cells), so
+    unexplored areas are not held against it. NaN where there is nothing to
+    count."""
+    agreement = map_agreement(est, truth, alignment, tolerance)
+    return agreement.precision, agreement.recall
 
 
 def _within(query: np.ndarray, points: np.ndarray, tolerance: float) -> np.ndarray:
