@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 from mrslam.datasets import registry
+from mrslam.pipelines.code_digest import stage_digests
 from mrslam.pipelines.run_stage import load_method
 
 RESULTS = config.get("results", "results")
@@ -12,6 +13,8 @@ METHODS = list(config["methods"])
 SEEDS = config["seeds"]
 DATA_ROOT = registry.resolve_data_root(config.get("data_root"))
 CLI = f"{sys.executable} -m mrslam.pipelines.cli"
+# a job re-runs when the source of its stage changed (pipelines/code_digest.py)
+CODE = stage_digests()
 
 ENTRIES = {name: registry.load_entry(name) for name in config["datasets"]}
 for _name, _cfg in config["methods"].items():

@@ -24,6 +24,7 @@ rule simulate:
         runtime=10,
     params:
         cli=CLI,
+        code=CODE["convert"],
     shell:
         "{params.cli} simulate --dataset {wildcards.dataset} --out {output} 2> {log}"
 
@@ -47,6 +48,7 @@ rule convert:
         runtime=15,
     params:
         cli=CLI,
+        code=CODE["convert"],
         root=DATA_ROOT,
         raw=lambda wc: f"--raw {RESULTS}/raw/{wc.dataset}" if ENTRIES[wc.dataset].simulated else "",
     shell:
@@ -72,6 +74,7 @@ rule conversion_summary:
         runtime=5,
     params:
         cli=CLI,
+        code=CODE["summary"],
         skipped=" ".join(MISSING),
     shell:
         "{params.cli} summary --out {output} {input} "

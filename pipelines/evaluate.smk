@@ -23,5 +23,6 @@ rule evaluate_run:
         runtime=lambda wc, attempt: attempt * 10,
     params:
         cli=CLI,
+        code=CODE["evaluate"],
     shell:
         "{params.cli} evaluate --mcap {input.mcap} --run-dir $(dirname {input.info}) --out {output} 2> {log}"

@@ -29,6 +29,7 @@ rule report:
         runtime=60,
     params:
         cli=CLI,
+        code=CODE["report"],
         results=lambda wildcards, input: str(Path(input[-1]).parent.parent),
         comparisons=json.dumps(config.get("comparisons", [])),
     shell:

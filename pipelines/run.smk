@@ -39,6 +39,7 @@ rule run_method:
         runtime=lambda wc, attempt: attempt * (15 + int(config["methods"][wc.method].get("params", {}).get("particles", 0)) // 2),
     params:
         cli=CLI,
+        code=CODE["run"],
         method_config=lambda wc: json.dumps(config["methods"][wc.method], sort_keys=True),
     shell:
         "{params.cli} run --method {wildcards.method} --method-config {params.method_config:q} "

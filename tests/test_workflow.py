@@ -101,6 +101,14 @@ def test_same_configuration_gives_identical_metrics(first_run):
     assert (results / "mcap" / "csail.mcap").read_bytes() == (again / "mcap" / "csail.mcap").read_bytes()
 
 
+def test_finished_workflow_has_nothing_left_to_do(first_run):
+    """The stages' code digests are the same from one Snakemake process to
+    the next, so an unchanged tree re-runs nothing."""
+    tmp, results = first_run
+    out = snakemake(config_file(tmp, results), "-n")
+    assert "Nothing to be done" in out.stdout + out.stderr, out.stdout[-2000:]
+
+
 def test_interrupted_run_resumes_to_the_same_metrics(first_run):
     tmp, results = first_run
     resumed = tmp / "results_c"
