@@ -272,12 +272,12 @@ def bench_runs(datasets, seeds, particles: int, out, extra: dict | None = None):
                     if res.grid_map is not None and ds.grid_map is not None:
                         rec["map_precision"], rec["map_recall"] = mm.occupancy_precision_recall(
                             res.grid_map, ds.grid_map, al)
-                first = ds.robot_names()[0]
-                rec["merges"] = []
-                for m in res.merges:
-                    trans, rot = tm.merge_error(true_start_pose(ds.robots[first]), true_start_pose(ds.robots[m.robot]),
-                                                m.start_in_common, np.zeros(3))
-                    rec["merges"].append(dict(robot=m.robot, t=m.t, trans_err=trans, rot_err=rot))
+                # as the evaluate stage: relative to the run's frame origin
+                starts = {r: true_start_pose(rs) for r, rs in ds.robots.items()}
+                errors = tm.merge_errors([{"robot": m.robot, "start_in_common": m.start_in_common, "via": m.via}
+                                          for m in res.merges], starts, res.frame_origin)
+                rec["merges"] = [dict(robot=m.robot, t=m.t, trans_err=errors[m.robot][0], rot_err=errors[m.robot][1])
+                                 for m in res.merges if m.robot in errors]
                 print(json.dumps(rec), file=out, flush=True)
 
 

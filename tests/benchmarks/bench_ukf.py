@@ -42,6 +42,7 @@ from mrslam.algorithms.ukf.params import SlamParams
 from mrslam.datasets import registry
 from mrslam.datasets.convert import build
 from mrslam.datasets.detections import interpolate_poses
+from mrslam.datasets.ground_truth import true_start_pose
 from mrslam.reports import map_metrics as mm
 from mrslam.reports import trajectory_metrics as tm
 
@@ -82,11 +83,7 @@ def load(name: str, tmp: Path):
 
 
 def true_starts(ds) -> dict:
-    out = {}
-    for r, rs in ds.robots.items():
-        pose, inside = interpolate_poses(rs.ground_truth, rs.odom.t[:1])
-        out[r] = pose[0] if inside[0] else rs.ground_truth.pose[0]
-    return out
+    return {r: true_start_pose(rs) for r, rs in ds.robots.items()}
 
 
 def nees(run, ds, starts) -> tuple[float, dict]:
@@ -156,11 +153,8 @@ def evaluate(kind: str, ds, init: str, overrides: dict, repeat: int) -> dict:
         al = tm.se2_alignment(e.positions_xyz[:, :2], r.positions_xyz[:, :2])
     lm_rmse, n_lm = mm.landmark_rmse(res.landmarks, ds.landmark_map, al)
     nees_all, nees_per = nees(run, ds, starts)
-    merge_err = {}
-    first = ds.robot_names()[0]
-    for m in res.merges:
-        if m.via == "encounter":
-            merge_err[m.robot] = tm.merge_error(starts[first], starts[m.robot], m.start_in_common, np.zeros(3))
+    merge_err = tm.merge_errors([{"robot": m.robot, "start_in_common": m.start_in_common, "via": m.via}
+                                 for m in res.merges if m.via == "encounter"], starts, res.frame_origin)
     upd = max(run.counts["updates"], 1)
     return {
         "dataset": ds.name, "method": kind, "init": init, "robots": len(res.trajectories),
