@@ -5,6 +5,7 @@ runs of the method.
     .venv/bin/python tests/benchmarks/bench_hybrid.py merge [--datasets ...] [--out FILE]
     .venv/bin/python tests/benchmarks/bench_hybrid.py integration [--datasets ...] [--particles 30] \
         [--pools mapped,numpy --repeats 5]
+    .venv/bin/python tests/benchmarks/bench_hybrid.py fused-use [--datasets ...] [--at 0.5]
     .venv/bin/python tests/benchmarks/bench_hybrid.py run [--datasets ...] [--seeds 1,2,3]
     .venv/bin/python tests/benchmarks/bench_hybrid.py table FILE...      # Markdown from the JSON lines
 
@@ -28,6 +29,10 @@ relative pose and a 5 cm / 1 degree covariance, so that the integration is
 timed on every dataset whether or not map merging would have succeeded
 there by then. Wall and CPU seconds (the machine may be shared: CPU seconds
 are this process's), map tiles written.
+
+fused-use: joined as for integration, then run to the end of the data:
+the share of the fused tiles the joint filter ever reads or writes, and of
+those whose particles all die first (`FusedUse`).
 
 run: the method as the pipeline runs it (config defaults, 30 particles);
 team APE (one shared alignment), per-robot APE, merge times and errors,
@@ -183,6 +188,32 @@ def _hide(ds):
     return without_ground_truth(ds)
 
 
+JOIN_COV = np.diag([0.05 ** 2, 0.05 ** 2, np.radians(1.0) ** 2])   # of the known transform a join is given
+
+
+def _state_at(ds, particles: int, seed: int, at: float):
+    """The hybrid method (`particles`, else config defaults) run on `ds`
+    (ground truth hidden) up to the fraction `at` of the shortest robot's
+    data: (the method's state, the last stamp it took in)."""
+    from mrslam.algorithms import hybrid_method
+    from mrslam.algorithms.hybrid import HybridParams, HybridSLAM
+    from mrslam.algorithms.interface import PhaseTimer
+    from mrslam.algorithms.rbpf import LaserGeometry
+
+    names = ds.robot_names()
+    lasers = {n: LaserGeometry.from_scans(ds.robots[n].scans) for n in names}
+    slam = HybridSLAM(lasers, HybridParams.from_dict({"particles": particles}), seed, PhaseTimer())
+    end = at * min(float(ds.robots[n].scans.t[-1]) for n in names)
+    t_last = 0.0
+    for t, n, odom, ranges in hybrid_method.readings(_hide(ds)):
+        if t > end:
+            break
+        slam.step(n, t, odom, ranges)
+        t_last = t
+    slam.timer = None
+    return slam, t_last
+
+
 def bench_integration(datasets, particles: int, at: float, out, seed: int = 1, pools=("mapped",),
                       repeats: int = 1):
     """The filter runs once to `at`; then, `repeats` times and alternating
@@ -191,29 +222,14 @@ def bench_integration(datasets, particles: int, at: float, out, seed: int = 1, p
     of the kinds' integration wall times."""
     import copy
 
-    from mrslam.algorithms import hybrid_method
-    from mrslam.algorithms.hybrid import HybridParams, HybridSLAM
-    from mrslam.algorithms.interface import PhaseTimer
-    from mrslam.algorithms.rbpf import LaserGeometry, tile_memory
+    from mrslam.algorithms.rbpf import tile_memory
 
     with tempfile.TemporaryDirectory() as tmp:
         for name in datasets:
             tile_memory.MAPPED = True
             ds = load(name, Path(tmp))
-            hidden = _hide(ds)
             names = ds.robot_names()
-            hp = HybridParams.from_dict({"particles": particles})
-            lasers = {n: LaserGeometry.from_scans(ds.robots[n].scans) for n in names}
-            start = HybridSLAM(lasers, hp, seed, PhaseTimer())
-            end = at * min(float(ds.robots[n].scans.t[-1]) for n in names)
-            t_last = 0.0
-            for t, n, odom, ranges in hybrid_method.readings(hidden):
-                if t > end:
-                    break
-                start.step(n, t, odom, ranges)
-                t_last = t
-            start.timer = None
-            cov = np.diag([0.05 ** 2, 0.05 ** 2, np.radians(1.0) ** 2])
+            start, t_last = _state_at(ds, particles, seed, at)
             walls: dict = {}
             for rep in range(repeats):
                 for pool in pools:
@@ -225,7 +241,7 @@ def bench_integration(datasets, particles: int, at: float, out, seed: int = 1, p
                         src = slam.robots[b].filter.maps
                         src_refs = int(np.count_nonzero(src.tables >= 0))        # b's tile references
                         src_distinct = len(src.unique_slots())
-                        ev = slam.merge(b, truth_between(ds, names[0], b), cov, t_last, into=names[0])
+                        ev = slam.merge(b, truth_between(ds, names[0], b), JOIN_COV, t_last, into=names[0])
                         walls.setdefault((b, pool), []).append(ev.integration_s)
                         tiles_b = int(np.count_nonzero(slam.joint.maps.tables >= 0))
                         rec = dict(dataset=name, robot=b, t=t_last, particles=particles, pool=pool, repeat=rep,
@@ -245,6 +261,125 @@ def bench_integration(datasets, particles: int, at: float, out, seed: int = 1, p
                     line += f"; {pools[1]} / {pools[0]} paired median {np.median(ratio):.2f} " \
                             f"(range {ratio.min():.2f}-{ratio.max():.2f}, {repeats} repeats)"
                 print(line, file=sys.stderr, flush=True)
+
+
+class FusedUse:
+    """Which of the tiles the batch update fused the joint filter later
+    reads or writes. Hooks: the fill (`pool_transfer._fill`: its jobs'
+    target slots are the fused tiles, the old slots it reads count as a
+    use by a later join), and the joint filter's `update` (before each
+    scan, every particle's slots under the scan count as used) and
+    `select` (a fused slot without references has died).
+
+    Under the scan: the cells along each beam (sampled every 1/64 of its
+    length, up to where the insertion stops: the usable range, or the
+    range limit for beams without a return) and a square of `margin` m
+    around each endpoint (the scan matcher's kernel and the few cells its
+    hill climbing moves), at the pose the particle holds before matching."""
+
+    def __init__(self, margin: float = 0.25):
+        self.margin = margin
+        self.state: dict[int, str] = {}        # slot -> "pending", "used" or "died"
+
+    def hook_fill(self, fill):
+        def hooked(*args):
+            jobs = args[11]
+            for s in jobs[:, 1]:
+                if self.state.get(int(s)) == "pending":
+                    self.state[int(s)] = "used"
+            fill(*args)
+            for s in jobs[:, 0]:
+                self.state[int(s)] = "pending"
+        return hooked
+
+    def watch(self, joint) -> None:
+        select, update = joint.select, joint.update
+        maps = joint.maps
+
+        def died():
+            for s, st in self.state.items():
+                if st == "pending" and maps.refcount[s] == 0:
+                    self.state[s] = "died"
+
+        def hooked_select(idx):
+            select(idx)
+            died()
+
+        def hooked_update(ranges, t=0.0, robot=0):
+            self.mark(joint, robot, ranges)
+            update(ranges, t, robot)
+            died()
+
+        joint.select, joint.update = hooked_select, hooked_update
+
+    def mark(self, joint, robot: int, ranges) -> None:
+        slot, maps, p = joint.robots[robot], joint.maps, joint.params
+        laser = slot.laser
+        r = np.minimum(np.asarray(ranges, float), min(p.usable_range, laser.range_max))
+        keep = r > laser.range_min
+        r, ang = r[keep], laser.angles[keep]
+        along = np.linspace(0.0, 1.0, 65)
+        box = np.linspace(-self.margin, self.margin, 3)
+        ex, ey = (a.ravel() for a in np.meshgrid(box, box))
+        res, shift = maps.resolution, maps.shift
+        tx0, ty0 = (int(v) for v in maps.tile_origin)
+        h, w = maps.tables.shape[1:]
+        for k, (x, y, th) in enumerate(slot.poses):
+            c, s = np.cos(th + ang), np.sin(th + ang)
+            px = np.concatenate([(x + np.outer(r, along) * c[:, None]).ravel(), ((x + r * c)[:, None] + ex).ravel()])
+            py = np.concatenate([(y + np.outer(r, along) * s[:, None]).ravel(), ((y + r * s)[:, None] + ey).ravel()])
+            jx = (np.floor(px / res).astype(np.int64) >> shift) - tx0
+            jy = (np.floor(py / res).astype(np.int64) >> shift) - ty0
+            inside = (jx >= 0) & (jx < w) & (jy >= 0) & (jy < h)
+            for used in np.unique(maps.tables[k, jy[inside], jx[inside]]):
+                if self.state.get(int(used)) == "pending":
+                    self.state[int(used)] = "used"
+
+    def shares(self) -> dict:
+        v = list(self.state.values())
+        return {k: v.count(k) / max(len(v), 1) for k in ("used", "died", "pending")}
+
+
+def bench_fused_use(datasets, particles: int, at: float, out, seed: int = 1):
+    """The method runs to `at`; the other robots join with the true
+    relative pose (as for `integration`); then the run goes on to the end
+    of the data, and at marks after the join the shares of the fused tiles
+    the joint filter has used, those whose particles all died unused, and
+    those still held unused: what fusing each tile only on first use would
+    have computed, and skipped."""
+    from mrslam.algorithms import hybrid_method
+    from mrslam.algorithms.rbpf import pool_transfer
+
+    marks = (1.0, 2.0, 5.0, 10.0, 20.0, 40.0, 80.0)
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in datasets:
+            ds = load(name, Path(tmp))
+            names = ds.robot_names()
+            slam, t_last = _state_at(ds, particles, seed, at)
+            use = FusedUse()
+            fill = pool_transfer._fill
+            pool_transfer._fill = use.hook_fill(fill)
+            try:
+                for b in names[1:]:
+                    slam.merge(b, truth_between(ds, names[0], b), JOIN_COV, t_last, into=names[0])
+            finally:
+                pool_transfer._fill = fill
+            fused = len(use.state)
+            use.watch(slam.joint)
+            pending = list(marks)
+
+            def record(after):
+                rec = dict(dataset=name, t_join=t_last, after_s=after, fused_tiles=fused, **use.shares())
+                print(json.dumps(rec), file=out, flush=True)
+
+            t = t_last
+            for t, n, odom, ranges in hybrid_method.readings(_hide(ds)):
+                if t <= t_last:
+                    continue
+                while pending and t - t_last > pending[0]:
+                    record(pending.pop(0))
+                slam.step(n, t, odom, ranges)
+            record(round(t - t_last, 1))
 
 
 def bench_runs(datasets, seeds, particles: int, out, extra: dict | None = None):
@@ -356,7 +491,7 @@ def table(paths) -> str:
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("part", choices=("merge", "integration", "run", "table"))
+    ap.add_argument("part", choices=("merge", "integration", "fused-use", "run", "table"))
     ap.add_argument("files", nargs="*")
     ap.add_argument("--datasets", default=",".join(SIMULATED + RADISH))
     ap.add_argument("--times", default="0.3,0.45,0.6,0.75,0.9,1.0")
@@ -381,6 +516,8 @@ def main():
         if not set(pools) <= {"mapped", "numpy"}:
             sys.exit(f"--pools: mapped and/or numpy, got {args.pools}")
         bench_integration(datasets, args.particles, args.at, out, pools=pools, repeats=args.repeats)
+    elif args.part == "fused-use":
+        bench_fused_use(datasets, args.particles, args.at, out)
     else:
         bench_runs(datasets, [int(s) for s in args.seeds.split(",")], args.particles, out, json.loads(args.params))
 
