@@ -6,16 +6,20 @@ one joint filter updated by every merged robot.
 Params (flat): `particles` (30) and any other RBPFParams field;
 `merge_interval_s` (10: data seconds between relativePose attempts),
 `min_scans`, `lup` ("mean" | "blur" | "sample"), `pairing`
-("permutation" | "independent"), `acceptance_threshold` (map merging's
-omega threshold) and `merge` (a mapping of any other MergeParams field).
+("permutation" | "independent"), `fusion` ("lazy" | "eager": the batch
+update's fused tiles computed when first read, or all at once),
+`acceptance_threshold` (map merging's omega threshold) and `merge` (a
+mapping of any other MergeParams field).
 
 Result: frame "common" (the first merged robot's start frame; robot1's
 whenever robot1 merged) with every merged robot's trajectory, pre-merge
 part included; robots that never merged are left out and named in the
 notes; "per_robot" with every robot's own trajectory if none merged. One
 Merge per joined robot (via "map_merging"), grid_map the best particle's
-fused map. Phases: the engine's, `map_merging` (relativePose attempts) and
-`integration` (regeneration + batch update, what the claims compare).
+fused map. Phases: the engine's, `map_merging` (relativePose attempts),
+`integration` (regeneration + batch update, what the claims compare) and,
+with lazy fusion, `deferred_fusion` (the fused tiles computed on first
+read, taken out of the phases that read them).
 """
 from __future__ import annotations
 
@@ -64,7 +68,7 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
 def _result(slam: HybridSLAM, timer: PhaseTimer, hp: HybridParams) -> MethodResult:
     merged, alone = slam.merged(), slam.alone()
     notes = [f"{slam.attempts} relativePose attempts; particles {hp.rbpf.particles}, lup {hp.lup}, "
-             f"pairing {hp.pairing}, usable_range {hp.rbpf.usable_range:g} m"]
+             f"pairing {hp.pairing}, fusion {hp.fusion}, usable_range {hp.rbpf.usable_range:g} m"]
     if not merged:
         trajectories = {n: Poses(*slam.trajectory(n)) for n in slam.robots}
         notes.append("no merge: every robot in its own start frame")
@@ -99,6 +103,11 @@ def _result(slam: HybridSLAM, timer: PhaseTimer, hp: HybridParams) -> MethodResu
     if alone:
         notes.append(f"never merged (left out): {', '.join(alone)}")
     grid = slam.joint.map_of(slam.best())
+    deferred = slam.joint.maps.deferred
+    if deferred is not None:
+        notes.append(f"lazy fusion: {sum(e.tiles_computed for e in slam.events)} fused tiles planned, "
+                     f"{deferred.filled} computed on first read ({deferred.seconds:.3f} s), "
+                     f"{deferred.dropped} never read (their particles died), {deferred.open} still pending")
     if common != slam.anchor:
         grid = warp_grid(grid, to_common)
     p = hp.rbpf

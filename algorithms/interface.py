@@ -60,19 +60,27 @@ class MethodResult:
 
 class PhaseTimer:
     """Accumulates wall time per named phase, net of numba compilation
-    (see `compile_clock`)."""
+    (see `compile_clock`). A phase opened with `carve` inside others is
+    counted as its own and taken out of the phases around it (work done on
+    demand wherever it is first needed, such as deferred map fusion)."""
 
     def __init__(self):
         self.totals: dict[str, float] = {}
+        self._carved: list[float] = []       # per open phase: carved-out seconds inside it
 
     @contextmanager
-    def phase(self, name: str):
+    def phase(self, name: str, carve: bool = False):
         t0, c0 = time.perf_counter(), compile_seconds()
+        self._carved.append(0.0)
         try:
             yield
         finally:
             net = (time.perf_counter() - t0) - (compile_seconds() - c0)
-            self.totals[name] = self.totals.get(name, 0.0) + max(net, 0.0)
+            inside = self._carved.pop()
+            if carve:
+                self._carved = [v + net for v in self._carved]
+                inside = 0.0
+            self.totals[name] = self.totals.get(name, 0.0) + max(net - inside, 0.0)
 
 
 def without_ground_truth(ds: Dataset) -> Dataset:

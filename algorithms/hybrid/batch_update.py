@@ -37,6 +37,7 @@ from .regeneration import RegeneratedParticles
 from .tracked import TrackedFilter
 
 PAIRING_OPTIONS = ("permutation", "independent")
+FUSION_OPTIONS = ("lazy", "eager")
 
 
 @dataclass
@@ -82,7 +83,7 @@ def joint_weights(log_weights_a: np.ndarray, log_weights_b: np.ndarray, gain: fl
 
 def batch_update(joint: TrackedFilter, regen: RegeneratedParticles, laser_b: LaserGeometry, name_b: str,
                  rng: np.random.Generator, pairing: str = "permutation",
-                 last_odom_b: np.ndarray | None = None) -> BatchResult:
+                 last_odom_b: np.ndarray | None = None, defer: bool = False) -> BatchResult:
     """Algorithm 2 in place on `joint` (a's filter, or the joint filter a
     third robot joins). Afterwards every particle holds b's pose, the fused
     map and the product weight; `joint.carried` records, per particle, b's
@@ -99,7 +100,7 @@ def batch_update(joint: TrackedFilter, regen: RegeneratedParticles, laser_b: Las
     computed = 0
     if regen.pool is not None:
         computed = joint.maps.add_moved(regen.pool, np.arange(n), regen.parents[ib], regen.pool_transform,
-                                        p.l_min, p.l_max)
+                                        p.l_min, p.l_max, defer=defer)
     elif regen.maps:
         joint.maps.add_per_particle(regen.maps, regen.map_index[ib], p.l_min, p.l_max)
     joint.carried[f"{name_b}.parent"] = regen.parents[ib].copy()

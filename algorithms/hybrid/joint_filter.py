@@ -37,7 +37,7 @@ from mrslam.algorithms.rbpf.lineage import Lineage
 from mrslam.algorithms.rbpf.pool_transfer import warm_up
 from mrslam.algorithms.se2 import compose
 
-from .batch_update import PAIRING_OPTIONS, batch_update
+from .batch_update import FUSION_OPTIONS, PAIRING_OPTIONS, batch_update
 from .regeneration import LUP_OPTIONS, regenerate
 from .tracked import TrackedFilter
 
@@ -48,6 +48,7 @@ class HybridParams:
     min_scans: int = 5                 # processed scans a robot needs before it is tried
     lup: str = "mean"                  # how a particle's map follows the uncertain transform
     pairing: str = "permutation"       # how batchUpdate draws pairs
+    fusion: str = "lazy"               # fused tiles written in the batch update, or on first use
     rbpf: RBPFParams = field(default_factory=RBPFParams)
     merge: MergeParams = field(default_factory=MergeParams)
 
@@ -56,6 +57,8 @@ class HybridParams:
             raise ValueError(f"lup must be one of {LUP_OPTIONS}, got {self.lup!r}")
         if self.pairing not in PAIRING_OPTIONS:
             raise ValueError(f"pairing must be one of {PAIRING_OPTIONS}, got {self.pairing!r}")
+        if self.fusion not in FUSION_OPTIONS:
+            raise ValueError(f"fusion must be one of {FUSION_OPTIONS}, got {self.fusion!r}")
         if not self.merge_interval_s > 0:
             raise ValueError(f"merge_interval_s must be > 0, got {self.merge_interval_s}")
 
@@ -202,8 +205,11 @@ class HybridSLAM:
                                covariance, self.rng, lup=self.params.lup, pool=fb.maps,
                                map_groups=None if self.params.lup == "mean" else _map_groups(fb))
             out = batch_update(self.joint, regen, b.laser, b.name, self.rng, self.params.pairing,
+                               defer=self.params.fusion == "lazy",
                                last_odom_b=fb.robots[0].last_odom)
         cpu = time.process_time() - cpu
+        if self.joint.maps.deferred is not None:
+            self.joint.maps.deferred.timer = self.timer
         b.slot, b.lineage, b.filter = out.slot, fb.lineage, None
         event = MergeEvent(robot=name, into=self.anchor, t=float(t), transform=np.array(transform, float),
                            covariance=np.array(covariance, float), acceptance=float(acceptance),

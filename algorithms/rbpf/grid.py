@@ -93,6 +93,13 @@ class TiledMaps:
         self._rows = GrowingRows(capacity, (tile_size, tile_size, CHANNELS), np.int16)
         self.refcount = np.zeros(capacity, np.int32)
         self.free = np.empty(capacity, np.int32)
+        # Deferred fusion (`pool_transfer.DeferredFills`): per slot, the
+        # deferred transfer whose fill it still awaits (-1: none; the map
+        # kernels test it before reading a tile), and the references pending
+        # fills hold on the old tiles they will read (counted in refcount too).
+        self.pending = np.full(capacity, -1, np.int32)
+        self.holds = np.zeros(capacity, np.int32)
+        self.deferred = None
         self.counters = np.zeros(2, np.int64)  # [slots ever used, free stack height]
         self.tables = np.full((n, 0, 0), -1, np.int32)
         self.tile_origin = np.zeros(2, np.int64)  # global (tile x, tile y) of tables[:, 0, 0]
@@ -119,8 +126,9 @@ class TiledMaps:
     def available(self) -> int:
         return int(self.counters[1] + self.capacity - self.counters[0])
 
-    def reserve(self, k: int) -> None:
-        """Make room for `k` more tiles."""
+    def reserve(self, k: int, commit: bool = True) -> None:
+        """Make room for `k` more tiles (their memory committed now, or, without
+        `commit`, when first written)."""
         missing = int(k) - self.available()
         if missing <= 0:
             return
@@ -128,10 +136,10 @@ class TiledMaps:
         # commits its memory in a few large steps (one call each; the numpy
         # fallback reallocates every time).
         new_cap = max(self.capacity + self.capacity // 4, self.capacity + missing)
-        self._rows.grow(new_cap)
-        for name in ("refcount", "free"):          # 4 bytes a tile: copying is cheap
+        self._rows.grow(new_cap, populate=commit)
+        for name, fill in (("refcount", 0), ("free", 0), ("pending", -1), ("holds", 0)):  # 4 bytes a tile
             a = getattr(self, name)
-            grown = np.zeros(new_cap, a.dtype)
+            grown = np.full(new_cap, fill, a.dtype)
             grown[:len(a)] = a
             setattr(self, name, grown)
 
@@ -161,12 +169,28 @@ class TiledMaps:
     def _recount(self) -> None:
         used = int(self.counters[0])
         live = self.tables[self.tables >= 0]
-        counts = np.bincount(live, minlength=used).astype(np.int32)
+        counts = np.bincount(live, minlength=used).astype(np.int32) + self.holds[:used]
         released = np.flatnonzero((self.refcount[:used] > 0) & (counts == 0)).astype(np.int32)
         self.refcount[:used] = counts
         top = int(self.counters[1])
         self.free[top:top + len(released)] = released
         self.counters[1] = top + len(released)
+        if self.deferred is not None:
+            self.deferred.drop(released)       # fills nobody will read any more
+
+    # ------------------------------------------------------------ deferred fusion
+
+    def has_pending(self) -> bool:
+        return self.deferred is not None and self.deferred.open > 0
+
+    def materialise(self, slots) -> None:
+        """Fill the deferred tiles among `slots` (and those they read)."""
+        if self.has_pending():
+            self.deferred.fill(np.asarray(slots, dtype=np.int64).ravel())
+
+    def materialise_all(self) -> None:
+        if self.has_pending():
+            self.deferred.fill_all()
 
     def select(self, indices) -> None:
         """Particle k takes the map of particle indices[k] (resampling): the
@@ -211,6 +235,7 @@ class TiledMaps:
             ty, tx = row.shape
         blocks = np.zeros((ty, tx, s, s, CHANNELS), np.int16)
         present = row >= 0
+        self.materialise(row[present])
         blocks[present] = self.cells[row[present]]
         dense = blocks.transpose(0, 2, 1, 3, 4).reshape(ty * s, tx * s, CHANNELS)
         return dense, ((int(self.tile_origin[0]) + jx0) * s, (int(self.tile_origin[1]) + jy0) * s)
@@ -243,6 +268,7 @@ class TiledMaps:
         h, w = grid.logodds.shape
         if h == 0 or w == 0:
             return
+        self.materialise_all()
         res = self.resolution
         self.cover((ix0 * res, iy0 * res), ((ix0 + w - 1) * res, (iy0 + h - 1) * res), margin=0)
         s, shift = self.tile_size, self.shift
@@ -276,17 +302,19 @@ class TiledMaps:
         (`pool_add`)."""
         from .pool_add import add_grids  # pool_add builds on this module
 
+        self.materialise_all()
         add_grids(self, grids, owner, l_min, l_max)
 
     def add_moved(self, src: "TiledMaps", particles, src_particles, transform, l_min: float,
-                  l_max: float) -> int:
+                  l_max: float, defer: bool = False) -> int:
         """Add to particle particles[k]'s map src particle src_particles[k]'s
         map moved by `transform` (src's frame in this one), reading src's
         tiles directly and computing each distinct result tile once
-        (`pool_transfer`). Returns the number of tiles computed."""
+        (`pool_transfer`); with `defer`, each tile only when first read.
+        Returns the number of tiles computed (or to be computed)."""
         from .pool_transfer import transfer  # pool_transfer builds on this module
 
-        return transfer(self, src, particles, src_particles, transform, l_min, l_max)
+        return transfer(self, src, particles, src_particles, transform, l_min, l_max, defer=defer)
 
     def _new_tile(self, refs: int) -> int:
         self.reserve(1)

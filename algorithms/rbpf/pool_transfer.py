@@ -31,6 +31,8 @@ from __future__ import annotations
 
 import math
 import sys
+import time
+from contextlib import nullcontext
 
 import numba as nb
 import numpy as np
@@ -150,11 +152,11 @@ def _signatures(src_tables, stx0, sty0, shift, res, src_p, inv, box, rep):
 
 
 @nb.njit(cache=True)
-def _plan(refcount, free, counters, tables, tx0, ty0, dst_p, box, rep, commit, jobs, released):
+def _plan(refcount, pending, free, counters, tables, tx0, ty0, dst_p, box, rep, commit, jobs, released):
     """One job per destination tile and distinct (slot the destination
     particle holds there, source representative) among the particles. A
     job whose old slot nobody else holds (no other particle, no other job)
-    is filled in place; every other job gets a fresh slot, its particles
+    and that awaits no deferred fill is filled in place; every other job gets a fresh slot, its particles
     point at it and move their references off the old slot, and old slots
     nobody holds any more are listed in `released`, to be freed once the
     fill (which still reads them) is done. Without `commit`, only counts.
@@ -188,7 +190,7 @@ def _plan(refcount, free, counters, tables, tx0, ty0, dst_p, box, rep, commit, j
                 counts[u] += 1
             for u in range(m):
                 old = olds[u]
-                alone = old >= 0 and refcount[old] == counts[u]
+                alone = old >= 0 and refcount[old] == counts[u] and pending[old] < 0
                 for w in range(m):
                     if w != u and olds[w] == old:
                         alone = False
@@ -327,7 +329,7 @@ def _fill(cells, words, src_words, src_tables, stx0, sty0, shift, res, src_p, in
 
 
 def transfer(dst: TiledMaps, src: TiledMaps, dst_particles, src_particles, transform,
-             l_min: float, l_max: float) -> int:
+             l_min: float, l_max: float, defer: bool = False) -> int:
     """Add to the map of dst particle dst_particles[k] the map of src
     particle src_particles[k], moved by `transform` (the pose of src's
     frame in dst's): the same result as adding
@@ -339,7 +341,8 @@ def transfer(dst: TiledMaps, src: TiledMaps, dst_particles, src_particles, trans
     tile (parallel); the distinct (old slot, source) pairs, counted, then
     given slots (serial: the pool's allocation and reference counts); the
     fill of those slots (parallel over the distinct moved tiles: each job
-    writes its own slot)."""
+    writes its own slot). With `defer`, the fill is left to the first read
+    of each tile (`DeferredFills`); `src` must not change afterwards."""
     if not np.isclose(dst.resolution, src.resolution, rtol=1e-9) or dst.tile_size != src.tile_size:
         raise ValueError("transfer needs pools of equal resolution and tile size")
     dst_p = np.ascontiguousarray(dst_particles, dtype=np.int64)
@@ -366,30 +369,192 @@ def transfer(dst: TiledMaps, src: TiledMaps, dst_particles, src_particles, trans
     rep = np.empty((len(src_p), box[1] - box[0], box[3] - box[2]), np.int32)
     _signatures(src.tables, stx0, sty0, src.shift, res, src_p, inv, box, rep)
     none = np.empty((0, _JOB_FIELDS), np.int64)
-    count, fresh, _ = _plan(dst.refcount, dst.free, dst.counters, dst.tables, tx0, ty0, dst_p, box, rep, False,
+    count, fresh, _ = _plan(dst.refcount, dst.pending, dst.free, dst.counters, dst.tables, tx0, ty0, dst_p, box, rep, False,
                             none, np.empty(0, np.int32))
-    dst.reserve(fresh)
+    # Deferred, the fresh tiles' memory is committed when first written: by
+    # their fills, or, for tiles whose particles die first, by whatever tile
+    # takes the slot next.
+    dst.reserve(fresh, commit=not defer)
     jobs = np.empty((count, _JOB_FIELDS), np.int64)
     released = np.empty(int(np.count_nonzero(rep >= 0)), np.int32)
-    n_jobs, _, n_rel = _plan(dst.refcount, dst.free, dst.counters, dst.tables, tx0, ty0, dst_p, box, rep, True,
+    n_jobs, _, n_rel = _plan(dst.refcount, dst.pending, dst.free, dst.counters, dst.tables, tx0, ty0, dst_p, box, rep, True,
                              jobs, released)
-    lim = (int(round(l_min * LO_SCALE)), int(round(l_max * LO_SCALE)))
     jobs = jobs[:n_jobs][np.lexsort((jobs[:n_jobs, 2], jobs[:n_jobs, 4], jobs[:n_jobs, 3]))]
-    groups = np.flatnonzero(np.any(jobs[1:, 2:] != jobs[:-1, 2:], axis=1)) + 1
-    groups = np.concatenate(([0], groups, [n_jobs]) if n_jobs else ([0],)).astype(np.int64)
-    lead = jobs[groups[:-1], 3:5]
-    tiles = np.flatnonzero(np.any(lead[1:] != lead[:-1], axis=1)) + 1
-    tiles = np.concatenate(([0], tiles, [len(lead)]) if len(lead) else ([0],)).astype(np.int64)
-    # Neighbouring tiles cost alike (same overlap with b's map): the threads
-    # take them in an interleaved order, for an even split of the work.
-    order = np.argsort(np.arange(len(tiles) - 1) % 8, kind="stable")
-    cells_flat = dst.cells.reshape(dst.cells.shape[0], size * size, CHANNELS)
-    _fill(cells_flat, _words(dst), _words(src), src.tables, stx0, sty0, src.shift, res, src_p, inv, box, jobs,
-          groups, tiles, order, lim[0], lim[1])
-    top = int(dst.counters[1])
-    dst.free[top:top + n_rel] = released[:n_rel]
-    dst.counters[1] = top + n_rel
+    lim = (int(round(l_min * LO_SCALE)), int(round(l_max * LO_SCALE)))
+    fill = _Fill(src, stx0, sty0, res, src_p, inv, box, jobs, lim)
+    if defer:
+        if dst.deferred is None:
+            dst.deferred = DeferredFills(dst)
+        dst.deferred.add(fill, released[:n_rel])
+        return n_jobs
+    # Old tiles still awaiting a deferred fill are filled before they are read.
+    dst.materialise(jobs[:, 1][jobs[:, 1] >= 0])
+    fill.run(dst, np.arange(n_jobs))
+    _free(dst, released[:n_rel])
     return n_jobs
+
+
+def _free(maps: TiledMaps, slots: np.ndarray) -> None:
+    top = int(maps.counters[1])
+    maps.free[top:top + len(slots)] = slots
+    maps.counters[1] = top + len(slots)
+
+
+class _Fill:
+    """What `_fill` needs of one transfer, for any subset of its jobs."""
+
+    def __init__(self, src: TiledMaps, stx0: int, sty0: int, res: float, src_p, inv, box, jobs, lim):
+        self.src, self.stx0, self.sty0, self.res = src, stx0, sty0, res
+        self.src_p, self.inv, self.box, self.jobs, self.lim = src_p, inv, box, jobs, lim
+
+    def run(self, dst: TiledMaps, rows: np.ndarray) -> None:
+        """Fill jobs[rows] (rows ascending, so still sorted by destination
+        tile and source representative)."""
+        jobs = self.jobs[rows]
+        n = len(jobs)
+        if not n:
+            return
+        groups = np.flatnonzero(np.any(jobs[1:, 2:] != jobs[:-1, 2:], axis=1)) + 1
+        groups = np.concatenate(([0], groups, [n])).astype(np.int64)
+        lead = jobs[groups[:-1], 3:5]
+        tiles = np.flatnonzero(np.any(lead[1:] != lead[:-1], axis=1)) + 1
+        tiles = np.concatenate(([0], tiles, [len(lead)])).astype(np.int64)
+        # Neighbouring tiles cost alike (same overlap with b's map): the threads
+        # take them in an interleaved order, for an even split of the work.
+        order = np.argsort(np.arange(len(tiles) - 1) % 8, kind="stable")
+        size = dst.tile_size
+        cells_flat = dst.cells.reshape(dst.cells.shape[0], size * size, CHANNELS)
+        src = self.src
+        _fill(cells_flat, _words(dst), _words(src), src.tables, self.stx0, self.sty0, src.shift, self.res,
+              self.src_p, self.inv, self.box, jobs, groups, tiles, order, self.lim[0], self.lim[1])
+
+
+class DeferredFills:
+    """The fills of deferred transfers into one pool, done tile by tile when
+    a tile is first read (the scan matcher, the ray casting, a dense map, a
+    later transfer) and dropped for tiles whose particles all die first.
+
+    A pending tile has its slot, table entries and reference counts as the
+    eager transfer leaves them; only its cells are not written yet
+    (`maps.pending[slot]`: the transfer it awaits). The old tile a pending
+    fill reads is held (one reference per fill, `maps.holds`), so that no
+    scan writes it in place and it is not freed before the fill has read it.
+    Fills are done oldest transfer first, after the pending tiles they read.
+    `seconds`: wall time spent filling, whoever asked; with a `timer`
+    (`interface.PhaseTimer`), also its phase "deferred_fusion", carved out
+    of the phase that asked."""
+
+    def __init__(self, maps: TiledMaps):
+        self.maps = maps
+        self.fills: list[_Fill | None] = []
+        self.left: list[int] = []          # jobs of each transfer still pending
+        self.row = np.full(maps.capacity, -1, np.int64)    # slot -> its job's row in its transfer
+        self.open = 0
+        self.seconds = 0.0
+        self.filled = 0
+        self.dropped = 0
+        self.timer = None
+
+    def add(self, fill: _Fill, released: np.ndarray) -> None:
+        maps = self.maps
+        jobs = fill.jobs
+        target, old = jobs[:, 0], jobs[:, 1]
+        # (No job fills in place a tile that awaits an earlier fill: `_plan`.)
+        self._grow()
+        k = len(self.fills)
+        self.fills.append(fill)
+        self.left.append(len(jobs))
+        maps.pending[target] = k
+        self.row[target] = np.arange(len(jobs))
+        read = old[(old >= 0) & (old != target)]
+        np.add.at(maps.holds, read, 1)
+        np.add.at(maps.refcount, read, 1)
+        self.open += len(jobs)
+        # `released` (old tiles no particle holds any more) are all held by
+        # the fills that read them: nothing to free yet.
+        assert np.all(maps.refcount[released] > 0)
+
+    def _grow(self) -> None:
+        cap = self.maps.capacity
+        if len(self.row) < cap:
+            grown = np.full(cap, -1, np.int64)
+            grown[:len(self.row)] = self.row
+            self.row = grown
+
+    def fill_all(self) -> None:
+        self.fill(np.flatnonzero(self.maps.pending >= 0))
+
+    def fill(self, slots: np.ndarray) -> None:
+        maps = self.maps
+        pending = maps.pending
+        slots = slots[(slots >= 0) & (slots < len(pending))]
+        want = np.unique(slots[pending[slots] >= 0])
+        if not len(want):
+            return
+        phase = self.timer.phase("deferred_fusion", carve=True) if self.timer is not None else nullcontext()
+        with phase:
+            self._fill_now(want)
+
+    def _fill_now(self, want: np.ndarray) -> None:
+        maps = self.maps
+        pending = maps.pending
+        t0 = time.perf_counter()
+        # ... and the pending tiles their fills read, transitively.
+        frontier = want
+        while len(frontier):
+            olds = np.empty(len(frontier), np.int64)
+            which = pending[frontier]
+            for k in np.unique(which):
+                mine = which == k
+                olds[mine] = self.fills[k].jobs[self.row[frontier[mine]], 1]
+            olds = olds[(olds >= 0) & (olds != frontier)]
+            olds = olds[pending[olds] >= 0]
+            frontier = np.setdiff1d(olds, want)
+            want = np.union1d(want, frontier)
+        which = pending[want]
+        for k in np.unique(which):            # oldest transfer first
+            rows = np.sort(self.row[want[which == k]])
+            self.fills[k].run(maps, rows)
+            self._finish(k, rows)
+        self.filled += len(want)
+        self.seconds += time.perf_counter() - t0
+
+    def _finish(self, k: int, rows: np.ndarray) -> None:
+        """Jobs `rows` of transfer k are done (filled or dropped)."""
+        maps = self.maps
+        jobs = self.fills[k].jobs[rows]
+        targets, olds = jobs[:, 0], jobs[:, 1]
+        maps.pending[targets] = -1
+        self.row[targets] = -1
+        self.open -= len(targets)
+        self.left[k] -= len(targets)
+        if self.left[k] == 0:
+            self.fills[k] = None           # lets go of the source pool
+        self._release(olds[(olds >= 0) & (olds != targets)])
+
+    def _release(self, olds: np.ndarray) -> None:
+        """Give back the holds of finished or dropped fills on the old tiles
+        they read; tiles left without references are freed."""
+        maps = self.maps
+        if not len(olds):
+            return
+        np.subtract.at(maps.holds, olds, 1)
+        np.subtract.at(maps.refcount, olds, 1)
+        dead = np.unique(olds[maps.refcount[olds] == 0])
+        _free(maps, dead.astype(np.int32))
+        self.drop(dead)
+
+    def drop(self, slots: np.ndarray) -> None:
+        """Slots just freed: fills they were awaiting are not needed."""
+        maps = self.maps
+        slots = np.asarray(slots, dtype=np.int64)
+        slots = slots[maps.pending[slots] >= 0]
+        if not len(slots):
+            return
+        which = maps.pending[slots]
+        self.dropped += len(slots)
+        for k in np.unique(which):
+            self._finish(k, self.row[slots[which == k]])
 
 
 def _words(maps: TiledMaps) -> np.ndarray:

@@ -29,10 +29,74 @@ def _writable(cells, refcount, free, counters, tables, p, jy, jx):
     return new
 
 
+@nb.njit(cache=True, inline="always")
+def _beam(r, usable, range_min, range_max, clear_no_return):
+    """(kind, length) of a beam: 0 skipped, 1 ends on a hit, 2 clears only."""
+    if not r > range_min:
+        return 0, r
+    if r >= range_max:
+        if not clear_no_return:
+            return 0, r
+        # no return: nothing within the laser's reach, which may be shorter
+        # than the usable range
+        return 2, min(usable, range_max)
+    if r >= usable:
+        return 2, usable
+    return 1, r
+
+
+@nb.njit(cache=True, parallel=True)
+def _pending_under(tables, pending, wanted, tx0, ty0, shift, res, particles, poses, ranges, cos_a, sin_a,
+                   usable, range_min, range_max, clear_no_return):
+    """Mark in `wanted` every tile awaiting a deferred fill that the rays of
+    `_integrate` could write. The line between two points half a tile apart
+    lies in their bounding box, and a ray's cells lie within one cell of its
+    line, so the tiles of those boxes grown by one cell hold every cell the
+    ray visits: a few more tiles than the ray itself, at a sixteenth of the
+    steps."""
+    size = 1 << shift
+    half = 0.5 * size * res
+    ty_n = tables.shape[1]
+    tx_n = tables.shape[2]
+    inv = 1.0 / res
+    for k in nb.prange(particles.shape[0]):
+        p = particles[k]
+        x = poses[k, 0]
+        y = poses[k, 1]
+        c = math.cos(poses[k, 2])
+        s = math.sin(poses[k, 2])
+        for b in range(ranges.shape[0]):
+            kind, r = _beam(ranges[b], usable, range_min, range_max, clear_no_return)
+            if kind == 0:
+                continue
+            dx = c * cos_a[b] - s * sin_a[b]
+            dy = s * cos_a[b] + c * sin_a[b]
+            steps = int(math.ceil(r / half))
+            ax = x
+            ay = y
+            for i in range(1, steps + 1):
+                t = r if i == steps else i * half
+                bx = x + t * dx
+                by = y + t * dy
+                jx0 = (int(math.floor(min(ax, bx) * inv)) - 1 >> shift) - tx0
+                jx1 = (int(math.floor(max(ax, bx) * inv)) + 1 >> shift) - tx0
+                jy0 = (int(math.floor(min(ay, by) * inv)) - 1 >> shift) - ty0
+                jy1 = (int(math.floor(max(ay, by) * inv)) + 1 >> shift) - ty0
+                for jy in range(max(jy0, 0), min(jy1, ty_n - 1) + 1):
+                    for jx in range(max(jx0, 0), min(jx1, tx_n - 1) + 1):
+                        slot = tables[p, jy, jx]
+                        if slot >= 0 and pending[slot] >= 0:
+                            wanted[slot] = 1
+                ax = bx
+                ay = by
+
+
 @nb.njit(cache=True)
 def _integrate(cells, refcount, free, counters, tables, tx0, ty0, shift, res,
                particles, poses, ranges, cos_a, sin_a, usable, range_min, range_max, clear_no_return,
                l_free, l_occ, l_min, l_max, start):
+    """Ray cast particles[start:]; returns where it stopped (the pool is
+    short of free tiles)."""
     n_beams = ranges.shape[0]
     mask = (1 << shift) - 1
     cap = cells.shape[0]
@@ -54,22 +118,9 @@ def _integrate(cells, refcount, free, counters, tables, tx0, ty0, shift, res,
         by0 = iy0
         by1 = iy0
         for b in range(n_beams):
-            r = ranges[b]
-            kind[b] = 0
-            if not r > range_min:
+            kind[b], r = _beam(ranges[b], usable, range_min, range_max, clear_no_return)
+            if kind[b] == 0:
                 continue
-            if r >= range_max:
-                if not clear_no_return:
-                    continue
-                # no return: nothing within the laser's reach, which may be
-                # shorter than the usable range
-                r = min(usable, range_max)
-                kind[b] = 2
-            elif r >= usable:
-                r = usable
-                kind[b] = 2
-            else:
-                kind[b] = 1
             ex = x + r * (c * cos_a[b] - s * sin_a[b])
             ey = y + r * (s * cos_a[b] + c * sin_a[b])
             ends[b, 0] = ex
@@ -176,6 +227,14 @@ def integrate_scan(maps: TiledMaps, poses: np.ndarray, ranges: np.ndarray, cos_a
     lo, hi = scan_bounds(poses, ranges, cos_a, sin_a, min(usable_range, range_max))
     maps.cover(lo, hi)
     q = lambda v: int(round(v * LO_SCALE))  # noqa: E731
+
+    if maps.has_pending():
+        # The tiles the rays will write must hold their deferred fills first.
+        wanted = np.zeros(maps.capacity, np.uint8)
+        _pending_under(maps.tables, maps.pending, wanted, int(maps.tile_origin[0]), int(maps.tile_origin[1]),
+                       maps.shift, maps.resolution, particles, poses, ranges, cos_a, sin_a, float(usable_range),
+                       float(range_min), float(range_max), bool(clear_no_return))
+        maps.materialise(np.flatnonzero(wanted))
     start = 0
     while start < len(poses):
         start = _integrate(maps.cells, maps.refcount, maps.free, maps.counters, maps.tables,

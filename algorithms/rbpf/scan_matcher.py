@@ -33,8 +33,11 @@ _SECTOR = math.sin(math.pi / 8)   # beam direction components below it round to 
 @nb.njit(cache=True)
 def _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, th, r, cos_a, sin_a,
               occ, kernel, free_check, same_surface2, use_mean, score_sigma, likelihood_sigma,
-              null_likelihood):
-    """(score, log-likelihood) of particle p's map for the scan from (x, y, th)."""
+              null_likelihood, pending, wanted, missed):
+    """(score, log-likelihood) of particle p's map for the scan from (x, y, th).
+    A tile whose deferred fill is still pending (pending[slot] >= 0) is not
+    read correctly: it is marked in `wanted` and the particle in `missed`,
+    for the caller to fill the tiles and match the particle again."""
     size = 1 << shift
     mask = size - 1
     inv = 1.0 / res
@@ -62,6 +65,9 @@ def _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, th, r, cos_a, sin_a,
         ly0 = iy & mask
         one_tile = margin <= lx0 < size - margin and margin <= ly0 < size - margin
         tile = slot_at(tables, p, tx0, ty0, shift, ix, iy) if one_tile else -1
+        if tile >= 0 and pending[tile] >= 0:
+            wanted[tile] = 1
+            missed[p] = 1
         best = np.inf
         if not (one_tile and tile < 0):
             for dy in range(-kernel, kernel + 1):
@@ -71,6 +77,9 @@ def _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, th, r, cos_a, sin_a,
                     slot = tile if one_tile else slot_at(tables, p, tx0, ty0, shift, cx, cy)
                     if slot < 0:
                         continue
+                    if pending[slot] >= 0:
+                        wanted[slot] = 1
+                        missed[p] = 1
                     lx = cx & mask
                     ly = cy & mask
                     if cells[slot, ly, lx, CH_LO] <= occ:
@@ -86,6 +95,9 @@ def _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, th, r, cos_a, sin_a,
                         bx = cx + fx
                         by = cy + fy
                         fslot = tile if one_tile else slot_at(tables, p, tx0, ty0, shift, bx, by)
+                        if fslot >= 0 and pending[fslot] >= 0:
+                            wanted[fslot] = 1
+                            missed[p] = 1
                         if fslot >= 0 and cells[fslot, by & mask, bx & mask, CH_LO] > occ:
                             # Occupied in front: another surface, unless its endpoints
                             # lie right next to this cell's (one wall smeared over
@@ -118,12 +130,13 @@ def _wrap(a):
 @nb.njit(cache=True)
 def _climb(cells, tables, p, tx0, ty0, shift, res, x0, y0, th0, r, cos_a, sin_a, occ, kernel,
            free_check, same_surface2, use_mean, score_sigma, likelihood_sigma, null_likelihood,
-           linear_step, angular_step, refinements, max_rounds):
-    """GMapping's ScanMatcher::optimize: best pose and its score."""
+           linear_step, angular_step, refinements, max_rounds, pending, wanted, missed):
+    """GMapping's ScanMatcher::optimize: best pose and its score (given up
+    once the particle has read a pending tile: it is matched again)."""
     x, y, th = x0, y0, th0
     current, _ = _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, th, r, cos_a, sin_a,
                            occ, kernel, free_check, same_surface2, use_mean, score_sigma, likelihood_sigma,
-                           null_likelihood)
+                           null_likelihood, pending, wanted, missed)
     best = -1.0
     ld = linear_step
     ad = angular_step
@@ -159,7 +172,7 @@ def _climb(cells, tables, p, tx0, ty0, shift, res, x0, y0, th0, r, cos_a, sin_a,
                 cth -= ad
             sc, _ = _evaluate(cells, tables, p, tx0, ty0, shift, res, cx, cy, cth, r, cos_a, sin_a,
                               occ, kernel, free_check, same_surface2, use_mean, score_sigma, likelihood_sigma,
-                              null_likelihood)
+                              null_likelihood, pending, wanted, missed)
             if sc > current:
                 current = sc
                 bx, by, bth = cx, cy, cth
@@ -167,7 +180,7 @@ def _climb(cells, tables, p, tx0, ty0, shift, res, x0, y0, th0, r, cos_a, sin_a,
         x, y, th = bx, by, bth
         undo = taken ^ 1 if taken >= 0 else -1
         rounds += 1
-        if not (current > best or halvings < refinements) or rounds >= max_rounds:
+        if not (current > best or halvings < refinements) or rounds >= max_rounds or missed[p]:
             break
     return x, y, _wrap(th), best, rounds
 
@@ -175,18 +188,19 @@ def _climb(cells, tables, p, tx0, ty0, shift, res, x0, y0, th0, r, cos_a, sin_a,
 @nb.njit(cache=True, parallel=True)
 def _match_all(cells, tables, tx0, ty0, shift, res, poses, r, cos_a, sin_a, occ, kernel, free_check,
                same_surface2, use_mean, score_sigma, likelihood_sigma, null_likelihood, linear_step, angular_step,
-               refinements, max_rounds, min_score, out):
-    for p in nb.prange(poses.shape[0]):
+               refinements, max_rounds, min_score, out, which, pending, wanted, missed):
+    for i in nb.prange(which.shape[0]):
+        p = which[i]
         x, y, th, sc, rounds = _climb(cells, tables, p, tx0, ty0, shift, res, poses[p, 0], poses[p, 1],
                               poses[p, 2], r, cos_a, sin_a, occ, kernel, free_check, same_surface2, use_mean,
                               score_sigma, likelihood_sigma, null_likelihood, linear_step,
-                              angular_step, refinements, max_rounds)
+                              angular_step, refinements, max_rounds, pending, wanted, missed)
         matched = sc > min_score
         if not matched:
             x, y, th = poses[p, 0], poses[p, 1], poses[p, 2]
         _, lik = _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, th, r, cos_a, sin_a, occ,
                            kernel, free_check, same_surface2, use_mean, score_sigma, likelihood_sigma,
-                           null_likelihood)
+                           null_likelihood, pending, wanted, missed)
         out[p, 0] = x
         out[p, 1] = y
         out[p, 2] = th
@@ -213,16 +227,28 @@ class MatchResult:
 def match_scan(maps: TiledMaps, poses: np.ndarray, ranges: np.ndarray, cos_a: np.ndarray,
                sin_a: np.ndarray, params) -> MatchResult:
     """Refine poses[p] (N, 3) of every particle against its own map with the
-    beams (ranges, cos, sin of their angles) that end on something."""
+    beams (ranges, cos, sin of their angles) that end on something.
+    Particles that read tiles still awaiting a deferred fill are matched
+    again once those are filled (matching is per particle, so the result is
+    what it would have been with every fill done beforehand)."""
     out = np.empty((len(poses), 7))
     occ = int(round(params.occupied_threshold * LO_SCALE))
-    _match_all(maps.cells, maps.tables, int(maps.tile_origin[0]), int(maps.tile_origin[1]),
-               maps.shift, maps.resolution, np.ascontiguousarray(poses, dtype=np.float64),
-               np.ascontiguousarray(ranges, dtype=np.float64), np.ascontiguousarray(cos_a),
-               np.ascontiguousarray(sin_a), occ, int(params.kernel), bool(params.free_check),
-               float(params.same_surface) ** 2, bool(params.use_cell_mean), float(params.score_sigma), float(params.likelihood_sigma),
-               float(params.null_likelihood), float(params.linear_step), float(params.angular_step),
-               int(params.refinements), int(params.max_rounds), float(params.min_score), out)
+    poses = np.ascontiguousarray(poses, dtype=np.float64)
+    which = np.arange(len(poses))
+    while len(which):
+        wanted = np.zeros(maps.capacity, np.uint8)
+        missed = np.zeros(len(poses), np.uint8)
+        _match_all(maps.cells, maps.tables, int(maps.tile_origin[0]), int(maps.tile_origin[1]),
+                   maps.shift, maps.resolution, poses,
+                   np.ascontiguousarray(ranges, dtype=np.float64), np.ascontiguousarray(cos_a),
+                   np.ascontiguousarray(sin_a), occ, int(params.kernel), bool(params.free_check),
+                   float(params.same_surface) ** 2, bool(params.use_cell_mean), float(params.score_sigma),
+                   float(params.likelihood_sigma), float(params.null_likelihood), float(params.linear_step),
+                   float(params.angular_step), int(params.refinements), int(params.max_rounds),
+                   float(params.min_score), out, which, maps.pending, wanted, missed)
+        which = np.flatnonzero(missed)
+        if len(which):
+            maps.materialise(np.flatnonzero(wanted))
     return MatchResult(poses=out[:, :3].copy(), score=out[:, 3].copy(), log_likelihood=out[:, 4].copy(),
                        matched=out[:, 5] > 0.5, rounds=out[:, 6].astype(np.int64))
 
@@ -233,10 +259,13 @@ def scan_likelihood(maps: TiledMaps, poses: np.ndarray, ranges: np.ndarray, cos_
     out = np.empty((len(poses), 2))
     occ = int(round(params.occupied_threshold * LO_SCALE))
     r = np.ascontiguousarray(ranges, dtype=np.float64)
+    maps.materialise_all()
+    wanted, missed = np.zeros(maps.capacity, np.uint8), np.zeros(len(poses), np.uint8)
     for p, (x, y, th) in enumerate(np.asarray(poses, dtype=np.float64)):
         out[p] = _evaluate(maps.cells, maps.tables, p, int(maps.tile_origin[0]),
                            int(maps.tile_origin[1]), maps.shift, maps.resolution, x, y, th, r,
                            cos_a, sin_a, occ, int(params.kernel), bool(params.free_check),
                            float(params.same_surface) ** 2, bool(params.use_cell_mean), float(params.score_sigma),
-                           float(params.likelihood_sigma), float(params.null_likelihood))
+                           float(params.likelihood_sigma), float(params.null_likelihood), maps.pending,
+                           wanted, missed)
     return out[:, 0], out[:, 1]

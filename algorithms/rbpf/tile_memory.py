@@ -67,8 +67,10 @@ class GrowingRows:
         flat = np.frombuffer(self._map, self.dtype, count=rows * self.row_bytes // self.dtype.itemsize)
         return flat.reshape((rows,) + self.row_shape)
 
-    def grow(self, rows: int) -> np.ndarray:
-        """The view grown to `rows` rows (as it is if it has that many)."""
+    def grow(self, rows: int, populate: bool = True) -> np.ndarray:
+        """The view grown to `rows` rows (as it is if it has that many).
+        Without `populate`, the new pages are left to fault in when first
+        written (for rows that may never be)."""
         rows = int(rows)
         if rows <= len(self.array):
             return self.array
@@ -81,10 +83,11 @@ class GrowingRows:
         if need > self._committed:
             start = self._committed
             end = min(_page_ceil(need), len(self._map))
-            try:
-                self._map.madvise(_MADV_POPULATE_WRITE, start, end - start)
-            except OSError:
-                pass                    # older kernel: the pages fault in on first write
+            if populate:
+                try:
+                    self._map.madvise(_MADV_POPULATE_WRITE, start, end - start)
+                except OSError:
+                    pass                    # older kernel: the pages fault in on first write
             self._committed = end
         self.array = self._view(rows)
         return self.array

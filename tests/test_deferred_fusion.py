@@ -1,0 +1,128 @@
+"""Lazy fusion: the batch update's fused tiles computed when first read
+(`pool_transfer.DeferredFills`) give the same maps, poses and weights as
+computing them all in the batch update, and tiles whose particles die
+first are never computed."""
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+
+from mrslam.algorithms.hybrid import HybridParams, HybridSLAM
+from mrslam.algorithms.interface import PhaseTimer
+from mrslam.algorithms.rbpf import RBPFParams
+from test_hybrid_batch_update import MU, PARAMS, _filter
+from test_rbpf_world import room_run
+
+COV = np.diag([1e-4, 1e-4, 1e-6])
+
+
+def _consistent(maps) -> None:
+    """Reference counts are the table entries plus the holds of pending
+    fills; free slots are neither referenced, held nor pending."""
+    used = int(maps.counters[0])
+    live = maps.tables[maps.tables >= 0]
+    assert np.array_equal(np.bincount(live, minlength=used)[:used] + maps.holds[:used], maps.refcount[:used])
+    free = maps.free[:int(maps.counters[1])]
+    assert len(set(free.tolist())) == len(free)
+    assert not np.isin(free, live).any() and not maps.holds[free].any() and np.all(maps.pending[free] < 0)
+
+
+def _pair():
+    fa, fb = _filter(3, 25), _filter(4, 25)
+    return fa, copy.deepcopy(fa), fb
+
+
+def test_deferred_transfer_reads_as_the_eager_one():
+    eager, lazy, fb = _pair()
+    src = np.array([5, 4, 3, 2, 1, 0])
+    n_eager = eager.maps.add_moved(fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max)
+    n_lazy = lazy.maps.add_moved(fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max, defer=True)
+    assert n_lazy == n_eager > 0
+    deferred = lazy.maps.deferred
+    assert deferred.open == n_lazy and deferred.filled == 0 and lazy.maps.has_pending()
+    _consistent(lazy.maps)
+    for i in range(6):
+        a, b = eager.map_of(i), lazy.map_of(i)                  # reading a map fills its tiles
+        assert a.origin == b.origin and np.array_equal(a.logodds, b.logodds) and np.array_equal(a.hits, b.hits)
+    assert deferred.open == 0 and deferred.filled == n_lazy and not lazy.maps.holds.any()
+    _consistent(lazy.maps)
+
+
+def test_tiles_whose_particles_die_are_never_computed():
+    eager, lazy, fb = _pair()
+    src = np.array([0, 1, 2, 3, 4, 5])
+    n = lazy.maps.add_moved(fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max, defer=True)
+    eager.maps.add_moved(fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max)
+    lazy.select(np.full(6, 2))                                 # resampling keeps particle 2 only
+    deferred = lazy.maps.deferred
+    assert deferred.dropped > 0 and deferred.filled == 0 and deferred.open == n - deferred.dropped
+    _consistent(lazy.maps)
+    a, b = eager.map_of(2), lazy.map_of(0)
+    assert np.array_equal(a.logodds, b.logodds)
+    assert deferred.open == 0 and deferred.filled + deferred.dropped == n
+    _consistent(lazy.maps)
+
+
+def test_an_eager_transfer_after_a_deferred_one_reads_filled_tiles():
+    """A later join reads the tiles of the earlier one: pending ones are
+    filled first, whether the later join is deferred too or not."""
+    runs = {}
+    for later in ("eager", "lazy"):
+        eager, lazy, fb = _pair()
+        fc = _filter(5, 25)
+        src = np.array([1, 1, 0, 3, 2, 5])
+        eager.maps.add_moved(fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max)
+        lazy.maps.add_moved(fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max, defer=True)
+        second = np.array([0.3, 1.1, -0.7])
+        eager.maps.add_moved(fc.maps, np.arange(6), src[::-1], second, PARAMS.l_min, PARAMS.l_max)
+        lazy.maps.add_moved(fc.maps, np.arange(6), src[::-1], second, PARAMS.l_min, PARAMS.l_max,
+                            defer=later == "lazy")
+        _consistent(lazy.maps)
+        runs[later] = [(eager.map_of(i), lazy.map_of(i)) for i in range(6)]
+        _consistent(lazy.maps)
+    for pairs in runs.values():
+        for a, b in pairs:
+            assert a.origin == b.origin and np.array_equal(a.logodds, b.logodds)
+
+
+def _joint_run(fusion: str, steps: int = 30):
+    """Two robots of the room world, merged at scan 12 with their true
+    relative pose, then 30 more scans each through the joint filter."""
+    runs = [room_run(step=0.3, seed=k) for k in (0, 1)]
+    params = HybridParams(rbpf=RBPFParams(particles=8), fusion=fusion)
+    timer = PhaseTimer()
+    slam = HybridSLAM({"robot1": runs[0].laser, "robot2": runs[1].laser}, params, seed=0, timer=timer)
+    for k in range(12 + steps):
+        if k == 12:
+            slam.merge("robot2", np.zeros(3), COV, 0.1 * k, into="robot1")
+        for j, r in enumerate(runs):
+            slam.step(f"robot{j + 1}", 0.1 * k, r.odom[k], r.ranges[k])
+    return slam, timer
+
+
+def test_the_joint_filter_runs_the_same_with_lazy_and_eager_fusion():
+    eager, _ = _joint_run("eager")
+    lazy, timer = _joint_run("lazy")
+    for slot in range(2):
+        assert np.array_equal(eager.joint.poses(slot), lazy.joint.poses(slot))
+    assert np.array_equal(eager.joint.log_weights, lazy.joint.log_weights)
+    deferred = lazy.joint.maps.deferred
+    assert deferred.filled > 0 and "deferred_fusion" in timer.totals
+    for i in range(lazy.joint.n):
+        a, b = eager.joint.map_of(i), lazy.joint.map_of(i)
+        assert a.origin == b.origin and np.array_equal(a.logodds, b.logodds)
+    assert deferred.open == 0
+    _consistent(lazy.joint.maps)
+
+
+def test_carved_phase_is_taken_out_of_the_phase_around_it():
+    import time
+
+    timer = PhaseTimer()
+    with timer.phase("outer"):
+        time.sleep(0.02)
+        with timer.phase("inner", carve=True):
+            time.sleep(0.05)
+    assert 0.045 <= timer.totals["inner"] < 0.2
+    assert 0.015 <= timer.totals["outer"] < 0.045
