@@ -33,7 +33,7 @@
     metric: hybrid.time.integration_s
   paper_value: 0.25
   decision: {below: 0.5}
-  meaning: seconds spent in the hybrid's integration (particle regeneration + batch update); "about 0.25 s" is taken as at most twice that
+  meaning: seconds spent in the hybrid's integration (particle regeneration + batch update); "about 0.25 s" is taken as at most twice that. With lazy fusion (the default) the fused tiles are computed when first read, in the phase deferred_fusion, which is not counted here
 
 - id: howard_integration_time
   paper: Saeedi, Trentini, Li - A Hybrid Approach for Multiple-robot SLAM with Particle Filtering
@@ -47,7 +47,7 @@
     denominator: hybrid.time.integration_s
   paper_value: 48.0
   decision: {above: 10.0}
-  meaning: how many times longer Howard's integration (backward replay) takes than the hybrid's batch update (paper 12 s / 0.25 s = 48); reproduced when at least an order of magnitude
+  meaning: how many times longer Howard's integration (backward replay) takes than the hybrid's batch update (paper 12 s / 0.25 s = 48; the hybrid's fused tiles computed later, phase deferred_fusion, not counted); reproduced when at least an order of magnitude
 
 - id: ukf_transformed_landmarks_worse_after_merge
   paper: Dong, Lee, Han - Multi-robot SLAM based on Enhanced UKF

@@ -7,6 +7,7 @@ from __future__ import annotations
 import copy
 
 import numpy as np
+import pytest
 
 from mrslam.algorithms.hybrid import HybridParams, HybridSLAM
 from mrslam.algorithms.interface import PhaseTimer
@@ -86,11 +87,11 @@ def test_an_eager_transfer_after_a_deferred_one_reads_filled_tiles():
             assert a.origin == b.origin and np.array_equal(a.logodds, b.logodds)
 
 
-def _joint_run(fusion: str, steps: int = 30):
+def _joint_run(fusion: str, steps: int = 30, lazy_scans: int = 10):
     """Two robots of the room world, merged at scan 12 with their true
     relative pose, then 30 more scans each through the joint filter."""
     runs = [room_run(step=0.3, seed=k) for k in (0, 1)]
-    params = HybridParams(rbpf=RBPFParams(particles=8), fusion=fusion)
+    params = HybridParams(rbpf=RBPFParams(particles=8), fusion=fusion, lazy_scans=lazy_scans)
     timer = PhaseTimer()
     slam = HybridSLAM({"robot1": runs[0].laser, "robot2": runs[1].laser}, params, seed=0, timer=timer)
     for k in range(12 + steps):
@@ -101,19 +102,36 @@ def _joint_run(fusion: str, steps: int = 30):
     return slam, timer
 
 
-def test_the_joint_filter_runs_the_same_with_lazy_and_eager_fusion():
-    eager, _ = _joint_run("eager")
-    lazy, timer = _joint_run("lazy")
+@pytest.fixture(scope="module")
+def eager_run():
+    return _joint_run("eager")[0]
+
+
+@pytest.mark.parametrize("lazy_scans", [10, 1000])
+def test_the_joint_filter_runs_the_same_with_lazy_and_eager_fusion(eager_run, lazy_scans):
+    """Until the rest is filled (after `lazy_scans` joint scans, or never
+    within this run), tiles are filled as the scans read them."""
+    eager = eager_run
+    lazy, timer = _joint_run("lazy", lazy_scans=lazy_scans)
+    deferred = lazy.joint.maps.deferred
+    assert (lazy.lazy_left == 0) == (lazy_scans == 10)       # filled the rest, or never
+    assert deferred.dropped > 0
     for slot in range(2):
         assert np.array_equal(eager.joint.poses(slot), lazy.joint.poses(slot))
     assert np.array_equal(eager.joint.log_weights, lazy.joint.log_weights)
-    deferred = lazy.joint.maps.deferred
     assert deferred.filled > 0 and "deferred_fusion" in timer.totals
     for i in range(lazy.joint.n):
         a, b = eager.joint.map_of(i), lazy.joint.map_of(i)
         assert a.origin == b.origin and np.array_equal(a.logodds, b.logodds)
     assert deferred.open == 0
     _consistent(lazy.joint.maps)
+
+
+def test_fusion_options_are_checked():
+    with pytest.raises(ValueError, match="fusion"):
+        HybridParams(fusion="later")
+    with pytest.raises(ValueError, match="lazy_scans"):
+        HybridParams(lazy_scans=-1)
 
 
 def test_carved_phase_is_taken_out_of_the_phase_around_it():

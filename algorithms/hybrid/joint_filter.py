@@ -49,6 +49,7 @@ class HybridParams:
     lup: str = "mean"                  # how a particle's map follows the uncertain transform
     pairing: str = "permutation"       # how batchUpdate draws pairs
     fusion: str = "lazy"               # fused tiles written in the batch update, or on first use
+    lazy_scans: int = 10               # lazy: joint-filter scans after a join before the rest is filled
     rbpf: RBPFParams = field(default_factory=RBPFParams)
     merge: MergeParams = field(default_factory=MergeParams)
 
@@ -59,6 +60,8 @@ class HybridParams:
             raise ValueError(f"pairing must be one of {PAIRING_OPTIONS}, got {self.pairing!r}")
         if self.fusion not in FUSION_OPTIONS:
             raise ValueError(f"fusion must be one of {FUSION_OPTIONS}, got {self.fusion!r}")
+        if self.lazy_scans < 0:
+            raise ValueError(f"lazy_scans must be >= 0, got {self.lazy_scans}")
         if not self.merge_interval_s > 0:
             raise ValueError(f"merge_interval_s must be > 0, got {self.merge_interval_s}")
 
@@ -120,6 +123,7 @@ class HybridSLAM:
         self.attempts = 0
         self.failures: dict[str, int] = {}
         self.tried: dict[tuple[str, str], tuple[int, int]] = {}
+        self.lazy_left = 0                  # joint scans until the pending fused tiles are all filled
         warm_up()
 
     # ------------------------------------------------------------ feeding
@@ -129,9 +133,17 @@ class HybridSLAM:
 
     def step(self, name: str, t: float, odom_pose, ranges) -> bool:
         r = self.robots[name]
-        if r.slot is not None:
-            return self.joint.step(odom_pose, ranges, t=t, robot=r.slot)
-        return r.filter.step(odom_pose, ranges, t=t)
+        if r.slot is None:
+            return r.filter.step(odom_pose, ranges, t=t)
+        processed = self.joint.step(odom_pose, ranges, t=t, robot=r.slot)
+        if processed and self.lazy_left > 0:
+            self.lazy_left -= 1
+            if self.lazy_left == 0:
+                # Most fused tiles nobody reads belong to particles that die in
+                # the first resamplings after a join; past those, filling what
+                # is left at once costs less than checking for it scan by scan.
+                self.joint.maps.materialise_all()
+        return processed
 
     def merged(self) -> list[str]:
         return [n for n, r in self.robots.items() if r.slot is not None]
@@ -210,6 +222,7 @@ class HybridSLAM:
         cpu = time.process_time() - cpu
         if self.joint.maps.deferred is not None:
             self.joint.maps.deferred.timer = self.timer
+            self.lazy_left = self.params.lazy_scans
         b.slot, b.lineage, b.filter = out.slot, fb.lineage, None
         event = MergeEvent(robot=name, into=self.anchor, t=float(t), transform=np.array(transform, float),
                            covariance=np.array(covariance, float), acceptance=float(acceptance),

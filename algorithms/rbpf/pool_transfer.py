@@ -328,6 +328,10 @@ def _fill(cells, words, src_words, src_tables, stx0, sty0, shift, res, src_p, in
                     cells[slot, k, CH_HITS] = merge_hits_at_centre(cells[slot, k, CH_HITS], hit_n[h])
 
 
+_fill_serial = nb.njit(cache=True)(_fill.py_func)
+_PARALLEL_TILES = 16
+
+
 def transfer(dst: TiledMaps, src: TiledMaps, dst_particles, src_particles, transform,
              l_min: float, l_max: float, defer: bool = False) -> int:
     """Add to the map of dst particle dst_particles[k] the map of src
@@ -425,7 +429,9 @@ class _Fill:
         size = dst.tile_size
         cells_flat = dst.cells.reshape(dst.cells.shape[0], size * size, CHANNELS)
         src = self.src
-        _fill(cells_flat, _words(dst), _words(src), src.tables, self.stx0, self.sty0, src.shift, self.res,
+        # A few tiles (a deferred fill on first read) cost less than waking the threads.
+        kernel = _fill if len(tiles) > _PARALLEL_TILES else _fill_serial
+        kernel(cells_flat, _words(dst), _words(src), src.tables, self.stx0, self.sty0, src.shift, self.res,
               self.src_p, self.inv, self.box, jobs, groups, tiles, order, self.lim[0], self.lim[1])
 
 

@@ -5,7 +5,7 @@ against Howard's, run by run.
 
     .venv/bin/python tests/benchmarks/bench_howard.py [--datasets vicon_lab,ap_hill,intel,csail,fr079]
         [--variants howard,howard_known] [--seeds 1,2,3] [--data-root DIR] [--json FILE]
-    .venv/bin/python tests/benchmarks/bench_howard.py --variants hybrid,howard   # side by side
+    .venv/bin/python tests/benchmarks/bench_howard.py --variants hybrid,hybrid_eager,howard   # side by side
 
 Protocol:
 - data: each data set built once by the registry (simulated ones generated
@@ -16,13 +16,16 @@ Protocol:
   interleave causal_first, acausal queue drained at the encounter),
   howard_known (init: oracle), howard_end (interleave: end), howard_rr
   (acausal_per_step: 1), howard_noise (encounter_noise: true); hybrid
-  (the hybrid method, config defaults);
-- side by side (`hybrid` and `howard` both given): for each data set the
-  runs alternate hybrid, howard, hybrid, howard ... over the seeds, so
-  that both see the same machine state, and the table gives each seed's
-  ratio of Howard's integration to the hybrid's (each method's own
-  integration phase in its own run: the hybrid's at its map merges,
-  Howard's at its encounters, as the hybrid paper compares them);
+  (the hybrid method, config defaults: lazy fusion), hybrid_eager (fusion:
+  eager);
+- side by side (`hybrid` and `howard` both given, `hybrid_eager` too if
+  given): for each data set the runs alternate hybrid, (hybrid_eager,)
+  howard, hybrid ... over the seeds, so that all see the same machine
+  state, and the table gives each seed's ratio of Howard's integration to
+  the hybrid's (each method's own integration phase in its own run: the
+  hybrid's at its map merges, Howard's at its encounters, as the hybrid
+  paper compares them), also with the hybrid's deferred fusion (the fused
+  tiles computed later, when first read) added to its integration;
 - each run is a fresh process; the numba kernels are loaded from the cache
   and run once on a toy scan before the clock starts; "total" is the wall
   time of `howard_method.run`, "integration" its phase of that name (all
@@ -59,6 +62,7 @@ VARIANTS = {
     "howard_rr": {"init": "encounter", "acausal_per_step": 1},
     "howard_noise": {"init": "encounter", "encounter_noise": True},
     "hybrid": {},
+    "hybrid_eager": {"fusion": "eager"},
 }
 
 
@@ -115,7 +119,7 @@ def run_one(mcap: Path, variant: str, seed: int) -> dict:
 
     ds = read_dataset(mcap)
     params = dict(VARIANTS[variant])
-    method = hybrid_method if variant == "hybrid" else howard_method
+    method = hybrid_method if variant.startswith("hybrid") else howard_method
     params |= oracle_inputs(method, ds, params)
     hidden = without_ground_truth(ds)
     warm_up(ds)
@@ -132,7 +136,8 @@ def run_one(mcap: Path, variant: str, seed: int) -> dict:
               for m in res.merges if m.robot in errors}
     return {"dataset": ds.name, "variant": variant, "seed": seed, "frame": res.frame,
             "robots": sorted(res.trajectories), "total_s": wall, "cpu_s": cpu,
-            "integration_s": res.phases.get("integration", 0.0), "phases_s": res.phases,
+            "integration_s": res.phases.get("integration", 0.0),
+            "deferred_fusion_s": res.phases.get("deferred_fusion", 0.0), "phases_s": res.phases,
             "team_ape_m": team, "ape_m": {r: ape_per_robot(p) for r, p in pairs.items()},
             "merges": merges, "notes": res.notes, "load_start": load0, "load_end": os.getloadavg()[0]}
 
@@ -186,22 +191,43 @@ def _team_ape(r: dict) -> str:
 
 
 def ratio_table(rows: list[dict]) -> str:
-    """Per data set and seed: the two integrations and Howard / hybrid."""
+    """Per data set and seed: the hybrid's integration (and, with lazy
+    fusion, the fused tiles it computed later, on first read), Howard's, and
+    Howard / hybrid on the integration alone and with the deferred part
+    added; the eager-fusion hybrid beside them when it ran."""
     by = {(r["dataset"], r["seed"], r["variant"]): r for r in rows}
-    lines = ["| data set | seed | hybrid integration s | Howard integration s | Howard / hybrid "
-             "| hybrid team APE m | Howard team APE m | load |", "|---|--:|--:|--:|--:|--:|--:|--:|"]
+    eager = any(r["variant"] == "hybrid_eager" for r in rows)
+    head = ["data set", "seed", "hybrid integration s", "deferred fusion s", "Howard integration s",
+            "Howard / hybrid", "Howard / (hybrid + deferred)"]
+    if eager:
+        head += ["eager hybrid integration s", "Howard / eager", "total s lazy / eager"]
+    head += ["hybrid team APE m", "Howard team APE m", "load"]
+    lines = ["| " + " | ".join(head) + " |", "|---|" + "--:|" * (len(head) - 1)]
     ratios: dict[str, list[float]] = {}
+    with_deferred: dict[str, list[float]] = {}
     for (name, seed, v), h in by.items():
         w = by.get((name, seed, "howard"))
         if v != "hybrid" or w is None:
             continue
+        both = h["integration_s"] + h["deferred_fusion_s"]
         ratio = w["integration_s"] / h["integration_s"] if h["integration_s"] > 0 else float("nan")
+        ratio2 = w["integration_s"] / both if both > 0 else float("nan")
         ratios.setdefault(name, []).append(ratio)
-        lines.append(f"| {name} | {seed} | {h['integration_s']:.3f} | {w['integration_s']:.2f} | {ratio:.0f} "
-                     f"| {_team_ape(h)} | {_team_ape(w)} | {max(h['load_start'], w['load_start']):.1f} |")
+        with_deferred.setdefault(name, []).append(ratio2)
+        cells = [name, str(seed), f"{h['integration_s']:.3f}", f"{h['deferred_fusion_s']:.3f}",
+                 f"{w['integration_s']:.2f}", f"{ratio:.0f}", f"{ratio2:.0f}"]
+        if eager:
+            e = by.get((name, seed, "hybrid_eager"))
+            cells += ["n/a"] * 3 if e is None else [
+                f"{e['integration_s']:.3f}", f"{w['integration_s'] / e['integration_s']:.0f}",
+                f"{h['total_s']:.1f} / {e['total_s']:.1f}"]
+        cells += [_team_ape(h), _team_ape(w), f"{max(h['load_start'], w['load_start']):.1f}"]
+        lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
-    lines.append("Median ratio per data set: " + ", ".join(
+    lines.append("Median Howard / hybrid per data set: " + ", ".join(
         f"{k} {statistics.median(v):.0f}" for k, v in ratios.items()))
+    lines.append("... with the deferred fusion added to the hybrid's integration: " + ", ".join(
+        f"{k} {statistics.median(v):.0f}" for k, v in with_deferred.items()))
     return "\n".join(lines)
 
 
@@ -237,8 +263,9 @@ def main(argv=None) -> None:
         for name in args.datasets.split(","):
             mcap = build_mcap(name, root, cache)
             side_by_side = "hybrid" in variants and "howard" in variants
+            alternated = ("hybrid", "hybrid_eager", "howard") if side_by_side else ()
             if side_by_side:
-                pair = {v: [] for v in ("hybrid", "howard")}
+                pair = {v: [] for v in alternated if v in variants}
                 for s in seeds:
                     for v in pair:
                         pair[v].append(child(mcap, v, s))
@@ -246,7 +273,7 @@ def main(argv=None) -> None:
             else:
                 done = []
             for v in variants:
-                if side_by_side and v in ("hybrid", "howard"):
+                if v in alternated:
                     continue
                 done.append([child(mcap, v, s) for s in seeds])
             groups += done

@@ -4,7 +4,7 @@ runs of the method.
 
     .venv/bin/python tests/benchmarks/bench_hybrid.py merge [--datasets ...] [--out FILE]
     .venv/bin/python tests/benchmarks/bench_hybrid.py integration [--datasets ...] [--particles 30] \
-        [--pools mapped,numpy --repeats 5]
+        [--pools mapped,numpy] [--fusion eager,lazy] [--repeats 5]
     .venv/bin/python tests/benchmarks/bench_hybrid.py fused-use [--datasets ...] [--at 0.5]
     .venv/bin/python tests/benchmarks/bench_hybrid.py run [--datasets ...] [--seeds 1,2,3]
     .venv/bin/python tests/benchmarks/bench_hybrid.py table FILE...      # Markdown from the JSON lines
@@ -215,12 +215,14 @@ def _state_at(ds, particles: int, seed: int, at: float):
 
 
 def bench_integration(datasets, particles: int, at: float, out, seed: int = 1, pools=("mapped",),
-                      repeats: int = 1):
+                      repeats: int = 1, fusions=("lazy",)):
     """The filter runs once to `at`; then, `repeats` times and alternating
-    over the pool kinds `pools`, a copy of that state (its tile pools
-    rebuilt as that kind) joins the other robots. Prints the paired ratio
-    of the kinds' integration wall times."""
+    over the pool kinds `pools` and the fusion options `fusions`, a copy of
+    that state (its tile pools rebuilt as that kind) joins the other
+    robots. Prints the paired ratio of the two variants' integration wall
+    times when there are two."""
     import copy
+    import dataclasses
 
     from mrslam.algorithms.rbpf import tile_memory
 
@@ -231,10 +233,12 @@ def bench_integration(datasets, particles: int, at: float, out, seed: int = 1, p
             names = ds.robot_names()
             start, t_last = _state_at(ds, particles, seed, at)
             walls: dict = {}
+            variants = [(pool, fusion) for pool in pools for fusion in fusions]
             for rep in range(repeats):
-                for pool in pools:
+                for pool, fusion in variants:
                     tile_memory.MAPPED = pool == "mapped"
                     slam = copy.deepcopy(start)
+                    slam.params = dataclasses.replace(slam.params, fusion=fusion)
                     for b in names[1:]:
                         dst = slam.robots[names[0]].filter.maps if slam.joint is None else slam.joint.maps
                         tiles_before = int(dst.counters[0])
@@ -242,9 +246,10 @@ def bench_integration(datasets, particles: int, at: float, out, seed: int = 1, p
                         src_refs = int(np.count_nonzero(src.tables >= 0))        # b's tile references
                         src_distinct = len(src.unique_slots())
                         ev = slam.merge(b, truth_between(ds, names[0], b), JOIN_COV, t_last, into=names[0])
-                        walls.setdefault((b, pool), []).append(ev.integration_s)
+                        walls.setdefault((b, pool, fusion), []).append(ev.integration_s)
                         tiles_b = int(np.count_nonzero(slam.joint.maps.tables >= 0))
-                        rec = dict(dataset=name, robot=b, t=t_last, particles=particles, pool=pool, repeat=rep,
+                        rec = dict(dataset=name, robot=b, t=t_last, particles=particles, pool=pool, fusion=fusion,
+                                   repeat=rep,
                                    wall_s=ev.integration_s, cpu_s=ev.integration_cpu_s, tiles_held=tiles_b,
                                    source_refs=src_refs, source_distinct=src_distinct,
                                    tiles_computed=ev.tiles_computed,
@@ -254,12 +259,12 @@ def bench_integration(datasets, particles: int, at: float, out, seed: int = 1, p
                     del slam
             tile_memory.MAPPED = True
             for b in names[1:]:
-                summary = {pool: float(np.median(walls[(b, pool)])) for pool in pools}
+                summary = {"/".join(v): float(np.median(walls[(b,) + v])) for v in variants}
                 line = f"# {name} {b}: median wall " + ", ".join(f"{k} {v:.3f} s" for k, v in summary.items())
-                if len(pools) == 2:
-                    ratio = np.array(walls[(b, pools[1])]) / np.array(walls[(b, pools[0])])
-                    line += f"; {pools[1]} / {pools[0]} paired median {np.median(ratio):.2f} " \
-                            f"(range {ratio.min():.2f}-{ratio.max():.2f}, {repeats} repeats)"
+                if len(variants) == 2:
+                    ratio = np.array(walls[(b,) + variants[1]]) / np.array(walls[(b,) + variants[0]])
+                    line += f"; {'/'.join(variants[1])} over {'/'.join(variants[0])} paired median " \
+                            f"{np.median(ratio):.2f} (range {ratio.min():.2f}-{ratio.max():.2f}, {repeats} repeats)"
                 print(line, file=sys.stderr, flush=True)
 
 
@@ -346,7 +351,10 @@ def bench_fused_use(datasets, particles: int, at: float, out, seed: int = 1):
     of the data, and at marks after the join the shares of the fused tiles
     the joint filter has used, those whose particles all died unused, and
     those still held unused: what fusing each tile only on first use would
-    have computed, and skipped."""
+    have computed, and skipped (what `fusion: lazy` does: counted here with
+    eager fusion, whose fill the hooks see)."""
+    import dataclasses
+
     from mrslam.algorithms import hybrid_method
     from mrslam.algorithms.rbpf import pool_transfer
 
@@ -356,6 +364,7 @@ def bench_fused_use(datasets, particles: int, at: float, out, seed: int = 1):
             ds = load(name, Path(tmp))
             names = ds.robot_names()
             slam, t_last = _state_at(ds, particles, seed, at)
+            slam.params = dataclasses.replace(slam.params, fusion="eager")
             use = FusedUse()
             fill = pool_transfer._fill
             pool_transfer._fill = use.hook_fill(fill)
@@ -503,6 +512,8 @@ def main():
     ap.add_argument("--pools", default="mapped",
                     help="integration: tile pool kinds to compare side by side (mapped, numpy)")
     ap.add_argument("--repeats", type=int, default=1, help="integration: joins per pool kind")
+    ap.add_argument("--fusion", default="lazy", help="integration: fusion options to compare side by side "
+                                                     "(lazy, eager)")
     args = ap.parse_args()
     if args.part == "table":
         print(table(args.files))
@@ -515,7 +526,11 @@ def main():
         pools = tuple(args.pools.split(","))
         if not set(pools) <= {"mapped", "numpy"}:
             sys.exit(f"--pools: mapped and/or numpy, got {args.pools}")
-        bench_integration(datasets, args.particles, args.at, out, pools=pools, repeats=args.repeats)
+        fusions = tuple(args.fusion.split(","))
+        if not set(fusions) <= {"lazy", "eager"}:
+            sys.exit(f"--fusion: lazy and/or eager, got {args.fusion}")
+        bench_integration(datasets, args.particles, args.at, out, pools=pools, repeats=args.repeats,
+                          fusions=fusions)
     elif args.part == "fused-use":
         bench_fused_use(datasets, args.particles, args.at, out)
     else:
