@@ -30,6 +30,13 @@ from .grid import CH_HITS, CH_LO, HITS_SHIFT, LO_SCALE, MEAN_BITS, MEAN_MASK, ME
 _SECTOR = math.sin(math.pi / 8)   # beam direction components below it round to 0
 
 
+@nb.njit(cache=True, inline="always")
+def _awaits(pending, slot):
+    """Whether the tile in `slot` still awaits a deferred fill; `pending` is
+    empty when nothing does, which keeps the common case to one test."""
+    return pending.shape[0] != 0 and pending[slot] >= 0
+
+
 @nb.njit(cache=True)
 def _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, th, r, cos_a, sin_a,
               occ, kernel, free_check, same_surface2, use_mean, score_sigma, likelihood_sigma,
@@ -65,7 +72,7 @@ def _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, th, r, cos_a, sin_a,
         ly0 = iy & mask
         one_tile = margin <= lx0 < size - margin and margin <= ly0 < size - margin
         tile = slot_at(tables, p, tx0, ty0, shift, ix, iy) if one_tile else -1
-        if tile >= 0 and pending[tile] >= 0:
+        if tile >= 0 and _awaits(pending, tile):
             wanted[tile] = 1
             missed[p] = 1
         best = np.inf
@@ -77,7 +84,7 @@ def _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, th, r, cos_a, sin_a,
                     slot = tile if one_tile else slot_at(tables, p, tx0, ty0, shift, cx, cy)
                     if slot < 0:
                         continue
-                    if pending[slot] >= 0:
+                    if _awaits(pending, slot):
                         wanted[slot] = 1
                         missed[p] = 1
                     lx = cx & mask
@@ -95,7 +102,7 @@ def _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, th, r, cos_a, sin_a,
                         bx = cx + fx
                         by = cy + fy
                         fslot = tile if one_tile else slot_at(tables, p, tx0, ty0, shift, bx, by)
-                        if fslot >= 0 and pending[fslot] >= 0:
+                        if fslot >= 0 and _awaits(pending, fslot):
                             wanted[fslot] = 1
                             missed[p] = 1
                         if fslot >= 0 and cells[fslot, by & mask, bx & mask, CH_LO] > occ:
@@ -210,6 +217,9 @@ def _match_all(cells, tables, tx0, ty0, shift, res, poses, r, cos_a, sin_a, occ,
         out[p, 6] = rounds
 
 
+_NOTHING_PENDING = np.empty(0, np.int32)
+
+
 @dataclass
 class MatchResult:
     """Per particle: the pose (matched where the score exceeds
@@ -235,8 +245,9 @@ def match_scan(maps: TiledMaps, poses: np.ndarray, ranges: np.ndarray, cos_a: np
     occ = int(round(params.occupied_threshold * LO_SCALE))
     poses = np.ascontiguousarray(poses, dtype=np.float64)
     which = np.arange(len(poses))
+    pending = maps.pending if maps.has_pending() else _NOTHING_PENDING
     while len(which):
-        wanted = np.zeros(maps.capacity, np.uint8)
+        wanted = np.zeros(maps.capacity if len(pending) else 0, np.uint8)
         missed = np.zeros(len(poses), np.uint8)
         _match_all(maps.cells, maps.tables, int(maps.tile_origin[0]), int(maps.tile_origin[1]),
                    maps.shift, maps.resolution, poses,
@@ -245,7 +256,7 @@ def match_scan(maps: TiledMaps, poses: np.ndarray, ranges: np.ndarray, cos_a: np
                    float(params.same_surface) ** 2, bool(params.use_cell_mean), float(params.score_sigma),
                    float(params.likelihood_sigma), float(params.null_likelihood), float(params.linear_step),
                    float(params.angular_step), int(params.refinements), int(params.max_rounds),
-                   float(params.min_score), out, which, maps.pending, wanted, missed)
+                   float(params.min_score), out, which, pending, wanted, missed)
         which = np.flatnonzero(missed)
         if len(which):
             maps.materialise(np.flatnonzero(wanted))
@@ -260,12 +271,12 @@ def scan_likelihood(maps: TiledMaps, poses: np.ndarray, ranges: np.ndarray, cos_
     occ = int(round(params.occupied_threshold * LO_SCALE))
     r = np.ascontiguousarray(ranges, dtype=np.float64)
     maps.materialise_all()
-    wanted, missed = np.zeros(maps.capacity, np.uint8), np.zeros(len(poses), np.uint8)
+    wanted, missed = np.zeros(0, np.uint8), np.zeros(len(poses), np.uint8)
     for p, (x, y, th) in enumerate(np.asarray(poses, dtype=np.float64)):
         out[p] = _evaluate(maps.cells, maps.tables, p, int(maps.tile_origin[0]),
                            int(maps.tile_origin[1]), maps.shift, maps.resolution, x, y, th, r,
                            cos_a, sin_a, occ, int(params.kernel), bool(params.free_check),
                            float(params.same_surface) ** 2, bool(params.use_cell_mean), float(params.score_sigma),
-                           float(params.likelihood_sigma), float(params.null_likelihood), maps.pending,
+                           float(params.likelihood_sigma), float(params.null_likelihood), _NOTHING_PENDING,
                            wanted, missed)
     return out[:, 0], out[:, 1]
