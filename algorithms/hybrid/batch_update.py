@@ -46,7 +46,7 @@ class BatchResult:
     pairs_b: np.ndarray        # (n,) sample of S^b in joint particle i
     weights: np.ndarray        # (n,) normalised joint weights
     slot: int                  # b's robot slot in the joint filter
-    tiles_computed: int        # distinct fused tiles written (lup "mean"), else 0
+    tiles_computed: int        # distinct fused tiles (lup "mean"; deferred: to be computed on first read), else 0
 
 
 def populate(weights: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
