@@ -26,6 +26,12 @@ tile, the costly part (a rotated read), is gathered once per distinct
 (destination tile, source tiles) and added into every fused tile that
 takes it: 1.4-1.8 times fewer gathers than fused tiles on the RADISH
 splits and ap_hill.
+
+Deferred (`defer`, the hybrid's `fusion: lazy`): the slots, tables and
+reference counts are set as above, and each fused tile's cells are
+computed when the tile is first read (`DeferredFills`); a third to two
+thirds of the tiles belong to particles that die before anything reads
+them and are never computed.
 """
 from __future__ import annotations
 
