@@ -12,21 +12,10 @@ import pytest
 from mrslam.algorithms.hybrid import HybridParams, HybridSLAM
 from mrslam.algorithms.interface import PhaseTimer
 from mrslam.algorithms.rbpf import RBPFParams
-from test_hybrid_batch_update import MU, PARAMS, _filter
+from test_hybrid_batch_update import MU, PARAMS, _filter, _pool_consistent
 from test_rbpf_world import room_run
 
 COV = np.diag([1e-4, 1e-4, 1e-6])
-
-
-def _consistent(maps) -> None:
-    """Reference counts are the table entries plus the holds of pending
-    fills; free slots are neither referenced, held nor pending."""
-    used = int(maps.counters[0])
-    live = maps.tables[maps.tables >= 0]
-    assert np.array_equal(np.bincount(live, minlength=used)[:used] + maps.holds[:used], maps.refcount[:used])
-    free = maps.free[:int(maps.counters[1])]
-    assert len(set(free.tolist())) == len(free)
-    assert not np.isin(free, live).any() and not maps.holds[free].any() and np.all(maps.pending[free] < 0)
 
 
 def _pair():
@@ -42,12 +31,12 @@ def test_deferred_transfer_reads_as_the_eager_one():
     assert n_lazy == n_eager > 0
     deferred = lazy.maps.deferred
     assert deferred.open == n_lazy and deferred.filled == 0 and lazy.maps.has_pending()
-    _consistent(lazy.maps)
+    _pool_consistent(lazy.maps)
     for i in range(6):
         a, b = eager.map_of(i), lazy.map_of(i)                  # reading a map fills its tiles
         assert a.origin == b.origin and np.array_equal(a.logodds, b.logodds) and np.array_equal(a.hits, b.hits)
     assert deferred.open == 0 and deferred.filled == n_lazy and not lazy.maps.holds.any()
-    _consistent(lazy.maps)
+    _pool_consistent(lazy.maps)
 
 
 def test_tiles_whose_particles_die_are_never_computed():
@@ -58,11 +47,11 @@ def test_tiles_whose_particles_die_are_never_computed():
     lazy.select(np.full(6, 2))                                 # resampling keeps particle 2 only
     deferred = lazy.maps.deferred
     assert deferred.dropped > 0 and deferred.filled == 0 and deferred.open == n - deferred.dropped
-    _consistent(lazy.maps)
+    _pool_consistent(lazy.maps)
     a, b = eager.map_of(2), lazy.map_of(0)
     assert np.array_equal(a.logodds, b.logodds)
     assert deferred.open == 0 and deferred.filled + deferred.dropped == n
-    _consistent(lazy.maps)
+    _pool_consistent(lazy.maps)
 
 
 def test_an_eager_transfer_after_a_deferred_one_reads_filled_tiles():
@@ -79,9 +68,9 @@ def test_an_eager_transfer_after_a_deferred_one_reads_filled_tiles():
         eager.maps.add_moved(fc.maps, np.arange(6), src[::-1], second, PARAMS.l_min, PARAMS.l_max)
         lazy.maps.add_moved(fc.maps, np.arange(6), src[::-1], second, PARAMS.l_min, PARAMS.l_max,
                             defer=later == "lazy")
-        _consistent(lazy.maps)
+        _pool_consistent(lazy.maps)
         runs[later] = [(eager.map_of(i), lazy.map_of(i)) for i in range(6)]
-        _consistent(lazy.maps)
+        _pool_consistent(lazy.maps)
     for pairs in runs.values():
         for a, b in pairs:
             assert a.origin == b.origin and np.array_equal(a.logodds, b.logodds)
@@ -124,7 +113,7 @@ def test_the_joint_filter_runs_the_same_with_lazy_and_eager_fusion(eager_run, la
         a, b = eager.joint.map_of(i), lazy.joint.map_of(i)
         assert a.origin == b.origin and np.array_equal(a.logodds, b.logodds)
     assert deferred.open == 0
-    _consistent(lazy.joint.maps)
+    _pool_consistent(lazy.joint.maps)
 
 
 def test_fusion_options_are_checked():
@@ -134,13 +123,17 @@ def test_fusion_options_are_checked():
         HybridParams(lazy_scans=-1)
 
 
-def test_carved_phase_is_taken_out_of_the_phase_around_it():
-    import time
+def test_carved_phase_is_taken_out_of_the_phase_around_it(monkeypatch):
+    from mrslam.algorithms import interface
 
+    now = [0.0]
+    monkeypatch.setattr(interface.time, "perf_counter", lambda: now[0])
+    monkeypatch.setattr(interface, "compile_seconds", lambda: 0.0)
     timer = PhaseTimer()
     with timer.phase("outer"):
-        time.sleep(0.02)
+        now[0] += 2.0
         with timer.phase("inner", carve=True):
-            time.sleep(0.05)
-    assert 0.045 <= timer.totals["inner"] < 0.2
-    assert 0.015 <= timer.totals["outer"] < 0.045
+            now[0] += 5.0
+        with timer.phase("plain"):                 # an ordinary nested phase stays in the outer one
+            now[0] += 1.0
+    assert timer.totals == {"inner": 5.0, "plain": 1.0, "outer": 3.0}

@@ -118,12 +118,14 @@ def test_pairing_options():
 
 def _pool_consistent(maps) -> None:
     """Every slot's reference count is the number of table entries naming
-    it, and no free slot is referenced."""
+    it plus the holds of deferred fills on it (`test_deferred_fusion`), and
+    no free slot is referenced, held or awaiting a fill."""
     used = int(maps.counters[0])
     live = maps.tables[maps.tables >= 0]
-    assert np.array_equal(np.bincount(live, minlength=used)[:used], maps.refcount[:used])
+    assert np.array_equal(np.bincount(live, minlength=used)[:used] + maps.holds[:used], maps.refcount[:used])
     free = maps.free[:int(maps.counters[1])]
     assert len(set(free.tolist())) == len(free) and not np.isin(free, live).any()
+    assert not maps.holds[free].any() and np.all(maps.pending[free] < 0)
 
 
 def test_transfer_shares_equal_fused_tiles_and_keeps_copy_on_write():

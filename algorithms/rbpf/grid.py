@@ -95,9 +95,11 @@ class TiledMaps:
         self.free = np.empty(capacity, np.int32)
         # Deferred fusion (`pool_transfer.DeferredFills`): per slot, the
         # deferred transfer whose fill it still awaits (-1: none; the map
-        # kernels test it before reading a tile), and the references pending
-        # fills hold on the old tiles they will read (counted in refcount too).
+        # kernels test it before reading a tile) and that fill's job in it,
+        # and the references pending fills hold on the old tiles they will
+        # read (counted in refcount too).
         self.pending = np.full(capacity, -1, np.int32)
+        self.pending_job = np.full(capacity, -1, np.int32)
         self.holds = np.zeros(capacity, np.int32)
         self.deferred = None
         self.counters = np.zeros(2, np.int64)  # [slots ever used, free stack height]
@@ -137,7 +139,7 @@ class TiledMaps:
         # fallback reallocates every time).
         new_cap = max(self.capacity + self.capacity // 4, self.capacity + missing)
         self._rows.grow(new_cap, populate=commit)
-        for name, fill in (("refcount", 0), ("free", 0), ("pending", -1), ("holds", 0)):  # 4 bytes a tile
+        for name, fill in (("refcount", 0), ("free", 0), ("pending", -1), ("pending_job", -1), ("holds", 0)):
             a = getattr(self, name)
             grown = np.full(new_cap, fill, a.dtype)
             grown[:len(a)] = a

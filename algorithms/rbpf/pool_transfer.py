@@ -162,8 +162,9 @@ def _plan(refcount, pending, free, counters, tables, tx0, ty0, dst_p, box, rep, 
     """One job per destination tile and distinct (slot the destination
     particle holds there, source representative) among the particles. A
     job whose old slot nobody else holds (no other particle, no other job)
-    and that awaits no deferred fill is filled in place; every other job gets a fresh slot, its particles
-    point at it and move their references off the old slot, and old slots
+    and that awaits no deferred fill is filled in place; every other job
+    gets a fresh slot, its particles point at it and move their references
+    off the old slot, and old slots
     nobody holds any more are listed in `released`, to be freed once the
     fill (which still reads them) is done. Without `commit`, only counts.
     Returns (jobs, fresh slots, released)."""
@@ -379,16 +380,16 @@ def transfer(dst: TiledMaps, src: TiledMaps, dst_particles, src_particles, trans
     rep = np.empty((len(src_p), box[1] - box[0], box[3] - box[2]), np.int32)
     _signatures(src.tables, stx0, sty0, src.shift, res, src_p, inv, box, rep)
     none = np.empty((0, _JOB_FIELDS), np.int64)
-    count, fresh, _ = _plan(dst.refcount, dst.pending, dst.free, dst.counters, dst.tables, tx0, ty0, dst_p, box, rep, False,
-                            none, np.empty(0, np.int32))
+    count, fresh, _ = _plan(dst.refcount, dst.pending, dst.free, dst.counters, dst.tables, tx0, ty0, dst_p, box,
+                            rep, False, none, np.empty(0, np.int32))
     # Deferred, the fresh tiles' memory is committed when first written: by
     # their fills, or, for tiles whose particles die first, by whatever tile
     # takes the slot next.
     dst.reserve(fresh, commit=not defer)
     jobs = np.empty((count, _JOB_FIELDS), np.int64)
     released = np.empty(int(np.count_nonzero(rep >= 0)), np.int32)
-    n_jobs, _, n_rel = _plan(dst.refcount, dst.pending, dst.free, dst.counters, dst.tables, tx0, ty0, dst_p, box, rep, True,
-                             jobs, released)
+    n_jobs, _, n_rel = _plan(dst.refcount, dst.pending, dst.free, dst.counters, dst.tables, tx0, ty0, dst_p, box,
+                             rep, True, jobs, released)
     jobs = jobs[:n_jobs][np.lexsort((jobs[:n_jobs, 2], jobs[:n_jobs, 4], jobs[:n_jobs, 3]))]
     lim = (int(round(l_min * LO_SCALE)), int(round(l_max * LO_SCALE)))
     fill = _Fill(src, stx0, sty0, res, src_p, inv, box, jobs, lim)
@@ -438,7 +439,7 @@ class _Fill:
         # A few tiles (a deferred fill on first read) cost less than waking the threads.
         kernel = _fill if len(tiles) > _PARALLEL_TILES else _fill_serial
         kernel(cells_flat, _words(dst), _words(src), src.tables, self.stx0, self.sty0, src.shift, self.res,
-              self.src_p, self.inv, self.box, jobs, groups, tiles, order, self.lim[0], self.lim[1])
+               self.src_p, self.inv, self.box, jobs, groups, tiles, order, self.lim[0], self.lim[1])
 
 
 class DeferredFills:
@@ -448,7 +449,8 @@ class DeferredFills:
 
     A pending tile has its slot, table entries and reference counts as the
     eager transfer leaves them; only its cells are not written yet
-    (`maps.pending[slot]`: the transfer it awaits). The old tile a pending
+    (`maps.pending[slot]`: the transfer it awaits, `maps.pending_job[slot]`:
+    its job there). The old tile a pending
     fill reads is held (one reference per fill, `maps.holds`), so that no
     scan writes it in place and it is not freed before the fill has read it.
     Fills are done oldest transfer first, after the pending tiles they read.
@@ -460,7 +462,6 @@ class DeferredFills:
         self.maps = maps
         self.fills: list[_Fill | None] = []
         self.left: list[int] = []          # jobs of each transfer still pending
-        self.row = np.full(maps.capacity, -1, np.int64)    # slot -> its job's row in its transfer
         self.open = 0
         self.seconds = 0.0
         self.filled = 0
@@ -472,12 +473,11 @@ class DeferredFills:
         jobs = fill.jobs
         target, old = jobs[:, 0], jobs[:, 1]
         # (No job fills in place a tile that awaits an earlier fill: `_plan`.)
-        self._grow()
         k = len(self.fills)
         self.fills.append(fill)
         self.left.append(len(jobs))
         maps.pending[target] = k
-        self.row[target] = np.arange(len(jobs))
+        maps.pending_job[target] = np.arange(len(jobs))
         read = old[(old >= 0) & (old != target)]
         np.add.at(maps.holds, read, 1)
         np.add.at(maps.refcount, read, 1)
@@ -485,13 +485,6 @@ class DeferredFills:
         # `released` (old tiles no particle holds any more) are all held by
         # the fills that read them: nothing to free yet.
         assert np.all(maps.refcount[released] > 0)
-
-    def _grow(self) -> None:
-        cap = self.maps.capacity
-        if len(self.row) < cap:
-            grown = np.full(cap, -1, np.int64)
-            grown[:len(self.row)] = self.row
-            self.row = grown
 
     def fill_all(self) -> None:
         self.fill(np.flatnonzero(self.maps.pending >= 0))
@@ -518,14 +511,14 @@ class DeferredFills:
             which = pending[frontier]
             for k in np.unique(which):
                 mine = which == k
-                olds[mine] = self.fills[k].jobs[self.row[frontier[mine]], 1]
+                olds[mine] = self.fills[k].jobs[maps.pending_job[frontier[mine]], 1]
             olds = olds[(olds >= 0) & (olds != frontier)]
             olds = olds[pending[olds] >= 0]
             frontier = np.setdiff1d(olds, want)
             want = np.union1d(want, frontier)
         which = pending[want]
         for k in np.unique(which):            # oldest transfer first
-            rows = np.sort(self.row[want[which == k]])
+            rows = np.sort(maps.pending_job[want[which == k]])
             self.fills[k].run(maps, rows)
             self._finish(k, rows)
         self.filled += len(want)
@@ -537,7 +530,7 @@ class DeferredFills:
         jobs = self.fills[k].jobs[rows]
         targets, olds = jobs[:, 0], jobs[:, 1]
         maps.pending[targets] = -1
-        self.row[targets] = -1
+        maps.pending_job[targets] = -1
         self.open -= len(targets)
         self.left[k] -= len(targets)
         if self.left[k] == 0:
@@ -566,7 +559,7 @@ class DeferredFills:
         which = maps.pending[slots]
         self.dropped += len(slots)
         for k in np.unique(which):
-            self._finish(k, self.row[slots[which == k]])
+            self._finish(k, maps.pending_job[slots[which == k]])
 
 
 def _words(maps: TiledMaps) -> np.ndarray:

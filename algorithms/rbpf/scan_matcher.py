@@ -84,7 +84,7 @@ def _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, th, r, cos_a, sin_a,
                     slot = tile if one_tile else slot_at(tables, p, tx0, ty0, shift, cx, cy)
                     if slot < 0:
                         continue
-                    if _awaits(pending, slot):
+                    if not one_tile and _awaits(pending, slot):    # one tile: tested above
                         wanted[slot] = 1
                         missed[p] = 1
                     lx = cx & mask
@@ -102,7 +102,7 @@ def _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, th, r, cos_a, sin_a,
                         bx = cx + fx
                         by = cy + fy
                         fslot = tile if one_tile else slot_at(tables, p, tx0, ty0, shift, bx, by)
-                        if fslot >= 0 and _awaits(pending, fslot):
+                        if not one_tile and fslot >= 0 and _awaits(pending, fslot):
                             wanted[fslot] = 1
                             missed[p] = 1
                         if fslot >= 0 and cells[fslot, by & mask, bx & mask, CH_LO] > occ:

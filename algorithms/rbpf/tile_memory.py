@@ -40,7 +40,7 @@ class GrowingRows:
         self.dtype = np.dtype(dtype)
         self.row_bytes = int(np.prod(self.row_shape)) * self.dtype.itemsize
         self._map: mmap.mmap | None = None
-        self._committed = 0                       # bytes known to be populated
+        self._committed = 0                       # bytes grown into (populated, or left to fault in)
         rows = max(int(rows), 0)
         if MAPPED:
             size = max(int(reserved_bytes), _page_ceil(rows * self.row_bytes))
