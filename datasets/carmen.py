@@ -67,14 +67,10 @@ decimals, come back bit-exact as float32).
 """
 from __future__ import annotations
 
-import contextlib
 import gzip
 import io
 import math
-import os
 import re
-import stat
-import tempfile
 import zlib
 from collections import Counter
 from dataclasses import dataclass, field
@@ -83,6 +79,7 @@ from typing import Callable, Iterable, Iterator, Literal, Mapping
 
 import numpy as np
 
+from mrslam.datasets.atomic import atomic_file
 from mrslam.datasets.errors import FormatError, MissingFileError
 from mrslam.datasets.streams import _as, _same_length
 
@@ -730,25 +727,14 @@ def _log_lines(params: dict[str, str], tables: list, host: str, t0: float,
 
 
 def _write_atomically(path: Path, lines: Iterable[str]) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as raw:
-            if path.name.lower().endswith(".gz"):
-                # mtime=0 keeps the output byte-identical across runs; level 9 is
-                # ~10x slower than 6 on scan text for a 1% smaller file.
-                with gzip.GzipFile(filename=path.name, mode="wb", fileobj=raw, mtime=0,
-                                   compresslevel=6) as out:
-                    _write_chunks(out, lines)
-            else:
-                _write_chunks(raw, lines)
-            raw.flush()
-            os.fsync(raw.fileno())
-        os.chmod(tmp, _mode_for(path))
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    with atomic_file(path) as tmp, open(tmp, "wb") as raw:
+        if path.name.lower().endswith(".gz"):
+            # mtime=0 keeps the output byte-identical across runs; level 9 is
+            # ~10x slower than 6 on scan text for a 1% smaller file.
+            with gzip.GzipFile(filename=path.name, mode="wb", fileobj=raw, mtime=0, compresslevel=6) as out:
+                _write_chunks(out, lines)
+        else:
+            _write_chunks(raw, lines)
 
 
 def _write_chunks(out, lines: Iterable[str], chunk: int = 1000) -> None:
@@ -760,10 +746,3 @@ def _write_chunks(out, lines: Iterable[str], chunk: int = 1000) -> None:
             buffer.clear()
     out.write("".join(buffer).encode("utf-8"))
 
-
-def _mode_for(path: Path) -> int:
-    # mkstemp creates 0600; a replaced log keeps its mode, a new one is readable by all.
-    try:
-        return stat.S_IMODE(path.stat().st_mode)
-    except FileNotFoundError:
-        return 0o644

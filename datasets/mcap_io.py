@@ -25,8 +25,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from collections import defaultdict
 from pathlib import Path
 
@@ -35,6 +33,7 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
+from .atomic import atomic_file
 from .cdr_columns import columns_from_messages, decode_columns
 from .errors import FormatError, MissingFileError
 from .streams import (
@@ -246,37 +245,11 @@ def _write_world(out: _McapOut, ds: Dataset, t0: float) -> None:
         out.write("/world/map", OCCUPANCY_GRID, msg, t0)
 
 
-def atomic_output(path: Path):
-    """Context manager yielding a temporary sibling file that replaces
-    `path` only when the block completes; on any error the temporary file is
-    removed and whatever was at `path` stays as it was."""
-    return _AtomicFile(Path(path))
-
-
-class _AtomicFile:
-    def __init__(self, path: Path):
-        self.path = path
-
-    def __enter__(self):
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
-        os.close(fd)
-        self.tmp = Path(tmp)
-        return self.tmp
-
-    def __exit__(self, exc_type, exc, tb):
-        if exc_type is None:
-            os.replace(self.tmp, self.path)
-        else:
-            self.tmp.unlink(missing_ok=True)
-        return False
-
-
 def write_dataset(path: str | Path, ds: Dataset) -> Path:
     """Write `ds` as the canonical MCAP file at `path`, atomically."""
     path = Path(path)
     store = typestore()
-    with atomic_output(path) as tmp, open(tmp, "wb") as f:
+    with atomic_file(path) as tmp, open(tmp, "wb") as f:
         out = _McapOut(f, store)
         t0 = _first_time(ds)
         _write_world(out, ds, t0)
@@ -474,7 +447,7 @@ def write_trajectories(path: str | Path, trajectories: dict[str, Poses], frame_o
     `/<r>/estimate` (readable by `evo_traj mcap`), atomically."""
     path = Path(path)
     store = typestore()
-    with atomic_output(path) as tmp, open(tmp, "wb") as f:
+    with atomic_file(path) as tmp, open(tmp, "wb") as f:
         out = _McapOut(f, store)
         T = out._t
         for r in sorted(trajectories, key=lambda r: int(r.removeprefix("robot"))):

@@ -43,8 +43,6 @@ import logging
 import math
 import os
 import re
-import shutil
-import uuid
 import warnings
 from collections import Counter
 from dataclasses import dataclass
@@ -55,6 +53,7 @@ import numpy as np
 
 from mrslam.algorithms.se2 import wrap
 
+from mrslam.datasets.atomic import atomic_dir
 from mrslam.datasets.errors import ConfigError, FormatError, MissingFileError
 from mrslam.datasets.streams import (
     Dataset,
@@ -678,34 +677,6 @@ def _render(dataset: Dataset, origin: float,
     return files
 
 
-def _write_file(path: Path, text: str) -> None:
-    with path.open("w", encoding="utf-8") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-
-
-def _sibling(dest: Path, tag: str) -> Path:
-    return dest.with_name(f".{dest.name}.{tag}-{uuid.uuid4().hex[:12]}")
-
-
-def _swap_into_place(tmp: Path, dest: Path) -> None:
-    """Rename the complete folder into place. POSIX cannot rename a folder
-    over a non-empty one, so an existing folder is first moved aside and is
-    put back if the second rename fails."""
-    if not dest.exists():
-        os.rename(tmp, dest)
-        return
-    old = _sibling(dest, "old")
-    os.rename(dest, old)
-    try:
-        os.rename(tmp, dest)
-    except BaseException:
-        os.rename(old, dest)
-        raise
-    shutil.rmtree(old, ignore_errors=True)
-
-
 def write_mrclam(folder: str | Path, dataset: Dataset, *, time_origin_unix: float = 0.0,
                  barcodes: Mapping[int, int] | None = None) -> Path:
     """Write `dataset` as a MRCLAM folder, replacing `folder` atomically.
@@ -726,14 +697,7 @@ def write_mrclam(folder: str | Path, dataset: Dataset, *, time_origin_unix: floa
     if dest.exists() and not dest.is_dir():
         raise NotADirectoryError(f"write_mrclam: {dest} exists and is not a folder")
     files = _render(dataset, float(time_origin_unix), barcodes)
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = _sibling(dest, "tmp")
-    tmp.mkdir()
-    try:
+    with atomic_dir(dest) as tmp:
         for name, text in files.items():
-            _write_file(tmp / name, text)
-        _swap_into_place(tmp, dest)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+            (tmp / name).write_text(text, encoding="utf-8")
     return dest

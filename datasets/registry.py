@@ -11,7 +11,6 @@ import hashlib
 import os
 import re
 import shutil
-import tempfile
 import urllib.request
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,6 +18,7 @@ from pathlib import Path
 import jsonschema
 import yaml
 
+from .atomic import atomic_file
 from .errors import ChecksumError, ConfigError, MissingFileError
 
 REGISTRY_DIR = Path(__file__).resolve().parent
@@ -223,15 +223,11 @@ def download(entry: DatasetEntry, root: Path, opener=urllib.request.urlopen) -> 
         if not f.url:
             raise MissingFileError(dest, f"missing, and dataset {entry.name!r} names no URL for it")
         dest.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", dir=dest.parent)
-        try:
-            with os.fdopen(fd, "wb") as out, opener(f.url) as src:
+        with atomic_file(dest) as tmp:
+            with open(tmp, "wb") as out, opener(f.url) as src:
                 shutil.copyfileobj(src, out)
-            digest = sha256_of(Path(tmp))
+            digest = sha256_of(tmp)
             if f.sha256 and digest != f.sha256:
                 raise ChecksumError(f.url, f"downloaded sha256 {digest} differs from {f.sha256}")
-            os.replace(tmp, dest)
-        finally:
-            Path(tmp).unlink(missing_ok=True)
         fetched.append(dest)
     return fetched

@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from mrslam.datasets.ground_truth import true_start_pose
-from mrslam.datasets.mcap_io import atomic_output, read_dataset, read_trajectories
+from mrslam.datasets.atomic import atomic_file
+from mrslam.datasets.mcap_io import read_dataset, read_trajectories
 from mrslam.datasets.streams import GridMap, LandmarkMap
 from mrslam.reports import map_metrics as mm
 from mrslam.reports import trajectory_metrics as tm
@@ -157,5 +158,5 @@ def _merge_metrics(info: dict, ds, metrics: dict, missing) -> None:
 
 
 def write(out: dict, path: Path) -> None:
-    with atomic_output(path) as tmp:
+    with atomic_file(path) as tmp:
         tmp.write_text(json.dumps(out, indent=2, sort_keys=True))

@@ -3,12 +3,11 @@ report.md and a self-contained report.html (all written atomically)."""
 from __future__ import annotations
 
 import json
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from mrslam.datasets.atomic import atomic_dir
 from mrslam.datasets.convert import converter_version
 from mrslam.datasets.mcap_io import read_dataset, read_trajectories
 from mrslam.pipelines.evaluate_stage import load_maps
@@ -63,8 +62,7 @@ def build_report(results: Path, evaluations: list[Path], comparisons: list[list[
     per_seed = load_evaluations(evaluations)
     flat = flat_metrics(per_seed, comparisons)
     claims = evaluate_claims(per_seed, load_claims(claims_path) if claims_path else None)
-    tmp = Path(tempfile.mkdtemp(prefix=".report.", dir=out_dir.parent))
-    try:
+    with atomic_dir(out_dir) as tmp:
         figs: dict[str, list[Path]] = {}
         for dataset in sorted(per_seed):
             methods = sorted(per_seed[dataset])
@@ -92,16 +90,4 @@ def build_report(results: Path, evaluations: list[Path], comparisons: list[list[
         (tmp / "report.html").write_text(render.to_html(md, tmp))
         (tmp / "metrics.json").write_text(json.dumps(flat, indent=1, sort_keys=True))
         (tmp / "claims.json").write_text(json.dumps(claims, indent=1, sort_keys=True))
-        # swap the finished folder into place only now
-        if out_dir.exists():
-            old = out_dir.with_name(f".{out_dir.name}.old")
-            shutil.rmtree(old, ignore_errors=True)
-            out_dir.rename(old)
-            tmp.rename(out_dir)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            tmp.rename(out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return {"metrics": flat, "claims": claims}

@@ -20,7 +20,8 @@ from mrslam.algorithms.compile_clock import compile_seconds
 from mrslam.algorithms.interface import MethodResult, without_ground_truth
 from mrslam.datasets.errors import ConfigError
 from mrslam.datasets.ground_truth import true_start_pose
-from mrslam.datasets.mcap_io import atomic_output, read_dataset, write_trajectories
+from mrslam.datasets.atomic import atomic_file
+from mrslam.datasets.mcap_io import read_dataset, write_trajectories
 from mrslam.datasets.streams import Dataset
 
 STREAMS = {"scan": "scans", "landmarks": "landmarks", "robot_detections": "detections"}
@@ -93,7 +94,7 @@ def _save_maps(path: Path, result: MethodResult) -> None:
         arrays |= {"landmark_id": result.landmarks.landmark_id, "landmark_xy": result.landmarks.xy}
     for k, (t, lm) in enumerate(result.landmark_history):
         arrays |= {f"history{k}_t": np.asarray(t), f"history{k}_id": lm.landmark_id, f"history{k}_xy": lm.xy}
-    with atomic_output(path) as tmp:
+    with atomic_file(path) as tmp:
         with open(tmp, "wb") as f:
             np.savez_compressed(f, **arrays)
 
@@ -120,6 +121,6 @@ def run(mcap: Path, method: str, cfg: dict, seed: int, out_dir: Path) -> dict:
                            {"method": method, "seed": str(seed), "frame": result.frame})
         _save_maps(out_dir / "maps.npz", result)
     # run.json last: its presence marks a complete run
-    with atomic_output(out_dir / "run.json") as tmp:
+    with atomic_file(out_dir / "run.json") as tmp:
         tmp.write_text(json.dumps(info, indent=2, sort_keys=True))
     return info

@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from mrslam.datasets import carmen
+from mrslam.datasets import atomic, carmen
 from mrslam.datasets.carmen import (
     DEFAULT_RANGE_MAX, CarmenLaser, CarmenOdometry, CarmenTruePos, flaser_geometry,
     read_carmen, write_carmen,
@@ -496,7 +496,7 @@ def test_failed_replace_leaves_no_temp_file(tmp_path, monkeypatch):
     def refuse(src, dst):
         raise PermissionError("read-only destination")
 
-    monkeypatch.setattr(carmen.os, "replace", refuse)
+    monkeypatch.setattr(atomic.os, "replace", refuse)
     with pytest.raises(PermissionError):
         write_carmen(tmp_path / "new.log.gz", odom=odometry)
     assert list(tmp_path.iterdir()) == []

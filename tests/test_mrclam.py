@@ -508,15 +508,15 @@ def _existing_folder(tmp_path) -> tuple[Path, dict[str, str]]:
 
 def test_writer_failure_while_writing_leaves_existing_folder_untouched(tmp_path, monkeypatch):
     dest, before = _existing_folder(tmp_path)
-    real_write, calls = mrclam._write_file, []
+    real_write, calls = Path.write_text, []
 
-    def failing(path, text):
+    def failing(path, text, *args, **kwargs):
         calls.append(path)
         if len(calls) == 4:
             raise OSError("disk full (simulated)")
-        real_write(path, text)
+        return real_write(path, text, *args, **kwargs)
 
-    monkeypatch.setattr(mrclam, "_write_file", failing)
+    monkeypatch.setattr(Path, "write_text", failing)
     with pytest.raises(OSError, match="simulated"):
         write_mrclam(dest, synthetic_dataset(seed=2))
     assert {p.name: p.read_text() for p in dest.iterdir()} == before

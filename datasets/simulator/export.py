@@ -11,15 +11,11 @@ real recordings of each kind); every reader shifts them back to t = 0.
 """
 from __future__ import annotations
 
-import os
-import shutil
-import uuid
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
+from ..atomic import atomic_dir
 from ..errors import ConfigError
 from ..streams import Dataset, Odometry, RobotStreams
 from .routes import wrap
@@ -114,30 +110,6 @@ WRITERS = {
 }
 
 
-@contextmanager
-def _atomic_dir(out_dir: Path) -> Iterator[Path]:
-    """A fresh sibling folder that becomes `out_dir` when the block ends
-    without error; on error it is removed and `out_dir` stays as it was."""
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out_dir.with_name(f".{out_dir.name}.tmp-{uuid.uuid4().hex[:12]}")
-    tmp.mkdir()
-    try:
-        yield tmp
-        if out_dir.exists():
-            old = out_dir.with_name(f".{out_dir.name}.old-{uuid.uuid4().hex[:12]}")
-            os.rename(out_dir, old)
-            try:
-                os.rename(tmp, out_dir)
-            except BaseException:
-                os.rename(old, out_dir)
-                raise
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.rename(tmp, out_dir)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-
-
 def write_raw(result: SimulationResult, fmt: str, out_dir: str | Path,
               expect: list[str] | None = None, where: Path | None = None) -> list[Path]:
     """Write `result` as raw files of format `fmt` into `out_dir`, which is
@@ -146,7 +118,7 @@ def write_raw(result: SimulationResult, fmt: str, out_dir: str | Path,
     if fmt not in WRITERS:
         raise ConfigError(where, f"format: {fmt!r}; the simulator writes {', '.join(WRITERS)}")
     out_dir = Path(out_dir)
-    with _atomic_dir(out_dir) as tmp:
+    with atomic_dir(out_dir) as tmp:
         names = WRITERS[fmt](result, tmp)
         if expect is not None and sorted(names) != sorted(expect):
             raise ConfigError(where, f"files: lists {sorted(expect)}, but the simulation writes {sorted(names)}")
