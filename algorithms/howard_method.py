@@ -6,8 +6,7 @@ Params (besides any field of `RBPFParams`, e.g. ``particles``):
 - ``init``: "encounter" (default; unknown initial poses, robots join at
   their first detection of / by a robot already in the filter) or "oracle"
   (known initial poses: the runner's true start poses, labelled
-  oracle-initialised). Set it explicitly in the configuration: the runner
-  treats a missing ``init`` as "oracle" when deciding what to pass.
+  oracle-initialised).
 - ``encounter_noise``: false (default: the detection's relative pose is
   exact, as Howard) or true (one draw per particle from the detection noise).
 - ``encounter_sigma``: [range m, bearing rad, heading rad] of that noise;
@@ -59,6 +58,9 @@ points.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
 import numpy as np
 
 from mrslam.datasets.streams import Dataset, Poses
@@ -66,6 +68,7 @@ from mrslam.datasets.streams import Dataset, Poses
 from .howard import (DEFAULT_SIGMA, HowardConfig, HowardFilter, RobotLog, collect_detections,
                      protocol_sigma)
 from .interface import Merge, MethodResult, PhaseTimer
+from .params import load_flat
 from .rbpf import RBPFParams
 from .rbpf_method import run_robot
 from .se2 import between, compose, inverse
@@ -73,25 +76,35 @@ from .se2 import between, compose, inverse
 REQUIRES = ("scan",)
 ORACLE_INPUTS = ("initial_poses",)
 INIT = ("encounter", "oracle")
-OWN = ("init", "encounter_noise", "encounter_sigma", "interleave", "acausal_per_step", "initial_poses")
 
 
-def split_params(params: dict) -> tuple[str, HowardConfig, RBPFParams, dict | None, bool]:
-    """(init, Howard config, engine params, oracle start poses, whether
-    encounter_sigma was given); unknown keys are an error."""
-    params = dict(params or {})
-    own = {k: params.pop(k) for k in OWN if k in params}
-    init = own.get("init", "encounter")
-    if init not in INIT:
-        raise ValueError(f"init must be one of {INIT}, got {init!r}")
-    noise = own.get("encounter_noise", False)
-    if not isinstance(noise, bool):
-        raise ValueError(f"encounter_noise must be true or false, got {noise!r}")
-    cfg = HowardConfig(encounter_noise=noise,
-                       encounter_sigma=tuple(own.get("encounter_sigma", DEFAULT_SIGMA)),
-                       interleave=own.get("interleave", "causal_first"),
-                       acausal_per_step=own.get("acausal_per_step"))
-    return init, cfg, RBPFParams.from_dict(params), own.get("initial_poses"), "encounter_sigma" in own
+@dataclass(frozen=True)
+class HowardParams:
+    """The method's parameters (see the module docstring); every key of the
+    flat `params` that is not one of these is an RBPFParams field."""
+
+    init: str = "encounter"
+    encounter_noise: bool = False
+    encounter_sigma: tuple[float, float, float] | None = None   # None: the protocol's, else DEFAULT_SIGMA
+    interleave: str = "causal_first"
+    acausal_per_step: int | None = None
+    rbpf: RBPFParams = field(default_factory=RBPFParams)
+
+    def __post_init__(self):
+        if self.init not in INIT:
+            raise ValueError(f"init must be one of {INIT}, got {self.init!r}")
+        self.howard_config(None)    # HowardConfig checks the other settings
+
+    def howard_config(self, dataset: Dataset | None) -> HowardConfig:
+        sigma = self.encounter_sigma
+        if sigma is None and dataset is not None and self.init == "encounter" and self.encounter_noise:
+            sigma = protocol_sigma(dataset)
+        return HowardConfig(encounter_noise=self.encounter_noise, encounter_sigma=sigma or DEFAULT_SIGMA,
+                            interleave=self.interleave, acausal_per_step=self.acausal_per_step)
+
+
+def parse_params(params: Mapping[str, Any] | None) -> HowardParams:
+    return load_flat(HowardParams, params, rest="rbpf")
 
 
 def start_frames(dataset: Dataset, initial_poses: dict, root: str) -> dict[str, np.ndarray]:
@@ -107,14 +120,10 @@ def start_frames(dataset: Dataset, initial_poses: dict, root: str) -> dict[str, 
 
 
 def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
-    init, cfg, rbpf, initial_poses, sigma_given = split_params(params)
+    hp = parse_params(params)
+    init, cfg, rbpf, initial_poses = hp.init, hp.howard_config(dataset), hp.rbpf, params.get("initial_poses")
     names = dataset.robot_names()
     root = names[0]
-    if init == "encounter" and cfg.encounter_noise and not sigma_given:
-        sigma = protocol_sigma(dataset)
-        if sigma is not None:
-            cfg = HowardConfig(encounter_noise=True, encounter_sigma=sigma, interleave=cfg.interleave,
-                               acausal_per_step=cfg.acausal_per_step)
     timer = PhaseTimer()
     logs = {r: RobotLog.from_streams(dataset.robots[r]) for r in names}
     hf = HowardFilter(logs, rbpf, cfg, seed=np.random.SeedSequence([seed]), timer=timer)

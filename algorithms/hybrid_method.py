@@ -50,8 +50,12 @@ def readings(dataset: Dataset):
         yield float(t[j]), name, odom[k[j]], scans.ranges[k[j]]
 
 
+def parse_params(params) -> HybridParams:
+    return HybridParams.from_dict(params)
+
+
 def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
-    hp = HybridParams.from_dict(dict(params or {}))
+    hp = parse_params(params)
     timer = PhaseTimer()
     lasers = {n: LaserGeometry.from_scans(dataset.robots[n].scans) for n in dataset.robot_names()}
     slam = HybridSLAM(lasers, hp, seed, timer)

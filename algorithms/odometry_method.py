@@ -9,20 +9,38 @@ the honest baseline for unknown initial poses.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any, Mapping
+
 import numpy as np
 
 from mrslam.datasets.streams import Dataset, Poses
 
 from .interface import Merge, MethodResult, PhaseTimer
+from .params import load
 from .se2 import between, compose
 
 ORACLE_INPUTS = ("initial_poses",)
+INIT = ("oracle", "none")
+
+
+@dataclass(frozen=True)
+class OdometryParams:
+    init: str = "oracle"
+
+    def __post_init__(self):
+        if self.init not in INIT:
+            raise ValueError(f"init must be one of {INIT}, got {self.init!r}")
+
+
+def parse_params(params: Mapping[str, Any] | None) -> OdometryParams:
+    return load(OdometryParams, params)
 
 
 def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
     del seed  # deterministic
     timer = PhaseTimer()
-    init = params.get("init", "oracle")
+    init = parse_params(params).init
     trajectories = {}
     merges = []
     with timer.phase("dead_reckoning"):

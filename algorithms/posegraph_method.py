@@ -31,6 +31,12 @@ from .posegraph.output import trajectory
 REQUIRES = ()
 
 
+def parse_params(params) -> dict:
+    """The params checked for both sensors' defaults (the sensor is known
+    only once the data are)."""
+    return config.check(params)
+
+
 def build_graph(dataset: Dataset, params: dict, timer: PhaseTimer) -> tuple[LandmarkGraph, dict]:
     sensor = config.sensor_of(dataset, params.get("sensor", "auto"))
     p = config.resolve(params, sensor)

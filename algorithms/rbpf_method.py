@@ -47,8 +47,12 @@ def run_robot(odom: Odometry, scans, params: RBPFParams, seed, timer: PhaseTimer
     return pf
 
 
+def parse_params(params) -> RBPFParams:
+    return RBPFParams.from_dict(params)
+
+
 def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
-    p = RBPFParams.from_dict(params)
+    p = parse_params(params)
     timer = PhaseTimer()
     trajectories: dict[str, Poses] = {}
     maps: dict[str, GridMap] = {}

@@ -10,10 +10,15 @@ from __future__ import annotations
 
 from mrslam.algorithms.interface import MethodResult
 from mrslam.algorithms.ukf.method_result import run_method
+from mrslam.algorithms.ukf.params import SlamParams
 from mrslam.datasets.streams import Dataset
 
 ORACLE_INPUTS = ("initial_poses",)
 REQUIRES = ("landmarks",)
+
+
+def parse_params(params) -> SlamParams:
+    return SlamParams.from_dict(params)
 
 
 def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:

@@ -6,23 +6,34 @@ from pathlib import Path
 
 from mrslam.datasets import registry
 from mrslam.pipelines.code_digest import stage_digests
-from mrslam.pipelines.run_stage import load_method
+from mrslam.pipelines import methods
+
+from mrslam.datasets.errors import DataError
+
+
+def _checked_start():
+    """Every name, entry and method parameter checked before any job runs:
+    one line naming the key and exit 2 on a problem, no traceback."""
+    try:
+        entries = {name: registry.load_entry(name) for name in config["datasets"]}
+        methods.validate(config["methods"], registry.list_datasets())
+        for pair in config.get("comparisons", []):
+            registry.check_name(pair[0], "method")
+            registry.check_name(pair[1], "method")
+        return entries, registry.resolve_data_root(config.get("data_root"))
+    except DataError as exc:
+        where = ", ".join(map(str, workflow.configfiles)) or "the configuration"
+        print(f"error: {where}: {exc.problem if exc.path is None else exc}", file=sys.stderr)
+        sys.exit(2)
+
 
 RESULTS = config.get("results", "results")
 METHODS = list(config["methods"])
 SEEDS = config["seeds"]
-DATA_ROOT = registry.resolve_data_root(config.get("data_root"))
+ENTRIES, DATA_ROOT = _checked_start()
 CLI = f"{sys.executable} -m mrslam.pipelines.cli"
 # a job re-runs when the source of its stage changed (pipelines/code_digest.py)
 CODE = stage_digests()
-
-ENTRIES = {name: registry.load_entry(name) for name in config["datasets"]}
-for _name, _cfg in config["methods"].items():
-    # fail at start-up, not hours later in the first job of that method
-    load_method(_name, _cfg)
-for _pair in config.get("comparisons", []):
-    registry.check_name(_pair[0], "method")
-    registry.check_name(_pair[1], "method")
 AVAILABLE = [n for n, e in ENTRIES.items() if registry.is_available(e, DATA_ROOT)]
 MISSING = [n for n in ENTRIES if n not in AVAILABLE]
 SIMULATED = [n for n in AVAILABLE if ENTRIES[n].simulated]

@@ -125,7 +125,7 @@ def test_laser_data_set(sims, solver):
 
 def test_parameters_are_checked():
     ds = Dataset(name="x", robots={})
-    with pytest.raises(ValueError, match="unknown posegraph parameter"):
+    with pytest.raises(ValueError, match="solvr: unknown parameter"):
         posegraph_method.run(ds, {"solvr": "batch"}, seed=1)
-    with pytest.raises(ValueError, match="solver 'lm'"):
+    with pytest.raises(ValueError, match="solver: must be one of .* got 'lm'"):
         posegraph_method.run(ds, {"solver": "lm"}, seed=1)

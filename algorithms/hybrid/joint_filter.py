@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import time
 from contextlib import nullcontext
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from itertools import combinations
 from typing import Any, Mapping
 
@@ -32,6 +32,7 @@ import numpy as np
 
 from mrslam.algorithms.interface import PhaseTimer
 from mrslam.algorithms.map_merging import MergeParams, MergeResult, relative_pose
+from mrslam.algorithms.params import ParamError, load_flat, settings
 from mrslam.algorithms.rbpf import LaserGeometry, RBPFParams
 from mrslam.algorithms.rbpf.lineage import Lineage
 from mrslam.algorithms.rbpf.pool_transfer import warm_up
@@ -67,17 +68,16 @@ class HybridParams:
 
     @classmethod
     def from_dict(cls, params: Mapping[str, Any] | None) -> "HybridParams":
-        """From a method's flat `params`: this class's own keys;
-        `acceptance_threshold`, and any map merging key inside a `merge`
-        mapping, for MergeParams; every other key goes to RBPFParams, which
-        rejects what it does not know."""
-        params = dict(params or {})
-        own = {f.name for f in fields(cls)} - {"rbpf", "merge"}
-        mine = {k: params.pop(k) for k in list(params) if k in own}
-        merge = dict(params.pop("merge", None) or {})
+        """From a method's flat `params`: this class's own keys (`merge` a
+        mapping of MergeParams fields, `acceptance_threshold` a shortcut for
+        the one most often set); every other key is an RBPFParams field."""
+        params = settings(params)
         if "acceptance_threshold" in params:
-            merge["acceptance_threshold"] = params.pop("acceptance_threshold")
-        return cls(**mine, rbpf=RBPFParams.from_dict(params), merge=MergeParams.from_dict(merge))
+            merge = params.get("merge") or {}
+            if not isinstance(merge, Mapping):
+                raise ParamError("merge", "must be a mapping of map merging parameters")
+            params["merge"] = dict(merge) | {"acceptance_threshold": params.pop("acceptance_threshold")}
+        return load_flat(cls, params, rest="rbpf")
 
 
 @dataclass

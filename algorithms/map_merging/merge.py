@@ -62,12 +62,13 @@ the seed names the uncertain transform but not how it is obtained):
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from typing import Any, Mapping
 
 import numpy as np
 from scipy import signal
 
+from mrslam.algorithms.params import load
 from mrslam.algorithms.rbpf import DenseGrid
 from mrslam.algorithms.se2 import between, wrap
 
@@ -124,14 +125,9 @@ class MergeParams:
             raise ValueError(f"rival_ratio must be >= 1, got {self.rival_ratio}")
 
     @classmethod
-    def from_dict(cls, params: Mapping[str, Any] | None) -> "MergeParams":
-        """Unknown keys are an error: a typo must not fall back to a default."""
-        params = dict(params or {})
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(params) - known)
-        if unknown:
-            raise ValueError(f"unknown map merging parameter(s) {unknown}; known: {sorted(known)}")
-        return cls(**params)
+    def from_dict(cls, params: Mapping[str, Any] | None, prefix: str = "") -> "MergeParams":
+        """From a mapping (`algorithms.params.load`)."""
+        return load(cls, params, prefix)
 
 
 @dataclass

@@ -13,6 +13,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from mrslam.algorithms.motion_model import OdometryNoise
+from mrslam.algorithms.params import ParamError, coerce, settings
 
 from .backend import KERNELS, SOLVERS, SolverSettings
 from .encounters import EncounterNoise, MergeRule
@@ -66,20 +67,35 @@ def sensor_of(dataset, wanted: str) -> str:
     return "laser" if all(rs.scans is not None for rs in robots) else "landmarks"
 
 
+def _hint(default):
+    """The type a key's value must have: its defaults' (a list default is a
+    list of that many numbers)."""
+    if isinstance(default, list):
+        return tuple[(float,) * len(default)]
+    return type(default)
+
+
+def check(params: Mapping[str, Any] | None) -> dict[str, Any]:
+    """`params` with every key known, of its default's type and, for the
+    choices, one of them (`algorithms.params`: errors name the key)."""
+    params = settings(params)
+    known = COMMON | LASER | LANDMARKS
+    for key, value in params.items():
+        if key not in known:
+            raise ParamError(key, f"unknown parameter (known: {', '.join(sorted(known))})")
+        coerce(_hint(known[key]), value, key)
+    choices = {"solver": SOLVERS, "sensor": SENSORS, "detection_kernel": KERNELS, "landmark_kernel": KERNELS,
+               "loop_kernel": KERNELS}
+    for key, allowed in choices.items():
+        if key in params and params[key] not in allowed:
+            raise ParamError(key, f"must be one of {', '.join(map(repr, allowed))}, got {params[key]!r}")
+    return params
+
+
 def resolve(params: Mapping[str, Any] | None, sensor: str) -> dict[str, Any]:
-    params = dict(params or {})
+    params = check(params)
     defaults = COMMON | (LASER if sensor == "laser" else LANDMARKS)
-    known = set(COMMON) | set(LASER) | set(LANDMARKS)
-    unknown = sorted(set(params) - known)
-    if unknown:
-        raise ValueError(f"unknown posegraph parameter(s) {unknown}; known: {sorted(known)}")
-    p = defaults | {k: v for k, v in params.items() if k in defaults}
-    if p["solver"] not in SOLVERS:
-        raise ValueError(f"solver {p['solver']!r} is not one of {SOLVERS}")
-    for k in ("detection_kernel", "landmark_kernel", "loop_kernel"):
-        if k in p and p[k] not in KERNELS:
-            raise ValueError(f"{k} {p[k]!r} is not one of {KERNELS}")
-    return p
+    return defaults | {k: v for k, v in params.items() if k in defaults}
 
 
 def _vec(p, key, n) -> list[float]:

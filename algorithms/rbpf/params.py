@@ -5,8 +5,10 @@ run of the original can be configured to match.
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any, Mapping
+
+from mrslam.algorithms.params import load
 
 
 @dataclass(frozen=True)
@@ -79,14 +81,8 @@ class RBPFParams:
 
     @classmethod
     def from_dict(cls, params: Mapping[str, Any] | None) -> "RBPFParams":
-        """Build from a method's `params` mapping; unknown keys are an error
-        (a typo must not silently fall back to a default)."""
-        params = dict(params or {})
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(params) - known)
-        if unknown:
-            raise ValueError(f"unknown RBPF parameter(s) {unknown}; known: {sorted(known)}")
-        return cls(**params)
+        """From a method's `params` mapping (`algorithms.params.load`)."""
+        return load(cls, params)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

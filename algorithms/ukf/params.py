@@ -1,17 +1,17 @@
 """Parameters of the multi-robot UKF / EKF SLAM, validated once.
 
-`params` of a method entry may hold `per_dataset: {<dataset name>: {...}}`:
-the entries for the dataset being run override the others, so one config
-entry can carry each data set's sensor noise (which the paper leaves to
-the user) next to the shared algorithm settings.
+The configuration carries each data set's sensor noise (which the paper
+leaves to the user) in `per_dataset` entries beside the shared algorithm
+settings (`algorithms.params.for_dataset`).
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any, Mapping
 
 import numpy as np
 
+from mrslam.algorithms.params import for_dataset, load
 from mrslam.algorithms.ukf.unscented import UTParams, check_ut_params
 
 INITS = ("oracle", "encounter")
@@ -19,8 +19,6 @@ ASSOCIATIONS = ("known", "nearest")
 DUPLICATES = ("ignore", "fuse")
 ENCOUNTER_HEADINGS = ("bearings", "measured")
 PRE_MERGE = ("transform", "drop")
-# keys the runner or the method entry may pass that are not filter settings
-NOT_SETTINGS = ("initial_poses", "per_dataset")
 
 
 @dataclass(frozen=True)
@@ -120,40 +118,12 @@ class SlamParams:
 
     @classmethod
     def from_dict(cls, params: Mapping[str, Any] | None, dataset: str | None = None) -> "SlamParams":
-        params = dict(params or {})
-        per = params.get("per_dataset") or {}
-        if not isinstance(per, Mapping):
-            raise ValueError("per_dataset must map dataset names to parameter overrides")
-        merged = {k: v for k, v in params.items() if k not in NOT_SETTINGS}
-        if dataset is not None and dataset in per:
-            merged |= dict(per[dataset])
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(merged) - known)
-        if unknown:
-            raise ValueError(f"unknown UKF/EKF parameter(s): {', '.join(unknown)} (known: {', '.join(sorted(known))})")
-        for f in fields(cls):
-            if f.name in merged:
-                merged[f.name] = _coerce(f.name, str(f.type), merged[f.name])
-        return cls(**merged)
+        """From a method's `params` (`algorithms.params.load`), with the
+        `per_dataset` entries of `dataset` laid over the shared ones."""
+        return load(cls, for_dataset(params, dataset))
 
     def as_dict(self) -> dict:
         return asdict(self)
-
-
-def _coerce(name: str, kind: str, value):
-    """Numbers as numbers: YAML 1.1 reads 1e-4 (no dot) as a string."""
-    try:
-        if value is None or kind == "str":
-            return value
-        if kind == "tuple":
-            return tuple(float(v) for v in value)
-        if kind == "int":
-            return int(value)
-        if "float" in kind:
-            return float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    return value
 
 
 def _one_of(name: str, value, allowed) -> None:
