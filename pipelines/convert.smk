@@ -24,7 +24,7 @@ rule simulate:
         runtime=10,
     params:
         cli=CLI,
-        code=CODE["convert"],
+        code=lambda wc: CODE["convert"] + dataset_digest(wc.dataset),
     shell:
         "{params.cli} simulate --dataset {wildcards.dataset} --out {output} 2> {log}"
 
@@ -48,7 +48,7 @@ rule convert:
         runtime=15,
     params:
         cli=CLI,
-        code=CODE["convert"],
+        code=lambda wc: CODE["convert"] + dataset_digest(wc.dataset),
         root=DATA_ROOT,
         raw=lambda wc: f"--raw {RESULTS}/raw/{wc.dataset}" if ENTRIES[wc.dataset].simulated else "",
     shell:
