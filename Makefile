@@ -19,7 +19,7 @@ help:
 	@echo "make report-diff - compare the CI report with reports/baseline/metrics.json"
 	@echo "make baseline   - re-record the baseline from a fresh CI report"
 	@echo "make download   - fetch missing real data sets into the data root (needs network)"
-	@echo "make unlock     - release Snakemake's lock after a hard kill"
+	@echo "make unlock     - release Snakemake's lock after a hard kill (refused while a run holds results/)"
 	@echo "make lint       - snakemake --lint"
 	@echo "make lock       - re-pin requirements.lock from the current .venv"
 	@echo "make slurm-test - the CI matrix on a one-node Slurm cluster (root, apt-get), compared with a local run"
@@ -50,7 +50,10 @@ baseline: ci-report
 	mkdir -p $(dir $(BASELINE))
 	cp $(CI_METRICS) $(BASELINE)
 
+# --unlock removes the Snakemake locks of every run in this folder: refuse while a live run holds a
+# results folder (pipelines/results_lock.py); RESULTS="dir ..." checks those instead of the configured ones
 unlock: $(STAMP)
+	@$(BIN)/python -m mrslam.pipelines.results_lock check $(RESULTS)
 	$(BIN)/snakemake --unlock
 
 download: $(STAMP)

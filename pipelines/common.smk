@@ -5,8 +5,8 @@ import sys
 from pathlib import Path
 
 from mrslam.datasets import registry
-from mrslam.pipelines.code_digest import stage_digests
-from mrslam.pipelines import methods
+from mrslam.pipelines.code_digest import dataset_digest, stage_digests
+from mrslam.pipelines import methods, results_lock
 
 from mrslam.datasets.errors import DataError
 
@@ -31,6 +31,14 @@ RESULTS = config.get("results", "results")
 METHODS = list(config["methods"])
 SEEDS = config["seeds"]
 ENTRIES, DATA_ROOT = _checked_start()
+# one workflow run per results folder, whatever other Snakemake runs do to
+# .snakemake/locks; dry runs, queries and job processes do not lock
+if results_lock.should_lock(workflow):
+    try:
+        results_lock.acquire(RESULTS)
+    except DataError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)
 CLI = f"{sys.executable} -m mrslam.pipelines.cli"
 # a job re-runs when the source of its stage changed (pipelines/code_digest.py)
 CODE = stage_digests()

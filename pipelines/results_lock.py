@@ -1,0 +1,328 @@
+"""One workflow run at a time per results folder.
+
+Snakemake's own lock (.snakemake/locks) belongs to the working directory, and
+any other Snakemake run there that finishes, or `snakemake --unlock`, removes
+all of it: a second run on the same results folder is then accepted and
+re-runs the jobs the first one has in progress. This module holds an OS
+advisory lock (flock) on `<results>/.mrslam.lock` for the whole life of the
+Snakemake main process instead. The kernel releases it when the process
+dies, so a hard kill never leaves a stale lock, and only the lock itself,
+never the file's contents, says whether a folder is in use; the contents
+(pid, host, start time, command line) only make the messages useful.
+
+The Snakefile (pipelines/common.smk) calls `acquire(RESULTS)` when
+`should_lock(workflow)`. `make unlock` runs
+
+    python -m mrslam.pipelines.results_lock check [RESULTS_DIR...]
+
+which exits 2, one line per folder, when a live run holds any of them.
+"""
+from __future__ import annotations
+
+import errno
+import fcntl
+import json
+import os
+import shlex
+import socket
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+from mrslam.datasets.errors import ConfigError
+
+LOCK_NAME = ".mrslam.lock"
+# folders `check` looks at when given none, if the configuration files cannot be read
+DEFAULT_RESULTS = ("results", "results/ci")
+CONFIG_DIR = Path(__file__).resolve().parent
+
+# realpath of a lock file -> (open descriptor, holder info). The descriptor
+# stays open for the life of the process: closing it would release the lock.
+# Keyed by path because flock locks belong to an open file description, so a
+# second open() of the same file in this process would conflict with the first.
+_HELD: dict[str, tuple[int, dict]] = {}
+
+# A `check` (holder()) takes a shared lock for an instant; a run starting in
+# that instant retries briefly rather than report a folder in use that is not.
+_RETRIES = 10
+_RETRY_DELAY = 0.05
+
+
+def lock_path(results_dir: str | os.PathLike) -> Path:
+    return Path(results_dir) / LOCK_NAME
+
+
+def _shown(results_dir: str | os.PathLike) -> str:
+    return os.path.join(str(results_dir), "")
+
+
+def _try_lock(fd: int, kind: int) -> bool:
+    try:
+        fcntl.flock(fd, kind | fcntl.LOCK_NB)
+        return True
+    except BlockingIOError:
+        return False
+
+
+def _read_info(fd: int) -> dict:
+    # the holder writes its details just after taking the lock; a reader that
+    # comes in between sees an empty or partial file and waits a little
+    for _ in range(_RETRIES):
+        try:
+            info = json.loads(os.pread(fd, 65536, 0).decode("utf-8", "replace"))
+            if isinstance(info, dict):
+                return info
+        except (OSError, ValueError):
+            pass
+        time.sleep(_RETRY_DELAY)
+    return {}
+
+
+def describe(info: dict) -> str:
+    """`pid 1234 on host, started 10:02:11: snakemake --cores 2`, from what
+    the holder wrote (parts it did not write are left out)."""
+    parts = []
+    if info.get("pid"):
+        parts.append(f"pid {info['pid']}" + (f" on {info['host']}" if info.get("host") else ""))
+    started = info.get("started")
+    if started:
+        try:
+            when = datetime.fromisoformat(started)
+            fmt = "%H:%M:%S" if when.date() == datetime.now().date() else "%Y-%m-%d %H:%M:%S"
+            started = when.strftime(fmt)
+        except ValueError:
+            pass
+        parts.append(f"started {started}")
+    text = ", ".join(parts) or "details not written"
+    command = info.get("command")
+    if command:
+        # one line: a long command line is cut, the full one is in the lock file
+        command = " ".join(str(command).split())
+        text += f": {command if len(command) <= 80 else command[:77] + '...'}"
+    return text
+
+
+def _own_info() -> dict:
+    argv = list(sys.argv)
+    if argv:
+        # `.venv/bin/snakemake` rather than its absolute path
+        argv[0] = os.path.basename(argv[0])
+    return {
+        "pid": os.getpid(),
+        "host": socket.gethostname(),
+        "started": datetime.now().isoformat(timespec="seconds"),
+        "command": shlex.join(argv),
+        "cwd": os.getcwd(),
+    }
+
+
+def acquire(results_dir: str | os.PathLike) -> None:
+    """Hold `results_dir` for this process until it exits, or raise
+    ConfigError naming the run that holds it. A no-op when this process
+    holds it already (the Snakefile can be parsed more than once)."""
+    shown = _shown(results_dir)
+    path = lock_path(results_dir)
+    try:
+        os.makedirs(results_dir, exist_ok=True)
+        key = os.path.realpath(path)
+        if key in _HELD:
+            return
+        # closed on exec (O_CLOEXEC, as Python does by default, PEP 446): a job
+        # still running after Snakemake is killed must not keep the folder held
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+    except OSError as exc:
+        raise ConfigError(shown, f"cannot open the lock file {path}: {exc.strerror or exc}") from None
+    try:
+        for attempt in range(_RETRIES):
+            if _try_lock(fd, fcntl.LOCK_EX):
+                break
+            if attempt == _RETRIES - 1:
+                raise ConfigError(shown, f"in use by another workflow run ({describe(_read_info(fd))}); "
+                                         "wait for it to finish, or use another results folder")
+            time.sleep(_RETRY_DELAY)
+        info = _own_info()
+        data = (json.dumps(info) + "\n").encode()
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, data, 0)
+    except OSError as exc:
+        os.close(fd)
+        if exc.errno in (errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOSYS):
+            problem = f"the file system does not support locks ({path}); use a results folder on another one"
+        else:
+            problem = f"cannot lock {path}: {exc.strerror or exc}"
+        raise ConfigError(shown, problem) from None
+    except BaseException:
+        os.close(fd)
+        raise
+    _HELD[key] = (fd, info)
+
+
+def release(results_dir: str | os.PathLike) -> None:
+    """Give up a folder this process holds (the process's exit does the same)."""
+    entry = _HELD.pop(os.path.realpath(lock_path(results_dir)), None)
+    if entry is not None:
+        os.close(entry[0])
+
+
+def holder(results_dir: str | os.PathLike) -> dict | None:
+    """Who holds `results_dir` (pid, host, started, command, cwd, as far as
+    the holder wrote them), or None when it is free. Decided by trying the
+    lock, not by the file's contents, which a killed run leaves behind."""
+    path = lock_path(results_dir)
+    try:
+        key = os.path.realpath(path)
+        if key in _HELD:
+            return dict(_HELD[key][1])
+        # read-only and shared: no write permission needed, and over NFS (where
+        # flock is emulated with byte-range locks) a shared lock needs only read access
+        fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
+    except (FileNotFoundError, NotADirectoryError):
+        return None
+    try:
+        if _try_lock(fd, fcntl.LOCK_SH):
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            return None
+        return _read_info(fd)
+    finally:
+        os.close(fd)
+
+
+# Command-line options after which Snakemake does not run the workflow, in
+# the order snakemake/cli.py (args_to_api) tests them, with whether that
+# action writes to the results folder or to Snakemake's records of it.
+_CLI_ACTIONS = (
+    ("lint", False),
+    ("list_target_rules", False),
+    ("list_rules", False),
+    ("print_compilation", False),
+    ("containerize", False),
+    ("reporter", False),  # set by --report; with --report-after-run the run comes first
+    ("generate_unit_tests", False),
+    ("dag", False),
+    ("rulegraph", False),
+    ("filegraph", False),
+    ("d3dag", False),
+    ("unlock", False),
+    ("cleanup_metadata", True),
+    ("conda_cleanup_envs", False),
+    ("conda_create_envs_only", False),
+    ("list_conda_envs", False),
+    ("cleanup_shadow", False),
+    ("container_cleanup_images", False),
+    ("list_changes", False),
+    ("list_input_changes", False),
+    ("list_params_changes", False),
+    ("list_untracked", False),
+    ("summary", False),
+    ("detailed_summary", False),
+    ("archive", False),
+    ("delete_all_output", True),
+    ("delete_temp_output", True),
+)
+
+
+def _cli_args():
+    """The namespace snakemake.cli.args_to_api was called with, profiles
+    applied, from the call stack (the Snakefile is parsed inside that call);
+    None when Snakemake was started some other way (its Python API)."""
+    frame = sys._getframe(1)
+    while frame is not None:
+        if frame.f_code.co_name == "args_to_api" and frame.f_globals.get("__name__") == "snakemake.cli":
+            return frame.f_locals.get("args")
+        frame = frame.f_back
+    return None
+
+
+def should_lock(workflow) -> bool:
+    """Whether this parse of the Snakefile is a run that writes to the
+    results folder and must hold it (Snakemake 9.27). Not locked:
+
+    - Job processes (`not workflow.is_main_process`, i.e. `workflow.exec_mode`
+      is ExecMode.SUBPROCESS or REMOTE): the local executor runs each `run:`
+      job as `python -m snakemake --mode subprocess ...`, and on Slurm each job
+      (and the slurm-jobstep executor inside it) runs `python -m snakemake
+      --mode remote ...`; both parse the Snakefile again while the main
+      process holds the folder, and work for it.
+    - Dry runs (`-n`): `workflow.output_settings.dryrun`. `workflow.dryrun` is
+      always False here: it asks the executor plugin, which is only set after
+      the Snakefile has been read.
+    - `--lint`: the linter builds its workflow with `check_envvars=False`
+      (`workflow.lint` is a method, always true).
+    - `--unlock`, `--list-rules`, `--summary`, `--report`, `--dag`, the
+      `--list-*-changes` and the other queries: the workflow object is the
+      same as for a run, so the command line decides (`_cli_args`). They only
+      read the results folder, and `--unlock` must work while a run goes on.
+
+    `--touch`, `--delete-all-output`, `--delete-temp-output` and
+    `--cleanup-metadata` change the outputs or their records, so they lock
+    (unless combined with `-n`); so does anything not recognised here.
+    """
+    if not workflow.is_main_process:
+        return False
+    if workflow.output_settings is not None and workflow.output_settings.dryrun:
+        return False
+    if not workflow.check_envvars:
+        return False
+    args = _cli_args()
+    if args is not None:
+        for name, writes in _CLI_ACTIONS:
+            value = getattr(args, name, None)
+            if name == "containerize":
+                value = value is not None
+            elif name == "reporter":
+                value = bool(value) and not getattr(args, "report_after_run", False)
+            if value:
+                return writes
+    return True
+
+
+def configured_results() -> list[str]:
+    """The `results:` folders of pipelines/config*.yaml (the default, CI and
+    full configurations), or DEFAULT_RESULTS when they cannot be read."""
+    try:
+        import yaml
+
+        found = []
+        for path in sorted(CONFIG_DIR.glob("config*.yaml")):
+            cfg = yaml.safe_load(path.read_text())
+            if isinstance(cfg, dict) and isinstance(cfg.get("results"), str) and cfg["results"] not in found:
+                found.append(cfg["results"])
+        return found or list(DEFAULT_RESULTS)
+    except Exception:
+        return list(DEFAULT_RESULTS)
+
+
+USAGE = "usage: python -m mrslam.pipelines.results_lock check [RESULTS_DIR...]"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`check [RESULTS_DIR...]`: exit 2, with one line per folder, when a
+    live workflow run holds any of the folders (default: the configured
+    ones); 0 when all are free."""
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv or argv[0] != "check" or any(a.startswith("-") for a in argv[1:]):
+        print(USAGE, file=sys.stderr)
+        return 1
+    held = 0
+    for folder in argv[1:] or configured_results():
+        try:
+            info = holder(folder)
+        except OSError as exc:
+            print(f"{_shown(folder)}: cannot check the lock: {exc.strerror or exc}", file=sys.stderr)
+            return 1
+        if info is not None:
+            held += 1
+            print(f"{_shown(folder)}: in use by a running workflow ({describe(info)}); not unlocking: "
+                  "wait for it to finish, or stop it first", file=sys.stderr)
+    return 2 if held else 0
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:
+        sys.exit(130)
+    except Exception as exc:  # one line, never a traceback: this runs from `make unlock`
+        print(f"results_lock: {type(exc).__name__}: {exc}", file=sys.stderr)
+        sys.exit(1)
