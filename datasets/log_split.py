@@ -29,16 +29,18 @@ ROBOT_SEED_OFFSET = 0      # robot k's odometry noise: SeedSequence([seed, k])
 DETECTION_STREAM = 1000    # detection noise: SeedSequence([seed, 1000])
 
 
-def scan_times(t: np.ndarray, policy: str, rate_hz: float | None, path) -> tuple[np.ndarray, str]:
+def scan_times(t: np.ndarray, policy: str, rate_hz: float | None, path,
+               config=None) -> tuple[np.ndarray, str]:
     """Scan times under the dataset's `scan_times` policy, and a note for
     the metadata. Several corrected RADISH logs print stamps with 6
     significant digits, so some repeat or step back (intel: 4 of 910) or
-    collapse entirely (csail: 2 distinct stamps over 406 scans)."""
+    collapse entirely (csail: 2 distinct stamps over 406 scans). `path` is
+    the log, `config` the dataset.yaml, both named in errors."""
     t = np.asarray(t, dtype=float)
     bad = np.flatnonzero(np.diff(t) <= 0) + 1
     if policy == "synthesize":
         if not rate_hz:
-            raise ConfigError(None, "key 'protocol.scan_rate_hz': needed with scan_times: synthesize")
+            raise ConfigError(config, "key 'protocol.scan_rate_hz': needed with scan_times: synthesize")
         return t[0] + np.arange(len(t)) / rate_hz, f"synthesised at {rate_hz} Hz (the log's stamps are unusable)"
     if len(bad) == 0:
         return t, "as logged"
@@ -64,39 +66,68 @@ def scan_times(t: np.ndarray, policy: str, rate_hz: float | None, path) -> tuple
     return fixed, f"{int((~good).sum())} non-increasing stamps repaired by interpolation"
 
 
-def segment_bounds(n: int, segments: int, boundaries: list[float] | None) -> list[tuple[int, int]]:
-    """Scan index ranges [start, stop) of the segments."""
+# A robot's odometry needs a first pose and at least one increment.
+MIN_SEGMENT_SCANS = 2
+
+
+def _segment_index(n: int, segments: int, boundaries: list[float] | None,
+                   config=None) -> list[tuple[int, int]]:
+    """Scan index ranges [start, stop) of the segments, some possibly short."""
     if boundaries is None:
         boundaries = list(np.linspace(0.0, 1.0, segments + 1))
     if len(boundaries) != segments + 1:
-        raise ConfigError(None, f"key 'protocol.split.boundaries': needs {segments + 1} values, "
+        raise ConfigError(config, f"key 'protocol.split.boundaries': needs {segments + 1} values, "
                           f"got {len(boundaries)}")
     if any(b1 <= b0 for b0, b1 in zip(boundaries[:-1], boundaries[1:])):
-        raise ConfigError(None, "key 'protocol.split.boundaries': values must increase")
+        raise ConfigError(config, "key 'protocol.split.boundaries': values must increase")
     idx = [int(round(b * n)) for b in boundaries]
-    bounds = list(zip(idx[:-1], idx[1:]))
-    if any(stop - start < 2 for start, stop in bounds):
-        raise ConfigError(None, f"key 'protocol.split': a segment has fewer than 2 of the {n} scans")
+    return list(zip(idx[:-1], idx[1:]))
+
+
+def segment_bounds(n: int, segments: int, boundaries: list[float] | None,
+                   config=None) -> list[tuple[int, int]]:
+    """Scan index ranges [start, stop) of the segments; each has at least
+    `MIN_SEGMENT_SCANS` scans. `config` (the dataset.yaml) is named in errors."""
+    bounds = _segment_index(n, segments, boundaries, config)
+    if any(stop - start < MIN_SEGMENT_SCANS for start, stop in bounds):
+        raise ConfigError(config, f"key 'protocol.split': a segment has fewer than {MIN_SEGMENT_SCANS} "
+                          f"of the {n} scans")
     return bounds
 
 
+def _check_segments(bounds: list[tuple[int, int]], n: int, log, config) -> None:
+    """Every segment has enough scans to be a robot; the error names the log
+    whose scans fell short and the segment that did."""
+    for r, (start, stop) in enumerate(bounds, start=1):
+        if stop - start < MIN_SEGMENT_SCANS:
+            where = f" in {config}" if config is not None else ""
+            raise FormatError(log, f"segment {r} of {len(bounds)} (robot{r}) gets {stop - start} of the log's "
+                              f"{n} scans; a robot needs at least {MIN_SEGMENT_SCANS}: set fewer segments or "
+                              f"other boundaries (protocol.split{where}) or use a longer log")
+
+
 def split_log(t: np.ndarray, reference: np.ndarray, scans: Scans, protocol: dict, seed: int,
-              recorded_odometry: np.ndarray | None = None) -> tuple[dict[str, RobotStreams], dict]:
+              recorded_odometry: np.ndarray | None = None, *, log=None,
+              config=None) -> tuple[dict[str, RobotStreams], dict]:
     """Split one robot's scans and reference poses into K robots.
 
     `t`, `reference` (N, 3) and `scans` share their rows. Returns the robots
-    and the metadata entries that describe what was done."""
+    and the metadata entries that describe what was done. `log` (the split
+    file) and `config` (its dataset.yaml) are named in errors; a segment with
+    fewer than `MIN_SEGMENT_SCANS` scans is an error naming the log."""
     split = protocol.get("split", {})
     k = split.get("segments", 2)
     concurrent = split.get("concurrent", True)
     odo = protocol.get("odometry", {})
     source = odo.get("source", "simulated")
     if source == "recorded" and recorded_odometry is None:
-        raise ConfigError(None, "key 'protocol.odometry.source': 'recorded', but the log has no odometry")
+        raise ConfigError(config, "key 'protocol.odometry.source': 'recorded', but the log has no odometry")
     noise = OdometryNoise(**odo.get("noise", {}))
+    bounds = _segment_index(len(t), k, split.get("boundaries"), config)
+    _check_segments(bounds, len(t), log, config)
     robots: dict[str, RobotStreams] = {}
     shifts = []
-    for r, (start, stop) in enumerate(segment_bounds(len(t), k, split.get("boundaries")), start=1):
+    for r, (start, stop) in enumerate(bounds, start=1):
         shift = t[start] if concurrent else t[0]
         shifts.append(float(shift))
         ts = t[start:stop] - shift

@@ -65,13 +65,14 @@ from mrslam.datasets.streams import (
     RobotStreams,
 )
 
-__all__ = ["read_mrclam", "write_mrclam", "read_barcodes", "integrate_odometry"]
+__all__ = ["read_mrclam", "write_mrclam", "read_barcodes", "integrate_odometry", "robot_file_kinds"]
 
 log = logging.getLogger(__name__)
 
 BARCODES_FILE = "Barcodes.dat"
 LANDMARKS_FILE = "Landmark_Groundtruth.dat"
 _KINDS = ("Odometry", "Measurement", "Groundtruth")
+ROBOT_FILE_KINDS = _KINDS
 _ROBOT_FILE = re.compile(r"Robot([1-9][0-9]*)_(Odometry|Measurement|Groundtruth)\.dat")
 _POLICIES = ("strict", "skip")
 
@@ -357,6 +358,17 @@ def _landmarks(folder: Path, barcodes: Mapping[int, int], policy: str,
     subjects = {int(s) for s in named if np.isfinite(s) and s == np.floor(s)}
     lmap = LandmarkMap(landmark_id=rows[:, 0].astype(np.int64), xy=rows[:, 1:3], sd=rows[:, 3:5])
     return lmap, subjects
+
+
+def robot_file_kinds(names: Iterable[str]) -> dict[int, set[str]]:
+    """Robot number -> the kinds ("Odometry", "Measurement", "Groundtruth")
+    of the `RobotN_<kind>.dat` files among the file `names`."""
+    kinds: dict[int, set[str]] = {}
+    for name in names:
+        match = _ROBOT_FILE.fullmatch(name)
+        if match:
+            kinds.setdefault(int(match.group(1)), set()).add(match.group(2))
+    return kinds
 
 
 def _check_robot_files(folder: Path, barcodes: Mapping[int, int], landmarks: set[int],

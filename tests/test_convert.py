@@ -1,8 +1,10 @@
 """Real data sets -> canonical MCAP, checked with our reader and with evo."""
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -12,8 +14,8 @@ import pytest
 
 from mrslam.algorithms.se2 import between
 from mrslam.datasets import mcap_io, registry
-from mrslam.datasets.convert import build, convert
-from mrslam.datasets.errors import ChecksumError, MissingFileError
+from mrslam.datasets.convert import ENTRY_CHECKS, build, convert
+from mrslam.datasets.errors import ChecksumError, ConfigError, FormatError, MissingFileError
 
 BIN = Path(sys.executable).parent
 
@@ -97,3 +99,36 @@ def test_corrupted_input_fails_the_checksum_before_parsing(data_root, tmp_path):
 def test_missing_input_names_the_file(tmp_path):
     with pytest.raises(MissingFileError, match="intel-corrected.log.gz"):
         build(registry.load_entry("intel"), tmp_path)
+
+
+def test_every_shipped_entry_passes_its_format_check():
+    for name in registry.list_datasets():
+        entry = registry.load_entry(name)
+        ENTRY_CHECKS[entry.format](entry)
+
+
+def test_robot_count_that_the_split_cannot_produce_names_dataset_yaml(tmp_path):
+    entry = dataclasses.replace(registry.load_entry("intel"), robots=3)
+    # checked before any input is opened: tmp_path holds none
+    with pytest.raises(ConfigError) as err:
+        build(entry, tmp_path)
+    assert err.value.path.endswith("intel/dataset.yaml")
+    assert "'robots': 3" in err.value.problem and "segments is 2" in err.value.problem
+
+
+@pytest.fixture(scope="module")
+def landmark_field_raw(tmp_path_factory):
+    from mrslam.datasets.simulator import generate
+
+    raw = tmp_path_factory.mktemp("landmark_field") / "raw"
+    generate(registry.load_entry("landmark_field").folder, raw)
+    return raw
+
+
+def test_simulated_dataset_with_an_empty_odometry_file_names_it(landmark_field_raw, tmp_path):
+    raw = tmp_path / "raw"
+    shutil.copytree(landmark_field_raw, raw)
+    (raw / "Robot1_Odometry.dat").write_text("")
+    with pytest.raises(FormatError, match="Robot1_Odometry.dat: no odometry records"):
+        convert(registry.load_entry("landmark_field"), None, tmp_path / "out.mcap", raw_dir=raw)
+    assert not (tmp_path / "out.mcap").exists()
