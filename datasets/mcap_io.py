@@ -20,22 +20,40 @@ One metadata record named `dataset` holds the provenance (name, citation,
 protocol, input checksums, converter version, time origin, skip counts).
 `header.stamp` and the MCAP log time both carry the data time: seconds since
 the dataset's time origin, which the metadata records.
+
+Every read checks the file first: its CRCs (chunks, data section, summary),
+its framing and structure (header, profile `ros2`, footer and summary,
+statistics that agree with the records, every message on a known channel
+with a known schema), then the content the reader needs (the `dataset` or
+`estimate` metadata, odometry for every listed robot, payloads that decode
+as their topic's type with header stamps equal to their log times). Any
+problem raises FormatError naming the file and the place.
 """
 from __future__ import annotations
 
+import io
 import json
 import math
+import re
+import struct
+import zlib
 from collections import defaultdict
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from mcap.reader import make_reader
+import zstandard
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
+from mcap.opcode import Opcode
+from mcap.records import Channel, Chunk, Footer, Header, Metadata, Schema, Statistics
 from mcap.writer import CompressionType, Writer
+from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from .atomic import atomic_file
 from .cdr_columns import columns_from_messages, decode_columns
-from .errors import FormatError, MissingFileError
+from .errors import DataError, FormatError, MissingFileError
 from .streams import (
     Dataset,
     GridMap,
@@ -108,7 +126,9 @@ class _McapOut:
 
     def __init__(self, stream, store):
         self._store = store
-        self._writer = Writer(stream, compression=CompressionType.ZSTD)
+        # the data-section CRC (off by default in the library) lets a reader
+        # check every byte before the summary, metadata records included
+        self._writer = Writer(stream, compression=CompressionType.ZSTD, enable_data_crcs=True)
         # The library string goes into every file; keep it free of versions
         # that change between machines so identical inputs give identical bytes.
         self._writer.start(profile="ros2", library="mrslam-eval")
@@ -277,23 +297,369 @@ def _first_time(ds: Dataset) -> float:
 
 
 # ---------------------------------------------------------------------------
-# reading
+# reading: integrity and structure
+#
+# Every read parses the container here rather than through the mcap
+# library's readers: its SeekingReader checks chunk CRCs only when asked and
+# never the data-section or summary CRC, its StreamReader never the summary
+# CRC, and neither keeps a record's fields inside the record's own length,
+# so a damaged file can decode as plausible numbers. Here every record is
+# framed by its length within its section, every CRC the file records is
+# compared, and the summary is checked against what the data section holds.
+# The library's record classes still decode the records' fields.
+
+MAGIC = b"\x89MCAP0\r\n"
+_HEAD = 9                     # opcode (1 byte) and record length (8)
+_FOOTER_SIZE = _HEAD + 20     # summary_start, summary_offset_start, summary_crc
+_MESSAGE_HEAD = 22            # channel_id, sequence, log_time, publish_time
+# what the record classes raise on bytes that do not hold the record they read
+_RECORD_ERRORS = (McapError, struct.error, UnicodeDecodeError)
+# what decoding a CDR payload raises when it does not hold the message type
+_DECODE_ERRORS = (SerdeError, struct.error, ValueError)
+ROBOT_NAME = re.compile(r"^robot\d+$")
+
+
+@dataclass
+class _Contents:
+    """A validated MCAP file: schemas and channels, statistics, metadata
+    records by name, and (when read) each channel's messages in file order
+    as (log times, payloads)."""
+
+    schemas: dict[int, Schema]
+    channels: dict[int, Channel]
+    statistics: Statistics
+    metadata: dict[str, dict[str, str]]
+    messages: dict[int, tuple[list[int], list[bytes]]] | None
+
+    def topic_counts(self) -> dict[str, int]:
+        counts: dict[str, int] = {}
+        for cid, n in self.statistics.channel_message_counts.items():
+            topic = self.channels[cid].topic
+            counts[topic] = counts.get(topic, 0) + n
+        return counts
+
+
+def _why(exc: Exception) -> str:
+    text = str(exc)
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+class _Scanner:
+    """One pass over the bytes of an MCAP file; every problem raises
+    FormatError naming the file and the place."""
+
+    def __init__(self, path: Path, data: bytes):
+        self.path = path
+        self.buf = memoryview(data)
+        self.schemas: dict[int, Schema] = {}
+        self.channels: dict[int, Channel] = {}
+        self.metadata: dict[str, dict[str, str]] = {}
+        self.messages: dict[int, tuple[list[int], list[bytes]]] = {}
+        self.counts = {"chunks": 0, "metadata": 0, "attachments": 0}
+        self.data_crc = 0
+
+    def fail(self, reason: str):
+        raise FormatError(self.path, reason)
+
+    # -- framing and record decoding
+
+    def records(self, buf: memoryview, start: int, end: int, where: str):
+        """(offset, opcode, body) of each record in buf[start:end]."""
+        pos = start
+        while pos < end:
+            if end - pos < _HEAD:
+                self.fail(f"{where}: {end - pos} stray bytes at byte {pos}, too few for a record")
+            opcode = buf[pos]
+            (length,) = struct.unpack_from("<Q", buf, pos + 1)
+            if length > end - pos - _HEAD:
+                self.fail(f"{where}: record at byte {pos} (opcode 0x{opcode:02x}) claims {length} bytes, "
+                          f"past the end of the section at byte {end}")
+            yield pos, opcode, buf[pos + _HEAD:pos + _HEAD + length]
+            pos += _HEAD + length
+
+    def decode(self, cls, body: memoryview, where: str):
+        try:
+            return cls.read(ReadDataStream(io.BytesIO(body)))
+        except _RECORD_ERRORS as exc:
+            self.fail(f"{where}: malformed {cls.__name__} record ({_why(exc)})")
+
+    # -- the file
+
+    def run(self, with_messages: bool) -> _Contents:
+        """Check the file from its ends inwards: magic, footer, summary
+        (CRC, records), data section (framing, DataEnd CRC, records), then
+        the statistics against what was read."""
+        buf = self.buf
+        n = len(buf)
+        if n == 0:
+            self.fail("empty file (0 bytes), not an MCAP file")
+        if bytes(buf[:8]) != MAGIC:
+            self.fail("not an MCAP file (no MCAP magic at the start)")
+        if n < 2 * len(MAGIC) + _FOOTER_SIZE or bytes(buf[-8:]) != MAGIC:
+            self.fail(f"truncated MCAP file: no MCAP magic at the end ({n} bytes)")
+        footer_at = n - len(MAGIC) - _FOOTER_SIZE
+        if buf[footer_at] != Opcode.FOOTER or struct.unpack_from("<Q", buf, footer_at + 1)[0] != 20:
+            self.fail(f"no Footer record before the final magic (byte {footer_at})")
+        footer = self.decode(Footer, buf[footer_at + _HEAD:footer_at + _FOOTER_SIZE], "footer")
+        start = footer.summary_start
+        if start == 0:
+            self.fail("no summary section (was the file finished?)")
+        if not len(MAGIC) < start <= footer_at:
+            self.fail(f"the footer puts the summary section at byte {start}, outside the file ({n} bytes)")
+        if footer.summary_crc:
+            crc = zlib.crc32(buf[start:footer_at + _FOOTER_SIZE - 4])
+            if crc != footer.summary_crc:
+                self.fail(f"summary section CRC mismatch (recorded {footer.summary_crc:08x}, computed {crc:08x})")
+        summary = self.summary(start, footer_at)
+        data_records = list(self.records(buf, len(MAGIC), start, "data section"))
+        self.data_end(data_records)
+        chunks = self.data_section(data_records, with_messages)
+        if not self.data_crc:
+            # without a data-section CRC only the chunks' own CRCs cover their bytes
+            for at, body in chunks:
+                self.chunk(at, body, False)
+        self.cross_check(summary, with_messages)
+        channels = self.channels if with_messages else summary["channels"]
+        return _Contents(schemas=self.schemas if with_messages else summary["schemas"], channels=channels,
+                         statistics=summary["statistics"], metadata=self.metadata,
+                         messages=self.messages if with_messages else None)
+
+    def summary(self, start: int, end: int) -> dict:
+        """The summary section's schemas, channels and statistics."""
+        out = {"schemas": {}, "channels": {}, "statistics": None}
+        for at, opcode, body in self.records(self.buf, start, end, "summary section"):
+            where = f"summary section, byte {at}"
+            if opcode == Opcode.SCHEMA:
+                rec = self.decode(Schema, body, where)
+                out["schemas"][rec.id] = rec
+            elif opcode == Opcode.CHANNEL:
+                rec = self.decode(Channel, body, where)
+                out["channels"][rec.id] = rec
+            elif opcode == Opcode.STATISTICS:
+                if out["statistics"] is not None:
+                    self.fail(f"{where}: a second Statistics record")
+                out["statistics"] = self.decode(Statistics, body, where)
+            elif opcode in (Opcode.HEADER, Opcode.FOOTER, Opcode.MESSAGE, Opcode.CHUNK, Opcode.DATA_END,
+                            Opcode.METADATA, Opcode.ATTACHMENT):
+                self.fail(f"{where}: a {Opcode(opcode).name} record, which belongs in the data section")
+        if out["statistics"] is None:
+            self.fail("the summary section has no Statistics record")
+        for cid, ch in out["channels"].items():
+            if ch.schema_id and ch.schema_id not in out["schemas"]:
+                self.fail(f"summary section: channel {cid} ({ch.topic}) refers to schema {ch.schema_id}, "
+                          "which the summary does not define")
+        return out
+
+    def data_end(self, records: list) -> None:
+        """The DataEnd record closes the data section; its CRC covers
+        everything before it."""
+        if not records or records[-1][1] != Opcode.DATA_END:
+            self.fail("no DataEnd record just before the summary section")
+        at, _, body = records[-1]
+        if len(body) < 4:
+            self.fail(f"the DataEnd record at byte {at} is {len(body)} bytes long, too short")
+        (self.data_crc,) = struct.unpack_from("<I", body)
+        if self.data_crc:
+            crc = zlib.crc32(self.buf[:at])
+            if crc != self.data_crc:
+                self.fail(f"data section CRC mismatch (recorded {self.data_crc:08x}, computed {crc:08x})")
+
+    def data_section(self, records: list, with_messages: bool) -> list[tuple[int, memoryview]]:
+        """Read the data section's records in file order (chunks too when
+        `with_messages`); return the chunks left unread."""
+        first_at, first_opcode, first_body = records[0]
+        if first_opcode != Opcode.HEADER:
+            self.fail(f"the first record (byte {first_at}) is not a Header")
+        header = self.decode(Header, first_body, "header")
+        if header.profile != "ros2":
+            self.fail(f"MCAP profile is {header.profile!r}, expected 'ros2'")
+        chunks = []
+        for at, opcode, body in records[1:-1]:
+            where = f"data section, byte {at}"
+            if opcode == Opcode.CHUNK:
+                self.counts["chunks"] += 1
+                if with_messages:
+                    self.chunk(at, body, True)
+                else:
+                    chunks.append((at, body))
+            elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE):
+                if with_messages:  # else the chunks, which may define their channels, stay unread
+                    self.content(opcode, body, where)
+            elif opcode == Opcode.METADATA:
+                self.counts["metadata"] += 1
+                rec = self.decode(Metadata, body, where)
+                self.metadata[rec.name] = dict(rec.metadata)
+            elif opcode == Opcode.ATTACHMENT:
+                self.counts["attachments"] += 1
+            elif opcode in (Opcode.HEADER, Opcode.FOOTER, Opcode.DATA_END, Opcode.STATISTICS):
+                self.fail(f"{where}: an out-of-place {Opcode(opcode).name} record")
+        return chunks
+
+    def chunk(self, at: int, body: memoryview, with_messages: bool) -> None:
+        """Decompress the chunk record at byte `at` and check its CRC; read
+        its records when `with_messages`."""
+        where = f"chunk at byte {at}"
+        chunk = self.decode(Chunk, body, where)
+        # Chunk.read takes what the record holds when its length field claims more
+        (claimed,) = struct.unpack_from("<Q", body, 32 + len(chunk.compression.encode()))
+        if claimed != len(chunk.data):
+            self.fail(f"{where}: claims {claimed} compressed bytes, holds {len(chunk.data)}")
+        try:
+            if chunk.compression == "zstd":
+                data = zstandard.decompress(chunk.data, chunk.uncompressed_size)
+            elif chunk.compression == "":
+                data = chunk.data
+            else:
+                self.fail(f"{where}: compression {chunk.compression!r}, which canonical files do not use")
+        except zstandard.ZstdError as exc:
+            self.fail(f"{where}: cannot decompress ({exc})")
+        if len(data) != chunk.uncompressed_size:
+            self.fail(f"{where}: {len(data)} bytes uncompressed, the record says {chunk.uncompressed_size}")
+        if chunk.uncompressed_crc:
+            crc = zlib.crc32(data)
+            if crc != chunk.uncompressed_crc:
+                self.fail(f"{where}: CRC mismatch (recorded {chunk.uncompressed_crc:08x}, computed {crc:08x})")
+        if not with_messages:
+            return
+        inner = memoryview(data)
+        times = []
+        for pos, opcode, body in self.records(inner, 0, len(inner), where):
+            if opcode in (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE):
+                t = self.content(opcode, body, f"{where}, offset {pos}")
+                if t is not None:
+                    times.append(t)
+            elif opcode in Opcode.__members__.values():
+                self.fail(f"{where}, offset {pos}: a {Opcode(opcode).name} record inside a chunk")
+            # records of opcodes this version of the format does not define are skipped, as the spec says
+        if times and (min(times), max(times)) != (chunk.message_start_time, chunk.message_end_time):
+            self.fail(f"{where}: its messages span log times {min(times)}..{max(times)} ns, the record says "
+                      f"{chunk.message_start_time}..{chunk.message_end_time}")
+
+    def content(self, opcode: int, body: memoryview, where: str) -> int | None:
+        """A schema, channel or message record, in file order; a message's log time."""
+        if opcode == Opcode.MESSAGE:
+            if len(body) < _MESSAGE_HEAD:
+                self.fail(f"{where}: a Message record of {len(body)} bytes")
+            cid, _, log_time, _ = struct.unpack_from("<HIQQ", body)
+            if cid not in self.channels:
+                self.fail(f"{where}: a message on channel {cid}, which no Channel record before it defines")
+            times, payloads = self.messages.setdefault(cid, ([], []))
+            times.append(log_time)
+            payloads.append(bytes(body[_MESSAGE_HEAD:]))
+            return log_time
+        elif opcode == Opcode.SCHEMA:
+            rec = self.decode(Schema, body, where)
+            if rec.id == 0:
+                self.fail(f"{where}: a Schema record with the reserved id 0")
+            self.schemas[rec.id] = rec
+        else:
+            rec = self.decode(Channel, body, where)
+            if rec.schema_id and rec.schema_id not in self.schemas:
+                self.fail(f"{where}: channel {rec.id} ({rec.topic}) refers to schema {rec.schema_id}, "
+                          "which no Schema record before it defines")
+            self.channels[rec.id] = rec
+        return None
+
+    def cross_check(self, summary: dict, with_messages: bool) -> None:
+        """The summary's statistics agree with the data section."""
+        stats = summary["statistics"]
+        seen = {"chunks": stats.chunk_count, "metadata": stats.metadata_count, "attachments": stats.attachment_count}
+        for what, n in seen.items():
+            if self.counts[what] != n:
+                self.fail(f"the statistics count {n} {what} records, the data section holds {self.counts[what]}")
+        counts = {cid: n for cid, n in stats.channel_message_counts.items() if n}
+        unknown = sorted(set(counts) - set(summary["channels"]))
+        if unknown:
+            self.fail(f"the statistics count messages on channel {unknown[0]}, which the summary does not define")
+        if sum(counts.values()) != stats.message_count:
+            self.fail(f"the statistics count {stats.message_count} messages in all but "
+                      f"{sum(counts.values())} over the channels")
+        if not with_messages:
+            return
+        if (len(self.schemas), len(self.channels)) != (stats.schema_count, stats.channel_count):
+            self.fail(f"the statistics count {stats.schema_count} schemas and {stats.channel_count} channels, "
+                      f"the data section defines {len(self.schemas)} and {len(self.channels)}")
+        for cid, ch in summary["channels"].items():
+            if cid not in self.channels or self.channels[cid] != ch:
+                self.fail(f"channel {cid} ({ch.topic}) differs between the summary and the data section")
+        read = {cid: len(times) for cid, (times, _) in self.messages.items()}
+        if read != counts:
+            cid = next(c for c in sorted(set(read) | set(counts)) if read.get(c) != counts.get(c))
+            topic = self.channels[cid].topic if cid in self.channels else f"channel {cid}"
+            self.fail(f"{topic}: {read.get(cid, 0)} messages read, the statistics count {counts.get(cid, 0)}")
+        if read:
+            first = min(min(times) for times, _ in self.messages.values())
+            last = max(max(times) for times, _ in self.messages.values())
+            if (first, last) != (stats.message_start_time, stats.message_end_time):
+                self.fail(f"messages span log times {first}..{last} ns, the statistics say "
+                          f"{stats.message_start_time}..{stats.message_end_time}")
+
+
+def _read_bytes(path: Path) -> bytes:
+    if not path.is_file():
+        raise MissingFileError(path, "no such MCAP file")
+    try:
+        return path.read_bytes()
+    except OSError as exc:
+        raise DataError(path, f"cannot read the file ({exc.strerror})") from None
+
+
+def _scan(path: str | Path, with_messages: bool) -> _Contents:
+    """Validate the file at `path` (CRCs, framing, summary against data) and
+    return what it holds; its messages too when `with_messages`, else only
+    the summary, metadata and record counts (no decompression when a
+    data-section CRC covers the chunks)."""
+    path = Path(path)
+    return _Scanner(path, _read_bytes(path)).run(with_messages)
+
+
+@dataclass(frozen=True)
+class McapSummary:
+    """The summary of a validated MCAP file: messages per topic, message
+    count and log time range in nanoseconds, metadata records by name."""
+
+    topic_counts: dict[str, int]
+    message_count: int
+    start_ns: int
+    end_ns: int
+    metadata: dict[str, dict[str, str]]
+
+
+def read_summary(path: str | Path) -> McapSummary:
+    """The summary of the MCAP file at `path`, after checking the file's
+    CRCs and structure (nothing is decoded)."""
+    contents = _scan(path, with_messages=False)
+    stats = contents.statistics
+    counts = dict(sorted(contents.topic_counts().items()))
+    if METADATA_NAME in contents.metadata:
+        _check_dataset(Path(path), contents.metadata[METADATA_NAME], counts)
+    return McapSummary(topic_counts=counts, message_count=stats.message_count, start_ns=stats.message_start_time,
+                       end_ns=stats.message_end_time, metadata=contents.metadata)
 
 
 def read_metadata(path: str | Path) -> dict[str, str]:
-    with _open(path) as f:
-        reader = make_reader(f)
-        for rec in reader.iter_metadata():
-            if rec.name == METADATA_NAME:
-                return dict(rec.metadata)
-    return {}
+    """The `dataset` metadata record ({} if the file has none), after
+    checking the file's CRCs and structure."""
+    return dict(read_summary(path).metadata.get(METADATA_NAME, {}))
 
 
-def _open(path: str | Path):
-    path = Path(path)
-    if not path.is_file():
-        raise MissingFileError(path, "no such MCAP file")
-    return open(path, "rb")
+def topic_counts(path: str | Path) -> dict[str, int]:
+    """Messages per topic, from the summary section (no decoding), after
+    checking the file's CRCs and structure."""
+    return read_summary(path).topic_counts
+
+
+def _check_dataset(path: Path, meta: dict[str, str], counts: dict[str, int]) -> list[str]:
+    """The robots the `dataset` metadata lists, each with odometry."""
+    robots = [r for r in meta.get("robots", "").split(",") if r]
+    if not robots:
+        raise FormatError(path, "the 'dataset' metadata lists no robots")
+    for r in robots:
+        if not ROBOT_NAME.match(r):
+            raise FormatError(path, f"the 'dataset' metadata lists {r!r}, not a robot name (robot<K>)")
+        if counts.get(f"/{r}/odom", 0) == 0:
+            raise FormatError(path, f"{r} has no odometry messages (/{r}/odom)")
+    return robots
 
 
 STAMP = ["header.stamp.sec", "header.stamp.nanosec"]
@@ -306,42 +672,63 @@ FIELDS = {
     "landmarks": STAMP + ["landmark_id", "range", "bearing"],
     "robot_detections": STAMP + ["observed_index", "range", "bearing", "relative_heading"],
 }
+TYPES = {
+    "odom": ODOMETRY, "scan": LASER_SCAN, "ground_truth": POSE_STAMPED, "estimate": POSE_STAMPED,
+    "landmarks": "mrslam_msgs/msg/LandmarkObservation", "robot_detections": "mrslam_msgs/msg/RobotDetection",
+    "/world/landmarks": "mrslam_msgs/msg/LandmarkArray", "/world/map": OCCUPANCY_GRID,
+}
 
 
-def _read_channels(path: Path, store) -> tuple[dict[str, dict[str, str]], dict[str, tuple[str, list[bytes]]]]:
-    """Raw payloads per topic (file order) and the metadata records."""
-    payloads: dict[str, tuple[str, list[bytes]]] = {}
-    metadata: dict[str, dict[str, str]] = {}
-    with _open(path) as f:
-        reader = make_reader(f)
-        try:
-            summary = reader.get_summary()
-            if summary is None or summary.statistics is None:
-                raise FormatError(path, "MCAP file has no summary section (truncated?)")
-            profile = reader.get_header().profile
-            if profile != "ros2":
-                raise FormatError(path, f"MCAP profile is {profile!r}, expected 'ros2'")
-            for rec in reader.iter_metadata():
-                metadata[rec.name] = dict(rec.metadata)
-            # file order: each topic's messages stay in the order written
-            for schema, channel, message in reader.iter_messages(log_time_order=False):
-                payloads.setdefault(channel.topic, (schema.name, []))[1].append(message.data)
-        except FormatError:
-            raise
-        except Exception as exc:  # the mcap library raises many types on corrupt input
-            raise FormatError(path, f"cannot read MCAP: {type(exc).__name__}: {exc}") from exc
-    return metadata, payloads
+@dataclass
+class _Topic:
+    """One topic's messages in file order."""
+
+    name: str
+    msgtype: str | None
+    encoding: str
+    log_times: np.ndarray
+    payloads: list[bytes]
 
 
-def _columns(store, msgtype: str, raws: list[bytes], kind: str, path: Path) -> dict[str, np.ndarray]:
-    cols = decode_columns(store, msgtype, raws)
-    if cols is None:
-        try:
-            msgs = [store.deserialize_cdr(r, msgtype) for r in raws]
-        except Exception as exc:
-            raise FormatError(path, f"cannot decode {msgtype}: {type(exc).__name__}: {exc}") from exc
-        cols = columns_from_messages(msgs, FIELDS[kind])
-    t = cols["header.stamp.sec"].astype(np.float64) + cols["header.stamp.nanosec"].astype(np.float64) * 1e-9
+def _topics(path: Path, contents: _Contents) -> dict[str, _Topic]:
+    out: dict[str, _Topic] = {}
+    for cid, (times, payloads) in contents.messages.items():
+        ch = contents.channels[cid]
+        if ch.topic in out:
+            raise FormatError(path, f"two channels carry topic {ch.topic}")
+        msgtype = contents.schemas[ch.schema_id].name if ch.schema_id else None
+        out[ch.topic] = _Topic(ch.topic, msgtype, ch.message_encoding, np.array(times, dtype=np.uint64), payloads)
+    return out
+
+
+def _expect(path: Path, topic: _Topic, msgtype: str) -> None:
+    if topic.msgtype != msgtype:
+        carries = "no schema" if topic.msgtype is None else topic.msgtype
+        raise FormatError(path, f"{topic.name} carries {carries}, expected {msgtype}")
+    if topic.encoding != "cdr":
+        raise FormatError(path, f"{topic.name}: message encoding {topic.encoding!r}, expected 'cdr'")
+
+
+def _columns(store, topic: _Topic, kind: str, path: Path) -> dict[str, np.ndarray]:
+    _expect(path, topic, TYPES[kind])
+    try:
+        cols = decode_columns(store, topic.msgtype, topic.payloads)
+        if cols is None:
+            msgs = [store.deserialize_cdr(r, topic.msgtype) for r in topic.payloads]
+            cols = columns_from_messages(msgs, FIELDS[kind])
+    except _DECODE_ERRORS as exc:
+        raise FormatError(path, f"{topic.name}: cannot decode {topic.msgtype} ({_why(exc)})") from None
+    sec = cols["header.stamp.sec"].astype(np.int64)
+    nsec = cols["header.stamp.nanosec"].astype(np.int64)
+    # the writer puts the same time in the header and in the log time: a
+    # payload that decodes but disagrees was not written as this type
+    ns = sec * 1_000_000_000 + nsec
+    bad = np.flatnonzero((nsec >= 1_000_000_000) | (sec < 0) | (ns != topic.log_times.astype(np.int64)))
+    if len(bad):
+        k = int(bad[0])
+        raise FormatError(path, f"{topic.name}: message {k} has header stamp {int(sec[k])} s {int(nsec[k])} ns, "
+                          f"not its log time {int(topic.log_times[k])} ns")
+    t = sec.astype(np.float64) + nsec.astype(np.float64) * 1e-9
     return cols | {"t": t}
 
 
@@ -354,30 +741,63 @@ def _poses(cols: dict, prefix: str) -> Poses:
                                                     _yaw(cols, prefix)]))
 
 
+def _robot_key(robot: str) -> int:
+    return int(robot.removeprefix("robot"))
+
+
 def read_dataset(path: str | Path) -> Dataset:
-    """Read a canonical MCAP file back into typed per-robot streams."""
+    """Read a canonical MCAP file back into typed per-robot streams, after
+    checking its CRCs, its structure and that its payloads decode as the
+    types their topics carry; any problem raises FormatError."""
     path = Path(path)
+    contents = _scan(path, with_messages=True)
+    if METADATA_NAME not in contents.metadata:
+        raise FormatError(path, f"no {METADATA_NAME!r} metadata record (not a canonical dataset file?)")
+    meta = contents.metadata[METADATA_NAME]
+    robots = _check_dataset(path, meta, contents.topic_counts())
     store = typestore()
-    metadata, payloads = _read_channels(path, store)
-    meta = metadata.get(METADATA_NAME, {})
-    world = {topic: store.deserialize_cdr(raws[0], msgtype)
-             for topic, (msgtype, raws) in payloads.items() if topic.startswith("/world/")}
+    topics = _topics(path, contents)
     per_robot: dict[str, dict[str, dict]] = defaultdict(dict)
-    for topic, (msgtype, raws) in payloads.items():
-        if topic.startswith("/world/"):
-            continue
-        parts = topic.strip("/").split("/", 1)
-        if len(parts) != 2 or parts[1] not in FIELDS or not parts[0].startswith("robot"):
+    for name, topic in topics.items():
+        parts = name.strip("/").split("/", 1)
+        if len(parts) != 2 or parts[1] not in FIELDS or parts[1] == "estimate" or not ROBOT_NAME.match(parts[0]):
             continue  # a topic this project does not define: left for other tools
-        per_robot[parts[0]][parts[1]] = _columns(store, msgtype, raws, parts[1], path)
-    robots = {r: _robot_streams(r, per_robot[r]) for r in sorted(per_robot, key=lambda r: int(r.removeprefix("robot")))}
-    name = meta.get("name", path.stem)
+        if parts[0] not in robots:
+            raise FormatError(path, f"{name}: {parts[0]} is not among the robots the 'dataset' metadata lists")
+        per_robot[parts[0]][parts[1]] = _columns(store, topic, parts[1], path)
+    robot_streams = {r: _robot_streams(r, per_robot[r], path) for r in sorted(per_robot, key=_robot_key)}
+    world = {name: _world_message(store, topics[name], path) for name in ("/world/landmarks", "/world/map")
+             if name in topics}
+    try:
+        landmark_map = _landmark_map(world.get("/world/landmarks"))
+        grid_map = _grid_map(world.get("/world/map"))
+    except ValueError as exc:
+        raise FormatError(path, f"/world: inconsistent message ({exc})") from None
     ds_meta = {k: v for k, v in meta.items() if k not in ("name", "robots")}
-    return Dataset(name=name, robots=robots, landmark_map=_landmark_map(world.get("/world/landmarks")),
-                   grid_map=_grid_map(world.get("/world/map")), metadata=ds_meta)
+    return Dataset(name=meta.get("name", path.stem), robots=robot_streams, landmark_map=landmark_map,
+                   grid_map=grid_map, metadata=ds_meta)
 
 
-def _robot_streams(robot: str, kinds: dict[str, dict]) -> RobotStreams:
+def _world_message(store, topic: _Topic, path: Path):
+    _expect(path, topic, TYPES[topic.name])
+    try:
+        msg = store.deserialize_cdr(topic.payloads[0], topic.msgtype)
+    except _DECODE_ERRORS as exc:
+        raise FormatError(path, f"{topic.name}: cannot decode {topic.msgtype} ({_why(exc)})") from None
+    stamp = msg.header.stamp
+    if stamp.sec * 1_000_000_000 + stamp.nanosec != int(topic.log_times[0]):
+        raise FormatError(path, f"{topic.name}: header stamp differs from its log time")
+    return msg
+
+
+def _robot_streams(robot: str, kinds: dict[str, dict], path: Path) -> RobotStreams:
+    try:
+        return _robot_streams_of(robot, kinds)
+    except ValueError as exc:  # the stream classes check shapes and lengths
+        raise FormatError(path, f"{robot}: inconsistent streams ({exc})") from None
+
+
+def _robot_streams_of(robot: str, kinds: dict[str, dict]) -> RobotStreams:
     if "odom" in kinds:
         c = kinds["odom"]
         odom = Odometry(t=c["t"], pose=_poses(c, "pose.pose.").pose,
@@ -419,17 +839,6 @@ def _grid_map(msg) -> GridMap | None:
                    resolution=info.resolution)
 
 
-def topic_counts(path: str | Path) -> dict[str, int]:
-    """Messages per topic, from the summary section (no decoding)."""
-    with _open(path) as f:
-        summary = make_reader(f).get_summary()
-    if summary is None or summary.statistics is None:
-        raise FormatError(path, "MCAP file has no summary section (truncated?)")
-    counts = summary.statistics.channel_message_counts
-    return {summary.channels[cid].topic: n for cid, n in sorted(counts.items(),
-            key=lambda kv: summary.channels[kv[0]].topic)}
-
-
 def metadata_json(value) -> str:
     """Metadata values are strings; structured ones are stored as sorted JSON."""
     return json.dumps(value, sort_keys=True, separators=(",", ":"))
@@ -439,6 +848,7 @@ def metadata_json(value) -> str:
 # method estimates
 
 ESTIMATE_TOPIC = "/{robot}/estimate"
+ESTIMATE_METADATA = "estimate"
 
 
 def write_trajectories(path: str | Path, trajectories: dict[str, Poses], frame_of: dict[str, str],
@@ -450,23 +860,31 @@ def write_trajectories(path: str | Path, trajectories: dict[str, Poses], frame_o
     with atomic_file(path) as tmp, open(tmp, "wb") as f:
         out = _McapOut(f, store)
         T = out._t
-        for r in sorted(trajectories, key=lambda r: int(r.removeprefix("robot"))):
+        for r in sorted(trajectories, key=_robot_key):
             traj = trajectories[r]
             for t, (x, y, th) in zip(traj.t, traj.pose):
                 msg = T[POSE_STAMPED](header=out.header(t, frame_of[r]), pose=out.pose(x, y, th))
                 out.write(ESTIMATE_TOPIC.format(robot=r), POSE_STAMPED, msg, t)
-        out.metadata("estimate", {k: str(v) for k, v in sorted(metadata.items())})
+        out.metadata(ESTIMATE_METADATA, {k: str(v) for k, v in sorted(metadata.items())})
         out.finish()
     return path
 
 
 def read_trajectories(path: str | Path) -> tuple[dict[str, Poses], dict[str, str]]:
-    """Back from `write_trajectories`: trajectories per robot, and metadata."""
+    """Back from `write_trajectories`: trajectories per robot, and metadata,
+    after the same checks as `read_dataset`; any problem raises FormatError."""
     path = Path(path)
+    contents = _scan(path, with_messages=True)
+    if ESTIMATE_METADATA not in contents.metadata:
+        raise FormatError(path, f"no {ESTIMATE_METADATA!r} metadata record (not an estimate file?)")
     store = typestore()
-    metadata, payloads = _read_channels(path, store)
     trajs = {}
-    for topic, (msgtype, raws) in payloads.items():
-        robot = topic.strip("/").split("/")[0]
-        trajs[robot] = _poses(_columns(store, msgtype, raws, "estimate", path), "pose.")
-    return trajs, metadata.get("estimate", {})
+    for name, topic in _topics(path, contents).items():
+        parts = name.strip("/").split("/")
+        if len(parts) != 2 or parts[1] != "estimate" or not ROBOT_NAME.match(parts[0]):
+            raise FormatError(path, f"topic {name} in an estimate file (expected /robot<K>/estimate)")
+        try:
+            trajs[parts[0]] = _poses(_columns(store, topic, "estimate", path), "pose.")
+        except ValueError as exc:
+            raise FormatError(path, f"{name}: inconsistent poses ({exc})") from None
+    return dict(sorted(trajs.items(), key=lambda kv: _robot_key(kv[0]))), contents.metadata[ESTIMATE_METADATA]

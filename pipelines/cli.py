@@ -1,8 +1,9 @@
 """Command-line entry points of the workflow stages (`python -m
 mrslam.pipelines.cli ...`, or `mrslam ...` once installed).
 
-Every command exits with status 2 and a one-line message naming the file,
-line and problem on bad input, instead of a traceback.
+Every expected error (a DataError: a bad input file, configuration or
+option) ends the command with status 2 and one line `error: <file or
+option>: <problem>` on stderr; a traceback means a bug.
 """
 from __future__ import annotations
 
@@ -13,11 +14,23 @@ import time
 from pathlib import Path
 
 from mrslam.datasets import registry
-from mrslam.datasets.errors import DataError
+from mrslam.datasets.errors import ConfigError, DataError
 
 
 def _log(msg: str) -> None:
     print(f"[mrslam {time.strftime('%H:%M:%S')}] {msg}", file=sys.stderr, flush=True)
+
+
+def _json_option(option: str, text: str, kind: type, shape: str):
+    """The JSON value of a command-line option, of type `kind`; ConfigError
+    naming the option otherwise."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ConfigError(option, f"not valid JSON ({exc.msg}, column {exc.colno})") from None
+    if not isinstance(value, kind):
+        raise ConfigError(option, f"expected {shape}, got {type(value).__name__} {text.strip()[:60]!r}")
+    return value
 
 
 def cmd_convert(args) -> None:
@@ -47,25 +60,27 @@ def cmd_simulate(args) -> None:
 
 
 def cmd_summary(args) -> None:
+    from mrslam.datasets.atomic import write_text
     from mrslam.reports.conversion_summary import summary_table
 
     table = summary_table([Path(p) for p in args.mcap], skipped=args.skipped or [])
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(table)
+    write_text(args.out, table)
     print(table)
 
 
 def cmd_run(args) -> None:
-
     from mrslam.pipelines.run_stage import run
 
-    cfg = json.loads(args.method_config)
-    _log(f"run {args.method} (seed {args.seed}) on {args.mcap}")
+    cfg = _json_option("--method-config", args.method_config, dict, "a JSON object {module, params}")
+    if not isinstance(cfg.get("params", {}), dict):
+        raise ConfigError("--method-config", f"key 'params': expected a JSON object, got {cfg['params']!r}")
+    # nothing is logged before the run, so that a failure is the one line on stderr
     info = run(Path(args.mcap), args.method, cfg, args.seed, Path(args.out_dir))
+    what = f"{args.method} (seed {args.seed}) on {args.mcap}"
     if info["status"] == "ok":
-        _log(f"{args.method}: {info['timing']['total_s']:.2f} s, peak RSS {info['memory']['peak_rss_mb']:.0f} MB")
+        _log(f"{what}: {info['timing']['total_s']:.2f} s, peak RSS {info['memory']['peak_rss_mb']:.0f} MB")
     else:
-        _log(f"{args.method}: not applicable: {info['reason']}")
+        _log(f"{what}: not applicable: {info['reason']}")
 
 
 def cmd_evaluate(args) -> None:
@@ -78,19 +93,37 @@ def cmd_evaluate(args) -> None:
 
 
 def cmd_report(args) -> None:
-
     from mrslam.pipelines.report_stage import build_report
 
+    comparisons = _json_option("--comparisons", args.comparisons, list, "a JSON list of [method, method] pairs")
+    for pair in comparisons:
+        if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(m, str) for m in pair)):
+            raise ConfigError("--comparisons", f"expected [method, method] pairs, got {json.dumps(pair)}")
     evals = [Path(p) for p in args.evaluations if p.endswith(".json")]
-    res = build_report(Path(args.results), evals, json.loads(args.comparisons), Path(args.out))
+    res = build_report(Path(args.results), evals, comparisons, Path(args.out))
     for c in res["claims"]:
         _log(f"claim {c['id']}: {c['verdict']} ({c['reason']})")
     _log(f"report written to {args.out}/report.md and report.html")
 
 
+def _text_file(path: Path) -> None:
+    """DataError unless `path`, where it exists, is readable UTF-8 text
+    (reports.diff reads it as such and reports only JSON problems)."""
+    if not path.is_file():
+        return
+    try:
+        path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise DataError(path, f"not UTF-8 text (byte {exc.start}), not a metrics JSON") from None
+    except OSError as exc:
+        raise DataError(path, f"cannot read the file ({exc.strerror})") from None
+
+
 def cmd_diff(args) -> None:
     from mrslam.reports.diff import ReportInputError, check
 
+    _text_file(Path(args.baseline))
+    _text_file(Path(args.fresh))
     try:
         ok, table = check(Path(args.baseline), Path(args.fresh), verbose=args.verbose)
     except ReportInputError as exc:
@@ -177,7 +210,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args.func(args)
     except DataError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        # one line, whatever a quoted library message holds
+        print("error: " + " ".join(str(exc).splitlines()), file=sys.stderr)
         return 2
     return 0
 

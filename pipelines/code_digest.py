@@ -44,12 +44,12 @@ SUFFIXES = (".py", ".yaml", ".yml", ".msg")
 # commands import inside functions, so following cli.py itself would put
 # every stage's code into every digest. `*` matches the modules of a folder:
 # the run stage imports `mrslam.algorithms.<module>` by name from the
-# configuration (run_stage.load_method), so every method module counts.
+# configuration (methods.load_method), so every method module counts.
 STAGE_ENTRIES = {
     # the simulate rule passes the convert digest too
     "convert": ("mrslam.datasets.convert", "mrslam.datasets.mcap_io", "mrslam.datasets.registry",
                 "mrslam.datasets.simulator"),
-    "summary": ("mrslam.reports.conversion_summary",),
+    "summary": ("mrslam.reports.conversion_summary", "mrslam.datasets.mcap_io"),
     "run": ("mrslam.pipelines.run_stage", "mrslam.algorithms.*_method"),
     "evaluate": ("mrslam.pipelines.evaluate_stage",),
     "report": ("mrslam.pipelines.report_stage",),

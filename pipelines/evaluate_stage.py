@@ -4,15 +4,15 @@ Every metric is a number or, where it cannot be computed, None with the
 reason next to it under `unavailable` (never a made-up value)."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
+from mrslam.datasets.errors import FormatError
 from mrslam.datasets.ground_truth import true_start_pose
-from mrslam.datasets.atomic import atomic_file
 from mrslam.datasets.mcap_io import read_dataset, read_trajectories
-from mrslam.datasets.streams import GridMap, LandmarkMap
+from mrslam.datasets.run_record import read_maps, read_run_info, write_evaluation
+from mrslam.datasets.streams import LandmarkMap
 from mrslam.reports import map_metrics as mm
 from mrslam.reports import trajectory_metrics as tm
 
@@ -20,27 +20,10 @@ RPE_METRES = 1.0
 RPE_FRAMES = 10
 
 
-def load_maps(path: Path) -> tuple[GridMap | None, LandmarkMap | None, list]:
-    with np.load(path) as z:
-        grid = None
-        if "grid" in z:
-            grid = GridMap(occupancy=z["grid"], origin=tuple(z["grid_origin"]), resolution=float(z["grid_resolution"]))
-        lms = None
-        if "landmark_id" in z:
-            ids = z["landmark_id"]
-            lms = LandmarkMap(landmark_id=ids, xy=z["landmark_xy"], sd=np.zeros((len(ids), 2)))
-        history = []
-        k = 0
-        while f"history{k}_t" in z:
-            ids = z[f"history{k}_id"]
-            history.append((float(z[f"history{k}_t"]),
-                            LandmarkMap(landmark_id=ids, xy=z[f"history{k}_xy"], sd=np.zeros((len(ids), 2)))))
-            k += 1
-    return grid, lms, history
-
-
 def evaluate(dataset_mcap: Path, run_dir: Path) -> dict:
-    info = json.loads((run_dir / "run.json").read_text())
+    """The evaluation of the run in `run_dir` against `dataset_mcap`; every
+    input is validated as it is read (FormatError on a damaged one)."""
+    info = read_run_info(run_dir / "run.json")
     out = {"dataset": info["dataset"], "method": info["method"], "seed": info["seed"],
            "status": info["status"], "metrics": {}, "unavailable": {}, "labels": info.get("labels", [])}
     metrics, unavailable = out["metrics"], out["unavailable"]
@@ -53,7 +36,10 @@ def evaluate(dataset_mcap: Path, run_dir: Path) -> dict:
         out["reason"] = info.get("reason", "")
         return out
     ds = read_dataset(dataset_mcap)
-    est, _ = read_trajectories(run_dir / "estimate.mcap")
+    if ds.name != info["dataset"]:
+        raise FormatError(run_dir / "run.json", f"a run on dataset {info['dataset']!r}, "
+                          f"but {dataset_mcap} holds {ds.name!r}")
+    est = _estimate(run_dir / "estimate.mcap", info, ds)
     refs = {r: rs.ground_truth for r, rs in ds.robots.items() if rs.ground_truth is not None}
     metrics["time.total_s"] = info["timing"]["total_s"]
     for k, v in info["timing"].items():
@@ -86,7 +72,7 @@ def evaluate(dataset_mcap: Path, run_dir: Path) -> dict:
             metrics[f"team_ape_rmse.{r}"] = v
 
     _merge_metrics(info, ds, metrics, missing)
-    grid, lms, history = load_maps(run_dir / "maps.npz")
+    grid, lms, history = read_maps(run_dir / "maps.npz")
     if alignment is None and len(robots) >= 1 and info["frame"] == "common":
         _, _, alignment = tm.ape_team(pairs)
     if lms is not None and ds.landmark_map is not None and alignment is not None:
@@ -95,6 +81,19 @@ def evaluate(dataset_mcap: Path, run_dir: Path) -> dict:
     if grid is not None and ds.grid_map is not None and alignment is not None:
         metrics["map_precision"], metrics["map_recall"] = mm.occupancy_precision_recall(grid, ds.grid_map, alignment)
     return out
+
+
+def _estimate(path: Path, info: dict, ds) -> dict:
+    """The run's trajectories, checked against its run.json and dataset."""
+    est, meta = read_trajectories(path)
+    recorded = (meta.get("method"), meta.get("seed"))
+    if recorded != (info["method"], str(info["seed"])):
+        raise FormatError(path, f"estimate of method {recorded[0]!r} seed {recorded[1]!r}, but run.json records "
+                          f"{info['method']!r} seed {info['seed']}")
+    strangers = sorted(set(est) - set(ds.robots))
+    if strangers:
+        raise FormatError(path, f"trajectory of {strangers[0]}, a robot {ds.name} does not have")
+    return est
 
 
 def _transformed_landmark_metrics(info: dict, history: list, truth: LandmarkMap, alignment, metrics: dict) -> None:
@@ -158,5 +157,5 @@ def _merge_metrics(info: dict, ds, metrics: dict, missing) -> None:
 
 
 def write(out: dict, path: Path) -> None:
-    with atomic_file(path) as tmp:
-        tmp.write_text(json.dumps(out, indent=2, sort_keys=True))
+    """The evaluation JSON, atomically (`run_record.write_evaluation`)."""
+    write_evaluation(path, out)

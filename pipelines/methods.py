@@ -47,9 +47,9 @@ def dataset_params(cfg: Mapping[str, Any], dataset: str | None) -> dict[str, Any
     return for_dataset(cfg.get("params"), dataset)
 
 
-def parse(name: str, cfg: Mapping[str, Any], dataset: str | None = None):
+def parse(name: str, cfg: Mapping[str, Any], dataset: str | None = None, where: str | None = None):
     """Method `name`'s typed parameters on `dataset` (ConfigError naming the
-    key on any problem)."""
+    key, and `where` the configuration came from, on any problem)."""
     module = load_method(name, cfg)
     prefix = f"methods.{name}.params"
     try:
@@ -65,7 +65,7 @@ def parse(name: str, cfg: Mapping[str, Any], dataset: str | None = None):
                 raise ParamError(join(f"{PER_DATASET}.{dataset}", exc.key), exc.problem) from None
             raise
     except ParamError as exc:
-        raise ConfigError(None, f"key '{join(prefix, exc.key)}': {exc.problem}") from None
+        raise ConfigError(where, f"key '{join(prefix, exc.key)}': {exc.problem}") from None
 
 
 def validate(methods: Mapping[str, Any], known_datasets: Iterable[str]) -> None:

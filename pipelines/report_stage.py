@@ -10,10 +10,10 @@ import numpy as np
 from mrslam.datasets.atomic import atomic_dir
 from mrslam.datasets.convert import converter_version
 from mrslam.datasets.mcap_io import read_dataset, read_trajectories
-from mrslam.pipelines.evaluate_stage import load_maps
+from mrslam.datasets.run_record import read_maps, read_run_info
 from mrslam.reports import figures, render
 from mrslam.reports.aggregate import flat_metrics, load_evaluations
-from mrslam.reports.claims import evaluate_claims, load_claims
+from mrslam.reports.claims import evaluate_claims, load_claims, verdict_keys
 from mrslam.reports.map_metrics import map_agreement
 
 
@@ -21,7 +21,7 @@ def _runs_for_figures(results: Path, dataset: str, methods: list[str], seed: int
     runs = {}
     for m in methods:
         d = results / "runs" / dataset / m / f"seed{seed}"
-        info = json.loads((d / "run.json").read_text())
+        info = read_run_info(d / "run.json")
         if info["status"] != "ok":
             continue
         est, _ = read_trajectories(d / "estimate.mcap")
@@ -46,7 +46,7 @@ def _map_figure(path: Path, title: str, maps: Path, ds, run) -> Path | None:
     """The run's occupancy grid: against the true map where the data set
     has one and the run a common frame (aligned as the evaluate stage
     aligns it), else on its own."""
-    grid, _, _ = load_maps(maps)
+    grid, _, _ = read_maps(maps)
     if grid is None:
         return None
     if ds.grid_map is not None and run is not None and run[1] == "common":
@@ -88,6 +88,8 @@ def build_report(results: Path, evaluations: list[Path], comparisons: list[list[
         md = render.markdown(flat, claims, figs, tmp, provenance)
         (tmp / "report.md").write_text(md)
         (tmp / "report.html").write_text(render.to_html(md, tmp))
+        # the verdicts too, so that the CI report diff fails when one changes
+        flat = flat | verdict_keys(claims)
         (tmp / "metrics.json").write_text(json.dumps(flat, indent=1, sort_keys=True))
         (tmp / "claims.json").write_text(json.dumps(claims, indent=1, sort_keys=True))
     return {"metrics": flat, "claims": claims}

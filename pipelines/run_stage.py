@@ -7,41 +7,28 @@ readable by `evo_traj mcap`), a JSON of timings and resources, and the maps.
 """
 from __future__ import annotations
 
-import importlib
-import json
 import platform
 import resource
 import time
 from pathlib import Path
 
-import numpy as np
-
 from mrslam.algorithms.compile_clock import compile_seconds
 from mrslam.algorithms.interface import MethodResult, without_ground_truth
-from mrslam.datasets.errors import ConfigError
 from mrslam.datasets.ground_truth import true_start_pose
-from mrslam.datasets.atomic import atomic_file
 from mrslam.datasets.mcap_io import read_dataset, write_trajectories
+from mrslam.datasets.run_record import write_maps, write_run_info
 from mrslam.datasets.streams import Dataset
+from mrslam.pipelines.methods import dataset_params, load_method, parse
 
 STREAMS = {"scan": "scans", "landmarks": "landmarks", "robot_detections": "detections"}
 
 
-def load_method(name: str, cfg: dict):
-    module = cfg.get("module", "")
-    if not isinstance(module, str) or not module.replace("_", "").isalnum():
-        raise ConfigError(None, f"key 'methods.{name}.module': {module!r} is not a module name")
-    try:
-        return importlib.import_module(f"mrslam.algorithms.{module}")
-    except ModuleNotFoundError as exc:
-        raise ConfigError(None, f"key 'methods.{name}.module': no module mrslam.algorithms.{module} ({exc})") from None
+def _wants_initial_poses(module, params) -> bool:
+    """`params`: the method's typed parameters (`parse_params`)."""
+    return "initial_poses" in getattr(module, "ORACLE_INPUTS", ()) and getattr(params, "init", None) == "oracle"
 
 
-def _wants_initial_poses(module, params: dict) -> bool:
-    return "initial_poses" in getattr(module, "ORACLE_INPUTS", ()) and params.get("init", "oracle") == "oracle"
-
-
-def applicability(module, ds: Dataset, params: dict) -> str | None:
+def applicability(module, ds: Dataset, params) -> str | None:
     """Why the method cannot run on `ds`, or None."""
     if _wants_initial_poses(module, params):
         lacking = [r for r, rs in ds.robots.items() if rs.ground_truth is None]
@@ -55,7 +42,7 @@ def applicability(module, ds: Dataset, params: dict) -> str | None:
     return None
 
 
-def oracle_inputs(module, ds: Dataset, params: dict) -> dict:
+def oracle_inputs(module, ds: Dataset, params) -> dict:
     if _wants_initial_poses(module, params):
         return {"initial_poses": {r: true_start_pose(rs) for r, rs in ds.robots.items()}}
     return {}
@@ -86,30 +73,24 @@ def _result_json(result: MethodResult, ds: Dataset, method: str, seed: int, wall
 
 
 def _save_maps(path: Path, result: MethodResult) -> None:
-    arrays: dict[str, np.ndarray] = {}
-    if result.grid_map is not None:
-        g = result.grid_map
-        arrays |= {"grid": g.occupancy, "grid_origin": np.asarray(g.origin), "grid_resolution": np.asarray(g.resolution)}
-    if result.landmarks is not None:
-        arrays |= {"landmark_id": result.landmarks.landmark_id, "landmark_xy": result.landmarks.xy}
-    for k, (t, lm) in enumerate(result.landmark_history):
-        arrays |= {f"history{k}_t": np.asarray(t), f"history{k}_id": lm.landmark_id, f"history{k}_xy": lm.xy}
-    with atomic_file(path) as tmp:
-        with open(tmp, "wb") as f:
-            np.savez_compressed(f, **arrays)
+    write_maps(path, result.grid_map, result.landmarks, result.landmark_history)
 
 
 def run(mcap: Path, method: str, cfg: dict, seed: int, out_dir: Path) -> dict:
     ds = read_dataset(mcap)
     module = load_method(method, cfg)
+    typed = parse(method, cfg, ds.name, where="--method-config")
     out_dir.mkdir(parents=True, exist_ok=True)
-    reason = applicability(module, ds, cfg.get("params", {}))
+    # run.json marks a complete run: a previous one must not vouch for the
+    # estimate and maps this run is about to replace, should it stop midway
+    (out_dir / "run.json").unlink(missing_ok=True)
+    reason = applicability(module, ds, typed)
     if reason is not None:
         info = {"status": "not_applicable", "reason": reason, "dataset": ds.name, "method": method, "seed": seed}
         write_trajectories(out_dir / "estimate.mcap", {}, {}, {"status": "not_applicable"})
         _save_maps(out_dir / "maps.npz", MethodResult(trajectories={}))
     else:
-        params = dict(cfg.get("params", {})) | oracle_inputs(module, ds, cfg.get("params", {}))
+        params = dataset_params(cfg, ds.name) | oracle_inputs(module, ds, typed)
         hidden = without_ground_truth(ds)
         rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
         t0, c0 = time.perf_counter(), compile_seconds()
@@ -121,6 +102,5 @@ def run(mcap: Path, method: str, cfg: dict, seed: int, out_dir: Path) -> dict:
                            {"method": method, "seed": str(seed), "frame": result.frame})
         _save_maps(out_dir / "maps.npz", result)
     # run.json last: its presence marks a complete run
-    with atomic_file(out_dir / "run.json") as tmp:
-        tmp.write_text(json.dumps(info, indent=2, sort_keys=True))
+    write_run_info(out_dir / "run.json", info)
     return info

@@ -10,9 +10,10 @@ everything else is a deterministic function of configuration and seeds.
 """
 from __future__ import annotations
 
-import json
 from collections import defaultdict
 from pathlib import Path
+
+from mrslam.datasets.run_record import read_evaluation
 
 from .statistics import paired, summarize
 
@@ -26,10 +27,11 @@ def is_volatile(key: str) -> bool:
 
 
 def load_evaluations(paths: list[Path]) -> dict:
-    """{dataset: {method: {seed: evaluation}}}"""
+    """{dataset: {method: {seed: evaluation}}}, each file validated as it is
+    read (`run_record.read_evaluation`: FormatError on a damaged one)."""
     out: dict = defaultdict(lambda: defaultdict(dict))
     for p in paths:
-        ev = json.loads(Path(p).read_text())
+        ev = read_evaluation(p)
         out[ev["dataset"]][ev["method"]][int(ev["seed"])] = ev
     return {d: dict(m) for d, m in out.items()}
 

@@ -6,32 +6,27 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from mcap.reader import make_reader
-
-from mrslam.datasets.errors import FormatError
+from mrslam.datasets.mcap_io import read_summary
 
 TOPICS = ("odom", "scan", "ground_truth", "landmarks", "robot_detections")
 
 
 def mcap_overview(path: Path) -> dict:
-    with open(path, "rb") as f:
-        reader = make_reader(f)
-        summary = reader.get_summary()
-        meta = next((dict(m.metadata) for m in reader.iter_metadata() if m.name == "dataset"), {})
-    if summary is None or summary.statistics is None:
-        raise FormatError(path, "MCAP file has no summary section (truncated?)")
-    stats = summary.statistics
+    """Robots, messages per robot and topic, duration and skip counts of a
+    canonical MCAP file, after checking its CRCs and structure."""
+    summary = read_summary(path)
+    meta = summary.metadata.get("dataset", {})
     per_robot: dict[str, dict[str, int]] = {}
-    for cid, n in stats.channel_message_counts.items():
-        parts = summary.channels[cid].topic.strip("/").split("/", 1)
+    for topic, n in summary.topic_counts.items():
+        parts = topic.strip("/").split("/", 1)
         if parts[0].startswith("robot") and len(parts) == 2:
             per_robot.setdefault(parts[0], {})[parts[1]] = n
     skipped = json.loads(meta.get("skipped", "{}") or "{}")
     return {
         "robots": sorted(per_robot, key=lambda r: int(r.removeprefix("robot"))),
         "counts": per_robot,
-        "duration_s": (stats.message_end_time - stats.message_start_time) / 1e9,
-        "messages": stats.message_count,
+        "duration_s": (summary.end_ns - summary.start_ns) / 1e9,
+        "messages": summary.message_count,
         "skipped": skipped,
         "simulated": meta.get("simulated", "?"),
     }

@@ -193,3 +193,126 @@ def test_columnar_decoding_declines_messages_of_different_layouts():
             for f in ("ab", "cd")]
     assert decode_columns(store, mcap_io.POSE_STAMPED, raws) is None  # same length, other string
     assert decode_columns(store, mcap_io.POSE_STAMPED, raws[:1])["pose.position.y"][0] == 2.0
+
+
+# ---------------------------------------------------------------------------
+# integrity and structure checks on read
+
+
+def _chunk_span(path):
+    """(start, length) of the first chunk record."""
+    with open(path, "rb") as f:
+        index = make_reader(f).get_summary().chunk_indexes[0]
+    return index.chunk_start_offset, index.chunk_length
+
+
+def _flipped(src, dst, positions):
+    data = bytearray(src.read_bytes())
+    for p in positions:
+        data[p] ^= 0x5A
+    dst.write_bytes(bytes(data))
+    return dst
+
+
+def test_files_carry_every_crc(tmp_path):
+    from mcap.stream_reader import StreamReader
+
+    path = mcap_io.write_dataset(tmp_path / "toy.mcap", toy_dataset())
+    records = list(StreamReader(io.BytesIO(path.read_bytes()), emit_chunks=True).records)
+    data_end = next(r for r in records if type(r).__name__ == "DataEnd")
+    footer = next(r for r in records if type(r).__name__ == "Footer")
+    assert data_end.data_section_crc != 0 and footer.summary_crc != 0
+    assert all(r.uncompressed_crc != 0 for r in records if type(r).__name__ == "Chunk")
+
+
+@pytest.mark.parametrize("where", ["chunk", "summary", "record length", "metadata"])
+def test_a_flipped_byte_anywhere_is_a_format_error(tmp_path, where):
+    path = mcap_io.write_dataset(tmp_path / "toy.mcap", toy_dataset())
+    data = path.read_bytes()
+    start, length = _chunk_span(path)
+    at = {"chunk": [start + length // 2], "record length": [start + 6],
+          "summary": [int.from_bytes(data[-28:-20], "little") + 40],
+          "metadata": [data.rfind(b"a test", 0, len(data) - 200)]}[where]
+    bad = _flipped(path, tmp_path / "bad.mcap", at)
+    for read in (mcap_io.read_dataset, mcap_io.read_metadata, mcap_io.topic_counts):
+        with pytest.raises(FormatError, match="bad.mcap") as info:
+            read(bad)
+        assert "\n" not in str(info.value)
+
+
+def test_chunk_crcs_are_checked_in_files_without_a_data_section_crc(tmp_path, monkeypatch):
+    writer = mcap_io.Writer
+    monkeypatch.setattr(mcap_io, "Writer", lambda stream, **kw: writer(stream, **kw | {"enable_data_crcs": False}))
+    path = mcap_io.write_dataset(tmp_path / "old.mcap", toy_dataset())
+    assert_same_dataset(toy_dataset(), mcap_io.read_dataset(path))
+    start, length = _chunk_span(path)
+    bad = _flipped(path, tmp_path / "bad.mcap", range(start + length // 2, start + length // 2 + 200))
+    with pytest.raises(FormatError, match="bad.mcap: chunk at byte"):
+        mcap_io.read_dataset(bad)
+    with pytest.raises(FormatError, match="bad.mcap: chunk at byte"):
+        mcap_io.topic_counts(bad)
+
+
+@pytest.mark.parametrize("content, reason", [(b"", "empty file"), (b"not an mcap file at all\n", "not an MCAP file"),
+                                             (mcap_io.MAGIC + bytes(300) + mcap_io.MAGIC, "Footer")])
+def test_what_is_not_mcap_is_named_so(tmp_path, content, reason):
+    path = tmp_path / "x.mcap"
+    path.write_bytes(content)
+    with pytest.raises(FormatError, match=reason):
+        mcap_io.read_dataset(path)
+
+
+def _odometry_file(tmp_path, msgtype, payload=None):
+    """A file whose /robot1/odom carries `msgtype` (or raw `payload` bytes)."""
+    store = mcap_io.typestore()
+    path = tmp_path / "odd.mcap"
+    with open(path, "wb") as f:
+        out = mcap_io._McapOut(f, store)
+        T = out._t
+        for k in range(3):
+            if payload is None:
+                msg = T[mcap_io.POSE_STAMPED](header=out.header(float(k), "w"), pose=out.pose(0.0, 0.0, 0.0))
+                out.write("/robot1/odom", msgtype, msg, float(k))
+            else:
+                channel = out.channel("/robot1/odom", msgtype)
+                out._writer.add_message(channel_id=channel, log_time=k, publish_time=k, data=payload)
+        out.metadata("dataset", {"name": "odd", "robots": "robot1"})
+        out.finish()
+    return path
+
+
+def test_payloads_of_another_type_are_a_format_error(tmp_path):
+    path = _odometry_file(tmp_path, mcap_io.POSE_STAMPED)
+    with pytest.raises(FormatError, match="/robot1/odom carries geometry_msgs/msg/PoseStamped, expected nav_msgs"):
+        mcap_io.read_dataset(path)
+
+
+@pytest.mark.parametrize("payload", [b"\x00\x01\x00\x00" + bytes(range(256)) * 2, b"\x00\x01\x00\x00", b"junk"])
+def test_garbage_payloads_that_pass_the_crcs_are_a_format_error(tmp_path, payload):
+    path = _odometry_file(tmp_path, mcap_io.ODOMETRY, payload)
+    with pytest.raises(FormatError, match="odd.mcap: /robot1/odom"):
+        mcap_io.read_dataset(path)
+
+
+def test_a_listed_robot_without_odometry_is_a_format_error(tmp_path):
+    from mrslam.datasets.streams import Odometry
+
+    ds = toy_dataset()
+    ds.robots["robot2"].odom = Odometry(t=np.zeros(0), pose=np.zeros((0, 3)), twist=np.zeros((0, 2)))
+    path = mcap_io.write_dataset(tmp_path / "toy.mcap", ds)
+    for read in (mcap_io.read_dataset, mcap_io.read_metadata):
+        with pytest.raises(FormatError, match=r"toy.mcap: robot2 has no odometry messages \(/robot2/odom\)"):
+            read(path)
+
+
+def test_an_estimate_needs_its_metadata(tmp_path):
+    path = mcap_io.write_dataset(tmp_path / "toy.mcap", toy_dataset())
+    with pytest.raises(FormatError, match="no 'estimate' metadata"):
+        mcap_io.read_trajectories(path)
+    traj = {"robot1": toy_dataset().robots["robot1"].ground_truth}
+    est = mcap_io.write_trajectories(tmp_path / "est.mcap", traj, {"robot1": "map"}, {"method": "m"})
+    back, meta = mcap_io.read_trajectories(est)
+    np.testing.assert_allclose(back["robot1"].pose, traj["robot1"].pose, atol=1e-12)
+    assert meta == {"method": "m"}
+    with pytest.raises(FormatError, match="no 'dataset' metadata"):
+        mcap_io.read_dataset(est)
