@@ -1,4 +1,4 @@
-# The CI configuration: the same rules on a small matrix, a few minutes.
+# The CI configuration: the same rules on a small matrix.
 # Its report is diffed against reports/baseline/metrics.json.
 data_root: data
 results: results/ci
@@ -40,6 +40,25 @@ methods:
     params:
       <<: *ukf_params
       init: encounter
+  # Every method behind a claim: the grid RBPF engine, the hybrid method,
+  # its baseline Howard (both initialisations) and the pose-graph reference,
+  # on the simulated vicon_lab and the real csail (landmark_field has no
+  # laser: the particle filters are reported not applicable there).
+  rbpf:
+    module: rbpf_method
+    params: {particles: 30}
+  hybrid:
+    module: hybrid_method
+    params: {particles: 30}
+  howard:
+    module: howard_method
+    params: {particles: 30, init: encounter}
+  howard_known:
+    module: howard_method
+    params: {particles: 30, init: oracle}
+  posegraph:
+    module: posegraph_method
+    params: {solver: batch}
 seeds: [1, 2, 3]
 comparisons:
   - [hybrid, howard]

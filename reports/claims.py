@@ -114,3 +114,10 @@ def evaluate_claim(claim: dict, per_seed: dict) -> dict:
 
 def evaluate_claims(per_seed: dict, claims: list[dict] | None = None) -> list[dict]:
     return [evaluate_claim(c, per_seed) for c in (claims if claims is not None else load_claims())]
+
+
+def verdict_keys(records: list[dict]) -> dict[str, str]:
+    """The claims' verdicts as flat `metrics.json` keys
+    (`claims.<id>.verdict`), so that the CI report diff fails when one
+    changes."""
+    return {f"claims.{r['id']}.verdict": r["verdict"] for r in records}

@@ -87,6 +87,12 @@ def markdown(changes: list[Change], new: list[str], verbose: bool = False) -> st
     summary = f"Report diff: {len(bad)} beyond tolerance, {len(changes) - len(bad)} within, {len(new)} new keys"
     shown = sorted(changes if verbose else bad, key=lambda c: (c.ok, c.key))
     lines = [summary, ""]
+    verdicts = [c for c in bad if c.key.startswith("claims.") and c.key.endswith(".verdict")]
+    for c in verdicts:
+        claim = c.key.removeprefix("claims.").removesuffix(".verdict")
+        lines.append(f"Verdict changed: claim {claim}: {c.baseline} -> {c.fresh or 'missing'}")
+    if verdicts:
+        lines.append("")
     if shown:
         lines += ["| metric | baseline | fresh | tolerance | within |", "|---|---:|---:|---|---|"]
         for c in shown:

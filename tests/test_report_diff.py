@@ -112,3 +112,16 @@ def test_cli_exits_non_zero_on_regression(tmp_path):
     assert out.returncode == 1 and "| d.m.team_ape_rmse.mean | 1 | 1.5 |" in out.stdout
     fresh.write_text(json.dumps({"d.m.team_ape_rmse.mean": 1.0}))
     assert subprocess.run(cmd, capture_output=True).returncode == 0
+
+
+def test_a_changed_claim_verdict_fails_the_diff_with_its_own_line(tmp_path):
+    base = {"claims.c1.verdict": "reproduced", "claims.c2.verdict": "not evaluated", "d.m.ape_rmse.mean": 0.1}
+    fresh = base | {"claims.c1.verdict": "not reproduced"}
+    (tmp_path / "b.json").write_text(json.dumps(base))
+    (tmp_path / "f.json").write_text(json.dumps(fresh))
+    ok, table = diff.check(tmp_path / "b.json", tmp_path / "f.json")
+    assert not ok
+    assert "Verdict changed: claim c1: reproduced -> not reproduced" in table.splitlines()
+    assert "c2" not in table
+    (tmp_path / "f.json").write_text(json.dumps(base))
+    assert diff.check(tmp_path / "b.json", tmp_path / "f.json")[0]
