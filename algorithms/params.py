@@ -20,8 +20,8 @@ from typing import Any, Mapping
 # Keys the runner adds to a method's params (oracle inputs); not settings.
 RUNNER_INPUTS = ("initial_poses",)
 PER_DATASET = "per_dataset"
-# YAML 1.1 reads a number with an exponent and no dot (1e-4) as a string.
-_YAML_FLOAT = re.compile(r"^[-+]?\d+[eE][-+]?\d+$")
+# YAML 1.1 reads some numbers with an exponent (1e-4, 1.5e4) as strings.
+_YAML_FLOAT = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+$")
 
 
 class ParamError(ValueError):
@@ -35,7 +35,7 @@ class ParamError(ValueError):
 
 
 def join(prefix: str, key: str) -> str:
-    return f"{prefix}.{key}" if prefix else key
+    return f"{prefix}.{key}" if prefix and key else prefix or key
 
 
 def for_dataset(params: Mapping[str, Any] | None, dataset: str | None) -> dict[str, Any]:
@@ -171,8 +171,6 @@ def coerce(hint, value, key: str):
         if isinstance(value, hint):
             return value
         return load(hint, value, key)
-    if hint is typing.Any:
-        return value
     raise TypeError(f"{key}: parameter type {hint!r} is not supported by the loader")
 
 

@@ -11,38 +11,39 @@ from __future__ import annotations
 import os
 import shutil
 import stat
-import tempfile
 import uuid
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def _mode_for(path: Path, default: int) -> int:
+def _existing_mode(path: Path) -> int | None:
     try:
         return stat.S_IMODE(path.stat().st_mode)
     except FileNotFoundError:
-        return default & ~_umask()
+        return None
 
 
 @contextmanager
 def atomic_file(path: str | Path) -> Iterator[Path]:
     """Yield a temporary sibling path that replaces `path` when the block
-    completes; on any error it is removed and `path` stays as it was."""
+    completes (its data flushed to disk first); on any error it is removed
+    and `path` stays as it was."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    tmp = Path(name)
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp")
+    # created 0666 less the umask, as an ordinary new file (mkstemp's are 0600)
+    os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
     try:
         yield tmp
-        os.chmod(tmp, _mode_for(path, 0o666))
+        mode = _existing_mode(path)
+        if mode is not None:
+            os.chmod(tmp, mode)
+        fd = os.open(tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
@@ -64,8 +65,10 @@ def atomic_dir(path: str | Path) -> Iterator[Path]:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{uuid.uuid4().hex[:12]}")
-    tmp.mkdir()
-    os.chmod(tmp, _mode_for(path, 0o777))
+    tmp.mkdir()     # 0777 less the umask
+    mode = _existing_mode(path)
+    if mode is not None:
+        os.chmod(tmp, mode)
     try:
         yield tmp
         if not path.exists():

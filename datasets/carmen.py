@@ -729,8 +729,8 @@ def _log_lines(params: dict[str, str], tables: list, host: str, t0: float,
 def _write_atomically(path: Path, lines: Iterable[str]) -> None:
     with atomic_file(path) as tmp, open(tmp, "wb") as raw:
         if path.name.lower().endswith(".gz"):
-            # mtime=0 keeps the output byte-identical across runs; level 9 is
-            # ~10x slower than 6 on scan text for a 1% smaller file.
+            # mtime=0 keeps the output byte-identical across runs; level 6, since
+            # level 9 costs far more time on scan text for hardly a smaller file
             with gzip.GzipFile(filename=path.name, mode="wb", fileobj=raw, mtime=0, compresslevel=6) as out:
                 _write_chunks(out, lines)
         else:

@@ -44,13 +44,13 @@ SUFFIXES = (".py", ".yaml", ".yml", ".msg")
 # commands import inside functions, so following cli.py itself would put
 # every stage's code into every digest. `*` matches the modules of a folder:
 # the run stage imports `mrslam.algorithms.<module>` by name from the
-# configuration (methods.load_method), so every method module counts.
+# configuration (methods.load_method), so every module there counts.
 STAGE_ENTRIES = {
     # the simulate rule passes the convert digest too
     "convert": ("mrslam.datasets.convert", "mrslam.datasets.mcap_io", "mrslam.datasets.registry",
                 "mrslam.datasets.simulator"),
     "summary": ("mrslam.reports.conversion_summary", "mrslam.datasets.mcap_io"),
-    "run": ("mrslam.pipelines.run_stage", "mrslam.algorithms.*_method"),
+    "run": ("mrslam.pipelines.run_stage", "mrslam.algorithms.*"),
     "evaluate": ("mrslam.pipelines.evaluate_stage",),
     "report": ("mrslam.pipelines.report_stage",),
 }

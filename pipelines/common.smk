@@ -23,7 +23,7 @@ def _checked_start():
         return entries, registry.resolve_data_root(config.get("data_root"))
     except DataError as exc:
         where = ", ".join(map(str, workflow.configfiles)) or "the configuration"
-        print(f"error: {where}: {exc.problem if exc.path is None else exc}", file=sys.stderr)
+        print(f"error: {where}: {exc.problem}" if exc.path is None else f"error: {exc}", file=sys.stderr)
         sys.exit(2)
 
 
@@ -33,12 +33,7 @@ SEEDS = config["seeds"]
 ENTRIES, DATA_ROOT = _checked_start()
 # one workflow run per results folder, whatever other Snakemake runs do to
 # .snakemake/locks; dry runs, queries and job processes do not lock
-if results_lock.should_lock(workflow):
-    try:
-        results_lock.acquire(RESULTS)
-    except DataError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
+results_lock.hold(workflow, RESULTS)
 CLI = f"{sys.executable} -m mrslam.pipelines.cli"
 # a job re-runs when the source of its stage changed (pipelines/code_digest.py)
 CODE = stage_digests()
@@ -56,3 +51,9 @@ def raw_input(wildcards):
     if entry.simulated:
         return [f"{RESULTS}/raw/{wildcards.dataset}"]
     return [str(p) for p in registry.input_paths(entry, DATA_ROOT)]
+
+
+def particles(wc):
+    """The run's particle count (0 for methods without), as the runner
+    resolves the method's params on this dataset."""
+    return int(methods.dataset_params(config["methods"][wc.method], wc.dataset).get("particles", 0))

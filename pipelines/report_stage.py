@@ -61,7 +61,8 @@ def build_report(results: Path, evaluations: list[Path], comparisons: list[list[
                  claims_path: Path | None = None) -> dict:
     per_seed = load_evaluations(evaluations)
     flat = flat_metrics(per_seed, comparisons)
-    claims = evaluate_claims(per_seed, load_claims(claims_path) if claims_path else None)
+    claim_list = load_claims(claims_path) if claims_path else load_claims()
+    claims = evaluate_claims(per_seed, claim_list)
     with atomic_dir(out_dir) as tmp:
         figs: dict[str, list[Path]] = {}
         for dataset in sorted(per_seed):
@@ -89,7 +90,7 @@ def build_report(results: Path, evaluations: list[Path], comparisons: list[list[
         (tmp / "report.md").write_text(md)
         (tmp / "report.html").write_text(render.to_html(md, tmp))
         # the verdicts too, so that the CI report diff fails when one changes
-        flat = flat | verdict_keys(claims)
+        flat = flat | verdict_keys(claims, claim_list)
         (tmp / "metrics.json").write_text(json.dumps(flat, indent=1, sort_keys=True))
         (tmp / "claims.json").write_text(json.dumps(claims, indent=1, sort_keys=True))
     return {"metrics": flat, "claims": claims}

@@ -10,8 +10,7 @@ dies, so a hard kill never leaves a stale lock, and only the lock itself,
 never the file's contents, says whether a folder is in use; the contents
 (pid, host, start time, command line) only make the messages useful.
 
-The Snakefile (pipelines/common.smk) calls `acquire(RESULTS)` when
-`should_lock(workflow)`. `make unlock` runs
+The Snakefile (pipelines/common.smk) calls `hold(workflow, RESULTS)`. `make unlock` runs
 
     python -m mrslam.pipelines.results_lock check [RESULTS_DIR...]
 
@@ -275,6 +274,18 @@ def should_lock(workflow) -> bool:
             if value:
                 return writes
     return True
+
+
+def hold(workflow, results_dir: str | os.PathLike) -> None:
+    """What the Snakefile calls: hold `results_dir` for this run when
+    `should_lock(workflow)`, or stop with one line and exit 2."""
+    if not should_lock(workflow):
+        return
+    try:
+        acquire(results_dir)
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)
 
 
 def configured_results() -> list[str]:

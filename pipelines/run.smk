@@ -35,8 +35,8 @@ rule run_method:
     # Slurm gives the job).
     threads: 1
     resources:
-        mem_mb=lambda wc, attempt: attempt * (1500 + 60 * int(config["methods"][wc.method].get("params", {}).get("particles", 0))),
-        runtime=lambda wc, attempt: attempt * (15 + int(config["methods"][wc.method].get("params", {}).get("particles", 0)) // 2),
+        mem_mb=lambda wc, attempt: attempt * (1500 + 60 * particles(wc)),
+        runtime=lambda wc, attempt: attempt * (15 + particles(wc) // 2),
     params:
         cli=CLI,
         code=CODE["run"],

@@ -116,8 +116,16 @@ def evaluate_claims(per_seed: dict, claims: list[dict] | None = None) -> list[di
     return [evaluate_claim(c, per_seed) for c in (claims if claims is not None else load_claims())]
 
 
-def verdict_keys(records: list[dict]) -> dict[str, str]:
-    """The claims' verdicts as flat `metrics.json` keys
-    (`claims.<id>.verdict`), so that the CI report diff fails when one
-    changes."""
-    return {f"claims.{r['id']}.verdict": r["verdict"] for r in records}
+def verdict_keys(records: list[dict], claims: list[dict] | None = None) -> dict[str, str]:
+    """The claims' verdicts as flat `metrics.json` keys, so that the CI
+    report diff fails when one changes: `claims.<id>.verdict`, or
+    `claims.<id>.time.verdict` for a claim measured on wall-clock times,
+    whose verdict moves with the machine's load like every `time.*` key."""
+    measures = {c["id"]: c["measure"] for c in (claims if claims is not None else load_claims())}
+
+    def timed(claim_id: str) -> bool:
+        m = measures.get(claim_id, {})
+        refs = [m.get("metric"), m.get("numerator"), m.get("denominator")]
+        return any(_split(r)[1].startswith("time.") for r in refs if r)
+
+    return {f"claims.{r['id']}.{'time.' if timed(r['id']) else ''}verdict": r["verdict"] for r in records}

@@ -117,8 +117,23 @@ def _load(path: Path, what: str) -> dict:
     return data
 
 
+def coverage(baseline: dict) -> str:
+    """What the baseline guards, per dataset: the methods whose metrics it
+    holds, and how many claim verdicts."""
+    methods: dict[str, set[str]] = {}
+    for key in baseline:
+        dataset, _, rest = key.partition(".")
+        method = rest.partition(".")[0]
+        if dataset != "claims" and method != "compare":
+            methods.setdefault(dataset, set()).add(method)
+    parts = [f"{d}: {', '.join(sorted(m))}" for d, m in sorted(methods.items())]
+    verdicts = sum(1 for k in baseline if k.startswith("claims.") and k.endswith(".verdict"))
+    return f"Compared {len(baseline)} baseline keys; methods per dataset: " + "; ".join(parts) + \
+        f"; {verdicts} claim verdicts"
+
+
 def check(baseline_path: Path, fresh_path: Path, verbose: bool = False) -> tuple[bool, str]:
     baseline = _load(baseline_path, "baseline metrics (record one with `make baseline`)")
     fresh = _load(fresh_path, "fresh metrics (run `make ci-report` first)")
     changes, new = compare(baseline, fresh)
-    return all(c.ok for c in changes), markdown(changes, new, verbose)
+    return all(c.ok for c in changes), markdown(changes, new, verbose) + coverage(baseline) + "\n"

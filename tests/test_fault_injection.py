@@ -100,7 +100,7 @@ def test_run_refuses_a_damaged_dataset_and_writes_nothing(good, tmp_path, capsys
     code, lines = run_cli(capsys, "run", "--method", "odometry", "--method-config", json.dumps(METHOD),
                           "--seed", 1, "--mcap", bad, "--out-dir", out_dir)
     assert_one_error_line(code, lines, bad)
-    assert not (out_dir / "run.json").exists()
+    assert not out_dir.exists()
 
 
 def test_a_failed_run_leaves_no_run_json_behind(good, tmp_path, capsys, monkeypatch):
@@ -230,6 +230,6 @@ def test_the_command_line_itself_prints_one_line(good, tmp_path):
     proc = subprocess.run([sys.executable, "-m", "mrslam.pipelines.cli", "evaluate", "--mcap", str(bad),
                            "--run-dir", str(run_dir), "--out", str(out)], capture_output=True, text=True)
     assert proc.returncode == 2, proc.stderr
-    assert proc.stderr.splitlines() == [f"error: {bad}: data section CRC mismatch"
-                                        + proc.stderr.split("data section CRC mismatch", 1)[1].rstrip("\n")]
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {bad}: data section CRC mismatch (recorded "), lines
     assert "Traceback" not in proc.stderr and not out.exists()

@@ -125,3 +125,23 @@ def test_a_changed_claim_verdict_fails_the_diff_with_its_own_line(tmp_path):
     assert "c2" not in table
     (tmp_path / "f.json").write_text(json.dumps(base))
     assert diff.check(tmp_path / "b.json", tmp_path / "f.json")[0]
+
+
+def test_the_diff_says_which_methods_and_verdicts_it_guards():
+    base = {"claims.c1.verdict": "reproduced", "d1.hybrid.ape_rmse.mean": 0.1, "d1.howard.ape_rmse.mean": 0.2,
+            "d1.compare.hybrid_vs_howard.ape_rmse.p_value": 0.5, "d2.ukf.ape_rmse.mean": 0.3}
+    assert diff.coverage(base) == ("Compared 5 baseline keys; methods per dataset: d1: howard, hybrid; d2: ukf; "
+                                   "1 claim verdicts")
+
+
+def test_timing_claim_verdicts_are_kept_but_not_compared():
+    from mrslam.reports.claims import verdict_keys
+
+    claims = [{"id": "fast", "measure": {"kind": "value", "metric": "hybrid.time.integration_s"}},
+              {"id": "acc", "measure": {"kind": "ratio", "numerator": "a.team_ape_rmse",
+                                        "denominator": "b.team_ape_rmse"}}]
+    keys = verdict_keys([{"id": "fast", "verdict": "reproduced"}, {"id": "acc", "verdict": "reproduced"}], claims)
+    assert keys == {"claims.fast.time.verdict": "reproduced", "claims.acc.verdict": "reproduced"}
+    fresh = keys | {"claims.fast.time.verdict": "not reproduced"}
+    changes, new = diff.compare(keys, fresh)
+    assert not new and all(c.ok for c in changes)

@@ -32,18 +32,10 @@ time.sleep(60)
 # rather than for a fixed time, so the checks below never race its end.
 # The lock is taken as pipelines/common.smk takes it.
 SNAKEFILE = """
-import sys
-
-from mrslam.datasets.errors import DataError
 from mrslam.pipelines import results_lock
 
 RESULTS = config.get("results", "res")
-if results_lock.should_lock(workflow):
-    try:
-        results_lock.acquire(RESULTS)
-    except DataError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
+results_lock.hold(workflow, RESULTS)
 
 
 rule all:

@@ -82,6 +82,14 @@ def test_report_has_every_output_and_stable_flat_keys(first_run):
     assert "data:image/png;base64," in html and "<table>" in html
 
 
+def test_outputs_are_readable_by_group_and_others(first_run):
+    _, results = first_run
+    files = [p for p in results.rglob("*") if p.is_file()]
+    assert any(p.suffix == ".mcap" for p in files) and any(p.name == "run.json" for p in files)
+    private = [str(p.relative_to(results)) for p in files if p.stat().st_mode & 0o044 != 0o044]
+    assert not private, private[:5]
+
+
 def test_every_claim_is_present_with_a_reason(first_run):
     _, results = first_run
     claims = json.loads((results / "report" / "claims.json").read_text())

@@ -32,7 +32,7 @@ import numpy as np
 
 from mrslam.algorithms.interface import PhaseTimer
 from mrslam.algorithms.map_merging import MergeParams, MergeResult, relative_pose
-from mrslam.algorithms.params import ParamError, load_flat, settings
+from mrslam.algorithms.params import ParamError, coerce, load_flat, settings
 from mrslam.algorithms.rbpf import LaserGeometry, RBPFParams
 from mrslam.algorithms.rbpf.lineage import Lineage
 from mrslam.algorithms.rbpf.pool_transfer import warm_up
@@ -76,7 +76,12 @@ class HybridParams:
             merge = params.get("merge") or {}
             if not isinstance(merge, Mapping):
                 raise ParamError("merge", "must be a mapping of map merging parameters")
-            params["merge"] = dict(merge) | {"acceptance_threshold": params.pop("acceptance_threshold")}
+            if "acceptance_threshold" in merge:
+                raise ParamError("acceptance_threshold", "given twice, here and as merge.acceptance_threshold")
+            value = coerce(float, params.pop("acceptance_threshold"), "acceptance_threshold")
+            if not 0.0 < value <= 1.0:
+                raise ParamError("acceptance_threshold", f"must be in (0, 1], got {value}")
+            params["merge"] = dict(merge) | {"acceptance_threshold": value}
         return load_flat(cls, params, rest="rbpf")
 
 

@@ -83,7 +83,13 @@ def check(params: Mapping[str, Any] | None) -> dict[str, Any]:
     for key, value in params.items():
         if key not in known:
             raise ParamError(key, f"unknown parameter (known: {', '.join(sorted(known))})")
-        coerce(_hint(known[key]), value, key)
+        value = coerce(_hint(known[key]), value, key)
+        # every number here is a noise level, a count, a distance or a period
+        numbers = value if isinstance(value, tuple) else (value,)
+        if not isinstance(value, (bool, str)) and any(v < 0 for v in numbers):
+            raise ParamError(key, f"must be >= 0, got {list(numbers) if isinstance(value, tuple) else value}")
+        if key == "max_iterations" and value < 1:
+            raise ParamError(key, f"must be >= 1, got {value}")
     choices = {"solver": SOLVERS, "sensor": SENSORS, "detection_kernel": KERNELS, "landmark_kernel": KERNELS,
                "loop_kernel": KERNELS}
     for key, allowed in choices.items():
