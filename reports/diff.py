@@ -127,9 +127,11 @@ def coverage(baseline: dict) -> str:
         if dataset != "claims" and method != "compare":
             methods.setdefault(dataset, set()).add(method)
     parts = [f"{d}: {', '.join(sorted(m))}" for d, m in sorted(methods.items())]
-    verdicts = sum(1 for k in baseline if k.startswith("claims.") and k.endswith(".verdict"))
+    verdicts = [k for k in baseline if k.startswith("claims.") and k.endswith(".verdict")]
+    timed = sum(1 for k in verdicts if k.endswith(".time.verdict"))
     return f"Compared {len(baseline)} baseline keys; methods per dataset: " + "; ".join(parts) + \
-        f"; {verdicts} claim verdicts"
+        f"; {len(verdicts) - timed} claim verdicts" + \
+        (f" (and {timed} of timing claims, not compared)" if timed else "")
 
 
 def check(baseline_path: Path, fresh_path: Path, verbose: bool = False) -> tuple[bool, str]:

@@ -129,9 +129,10 @@ def test_a_changed_claim_verdict_fails_the_diff_with_its_own_line(tmp_path):
 
 def test_the_diff_says_which_methods_and_verdicts_it_guards():
     base = {"claims.c1.verdict": "reproduced", "d1.hybrid.ape_rmse.mean": 0.1, "d1.howard.ape_rmse.mean": 0.2,
-            "d1.compare.hybrid_vs_howard.ape_rmse.p_value": 0.5, "d2.ukf.ape_rmse.mean": 0.3}
-    assert diff.coverage(base) == ("Compared 5 baseline keys; methods per dataset: d1: howard, hybrid; d2: ukf; "
-                                   "1 claim verdicts")
+            "d1.compare.hybrid_vs_howard.ape_rmse.p_value": 0.5, "d2.ukf.ape_rmse.mean": 0.3,
+            "claims.c2.time.verdict": "reproduced"}
+    assert diff.coverage(base) == ("Compared 6 baseline keys; methods per dataset: d1: howard, hybrid; d2: ukf; "
+                                   "1 claim verdicts (and 1 of timing claims, not compared)")
 
 
 def test_timing_claim_verdicts_are_kept_but_not_compared():
