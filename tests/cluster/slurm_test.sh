@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # The workflow on a real Slurm cluster: bring up a single-node cluster from
 # Debian's packages (munge, slurmctld, slurmd; no accounting database), run
-# the CI configuration through pipelines/profiles/slurm into results/slurm,
-# check that every job went through Slurm, and that its metrics.json equals
-# that of the same configuration run locally on every key except the
-# volatile timing/memory ones. The daemons are stopped at the end, also
+# the CI configuration on some of its datasets (every method, every seed)
+# through pipelines/profiles/slurm into results/slurm, check that every job
+# went through Slurm, and that its metrics.json equals that of the CI
+# configuration run locally on every key of those datasets and every claim
+# verdict, except the volatile timing/memory ones. The daemons are stopped at the end, also
 # on failure or interrupt.
 #
 #   bash tests/cluster/slurm_test.sh            # or: make slurm-test
@@ -22,6 +23,9 @@
 #   SLURM_TEST_REFERENCE the local run's metrics.json to compare with (default:
 #                        run the CI configuration locally into <results>-local)
 #   SLURM_TEST_SNAKEFILE the Snakefile to run (default: the repository's)
+#   SLURM_TEST_DATASETS  the CI datasets run through Slurm (default "vicon_lab
+#                        landmark_field": every method and claim, within CI's
+#                        time; each Slurm job costs seconds of start-up)
 # Cluster logs (slurmctld, slurmd, job completions, the
 # Snakemake log) are copied to <results>.cluster/ for inspection, next to the
 # executor's per-job logs (slurm-logs/rule_<rule>/<wildcards>/<job id>.log).
@@ -30,6 +34,7 @@ cd "$(dirname "$0")/../.."
 REPO=$(pwd)
 PY=$REPO/.venv/bin/python
 RESULTS=${SLURM_TEST_RESULTS:-results/slurm}
+DATASETS=${SLURM_TEST_DATASETS:-vicon_lab landmark_field}
 PORT=${SLURM_TEST_PORT:-6817}
 T0=$(date +%s)
 phase() { echo "== [$(( $(date +%s) - T0 )) s] $*"; }
@@ -242,15 +247,26 @@ sinfo --Node --long
 timeout 60 srun --ntasks=1 --mem=100 --time=1 true || die "srun smoke test"
 
 # --- 4. the CI configuration through the Slurm profile ------------------------
-phase "CI configuration through pipelines/profiles/slurm into $RESULTS"
+phase "CI configuration on $DATASETS through pipelines/profiles/slurm into $RESULTS"
 rm -rf "$RESULTS"
 SMK_LOG=$W/log/snakemake.log
 set +e
 # --slurm-status-command squeue: no accounting here (see slurm.conf);
 # the first status check after 5 s instead of 40 s keeps the test short.
 # (in the background, so that an interrupt reaches the cleanup at once)
+SLURM_CONFIG=$W/config.slurm.yaml
+"$PY" - "$SLURM_CONFIG" $DATASETS <<'EOF'
+import sys
+import yaml
+cfg = yaml.safe_load(open("pipelines/config.ci.yaml"))
+unknown = sorted(set(sys.argv[2:]) - set(cfg["datasets"]))
+if unknown:
+    sys.exit(f"slurm-test: SLURM_TEST_DATASETS {unknown} are not datasets of pipelines/config.ci.yaml")
+cfg["datasets"] = sys.argv[2:]
+open(sys.argv[1], "w").write(yaml.safe_dump(cfg, sort_keys=False))
+EOF
 timeout 3600 "$REPO/.venv/bin/snakemake" --snakefile "$SNAKEFILE" --profile pipelines/profiles/slurm \
-  --configfile pipelines/config.ci.yaml --replace-workflow-config \
+  --configfile "$SLURM_CONFIG" --replace-workflow-config \
   --config results="$RESULTS" \
   --slurm-status-command squeue --slurm-init-seconds-before-status-checks 5 \
   --slurm-logdir "$SLURM_LOGS" >"$SMK_LOG" 2>&1 &
@@ -269,14 +285,15 @@ tail -3 "$SMK_LOG"
 phase "checking the Slurm jobs and the metrics"
 RUN_ID=$(sed -n 's/.*SLURM run ID: \([A-Za-z0-9_-]*\).*/\1/p' "$SMK_LOG" | head -1)
 [ -n "$RUN_ID" ] || die "no 'SLURM run ID' in the Snakemake log"
-"$PY" - "$RUN_ID" "$W/log/jobcomp.log" "$SLURM_LOGS" "$RESULTS" "$LOCAL_METRICS" "$SMK_LOG" <<'EOF'
+"$PY" - "$RUN_ID" "$W/log/jobcomp.log" "$SLURM_LOGS" "$RESULTS" "$LOCAL_METRICS" "$SMK_LOG" $DATASETS <<'EOF'
 import json, math, re, sys
 from collections import defaultdict
 from pathlib import Path
 
 from mrslam.reports.aggregate import is_volatile
 
-run_id, jobcomp, slurm_logs, results, local_metrics, smk_log = sys.argv[1:]
+run_id, jobcomp, slurm_logs, results, local_metrics, smk_log = sys.argv[1:7]
+datasets = set(sys.argv[7:])
 failures = []
 
 # Jobs Slurm ran for this workflow run: the executor names every job after
@@ -315,8 +332,10 @@ merged = [str(p) for p in Path(slurm_logs).rglob("*.log") if "is extended by add
 if merged:
     failures.append(f"{len(merged)} jobs merged pipelines/config.yaml into the run's configuration, e.g. {merged[0]}")
 
-# metrics.json: every key the same, every non-volatile value identical.
-local = json.loads(Path(local_metrics).read_text())
+# metrics.json: every key of the datasets run and every claim verdict the
+# same, every non-volatile value identical.
+local = {k: v for k, v in json.loads(Path(local_metrics).read_text()).items()
+         if k.split(".")[0] in datasets | {"claims"}}
 slurm = json.loads(Path(results, "report", "metrics.json").read_text())
 if set(local) != set(slurm):
     failures.append(f"keys differ: only local {sorted(set(local) - set(slurm))[:10]}, "
