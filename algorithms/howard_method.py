@@ -177,7 +177,8 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
     notes += _describe(hf, merged, cfg, init)
     return MethodResult(trajectories=trajectories, frame=frame, merges=merges, grid_map=grid_map,
                         frame_origin=root if frame == "common" else None,
-                        phases=dict(timer.totals), labels=labels, notes=notes)
+                        phases=dict(timer.totals), phases_cpu=dict(timer.cpu), deferred=dict(timer.deferred),
+                        labels=labels, notes=notes)
 
 
 def _describe(hf: HowardFilter, merged: list[str], cfg: HowardConfig, init: str) -> list[str]:

@@ -76,7 +76,8 @@ def _result(slam: HybridSLAM, timer: PhaseTimer, hp: HybridParams) -> MethodResu
     if not merged:
         trajectories = {n: Poses(*slam.trajectory(n)) for n in slam.robots}
         notes.append("no merge: every robot in its own start frame")
-        return MethodResult(trajectories=trajectories, frame="per_robot", phases=timer.totals, notes=notes)
+        return MethodResult(trajectories=trajectories, frame="per_robot", phases=timer.totals,
+                            phases_cpu=timer.cpu, deferred=timer.deferred, notes=notes)
     # Starts of the merged robots in the anchor's frame, as estimated when each joined.
     start = {slam.anchor: np.zeros(3)} | {e.robot: e.transform for e in slam.events}
     common = "robot1" if "robot1" in merged else slam.anchor
@@ -117,4 +118,4 @@ def _result(slam: HybridSLAM, timer: PhaseTimer, hp: HybridParams) -> MethodResu
     p = hp.rbpf
     return MethodResult(trajectories=trajectories, frame="common", merges=merges, frame_origin=common,
                         grid_map=grid.to_grid_map(occupied=p.occupied_threshold, free=0.0),
-                        phases=timer.totals, notes=notes)
+                        phases=timer.totals, phases_cpu=timer.cpu, deferred=timer.deferred, notes=notes)

@@ -53,34 +53,52 @@ class MethodResult:
     # evaluator follow how transformed landmarks' errors evolve
     landmark_history: list[tuple[float, LandmarkMap]] = field(default_factory=list)
     landmark_origin: dict[int, str] = field(default_factory=dict)
-    phases: dict[str, float] = field(default_factory=dict)
+    phases: dict[str, float] = field(default_factory=dict)        # wall seconds (`PhaseTimer.totals`)
+    phases_cpu: dict[str, float] = field(default_factory=dict)    # CPU seconds (`PhaseTimer.cpu`)
+    deferred: dict[str, str] = field(default_factory=dict)        # `PhaseTimer.deferred`
     labels: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
 
 
 class PhaseTimer:
-    """Accumulates wall time per named phase, net of numba compilation
-    (see `compile_clock`). A phase opened with `carve` inside others is
-    counted as its own and taken out of the phases around it (work done on
-    demand wherever it is first needed, such as deferred map fusion)."""
+    """Accumulates, per named phase, wall time (`totals`) and this process's
+    CPU time (`cpu`: every thread's, numba's parallel kernels included),
+    both net of numba compilation (see `compile_clock`; compilation is
+    single-threaded CPU work, so its wall seconds come off the CPU time
+    too). A phase opened with `carve` inside others is counted as its own
+    and taken out of the phases around it (work done on demand wherever it
+    is first needed, such as deferred map fusion); `completes` names the
+    phase whose work it finishes (`deferred`: carved phase -> that phase),
+    so that the whole of that work can be told."""
 
     def __init__(self):
         self.totals: dict[str, float] = {}
-        self._carved: list[float] = []       # per open phase: carved-out seconds inside it
+        self.cpu: dict[str, float] = {}
+        self.deferred: dict[str, str] = {}
+        self._carved: list[list[float]] = []   # per open phase: carved-out [wall, cpu] seconds inside it
 
     @contextmanager
-    def phase(self, name: str, carve: bool = False):
-        t0, c0 = time.perf_counter(), compile_seconds()
-        self._carved.append(0.0)
+    def phase(self, name: str, carve: bool = False, completes: str | None = None):
+        if completes is not None and not carve:
+            # uncarved, its time would count in both phases' wholes
+            raise ValueError(f"phase {name!r}: only a carved phase completes another")
+        t0, p0, c0 = time.perf_counter(), time.process_time(), compile_seconds()
+        self._carved.append([0.0, 0.0])
         try:
             yield
         finally:
-            net = (time.perf_counter() - t0) - (compile_seconds() - c0)
+            compiled = compile_seconds() - c0
+            net = (time.perf_counter() - t0 - compiled, time.process_time() - p0 - compiled)
             inside = self._carved.pop()
             if carve:
-                self._carved = [v + net for v in self._carved]
-                inside = 0.0
-            self.totals[name] = self.totals.get(name, 0.0) + max(net - inside, 0.0)
+                for outer in self._carved:
+                    outer[0] += net[0]
+                    outer[1] += net[1]
+                inside = [0.0, 0.0]
+            self.totals[name] = self.totals.get(name, 0.0) + max(net[0] - inside[0], 0.0)
+            self.cpu[name] = self.cpu.get(name, 0.0) + max(net[1] - inside[1], 0.0)
+            if completes is not None:
+                self.deferred[name] = completes
 
 
 def without_ground_truth(ds: Dataset) -> Dataset:

@@ -61,4 +61,4 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
             frame, labels = "per_robot", []
     return MethodResult(trajectories=trajectories, frame=frame, merges=merges[1:],
                         frame_origin=dataset.robot_names()[0] if frame == "common" else None,
-                        phases=timer.totals, labels=labels)
+                        phases=timer.totals, phases_cpu=timer.cpu, deferred=timer.deferred, labels=labels)

@@ -91,5 +91,6 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
     return MethodResult(trajectories=trajectories, frame="common", merges=merges, frame_origin=f"robot{first}",
                         grid_map=grid, landmarks=landmarks,
                         landmark_history=history, landmark_origin=origin, phases=timer.totals,
+                        phases_cpu=timer.cpu, deferred=timer.deferred,
                         labels=["offline smoother"], notes=notes)
 

@@ -70,4 +70,5 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
                      f"{pf.maps.unique_bytes() / 1e6:.1f} MB of map tiles for {p.particles} particles")
     return RBPFResult(trajectories=trajectories, frame="per_robot",
                       grid_map=next(iter(maps.values())) if len(maps) == 1 else None,
-                      phases=timer.totals, notes=notes, robot_maps=maps)
+                      phases=timer.totals, phases_cpu=timer.cpu, deferred=timer.deferred, notes=notes,
+                      robot_maps=maps)

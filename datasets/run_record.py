@@ -42,6 +42,8 @@ from .streams import GridMap, LandmarkMap
 _NAME = {"type": "string", "minLength": 1}
 _NUMBER = {"type": "number"}
 _STRINGS = {"type": "array", "items": {"type": "string"}}
+# the realisation of the data the dataset's MCAP holds (1 when absent)
+_REALISATION = {"type": "integer"}
 STATUS = ("ok", "not_applicable")
 
 RUN_SCHEMA = {
@@ -54,6 +56,7 @@ RUN_SCHEMA = {
         "dataset": _NAME,
         "method": _NAME,
         "seed": {"type": "integer"},
+        "realisation": _REALISATION,
         "reason": {"type": "string"},
         "frame": {"enum": ["common", "per_robot"]},
         "frame_origin": {"type": ["string", "null"]},
@@ -73,7 +76,11 @@ RUN_SCHEMA = {
         "labels": _STRINGS,
         "notes": _STRINGS,
         "landmark_origin": {"type": "object", "additionalProperties": {"type": "string"}},
+        # wall seconds, and every thread's CPU seconds, both net of compilation
         "timing": {"type": "object", "required": ["total_s", "jit_compile_s"], "additionalProperties": _NUMBER},
+        "cpu_timing": {"type": "object", "required": ["total_s"], "additionalProperties": _NUMBER},
+        # carved phase -> the phase whose work it completes
+        "deferred": {"type": "object", "additionalProperties": {"type": "string"}},
         "memory": {"type": "object", "required": ["peak_rss_mb", "rss_before_run_mb"],
                    "additionalProperties": _NUMBER},
         "machine": {"type": "object", "additionalProperties": {"type": "string"}},
@@ -81,7 +88,7 @@ RUN_SCHEMA = {
     "if": {"properties": {"status": {"const": "ok"}}},
     # frame_origin, labels, notes, landmark_origin: optional, the evaluation
     # says what it cannot measure without them
-    "then": {"required": ["frame", "merges", "timing", "memory"]},
+    "then": {"required": ["frame", "merges", "timing", "cpu_timing", "memory"]},
     "else": {"required": ["reason"]},
 }
 
@@ -94,6 +101,7 @@ EVALUATION_SCHEMA = {
         "dataset": _NAME,
         "method": _NAME,
         "seed": {"type": "integer"},
+        "realisation": _REALISATION,
         "status": {"enum": list(STATUS)},
         "reason": {"type": "string"},
         # a metric that cannot be computed is null, with its reason under `unavailable`

@@ -25,7 +25,8 @@ def evaluate(dataset_mcap: Path, run_dir: Path) -> dict:
     input is validated as it is read (FormatError on a damaged one)."""
     info = read_run_info(run_dir / "run.json")
     out = {"dataset": info["dataset"], "method": info["method"], "seed": info["seed"],
-           "status": info["status"], "metrics": {}, "unavailable": {}, "labels": info.get("labels", [])}
+           "realisation": info.get("realisation", 1), "status": info["status"], "metrics": {}, "unavailable": {},
+           "labels": info.get("labels", [])}
     metrics, unavailable = out["metrics"], out["unavailable"]
 
     def missing(name, why):
@@ -45,6 +46,9 @@ def evaluate(dataset_mcap: Path, run_dir: Path) -> dict:
     for k, v in info["timing"].items():
         if k != "total_s":
             metrics[f"time.{k}"] = v
+    for k, v in info["cpu_timing"].items():
+        metrics[f"cpu_time.{k}"] = v
+    _whole_phase_metrics(info, metrics, missing)
     metrics["memory.peak_rss_mb"] = info["memory"]["peak_rss_mb"]
     if not refs:
         for name in ("ape_rmse", "team_ape_rmse", "rpe_1m", "rpe_10f"):
@@ -81,6 +85,29 @@ def evaluate(dataset_mcap: Path, run_dir: Path) -> dict:
     if grid is not None and ds.grid_map is not None and alignment is not None:
         metrics["map_precision"], metrics["map_recall"] = mm.occupancy_precision_recall(grid, ds.grid_map, alignment)
     return out
+
+
+def _whole_phase_metrics(info: dict, metrics: dict, missing) -> None:
+    """`<phase>_whole_s`: a phase plus the carved phases that complete its
+    work later (run.json's `deferred`, such as the hybrid's lazy fusion
+    finishing its integration), so that methods that defer work and methods
+    that do not compare; for integration also per merge."""
+    deferred = info.get("deferred", {})
+    for target in sorted({"integration", *deferred.values()}):
+        parts = [target, *sorted(p for p, t in deferred.items() if t == target)]
+        for kind, timing in (("time", info["timing"]), ("cpu_time", info["cpu_timing"])):
+            if f"{target}_s" in timing:
+                metrics[f"{kind}.{target}_whole_s"] = sum(timing.get(f"{p}_s", 0.0) for p in parts)
+    merges = sum(m["via"] != "oracle" for m in info["merges"])
+    for kind in ("time", "cpu_time"):
+        whole = metrics.get(f"{kind}.integration_whole_s")
+        if whole is None:
+            continue
+        name = f"{kind}.integration_whole_per_merge_s"
+        if merges:
+            metrics[name] = whole / merges
+        else:
+            missing(name, "the run made no merge (oracle-given ones aside) to divide its integration by")
 
 
 def _estimate(path: Path, info: dict, ds) -> dict:

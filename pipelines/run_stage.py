@@ -52,12 +52,17 @@ def _frames(result: MethodResult) -> dict[str, str]:
     return {r: ("map" if result.frame == "common" else f"{r}/map") for r in result.trajectories}
 
 
-def _result_json(result: MethodResult, ds: Dataset, method: str, seed: int, wall: float, jit: float,
+def _realisation(ds: Dataset) -> int:
+    """The data realisation the dataset's MCAP holds (1 unless it says)."""
+    return int(ds.metadata.get("realisation", 1))
+
+
+def _result_json(result: MethodResult, ds: Dataset, method: str, seed: int, wall: float, cpu: float, jit: float,
                  rss0: float) -> dict:
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # kB on Linux
     return {
         "status": "ok",
-        "dataset": ds.name, "method": method, "seed": seed,
+        "dataset": ds.name, "method": method, "seed": seed, "realisation": _realisation(ds),
         "frame": result.frame,
         "frame_origin": result.frame_origin,
         "merges": [{"robot": m.robot, "t": m.t, "start_in_common": list(map(float, m.start_in_common)),
@@ -67,6 +72,10 @@ def _result_json(result: MethodResult, ds: Dataset, method: str, seed: int, wall
         # total_s and the phases are net of numba compilation, which depends
         # on the state of the on-disk cache and is reported apart
         "timing": {"total_s": wall, "jit_compile_s": jit} | {f"{k}_s": v for k, v in sorted(result.phases.items())},
+        # every thread's CPU time, net of compilation too
+        "cpu_timing": {"total_s": cpu} | {f"{k}_s": v for k, v in sorted(result.phases_cpu.items())},
+        # carved phase -> the phase whose work it completes
+        "deferred": dict(sorted(result.deferred.items())),
         "memory": {"peak_rss_mb": peak, "rss_before_run_mb": rss0},
         "machine": {"python": platform.python_version(), "processor": platform.machine()},
     }
@@ -86,18 +95,20 @@ def run(mcap: Path, method: str, cfg: dict, seed: int, out_dir: Path) -> dict:
     (out_dir / "run.json").unlink(missing_ok=True)
     reason = applicability(module, ds, typed)
     if reason is not None:
-        info = {"status": "not_applicable", "reason": reason, "dataset": ds.name, "method": method, "seed": seed}
+        info = {"status": "not_applicable", "reason": reason, "dataset": ds.name, "method": method, "seed": seed,
+                "realisation": _realisation(ds)}
         write_trajectories(out_dir / "estimate.mcap", {}, {}, {"status": "not_applicable"})
         _save_maps(out_dir / "maps.npz", MethodResult(trajectories={}))
     else:
         params = dataset_params(cfg, ds.name) | oracle_inputs(module, ds, typed)
         hidden = without_ground_truth(ds)
         rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-        t0, c0 = time.perf_counter(), compile_seconds()
+        t0, p0, c0 = time.perf_counter(), time.process_time(), compile_seconds()
         result = module.run(hidden, params, seed)
         jit = compile_seconds() - c0
         wall = time.perf_counter() - t0 - jit
-        info = _result_json(result, ds, method, seed, wall, jit, rss0)
+        cpu = max(time.process_time() - p0 - jit, 0.0)
+        info = _result_json(result, ds, method, seed, wall, cpu, jit, rss0)
         write_trajectories(out_dir / "estimate.mcap", result.trajectories, _frames(result),
                            {"method": method, "seed": str(seed), "frame": result.frame})
         _save_maps(out_dir / "maps.npz", result)

@@ -5,7 +5,7 @@ mean, std, ci95_low, ci95_high, n_seeds; a metric no seed could compute
 has `<dataset>.<method>.<metric>.unavailable` with the reason instead.
 Paired comparisons are `<dataset>.compare.<a>_vs_<b>.<metric>.<stat>` with
 stat one of mean_difference, ratio_of_means, t_statistic, p_value, n_pairs.
-Timing and memory metrics (`time.*`, `memory.*`) vary from run to run;
+Timing and memory metrics (`time.*`, `cpu_time.*`, `memory.*`) vary from run to run;
 everything else is a deterministic function of configuration and seeds.
 """
 from __future__ import annotations
@@ -17,7 +17,7 @@ from mrslam.datasets.run_record import read_evaluation
 
 from .statistics import paired, summarize
 
-VOLATILE_PARTS = ("time", "memory")
+VOLATILE_PARTS = ("time", "cpu_time", "memory")
 COMPARED_METRICS = ("team_ape_rmse", "ape_rmse", "rpe_1m", "landmark_rmse", "time.integration_s", "time.total_s")
 
 

@@ -7,6 +7,7 @@
 #   ignore:  not compared
 rules:
   - {pattern: "*_vs_*.time.*", ignore: true}
+  - {pattern: "*_vs_*.cpu_time.*", ignore: true}
   - {pattern: "*.t_statistic", ignore: true}
   - {pattern: "*.p_value", abs: 0.25}
   # Timings and memory: only the means are compared, loosely. Their spread,
@@ -14,10 +15,13 @@ rules:
   # CI machine moves them by orders of magnitude) and are not compared.
   # Timings are net of numba compilation; the compile time itself depends
   # on the state of numba's cache (cold on a fresh clone) and is not
-  # compared. Phases under 0.1 s are dominated by scheduler noise.
+  # compared. Phases under 0.1 s are dominated by scheduler noise. CPU
+  # times (cpu_time.*, every thread's, also net of compilation) likewise.
   - {pattern: "time.jit_compile_s.*", ignore: true}
   - {pattern: "time.*.mean", ratio: 4.0, floor: 0.1}
   - {pattern: "time.*", ignore: true}
+  - {pattern: "cpu_time.*.mean", ratio: 4.0, floor: 0.1}
+  - {pattern: "cpu_time.*", ignore: true}
   - {pattern: "memory.*.mean", ratio: 2.0, floor: 50.0}
   - {pattern: "memory.*", ignore: true}
   - {pattern: "*.n_seeds", abs: 0}

@@ -108,7 +108,8 @@ def test_the_joint_filter_runs_the_same_with_lazy_and_eager_fusion(eager_run, la
     for slot in range(2):
         assert np.array_equal(eager.joint.poses(slot), lazy.joint.poses(slot))
     assert np.array_equal(eager.joint.log_weights, lazy.joint.log_weights)
-    assert deferred.filled > 0 and "deferred_fusion" in timer.totals
+    assert deferred.filled > 0 and "deferred_fusion" in timer.totals and "deferred_fusion" in timer.cpu
+    assert timer.deferred == {"deferred_fusion": "integration"}     # the batch update's work, completed
     for i in range(lazy.joint.n):
         a, b = eager.joint.map_of(i), lazy.joint.map_of(i)
         assert a.origin == b.origin and np.array_equal(a.logodds, b.logodds)

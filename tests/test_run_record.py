@@ -14,16 +14,19 @@ from mrslam.datasets.errors import FormatError, MissingFileError
 from mrslam.datasets.streams import GridMap, LandmarkMap
 
 INFO = {
-    "status": "ok", "dataset": "toy", "method": "odometry", "seed": 3, "frame": "common", "frame_origin": "robot1",
+    "status": "ok", "dataset": "toy", "method": "odometry", "seed": 3, "realisation": 2, "frame": "common",
+    "frame_origin": "robot1",
     "merges": [{"robot": "robot2", "t": 1.5, "start_in_common": [1.0, -2.0, 0.5], "via": "encounter"}],
     "labels": ["oracle-initialised"], "notes": [], "landmark_origin": {"4": "robot2"},
     "timing": {"total_s": 1.25, "jit_compile_s": 0.0, "predict_s": 0.5},
+    "cpu_timing": {"total_s": 2.5, "predict_s": 1.75},
+    "deferred": {"deferred_fusion": "integration"},
     "memory": {"peak_rss_mb": 80.0, "rss_before_run_mb": 70.0},
     "machine": {"python": "3.11.7", "processor": "x86_64"},
 }
 NOT_APPLICABLE = {"status": "not_applicable", "reason": "needs scan data", "dataset": "toy", "method": "rbpf",
                   "seed": 1}
-EVALUATION = {"dataset": "toy", "method": "odometry", "seed": 3, "status": "ok",
+EVALUATION = {"dataset": "toy", "method": "odometry", "seed": 3, "realisation": 2, "status": "ok",
               "metrics": {"ape_rmse": 0.1, "team_ape_rmse": None, "landmark_rmse_robot1_at_merge": float("nan")},
               "unavailable": {"team_ape_rmse": "single robot"}, "labels": []}
 
@@ -108,6 +111,10 @@ def test_a_cut_run_json_is_a_format_error(tmp_path, cut):
     (json.dumps({k: v for k, v in INFO.items() if k != "merges"}).encode(), "missing required key 'merges'"),
     (json.dumps({**INFO, "status": "done"}).encode(), "key 'status'"),
     (json.dumps({**INFO, "timing": {"total_s": "1"}}).encode(), "missing required key 'timing.jit_compile_s'"),
+    (json.dumps({k: v for k, v in INFO.items() if k != "cpu_timing"}).encode(), "missing required key 'cpu_timing'"),
+    (json.dumps({**INFO, "cpu_timing": {"predict_s": 1.0}}).encode(), "missing required key 'cpu_timing.total_s'"),
+    (json.dumps({**INFO, "deferred": {"deferred_fusion": 1}}).encode(), "key 'deferred.deferred_fusion'"),
+    (json.dumps({**INFO, "realisation": "2"}).encode(), "key 'realisation': '2' is not of type 'integer'"),
     (json.dumps({k: v for k, v in NOT_APPLICABLE.items() if k != "reason"}).encode(),
      "missing required key 'reason'"),
 ])

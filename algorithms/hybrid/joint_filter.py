@@ -22,7 +22,6 @@ index) is the common frame.
 """
 from __future__ import annotations
 
-import time
 from contextlib import nullcontext
 from dataclasses import dataclass, field
 from itertools import combinations
@@ -216,7 +215,6 @@ class HybridSLAM:
         b = self.robots[name]
         fb = b.filter
         clock = PhaseTimer()
-        cpu = time.process_time()
         with self._phase("integration"), clock.phase("integration"):
             regen = regenerate(fb.poses(0), fb.log_weights, fb.cumulative, self.joint.n, transform,
                                covariance, self.rng, lup=self.params.lup, pool=fb.maps,
@@ -224,14 +222,13 @@ class HybridSLAM:
             out = batch_update(self.joint, regen, b.laser, b.name, self.rng, self.params.pairing,
                                defer=self.params.fusion == "lazy",
                                last_odom_b=fb.robots[0].last_odom)
-        cpu = time.process_time() - cpu
         if self.joint.maps.deferred is not None:
             self.joint.maps.deferred.timer = self.timer
             self.lazy_left = self.params.lazy_scans
         b.slot, b.lineage, b.filter = out.slot, fb.lineage, None
         event = MergeEvent(robot=name, into=self.anchor, t=float(t), transform=np.array(transform, float),
                            covariance=np.array(covariance, float), acceptance=float(acceptance),
-                           integration_s=clock.totals["integration"], integration_cpu_s=cpu,
+                           integration_s=clock.totals["integration"], integration_cpu_s=clock.cpu["integration"],
                            attempts=self.failures.get(name, 0) + 1, tiles_computed=out.tiles_computed)
         self.events.append(event)
         return event

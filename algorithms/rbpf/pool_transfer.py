@@ -456,7 +456,8 @@ class DeferredFills:
     Fills are done oldest transfer first, after the pending tiles they read.
     `seconds`: wall time spent filling, whoever asked; with a `timer`
     (`interface.PhaseTimer`), also its phase "deferred_fusion", carved out
-    of the phase that asked."""
+    of the phase that asked and declared to complete "integration" (the
+    hybrid's batch update, which deferred the fills)."""
 
     def __init__(self, maps: TiledMaps):
         self.maps = maps
@@ -496,7 +497,8 @@ class DeferredFills:
         want = np.unique(slots[pending[slots] >= 0])
         if not len(want):
             return
-        phase = self.timer.phase("deferred_fusion", carve=True) if self.timer is not None else nullcontext()
+        phase = (self.timer.phase("deferred_fusion", carve=True, completes="integration")
+                 if self.timer is not None else nullcontext())
         with phase:
             self._fill_now(want)
 

@@ -39,7 +39,7 @@ def to_method_result(run: SlamRun, dataset: Dataset) -> MethodResult:
     return MethodResult(trajectories=trajectories, frame="common", merges=merges, landmarks=final,
                         frame_origin=dataset.robot_names()[0],
                         landmark_history=history, landmark_origin=dict(run.origin), phases=dict(run.phases),
-                        labels=labels, notes=notes(run))
+                        phases_cpu=dict(run.phases_cpu), labels=labels, notes=notes(run))
 
 
 def notes(run: SlamRun) -> list[str]:

@@ -84,7 +84,8 @@ class SlamRun:
     origin: dict[int, str]
     unmerged: list[str]
     counts: Counter
-    phases: dict[str, float]
+    phases: dict[str, float]                # wall seconds
+    phases_cpu: dict[str, float]            # CPU seconds
     predict_steps: int
     starts: dict[str, np.ndarray] = field(default_factory=dict)  # known initial poses, in the common frame
     skipped_encounters: dict[str, int] = field(default_factory=dict)
@@ -165,7 +166,7 @@ def run_slam(ds: Dataset, params: SlamParams, kind: str, initial_poses: dict | N
     skipped = {"range_disagreement": finder.rejected_ranges} if finder is not None else {}
     return SlamRun(kind=kind, params=params, trajectories=trajectories, merges=merges, snapshots=snapshots,
                    origin=_origin(common), unmerged=unmerged, counts=counts, phases=dict(timer.totals),
-                   predict_steps=sum(tr.k for tr in tracks.values()), starts=starts,
+                   phases_cpu=dict(timer.cpu), predict_steps=sum(tr.k for tr in tracks.values()), starts=starts,
                    skipped_encounters=skipped)
 
 
