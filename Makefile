@@ -10,11 +10,12 @@ CI_CONFIG := --configfile pipelines/config.ci.yaml --replace-workflow-config
 CI_METRICS := results/ci/report/metrics.json
 BASELINE := reports/baseline/metrics.json
 
-.PHONY: help env test reproduce ci-report report-diff baseline download lint lock unlock clean
+.PHONY: help env test reproduce sensitivity ci-report report-diff baseline download lint lock unlock clean
 
 help:
 	@echo "make reproduce  - set up .venv and run the default reproduction (results/)"
 	@echo "make test       - set up .venv and run the test suite"
+	@echo "make sensitivity - the sensitivity study of the headline claim (results/sensitivity/)"
 	@echo "make ci-report  - run the small CI matrix into results/ci/"
 	@echo "make report-diff - compare the CI report with reports/baseline/metrics.json"
 	@echo "make baseline   - re-record the baseline from a fresh CI report"
@@ -39,6 +40,10 @@ test: $(STAMP)
 
 reproduce: $(STAMP)
 	$(SNAKEMAKE)
+
+# its own report (results/sensitivity/report/); the default one shows its figure once it exists
+sensitivity: $(STAMP)
+	$(SNAKEMAKE) --configfile pipelines/config.sensitivity.yaml --replace-workflow-config
 
 ci-report: $(STAMP)
 	$(SNAKEMAKE) $(CI_CONFIG)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import json
 import os
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path, PurePosixPath
 from typing import Mapping
@@ -220,7 +220,7 @@ def _carmen(entry: DatasetEntry, paths: list[Path], on_error: str) -> tuple[dict
         t0 = float(scans.t[0])
         recorded = log.flaser.odom_pose if entry.protocol.get("odometry", {}).get("source") == "recorded" else None
         robots, split_meta = split_log(scans.t, log.flaser.laser_pose, scans, entry.protocol,
-                                       entry.seed, recorded_odometry=recorded, log=paths[0], config=config)
+                                       _noise_seed(entry, "the split robots' odometry and detections"), recorded_odometry=recorded, log=paths[0], config=config)
         meta |= split_meta | {"time_origin": f"first FLASER ipc_timestamp of the log: {t0:.6f} s",
                               "ground_truth": "the corrected log trajectory (reference, not motion capture)"}
         return robots, meta, Sources(paths[0])
@@ -253,7 +253,7 @@ def _carmen(entry: DatasetEntry, paths: list[Path], on_error: str) -> tuple[dict
     meta["time_origin"] = f"earliest FLASER, ODOM or TRUEPOS ipc_timestamp over the logs: {t0:.6f} s"
     meta["protocol.odometry"] = "recorded (ODOM lines, relative to each log's first ODOM pose)"
     if with_truth:
-        add_detections(robots, entry.protocol, entry.seed, meta)
+        add_detections(robots, entry.protocol, _noise_seed(entry, "robot detections"), meta)
         meta["ground_truth"] = "TRUEPOS lines"
     sources = _per_robot(_whole(paths), {f"robot{k}": p for k, p in enumerate(paths, start=1)})
     return robots, meta, sources
@@ -446,13 +446,25 @@ def check_usable(ds: Dataset, entry: DatasetEntry, sources: Sources) -> None:
         raise FormatError(sources.whole, "the landmark map has repeated ids or non-finite positions")
 
 
-def build(entry: DatasetEntry, data_root: Path, raw_dir: Path | None = None) -> Dataset:
-    """Read, check and convert the raw files of `entry` into a `Dataset`.
+def _noise_seed(entry: DatasetEntry, what: str) -> int:
+    """The seed of the noise the conversion draws for `what`."""
+    if entry.seed is None:
+        raise _entry_error(entry, ["format"], f"missing key 'seed': the conversion synthesises {what}, and "
+                           "its noise needs a base seed (see schema/dataset.schema.yaml)")
+    return entry.seed
+
+
+def build(entry: DatasetEntry, data_root: Path, raw_dir: Path | None = None, realisation: int = 1) -> Dataset:
+    """Read, check and convert the raw files of `entry` into a `Dataset`:
+    data realisation `realisation` of it (`DatasetEntry.data_seed`).
 
     Real data come from `data_root` and are verified against their recorded
     checksums; simulated data come from `raw_dir`, where the simulator wrote
-    them (their checksums are recorded, not checked). A dataset a method
-    could not run on is an error (`check_usable`)."""
+    them (their checksums are recorded, not checked; the simulator must
+    have drawn the same realisation). A dataset a method could not run on is
+    an error (`check_usable`)."""
+    entry = replace(entry, seed=entry.data_seed(realisation)) if entry.has_realisations else entry
+    entry.data_seed(realisation)  # recorded data: only realisation 1
     base = raw_dir if entry.simulated else data_root
     if base is None:
         raise ConfigError(None, f"dataset {entry.name!r} is simulated: give the folder of its generated files")
@@ -480,13 +492,17 @@ def build(entry: DatasetEntry, data_root: Path, raw_dir: Path | None = None) -> 
         "sources": metadata_json(list(entry.sources)),
         "format": entry.format,
         "protocol": metadata_json(entry.protocol),
-        "seed": str(entry.seed),
+        "seed": "" if entry.seed is None else str(entry.seed),
+        "realisation": str(realisation),
+        "realisations": ("synthetic: each realisation draws its own noise" if entry.has_realisations
+                         else "recorded: one realisation"),
         "inputs.sha256": metadata_json(sums),
         "converter": converter_version(),
         "simulated": "yes" if entry.simulated else "no",
-    }
+    } | ({"variant_of": entry.variant_of, "variation": metadata_json(entry.overrides)} if entry.variant_of else {})
     return ds
 
 
-def convert(entry: DatasetEntry, data_root: Path, out_path: Path, raw_dir: Path | None = None) -> Path:
-    return write_dataset(out_path, build(entry, data_root, raw_dir))
+def convert(entry: DatasetEntry, data_root: Path, out_path: Path, raw_dir: Path | None = None,
+            realisation: int = 1) -> Path:
+    return write_dataset(out_path, build(entry, data_root, raw_dir, realisation))

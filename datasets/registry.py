@@ -12,7 +12,7 @@ import os
 import re
 import shutil
 import urllib.request
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import jsonschema
@@ -48,12 +48,41 @@ class DatasetEntry:
     files: tuple[DataFile, ...]
     sources: tuple[str, ...] = ()
     simulate: str | None = None
-    seed: int = 0
+    # base seed of the synthetic noise; None: recorded data, one realisation
+    seed: int | None = None
     protocol: dict = field(default_factory=dict)
+    # a generated variant (sensitivity studies): the base dataset's name and
+    # the nested scenario keys it overrides
+    variant_of: str | None = None
+    overrides: dict = field(default_factory=dict)
 
     @property
     def simulated(self) -> bool:
         return self.simulate is not None
+
+    @property
+    def has_realisations(self) -> bool:
+        """Whether the conversion draws noise (simulated sensors, odometry
+        or detections), so that each seed can have its own realisation."""
+        return self.seed is not None
+
+    def realisation_of(self, seed: int) -> int:
+        """The data realisation a method's seed k runs on: k where the data
+        are synthetic, the one recording otherwise (README, "Report and
+        claims")."""
+        return int(seed) if self.has_realisations else 1
+
+    def data_seed(self, realisation: int) -> int:
+        """The noise seed of realisation k >= 1: the dataset's seed + k - 1
+        (realisation 1 is the dataset's own seed)."""
+        if realisation < 1:
+            raise ConfigError(None, f"{self.name}: realisation {realisation}: realisations count from 1")
+        if not self.has_realisations:
+            if realisation != 1:
+                raise ConfigError(self.folder / "dataset.yaml", f"realisation {realisation}: {self.name} is "
+                                  "recorded data with one realisation (no 'seed' key)")
+            return 0
+        return int(self.seed) + int(realisation) - 1
 
 
 def yaml_line(text: str, key_path: list) -> int | None:
@@ -159,15 +188,27 @@ def parse_entry(path: Path) -> DatasetEntry:
                 raise ConfigError(path, f"missing required key 'files.{i}.sha256' "
                                   "(every downloaded file needs a checksum)",
                                   line=yaml_line(text, ["files", i]))
+    if "simulate" in data and "seed" not in data:
+        raise ConfigError(path, "missing required key 'seed' (a simulated dataset draws its noise from it)",
+                          line=yaml_line(text, ["simulate"]))
     return DatasetEntry(
         name=data["name"], folder=path.parent, format=data["format"],
         description=data["description"], citation=data["citation"].strip(),
         robots=data["robots"],
         files=tuple(DataFile(**f) for f in data["files"]),
         sources=tuple(s["url"] for s in data.get("sources", [])),
-        simulate=data.get("simulate"), seed=data.get("seed", 0),
+        simulate=data.get("simulate"), seed=data.get("seed"),
         protocol=data.get("protocol", {}),
     )
+
+
+def variant(base: DatasetEntry, name: str, overrides: dict) -> DatasetEntry:
+    """A generated variant of simulated dataset `base`: its scenario with the
+    nested keys of `overrides` replaced (`simulator.scenario.override`)."""
+    check_name(name)
+    if not base.simulated:
+        raise ConfigError(None, f"variant {name!r}: {base.name} is not simulated, so it has no scenario to vary")
+    return replace(base, name=name, variant_of=base.name, overrides=dict(overrides))
 
 
 def resolve_data_root(config_root: str | Path | None = None) -> Path:

@@ -33,29 +33,51 @@ def _json_option(option: str, text: str, kind: type, shape: str):
     return value
 
 
+def _entry(args):
+    """The dataset entry of --dataset, or its variant --variant (a JSON
+    object: `name` and the `simulator.Variation` keys)."""
+    entry = registry.load_entry(args.dataset)
+    if not args.variant:
+        return entry, None
+    from mrslam.datasets.simulator import Variation
+
+    spec = _json_option("--variant", args.variant, dict, "a JSON object {name, <variation keys>}")
+    name = spec.pop("name", None)
+    if not isinstance(name, str):
+        raise ConfigError("--variant", "key 'name': the variant's dataset name is required")
+    variation = Variation.from_dict(spec, where="--variant")
+    return registry.variant(entry, name, variation.as_dict()), variation
+
+
+def _which(entry, realisation: int) -> str:
+    return f"{entry.name} realisation {realisation}" if entry.has_realisations else entry.name
+
+
 def cmd_convert(args) -> None:
     from mrslam.datasets.convert import build
     from mrslam.datasets.mcap_io import write_dataset
 
-    entry = registry.load_entry(args.dataset)
+    entry, _ = _entry(args)
     root = registry.resolve_data_root(args.data_root)
-    _log(f"{entry.name}: reading {entry.format} input" + (f" from {args.raw}" if entry.simulated else f" from {root}"))
+    what = _which(entry, args.realisation)
+    _log(f"{what}: reading {entry.format} input" + (f" from {args.raw}" if entry.simulated else f" from {root}"))
     t0 = time.perf_counter()
-    ds = build(entry, root, Path(args.raw) if args.raw else None)
-    _log(f"{entry.name}: {len(ds.robots)} robots read in {time.perf_counter() - t0:.1f} s; writing {args.out}")
+    ds = build(entry, root, Path(args.raw) if args.raw else None, realisation=args.realisation)
+    _log(f"{what}: {len(ds.robots)} robots read in {time.perf_counter() - t0:.1f} s; writing {args.out}")
     write_dataset(args.out, ds)
-    _log(f"{entry.name}: done in {time.perf_counter() - t0:.1f} s")
+    _log(f"{what}: done in {time.perf_counter() - t0:.1f} s")
 
 
 def cmd_simulate(args) -> None:
     from mrslam.datasets.simulator import generate
 
-    entry = registry.load_entry(args.dataset)
+    entry, variation = _entry(args)
     if not entry.simulated:
         raise DataError(entry.folder / "dataset.yaml", "not a simulated dataset (no 'simulate' key)")
-    _log(f"{entry.name}: simulating scenario {entry.simulate} (seed {entry.seed})")
+    seed = entry.data_seed(args.realisation)
+    _log(f"{_which(entry, args.realisation)}: simulating scenario {entry.simulate} (seed {seed})")
     t0 = time.perf_counter()
-    files = generate(entry.folder, Path(args.out), seed=entry.seed)
+    files = generate(entry.folder, Path(args.out), seed=seed, variation=variation)
     _log(f"{entry.name}: wrote {len(files)} raw files in {time.perf_counter() - t0:.1f} s")
 
 
@@ -99,10 +121,16 @@ def cmd_report(args) -> None:
     for pair in comparisons:
         if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(m, str) for m in pair)):
             raise ConfigError("--comparisons", f"expected [method, method] pairs, got {json.dumps(pair)}")
-    evals = [Path(p) for p in args.evaluations if p.endswith(".json")]
-    res = build_report(Path(args.results), evals, comparisons, Path(args.out))
+    variants = _json_option("--variants", args.variants, dict, "a JSON object {variant: point}")
+    studies = [Path(p) for p in args.sensitivity or []]
+    evals = [Path(p) for p in args.evaluations if p.endswith(".json") and Path(p) not in studies]
+    code = _json_option("--code", args.code, dict, "a JSON object {stage: digest}")
+    res = build_report(Path(args.results), evals, comparisons, Path(args.out), variants=variants, studies=studies,
+                       code=code)
     for c in res["claims"]:
-        _log(f"claim {c['id']}: {c['verdict']} ({c['reason']})")
+        _log(f"claim {c['id']}: {c['overall']['verdict']} ({c['overall']['reason']})")
+        for row in c["datasets"]:
+            _log(f"  on {row['dataset']}: {row['verdict']} ({row['reason']})")
     _log(f"report written to {args.out}/report.md and report.html")
 
 
@@ -162,10 +190,14 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--out", required=True)
     c.add_argument("--raw", help="folder of generated raw files (simulated datasets)")
     c.add_argument("--data-root")
-    c.set_defaults(func=cmd_convert)
     s = sub.add_parser("simulate", help="generate the raw files of a simulated dataset")
     s.add_argument("--dataset", required=True)
     s.add_argument("--out", required=True)
+    for stage in (c, s):
+        stage.add_argument("--realisation", type=int, default=1,
+                           help="data realisation k >= 1 (synthetic noise drawn from the dataset's seed + k - 1)")
+        stage.add_argument("--variant", help="JSON {name, detector_noise, detector_off_before_s}: a generated variant")
+    c.set_defaults(func=cmd_convert)
     s.set_defaults(func=cmd_simulate)
     m = sub.add_parser("summary", help="table of robots, messages per topic and duration")
     m.add_argument("--out", required=True)
@@ -188,6 +220,9 @@ def parser() -> argparse.ArgumentParser:
     rp.add_argument("--results", required=True)
     rp.add_argument("--comparisons", default="[]")
     rp.add_argument("--out", required=True)
+    rp.add_argument("--variants", default="{}", help="JSON: the variants of a sensitivity study")
+    rp.add_argument("--sensitivity", action="append", help="sensitivity.json of a study to show (repeatable)")
+    rp.add_argument("--code", default="{}", help="JSON: digests of the stages' code, to tell a stale study")
     rp.add_argument("evaluations", nargs="*")
     rp.set_defaults(func=cmd_report)
     df = sub.add_parser("diff", help="compare a fresh metrics.json with the baseline")

@@ -8,7 +8,7 @@ properties:
   results: {type: string, pattern: "^[A-Za-z0-9_./-]+$"}
   datasets:
     type: array
-    minItems: 1
+    minItems: 0
     uniqueItems: true
     items: {type: string, pattern: "^[a-z][a-z0-9_]{0,39}$"}
   methods:
@@ -26,7 +26,28 @@ properties:
     type: array
     minItems: 1
     uniqueItems: true
-    items: {type: integer, minimum: 0}
+    items: {type: integer, minimum: 1}
+  # seeds of the runs a claim uses (each method a claim names, on each
+  # dataset it applies to: reports/claims.yaml); default: `seeds`
+  claim_seeds:
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items: {type: integer, minimum: 1}
+  # variant datasets of a sensitivity study (pipelines/sensitivity.py)
+  sensitivity:
+    type: object
+    additionalProperties: false
+    required: [claim, dataset, detector_noise, glimpse, meeting_s]
+    properties:
+      claim: {type: string, pattern: "^[a-z0-9_]+$"}
+      dataset: {type: string, pattern: "^[a-z][a-z0-9_]{0,19}$"}
+      detector_noise: {type: array, minItems: 1, uniqueItems: true, items: {type: number, minimum: 0}}
+      glimpse: {type: array, minItems: 1, uniqueItems: true, items: {type: boolean}}
+      meeting_s: {type: number, exclusiveMinimum: 0}
+  # the results folder of a sensitivity study whose figure the report shows
+  # (when it has been run: `make sensitivity`)
+  sensitivity_results: {type: string, pattern: "^[A-Za-z0-9_./-]+$"}
   comparisons:
     type: array
     items:

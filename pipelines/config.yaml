@@ -69,7 +69,15 @@ methods:
   posegraph:
     module: posegraph_method
     params: {solver: batch}
+# Seed k runs on data realisation k where the data are synthetic (README,
+# "Report and claims"). The runs a claim uses (the methods it names, on the
+# datasets it applies to: reports/claims.yaml) get `claim_seeds`, every
+# other run `seeds`.
 seeds: [1, 2, 3, 4, 5]
+claim_seeds: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20]
+# The sensitivity study (`make sensitivity`, pipelines/config.sensitivity.yaml)
+# whose figure the report shows once it has been run.
+sensitivity_results: results/sensitivity
 # Paired comparisons reported per dataset (when both methods ran).
 comparisons:
   - [hybrid, howard]

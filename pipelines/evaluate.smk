@@ -3,7 +3,7 @@
 
 rule evaluate_run:
     input:
-        mcap=f"{RESULTS}/mcap/{{dataset}}.mcap",
+        mcap=dataset_mcap,
         info=f"{RESULTS}/runs/{{dataset}}/{{method}}/seed{{seed}}/run.json",
         estimate=f"{RESULTS}/runs/{{dataset}}/{{method}}/seed{{seed}}/estimate.mcap",
         maps=f"{RESULTS}/runs/{{dataset}}/{{method}}/seed{{seed}}/maps.npz",

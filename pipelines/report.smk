@@ -3,12 +3,8 @@
 
 rule report:
     input:
-        expand(
-            f"{RESULTS}/eval/{{dataset}}/{{method}}/seed{{seed}}.json",
-            dataset=AVAILABLE,
-            method=METHODS,
-            seed=SEEDS,
-        ),
+        all_evaluations(),
+        sensitivity_input(),
         f"{RESULTS}/mcap/summary.md",
     output:
         directory(f"{RESULTS}/report"),
@@ -32,6 +28,9 @@ rule report:
         code=CODE["report"],
         results=lambda wildcards, input: str(Path(input[-1]).parent.parent),
         comparisons=json.dumps(config.get("comparisons", [])),
+        variants=json.dumps(VARIANTS),
+        study=lambda wc, input: " ".join(f"--sensitivity {p}" for p in sensitivity_input()),
+        digests=json.dumps({k: CODE[k] for k in ("convert", "run", "evaluate")}),
     shell:
         "{params.cli} report --results {params.results} --comparisons {params.comparisons:q} "
-        "--out {output} {input} 2> {log}"
+        "--variants {params.variants:q} {params.study} --code {params.digests:q} --out {output} {input} 2> {log}"

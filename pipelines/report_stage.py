@@ -1,5 +1,6 @@
 """Stage `report`: evaluations -> metrics.json, claims.json, figures,
-report.md and a self-contained report.html (all written atomically)."""
+report.md and a self-contained report.html (all written atomically); with
+variants of a sensitivity study, also sensitivity.json and its figure."""
 from __future__ import annotations
 
 import json
@@ -13,8 +14,13 @@ from mrslam.datasets.mcap_io import read_dataset, read_trajectories
 from mrslam.datasets.run_record import read_maps, read_run_info
 from mrslam.reports import figures, render
 from mrslam.reports.aggregate import flat_metrics, load_evaluations
+from mrslam.datasets.errors import ConfigError, FormatError, MissingFileError
 from mrslam.reports.claims import evaluate_claims, load_claims, verdict_keys
 from mrslam.reports.map_metrics import map_agreement
+from mrslam.reports.sensitivity import study
+
+# the stages whose code a sensitivity study's numbers depend on
+STUDY_STAGES = ("convert", "run", "evaluate")
 
 
 def _runs_for_figures(results: Path, dataset: str, methods: list[str], seed: int) -> dict:
@@ -35,7 +41,8 @@ def _phases(per_seed: dict, dataset: str) -> dict[str, dict[str, float]]:
         vals: dict[str, list] = {}
         for ev in runs.values():
             for k, v in ev.get("metrics", {}).items():
-                if k.startswith("time.") and k != "time.total_s" and v is not None:
+                derived = k.endswith(("_whole_s", "_per_merge_s"))  # sums of phases, not phases
+                if k.startswith("time.") and k != "time.total_s" and not derived and v is not None:
                     vals.setdefault(k.removeprefix("time.").removesuffix("_s"), []).append(v)
         if vals:
             out[method] = {k: float(np.mean(v)) for k, v in vals.items()}
@@ -57,18 +64,71 @@ def _map_figure(path: Path, title: str, maps: Path, ds, run) -> Path | None:
     return figures.grid(path, title, grid.occupancy)
 
 
+def realisation_note(per_seed: dict, dataset: str) -> str:
+    """How many seeds and data realisations the dataset's runs cover."""
+    runs = [ev for by_seed in per_seed[dataset].values() for ev in by_seed.values()]
+    seeds = sorted({ev["seed"] for ev in runs})
+    real = sorted({ev.get("realisation", 1) for ev in runs})
+    if len(real) == 1 and len(seeds) > 1:
+        return (f"{len(seeds)} seeds on one data realisation (recorded data, or synthetic noise drawn once): "
+                "the seeds vary only the methods' own randomness")
+    return f"{len(seeds)} seeds, seed k on data realisation k ({len(real)} realisations of the synthetic noise)"
+
+
+def _read_study(path: Path) -> dict:
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise MissingFileError(path, "sensitivity study not found (run `make sensitivity`)") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise FormatError(path, f"not a sensitivity study JSON ({exc})") from None
+    if not isinstance(data, dict) or not {"claim", "points", "regions", "code"} <= set(data):
+        raise FormatError(path, "not a sensitivity study JSON (needs claim, points, regions, code)")
+    return data
+
+
 def build_report(results: Path, evaluations: list[Path], comparisons: list[list[str]], out_dir: Path,
-                 claims_path: Path | None = None) -> dict:
+                 claims_path: Path | None = None, variants: dict | None = None,
+                 studies: list[Path] = (), code: dict[str, str] | None = None) -> dict:
+    """`code`: the digests of the STUDY_STAGES' code (`code_digest`), which a
+    study records and a report that shows it compares."""
     per_seed = load_evaluations(evaluations)
     flat = flat_metrics(per_seed, comparisons)
     claim_list = load_claims(claims_path) if claims_path else load_claims()
     claims = evaluate_claims(per_seed, claim_list)
+    code = {k: (code or {}).get(k, "") for k in STUDY_STAGES}
+    found = []
+    if variants:
+        wanted = next(iter(variants.values()))["claim"]
+        claim = next((c for c in claim_list if c["id"] == wanted), None)
+        if claim is None:
+            raise ConfigError("--variants", f"claim {wanted!r} is not in reports/claims.yaml")
+        found.append(study(claim, per_seed, variants) | {"code": code})
+    shown = []
+    for path in studies:
+        data = _read_study(Path(path))
+        data["stale"] = data["code"] != code
+        shown.append((data, Path(path).parent / "figures" / "sensitivity.png"))
     with atomic_dir(out_dir) as tmp:
         figs: dict[str, list[Path]] = {}
+        for data in found:
+            fig = figures.sensitivity(tmp / "figures" / "sensitivity.png", data)
+            (tmp / "sensitivity.json").write_text(json.dumps(data, indent=1, sort_keys=True))
+            shown.append((data | {"stale": False}, fig))
+        study_figs = []
+        for data, fig in shown:
+            if fig.is_file() and fig.parent != tmp / "figures":
+                target = tmp / "figures" / f"sensitivity_{data['dataset']}.png"
+                target.parent.mkdir(parents=True, exist_ok=True)
+                target.write_bytes(fig.read_bytes())
+                fig = target
+            study_figs.append((data, fig if fig.is_file() else None))
+        notes = {d: realisation_note(per_seed, d) for d in per_seed}
         for dataset in sorted(per_seed):
             methods = sorted(per_seed[dataset])
             seed = min(min(r) for r in per_seed[dataset].values())
-            ds = read_dataset(results / "mcap" / f"{dataset}.mcap")
+            realisation = next(iter(r[seed] for r in per_seed[dataset].values() if seed in r)).get("realisation", 1)
+            ds = read_dataset(results / "mcap" / dataset / f"r{realisation}.mcap")
             runs = _runs_for_figures(results, dataset, methods, seed)
             fd = tmp / "figures"
             figs[dataset] = []
@@ -86,11 +146,11 @@ def build_report(results: Path, evaluations: list[Path], comparisons: list[list[
                     figs[dataset].append(fig)
         provenance = {"converter": converter_version(), "datasets": ", ".join(sorted(per_seed)),
                       "seeds": ", ".join(str(s) for s in sorted({s for d in per_seed.values() for r in d.values() for s in r}))}
-        md = render.markdown(flat, claims, figs, tmp, provenance)
+        md = render.markdown(flat, claims, figs, tmp, provenance, notes=notes, studies=study_figs)
         (tmp / "report.md").write_text(md)
         (tmp / "report.html").write_text(render.to_html(md, tmp))
         # the verdicts too, so that the CI report diff fails when one changes
-        flat = flat | verdict_keys(claims, claim_list)
+        flat = flat | verdict_keys(claims)
         (tmp / "metrics.json").write_text(json.dumps(flat, indent=1, sort_keys=True))
         (tmp / "claims.json").write_text(json.dumps(claims, indent=1, sort_keys=True))
     return {"metrics": flat, "claims": claims}

@@ -8,7 +8,7 @@ wildcard_constraints:
 
 rule run_method:
     input:
-        f"{RESULTS}/mcap/{{dataset}}.mcap",
+        dataset_mcap,
     output:
         estimate=f"{RESULTS}/runs/{{dataset}}/{{method}}/seed{{seed}}/estimate.mcap",
         maps=f"{RESULTS}/runs/{{dataset}}/{{method}}/seed{{seed}}/maps.npz",

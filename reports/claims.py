@@ -1,39 +1,65 @@
-"""Evaluate the claims of `claims.yaml` against per-seed metrics.
+"""Evaluate the claims of `claims.yaml` against per-seed metrics (README,
+"Report and claims").
 
-Verdicts: "reproduced", "not reproduced" or "not evaluated", always with
-the reason; a claim whose method or metric is missing is never given a
-value."""
+Each claim is evaluated on every dataset it applies to. On one dataset the
+per-seed values (a ratio is paired: numerator and denominator of the same
+seed, hence the same data realisation) are summarised on the claim's scale
+(log for ratios) by the mean and its Student-t 95 % interval, and the
+verdict is one of three:
+
+- `reproduced`: the interval lies on the paper's side of the rule;
+- `contradicted`: it lies on the other side;
+- `inconclusive`: it straddles the rule (or there is one seed only).
+
+A dataset where a method or metric is missing is `not evaluated`, with the
+reason; it is never given a value. The overall verdict of a claim is
+`reproduced` (or `contradicted`) when every dataset evaluated says so, and
+`inconclusive` otherwise, with the tally.
+"""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import jsonschema
 import numpy as np
 import yaml
 
-from .statistics import summarize
+from .statistics import half_width, seeds_needed, summarize
 
 CLAIMS_PATH = Path(__file__).resolve().parent / "claims.yaml"
+VERDICTS = ("reproduced", "contradicted", "inconclusive")
+NOT_EVALUATED = "not evaluated"
 
+_REF = {"type": "string", "pattern": r"^[a-z][a-z0-9_]*\.[a-z0-9_.]+$"}
 CLAIM_SCHEMA = {
     "type": "array",
     "items": {
         "type": "object",
-        "required": ["id", "paper", "source", "dataset", "measure", "paper_value", "decision", "meaning"],
+        "additionalProperties": False,
+        "required": ["id", "paper", "source", "datasets", "measure", "paper_value", "decision", "meaning"],
         "properties": {
             "id": {"type": "string", "pattern": "^[a-z0-9_]+$"},
+            "paper": {"type": "string"},
             "source": {"type": "object", "required": ["file", "quote"]},
+            "datasets": {"type": "array", "minItems": 1, "uniqueItems": True,
+                         "items": {"type": "string", "pattern": "^[a-z][a-z0-9_]{0,39}$"}},
             "measure": {
                 "oneOf": [
-                    {"type": "object", "required": ["kind", "numerator", "denominator"],
-                     "properties": {"kind": {"const": "ratio"}}},
-                    {"type": "object", "required": ["kind", "metric"], "properties": {"kind": {"const": "value"}}},
+                    {"type": "object", "additionalProperties": False, "required": ["kind", "numerator", "denominator"],
+                     "properties": {"kind": {"const": "ratio"}, "numerator": _REF, "denominator": _REF}},
+                    {"type": "object", "additionalProperties": False, "required": ["kind", "metric"],
+                     "properties": {"kind": {"const": "value"}, "metric": _REF,
+                                    "scale": {"enum": ["linear", "log"]}}},
                 ]
             },
+            # metrics shown beside the measured one: {label: "<method>.<metric>"}
+            "beside": {"type": "object", "additionalProperties": _REF},
             "paper_value": {"type": ["number", "null"]},
             "decision": {"type": "object", "minProperties": 1, "maxProperties": 1,
                          "properties": {"below": {"type": "number"}, "above": {"type": "number"}},
                          "additionalProperties": False},
+            "meaning": {"type": "string"},
         },
     },
 }
@@ -50,12 +76,29 @@ def _split(ref: str) -> tuple[str, str]:
     return method, metric
 
 
+def _refs(claim: dict) -> list[str]:
+    m = claim["measure"]
+    return [m["numerator"], m["denominator"]] if m["kind"] == "ratio" else [m["metric"]]
+
+
+def scale(claim: dict) -> str:
+    m = claim["measure"]
+    return "log" if m["kind"] == "ratio" else m.get("scale", "linear")
+
+
+def claim_runs(claims: list[dict]) -> set[tuple[str, str]]:
+    """Every (dataset, method) whose runs a claim uses."""
+    return {(d, _split(ref)[0]) for c in claims for d in c["datasets"] for ref in _refs(c)}
+
+
 def _series(per_seed: dict, dataset: str, ref: str):
     """Per-seed values {seed: value} of "<method>.<metric>" on dataset, or a reason."""
     method, metric = _split(ref)
-    runs = per_seed.get(dataset, {}).get(method)
+    if dataset not in per_seed:
+        return None, f"{dataset} was not run (not configured, or its files are not in the data root)"
+    runs = per_seed[dataset].get(method)
     if runs is None:
-        return None, f"method {method!r} was not run on {dataset!r} (not implemented yet or not configured)"
+        return None, f"method {method!r} was not run on {dataset}"
     values, why = {}, None
     for seed, ev in runs.items():
         if ev.get("status") != "ok":
@@ -71,61 +114,131 @@ def _series(per_seed: dict, dataset: str, ref: str):
     return values, None
 
 
-def evaluate_claim(claim: dict, per_seed: dict) -> dict:
-    rec = {"id": claim["id"], "paper_value": claim["paper_value"], "measured": None,
-           "ci95_low": None, "ci95_high": None, "n_seeds": 0, "verdict": "not evaluated", "reason": ""}
+def _realisations(per_seed: dict, dataset: str, refs: list[str], seeds: list[int]) -> int:
+    runs = per_seed.get(dataset, {}).get(_split(refs[0])[0], {})
+    return len({runs[s].get("realisation", 1) for s in seeds if s in runs})
+
+
+def _per_seed_values(claim: dict, per_seed: dict, dataset: str):
+    """({seed: value}, None) with the claim's measure per seed, or (None, reason)."""
     m = claim["measure"]
-    if m["kind"] == "ratio":
-        num, why_n = _series(per_seed, claim["dataset"], m["numerator"])
-        den, why_d = _series(per_seed, claim["dataset"], m["denominator"])
-        if num is None or den is None:
-            rec["reason"] = "; ".join(w for w in (why_n, why_d) if w)
-            return rec
-        seeds = sorted(set(num) & set(den))
-        values = [num[s] / den[s] for s in seeds if den[s] != 0]
-    else:
-        series, why = _series(per_seed, claim["dataset"], m["metric"])
-        if series is None:
-            rec["reason"] = why
-            return rec
-        values = [series[s] for s in sorted(series)]
-    s = summarize(values)
-    if s is None:
-        rec["reason"] = "no finite per-seed value"
-        return rec
-    rec |= {"measured": s.mean, "ci95_low": s.ci95_low, "ci95_high": s.ci95_high, "n_seeds": s.n}
-    (side, threshold), = claim["decision"].items()
-    inside = s.ci95_high < threshold if side == "below" else s.ci95_low > threshold
-    opposite = s.ci95_low >= threshold if side == "below" else s.ci95_high <= threshold
-    if inside:
-        rec["verdict"] = "reproduced"
-        rec["reason"] = f"95% CI [{s.ci95_low:.4g}, {s.ci95_high:.4g}] lies {side} {threshold:g}"
-    else:
-        rec["verdict"] = "not reproduced"
-        where = "on the wrong side of" if opposite else "straddles"
-        rec["reason"] = f"95% CI [{s.ci95_low:.4g}, {s.ci95_high:.4g}] {where} {threshold:g} (needed {side})"
+    if m["kind"] == "value":
+        return _series(per_seed, dataset, m["metric"])
+    num, why_n = _series(per_seed, dataset, m["numerator"])
+    den, why_d = _series(per_seed, dataset, m["denominator"])
+    if num is None or den is None:
+        return None, "; ".join(dict.fromkeys(w for w in (why_n, why_d) if w))
+    seeds = sorted(set(num) & set(den))
+    if not seeds:
+        return None, "no seed has both the numerator and the denominator"
+    return {s: num[s] / den[s] if den[s] != 0 else float("nan") for s in seeds}, None
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.4g}"
+
+
+def decide(values: list[float], side: str, threshold: float, log: bool) -> dict:
+    """The verdict rule on per-seed values (the module docstring): the
+    summary, effect and power figures of one (claim, dataset)."""
+    v = np.asarray(values, dtype=float)
+    dropped = int(np.sum(~np.isfinite(v) | ((v <= 0) if log else False)))
+    v = v[np.isfinite(v) & ((v > 0) if log else True)]
+    out = {"n_seeds": int(len(v)), "scale": "log" if log else "linear", "measured": None, "ci95_low": None,
+           "ci95_high": None, "effect": None, "effect_ci95": None, "half_width": None, "seeds_needed": None}
+    if not len(v):
+        return out | {"verdict": NOT_EVALUATED, "reason": "no finite per-seed value"
+                      + (" (a ratio needs positive values)" if log else "")}
+    y = np.log(v) if log else v
+    rule = math.log(threshold) if log else threshold
+    s = summarize(y)
+    back = np.exp if log else (lambda x: x)
+    effect = s.mean - rule
+    hw = half_width(s.std, s.n) if s.n > 1 else None
+    out |= {"measured": float(back(s.mean)), "ci95_low": float(back(s.ci95_low)),
+            "ci95_high": float(back(s.ci95_high)), "effect": float(effect),
+            "effect_ci95": [float(s.ci95_low - rule), float(s.ci95_high - rule)],
+            "half_width": hw, "seeds_needed": seeds_needed(effect, s.std) if s.n > 1 else None}
+    what = "geometric mean" if log else "mean"
+    interval = f"95% CI [{_fmt(back(s.ci95_low))}, {_fmt(back(s.ci95_high))}]"
     if s.n == 1:
-        rec["reason"] += "; one seed only, no spread estimated"
-    elif s.std == 0.0:
-        rec["reason"] += (f"; identical over the {s.n} seeds (the method is deterministic on this one "
-                          "realisation of the data), so the interval carries no sampling spread")
+        verdict, reason = "inconclusive", f"one seed only ({what} {_fmt(back(s.mean))}): no interval"
+    else:
+        paper_side = s.ci95_high < rule if side == "below" else s.ci95_low > rule
+        other_side = s.ci95_low > rule if side == "below" else s.ci95_high < rule
+        if paper_side:
+            verdict, reason = "reproduced", f"{interval} lies {side} {threshold:g}"
+        elif other_side:
+            verdict, reason = "contradicted", f"{interval} lies on the other side of {threshold:g} (needed {side})"
+        else:
+            verdict, reason = "inconclusive", f"{interval} straddles {threshold:g}"
+            need = out["seeds_needed"]
+            reason += (f"; about {need} paired seeds would decide it at 80% power for the effect measured"
+                       if need is not None else "; the effect measured is too small to decide with any seed count")
+        if s.std == 0.0:
+            reason += f"; identical over the {s.n} seeds, so the interval carries no sampling spread"
+    if dropped:
+        reason += f"; {dropped} seed(s) without a finite{' positive' if log else ''} value left out"
+    return out | {"verdict": verdict, "reason": reason}
+
+
+def evaluate_on(claim: dict, per_seed: dict, dataset: str) -> dict:
+    """The record of `claim` on one dataset."""
+    rec = {"id": claim["id"], "dataset": dataset, "paper_value": claim["paper_value"], "n_realisations": 0}
+    values, why = _per_seed_values(claim, per_seed, dataset)
+    (side, threshold), = claim["decision"].items()
+    if values is None:
+        return rec | decide([], side, threshold, scale(claim) == "log") | {"verdict": NOT_EVALUATED, "reason": why}
+    seeds = sorted(values)
+    rec |= decide([values[s] for s in seeds], side, threshold, scale(claim) == "log")
+    rec["n_realisations"] = _realisations(per_seed, dataset, _refs(claim), seeds)
+    beside = {}
+    for label, ref in claim.get("beside", {}).items():
+        series, _ = _series(per_seed, dataset, ref)
+        beside[label] = None if series is None else float(np.mean(list(series.values())))
+    rec["beside"] = beside
     return rec
+
+
+def overall(claim: dict, records: list[dict]) -> dict:
+    """The claim across its datasets (module docstring)."""
+    tally = {v: sum(r["verdict"] == v for r in records) for v in (*VERDICTS, NOT_EVALUATED)}
+    evaluated = [r for r in records if r["verdict"] in VERDICTS]
+    counts = ", ".join(f"{v} {n}" for v, n in tally.items() if n)
+    if not evaluated:
+        verdict = NOT_EVALUATED
+    elif all(r["verdict"] == "reproduced" for r in evaluated):
+        verdict = "reproduced"
+    elif all(r["verdict"] == "contradicted" for r in evaluated):
+        verdict = "contradicted"
+    else:
+        verdict = "inconclusive"
+    reason = (f"on {len(evaluated)} of {len(records)} datasets evaluated: {counts}" if evaluated
+              else "on no dataset: " + "; ".join(f"{r['dataset']}: {r['reason']}" for r in records))
+    return {"verdict": verdict, "reason": reason, "tally": tally}
+
+
+def evaluate_claim(claim: dict, per_seed: dict, datasets: list[str] | None = None) -> dict:
+    """One claim on each of `datasets` (default: those it applies to)."""
+    rows = [evaluate_on(claim, per_seed, d) for d in (datasets or claim["datasets"])]
+    return {"id": claim["id"], "paper": claim["paper"], "quote": claim["source"]["quote"],
+            "source_file": claim["source"]["file"], "meaning": claim["meaning"],
+            "paper_value": claim["paper_value"], "decision": claim["decision"], "scale": scale(claim),
+            "overall": overall(claim, rows), "datasets": rows}
 
 
 def evaluate_claims(per_seed: dict, claims: list[dict] | None = None) -> list[dict]:
     return [evaluate_claim(c, per_seed) for c in (claims if claims is not None else load_claims())]
 
 
-def verdict_keys(records: list[dict], claims: list[dict] | None = None) -> dict[str, str]:
-    """The claims' verdicts as flat `metrics.json` keys, so that the CI
-    report diff fails when one changes: `claims.<id>.verdict`, or
-    `claims.<id>.time.verdict` for a claim measured on wall-clock times,
-    whose verdict moves with the machine's load like every `time.*` key."""
-    measures = {c["id"]: c["measure"] for c in (claims if claims is not None else load_claims())}
-
-    def timed(claim_id: str) -> bool:
-        m = measures.get(claim_id, {})
-        refs = [m.get("metric"), m.get("numerator"), m.get("denominator")]
-        return any(_split(r)[1].startswith("time.") for r in refs if r)
-
-    return {f"claims.{r['id']}.{'time.' if timed(r['id']) else ''}verdict": r["verdict"] for r in records}
+def verdict_keys(records: list[dict]) -> dict[str, str]:
+    """The verdicts as flat `metrics.json` keys, so that the CI report diff
+    fails when one changes: `claims.<id>.verdict` (overall) and
+    `claims.<id>.<dataset>.verdict`. Timing claims use CPU time, which does
+    not move with the machine's load, so they are compared like the rest."""
+    out = {}
+    for r in records:
+        out[f"claims.{r['id']}.verdict"] = r["overall"]["verdict"]
+        for row in r["datasets"]:
+            out[f"claims.{r['id']}.{row['dataset']}.verdict"] = row["verdict"]
+    return out

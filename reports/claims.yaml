@@ -1,19 +1,24 @@
-# Every claim of the two papers, with the expression that measures it.
+# Every claim of the two papers, with the expression that measures it and
+# the datasets it applies to (README, "Report and claims").
 #
 # measure.kind:
 #   ratio - per seed, metric of `numerator` over metric of `denominator`
-#           (each "<method>.<metric>" on `dataset`), summarised over seeds;
-#   value - one metric "<method>.<metric>" on `dataset`, summarised over seeds.
-# decision: reproduced when the 95% confidence interval of the measured
-#   value lies entirely below `below` (or above `above`); not reproduced when
-#   it lies entirely on the other side or straddles the threshold (the reason
-#   says which); not evaluated when a method or metric is missing.
+#           (each "<method>.<metric>"), paired by seed (same seed, same data
+#           realisation), summarised on the log scale (geometric mean);
+#   value - one metric "<method>.<metric>", summarised on `scale` (linear
+#           unless given; log for a metric that is itself a ratio).
+# decision: the rule; `reproduced` when the 95% interval lies entirely below
+#   `below` (or above `above`), `contradicted` when it lies entirely on the
+#   other side, `inconclusive` when it straddles it (reports/claims.py).
+# beside: metrics shown next to the measured value, not decided on.
+# Timing claims use the process CPU time (`cpu_time.*`), which does not move
+# with the machine's load; the wall time is shown beside.
 - id: hybrid_trajectory_error_vs_howard
   paper: Saeedi, Trentini, Li - A Hybrid Approach for Multiple-robot SLAM with Particle Filtering
   source:
     file: 000_e18de6dee13d8fc9.txt
     quote: "The trajectory error of the Hybrid Algorithm is 3.5% less than A. Howard's algorithm."
-  dataset: vicon_lab
+  datasets: [vicon_lab, ap_hill, intel, csail, fr079]
   measure:
     kind: ratio
     numerator: hybrid.team_ape_rmse
@@ -27,37 +32,44 @@
   source:
     file: 000_e18de6dee13d8fc9.txt
     quote: "The time required to update the information in the batch mode was approx. 0.25 seconds"
-  dataset: vicon_lab
+  datasets: [vicon_lab, ap_hill, intel, csail, fr079]
   measure:
     kind: value
-    metric: hybrid.time.integration_s
+    metric: hybrid.cpu_time.integration_whole_per_merge_s
+  beside:
+    wall time [s]: hybrid.time.integration_whole_per_merge_s
+    merge latency, integration alone (CPU, all merges) [s]: hybrid.cpu_time.integration_s
   paper_value: 0.25
   decision: {below: 0.5}
-  meaning: seconds spent in the hybrid's integration (particle regeneration + batch update); "about 0.25 s" is taken as at most twice that. With lazy fusion (the default) the fused tiles are computed when first read, in the phase deferred_fusion, which is not counted here
+  meaning: CPU seconds of the whole fusion per merge, the hybrid's integration (particle regeneration + batch update) plus the deferred fusion it leaves (fused tiles computed when first read, phase deferred_fusion); "about 0.25 s" is taken as at most twice that
 
 - id: howard_integration_time
   paper: Saeedi, Trentini, Li - A Hybrid Approach for Multiple-robot SLAM with Particle Filtering
   source:
     file: 000_e18de6dee13d8fc9.txt
     quote: "The time required to update the maps using A. Howard's algorithm was approx. 12 seconds"
-  dataset: vicon_lab
+  datasets: [vicon_lab, ap_hill, intel, csail, fr079]
   measure:
     kind: ratio
-    numerator: howard.time.integration_s
-    denominator: hybrid.time.integration_s
+    numerator: howard.cpu_time.integration_whole_per_merge_s
+    denominator: hybrid.cpu_time.integration_whole_per_merge_s
+  beside:
+    Howard wall time per merge [s]: howard.time.integration_whole_per_merge_s
+    hybrid wall time per merge [s]: hybrid.time.integration_whole_per_merge_s
   paper_value: 48.0
   decision: {above: 10.0}
-  meaning: how many times longer Howard's integration (backward replay) takes than the hybrid's batch update (paper 12 s / 0.25 s = 48; the hybrid's fused tiles computed later, phase deferred_fusion, not counted); reproduced when at least an order of magnitude
+  meaning: how many times more CPU time Howard's integration (backward replay) takes per merge than the hybrid's whole fusion (batch update plus deferred fusion; paper 12 s / 0.25 s = 48); reproduced when at least an order of magnitude
 
 - id: ukf_transformed_landmarks_worse_after_merge
   paper: Dong, Lee, Han - Multi-robot SLAM based on Enhanced UKF
   source:
     file: 001_b486eab2892c7fa5.txt
     quote: "After the transformation, the transformed landmarks will get bigger errors than the landmarks of robot1"
-  dataset: landmark_field
+  datasets: [landmark_field, mrclam6]
   measure:
     kind: value
     metric: ukf_unknown.merge_landmark_error_ratio
+    scale: log
   paper_value: null
   decision: {above: 1.0}
   meaning: RMSE of robot 2's transformed landmarks over robot 1's, right after the merge
@@ -67,10 +79,11 @@
   source:
     file: 001_b486eab2892c7fa5.txt
     quote: "then let the robots go on performing the algorithm, we get the better result"
-  dataset: landmark_field
+  datasets: [landmark_field, mrclam6]
   measure:
     kind: value
     metric: ukf_unknown.transformed_landmark_error_final_over_merge
+    scale: log
   paper_value: null
   decision: {below: 1.0}
   meaning: RMSE of the transformed landmarks at the end of the run over the RMSE right after the merge

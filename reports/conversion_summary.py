@@ -23,6 +23,7 @@ def mcap_overview(path: Path) -> dict:
             per_robot.setdefault(parts[0], {})[parts[1]] = n
     skipped = json.loads(meta.get("skipped", "{}") or "{}")
     return {
+        "name": meta.get("name") or path.stem,
         "robots": sorted(per_robot, key=lambda r: int(r.removeprefix("robot"))),
         "counts": per_robot,
         "duration_s": (summary.end_ns - summary.start_ns) / 1e9,
@@ -48,7 +49,7 @@ def summary_table(paths: list[Path], skipped: list[str] = ()) -> str:
         for k, r in enumerate(ov["robots"]):
             counts = ov["counts"][r]
             cells = [str(counts.get(t, 0)) for t in TOPICS]
-            name = path.stem if k == 0 else ""
+            name = ov["name"] if k == 0 else ""
             skip = _skipped_text(ov["skipped"]) if k == 0 else ""
             dur = f"{ov['duration_s']:.1f}" if k == 0 else ""
             lines.append(f"| {name} | {r} | " + " | ".join(cells) + f" | {dur} | {skip} |")

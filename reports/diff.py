@@ -89,8 +89,9 @@ def markdown(changes: list[Change], new: list[str], verbose: bool = False) -> st
     lines = [summary, ""]
     verdicts = [c for c in bad if c.key.startswith("claims.") and c.key.endswith(".verdict")]
     for c in verdicts:
-        claim = c.key.removeprefix("claims.").removesuffix(".verdict")
-        lines.append(f"Verdict changed: claim {claim}: {c.baseline} -> {c.fresh or 'missing'}")
+        claim, _, dataset = c.key.removeprefix("claims.").removesuffix(".verdict").partition(".")
+        where = f" on {dataset}" if dataset else " (overall)"
+        lines.append(f"Verdict changed: claim {claim}{where}: {c.baseline} -> {c.fresh or 'missing'}")
     if verdicts:
         lines.append("")
     if shown:
@@ -128,10 +129,8 @@ def coverage(baseline: dict) -> str:
             methods.setdefault(dataset, set()).add(method)
     parts = [f"{d}: {', '.join(sorted(m))}" for d, m in sorted(methods.items())]
     verdicts = [k for k in baseline if k.startswith("claims.") and k.endswith(".verdict")]
-    timed = sum(1 for k in verdicts if k.endswith(".time.verdict"))
     return f"Compared {len(baseline)} baseline keys; methods per dataset: " + "; ".join(parts) + \
-        f"; {len(verdicts) - timed} claim verdicts" + \
-        (f" (and {timed} of timing claims, not compared)" if timed else "")
+        f"; {len(verdicts)} claim verdicts (overall and per dataset)"
 
 
 def check(baseline_path: Path, fresh_path: Path, verbose: bool = False) -> tuple[bool, str]:

@@ -141,3 +141,31 @@ def _save(fig, path: Path) -> Path:
     fig.savefig(path, dpi=110, metadata={"Software": None})
     plt.close(fig)
     return path
+
+
+def sensitivity(path: Path, result: dict) -> Path:
+    """The claim's measured value with its 95 % band against the detector
+    noise, one line per glimpse setting, with the rule and the paper's value."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    (side, rule), = result["decision"].items()
+    for k, glimpse in enumerate(sorted({p["glimpse"] for p in result["points"]}, reverse=True)):
+        pts = sorted((p for p in result["points"] if p["glimpse"] == glimpse and p["record"]["measured"] is not None),
+                     key=lambda p: p["detector_noise"])
+        if not pts:
+            continue
+        x = [p["detector_noise"] for p in pts]
+        y = [p["record"]["measured"] for p in pts]
+        lo = [p["record"]["ci95_low"] for p in pts]
+        hi = [p["record"]["ci95_high"] for p in pts]
+        label = "glimpse before meeting" if glimpse else "no glimpse before meeting"
+        ax.plot(x, y, "o-", color=COLORS[k], label=label)
+        ax.fill_between(x, lo, hi, color=COLORS[k], alpha=0.2)
+    ax.axhline(rule, color="k", lw=1, label=f"rule ({side} {rule:g})")
+    if result.get("paper_value") is not None:
+        ax.axhline(result["paper_value"], color="k", lw=1, ls="--", label=f"paper ({result['paper_value']:g})")
+    ax.set_xlabel("robot detector noise (multiple of the default range and heading sd)")
+    log = any(p["record"].get("scale") == "log" for p in result["points"])
+    ax.set_ylabel("geometric mean over seeds" if log else "mean over seeds")
+    ax.set_title(f"{result['dataset']}: {result['claim']}, 95% band over paired seeds", fontsize=9)
+    ax.legend(fontsize=8)
+    return _save(fig, path)

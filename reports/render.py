@@ -14,6 +14,7 @@ TABLE_METRICS = (
     ("map_precision", "map precision"),
     ("map_recall", "map recall"),
     ("time.integration_s", "integration [s]"),
+    ("cpu_time.integration_whole_per_merge_s", "whole fusion per merge, CPU [s]"),
     ("time.total_s", "total [s]"),
     ("memory.peak_rss_mb", "peak RSS [MB]"),
 )
@@ -41,21 +42,79 @@ def datasets_and_methods(flat: dict) -> dict[str, list[str]]:
     return {d: sorted(ms) for d, ms in sorted(out.items())}
 
 
+CLAIMS_INTRO = (
+    "Each claim on every dataset it applies to, from paired seeds (seed k on data realisation k where the "
+    "data are synthetic). Verdict: **reproduced** when the 95% interval lies on the paper's side of the rule, "
+    "**contradicted** when it lies on the other side, **inconclusive** when it straddles it; overall: the "
+    "verdict every evaluated dataset agrees on, else inconclusive. Ratios are summarised on the log scale "
+    "(geometric mean); the effect (distance from the rule) and the interval's half-width are on the claim's "
+    "scale; seeds for 80% power: how many paired seeds a t-test would need to decide the effect measured. "
+    "Timing claims use the "
+    "process CPU time; the wall time is shown beside it.")
+
+
+def _num(x) -> str:
+    return "-" if x is None else f"{x:.4g}"
+
+
+def claim_rows(c: dict) -> list[str]:
+    """The claim's section: its sentence, then one row per dataset and the overall line."""
+    (side, rule), = c["decision"].items()
+    pv = "-" if c["paper_value"] is None else f"{c['paper_value']:g}"
+    lines = [f"### {c['id']}", "", f"> \"{c['quote']}\" ({c['paper']}; `{c['source_file']}`)", "",
+             f"Measured: {c['meaning']}. Rule: {side} {rule:g}; paper value {pv}; {c['scale']} scale.", "",
+             "| dataset | measured | 95% CI | seeds (realisations) | effect [95% CI] | half-width | "
+             "seeds for 80% power | beside | verdict | reason |",
+             "|---|---:|---|---:|---|---:|---:|---|---|---|"]
+    for r in c["datasets"]:
+        ci = "-" if r["ci95_low"] is None else f"[{r['ci95_low']:.4g}, {r['ci95_high']:.4g}]"
+        eff = "-" if r["effect"] is None else f"{r['effect']:+.3g} [{r['effect_ci95'][0]:+.3g}, {r['effect_ci95'][1]:+.3g}]"
+        beside = "; ".join(f"{k}: {_num(v)}" for k, v in (r.get("beside") or {}).items()) or "-"
+        need = "-" if r["seeds_needed"] is None else str(r["seeds_needed"])
+        lines.append(f"| {r['dataset']} | {_num(r['measured'])} | {ci} | {r['n_seeds']} ({r['n_realisations']}) | "
+                     f"{eff} | {_num(r['half_width'])} | {need} | {beside} | **{r['verdict']}** | {r['reason']} |")
+    o = c["overall"]
+    lines.append(f"| **overall** | | | | | | | | **{o['verdict']}** | {o['reason']} |")
+    return lines + [""]
+
+
+def study_lines(data: dict, fig: Path | None, report_dir: Path) -> list[str]:
+    lines = [f"## Sensitivity: {data['claim']} on variants of {data['dataset']}", ""]
+    if data.get("stale"):
+        lines += ["**Stale:** the code of the convert, run or evaluate stage changed since this study ran; "
+                  "run `make sensitivity` again.", ""]
+    lines += [f"- {r}" for r in data["regions"]] + [""]
+    lines += ["| variant | detector noise | glimpse | measured | 95% CI | seeds | verdict |",
+              "|---|---:|---|---:|---|---:|---|"]
+    for p in data["points"]:
+        r = p["record"]
+        ci = "-" if r["ci95_low"] is None else f"[{r['ci95_low']:.4g}, {r['ci95_high']:.4g}]"
+        lines.append(f"| {p['variant']} | {p['detector_noise']:g} | {'yes' if p['glimpse'] else 'no'} | "
+                     f"{_num(r['measured'])} | {ci} | {r['n_seeds']} | **{r['verdict']}** |")
+    if fig is not None:
+        lines += ["", f"![sensitivity]({fig.relative_to(report_dir).as_posix()})"]
+    return lines + [""]
+
+
 def markdown(flat: dict, claims: list[dict], figures: dict[str, list[Path]], report_dir: Path,
-             provenance: dict[str, str]) -> str:
+             provenance: dict[str, str], notes: dict[str, str] | None = None,
+             studies: list[tuple[dict, Path | None]] = ()) -> str:
     lines = ["# Multi-robot SLAM reproduction report", ""]
     lines += [f"- {k}: {v}" for k, v in provenance.items()] + [""]
-    lines += ["## Claims", "",
-              "| claim | paper value | measured (mean) | 95% CI | seeds | verdict | reason |",
-              "|---|---:|---:|---|---:|---|---|"]
+    lines += ["## Claims", "", CLAIMS_INTRO, "",
+              "| claim | overall verdict | per dataset |", "|---|---|---|"]
     for c in claims:
-        pv = "-" if c["paper_value"] is None else f"{c['paper_value']:g}"
-        meas = "-" if c["measured"] is None else f"{c['measured']:.4g}"
-        ci = "-" if c["ci95_low"] is None else f"[{c['ci95_low']:.4g}, {c['ci95_high']:.4g}]"
-        lines.append(f"| {c['id']} | {pv} | {meas} | {ci} | {c['n_seeds']} | **{c['verdict']}** | {c['reason']} |")
+        per = ", ".join(f"{r['dataset']} {r['verdict']}" for r in c["datasets"])
+        lines.append(f"| {c['id']} | **{c['overall']['verdict']}** | {per} |")
     lines.append("")
+    for c in claims:
+        lines += claim_rows(c)
+    for data, fig in studies:
+        lines += study_lines(data, fig, report_dir)
     for dataset, methods in datasets_and_methods(flat).items():
         lines += [f"## {dataset}", ""]
+        if notes and dataset in notes:
+            lines += [f"Data: {notes[dataset]}.", ""]
         shown = [(m, label) for m, label in TABLE_METRICS
                  if any(f"{dataset}.{me}.{m}.mean" in flat or f"{dataset}.{me}.{m}.unavailable" in flat
                         for me in methods)]
@@ -119,6 +178,8 @@ def to_html(md: str, report_dir: Path) -> str:
             out.append(f"<h{level}>{_inline(line[level:].strip())}</h{level}>")
         elif line.startswith("- "):
             out.append(f"<li>{_inline(line[2:])}</li>")
+        elif line.startswith("> "):
+            out.append(f"<blockquote>{_inline(line[2:])}</blockquote>")
         elif line.startswith("!["):
             src = line[line.index("(") + 1:-1]
             data = base64.b64encode((report_dir / src).read_bytes()).decode()

@@ -66,3 +66,47 @@ def paired(a, b) -> Paired | None:
         t, p = float(res.statistic), float(res.pvalue)
     ratio = float(x.mean() / y.mean()) if y.mean() != 0 else float("nan")
     return Paired(len(pairs), float(d.mean()), ratio, t, p)
+
+
+def half_width(std: float, n: int, level: float = 0.95) -> float:
+    """Half-width of the Student-t interval of a mean of n values."""
+    if n < 2:
+        return float("inf")
+    return float(stats.t.ppf(0.5 + level / 2, df=n - 1) * std / np.sqrt(n))
+
+
+def t_test_power(effect: float, std: float, n: int, alpha: float = 0.05) -> float:
+    """Power of the two-sided one-sample (or paired) t-test at level alpha
+    with n values, when the true mean differs from the tested value by
+    `effect` and the values' standard deviation is `std`: the probability
+    that the 95 % interval excludes the tested value, from the noncentral t
+    distribution."""
+    if n < 2:
+        return 0.0
+    crit = stats.t.ppf(1 - alpha / 2, df=n - 1)
+    nc = effect / std * np.sqrt(n)
+    return float(stats.nct.sf(crit, n - 1, nc) + stats.nct.cdf(-crit, n - 1, nc))
+
+
+def seeds_needed(effect: float, std: float, power: float = 0.8, alpha: float = 0.05,
+                 n_max: int = 100_000) -> int | None:
+    """The fewest values n >= 2 for which `t_test_power` reaches `power`:
+    how many paired seeds would show, at that power, an effect of the size
+    measured to be on one side of the rule. None when there is no effect
+    (effect 0) or it takes more than n_max; 2 with zero spread."""
+    if not np.isfinite(effect) or effect == 0.0:
+        return None
+    if std == 0.0:
+        return 2
+    if t_test_power(effect, std, n_max, alpha) < power:
+        return None
+    lo, hi = 2, 2
+    while t_test_power(effect, std, hi, alpha) < power:
+        lo, hi = hi, min(hi * 2, n_max)
+    while lo < hi:  # power grows with n
+        mid = (lo + hi) // 2
+        if t_test_power(effect, std, mid, alpha) >= power:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo

@@ -115,13 +115,15 @@ def test_cli_exits_non_zero_on_regression(tmp_path):
 
 
 def test_a_changed_claim_verdict_fails_the_diff_with_its_own_line(tmp_path):
-    base = {"claims.c1.verdict": "reproduced", "claims.c2.verdict": "not evaluated", "d.m.ape_rmse.mean": 0.1}
-    fresh = base | {"claims.c1.verdict": "not reproduced"}
+    base = {"claims.c1.verdict": "reproduced", "claims.c1.d1.verdict": "reproduced",
+            "claims.c2.verdict": "not evaluated", "d.m.ape_rmse.mean": 0.1}
+    fresh = base | {"claims.c1.verdict": "inconclusive", "claims.c1.d1.verdict": "contradicted"}
     (tmp_path / "b.json").write_text(json.dumps(base))
     (tmp_path / "f.json").write_text(json.dumps(fresh))
     ok, table = diff.check(tmp_path / "b.json", tmp_path / "f.json")
     assert not ok
-    assert "Verdict changed: claim c1: reproduced -> not reproduced" in table.splitlines()
+    assert "Verdict changed: claim c1 (overall): reproduced -> inconclusive" in table.splitlines()
+    assert "Verdict changed: claim c1 on d1: reproduced -> contradicted" in table.splitlines()
     assert "c2" not in table
     (tmp_path / "f.json").write_text(json.dumps(base))
     assert diff.check(tmp_path / "b.json", tmp_path / "f.json")[0]
@@ -130,19 +132,20 @@ def test_a_changed_claim_verdict_fails_the_diff_with_its_own_line(tmp_path):
 def test_the_diff_says_which_methods_and_verdicts_it_guards():
     base = {"claims.c1.verdict": "reproduced", "d1.hybrid.ape_rmse.mean": 0.1, "d1.howard.ape_rmse.mean": 0.2,
             "d1.compare.hybrid_vs_howard.ape_rmse.p_value": 0.5, "d2.ukf.ape_rmse.mean": 0.3,
-            "claims.c2.time.verdict": "reproduced"}
+            "claims.c1.d1.verdict": "reproduced"}
     assert diff.coverage(base) == ("Compared 6 baseline keys; methods per dataset: d1: howard, hybrid; d2: ukf; "
-                                   "1 claim verdicts (and 1 of timing claims, not compared)")
+                                   "2 claim verdicts (overall and per dataset)")
 
 
-def test_timing_claim_verdicts_are_kept_but_not_compared():
+def test_timing_claim_verdicts_are_compared_like_the_others():
+    """CPU time does not move with the load, so a timing verdict that
+    changes is a change the diff reports."""
     from mrslam.reports.claims import verdict_keys
 
-    claims = [{"id": "fast", "measure": {"kind": "value", "metric": "hybrid.time.integration_s"}},
-              {"id": "acc", "measure": {"kind": "ratio", "numerator": "a.team_ape_rmse",
-                                        "denominator": "b.team_ape_rmse"}}]
-    keys = verdict_keys([{"id": "fast", "verdict": "reproduced"}, {"id": "acc", "verdict": "reproduced"}], claims)
-    assert keys == {"claims.fast.time.verdict": "reproduced", "claims.acc.verdict": "reproduced"}
-    fresh = keys | {"claims.fast.time.verdict": "not reproduced"}
+    records = [{"id": "fast", "overall": {"verdict": "reproduced"},
+                "datasets": [{"dataset": "d1", "verdict": "reproduced"}]}]
+    keys = verdict_keys(records)
+    assert keys == {"claims.fast.verdict": "reproduced", "claims.fast.d1.verdict": "reproduced"}
+    fresh = keys | {"claims.fast.d1.verdict": "inconclusive"}
     changes, new = diff.compare(keys, fresh)
-    assert not new and all(c.ok for c in changes)
+    assert not new and [c.key for c in changes if not c.ok] == ["claims.fast.d1.verdict"]

@@ -94,9 +94,36 @@ def test_every_claim_is_present_with_a_reason(first_run):
     _, results = first_run
     claims = json.loads((results / "report" / "claims.json").read_text())
     assert [c["id"] for c in claims] == [c["id"] for c in load_claims()]
-    for c in claims:
-        assert set(c) >= {"id", "paper_value", "measured", "ci95_low", "ci95_high", "verdict", "reason"}
-        assert c["verdict"] == "not evaluated" and c["measured"] is None and c["reason"]
+    for c, claim in zip(claims, load_claims()):
+        assert [r["dataset"] for r in c["datasets"]] == claim["datasets"]
+        assert c["overall"]["verdict"] == "not evaluated" and c["overall"]["reason"]
+        for r in c["datasets"]:
+            assert set(r) >= {"paper_value", "measured", "ci95_low", "ci95_high", "verdict", "reason",
+                              "effect", "half_width", "seeds_needed", "n_realisations"}
+            assert r["verdict"] == "not evaluated" and r["measured"] is None and r["reason"]
+
+
+def test_seed_k_runs_on_data_realisation_k(first_run):
+    _, results = first_run
+    for dataset in ("landmark_field", "csail"):
+        assert sorted(p.name for p in (results / "mcap" / dataset).iterdir()) == ["r1.mcap", "r2.mcap"]
+        for seed in (1, 2):
+            ev = json.loads((results / "eval" / dataset / "odometry" / f"seed{seed}.json").read_text())
+            assert ev["realisation"] == seed
+    report = (results / "report" / "report.md").read_text()
+    assert "2 seeds, seed k on data realisation k (2 realisations" in report
+
+
+def test_claim_runs_get_the_claim_seeds_and_the_others_the_seeds(tmp_path):
+    methods = SMALL["methods"] | {"hybrid": {"module": "hybrid_method", "params": {"particles": 5}}}
+    cfg = config_file(tmp_path, tmp_path / "r", datasets=["vicon_lab"], methods=methods, seeds=[1],
+                      claim_seeds=[1, 2])
+    out = subprocess.run([SNAKEMAKE, "-n", "-p", "--configfile", str(cfg), "--replace-workflow-config"], cwd=REPO,
+                         capture_output=True, text=True, env=os.environ | {"HOME": str(tmp_path)})
+    assert out.returncode == 0, out.stderr[-3000:]
+    jobs = out.stdout + out.stderr
+    assert "runs/vicon_lab/hybrid/seed2/run.json" in jobs and "mcap/vicon_lab/r2.mcap" in jobs
+    assert "runs/vicon_lab/odometry/seed1/run.json" in jobs and "odometry/seed2" not in jobs
 
 
 def test_same_configuration_gives_identical_metrics(first_run):
@@ -106,7 +133,7 @@ def test_same_configuration_gives_identical_metrics(first_run):
     a = json.loads((results / "report" / "metrics.json").read_text())
     b = json.loads((again / "report" / "metrics.json").read_text())
     assert stable(a) == stable(b)
-    assert (results / "mcap" / "csail.mcap").read_bytes() == (again / "mcap" / "csail.mcap").read_bytes()
+    assert (results / "mcap" / "csail" / "r2.mcap").read_bytes() == (again / "mcap" / "csail" / "r2.mcap").read_bytes()
 
 
 def test_finished_workflow_has_nothing_left_to_do(first_run):
@@ -144,6 +171,11 @@ def test_interrupted_run_resumes_to_the_same_metrics(first_run):
     ({"methods": {"odometry": {"params": {}}}}, "module"),
     ({"methods": {"odometry": {"module": "no_such_module"}}}, "methods.odometry.module"),
     ({"datasets": ["../etc"]}, "datasets"),
+    ({"seeds": [0]}, "seeds"),
+    ({"sensitivity": {"claim": "nosuch", "dataset": "vicon_lab", "detector_noise": [1], "glimpse": [True],
+                      "meeting_s": 45}}, "sensitivity.claim"),
+    ({"sensitivity": {"claim": "hybrid_trajectory_error_vs_howard", "dataset": "csail", "detector_noise": [1],
+                      "glimpse": [True], "meeting_s": 45}}, "csail is not simulated"),
 ])
 def test_bad_configuration_fails_at_start_naming_the_key(tmp_path, changes, message):
     out = snakemake(config_file(tmp_path, tmp_path / "r", **changes), "-n", check=False)

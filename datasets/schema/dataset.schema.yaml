@@ -34,6 +34,10 @@ properties:
   seed:
     type: integer
     minimum: 0
+    description: >-
+      base seed of the noise the conversion draws (simulated sensors, odometry
+      or detections); realisation k draws from seed + k - 1. Recorded data
+      without synthetic noise has no seed and one realisation.
   files:
     type: array
     minItems: 1

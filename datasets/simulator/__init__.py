@@ -7,11 +7,13 @@
 
 Modules: world (geometry, ground-truth grid), raycast (numba kernels),
 routes (waypoint driving), sensors (noise models), scenario (files),
-simulation (the run), export (raw formats).
+simulation (the run), variation (sensitivity variants), export (raw
+formats).
 """
 from .export import generate, write_raw
 from .scenario import Scenario, build_scenario, dataset_scenario, load_scenario, load_world
 from .simulation import RobotRun, SimulationResult, simulate, stream_rng
+from .variation import Variation, vary
 from .world import World, build_world, ground_truth_grid
 
 
@@ -26,5 +28,5 @@ def scenario_grid(dataset_dir, resolution: float | None = None):
 __all__ = [
     "RobotRun", "Scenario", "SimulationResult", "World", "build_scenario", "build_world",
     "dataset_scenario", "generate", "ground_truth_grid", "load_scenario", "load_world",
-    "scenario_grid", "simulate", "stream_rng", "write_raw",
+    "Variation", "scenario_grid", "simulate", "stream_rng", "vary", "write_raw",
 ]

@@ -21,6 +21,7 @@ from ..streams import Dataset, Odometry, RobotStreams
 from .routes import wrap
 from .scenario import dataset_scenario
 from .simulation import SimulationResult, simulate
+from .variation import Variation, vary
 
 # Wall-clock origins of the raw files: the year of the real experiments.
 EPOCH = {
@@ -125,13 +126,16 @@ def write_raw(result: SimulationResult, fmt: str, out_dir: str | Path,
     return [out_dir / n for n in names]
 
 
-def generate(dataset_dir: str | Path, out_dir: str | Path, seed: int | None = None) -> list[Path]:
-    """Simulate the scenario of `dataset_dir/dataset.yaml` and write its raw
-    files into `out_dir` (replaced atomically; nothing partial is left on
-    failure); `seed` overrides the dataset's seed. The files written must
-    be exactly those the dataset.yaml lists."""
+def generate(dataset_dir: str | Path, out_dir: str | Path, seed: int | None = None,
+             variation: Variation | None = None) -> list[Path]:
+    """Simulate the scenario of `dataset_dir/dataset.yaml` (with `variation`
+    applied) and write its raw files into `out_dir` (replaced atomically;
+    nothing partial is left on failure); `seed` overrides the dataset's
+    seed. The files written must be exactly those the dataset.yaml lists."""
     dataset_dir = Path(dataset_dir)
     desc, scenario = dataset_scenario(dataset_dir)
+    if variation is not None:
+        scenario = vary(scenario, variation)
     seed = int(desc.get("seed", 0)) if seed is None else int(seed)
     listed = [str(f.get("path")) for f in desc.get("files") or []]
     return write_raw(simulate(scenario, seed), desc.get("format"), out_dir, expect=listed,

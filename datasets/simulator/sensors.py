@@ -84,6 +84,7 @@ class DetectorConfig:
     heading_sd: float = math.radians(5.0)
     measures_heading: bool = True
     p_miss: float = 0.1
+    off_before: float = 0.0     # s: no detection before (the detector is off)
 
 
 @dataclass(frozen=True)
@@ -197,7 +198,9 @@ def robot_detector(t: np.ndarray, true_poses: np.ndarray, others: dict[int, np.n
     missed = rng.random((n_t, n_r)) < cfg.p_miss
     rng_, brg = relative(true_poses[:, None, :], target[..., :2])
     hdg = wrap(target[..., 2] - true_poses[:, None, 2])
-    cand = _in_view(rng_, brg, cfg.fov, cfg.range_min, cfg.range_max) & ~missed
+    # every sample's noise is drawn above, so that off_before blanks detections
+    # without changing the noise of the others
+    cand = _in_view(rng_, brg, cfg.fov, cfg.range_min, cfg.range_max) & ~missed & (t >= cfg.off_before)[:, None]
     ti, ri = np.nonzero(cand)
     clear = lines_clear(np.ascontiguousarray(true_poses[ti, :2]),
                         np.ascontiguousarray(target[ti, ri, :2]),

@@ -332,11 +332,16 @@ merged = [str(p) for p in Path(slurm_logs).rglob("*.log") if "is extended by add
 if merged:
     failures.append(f"{len(merged)} jobs merged pipelines/config.yaml into the run's configuration, e.g. {merged[0]}")
 
-# metrics.json: every key of the datasets run and every claim verdict the
-# same, every non-volatile value identical.
-local = {k: v for k, v in json.loads(Path(local_metrics).read_text()).items()
-         if k.split(".")[0] in datasets | {"claims"}}
-slurm = json.loads(Path(results, "report", "metrics.json").read_text())
+# metrics.json: every key of the datasets run and every claim verdict on
+# them the same, every non-volatile value identical. The overall verdicts
+# and those on datasets the Slurm run leaves out differ by design.
+def ours(key):
+    parts = key.split(".")
+    return parts[0] in datasets or (parts[0] == "claims" and len(parts) == 4 and parts[2] in datasets)
+
+
+local = {k: v for k, v in json.loads(Path(local_metrics).read_text()).items() if ours(k)}
+slurm = {k: v for k, v in json.loads(Path(results, "report", "metrics.json").read_text()).items() if ours(k)}
 if set(local) != set(slurm):
     failures.append(f"keys differ: only local {sorted(set(local) - set(slurm))[:10]}, "
                     f"only slurm {sorted(set(slurm) - set(local))[:10]}")

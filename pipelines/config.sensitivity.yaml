@@ -1,0 +1,28 @@
+# The sensitivity study of the headline claim (`make sensitivity`; README,
+# "Report and claims"): the hybrid / Howard team-APE ratio on variants of
+# vicon_lab generated from these parameters (pipelines/sensitivity.py):
+# the robot detector's range and heading noise as multiples of the
+# scenario's default, with and without robot 2's glimpse of robot 1 before
+# the two meet (first mutual detection at about 51 s). Paired seeds, seed k
+# on data realisation k of each variant. The default report
+# (pipelines/config.yaml, `sensitivity_results`) shows its figure.
+data_root: data
+results: results/sensitivity
+datasets: []
+sensitivity:
+  claim: hybrid_trajectory_error_vs_howard
+  dataset: vicon_lab
+  detector_noise: [0, 0.5, 1, 2, 4]
+  glimpse: [true, false]
+  meeting_s: 45
+methods:
+  # as in pipelines/config.yaml
+  hybrid:
+    module: hybrid_method
+    params: {particles: 30}
+  howard:
+    module: howard_method
+    params: {particles: 30, init: encounter}
+seeds: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
+comparisons:
+  - [hybrid, howard]
