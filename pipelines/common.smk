@@ -61,13 +61,6 @@ def seeds_of(dataset, method):
     return CLAIM_SEEDS if (dataset, method) in CLAIM_RUNS else SEEDS
 
 
-def realisations(dataset):
-    """The data realisations dataset's runs need: one per seed where the
-    data are synthetic, the recording alone otherwise."""
-    entry = ENTRIES[dataset]
-    return sorted({entry.realisation_of(s) for m in METHODS for s in seeds_of(dataset, m)})
-
-
 def dataset_mcap(wc):
     """The dataset MCAP a run with seed wc.seed reads: realisation k for seed k."""
     return f"{RESULTS}/mcap/{wc.dataset}/r{ENTRIES[wc.dataset].realisation_of(int(wc.seed))}.mcap"

@@ -1,6 +1,8 @@
 # The full matrix: every dataset, every method of pipelines/config.yaml,
 # the particle-count variants 10 / 30 / 100 of the particle-filter methods
-# (rbpf, hybrid, howard), 20 seeds: 8 x 17 x 20 = 2720 runs, 5454 jobs.
+# (rbpf, hybrid, howard), 20 seeds: 8 x 17 x 20 = 2720 runs, 5625 jobs
+# (seed k on data realisation k: 20 realisations of each of the 6 synthetic
+# datasets, one of each recording).
 # Locally:       make full-report        (pipelines/profiles/local)
 # On a cluster:  make full-report-slurm  (pipelines/profiles/slurm)
 # Measured wall time and per-job resources: tests/benchmarks/RESULTS.md,
