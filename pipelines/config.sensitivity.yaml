@@ -12,7 +12,7 @@ datasets: []
 sensitivity:
   claim: hybrid_trajectory_error_vs_howard
   dataset: vicon_lab
-  detector_noise: [0, 0.5, 1, 2, 4]
+  detector_noise: [0, 1, 2, 4]
   glimpse: [true, false]
   meeting_s: 45
 methods:

@@ -29,7 +29,7 @@ rule simulate:
         code=lambda wc: CODE["convert"] + data_digest(wc),
         dataset=variant_option,
     shell:
-        "{params.cli} simulate {params.dataset} --realisation {wildcards.realisation} --out {output} 2> {log}"
+        "NUMBA_NUM_THREADS={threads} {params.cli} simulate {params.dataset} --realisation {wildcards.realisation} --out {output} 2> {log}"
 
 
 rule convert:
@@ -56,7 +56,7 @@ rule convert:
         root=DATA_ROOT,
         raw=lambda wc: f"--raw {RESULTS}/raw/{wc.dataset}/r{wc.realisation}" if ENTRIES[wc.dataset].simulated else "",
     shell:
-        "{params.cli} convert {params.dataset} --realisation {wildcards.realisation} --data-root {params.root} "
+        "NUMBA_NUM_THREADS={threads} {params.cli} convert {params.dataset} --realisation {wildcards.realisation} --data-root {params.root} "
         "{params.raw} --out {output} 2> {log}"
 
 
@@ -82,5 +82,5 @@ rule conversion_summary:
         code=CODE["summary"],
         skipped=" ".join(MISSING),
     shell:
-        "{params.cli} summary --out {output} {input} "
+        "NUMBA_NUM_THREADS={threads} {params.cli} summary --out {output} {input} "
         "$( [ -n '{params.skipped}' ] && echo --skipped {params.skipped} ) 2> {log}"

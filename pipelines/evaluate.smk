@@ -25,4 +25,4 @@ rule evaluate_run:
         cli=CLI,
         code=CODE["evaluate"],
     shell:
-        "{params.cli} evaluate --mcap {input.mcap} --run-dir $(dirname {input.info}) --out {output} 2> {log}"
+        "NUMBA_NUM_THREADS={threads} {params.cli} evaluate --mcap {input.mcap} --run-dir $(dirname {input.info}) --out {output} 2> {log}"

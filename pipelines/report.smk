@@ -32,5 +32,5 @@ rule report:
         study=lambda wc, input: " ".join(f"--sensitivity {p}" for p in sensitivity_input()),
         digests=json.dumps({k: CODE[k] for k in ("convert", "run", "evaluate")}),
     shell:
-        "{params.cli} report --results {params.results} --comparisons {params.comparisons:q} "
+        "NUMBA_NUM_THREADS={threads} {params.cli} report --results {params.results} --comparisons {params.comparisons:q} "
         "--variants {params.variants:q} {params.study} --code {params.digests:q} --out {output} {input} 2> {log}"

@@ -31,8 +31,9 @@ rule run_method:
     # p100 extrapolated from p10/p30), 15 min + 1 min per 2 particles (>= 3x
     # the loaded wall times, >= 20x the CPU times), both doubled on a retry.
     # One core: the runs are independent, so a job per core is the best use
-    # of a node (numba's parallel scan matcher follows the CPU affinity
-    # Slurm gives the job).
+    # of a node. Every rule gives numba as many threads as it declares
+    # (NUMBA_NUM_THREADS): more threads than cores spin, and the spinning
+    # counts as the process's CPU time, which the timing claims use.
     threads: 1
     resources:
         mem_mb=lambda wc, attempt: attempt * (1500 + 60 * particles(wc)),
@@ -42,5 +43,5 @@ rule run_method:
         code=CODE["run"],
         method_config=lambda wc: json.dumps(config["methods"][wc.method], sort_keys=True),
     shell:
-        "{params.cli} run --method {wildcards.method} --method-config {params.method_config:q} "
+        "NUMBA_NUM_THREADS={threads} {params.cli} run --method {wildcards.method} --method-config {params.method_config:q} "
         "--seed {wildcards.seed} --mcap {input} --out-dir $(dirname {output.info}) 2> {log}"
