@@ -16,10 +16,11 @@ from mrslam.pipelines import evaluate_stage, run_stage
 METHOD = {"module": "odometry_method", "params": {"init": "oracle"}}
 
 
-def _busy(seconds: float) -> None:
-    end = time.perf_counter() + seconds
+def _busy(cpu_seconds: float) -> None:
+    """Burn this much CPU time, however long a loaded machine makes it take."""
+    end = time.process_time() + cpu_seconds
     x = 0
-    while time.perf_counter() < end:
+    while time.process_time() < end:
         x += 1
 
 
@@ -29,9 +30,8 @@ def test_a_busy_phase_uses_about_its_wall_time_in_cpu_and_a_sleeping_one_none():
         _busy(0.2)
     with timer.phase("sleep"):
         time.sleep(0.2)
-    assert timer.totals["busy"] >= 0.2
-    # one thread can use no more CPU than wall time; a loaded machine may take some of it away
-    assert 0.5 * timer.totals["busy"] <= timer.cpu["busy"] <= timer.totals["busy"] + 0.02
+    # one thread uses no more CPU than wall time (a loaded machine makes the wall time longer)
+    assert 0.2 <= timer.cpu["busy"] <= timer.totals["busy"] + 0.02
     assert timer.totals["sleep"] >= 0.2 and timer.cpu["sleep"] < 0.02
     assert timer.deferred == {}
 
