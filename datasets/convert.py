@@ -220,7 +220,8 @@ def _carmen(entry: DatasetEntry, paths: list[Path], on_error: str) -> tuple[dict
         t0 = float(scans.t[0])
         recorded = log.flaser.odom_pose if entry.protocol.get("odometry", {}).get("source") == "recorded" else None
         robots, split_meta = split_log(scans.t, log.flaser.laser_pose, scans, entry.protocol,
-                                       _noise_seed(entry, "the split robots' odometry and detections"), recorded_odometry=recorded, log=paths[0], config=config)
+                                       _noise_seed(entry, "the split robots' odometry and detections"),
+                                       recorded_odometry=recorded, log=paths[0], config=config)
         meta |= split_meta | {"time_origin": f"first FLASER ipc_timestamp of the log: {t0:.6f} s",
                               "ground_truth": "the corrected log trajectory (reference, not motion capture)"}
         return robots, meta, Sources(paths[0])
@@ -463,8 +464,9 @@ def build(entry: DatasetEntry, data_root: Path, raw_dir: Path | None = None, rea
     them (their checksums are recorded, not checked; the simulator must
     have drawn the same realisation). A dataset a method could not run on is
     an error (`check_usable`)."""
-    entry = replace(entry, seed=entry.data_seed(realisation)) if entry.has_realisations else entry
-    entry.data_seed(realisation)  # recorded data: only realisation 1
+    seed = entry.data_seed(realisation)  # recorded data: only realisation 1
+    if entry.has_realisations:
+        entry = replace(entry, seed=seed)
     base = raw_dir if entry.simulated else data_root
     if base is None:
         raise ConfigError(None, f"dataset {entry.name!r} is simulated: give the folder of its generated files")

@@ -12,9 +12,9 @@ from mrslam.datasets.atomic import atomic_dir
 from mrslam.datasets.convert import converter_version
 from mrslam.datasets.mcap_io import read_dataset, read_trajectories
 from mrslam.datasets.run_record import read_maps, read_run_info
+from mrslam.datasets.errors import ConfigError, FormatError, MissingFileError
 from mrslam.reports import figures, render
 from mrslam.reports.aggregate import flat_metrics, load_evaluations
-from mrslam.datasets.errors import ConfigError, FormatError, MissingFileError
 from mrslam.reports.claims import evaluate_claims, load_claims, verdict_keys
 from mrslam.reports.map_metrics import map_agreement
 from mrslam.reports.sensitivity import study
@@ -104,25 +104,17 @@ def build_report(results: Path, evaluations: list[Path], comparisons: list[list[
         if claim is None:
             raise ConfigError("--variants", f"claim {wanted!r} is not in reports/claims.yaml")
         found.append(study(claim, per_seed, variants) | {"code": code})
-    shown = []
+    shown = [data | {"stale": False} for data in found]
     for path in studies:
         data = _read_study(Path(path))
-        data["stale"] = data["code"] != code
-        shown.append((data, Path(path).parent / "figures" / "sensitivity.png"))
+        shown.append(data | {"stale": data["code"] != code})
     with atomic_dir(out_dir) as tmp:
         figs: dict[str, list[Path]] = {}
         for data in found:
-            fig = figures.sensitivity(tmp / "figures" / "sensitivity.png", data)
             (tmp / "sensitivity.json").write_text(json.dumps(data, indent=1, sort_keys=True))
-            shown.append((data | {"stale": False}, fig))
-        study_figs = []
-        for data, fig in shown:
-            if fig.is_file() and fig.parent != tmp / "figures":
-                target = tmp / "figures" / f"sensitivity_{data['dataset']}.png"
-                target.parent.mkdir(parents=True, exist_ok=True)
-                target.write_bytes(fig.read_bytes())
-                fig = target
-            study_figs.append((data, fig if fig.is_file() else None))
+        # drawn from the study's numbers, so a shown study needs only its JSON
+        study_figs = [(data, figures.sensitivity(tmp / "figures" / f"sensitivity_{data['dataset']}.png", data))
+                      for data in shown]
         notes = {d: realisation_note(per_seed, d) for d in per_seed}
         for dataset in sorted(per_seed):
             methods = sorted(per_seed[dataset])
