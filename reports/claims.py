@@ -26,6 +26,7 @@ import numpy as np
 import yaml
 
 from .statistics import half_width, seeds_needed, summarize
+from .aggregate import VOLATILE_PARTS
 
 CLAIMS_PATH = Path(__file__).resolve().parent / "claims.yaml"
 VERDICTS = ("reproduced", "contradicted", "inconclusive")
@@ -84,6 +85,12 @@ def _refs(claim: dict) -> list[str]:
 def scale(claim: dict) -> str:
     m = claim["measure"]
     return "log" if m["kind"] == "ratio" else m.get("scale", "linear")
+
+
+def machine_dependent(claim: dict) -> bool:
+    """Whether the claim's measure is a timing (or memory) metric, whose
+    value depends on the machine it ran on."""
+    return any(_split(ref)[1].split(".")[0] in VOLATILE_PARTS for ref in _refs(claim))
 
 
 def claim_runs(claims: list[dict]) -> set[tuple[str, str]]:
@@ -224,7 +231,7 @@ def evaluate_claim(claim: dict, per_seed: dict, datasets: list[str] | None = Non
     return {"id": claim["id"], "paper": claim["paper"], "quote": claim["source"]["quote"],
             "source_file": claim["source"]["file"], "meaning": claim["meaning"],
             "paper_value": claim["paper_value"], "decision": claim["decision"], "scale": scale(claim),
-            "overall": overall(claim, rows), "datasets": rows}
+            "machine_dependent": machine_dependent(claim), "overall": overall(claim, rows), "datasets": rows}
 
 
 def evaluate_claims(per_seed: dict, claims: list[dict] | None = None) -> list[dict]:
@@ -234,11 +241,14 @@ def evaluate_claims(per_seed: dict, claims: list[dict] | None = None) -> list[di
 def verdict_keys(records: list[dict]) -> dict[str, str]:
     """The verdicts as flat `metrics.json` keys, so that the CI report diff
     fails when one changes: `claims.<id>.verdict` (overall) and
-    `claims.<id>.<dataset>.verdict`. Timing claims use CPU time, which does
-    not move with the machine's load, so they are compared like the rest."""
+    `claims.<id>.<dataset>.verdict`; and `claims.<id>.machine_dependent`
+    ("yes" for a timing claim: even its CPU time moves with the machine, so
+    the diff lets such a verdict move to or from inconclusive, README
+    "CI report diff")."""
     out = {}
     for r in records:
         out[f"claims.{r['id']}.verdict"] = r["overall"]["verdict"]
+        out[f"claims.{r['id']}.machine_dependent"] = "yes" if r["machine_dependent"] else "no"
         for row in r["datasets"]:
             out[f"claims.{r['id']}.{row['dataset']}.verdict"] = row["verdict"]
     return out

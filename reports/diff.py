@@ -56,8 +56,22 @@ def _within(b, f, rule: dict) -> bool:
     return abs(f - b) <= rule.get("abs", 0.0) + rule.get("rel", 0.0) * abs(b)
 
 
+MACHINE_VERDICT_RULE = "machine-dependent claim: fails only between reproduced and contradicted"
+
+
+def _machine_dependent_verdict(key: str, baseline: dict) -> bool:
+    """A verdict key of a claim the baseline marks as timing-based."""
+    if not (key.startswith("claims.") and key.endswith(".verdict")):
+        return False
+    claim = key.split(".")[1]
+    return baseline.get(f"claims.{claim}.machine_dependent") == "yes"
+
+
 def compare(baseline: dict, fresh: dict, rules: list[dict] | None = None) -> tuple[list[Change], list[str]]:
-    """Changes of compared keys (ok or not), and keys new in `fresh`."""
+    """Changes of compared keys (ok or not), and keys new in `fresh`. The
+    verdict of a machine-dependent claim may move to or from inconclusive
+    (a timing verdict from a few seeds sits near its rule on some
+    machines); reproduced against contradicted still fails."""
     rules = rules or load_rules()
     changes = []
     for key in sorted(baseline):
@@ -68,7 +82,9 @@ def compare(baseline: dict, fresh: dict, rules: list[dict] | None = None) -> tup
             changes.append(Change(key, baseline[key], None, "missing", False))
             continue
         b, f = baseline[key], fresh[key]
-        if b != f:
+        if b != f and _machine_dependent_verdict(key, baseline):
+            changes.append(Change(key, b, f, MACHINE_VERDICT_RULE, {b, f} != {"reproduced", "contradicted"}))
+        elif b != f:
             desc = ", ".join(f"{k}={v}" for k, v in rule.items() if k != "pattern")
             changes.append(Change(key, b, f, desc, _within(b, f, rule)))
     new = sorted(set(fresh) - set(baseline))
@@ -87,11 +103,12 @@ def markdown(changes: list[Change], new: list[str], verbose: bool = False) -> st
     summary = f"Report diff: {len(bad)} beyond tolerance, {len(changes) - len(bad)} within, {len(new)} new keys"
     shown = sorted(changes if verbose else bad, key=lambda c: (c.ok, c.key))
     lines = [summary, ""]
-    verdicts = [c for c in bad if c.key.startswith("claims.") and c.key.endswith(".verdict")]
-    for c in verdicts:
+    verdicts = [c for c in changes if c.key.startswith("claims.") and c.key.endswith(".verdict")]
+    for c in sorted(verdicts, key=lambda c: (c.ok, c.key)):
         claim, _, dataset = c.key.removeprefix("claims.").removesuffix(".verdict").partition(".")
         where = f" on {dataset}" if dataset else " (overall)"
-        lines.append(f"Verdict changed: claim {claim}{where}: {c.baseline} -> {c.fresh or 'missing'}")
+        what = "Verdict changed" if not c.ok else "Timing verdict moved (machine-dependent, not failing)"
+        lines.append(f"{what}: claim {claim}{where}: {c.baseline} -> {c.fresh or 'missing'}")
     if verdicts:
         lines.append("")
     if shown:

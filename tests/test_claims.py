@@ -117,7 +117,8 @@ def test_one_row_per_dataset_and_an_overall_line():
     assert evaluate_claim(CLAIM, {})["overall"]["verdict"] == "not evaluated"
     keys = verdict_keys([mixed])
     assert keys == {"claims.acc.verdict": "inconclusive", "claims.acc.d1.verdict": "reproduced",
-                    "claims.acc.d2.verdict": "contradicted", "claims.acc.d3.verdict": "not evaluated"}
+                    "claims.acc.d2.verdict": "contradicted", "claims.acc.d3.verdict": "not evaluated",
+                    "claims.acc.machine_dependent": "no"}
 
 
 def test_the_report_shows_the_quote_every_row_and_the_overall_line(tmp_path):

@@ -137,15 +137,34 @@ def test_the_diff_says_which_methods_and_verdicts_it_guards():
                                    "2 claim verdicts (overall and per dataset)")
 
 
-def test_timing_claim_verdicts_are_compared_like_the_others():
-    """CPU time does not move with the load, so a timing verdict that
-    changes is a change the diff reports."""
+def test_a_timing_verdict_may_move_to_inconclusive_but_never_flip():
+    """Even CPU time moves with the machine (one CI run put a timing claim's
+    3-seed interval across its rule): a timing verdict moving to or from
+    inconclusive is reported without failing; reproduced against
+    contradicted fails, and deterministic claims fail on any change."""
     from mrslam.reports.claims import verdict_keys
 
-    records = [{"id": "fast", "overall": {"verdict": "reproduced"},
+    records = [{"id": "fast", "machine_dependent": True, "overall": {"verdict": "reproduced"},
+                "datasets": [{"dataset": "d1", "verdict": "reproduced"}]},
+               {"id": "exact", "machine_dependent": False, "overall": {"verdict": "reproduced"},
                 "datasets": [{"dataset": "d1", "verdict": "reproduced"}]}]
     keys = verdict_keys(records)
-    assert keys == {"claims.fast.verdict": "reproduced", "claims.fast.d1.verdict": "reproduced"}
-    fresh = keys | {"claims.fast.d1.verdict": "inconclusive"}
-    changes, new = diff.compare(keys, fresh)
-    assert not new and [c.key for c in changes if not c.ok] == ["claims.fast.d1.verdict"]
+    assert keys["claims.fast.machine_dependent"] == "yes" and keys["claims.exact.machine_dependent"] == "no"
+    moved = keys | {"claims.fast.d1.verdict": "inconclusive", "claims.fast.verdict": "inconclusive"}
+    changes, _ = diff.compare(keys, moved)
+    assert len(changes) == 2 and all(c.ok for c in changes)
+    table = diff.markdown(changes, [])
+    assert ("Timing verdict moved (machine-dependent, not failing): claim fast on d1: reproduced -> inconclusive"
+            in table.splitlines())
+    flipped = keys | {"claims.fast.d1.verdict": "contradicted"}
+    assert [c.key for c in diff.compare(keys, flipped)[0] if not c.ok] == ["claims.fast.d1.verdict"]
+    exact = keys | {"claims.exact.d1.verdict": "inconclusive"}
+    assert [c.key for c in diff.compare(keys, exact)[0] if not c.ok] == ["claims.exact.d1.verdict"]
+    assert not diff.compare(keys, {k: v for k, v in keys.items() if k != "claims.fast.verdict"})[0][0].ok
+
+
+def test_the_claims_of_the_repository_know_which_are_timing():
+    from mrslam.reports.claims import load_claims, machine_dependent
+
+    timing = {c["id"] for c in load_claims() if machine_dependent(c)}
+    assert "howard_integration_time" in timing and "hybrid_trajectory_error_vs_howard" not in timing
