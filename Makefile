@@ -25,6 +25,7 @@ help:
 	@echo "make lock       - re-pin requirements.lock from the current .venv"
 	@echo "make slurm-test - the CI matrix on a one-node Slurm cluster (root, apt-get), compared with a local run"
 	@echo "make full-report / full-report-slurm - the full matrix (pipelines/config.full.yaml), locally / on Slurm"
+	@echo "make bench-merge - the merge-decision benchmark (results/bench/merge_decisions.md, ROC figure)"
 
 env: $(STAMP)
 
@@ -79,7 +80,7 @@ clean:
 # --- cluster runs (pipelines/profiles/, tests/cluster/) ---
 FULL_CONFIG := --configfile pipelines/config.full.yaml --replace-workflow-config
 
-.PHONY: slurm-test full-report full-report-slurm bench-summary
+.PHONY: slurm-test full-report full-report-slurm bench-summary bench-merge
 
 slurm-test: $(STAMP)
 	bash tests/cluster/slurm_test.sh
@@ -92,3 +93,14 @@ full-report-slurm: $(STAMP)
 
 bench-summary: $(STAMP)
 	$(BIN)/python tests/cluster/bench_summary.py $(or $(RESULTS),results/ci)
+
+# --- benchmarks (tests/benchmarks/, figures in tests/benchmarks/RESULTS.md) ---
+BENCH := results/bench
+
+# every relativePose decision on filter-built maps, and the merges the hybrid commits (SEEDS="1,2")
+bench-merge: $(STAMP)
+	$(BIN)/python tests/benchmarks/bench_merge_decisions.py run --jobs $(CORES) --seeds $(or $(SEEDS),1,2) \
+		--out $(BENCH)/merge_decisions.jsonl
+	$(BIN)/python tests/benchmarks/bench_merge_decisions.py table $(BENCH)/merge_decisions.jsonl \
+		--figure $(BENCH)/merge_roc.png > $(BENCH)/merge_decisions.md
+	@cat $(BENCH)/merge_decisions.md

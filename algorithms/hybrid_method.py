@@ -8,8 +8,13 @@ Params (flat): `particles` (30) and any other RBPFParams field;
 `min_scans`, `lup` ("mean" | "blur" | "sample"), `pairing`
 ("permutation" | "independent"), `fusion` ("lazy" | "eager": the batch
 update's fused tiles computed when first read, or all at once),
-`acceptance_threshold` (map merging's omega threshold) and `merge` (a
-mapping of any other MergeParams field).
+`acceptance_threshold` (map merging's omega threshold), `merge` (a
+mapping of any other MergeParams field), `merge_confirmations` (1: a
+successful relativePose merges only once a later attempt on grown maps
+agrees with it, `merge_gate_chi2`, `merge_gate_floor_m`,
+`merge_gate_floor_deg`, `merge_gate_wall`, `merge_gate_growth`; 0: at
+the first success, as the seed's Algorithm 3 does;
+`map_merging/confirmation.py`).
 
 Result: frame "common" (the first merged robot's start frame; robot1's
 whenever robot1 merged) with every merged robot's trajectory, pre-merge
@@ -73,11 +78,20 @@ def _result(slam: HybridSLAM, timer: PhaseTimer, hp: HybridParams) -> MethodResu
     merged, alone = slam.merged(), slam.alone()
     notes = [f"{slam.attempts} relativePose attempts; particles {hp.rbpf.particles}, lup {hp.lup}, "
              f"pairing {hp.pairing}, fusion {hp.fusion}, usable_range {hp.rbpf.usable_range:g} m"]
+    labels = []
+    if hp.merge_confirmations:
+        labels.append(f"merges confirmed x{hp.merge_confirmations} (not in Algorithm 3)")
+        notes.append(f"merge safeguard: a success merges once {hp.merge_confirmations} later attempt(s) agree "
+                     f"(d^2 <= {hp.merge_gate_chi2:.3g}, sd floors {hp.merge_gate_floor_m:g} m and "
+                     f"{hp.merge_gate_floor_deg:g} deg; wall agreement >= {hp.merge_gate_wall:g}; agreeing walls "
+                     f"+{hp.merge_gate_growth:.0%} over the candidate's); "
+                     f"{slam.gate.rejected} candidate(s) replaced by a disagreeing success, "
+                     f"{len(slam.gate.candidates)} unconfirmed at the end")
     if not merged:
         trajectories = {n: Poses(*slam.trajectory(n)) for n in slam.robots}
         notes.append("no merge: every robot in its own start frame")
         return MethodResult(trajectories=trajectories, frame="per_robot", phases=timer.totals,
-                            phases_cpu=timer.cpu, deferred=timer.deferred, notes=notes)
+                            phases_cpu=timer.cpu, deferred=timer.deferred, labels=labels, notes=notes)
     # Starts of the merged robots in the anchor's frame, as estimated when each joined.
     start = {slam.anchor: np.zeros(3)} | {e.robot: e.transform for e in slam.events}
     common = "robot1" if "robot1" in merged else slam.anchor
@@ -118,4 +132,5 @@ def _result(slam: HybridSLAM, timer: PhaseTimer, hp: HybridParams) -> MethodResu
     p = hp.rbpf
     return MethodResult(trajectories=trajectories, frame="common", merges=merges, frame_origin=common,
                         grid_map=grid.to_grid_map(occupied=p.occupied_threshold, free=0.0),
-                        phases=timer.totals, phases_cpu=timer.cpu, deferred=timer.deferred, notes=notes)
+                        phases=timer.totals, phases_cpu=timer.cpu, deferred=timer.deferred, labels=labels,
+                        notes=notes)

@@ -175,7 +175,7 @@ ENTRY_CHECKS = {"carmen": _check_carmen_entry, "mrclam": _check_mrclam_entry, "d
 # CARMEN
 
 
-def _carmen_scans(entry: DatasetEntry, log, path: Path) -> Scans:
+def _carmen_scans(entry: DatasetEntry, log, path: Path) -> tuple[Scans, str]:
     from .carmen import flaser_geometry
 
     fl = log.flaser
@@ -195,9 +195,39 @@ def _carmen_scans(entry: DatasetEntry, log, path: Path) -> Scans:
         inc = fov / (n - 1) if n % 2 else fov / n
     if "angle_min_deg" in laser:
         angle_min = np.radians(laser["angle_min_deg"])
-    range_max = laser.get("range_max", range_max)
-    return Scans(t=fl.t, ranges=fl.ranges, angle_min=float(angle_min), angle_increment=float(inc),
-                 range_min=0.0, range_max=float(range_max))
+    range_max, note = _carmen_range_max(laser, log.params, fl.ranges, range_max)
+    scans = Scans(t=fl.t, ranges=fl.ranges, angle_min=float(angle_min), angle_increment=float(inc),
+                  range_min=0.0, range_max=float(range_max))
+    return scans, note
+
+
+MARKER_SHARE = 0.01      # share of all readings at one value that makes it the no-return marker
+
+
+def _carmen_range_max(laser: dict, params: dict, ranges: np.ndarray, from_log: float) -> tuple[float, str]:
+    """The laser's maximum range and where it came from (README, "Adding a
+    dataset: maximum range"): `protocol.laser.range_max`, else the log's
+    PARAM, else a no-return marker the readings show (one value, the
+    largest, in at least 1 % of all readings, e.g. 50 m), else CARMEN's
+    default. Readings at or above it mean "no return"."""
+    from .carmen import _RANGE_MAX_PARAMS
+
+    if "range_max" in laser:
+        return float(laser["range_max"]), f"{float(laser['range_max']):g} m (protocol.laser.range_max)"
+    key = next((k for k in _RANGE_MAX_PARAMS["front"] if k in params), None)
+    if key is not None:
+        return from_log, f"{from_log:g} m (PARAM {key})"
+    finite = ranges[np.isfinite(ranges)]
+    if finite.size:
+        top = float(finite.max())
+        share = float(np.mean(finite == top))
+        if share >= MARKER_SHARE and top < from_log:
+            return top, (f"{top:g} m: no PARAM line, and {share:.1%} of the readings are exactly {top:g} m, the "
+                         "largest value, taken as the no-return marker (set protocol.laser.range_max to override)")
+        if share >= MARKER_SHARE:
+            return from_log, (f"{from_log:g} m (no PARAM line: CARMEN's default; the {share:.1%} of the readings "
+                              f"at {top:g} m are its no-return code)")
+    return from_log, f"{from_log:g} m (no PARAM line and no marker value: CARMEN's default)"
 
 
 def _carmen(entry: DatasetEntry, paths: list[Path], on_error: str) -> tuple[dict, dict, Sources]:
@@ -211,7 +241,7 @@ def _carmen(entry: DatasetEntry, paths: list[Path], on_error: str) -> tuple[dict
     meta = {"skipped": metadata_json({p.name: dict(log.skipped) for p, log in zip(paths, logs)})}
     if split:
         log = logs[0]
-        scans = _carmen_scans(entry, log, paths[0])
+        scans, meta["laser.range_max"] = _carmen_scans(entry, log, paths[0])
         t_fixed, note = scan_times(scans.t, entry.protocol.get("scan_times", "log"),
                                    entry.protocol.get("scan_rate_hz"), paths[0], config)
         scans = Scans(t=t_fixed, ranges=scans.ranges, angle_min=scans.angle_min,
@@ -226,7 +256,10 @@ def _carmen(entry: DatasetEntry, paths: list[Path], on_error: str) -> tuple[dict
                               "ground_truth": "the corrected log trajectory (reference, not motion capture)"}
         return robots, meta, Sources(paths[0])
     # every log is checked before the time origin is taken over their scans
-    all_scans = [_carmen_scans(entry, log, path) for path, log in zip(paths, logs)]
+    read = [_carmen_scans(entry, log, path) for path, log in zip(paths, logs)]
+    all_scans = [scans for scans, _ in read]
+    notes = {path.name: note for path, (_, note) in zip(paths, read)}
+    meta["laser.range_max"] = next(iter(notes.values())) if len(set(notes.values())) == 1 else metadata_json(notes)
     for path, log in zip(paths, logs):
         if len(log.odom.t) < 2:
             raise FormatError(path, f"{_records(len(log.odom.t), 'ODOM line')}: this protocol uses the recorded "

@@ -108,6 +108,10 @@ EVALUATION_SCHEMA = {
         "metrics": {"type": "object", "additionalProperties": {"type": ["number", "null"]}},
         "unavailable": {"type": "object", "additionalProperties": {"type": "string"}},
         "labels": _STRINGS,
+        # which of the dataset's robots the result covers (absent for a run that failed)
+        "robots": {"type": "object", "required": ["dataset", "in_result", "left_out", "frame"],
+                   "properties": {"dataset": _STRINGS, "in_result": _STRINGS, "left_out": _STRINGS,
+                                  "frame": _NAME}},
     },
 }
 

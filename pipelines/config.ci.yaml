@@ -40,8 +40,9 @@ methods:
     params:
       <<: *ukf_params
       init: encounter
-  # Every method behind a claim: the grid RBPF engine, the hybrid method,
-  # its baseline Howard (both initialisations) and the pose-graph reference,
+  # Every method behind a claim: the grid RBPF engine, the hybrid method
+  # (default and paper-literal), its baseline Howard (both
+  # initialisations) and the pose-graph reference,
   # on the simulated vicon_lab and the real csail (landmark_field has no
   # laser: the particle filters are reported not applicable there).
   rbpf:
@@ -50,6 +51,12 @@ methods:
   hybrid:
     module: hybrid_method
     params: {particles: 30}
+  # The hybrid as the seed's Algorithm 3 prints it: it merges at the first
+  # successful relativePose. The claims measure this one; `hybrid` waits for
+  # a later attempt that agrees (README, "Merge safeguard").
+  hybrid_literal:
+    module: hybrid_method
+    params: {particles: 30, merge_confirmations: 0}
   howard:
     module: howard_method
     params: {particles: 30, init: encounter}
@@ -62,6 +69,7 @@ methods:
 seeds: [1, 2, 3]
 comparisons:
   - [hybrid, howard]
+  - [hybrid_literal, howard]
   - [ukf, ekf]
   - [ukf_unknown, ekf_unknown]
   - [odometry, odometry_local]

@@ -58,6 +58,12 @@ methods:
   hybrid:
     module: hybrid_method
     params: {particles: 30}
+  # The hybrid as the seed's Algorithm 3 prints it: it merges at the first
+  # successful relativePose. The claims measure this one; `hybrid` waits for
+  # a later attempt that agrees (README, "Merge safeguard").
+  hybrid_literal:
+    module: hybrid_method
+    params: {particles: 30, merge_confirmations: 0}
   howard:
     module: howard_method
     params: {particles: 30, init: encounter}
@@ -102,6 +108,7 @@ seeds: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20]
 # hybrid against Howard at equal particle counts.
 comparisons:
   - [hybrid, howard]
+  - [hybrid_literal, howard]
   - [ukf, ekf]
   - [ukf_unknown, ekf_unknown]
   - [odometry, odometry_local]

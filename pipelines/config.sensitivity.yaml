@@ -1,5 +1,5 @@
 # The sensitivity study of the headline claim (`make sensitivity`; README,
-# "Report and claims"): the hybrid / Howard team-APE ratio on variants of
+# "Report and claims"): the paper-literal hybrid / Howard team-APE ratio on variants of
 # vicon_lab generated from these parameters (pipelines/sensitivity.py):
 # the robot detector's range and heading noise as multiples of the
 # scenario's default, with and without robot 2's glimpse of robot 1 before
@@ -17,12 +17,12 @@ sensitivity:
   meeting_s: 45
 methods:
   # as in pipelines/config.yaml
-  hybrid:
+  hybrid_literal:
     module: hybrid_method
-    params: {particles: 30}
+    params: {particles: 30, merge_confirmations: 0}
   howard:
     module: howard_method
     params: {particles: 30, init: encounter}
 seeds: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
 comparisons:
-  - [hybrid, howard]
+  - [hybrid_literal, howard]

@@ -59,6 +59,12 @@ methods:
   hybrid:
     module: hybrid_method
     params: {particles: 30}
+  # The hybrid as the seed's Algorithm 3 prints it: it merges at the first
+  # successful relativePose. The claims measure this one; `hybrid` waits for
+  # a later attempt that agrees (README, "Merge safeguard").
+  hybrid_literal:
+    module: hybrid_method
+    params: {particles: 30, merge_confirmations: 0}
   howard:
     module: howard_method
     params: {particles: 30, init: encounter}
@@ -81,6 +87,7 @@ sensitivity_results: results/sensitivity
 # Paired comparisons reported per dataset (when both methods ran).
 comparisons:
   - [hybrid, howard]
+  - [hybrid_literal, howard]
   - [ukf, ekf]
   - [ukf_unknown, ekf_unknown]
   - [odometry, odometry_local]

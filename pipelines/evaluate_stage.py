@@ -42,6 +42,7 @@ def evaluate(dataset_mcap: Path, run_dir: Path) -> dict:
                           f"but {dataset_mcap} holds {ds.name!r}")
     est = _estimate(run_dir / "estimate.mcap", info, ds)
     refs = {r: rs.ground_truth for r, rs in ds.robots.items() if rs.ground_truth is not None}
+    _coverage(out, ds, est, info["frame"], [r for r in est if r in refs])
     metrics["time.total_s"] = info["timing"]["total_s"]
     for k, v in info["timing"].items():
         if k != "total_s":
@@ -68,7 +69,9 @@ def evaluate(dataset_mcap: Path, run_dir: Path) -> dict:
     if info["frame"] != "common":
         missing("team_ape_rmse", "the method never merged the robots: each is in its own frame")
     elif len(robots) < 2:
-        missing("team_ape_rmse", "single robot")
+        missing("team_ape_rmse", "single robot" if len(ds.robots) < 2 else
+                f"only {', '.join(robots) or 'no robot'} of the {len(ds.robots)} robots in the result: "
+                f"the method merged no other robot into its frame (left out: {', '.join(out['robots']['left_out'])})")
     else:
         team, team_per, alignment = tm.ape_team(pairs)
         metrics["team_ape_rmse"] = team
@@ -85,6 +88,18 @@ def evaluate(dataset_mcap: Path, run_dir: Path) -> dict:
     if grid is not None and ds.grid_map is not None and alignment is not None:
         metrics["map_precision"], metrics["map_recall"] = mm.occupancy_precision_recall(grid, ds.grid_map, alignment)
     return out
+
+
+def _coverage(out: dict, ds, est: dict, frame: str, evaluated: list[str]) -> None:
+    """Which of the dataset's robots the result covers (README, "Evaluation:
+    partial teams"): `robots` in the evaluation, and `robots.in_result`,
+    `robots.evaluated` and `robots.dataset` as metrics, so that a number
+    over fewer robots than the dataset has is never taken for the team's."""
+    names = ds.robot_names()
+    out["robots"] = {"dataset": names, "in_result": [r for r in names if r in est],
+                     "left_out": [r for r in names if r not in est], "frame": frame}
+    out["metrics"] |= {"robots.dataset": len(names), "robots.in_result": len(out["robots"]["in_result"]),
+                       "robots.evaluated": len(evaluated)}
 
 
 def _whole_phase_metrics(info: dict, metrics: dict, missing) -> None:

@@ -36,6 +36,31 @@ def load_evaluations(paths: list[Path]) -> dict:
     return {d: dict(m) for d, m in out.items()}
 
 
+def coverage_keys(prefix: str, runs: dict) -> dict:
+    """`<prefix>.robots` ("2/3", "2-3/3") and `<prefix>.robots_left_out`
+    (who, in which seeds) when some seed's result covers fewer robots than
+    the dataset has; nothing when every result covers the team."""
+    cover = {s: ev["robots"] for s, ev in runs.items() if "robots" in ev}
+    partial = {s: c for s, c in cover.items() if c["left_out"]}
+    if not partial:
+        return {}
+    n = len(next(iter(cover.values()))["dataset"])
+    counts = sorted({len(c["in_result"]) for c in cover.values()})
+    shown = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
+    who: dict[str, list[int]] = {}
+    for s, c in sorted(partial.items()):
+        for r in c["left_out"]:
+            who.setdefault(r, []).append(s)
+    left = "; ".join(f"{r} in {_seeds(ss, len(cover))}" for r, ss in sorted(who.items()))
+    return {f"{prefix}.robots": f"{shown}/{n}", f"{prefix}.robots_left_out": left}
+
+
+def _seeds(seeds: list[int], of: int) -> str:
+    if len(seeds) == of:
+        return f"every seed ({of})"
+    return f"{len(seeds)} of {of} seeds ({', '.join(map(str, seeds))})"
+
+
 def flat_metrics(per_seed: dict, comparisons: list[list[str]] = ()) -> dict:
     flat: dict[str, object] = {}
     for dataset in sorted(per_seed):
@@ -60,6 +85,7 @@ def flat_metrics(per_seed: dict, comparisons: list[list[str]] = ()) -> dict:
             labels = sorted({lab for ev in runs.values() for lab in ev.get("labels", [])})
             if labels:
                 flat[f"{prefix}.labels"] = ",".join(labels)
+            flat |= coverage_keys(prefix, runs)
         for a, b in comparisons:
             if a not in per_seed[dataset] or b not in per_seed[dataset]:
                 continue

@@ -11,8 +11,11 @@
 #   `below` (or above `above`), `contradicted` when it lies entirely on the
 #   other side, `inconclusive` when it straddles it (reports/claims.py).
 # beside: metrics shown next to the measured value, not decided on.
-# Timing claims use the process CPU time (`cpu_time.*`), which does not move
-# with the machine's load; the wall time is shown beside.
+# The hybrid claims measure `hybrid_literal`, the method as the seed's
+# Algorithm 3 prints it (the default `hybrid` adds a merge safeguard, shown
+# beside). Timing claims use the process CPU time (`cpu_time.*`), which
+# moves far less with the machine's load than wall time; the wall time is
+# shown beside.
 - id: hybrid_trajectory_error_vs_howard
   paper: Saeedi, Trentini, Li - A Hybrid Approach for Multiple-robot SLAM with Particle Filtering
   source:
@@ -21,11 +24,14 @@
   datasets: [vicon_lab, ap_hill, intel, csail, fr079]
   measure:
     kind: ratio
-    numerator: hybrid.team_ape_rmse
+    numerator: hybrid_literal.team_ape_rmse
     denominator: howard.team_ape_rmse
+  beside:
+    default hybrid (merges confirmed) team APE [m], over its own seeds: hybrid.team_ape_rmse
+    Howard team APE [m]: howard.team_ape_rmse
   paper_value: 0.965
   decision: {below: 1.0}
-  meaning: team APE of hybrid over Howard's; below 1 means the hybrid's trajectories are better
+  meaning: team APE of the hybrid (paper-literal) over Howard's; below 1 means the hybrid's trajectories are better
 
 - id: hybrid_batch_update_time
   paper: Saeedi, Trentini, Li - A Hybrid Approach for Multiple-robot SLAM with Particle Filtering
@@ -35,10 +41,10 @@
   datasets: [vicon_lab, ap_hill, intel, csail, fr079]
   measure:
     kind: value
-    metric: hybrid.cpu_time.integration_whole_per_merge_s
+    metric: hybrid_literal.cpu_time.integration_whole_per_merge_s
   beside:
-    wall time [s]: hybrid.time.integration_whole_per_merge_s
-    merge latency, integration alone (CPU, all merges) [s]: hybrid.cpu_time.integration_s
+    wall time [s]: hybrid_literal.time.integration_whole_per_merge_s
+    merge latency, integration alone (CPU, all merges) [s]: hybrid_literal.cpu_time.integration_s
   paper_value: 0.25
   decision: {below: 0.5}
   meaning: CPU seconds of the whole fusion per merge, the hybrid's integration (particle regeneration + batch update) plus the deferred fusion it leaves (fused tiles computed when first read, phase deferred_fusion); "about 0.25 s" is taken as at most twice that
@@ -52,10 +58,10 @@
   measure:
     kind: ratio
     numerator: howard.cpu_time.integration_whole_per_merge_s
-    denominator: hybrid.cpu_time.integration_whole_per_merge_s
+    denominator: hybrid_literal.cpu_time.integration_whole_per_merge_s
   beside:
     Howard wall time per merge [s]: howard.time.integration_whole_per_merge_s
-    hybrid wall time per merge [s]: hybrid.time.integration_whole_per_merge_s
+    hybrid wall time per merge [s]: hybrid_literal.time.integration_whole_per_merge_s
   paper_value: 48.0
   decision: {above: 10.0}
   meaning: how many times more CPU time Howard's integration (backward replay) takes per merge than the hybrid's whole fusion (batch update plus deferred fusion; paper 12 s / 0.25 s = 48); reproduced when at least an order of magnitude

@@ -20,14 +20,21 @@ TABLE_METRICS = (
 )
 
 
+# Metrics averaged over the robots a result covers: flagged when it covers
+# fewer than the dataset has (README, "Evaluation: partial teams").
+PER_ROBOT_METRICS = {"team_ape_rmse", "ape_rmse", "rpe_1m", "rpe_10f"}
+
+
 def cell(flat: dict, prefix: str, metric: str) -> str:
     key = f"{prefix}.{metric}"
+    partial = f" (robots {flat[prefix + '.robots']})" if metric in PER_ROBOT_METRICS and \
+        f"{prefix}.robots" in flat else ""
     if f"{key}.mean" in flat:
         mean, n = flat[f"{key}.mean"], flat[f"{key}.n_seeds"]
         if n > 1:
             return (f"{mean:.4g} ± {flat[f'{key}.std']:.2g} "
-                    f"[{flat[f'{key}.ci95_low']:.4g}, {flat[f'{key}.ci95_high']:.4g}] (n={n})")
-        return f"{mean:.4g} (n=1)"
+                    f"[{flat[f'{key}.ci95_low']:.4g}, {flat[f'{key}.ci95_high']:.4g}] (n={n}){partial}")
+        return f"{mean:.4g} (n=1){partial}"
     if f"{key}.unavailable" in flat:
         return f"n/a: {flat[f'{key}.unavailable']}"
     return "-"
@@ -127,6 +134,8 @@ def markdown(flat: dict, claims: list[dict], figures: dict[str, list[Path]], rep
                 continue
             label = flat.get(f"{prefix}.labels")
             name = f"{method} ({label})" if label else method
+            if f"{prefix}.robots_left_out" in flat:
+                name += f"; robots {flat[prefix + '.robots']}, left out: {flat[prefix + '.robots_left_out']}"
             lines.append(f"| {name} | " + " | ".join(cell(flat, prefix, m) for m, _ in shown) + " |")
         comps = sorted({k.rsplit(".", 1)[0] for k in flat if k.startswith(f"{dataset}.compare.")})
         if comps:

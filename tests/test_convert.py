@@ -132,3 +132,25 @@ def test_simulated_dataset_with_an_empty_odometry_file_names_it(landmark_field_r
     with pytest.raises(FormatError, match="Robot1_Odometry.dat: no odometry records"):
         convert(registry.load_entry("landmark_field"), None, tmp_path / "out.mcap", raw_dir=raw)
     assert not (tmp_path / "out.mcap").exists()
+
+
+def test_the_maximum_range_comes_from_the_protocol_the_param_a_marker_or_the_default():
+    from mrslam.datasets.convert import _carmen_range_max
+
+    rng = np.random.default_rng(0)
+    walls = rng.uniform(0.5, 20.0, size=(200, 181)).round(2)
+    marked = walls.copy()
+    marked[:, ::10] = 50.0                  # a no-return marker in ~10 % of the readings, no PARAM line
+    value, note = _carmen_range_max({}, {}, marked, 81.83)
+    assert value == 50.0 and "no-return marker" in note and "protocol.laser.range_max" in note
+    assert _carmen_range_max({"range_max": 40.0}, {}, marked, 81.83)[0] == 40.0
+    value, note = _carmen_range_max({}, {"robot_front_laser_max": "50"}, walls, 50.0)
+    assert value == 50.0 and "PARAM robot_front_laser_max" in note
+    # no marker: the largest reading is a wall seen once
+    value, note = _carmen_range_max({}, {}, walls, 81.83)
+    assert value == 81.83 and "CARMEN's default" in note
+    # the log's own no-return code at the default (Intel: 81.83) is no marker below it
+    coded = walls.copy()
+    coded[:, ::5] = 81.83
+    value, note = _carmen_range_max({}, {}, coded, 81.83)
+    assert value == 81.83 and "no-return code" in note

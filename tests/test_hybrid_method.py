@@ -106,3 +106,41 @@ def test_unknown_parameters_are_rejected(vicon):
         hybrid_method.run(vicon, {"partciles": 3}, seed=0)
     with pytest.raises(ValueError, match="lup"):
         hybrid_method.run(vicon, {"lup": "exact"}, seed=0)
+
+
+def test_the_default_waits_for_a_confirming_attempt_and_the_literal_variant_does_not(vicon, result):
+    literal = hybrid_method.run(without_ground_truth(vicon), PARAMS | {"merge_confirmations": 0}, seed=1)
+    assert literal.labels == [] and result.labels == ["merges confirmed x1 (not in Algorithm 3)"]
+    assert [m.robot for m in literal.merges] == ["robot2"]
+    # the default commits at a later attempt than the first success, the literal one at it
+    assert result.merges[0].t > literal.merges[0].t
+    assert any("merge safeguard" in n for n in result.notes)
+
+
+def test_a_wrong_first_success_is_never_committed_by_the_default(monkeypatch):
+    """relativePose scripted: a success far off, then two that agree with
+    each other. Paper-literal merges the wrong one; the default the right."""
+    from mrslam.algorithms.hybrid import joint_filter
+    from mrslam.algorithms.map_merging import Hypothesis, MergeResult
+    from mrslam.algorithms.map_merging.alignment import Agreement
+
+    cov = np.diag([0.02 ** 2, 0.02 ** 2, np.radians(0.5) ** 2])
+    script = [np.array([25.0, 3.0, 0.0]), np.array([0.5, 0.2, 0.0]), np.array([0.51, 0.2, 0.0])]
+
+    def scripted(_a, _b, _p):
+        transform = script[min(scripted.calls, len(script) - 1)]
+        scripted.calls += 1
+        walls = Agreement(0.95, 950, 50, 200 + 50 * scripted.calls, walls_confirmed=180, walls_contradicted=20)
+        return MergeResult(transform=transform, covariance=cov, success=True, acceptance=0.95, reason="scripted",
+                           hypotheses=[Hypothesis(transform=transform, score=walls)])
+
+    ds = room_dataset(robots=2, step=0.3)
+    committed = {}
+    for conf in (0, 1):
+        scripted.calls = 0
+        monkeypatch.setattr(joint_filter, "relative_pose", scripted)
+        res = hybrid_method.run(without_ground_truth(ds), {"particles": 4, "merge_interval_s": 1.0,
+                                                           "merge_confirmations": conf}, seed=0)
+        committed[conf] = res.merges[0].start_in_common
+    np.testing.assert_allclose(committed[0], script[0])
+    np.testing.assert_allclose(committed[1], script[2])

@@ -89,7 +89,7 @@ def test_the_study_gives_a_verdict_per_point_regions_and_a_figure(tmp_path):
             ratio = centre * np.exp(0.01 * rng.standard_normal()) if centre != 1.0 else np.exp(0.2 * rng.standard_normal())
             hyb[s] = {"status": "ok", "metrics": {"team_ape_rmse": ratio * b}, "realisation": s}
             how[s] = {"status": "ok", "metrics": {"team_ape_rmse": b}, "realisation": s}
-        per_seed[name] = {"hybrid": hyb, "howard": how}
+        per_seed[name] = {"hybrid_literal": hyb, "howard": how}
     res = study(claim, per_seed, v)
     verdicts = {p["variant"]: p["record"]["verdict"] for p in res["points"]}
     assert verdicts["vicon_lab_det0"] == "reproduced" and verdicts["vicon_lab_det2"] == "inconclusive"

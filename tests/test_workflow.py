@@ -115,14 +115,17 @@ def test_seed_k_runs_on_data_realisation_k(first_run):
 
 
 def test_claim_runs_get_the_claim_seeds_and_the_others_the_seeds(tmp_path):
-    methods = SMALL["methods"] | {"hybrid": {"module": "hybrid_method", "params": {"particles": 5}}}
+    hybrid = {"module": "hybrid_method", "params": {"particles": 5}}
+    methods = SMALL["methods"] | {"hybrid": hybrid, "hybrid_literal": hybrid}
     cfg = config_file(tmp_path, tmp_path / "r", datasets=["vicon_lab"], methods=methods, seeds=[1],
                       claim_seeds=[1, 2])
     out = subprocess.run([SNAKEMAKE, "-n", "-p", "--configfile", str(cfg), "--replace-workflow-config"], cwd=REPO,
                          capture_output=True, text=True, env=os.environ | {"HOME": str(tmp_path)})
     assert out.returncode == 0, out.stderr[-3000:]
     jobs = out.stdout + out.stderr
-    assert "runs/vicon_lab/hybrid/seed2/run.json" in jobs and "mcap/vicon_lab/r2.mcap" in jobs
+    # the claims measure hybrid_literal; the default hybrid is only shown beside
+    assert "runs/vicon_lab/hybrid_literal/seed2/run.json" in jobs and "mcap/vicon_lab/r2.mcap" in jobs
+    assert "runs/vicon_lab/hybrid/seed1/run.json" in jobs and "hybrid/seed2" not in jobs
     assert "runs/vicon_lab/odometry/seed1/run.json" in jobs and "odometry/seed2" not in jobs
 
 

@@ -7,7 +7,11 @@ merging) is tried on the current best maps: while there is no joint
 filter, on every pair of robots; afterwards, between the joint filter and
 each robot still alone.
 
-On success for robots a (the one whose frame is kept) and b:
+A success is committed as the seed's Algorithm 3 does, at once, with
+`merge_confirmations: 0`; by default only once a later attempt on grown
+maps agrees with it (`map_merging/confirmation.py`; README, "Merge
+safeguard"). On a committed success for robots a (the one whose frame is
+kept) and b:
 particleRegeneration carries b's particles into a's frame through the
 uncertain transform, batchUpdate pairs them with a's particles into one
 set whose particles hold both poses and the fused map (Algorithm 1, 2;
@@ -31,6 +35,7 @@ import numpy as np
 
 from mrslam.algorithms.interface import PhaseTimer
 from mrslam.algorithms.map_merging import MergeParams, MergeResult, relative_pose
+from mrslam.algorithms.map_merging.confirmation import CHI2_3_999, MergeGate
 from mrslam.algorithms.params import ParamError, coerce, load_flat, settings
 from mrslam.algorithms.rbpf import LaserGeometry, RBPFParams
 from mrslam.algorithms.rbpf.lineage import Lineage
@@ -50,6 +55,12 @@ class HybridParams:
     pairing: str = "permutation"       # how batchUpdate draws pairs
     fusion: str = "lazy"               # fused tiles written in the batch update, or on first use
     lazy_scans: int = 10               # lazy: joint-filter scans after a join before the rest is filled
+    merge_confirmations: int = 1       # later agreeing successes a merge waits for (0: Algorithm 3 as printed)
+    merge_gate_chi2: float = CHI2_3_999  # their agreement gate (squared Mahalanobis distance) ...
+    merge_gate_floor_m: float = 0.3    # ... with these sd added to each attempt's (maps change between attempts)
+    merge_gate_floor_deg: float = 3.0
+    merge_gate_wall: float = 0.6       # wall agreement each of them needs (relativePose's own check: 0.45)
+    merge_gate_growth: float = 0.1     # a confirmation needs this many more agreeing walls than the candidate
     rbpf: RBPFParams = field(default_factory=RBPFParams)
     merge: MergeParams = field(default_factory=MergeParams)
 
@@ -64,6 +75,16 @@ class HybridParams:
             raise ValueError(f"lazy_scans must be >= 0, got {self.lazy_scans}")
         if not self.merge_interval_s > 0:
             raise ValueError(f"merge_interval_s must be > 0, got {self.merge_interval_s}")
+        if self.merge_confirmations < 0:
+            raise ValueError(f"merge_confirmations must be >= 0, got {self.merge_confirmations}")
+        if not self.merge_gate_chi2 > 0:
+            raise ValueError(f"merge_gate_chi2 must be > 0, got {self.merge_gate_chi2}")
+        if min(self.merge_gate_floor_m, self.merge_gate_floor_deg) < 0:
+            raise ValueError("merge_gate_floor_m and merge_gate_floor_deg must be >= 0")
+        if not 0.0 <= self.merge_gate_wall <= 1.0:
+            raise ValueError(f"merge_gate_wall must be in [0, 1], got {self.merge_gate_wall}")
+        if self.merge_gate_growth < 0:
+            raise ValueError(f"merge_gate_growth must be >= 0, got {self.merge_gate_growth}")
 
     @classmethod
     def from_dict(cls, params: Mapping[str, Any] | None) -> "HybridParams":
@@ -125,7 +146,10 @@ class HybridSLAM:
         self.anchor: str | None = None
         self.events: list[MergeEvent] = []
         self.attempts = 0
-        self.failures: dict[str, int] = {}
+        self.failures: dict[str, int] = {}      # attempts of a robot that did not merge it
+        self.gate = MergeGate(params.merge_confirmations, params.merge_gate_chi2,
+                              (params.merge_gate_floor_m, np.radians(params.merge_gate_floor_deg)),
+                              params.merge_gate_wall, params.merge_gate_growth)
         self.tried: dict[tuple[str, str], tuple[int, int]] = {}
         self.lazy_left = 0                  # joint scans until the pending fused tiles are all filled
         warm_up()
@@ -171,7 +195,7 @@ class HybridSLAM:
                 if not self._due((a.name, b.name), (self._processed(a), self._processed(b))):
                     continue
                 result = self._relative_pose(a.filter, b.filter, b.name)
-                if result.success:
+                if self._commit(f"{a.name}+{b.name}", result, t, b.name):
                     self.merge(b.name, result.transform, result.covariance, t, into=a.name,
                                acceptance=result.acceptance)
                     break
@@ -181,7 +205,7 @@ class HybridSLAM:
             if b.slot is not None or not self._due(("joint", b.name), (self._joint_processed(), self._processed(b))):
                 continue
             result = self._relative_pose(self.joint, b.filter, b.name)
-            if result.success:
+            if self._commit(b.name, result, t, b.name):
                 self.merge(b.name, result.transform, result.covariance, t, acceptance=result.acceptance)
 
     def _due(self, key: tuple[str, str], stamp: tuple[int, int]) -> bool:
@@ -197,9 +221,16 @@ class HybridSLAM:
         with self._phase("map_merging"):
             self.attempts += 1
             result = relative_pose(fa.map_of(), fb.map_of(), self.params.merge)
-        if not result.success:
-            self.failures[name_b] = self.failures.get(name_b, 0) + 1
         return result
+
+    def _commit(self, key: str, result: MergeResult, t: float, name_b: str) -> bool:
+        """Whether this relativePose outcome merges now (`MergeGate`)."""
+        score = result.best.score if result.best is not None else None
+        wall, agreeing = (score.wall_agreement, score.agreeing_occupied) if score is not None else (0.0, 0)
+        if self.gate.offer(key, result.success, result.transform, result.covariance, t, wall, agreeing):
+            return True
+        self.failures[name_b] = self.failures.get(name_b, 0) + 1
+        return False
 
     def merge(self, name: str, transform, covariance, t: float, into: str | None = None,
               acceptance: float = float("nan")) -> MergeEvent:

@@ -157,6 +157,7 @@ class MergeResult:
     reason: str
     hypotheses: list[Hypothesis]         # scored, best first
     covariances: dict[str, np.ndarray] = field(default_factory=dict)   # every method's, for comparison
+    verdict_acceptance: float = 0.0      # the best's omega when judged (before the fine polish)
 
     @property
     def best(self) -> Hypothesis | None:
@@ -193,6 +194,7 @@ def relative_pose(map_a: DenseGrid, map_b: DenseGrid, params: MergeParams | None
     # Step 5: the verdict, the final polish on the maps' own lattice, and
     # the uncertainty (itself part of the verdict).
     success, reason = _verdict(hyps[0], hyps, need, p)
+    judged = hyps[0].acceptance
     if success and p.fine_refinement and map_a.resolution < p.resolution:
         fine = _fine_fit(map_a, map_b, hyps[0].transform, p)
         if fine is not None:
@@ -209,7 +211,43 @@ def relative_pose(map_a: DenseGrid, map_b: DenseGrid, params: MergeParams | None
                         and sd[2] <= p.max_sd_rotation):
         success, reason = False, f"too uncertain: sd {np.round(sd, 3).tolist()}"
     return MergeResult(transform=best.transform.copy(), covariance=cov, success=success,
-                       acceptance=best.acceptance, reason=reason, hypotheses=hyps, covariances=covs)
+                       acceptance=best.acceptance, reason=reason, hypotheses=hyps, covariances=covs,
+                       verdict_acceptance=judged)
+
+
+@dataclass(frozen=True)
+class Evidence:
+    """What the maps say about one transform: its scores and whether they
+    would pass the verdict's evidence checks (acceptance index, agreeing
+    walls, their share), rivals aside."""
+    transform: np.ndarray
+    acceptance: float
+    agreeing_occupied: int
+    wall_agreement: float
+    need: int
+    sufficient: bool
+
+
+def evidence_at(map_a: DenseGrid, map_b: DenseGrid, transform, params: MergeParams | None = None) -> Evidence:
+    """The evidence for `transform` (e.g. the true one, to tell a missed
+    merge from a refusal the maps justify): scored as given and after the
+    wall fit started from it, the better of the two."""
+    p = params or MergeParams()
+    img_a = occupancy_image(map_a, p.resolution, p.occupied_threshold, p.free_threshold)
+    img_b = occupancy_image(map_b, p.resolution, p.occupied_threshold, p.free_threshold)
+    pts_a, pts_b = img_a.occupied_points(), img_b.occupied_points()
+    transform = np.asarray(transform, float)
+    if min(len(pts_a), len(pts_b)) == 0:
+        return Evidence(transform, 0.0, 0, 0.0, p.min_agreeing_occupied, False)
+    need = max(p.min_agreeing_occupied, int(np.ceil(p.min_overlap_fraction * min(len(pts_a), len(pts_b)))))
+    score = AcceptanceIndex(img_a, img_b)
+    candidates = [Hypothesis(transform=transform.copy(), score=score(transform))]
+    fit = WallTarget(img_a).fit(pts_b, transform)
+    if fit.matched >= 3:
+        candidates.append(Hypothesis(transform=fit.transform, score=score(fit.transform)))
+    best = _rank(candidates, need)[0]
+    ok = _sufficient(best, need, p)[0]
+    return Evidence(best.transform, best.acceptance, best.agreeing_occupied, best.score.wall_agreement, need, ok)
 
 
 def _hypotheses(img_a: OccupancyImage, pts_a: np.ndarray, pts_b: np.ndarray, p: MergeParams) -> list[Hypothesis]:
@@ -397,7 +435,7 @@ def _dedupe(hyps: list[Hypothesis], p: MergeParams) -> list[Hypothesis]:
     return out
 
 
-def _verdict(best: Hypothesis, hyps: list[Hypothesis], need: int, p: MergeParams) -> tuple[bool, str]:
+def _sufficient(best: Hypothesis, need: int, p: MergeParams) -> tuple[bool, str]:
     if best.acceptance < p.acceptance_threshold:
         return False, f"acceptance index {best.acceptance:.3f} below {p.acceptance_threshold}"
     if best.agreeing_occupied < need:
@@ -405,6 +443,13 @@ def _verdict(best: Hypothesis, hyps: list[Hypothesis], need: int, p: MergeParams
     if best.score.wall_agreement < p.min_wall_agreement:
         return False, (f"only {best.score.wall_agreement:.2f} of the walls in the overlap agree "
                        f"(need {p.min_wall_agreement})")
+    return True, ""
+
+
+def _verdict(best: Hypothesis, hyps: list[Hypothesis], need: int, p: MergeParams) -> tuple[bool, str]:
+    ok, reason = _sufficient(best, need, p)
+    if not ok:
+        return False, reason
     rival = next((h for h in hyps[1:] if h.agreeing_occupied >= need
                   and not _close(h.transform, best.transform, p.distinct_translation, p.distinct_rotation)), None)
     # A perfect best makes any ratio vacuous: disagreement is floored.

@@ -28,6 +28,15 @@
           - {xy: [2.0, 4.0], wait: 3}
         sensors: {laser: null}  # per-robot overrides; null removes a sensor
 
+A generated world (see worldgen.py) instead of a world file:
+
+    world: {generate: office, seed: 3, size: [40, 26]}   # + the kind's parameters
+
+and, in such a world, a route that explores its roadmap instead of
+waypoints (the start is then the tour's first node, facing the second):
+
+        route: {tour: 150, seed: 2}   # metres of roadmap; seed of the walk
+
 Any angle can be given in radians under its own name or in degrees under
 `<name>_deg`. Every problem is reported as a ConfigError naming the file
 and the key.
@@ -52,6 +61,7 @@ from .sensors import (
     OdometryConfig,
 )
 from .world import World, WorldError, build_world
+from .worldgen import Roadmap, WorldGenError, from_spec, tour
 
 SENSOR_TYPES = {
     "odometry": OdometryConfig,
@@ -172,7 +182,9 @@ class _Reader:
         return cfg
 
 
-def _route(r: _Reader, spec: Mapping, path: str) -> Route:
+def _route(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None = None) -> Route:
+    if isinstance(spec.get("route"), Mapping):
+        return _tour(r, spec, path, roadmap)
     if "start" not in spec:
         r.fail(f"{path}.start", "missing")
     x, y, yaw_deg = r.point(spec["start"], f"{path}.start", 3)
@@ -195,8 +207,33 @@ def _route(r: _Reader, spec: Mapping, path: str) -> Route:
     return Route(start=(x, y, math.radians(yaw_deg)), waypoints=tuple(wps), start_time=start_time)
 
 
-def build_scenario(spec: Mapping, world: World, *, source: str = "scenario.yaml") -> Scenario:
-    """A `Scenario` from its parsed mapping and its world."""
+def _tour(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None) -> Route:
+    raw, key = spec["route"], f"{path}.route"
+    unknown = set(raw) - {"tour", "seed"}
+    if unknown:
+        r.fail(key, f"unknown keys {sorted(unknown)} (a tour takes tour and seed)")
+    if roadmap is None:
+        r.fail(key, "a tour needs a generated world (world: {generate: ...})")
+    if "start" in spec:
+        r.fail(f"{path}.start", "a tour starts at its first roadmap node: leave start out")
+    length = r.number(raw, "tour", key, positive=True)
+    seed = raw.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        r.fail(f"{key}.seed", f"expected an integer >= 0, got {seed!r}")
+    try:
+        nodes = tour(roadmap, length, seed)
+    except WorldGenError as err:
+        r.fail(key, str(err))
+    (x, y), (nx, ny) = nodes[0], nodes[1]
+    wps = tuple(Waypoint(px, py) for px, py in nodes[1:])
+    return Route(start=(x, y, math.atan2(ny - y, nx - x)), waypoints=wps,
+                 start_time=r.number(spec, "start_time", path, default=0.0))
+
+
+def build_scenario(spec: Mapping, world: World, *, source: str = "scenario.yaml",
+                   roadmap: Roadmap | None = None) -> Scenario:
+    """A `Scenario` from its parsed mapping and its world (and the roadmap
+    of a generated world, which tours follow)."""
     r = _Reader(source)
     if not isinstance(spec, Mapping):
         r.fail("scenario", "expected a mapping at the top level")
@@ -242,7 +279,7 @@ def build_scenario(spec: Mapping, world: World, *, source: str = "scenario.yaml"
         robots.append(RobotSpec(
             name=n,
             radius=r.number(merged, "radius", path, default=0.2, positive=True),
-            route=_route(r, merged, path),
+            route=_route(r, merged, path, roadmap),
             limits=r.config(MotionLimits, merged.get("motion") or {}, f"{path}.motion"),
             **cfgs,
         ))
@@ -280,12 +317,22 @@ def load_world(path: str | Path) -> World:
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read a scenario file and the world file it names."""
+    """Read a scenario file and the world it names (a file, or a mapping
+    that generates one)."""
     path = Path(path)
     spec = read_yaml(path)
-    if not isinstance(spec, Mapping) or not isinstance(spec.get("world"), str):
-        raise ConfigError(path, "world: missing (the world file, relative to the scenario)")
-    world = load_world(path.parent / spec["world"])
+    world_spec = spec.get("world") if isinstance(spec, Mapping) else None
+    if isinstance(world_spec, Mapping) and "generate" in world_spec:
+        try:
+            generated = from_spec(world_spec)
+            world = build_world(generated.spec)
+        except (WorldGenError, WorldError) as err:
+            raise ConfigError(path, f"world: {err}") from None
+        return build_scenario(spec, world, source=str(path), roadmap=generated.roadmap)
+    if not isinstance(world_spec, str):
+        raise ConfigError(path, "world: missing (the world file, relative to the scenario, "
+                                "or {generate: KIND, seed: S})")
+    world = load_world(path.parent / world_spec)
     return build_scenario(spec, world, source=str(path))
 
 

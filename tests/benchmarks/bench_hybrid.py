@@ -112,16 +112,9 @@ def true_map_snapshots(rs, times, frame, usable_range: float, every: int = 2):
 
 
 def _mahalanobis2(est, truth, cov) -> float:
-    from mrslam.algorithms.se2 import wrap
+    from mrslam.algorithms.map_merging.confirmation import mahalanobis2
 
-    d = np.asarray(est, float) - truth
-    d[2] = wrap(d[2])
-    if not np.all(np.isfinite(cov)):
-        return float("inf")
-    try:
-        return float(d @ np.linalg.solve(cov, d))
-    except np.linalg.LinAlgError:
-        return float("inf")
+    return mahalanobis2(truth, np.zeros((3, 3)), est, cov)
 
 
 def _merge_record(res, truth, **info) -> dict:
