@@ -508,9 +508,19 @@ def bench_table(path: Path, figure: Path | None, explore: bool = False) -> None:
     runs = [r for r in recs if r["kind"] == "hybrid"]
     sources = sorted({r["source"] for r in recs})
     seeds = sorted({r["seed"] for r in recs})
+    if not recs:
+        sys.exit(f"{path}: no records")
+    print(f"{len(attempts)} relativePose attempts and {len(runs)} whole-method runs on {len(sources)} sources x "
+          f"seeds {seeds}\n")
+    if attempts:
+        _attempt_tables(attempts, figure, explore)
+    if runs:
+        _run_table(runs)
+
+
+def _attempt_tables(attempts: list[dict], figure: Path | None, explore: bool) -> None:
     cpu = [r["cpu_s"] for r in attempts]
-    print(f"{len(attempts)} relativePose attempts on {len(sources)} sources x seeds {seeds} "
-          f"({sum(_mergeable(r) for r in attempts)} mergeable at the truth); CPU per attempt median "
+    print(f"Mergeable at the truth: {sum(_mergeable(r) for r in attempts)} attempts; CPU per attempt median "
           f"{np.median(cpu):.2f} s, 95% {np.percentile(cpu, 95):.2f} s, max {max(cpu):.2f} s\n")
     print("Single attempts, default verdict (acceptance index 0.9):\n")
     groups: dict[str, list[str]] = {}
@@ -543,19 +553,32 @@ def bench_table(path: Path, figure: Path | None, explore: bool = False) -> None:
             ("confirm x1, floor, gate wall 0.6, growth 0.2", Policy(floor_sd=(0.3, deg(3)), gate_wall=0.6,
                                                                     growth=0.2)),
             ("literal, wall 0.6", Policy(confirmations=0, wall=0.6)))])
+    if figure is not None:
+        _figure(curve, figure)
+        print(f"ROC: {figure}\n")
+
+
+def _run_row(policy: str, group: str, rs: list[dict]) -> str:
+    ms = [m for r in rs for m in r["merges"]]
+    n = {c: sum(merge_class(m) == c for m in ms) for c in ("correct", "drift-limited", "wrong", "gross")}
+    wrong_runs = {(r["source"], r["seed"]) for r in rs for m in r["merges"] if merge_class(m) == "gross"}
+    left = [r["robots"] - (len(r["in_result"]) if r["frame"] == "common" else 1) for r in rs]
+    return (f"| {policy} | {group} | {len(rs)} | {len(ms)} | {n['correct']} | {n['drift-limited']} | {n['wrong']} | "
+            f"{n['gross']} | {len(wrong_runs)} | {sum(x > 0 for x in left)} | {sum(left)} |")
+
+
+def _run_table(runs: list[dict]) -> None:
     if runs:
         print("The whole method: every merge it commits, judged on the maps it merged:\n")
-        print("| policy | runs | merges committed | correct | drift-limited | wrong | gross wrong | "
+        print("| policy | sources | runs | merges committed | correct | drift-limited | wrong | gross wrong | "
               "runs with a gross wrong merge | runs leaving robots out | robots left out |")
-        print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+        print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+        groups = sorted({source_group(r["source"]) for r in runs})
         for policy in ("literal", "default"):
-            rs = [r for r in runs if r["policy"] == policy]
-            ms = [m for r in rs for m in r["merges"]]
-            n = {c: sum(merge_class(m) == c for m in ms) for c in ("correct", "drift-limited", "wrong", "gross")}
-            wrong_runs = {(r["source"], r["seed"]) for r in rs for m in r["merges"] if merge_class(m) == "gross"}
-            left = [r["robots"] - (len(r["in_result"]) if r["frame"] == "common" else 1) for r in rs]
-            print(f"| {policy} | {len(rs)} | {len(ms)} | {n['correct']} | {n['drift-limited']} | {n['wrong']} | "
-                  f"{n['gross']} | {len(wrong_runs)} | {sum(x > 0 for x in left)} | {sum(left)} |")
+            for group in groups + ["**all**"]:
+                rs = [r for r in runs if r["policy"] == policy and group in ("**all**", source_group(r["source"]))]
+                if rs:
+                    print(_run_row(policy, group, rs))
         print()
         for policy in ("literal", "default"):
             for r in runs:
@@ -566,9 +589,6 @@ def bench_table(path: Path, figure: Path | None, explore: bool = False) -> None:
                               f"{np.degrees(m['rot_err']):.1f} deg off the truth; {m['supported_trans_err']:.2f} m, "
                               f"{np.degrees(m['supported_rot_err']):.1f} deg off the maps' own alignment")
         print()
-    if figure is not None:
-        _figure(curve, figure)
-        print(f"ROC: {figure}")
 
 
 def _figure(curve, path: Path) -> None:
