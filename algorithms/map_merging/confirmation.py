@@ -74,6 +74,8 @@ class MergeGate:
             raise ValueError(f"floor_sd must be two values >= 0, got {self.floor_sd}")
         if not 0.0 <= self.min_wall_agreement <= 1.0:
             raise ValueError(f"min_wall_agreement must be in [0, 1], got {self.min_wall_agreement}")
+        if self.min_growth < 0:
+            raise ValueError(f"min_growth must be >= 0, got {self.min_growth}")
         t, r = self.floor_sd
         self._floor = np.diag([t * t, t * t, r * r])
 
