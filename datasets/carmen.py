@@ -90,7 +90,7 @@ DEFAULT_HOST = "mrslam"
 
 _GZIP_MAGIC = b"\x1f\x8b"
 _TYPE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
-_RANGE_MAX_PARAMS = {
+RANGE_MAX_PARAMS = {
     "front": ("robot_front_laser_max", "laser_front_laser_max_range"),
     "rear": ("robot_rear_laser_max", "laser_rear_laser_max_range"),
 }
@@ -272,7 +272,7 @@ def flaser_geometry(n_beams: int, params: Mapping[str, str] | None = None, *,
 
 
 def _range_max(params: Mapping[str, str], laser: str) -> float:
-    for key in _RANGE_MAX_PARAMS[laser]:
+    for key in RANGE_MAX_PARAMS[laser]:
         if key in params:
             try:
                 value = float(params[key])

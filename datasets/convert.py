@@ -210,11 +210,11 @@ def _carmen_range_max(laser: dict, params: dict, ranges: np.ndarray, from_log: f
     PARAM, else a no-return marker the readings show (one value, the
     largest, in at least 1 % of all readings, e.g. 50 m), else CARMEN's
     default. Readings at or above it mean "no return"."""
-    from .carmen import _RANGE_MAX_PARAMS
+    from .carmen import RANGE_MAX_PARAMS
 
     if "range_max" in laser:
         return float(laser["range_max"]), f"{float(laser['range_max']):g} m (protocol.laser.range_max)"
-    key = next((k for k in _RANGE_MAX_PARAMS["front"] if k in params), None)
+    key = next((k for k in RANGE_MAX_PARAMS["front"] if k in params), None)
     if key is not None:
         return from_log, f"{from_log:g} m (PARAM {key})"
     finite = ranges[np.isfinite(ranges)]

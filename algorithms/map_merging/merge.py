@@ -178,7 +178,7 @@ def relative_pose(map_a: DenseGrid, map_b: DenseGrid, params: MergeParams | None
     if not hyps:
         return _failure("no translation hypothesis")
     # Steps 3-4: acceptance index, refinement of the best few, again.
-    need = max(p.min_agreeing_occupied, int(np.ceil(p.min_overlap_fraction * min(len(pts_a), len(pts_b)))))
+    need = _need(pts_a, pts_b, p)
     score = AcceptanceIndex(img_a, img_b)
     for h in hyps:
         h.score = score(h.transform)
@@ -239,7 +239,7 @@ def evidence_at(map_a: DenseGrid, map_b: DenseGrid, transform, params: MergePara
     transform = np.asarray(transform, float)
     if min(len(pts_a), len(pts_b)) == 0:
         return Evidence(transform, 0.0, 0, 0.0, p.min_agreeing_occupied, False)
-    need = max(p.min_agreeing_occupied, int(np.ceil(p.min_overlap_fraction * min(len(pts_a), len(pts_b)))))
+    need = _need(pts_a, pts_b, p)
     score = AcceptanceIndex(img_a, img_b)
     candidates = [Hypothesis(transform=transform.copy(), score=score(transform))]
     fit = WallTarget(img_a).fit(pts_b, transform)
@@ -419,6 +419,28 @@ class OccupiedOverlap:
 # ---------------------------------------------------------------- verdict
 
 
+def _need(pts_a: np.ndarray, pts_b: np.ndarray, p: MergeParams) -> int:
+    """Agreeing occupied cells a hypothesis needs: `min_agreeing_occupied`
+    and `min_overlap_fraction` of the smaller map's occupied cells."""
+    return max(p.min_agreeing_occupied, int(np.ceil(p.min_overlap_fraction * min(len(pts_a), len(pts_b)))))
+
+
+DISAGREEMENT_FLOOR = 0.005               # a perfect best would make any rival ratio vacuous
+
+
+def rivals(best_acceptance: float, other_acceptance: float, ratio: float) -> bool:
+    """Whether a distinct hypothesis explains the maps about as well as the
+    best: it disagrees less than `ratio` times the best's disagreement."""
+    return (1.0 - other_acceptance) < ratio * max(1.0 - best_acceptance, DISAGREEMENT_FLOOR)
+
+
+def distinct(hyps: list[Hypothesis], transform, need: int, p: MergeParams) -> list[Hypothesis]:
+    """The hypotheses with enough agreeing walls that are not `transform`
+    (beyond `distinct_translation` or `distinct_rotation` of it)."""
+    return [h for h in hyps if h.agreeing_occupied >= need
+            and not _close(h.transform, transform, p.distinct_translation, p.distinct_rotation)]
+
+
 def _rank(hyps: list[Hypothesis], need: int) -> list[Hypothesis]:
     """Best first: hypotheses with less than `need` agreeing occupied cells
     go last, whatever their acceptance index (a sliver of overlap agrees
@@ -450,11 +472,8 @@ def _verdict(best: Hypothesis, hyps: list[Hypothesis], need: int, p: MergeParams
     ok, reason = _sufficient(best, need, p)
     if not ok:
         return False, reason
-    rival = next((h for h in hyps[1:] if h.agreeing_occupied >= need
-                  and not _close(h.transform, best.transform, p.distinct_translation, p.distinct_rotation)), None)
-    # A perfect best makes any ratio vacuous: disagreement is floored.
-    floor = 0.005
-    if rival is not None and (1.0 - rival.acceptance) < p.rival_ratio * max(1.0 - best.acceptance, floor):
+    rival = next(iter(distinct(hyps[1:], best.transform, need, p)), None)
+    if rival is not None and rivals(best.acceptance, rival.acceptance, p.rival_ratio):
         return False, (f"ambiguous: a distinct hypothesis scores {rival.acceptance:.3f} "
                        f"against {best.acceptance:.3f}")
     return True, f"acceptance index {best.acceptance:.3f}"

@@ -102,11 +102,11 @@ class _Builder:
         pts = sorted(set((round(x, 3), round(y, 3)) for x, y in points))
         return self.path(pts)
 
-    def world(self, kind: str, seed: int, bounds) -> GeneratedWorld:
-        spec = {"name": f"{kind}_{seed}", "bounds": [float(v) for v in bounds], "walls": self.walls,
-                "boxes": self.boxes, "circles": self.circles}
-        return GeneratedWorld(kind, seed, spec, Roadmap(np.array(self.nodes, float).reshape(-1, 2),
-                                                        tuple(sorted(self.edges))))
+    def finish(self, bounds) -> tuple[dict, Roadmap]:
+        """The world mapping (name and description aside) and the roadmap."""
+        spec = {"bounds": [float(v) for v in bounds], "walls": self.walls, "boxes": self.boxes,
+                "circles": self.circles}
+        return spec, Roadmap(np.array(self.nodes, float).reshape(-1, 2), tuple(sorted(self.edges)))
 
 
 class _Params:
@@ -172,7 +172,7 @@ OFFICE = {"size": [40.0, 26.0], "corridors": 2, "corridor_width": 2.0, "room_wid
           "door_width": 1.0, "desks": 0.6}
 
 
-def _office(rng, p: _Params) -> GeneratedWorld:
+def _office(rng, p: _Params) -> tuple[dict, Roadmap]:
     width, height = p.pair("size", 8.0)
     n_corr = p.integer("corridors", 1)
     cw, door = p.number("corridor_width", 1.0), p.number("door_width", 0.7)
@@ -221,7 +221,7 @@ def _office(rng, p: _Params) -> GeneratedWorld:
         b.line([(cw / 2, y), (width - cw / 2, y)] + [(x, y) for x in stops.get(corr, [])])
     for x in (cw / 2, width - cw / 2):
         b.line([(x, y) for y in ys])
-    return b.world("office", 0, [-1.0, -1.0, width + 1.0, height + 1.0])
+    return b.finish([-1.0, -1.0, width + 1.0, height + 1.0])
 
 
 # ---------------------------------------------------------------- warehouse
@@ -230,7 +230,7 @@ WAREHOUSE = {"size": [36.0, 28.0], "aisle_width": 2.4, "shelf_depth": 1.0, "cros
              "gap": 0.15, "pallets": 6}
 
 
-def _warehouse(rng, p: _Params) -> GeneratedWorld:
+def _warehouse(rng, p: _Params) -> tuple[dict, Roadmap]:
     width, height = p.pair("size", 10.0)
     aisle, depth = p.number("aisle_width", 1.2), p.number("shelf_depth", 0.3)
     cross, gap_p, pallets = p.number("cross_aisle", 1.5), p.probability("gap"), p.integer("pallets", 0)
@@ -269,7 +269,7 @@ def _warehouse(rng, p: _Params) -> GeneratedWorld:
         x = float(rng.uniform(1.5, width - 1.5))
         if not (y == 0.5 and door - 1.0 < x < door + 4.0):
             b.box(x, y, 1.2, 0.6, float(rng.uniform(-5, 5)))
-    return b.world("warehouse", 0, [-1.0, -1.0, width + 1.0, height + 1.0])
+    return b.finish([-1.0, -1.0, width + 1.0, height + 1.0])
 
 
 # ---------------------------------------------------------------- outdoor
@@ -277,7 +277,7 @@ def _warehouse(rng, p: _Params) -> GeneratedWorld:
 OUTDOOR = {"blocks": [4, 3], "block_size": [9.0, 14.0], "street_width": 5.0, "park": 0.2, "trees": 8}
 
 
-def _outdoor(rng, p: _Params) -> GeneratedWorld:
+def _outdoor(rng, p: _Params) -> tuple[dict, Roadmap]:
     nb = p.values["blocks"]
     if (not isinstance(nb, (list, tuple)) or len(nb) != 2
             or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 1 for v in nb) or nb[0] * nb[1] < 2):
@@ -331,7 +331,7 @@ def _outdoor(rng, p: _Params) -> GeneratedWorld:
         b.line([(x, y) for x in sx])
     for x in sx:
         b.line([(x, y) for y in sy])
-    return b.world("outdoor", 0, [-3.0, -3.0, width + 3.0, height + 3.0])
+    return b.finish([-3.0, -3.0, width + 3.0, height + 3.0])
 
 
 GENERATORS: dict[str, tuple[Callable, dict]] = {
@@ -347,10 +347,11 @@ def generate_world(kind: str, seed: int, **params) -> GeneratedWorld:
         raise WorldGenError(f"{kind}.seed: expected an integer >= 0, got {seed!r}")
     build, defaults = GENERATORS[kind]
     rng = np.random.default_rng(np.random.SeedSequence([seed, KINDS.index(kind), 4242]))
-    world = build(rng, _Params(kind, params, defaults))
-    spec = dict(world.spec, name=f"{kind}_{seed}",
-                description=f"generated: {kind}, seed {seed}" + "".join(f", {k} {v}" for k, v in sorted(params.items())))
-    return GeneratedWorld(kind, seed, spec, world.roadmap)
+    spec, roadmap = build(rng, _Params(kind, params, defaults))
+    spec = {"name": f"{kind}_{seed}",
+            "description": f"generated: {kind}, seed {seed}" + "".join(f", {k} {v}" for k, v in sorted(params.items()))
+            } | spec
+    return GeneratedWorld(kind, seed, spec, roadmap)
 
 
 def from_spec(spec: Mapping[str, Any]) -> GeneratedWorld:

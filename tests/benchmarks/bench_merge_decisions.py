@@ -180,30 +180,20 @@ def true_between(ds, a: str, b: str) -> np.ndarray:
 def ambiguous_at_truth(result, evidence, truth, p) -> bool:
     """A hypothesis distinct from the truth that the verdict's rival rule
     would call as good as the truth's own evidence."""
-    from mrslam.algorithms.se2 import wrap
+    from mrslam.algorithms.map_merging.merge import distinct, rivals
 
-    floor = 0.005
-    for h in result.hypotheses:
-        if h.agreeing_occupied < evidence.need:
-            continue
-        far = (np.hypot(*(h.transform[:2] - truth[:2])) > p.distinct_translation
-               or abs(wrap(h.transform[2] - truth[2])) > p.distinct_rotation)
-        if far and (1.0 - h.acceptance) < p.rival_ratio * max(1.0 - evidence.acceptance, floor):
-            return True
-    return False
+    return any(rivals(evidence.acceptance, h.acceptance, p.rival_ratio)
+               for h in distinct(result.hypotheses, truth, evidence.need, p))
 
 
 def _rival_acceptance(result, p, need: int) -> float:
     """omega of the best hypothesis distinct from the best (0 if none)."""
-    from mrslam.algorithms.map_merging.merge import _close
+    from mrslam.algorithms.map_merging.merge import distinct
 
     if result.best is None:
         return 0.0
-    for h in result.hypotheses[1:]:
-        if h.agreeing_occupied >= need and not _close(h.transform, result.best.transform, p.distinct_translation,
-                                                      p.distinct_rotation):
-            return h.acceptance
-    return 0.0
+    rival = next(iter(distinct(result.hypotheses[1:], result.best.transform, need, p)), None)
+    return 0.0 if rival is None else rival.acceptance
 
 
 def record_decisions(ds, particles: int, seed: int, source: str) -> list[dict]:
@@ -370,8 +360,10 @@ class Policy:
         if not (r["success_low"] and r["verdict_acceptance"] >= self.threshold
                 and r["best_wall_agreement"] >= self.wall):
             return False
+        from mrslam.algorithms.map_merging.merge import rivals
+
         rival = r["rival_acceptance"]
-        return rival == 0.0 or (1.0 - rival) >= self.rival * max(1.0 - r["verdict_acceptance"], 0.005)
+        return rival == 0.0 or not rivals(r["verdict_acceptance"], rival, self.rival)
 
 
 def _default_policy() -> Policy:
