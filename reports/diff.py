@@ -67,6 +67,12 @@ def _machine_dependent_verdict(key: str, baseline: dict) -> bool:
     return baseline.get(f"claims.{claim}.machine_dependent") == "yes"
 
 
+def tolerated_verdict_move(key: str, a, b, baseline: dict) -> bool:
+    """Whether verdict `a` -> `b` of `key` is a timing verdict moving to or
+    from inconclusive, which no comparison of two runs counts as a change."""
+    return _machine_dependent_verdict(key, baseline) and {a, b} != {"reproduced", "contradicted"}
+
+
 def compare(baseline: dict, fresh: dict, rules: list[dict] | None = None) -> tuple[list[Change], list[str]]:
     """Changes of compared keys (ok or not), and keys new in `fresh`. The
     verdict of a machine-dependent claim may move to or from inconclusive
@@ -83,7 +89,7 @@ def compare(baseline: dict, fresh: dict, rules: list[dict] | None = None) -> tup
             continue
         b, f = baseline[key], fresh[key]
         if b != f and _machine_dependent_verdict(key, baseline):
-            changes.append(Change(key, b, f, MACHINE_VERDICT_RULE, {b, f} != {"reproduced", "contradicted"}))
+            changes.append(Change(key, b, f, MACHINE_VERDICT_RULE, tolerated_verdict_move(key, b, f, baseline)))
         elif b != f:
             desc = ", ".join(f"{k}={v}" for k, v in rule.items() if k != "pattern")
             changes.append(Change(key, b, f, desc, _within(b, f, rule)))

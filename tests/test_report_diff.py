@@ -161,6 +161,12 @@ def test_a_timing_verdict_may_move_to_inconclusive_but_never_flip():
     exact = keys | {"claims.exact.d1.verdict": "inconclusive"}
     assert [c.key for c in diff.compare(keys, exact)[0] if not c.ok] == ["claims.exact.d1.verdict"]
     assert not diff.compare(keys, {k: v for k, v in keys.items() if k != "claims.fast.verdict"})[0][0].ok
+    # The Slurm test compares its run with the local one by the same rule.
+    assert diff.tolerated_verdict_move("claims.fast.d1.verdict", "inconclusive", "reproduced", keys)
+    assert not diff.tolerated_verdict_move("claims.fast.d1.verdict", "contradicted", "reproduced", keys)
+    assert not diff.tolerated_verdict_move("claims.exact.d1.verdict", "inconclusive", "reproduced", keys)
+    slurm_test = (Path(__file__).parent / "cluster" / "slurm_test.sh").read_text()
+    assert "tolerated_verdict_move(key, a, b, local_all)" in slurm_test
 
 
 def test_the_claims_of_the_repository_know_which_are_timing():

@@ -5,7 +5,8 @@
 # through pipelines/profiles/slurm into results/slurm, check that every job
 # went through Slurm, and that its metrics.json equals that of the CI
 # configuration run locally on every key of those datasets and every claim
-# verdict, except the volatile timing/memory ones. The daemons are stopped at the end, also
+# verdict, except the volatile timing/memory ones and timing verdicts moving
+# to or from inconclusive (reports/diff.py). The daemons are stopped at the end, also
 # on failure or interrupt.
 #
 #   bash tests/cluster/slurm_test.sh            # or: make slurm-test
@@ -291,6 +292,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from mrslam.reports.aggregate import is_volatile
+from mrslam.reports.diff import tolerated_verdict_move
 
 run_id, jobcomp, slurm_logs, results, local_metrics, smk_log = sys.argv[1:7]
 datasets = set(sys.argv[7:])
@@ -340,12 +342,13 @@ def ours(key):
     return parts[0] in datasets or (parts[0] == "claims" and len(parts) == 4 and parts[2] in datasets)
 
 
-local = {k: v for k, v in json.loads(Path(local_metrics).read_text()).items() if ours(k)}
+local_all = json.loads(Path(local_metrics).read_text())
+local = {k: v for k, v in local_all.items() if ours(k)}
 slurm = {k: v for k, v in json.loads(Path(results, "report", "metrics.json").read_text()).items() if ours(k)}
 if set(local) != set(slurm):
     failures.append(f"keys differ: only local {sorted(set(local) - set(slurm))[:10]}, "
                     f"only slurm {sorted(set(slurm) - set(local))[:10]}")
-compared = volatile = 0
+compared = volatile = moved = 0
 diffs = []
 for key in sorted(set(local) & set(slurm)):
     if is_volatile(key):
@@ -354,10 +357,13 @@ for key in sorted(set(local) & set(slurm)):
     compared += 1
     a, b = local[key], slurm[key]
     same = a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
-    if not same:
+    if not same and tolerated_verdict_move(key, a, b, local_all):
+        moved += 1
+        print(f"Timing verdict moved (machine-dependent, not failing): {key}: local {a!r} slurm {b!r}")
+    elif not same:
         diffs.append(f"{key}: local {a!r} slurm {b!r}")
 print(f"metrics.json: {len(local)} keys; {compared} compared, {len(diffs)} differ; "
-      f"{volatile} volatile (timing/memory) skipped")
+      f"{volatile} volatile (timing/memory) skipped; {moved} timing verdicts moved")
 if diffs:
     failures.append("metrics differ:\n  " + "\n  ".join(diffs[:20]))
 if not compared:
