@@ -23,6 +23,16 @@ include: "pipelines/evaluate.smk"
 include: "pipelines/report.smk"
 
 
+onsuccess:
+    if PROGRESS is not None:
+        print(PROGRESS.table(), file=sys.stderr)
+
+
+onerror:
+    if PROGRESS is not None:
+        print(PROGRESS.table(), file=sys.stderr)
+
+
 rule all:
     input:
         f"{RESULTS}/mcap/summary.md",

@@ -31,6 +31,8 @@ problem raises FormatError naming the file and the place.
 """
 from __future__ import annotations
 
+import functools
+
 import io
 import json
 import math
@@ -88,9 +90,21 @@ def register_custom_types(store):
     return store
 
 
+@functools.cache
 def typestore():
-    """The ROS 2 type store with the project's own message types added."""
+    """The ROS 2 type store with the project's own message types added: one
+    per process, which keeps the (de)serialisers rosbags generates for each
+    type on first use."""
     return register_custom_types(get_typestore(Stores.LATEST))
+
+
+def prepare() -> None:
+    """Generate the (de)serialisers of every message type the project reads
+    and writes now rather than on first use, so that processes forked
+    afterwards (`pipelines/chunk.py`) start with them."""
+    store = typestore()
+    for name in (*CUSTOM_TYPES, ODOMETRY, LASER_SCAN, POSE_STAMPED, OCCUPANCY_GRID):
+        store.get_msgdef(name)
 
 
 # ---------------------------------------------------------------------------

@@ -53,19 +53,43 @@ def _which(entry, realisation: int) -> str:
     return f"{entry.name} realisation {realisation}" if entry.has_realisations else entry.name
 
 
+def _each(args, names: tuple[str, ...], one) -> None:
+    """`one(*values)` for each position of the per-call lists `names` of a
+    stage command: in this process for a single call, else as a chunk
+    (`pipelines/chunk.py`), whose failure ends the command with its status."""
+    calls = _chunk_lists(args, names)
+    if len(calls) == 1 and calls[0][-1] is None:
+        one(*calls[0][:-1])
+        return
+    from mrslam.datasets.mcap_io import prepare
+    from mrslam.pipelines.chunk import run_each
+
+    prepare()
+    status = run_each([(f"{args.command} {' '.join(map(str, values[:-1]))}",
+                        lambda v=values: _guarded(lambda: one(*v[:-1])), Path(values[-1])) for values in calls])
+    if status:
+        sys.exit(status)
+
+
 def cmd_convert(args) -> None:
     from mrslam.datasets.convert import build
     from mrslam.datasets.mcap_io import write_dataset
 
     entry, _ = _entry(args)
     root = registry.resolve_data_root(args.data_root)
-    what = _which(entry, args.realisation)
-    _log(f"{what}: reading {entry.format} input" + (f" from {args.raw}" if entry.simulated else f" from {root}"))
-    t0 = time.perf_counter()
-    ds = build(entry, root, Path(args.raw) if args.raw else None, realisation=args.realisation)
-    _log(f"{what}: {len(ds.robots)} robots read in {time.perf_counter() - t0:.1f} s; writing {args.out}")
-    write_dataset(args.out, ds)
-    _log(f"{what}: done in {time.perf_counter() - t0:.1f} s")
+    if args.raw is None:
+        args.raw = [None] * len(args.realisation)
+
+    def one(realisation, out, raw):
+        what = _which(entry, realisation)
+        _log(f"{what}: reading {entry.format} input" + (f" from {raw}" if entry.simulated else f" from {root}"))
+        t0 = time.perf_counter()
+        ds = build(entry, root, Path(raw) if raw else None, realisation=realisation)
+        _log(f"{what}: {len(ds.robots)} robots read in {time.perf_counter() - t0:.1f} s; writing {out}")
+        write_dataset(out, ds)
+        _log(f"{what}: done in {time.perf_counter() - t0:.1f} s")
+
+    _each(args, ("realisation", "out", "raw"), one)
 
 
 def cmd_simulate(args) -> None:
@@ -74,11 +98,15 @@ def cmd_simulate(args) -> None:
     entry, variation = _entry(args)
     if not entry.simulated:
         raise DataError(entry.folder / "dataset.yaml", "not a simulated dataset (no 'simulate' key)")
-    seed = entry.data_seed(args.realisation)
-    _log(f"{_which(entry, args.realisation)}: simulating scenario {entry.simulate} (seed {seed})")
-    t0 = time.perf_counter()
-    files = generate(entry.folder, Path(args.out), seed=seed, variation=variation)
-    _log(f"{entry.name}: wrote {len(files)} raw files in {time.perf_counter() - t0:.1f} s")
+
+    def one(realisation, out):
+        seed = entry.data_seed(realisation)
+        _log(f"{_which(entry, realisation)}: simulating scenario {entry.simulate} (seed {seed})")
+        t0 = time.perf_counter()
+        files = generate(entry.folder, Path(out), seed=seed, variation=variation)
+        _log(f"{entry.name}: wrote {len(files)} raw files in {time.perf_counter() - t0:.1f} s")
+
+    _each(args, ("realisation", "out"), one)
 
 
 def cmd_summary(args) -> None:
@@ -90,28 +118,99 @@ def cmd_summary(args) -> None:
     print(table)
 
 
+def _guarded(call) -> int:
+    """`call()`'s outcome as an exit status, an expected error as main()
+    reports it (for the children of a chunk, `pipelines/chunk.py`)."""
+    try:
+        call()
+    except DataError as exc:
+        print("error: " + " ".join(str(exc).splitlines()), file=sys.stderr)
+        return 2
+    return 0
+
+
+def _chunk_lists(args, names: tuple[str, ...]) -> list[tuple]:
+    """The per-call lists of a stage command (one value each for a single
+    call), checked to have the same length, with --log for several."""
+    lists = [getattr(args, n) for n in names]
+    n = len(lists[0])
+    for name, values in zip(names, lists):
+        if len(values) != n:
+            raise ConfigError(f"--{name.replace('_', '-')}", f"{len(values)} values for {n} calls")
+    logs = args.log or []
+    if n > 1 and len(logs) != n:
+        raise ConfigError("--log", f"{len(logs)} logs for {n} calls: a chunk needs one log per call")
+    return list(zip(*lists, logs or [None] * n))
+
+
+def _shared_datasets(mcaps) -> dict:
+    """The datasets read by more than one call of a chunk, read once here
+    (the forked children share them)."""
+    from mrslam.datasets.mcap_io import read_dataset
+
+    paths = [str(m) for m in mcaps]
+    return {m: read_dataset(Path(m)) for m in sorted(set(paths)) if paths.count(m) > 1}
+
+
 def cmd_run(args) -> None:
+    from mrslam.pipelines.methods import load_method
     from mrslam.pipelines.run_stage import run
 
     cfg = _json_option("--method-config", args.method_config, dict, "a JSON object {module, params}")
     if not isinstance(cfg.get("params", {}), dict):
         raise ConfigError("--method-config", f"key 'params': expected a JSON object, got {cfg['params']!r}")
-    # nothing is logged before the run, so that a failure is the one line on stderr
-    info = run(Path(args.mcap), args.method, cfg, args.seed, Path(args.out_dir))
-    what = f"{args.method} (seed {args.seed}) on {args.mcap}"
-    if info["status"] == "ok":
-        _log(f"{what}: {info['timing']['total_s']:.2f} s, peak RSS {info['memory']['peak_rss_mb']:.0f} MB")
-    else:
-        _log(f"{what}: not applicable: {info['reason']}")
+    calls = _chunk_lists(args, ("seed", "mcap", "out_dir"))
+
+    def one(seed, mcap, out_dir, dataset=None):
+        # nothing is logged before the run, so that a failure is the one line on stderr
+        info = run(Path(mcap), args.method, cfg, seed, Path(out_dir), dataset=dataset)
+        what = f"{args.method} (seed {seed}) on {mcap}"
+        if info["status"] == "ok":
+            _log(f"{what}: {info['timing']['total_s']:.2f} s, peak RSS {info['memory']['peak_rss_mb']:.0f} MB")
+        else:
+            _log(f"{what}: not applicable: {info['reason']}")
+
+    if len(calls) == 1 and calls[0][3] is None:
+        one(*calls[0][:3])
+        return
+    from mrslam.datasets.mcap_io import prepare
+    from mrslam.pipelines.chunk import run_each
+
+    load_method(args.method, cfg)
+    prepare()
+    shared = _shared_datasets(mcap for _, mcap, _, _ in calls)
+    status = run_each([(f"{args.method} seed {seed}", lambda s=seed, m=mcap, o=out: _guarded(
+        lambda: one(s, m, o, shared.get(str(m)))), Path(log)) for seed, mcap, out, log in calls])
+    if status:
+        sys.exit(status)
 
 
 def cmd_evaluate(args) -> None:
     from mrslam.pipelines.evaluate_stage import evaluate, write
 
-    out = evaluate(Path(args.mcap), Path(args.run_dir))
-    write(out, Path(args.out))
-    shown = {k: v for k, v in out["metrics"].items() if k in ("team_ape_rmse", "ape_rmse")}
-    _log(f"evaluated {args.run_dir}: {shown or out['status']}")
+    calls = _chunk_lists(args, ("mcap", "run_dir", "out"))
+
+    def one(mcap, run_dir, out_path, dataset=None):
+        out = evaluate(Path(mcap), Path(run_dir), dataset=dataset)
+        write(out, Path(out_path))
+        shown = {k: v for k, v in out["metrics"].items() if k in ("team_ape_rmse", "ape_rmse")}
+        _log(f"evaluated {run_dir}: {shown or out['status']}")
+
+    if len(calls) == 1 and calls[0][3] is None:
+        one(*calls[0][:3])
+        return
+    from mrslam.datasets.mcap_io import prepare
+    from mrslam.datasets.run_record import read_run_info
+    from mrslam.pipelines.chunk import run_each
+
+    prepare()
+    # only runs that produced estimates read the dataset
+    ran = [m for m, run_dir, _, _ in calls if read_run_info(Path(run_dir) / "run.json")["status"] == "ok"]
+    shared = _shared_datasets(ran)
+    status = run_each([(f"evaluate {run_dir}", lambda m=mcap, r=run_dir, o=out: _guarded(
+        lambda: one(m, r, o, shared.get(str(m)))), Path(log)) for mcap, run_dir, out, log in calls])
+    if status:
+        sys.exit(status)
 
 
 def cmd_report(args) -> None:
@@ -187,16 +286,18 @@ def parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     c = sub.add_parser("convert", help="convert one dataset to canonical MCAP")
     c.add_argument("--dataset", required=True)
-    c.add_argument("--out", required=True)
-    c.add_argument("--raw", help="folder of generated raw files (simulated datasets)")
+    c.add_argument("--out", nargs="+", required=True)
+    c.add_argument("--raw", nargs="+", help="folder of generated raw files (simulated datasets), per realisation")
     c.add_argument("--data-root")
     s = sub.add_parser("simulate", help="generate the raw files of a simulated dataset")
     s.add_argument("--dataset", required=True)
-    s.add_argument("--out", required=True)
+    s.add_argument("--out", nargs="+", required=True)
     for stage in (c, s):
-        stage.add_argument("--realisation", type=int, default=1,
-                           help="data realisation k >= 1 (synthetic noise drawn from the dataset's seed + k - 1)")
+        stage.add_argument("--realisation", type=int, nargs="+", default=[1],
+                           help="data realisation k >= 1 (synthetic noise drawn from the dataset's seed + k - 1); "
+                                "several: a chunk, with --out (and --raw) per realisation and --log")
         stage.add_argument("--variant", help="JSON {name, detector_noise, detector_off_before_s}: a generated variant")
+        stage.add_argument("--log", nargs="+", help="each realisation's log (required for several)")
     c.set_defaults(func=cmd_convert)
     s.set_defaults(func=cmd_simulate)
     m = sub.add_parser("summary", help="table of robots, messages per topic and duration")
@@ -204,17 +305,20 @@ def parser() -> argparse.ArgumentParser:
     m.add_argument("--skipped", nargs="*", help="datasets skipped because their files are missing")
     m.add_argument("mcap", nargs="*")
     m.set_defaults(func=cmd_summary)
-    r = sub.add_parser("run", help="run one method on one dataset with one seed")
+    # several values: a chunk, one call per position (pipelines/chunk.py)
+    r = sub.add_parser("run", help="run one method on one dataset with one seed (or a chunk of seeds)")
     r.add_argument("--method", required=True)
     r.add_argument("--method-config", required=True, help="JSON: {module, params}")
-    r.add_argument("--seed", type=int, required=True)
-    r.add_argument("--mcap", required=True)
-    r.add_argument("--out-dir", required=True)
+    r.add_argument("--seed", type=int, nargs="+", required=True)
+    r.add_argument("--mcap", nargs="+", required=True, help="the dataset MCAP of each seed")
+    r.add_argument("--out-dir", nargs="+", required=True)
+    r.add_argument("--log", nargs="+", help="each call's log (required for several)")
     r.set_defaults(func=cmd_run)
-    e = sub.add_parser("evaluate", help="metrics of one run against ground truth")
-    e.add_argument("--mcap", required=True)
-    e.add_argument("--run-dir", required=True)
-    e.add_argument("--out", required=True)
+    e = sub.add_parser("evaluate", help="metrics of one run against ground truth (or of a chunk of runs)")
+    e.add_argument("--mcap", nargs="+", required=True)
+    e.add_argument("--run-dir", nargs="+", required=True)
+    e.add_argument("--out", nargs="+", required=True)
+    e.add_argument("--log", nargs="+", help="each call's log (required for several)")
     e.set_defaults(func=cmd_evaluate)
     rp = sub.add_parser("report", help="statistics, claims, figures and the report")
     rp.add_argument("--results", required=True)

@@ -6,7 +6,8 @@ from pathlib import Path
 
 from mrslam.datasets import registry
 from mrslam.pipelines.code_digest import dataset_digest, stage_digests
-from mrslam.pipelines import methods, results_lock, sensitivity
+from mrslam.pipelines import methods, progress, results_lock, sensitivity
+from mrslam.pipelines.chunk import chunk_label, seed_chunks
 from mrslam.reports.claims import claim_runs, load_claims
 
 from mrslam.datasets.errors import DataError
@@ -46,6 +47,8 @@ CLAIM_RUNS = claim_runs(load_claims())
 # one workflow run per results folder, whatever other Snakemake runs do to
 # .snakemake/locks; dry runs, queries and job processes do not lock
 results_lock.hold(workflow, RESULTS)
+# a line per finished job with the time left, a table by rule at the end
+PROGRESS = progress.install(workflow, RESULTS) if results_lock.should_lock(workflow) else None
 CLI = f"{sys.executable} -m mrslam.pipelines.cli"
 # a job re-runs when the source of its stage changed (pipelines/code_digest.py)
 CODE = stage_digests()
@@ -61,9 +64,23 @@ def seeds_of(dataset, method):
     return CLAIM_SEEDS if (dataset, method) in CLAIM_RUNS else SEEDS
 
 
-def dataset_mcap(wc):
-    """The dataset MCAP a run with seed wc.seed reads: realisation k for seed k."""
-    return f"{RESULTS}/mcap/{wc.dataset}/r{ENTRIES[wc.dataset].realisation_of(int(wc.seed))}.mcap"
+# one job runs (or evaluates) a chunk of seeds of one method on one dataset
+# (README, "Chunks of seeds"); one rule per chunk, named after its seeds
+SEED_CHUNKS = seed_chunks(SEEDS, CLAIM_SEEDS, config.get("chunk_seeds", 5))
+
+
+def seed_mcap(dataset, seed):
+    """The dataset MCAP a run with `seed` reads: realisation k for seed k."""
+    return f"{RESULTS}/mcap/{dataset}/r{ENTRIES[dataset].realisation_of(int(seed))}.mcap"
+
+
+def chunk_mcaps(chunk):
+    return lambda wc: [seed_mcap(wc.dataset, s) for s in chunk]
+
+
+def run_dir(chunk_seed):
+    """A run folder's pattern (wildcards dataset, method) for one seed."""
+    return f"{RESULTS}/runs/{{dataset}}/{{method}}/seed{chunk_seed}"
 
 
 def all_evaluations():
@@ -76,14 +93,6 @@ def sensitivity_input():
     folder = config.get("sensitivity_results")
     path = Path(folder) / "report" / "sensitivity.json" if folder else None
     return [str(path)] if path is not None and path.is_file() else []
-
-
-def raw_input(wildcards):
-    """A simulated dataset's generated raw folder, or a real one's files."""
-    entry = ENTRIES[wildcards.dataset]
-    if entry.simulated:
-        return [f"{RESULTS}/raw/{wildcards.dataset}/r{wildcards.realisation}"]
-    return [str(p) for p in registry.input_paths(entry, DATA_ROOT)]
 
 
 def data_digest(wc):
@@ -107,3 +116,41 @@ def particles(wc):
     """The run's particle count (0 for methods without), as the runner
     resolves the method's params on this dataset."""
     return int(methods.dataset_params(config["methods"][wc.method], wc.dataset).get("particles", 0))
+
+
+def chunk_runtime(chunk, per_seed):
+    """Slurm time request of a chunk: `per_seed(wc)` minutes per seed,
+    doubled on a retry."""
+    return lambda wc, attempt: attempt * len(chunk) * per_seed(wc)
+
+
+def run_paths(chunk, name):
+    return [f"{run_dir(s)}/{name}" for s in chunk]
+
+
+def dataset_names(names):
+    """A wildcard pattern matching exactly these dataset names."""
+    return "|".join(names) if names else "(?!)"
+
+
+def raw_dirs(chunk):
+    return [f"{RESULTS}/raw/{{dataset}}/r{k}" for k in chunk]
+
+
+def chunk_mcap_outputs(chunk):
+    return [f"{RESULTS}/mcap/{{dataset}}/r{k}.mcap" for k in chunk]
+
+
+def chunk_raw_input(chunk):
+    """The inputs of a chunk of realisations: the generated raw folders of a
+    simulated dataset, the recorded files of another."""
+
+    def inputs(wc):
+        if ENTRIES[wc.dataset].simulated:
+            return [f"{RESULTS}/raw/{wc.dataset}/r{k}" for k in chunk]
+        return [str(p) for p in registry.input_paths(ENTRIES[wc.dataset], DATA_ROOT)]
+
+    return inputs
+
+
+REALISED = [n for n in AVAILABLE if ENTRIES[n].has_realisations]

@@ -34,6 +34,9 @@ properties:
     minItems: 1
     uniqueItems: true
     items: {type: integer, minimum: 1}
+  # seeds of one method on one dataset that one job runs (README, "Chunks
+  # of seeds"); 1 gives a job per seed
+  chunk_seeds: {type: integer, minimum: 1}
   # variant datasets of a sensitivity study (pipelines/sensitivity.py)
   sensitivity:
     type: object

@@ -4,47 +4,93 @@
 
 wildcard_constraints:
     dataset=r"[a-z][a-z0-9_]{0,39}",
-    realisation=r"[1-9]\d*",
 
 
-rule simulate:
-    input:
-        lambda wc: sorted(str(p) for p in ENTRIES[wc.dataset].folder.glob("*.yaml")),
-    output:
-        directory(f"{RESULTS}/raw/{{dataset}}/r{{realisation}}"),
-    conda:
-        "envs/mrslam.yaml"
-    log:
-        f"{RESULTS}/logs/simulate/{{dataset}}/r{{realisation}}.log",
-    benchmark:
-        f"{RESULTS}/benchmarks/simulate/{{dataset}}/r{{realisation}}.tsv"
-    # Measured (tests/benchmarks/RESULTS.md, "Cluster runs"): at most 214 MB
-    # max_rss (vicon_lab), 12.5 s wall (landmark_field, 2.6 s CPU), one core.
-    threads: 1
-    resources:
-        mem_mb=512,
-        runtime=10,
-    params:
-        cli=CLI,
-        code=lambda wc: CODE["convert"] + data_digest(wc),
-        dataset=variant_option,
-    shell:
-        "NUMBA_NUM_THREADS={threads} {params.cli} simulate {params.dataset} --realisation {wildcards.realisation} --out {output} 2> {log}"
+# Datasets with data realisations (simulated ones, and recorded ones whose
+# odometry or detections are synthesised) get them a chunk per job, realisation
+# k for the runs with seed k (pipelines/chunk.py); recorded data with their
+# own noise have one realisation and a job of their own (rule convert).
+for _chunk in SEED_CHUNKS:
+
+    rule:
+        name:
+            f"simulate_{chunk_label(_chunk)}"
+        input:
+            lambda wc: sorted(str(p) for p in ENTRIES[wc.dataset].folder.glob("*.yaml")),
+        output:
+            [directory(d) for d in raw_dirs(_chunk)],
+        wildcard_constraints:
+            dataset=dataset_names(SIMULATED),
+        conda:
+            "envs/mrslam.yaml"
+        log:
+            chunk=f"{RESULTS}/logs/simulate/{{dataset}}/{chunk_label(_chunk)}.log",
+            each=[f"{RESULTS}/logs/simulate/{{dataset}}/r{k}.log" for k in _chunk],
+        benchmark:
+            f"{RESULTS}/benchmarks/simulate/{{dataset}}/{chunk_label(_chunk)}.tsv"
+        # Per realisation (tests/benchmarks/RESULTS.md, "Cluster runs"): at most
+        # 214 MB max_rss (vicon_lab), 12.5 s wall on a loaded machine; one core.
+        threads: 1
+        resources:
+            mem_mb=512,
+            runtime=chunk_runtime(_chunk, lambda wc: 2),
+        params:
+            cli=CLI,
+            code=lambda wc: CODE["convert"] + data_digest(wc),
+            dataset=variant_option,
+            realisations=" ".join(map(str, _chunk)),
+        shell:
+            "NUMBA_NUM_THREADS={threads} {params.cli} simulate {params.dataset} --realisation {params.realisations} "
+            "--out {output} --log {log.each} 2> {log.chunk}"
+
+    rule:
+        name:
+            f"convert_{chunk_label(_chunk)}"
+        input:
+            chunk_raw_input(_chunk),
+        output:
+            chunk_mcap_outputs(_chunk),
+        wildcard_constraints:
+            dataset=dataset_names(REALISED),
+        conda:
+            "envs/mrslam.yaml"
+        log:
+            chunk=f"{RESULTS}/logs/convert/{{dataset}}/{chunk_label(_chunk)}.log",
+            each=[f"{RESULTS}/logs/convert/{{dataset}}/r{k}.log" for k in _chunk],
+        benchmark:
+            f"{RESULTS}/benchmarks/convert/{{dataset}}/{chunk_label(_chunk)}.tsv"
+        # Per realisation: at most 120 MB max_rss (ap_hill), 88 s wall (mrclam6,
+        # 15 s CPU, on a loaded machine); one core.
+        threads: 1
+        resources:
+            mem_mb=512,
+            runtime=chunk_runtime(_chunk, lambda wc: 3),
+        params:
+            cli=CLI,
+            code=lambda wc: CODE["convert"] + data_digest(wc),
+            dataset=variant_option,
+            root=DATA_ROOT,
+            realisations=" ".join(map(str, _chunk)),
+            raw=lambda wc, input: f"--raw {input}" if ENTRIES[wc.dataset].simulated else "",
+        shell:
+            "NUMBA_NUM_THREADS={threads} {params.cli} convert {params.dataset} --realisation {params.realisations} "
+            "--data-root {params.root} {params.raw} --out {output} --log {log.each} 2> {log.chunk}"
 
 
 rule convert:
     input:
-        raw_input,
+        lambda wc: [str(p) for p in registry.input_paths(ENTRIES[wc.dataset], DATA_ROOT)],
     output:
-        f"{RESULTS}/mcap/{{dataset}}/r{{realisation}}.mcap",
+        f"{RESULTS}/mcap/{{dataset}}/r1.mcap",
+    wildcard_constraints:
+        dataset=dataset_names([n for n in AVAILABLE if n not in REALISED]),
     conda:
         "envs/mrslam.yaml"
     log:
-        f"{RESULTS}/logs/convert/{{dataset}}/r{{realisation}}.log",
+        f"{RESULTS}/logs/convert/{{dataset}}/r1.log",
     benchmark:
-        f"{RESULTS}/benchmarks/convert/{{dataset}}/r{{realisation}}.tsv"
-    # Measured: at most 120 MB max_rss (ap_hill), 88 s wall (mrclam6, 15 s
-    # CPU, on a loaded machine), one core.
+        f"{RESULTS}/benchmarks/convert/{{dataset}}/r1.tsv"
+    # Measured: at most 88 s wall (mrclam6, 15 s CPU, on a loaded machine).
     threads: 1
     resources:
         mem_mb=512,
@@ -54,10 +100,9 @@ rule convert:
         code=lambda wc: CODE["convert"] + data_digest(wc),
         dataset=variant_option,
         root=DATA_ROOT,
-        raw=lambda wc: f"--raw {RESULTS}/raw/{wc.dataset}/r{wc.realisation}" if ENTRIES[wc.dataset].simulated else "",
     shell:
-        "NUMBA_NUM_THREADS={threads} {params.cli} convert {params.dataset} --realisation {wildcards.realisation} --data-root {params.root} "
-        "{params.raw} --out {output} 2> {log}"
+        "NUMBA_NUM_THREADS={threads} {params.cli} convert {params.dataset} --data-root {params.root} "
+        "--out {output} 2> {log}"
 
 
 rule conversion_summary:

@@ -1,28 +1,36 @@
-# Stage 3: metrics of each run against ground truth (evo).
+# Stage 3: metrics of each run against ground truth (evo), a chunk of seeds
+# per job like the runs (rule evaluate_seeds_<first>_<last>).
 
 
-rule evaluate_run:
-    input:
-        mcap=dataset_mcap,
-        info=f"{RESULTS}/runs/{{dataset}}/{{method}}/seed{{seed}}/run.json",
-        estimate=f"{RESULTS}/runs/{{dataset}}/{{method}}/seed{{seed}}/estimate.mcap",
-        maps=f"{RESULTS}/runs/{{dataset}}/{{method}}/seed{{seed}}/maps.npz",
-    output:
-        f"{RESULTS}/eval/{{dataset}}/{{method}}/seed{{seed}}.json",
-    conda:
-        "envs/mrslam.yaml"
-    log:
-        f"{RESULTS}/logs/evaluate/{{dataset}}/{{method}}/seed{{seed}}.log",
-    benchmark:
-        f"{RESULTS}/benchmarks/evaluate/{{dataset}}/{{method}}/seed{{seed}}.tsv"
-    # Measured: at most 641 MB max_rss and 114 s wall (mrclam6, 13 s CPU, on
-    # a loaded machine); particle-filter runs <= 136 MB, 43 s. One core.
-    threads: 1
-    resources:
-        mem_mb=lambda wc, attempt: attempt * 1500,
-        runtime=lambda wc, attempt: attempt * 10,
-    params:
-        cli=CLI,
-        code=CODE["evaluate"],
-    shell:
-        "NUMBA_NUM_THREADS={threads} {params.cli} evaluate --mcap {input.mcap} --run-dir $(dirname {input.info}) --out {output} 2> {log}"
+for _chunk in SEED_CHUNKS:
+
+    rule:
+        name:
+            f"evaluate_{chunk_label(_chunk)}"
+        input:
+            mcap=chunk_mcaps(_chunk),
+            info=run_paths(_chunk, "run.json"),
+            estimate=run_paths(_chunk, "estimate.mcap"),
+            maps=run_paths(_chunk, "maps.npz"),
+        output:
+            [f"{RESULTS}/eval/{{dataset}}/{{method}}/seed{s}.json" for s in _chunk],
+        conda:
+            "envs/mrslam.yaml"
+        log:
+            chunk=f"{RESULTS}/logs/evaluate/{{dataset}}/{{method}}/{chunk_label(_chunk)}.log",
+            seeds=[f"{RESULTS}/logs/evaluate/{{dataset}}/{{method}}/seed{s}.log" for s in _chunk],
+        benchmark:
+            f"{RESULTS}/benchmarks/evaluate/{{dataset}}/{{method}}/{chunk_label(_chunk)}.tsv"
+        # Requests per seed from the measured evaluations (RESULTS.md,
+        # "Cluster runs": at most 641 MB, mrclam6), the time times the seeds.
+        threads: 1
+        resources:
+            mem_mb=lambda wc, attempt: attempt * 1500,
+            runtime=chunk_runtime(_chunk, lambda wc: 10),
+        params:
+            cli=CLI,
+            code=CODE["evaluate"],
+            run_dirs=lambda wc, input: " ".join(str(Path(p).parent) for p in input.info),
+        shell:
+            "NUMBA_NUM_THREADS={threads} {params.cli} evaluate --mcap {input.mcap} --run-dir {params.run_dirs} "
+            "--out {output} --log {log.seeds} 2> {log.chunk}"

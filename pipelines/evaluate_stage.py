@@ -12,7 +12,7 @@ from mrslam.datasets.errors import FormatError
 from mrslam.datasets.ground_truth import true_start_pose
 from mrslam.datasets.mcap_io import read_dataset, read_trajectories
 from mrslam.datasets.run_record import read_maps, read_run_info, write_evaluation
-from mrslam.datasets.streams import LandmarkMap
+from mrslam.datasets.streams import Dataset, LandmarkMap
 from mrslam.reports import map_metrics as mm
 from mrslam.reports import trajectory_metrics as tm
 
@@ -20,9 +20,10 @@ RPE_METRES = 1.0
 RPE_FRAMES = 10
 
 
-def evaluate(dataset_mcap: Path, run_dir: Path) -> dict:
+def evaluate(dataset_mcap: Path, run_dir: Path, dataset: Dataset | None = None) -> dict:
     """The evaluation of the run in `run_dir` against `dataset_mcap`; every
-    input is validated as it is read (FormatError on a damaged one)."""
+    input is validated as it is read (FormatError on a damaged one).
+    `dataset`: the contents of `dataset_mcap` when the caller has read it."""
     info = read_run_info(run_dir / "run.json")
     out = {"dataset": info["dataset"], "method": info["method"], "seed": info["seed"],
            "realisation": info.get("realisation", 1), "status": info["status"], "metrics": {}, "unavailable": {},
@@ -36,7 +37,7 @@ def evaluate(dataset_mcap: Path, run_dir: Path) -> dict:
     if info["status"] != "ok":
         out["reason"] = info.get("reason", "")
         return out
-    ds = read_dataset(dataset_mcap)
+    ds = read_dataset(dataset_mcap) if dataset is None else dataset
     if ds.name != info["dataset"]:
         raise FormatError(run_dir / "run.json", f"a run on dataset {info['dataset']!r}, "
                           f"but {dataset_mcap} holds {ds.name!r}")

@@ -85,8 +85,9 @@ def _save_maps(path: Path, result: MethodResult) -> None:
     write_maps(path, result.grid_map, result.landmarks, result.landmark_history)
 
 
-def run(mcap: Path, method: str, cfg: dict, seed: int, out_dir: Path) -> dict:
-    ds = read_dataset(mcap)
+def run(mcap: Path, method: str, cfg: dict, seed: int, out_dir: Path, dataset: Dataset | None = None) -> dict:
+    """`dataset`: the contents of `mcap` when the caller has read it already."""
+    ds = read_dataset(mcap) if dataset is None else dataset
     module = load_method(method, cfg)
     typed = parse(method, cfg, ds.name, where="--method-config")
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -185,3 +185,22 @@ def test_bad_configuration_fails_at_start_naming_the_key(tmp_path, changes, mess
     assert out.returncode != 0
     assert message in out.stdout + out.stderr
     assert not (tmp_path / "r").exists()
+
+
+def test_runs_and_evaluations_are_chunked_by_seed(tmp_path):
+    """A job per chunk of `chunk_seeds` seeds (the claim seeds beyond the
+    seeds in chunks of their own), a job per seed with chunk_seeds 1."""
+    def stats(**changes):
+        cfg = config_file(tmp_path, tmp_path / "r", **changes)
+        out = subprocess.run([SNAKEMAKE, "-n", "--configfile", str(cfg), "--replace-workflow-config"], cwd=REPO,
+                             capture_output=True, text=True, env=os.environ | {"HOME": str(tmp_path)})
+        assert out.returncode == 0, out.stderr[-3000:]
+        table = (out.stdout + out.stderr).split("Job stats:")[1].split("total")[0]
+        rows = [ln.split() for ln in table.splitlines()]
+        return {r[0]: int(r[1]) for r in rows if len(r) == 2 and r[1].isdigit()}
+
+    jobs = stats(datasets=["landmark_field"], seeds=[1, 2, 3], chunk_seeds=2)
+    assert jobs["run_seeds_1_2"] == jobs["run_seeds_3_3"] == 2 and jobs["evaluate_seeds_1_2"] == 2
+    assert jobs["simulate_seeds_1_2"] == jobs["convert_seeds_1_2"] == 1
+    jobs = stats(datasets=["landmark_field"], seeds=[1, 2], chunk_seeds=1)
+    assert jobs["run_seeds_1_1"] == jobs["run_seeds_2_2"] == 2 and "run_seeds_1_2" not in jobs

@@ -4,7 +4,9 @@
     .venv/bin/python tests/cluster/bench_summary.py results/ci /tmp/measure [--by-dataset]
 
 Reads `<results>/benchmarks/**/*.tsv` (columns s, max_rss, ..., cpu_time;
-rule = first path component under benchmarks/, `summary.tsv` and
+rule = the stage, the first path component under benchmarks/: a chunk of
+seeds per job for run and evaluate, of realisations for simulate and
+convert, except recorded data with one realisation; `summary.tsv` and
 `report.tsv` are their own rules) and prints, per rule (and with
 --by-dataset per rule and dataset), the number of jobs, the maximum and
 median wall time `s`, the maximum `max_rss` (MB) and the maximum
@@ -22,7 +24,8 @@ from collections import defaultdict
 from pathlib import Path
 
 RULE_OF_FILE = {"summary.tsv": "conversion_summary", "report.tsv": "report"}
-RULE_OF_DIR = {"simulate": "simulate", "convert": "convert", "run": "run_method", "evaluate": "evaluate_run"}
+# the stages' chunk rules (run_seeds_1_5, ...) by stage
+RULE_OF_DIR = {"simulate": "simulate chunks", "convert": "convert", "run": "run chunks", "evaluate": "evaluate chunks"}
 
 
 def _num(v: str) -> float:
