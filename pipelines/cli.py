@@ -119,8 +119,9 @@ def cmd_summary(args) -> None:
 
 
 def _guarded(call) -> int:
-    """`call()`'s outcome as an exit status, an expected error as main()
-    reports it (for the children of a chunk, `pipelines/chunk.py`)."""
+    """`call()`'s outcome as an exit status: 0, or 2 with an expected error
+    as one line on stderr, whatever a quoted library message holds (the
+    command, and each child of a chunk, `pipelines/chunk.py`)."""
     try:
         call()
     except DataError as exc:
@@ -346,13 +347,7 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    try:
-        args.func(args)
-    except DataError as exc:
-        # one line, whatever a quoted library message holds
-        print("error: " + " ".join(str(exc).splitlines()), file=sys.stderr)
-        return 2
-    return 0
+    return _guarded(lambda: args.func(args))
 
 
 if __name__ == "__main__":

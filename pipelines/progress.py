@@ -77,6 +77,7 @@ class Progress(logging.Handler):
                 self.earlier[str(p)] = row["s"]
         self.running: dict[int, tuple[str, str | None, str, float]] = {}
         self.finished: list[tuple[str, str | None, float]] = []
+        self._last: tuple[str, str, float] | None = None   # the job a progress event follows
 
     # --- events -------------------------------------------------------------
     def emit(self, record: logging.LogRecord) -> None:
@@ -94,7 +95,7 @@ class Progress(logging.Handler):
                     rule, bench, what, start = job
                     self.finished.append((rule, bench, self.clock() - start))
                     self._last = (rule, what, self.clock() - start)
-            elif event == "progress" and getattr(self, "_last", None) is not None:
+            elif event == "progress" and self._last is not None:
                 self.stream.write(self.line(int(record.done), int(record.total)) + "\n")
                 self.stream.flush()
                 self._last = None
@@ -103,9 +104,9 @@ class Progress(logging.Handler):
 
     # --- estimates -----------------------------------------------------------
     def _medians(self) -> dict[str, float]:
-        """Median durations by rule and by stage of this run's finished jobs,
-        under their names, and by stage of the earlier records, under
-        'earlier:<stage>'."""
+        """Median durations of this run's finished jobs by method and stage
+        ('method:<stage>:<method>'), by rule and by stage ('stage:<stage>'),
+        and of the earlier records by stage ('earlier:<stage>')."""
         groups = defaultdict(list)
         for rule, bench, s in self.finished:
             groups[rule].append(s)

@@ -17,10 +17,10 @@ import pytest
 from mrslam.pipelines import cli
 from mrslam.pipelines.chunk import chunk_label, run_each, seed_chunks
 from mrslam.pipelines.progress import Progress, stage_of
-TIMING = ("time.", "cpu_time.", "memory.")
 
 RBPF = json.dumps({"module": "rbpf_method", "params": {"particles": 3}})
 REPO = Path(__file__).resolve().parents[1]
+TIMING = ("time.", "cpu_time.", "memory.")
 
 
 def test_seed_chunks_cover_every_run_and_adding_claim_seeds_keeps_the_earlier_chunks():
@@ -98,8 +98,7 @@ def test_a_failing_seed_ends_the_chunk_with_one_line_naming_its_log(mcaps, tmp_p
                "--mcap", str(mcaps[0]), missing, str(mcaps[1]), "--out-dir", *dirs, "--log", *logs)
     assert out.returncode == 2
     errors = [ln for ln in out.stderr.splitlines() if ln.startswith("error:")]
-    assert errors == [f"error: {logs[1]}: rbpf seed 2: error: {missing}: file not found"] or (
-        len(errors) == 1 and errors[0].startswith(f"error: {logs[1]}: rbpf seed 2: error: {missing}")), out.stderr
+    assert errors == [f"error: {logs[1]}: rbpf seed 2: error: {missing}: no such MCAP file"], out.stderr
     assert "Traceback" not in out.stderr + Path(logs[1]).read_text()
     assert not Path(dirs[2]).exists()       # the seeds after it do not run
 

@@ -147,6 +147,18 @@ def test_finished_workflow_has_nothing_left_to_do(first_run):
     assert "Nothing to be done" in out.stdout + out.stderr, out.stdout[-2000:]
 
 
+def test_a_changed_method_reruns_only_its_own_chunks(first_run):
+    tmp, results = first_run
+    methods = SMALL["methods"] | {"odometry_local": {"module": "odometry_method", "params": {"init": "oracle"}}}
+    cfg = config_file(tmp, results, methods=methods)
+    out = subprocess.run([SNAKEMAKE, "-n", "--configfile", str(cfg), "--replace-workflow-config"], cwd=REPO,
+                         capture_output=True, text=True, env=os.environ | {"HOME": str(tmp)})
+    assert out.returncode == 0, out.stderr[-3000:]
+    planned = [ln.split(":", 1)[1].strip() for ln in (out.stdout + out.stderr).splitlines()
+               if ln.strip().startswith("output:")]
+    assert planned and all("odometry_local" in p or p.endswith("/report") for p in planned), planned
+
+
 def test_interrupted_run_resumes_to_the_same_metrics(first_run):
     tmp, results = first_run
     resumed = tmp / "results_c"
