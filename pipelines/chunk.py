@@ -2,10 +2,10 @@
 dataset (README, "Chunks of seeds").
 
 The job's process imports the stage (and the method's module) once; each
-call then runs in a child forked from it, so that it starts from exactly
-the state a process of its own would have (no state carried from one seed
-to the next, a fresh peak-RSS counter) without paying the interpreter's
-start, the imports and the reading of a shared input again. Each child
+call then runs in a child forked from it, so that no state is carried from
+one seed to the next and each has its own peak-RSS counter, without paying
+the interpreter's start, the imports and the reading of a shared input
+again. Each child
 writes its messages to its own log. The first failing call ends the job
 with its status and one line naming its log; the calls after it do not
 run, and Snakemake removes the job's outputs, so that no chunk is ever
