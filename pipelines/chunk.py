@@ -14,11 +14,30 @@ half complete.
 from __future__ import annotations
 
 import os
+import re
 import signal
 import sys
 import time
 from pathlib import Path
 from typing import Callable, Sequence
+
+
+# the last line of a chunk job's log (run_each writes it, read_summary reads it)
+SUMMARY = "chunk of {calls}: {total:.2f} s CPU, {parent:.2f} s of it before and between the calls"
+_SUMMARY = re.compile(r"chunk of (\d+): ([0-9.]+) s CPU, ([0-9.]+) s of it before and between the calls")
+
+
+def read_summary(log: Path) -> tuple[int, float, float] | None:
+    """(calls, CPU seconds of the job with its children, of which the job's
+    own process) from a chunk job's log, or None when it has no such line."""
+    try:
+        found = _SUMMARY.findall(Path(log).read_text(errors="replace"))
+    except OSError:
+        return None
+    if not found:
+        return None
+    calls, total, parent = found[-1]
+    return int(calls), float(total), float(parent)
 
 
 def _last_line(log: Path) -> str:
@@ -90,8 +109,8 @@ def run_each(calls: Sequence[tuple[str, Callable[[], int], Path]]) -> int:
         # the job's process since it started: interpreter, imports, shared inputs
         end = os.times()
         parent = end.user + end.system
-        print(f"[mrslam {time.strftime('%H:%M:%S')}] chunk of {len(calls)}: {parent + children_cpu:.2f} s CPU, "
-              f"{parent:.2f} s of it before and between the calls", file=sys.stderr, flush=True)
+        summary = SUMMARY.format(calls=len(calls), total=parent + children_cpu, parent=parent)
+        print(f"[mrslam {time.strftime('%H:%M:%S')}] {summary}", file=sys.stderr, flush=True)
         return 0
     finally:
         for s, h in old.items():

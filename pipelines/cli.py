@@ -53,10 +53,13 @@ def _which(entry, realisation: int) -> str:
     return f"{entry.name} realisation {realisation}" if entry.has_realisations else entry.name
 
 
-def _each(args, names: tuple[str, ...], one) -> None:
+def _each(args, names: tuple[str, ...], one, label=None, shared_mcaps=None) -> None:
     """`one(*values)` for each position of the per-call lists `names` of a
     stage command: in this process for a single call, else as a chunk
-    (`pipelines/chunk.py`), whose failure ends the command with its status."""
+    (`pipelines/chunk.py`), whose failure ends the command with its status.
+    In a chunk, `label(*values)` names a call, and the datasets that
+    `shared_mcaps(calls)` lists more than once are read once beforehand and
+    passed to `one` as `dataset=`."""
     calls = _chunk_lists(args, names)
     if len(calls) == 1 and calls[0][-1] is None:
         one(*calls[0][:-1])
@@ -65,8 +68,14 @@ def _each(args, names: tuple[str, ...], one) -> None:
     from mrslam.pipelines.chunk import run_each
 
     prepare()
-    status = run_each([(f"{args.command} {' '.join(map(str, values[:-1]))}",
-                        lambda v=values: _guarded(lambda: one(*v[:-1])), Path(values[-1])) for values in calls])
+    label = label or (lambda *values: f"{args.command} {' '.join(map(str, values))}")
+    shared = _shared_datasets(shared_mcaps(calls)) if shared_mcaps else {}
+
+    def call(values):
+        extra = {"dataset": shared[str(values[0])]} if str(values[0]) in shared else {}
+        return _guarded(lambda: one(*values, **extra))
+
+    status = run_each([(label(*v[:-1]), lambda v=v: call(v[:-1]), Path(v[-1])) for v in calls])
     if status:
         sys.exit(status)
 
@@ -160,9 +169,8 @@ def cmd_run(args) -> None:
     cfg = _json_option("--method-config", args.method_config, dict, "a JSON object {module, params}")
     if not isinstance(cfg.get("params", {}), dict):
         raise ConfigError("--method-config", f"key 'params': expected a JSON object, got {cfg['params']!r}")
-    calls = _chunk_lists(args, ("seed", "mcap", "out_dir"))
 
-    def one(seed, mcap, out_dir, dataset=None):
+    def one(mcap, seed, out_dir, dataset=None):
         # nothing is logged before the run, so that a failure is the one line on stderr
         info = run(Path(mcap), args.method, cfg, seed, Path(out_dir), dataset=dataset)
         what = f"{args.method} (seed {seed}) on {mcap}"
@@ -171,25 +179,18 @@ def cmd_run(args) -> None:
         else:
             _log(f"{what}: not applicable: {info['reason']}")
 
-    if len(calls) == 1 and calls[0][3] is None:
-        one(*calls[0][:3])
-        return
-    from mrslam.datasets.mcap_io import prepare
-    from mrslam.pipelines.chunk import run_each
+    def shared(calls):
+        load_method(args.method, cfg)   # imported once, before the children fork
+        return [mcap for _, mcap, _, _ in calls]
 
-    load_method(args.method, cfg)
-    prepare()
-    shared = _shared_datasets(mcap for _, mcap, _, _ in calls)
-    status = run_each([(f"{args.method} seed {seed}", lambda s=seed, m=mcap, o=out: _guarded(
-        lambda: one(s, m, o, shared.get(str(m)))), Path(log)) for seed, mcap, out, log in calls])
-    if status:
-        sys.exit(status)
+    # the dataset MCAP first: _each passes a shared dataset by the first value
+    _each(args, ("mcap", "seed", "out_dir"), one, label=lambda mcap, seed, out: f"{args.method} seed {seed}",
+          shared_mcaps=shared)
 
 
 def cmd_evaluate(args) -> None:
     from mrslam.pipelines.evaluate_stage import evaluate, write
 
-    calls = _chunk_lists(args, ("mcap", "run_dir", "out"))
 
     def one(mcap, run_dir, out_path, dataset=None):
         out = evaluate(Path(mcap), Path(run_dir), dataset=dataset)
@@ -197,21 +198,14 @@ def cmd_evaluate(args) -> None:
         shown = {k: v for k, v in out["metrics"].items() if k in ("team_ape_rmse", "ape_rmse")}
         _log(f"evaluated {run_dir}: {shown or out['status']}")
 
-    if len(calls) == 1 and calls[0][3] is None:
-        one(*calls[0][:3])
-        return
-    from mrslam.datasets.mcap_io import prepare
-    from mrslam.datasets.run_record import read_run_info
-    from mrslam.pipelines.chunk import run_each
+    def shared(calls):
+        from mrslam.datasets.run_record import read_run_info
 
-    prepare()
-    # only runs that produced estimates read the dataset
-    ran = [m for m, run_dir, _, _ in calls if read_run_info(Path(run_dir) / "run.json")["status"] == "ok"]
-    shared = _shared_datasets(ran)
-    status = run_each([(f"evaluate {run_dir}", lambda m=mcap, r=run_dir, o=out: _guarded(
-        lambda: one(m, r, o, shared.get(str(m)))), Path(log)) for mcap, run_dir, out, log in calls])
-    if status:
-        sys.exit(status)
+        # only runs that produced estimates read the dataset
+        return [m for m, run_dir, _, _ in calls if read_run_info(Path(run_dir) / "run.json")["status"] == "ok"]
+
+    _each(args, ("mcap", "run_dir", "out"), one, label=lambda mcap, run_dir, out: f"evaluate {run_dir}",
+          shared_mcaps=shared)
 
 
 def cmd_report(args) -> None:

@@ -14,12 +14,13 @@ from __future__ import annotations
 
 import csv
 import logging
-import re
 import statistics
 import sys
 import time
 from collections import defaultdict
 from pathlib import Path
+
+from mrslam.pipelines.chunk import read_summary
 
 _EVENTS = ("job_info", "job_finished", "progress")
 
@@ -184,44 +185,43 @@ class Progress(logging.Handler):
         return "\n".join(lines)
 
 
-CHUNK_CPU = re.compile(r"chunk of \d+: ([0-9.]+) s CPU")
+def _split(bench: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """A benchmark file's path as (the part up to the results folder, the
+    part under its benchmarks/), the latter empty when it has none."""
+    parts = Path(bench).parts
+    if "benchmarks" not in parts:
+        return parts, ()
+    i = len(parts) - 1 - parts[::-1].index("benchmarks")
+    return parts[:i], parts[i + 1:]
 
 
 def _job_cpu(bench: str, bench_row: dict | None) -> float:
     """A job's CPU seconds: for a chunk, what its log's last line says (the
     children's CPU from wait4, which Snakemake's sampling of the process tree
     misses for short children); else the benchmark file's cpu_time."""
-    parts = Path(bench).parts
-    if "benchmarks" in parts:
-        i = len(parts) - 1 - parts[::-1].index("benchmarks")
-        log = Path(*parts[:i], "logs", *parts[i + 1:]).with_suffix(".log")
-        try:
-            found = CHUNK_CPU.findall(log.read_text(errors="replace"))
-        except OSError:
-            found = []
-        if found:
-            return float(found[-1])
+    root, rest = _split(bench)
+    summary = read_summary(Path(*root, "logs", *rest).with_suffix(".log")) if rest else None
+    if summary is not None:
+        return summary[1]
     return bench_row.get("cpu_time", float("nan")) if bench_row else float("nan")
 
 
 def _method_dir(bench: str) -> str:
     """The method of a run or evaluation benchmark file
     (benchmarks/<stage>/<dataset>/<method>/<chunk>.tsv), else ''."""
-    parts = Path(bench).parts
-    return parts[-2] if len(parts) >= 5 and parts[-5] == "benchmarks" else ""
+    rest = _split(bench)[1]
+    return rest[2] if len(rest) == 4 else ""
+
+
+def _stage_dir(bench: str) -> str:
+    """The stage of a benchmark file: its folder under benchmarks/ (run,
+    evaluate, convert, simulate) or its name (report, summary)."""
+    rest = _split(bench)[1]
+    return rest[0] if len(rest) > 1 else Path(rest[0]).stem
 
 
 def _cpu(seconds: float) -> str:
     return "-" if seconds != seconds else f"{seconds:.1f}"
-
-
-def _stage_dir(path: str) -> str:
-    """The stage of an earlier benchmark file: its folder under benchmarks/
-    (run, evaluate, convert, simulate) or its name (report, summary)."""
-    parts = Path(path).parts
-    i = len(parts) - 1 - parts[::-1].index("benchmarks")
-    rest = parts[i + 1:]
-    return rest[0] if len(rest) > 1 else Path(rest[0]).stem
 
 
 def install(workflow, results: str):

@@ -27,17 +27,14 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
-CHUNK_LINE = re.compile(r"chunk of (\d+): ([0-9.]+) s CPU, ([0-9.]+) s of it before and between the calls")
-
+from mrslam.pipelines.chunk import read_summary
 
 def chunk_logs(results: Path):
     """(stage, log path, calls, total CPU, parent CPU) of every chunk log."""
     for log in sorted((results / "logs").rglob("seeds_*.log")):
-        stage = log.relative_to(results / "logs").parts[0]
-        found = CHUNK_LINE.findall(log.read_text(errors="replace"))
-        if found:
-            calls, total, parent = found[-1]
-            yield stage, log, int(calls), float(total), float(parent)
+        summary = read_summary(log)
+        if summary is not None:
+            yield (log.relative_to(results / "logs").parts[0], log, *summary)
 
 
 def run_work(results: Path, log: Path) -> float:
