@@ -91,3 +91,36 @@ def test_repeated_evidence_is_clamped():
 def test_a_scan_far_from_the_origin_grows_the_map():
     g = one_scan_map([1.0], [np.pi], pose=(-40.025, 30.025, 0.0))
     assert cell(g, -821, 600)[0] == pytest.approx(L_OCC)   # x = -41.025, y = 30.025
+
+
+def _bresenham(x0, y0, x1, y1):
+    """The cells of the line from cell (x0, y0) to (x1, y1), both included
+    (the all-octant integer algorithm, written out plainly)."""
+    dx, dy = abs(x1 - x0), -abs(y1 - y0)
+    sx, sy = (1 if x0 < x1 else -1), (1 if y0 < y1 else -1)
+    err, out = dx + dy, []
+    while True:
+        out.append((x0, y0))
+        if (x0, y0) == (x1, y1):
+            return out
+        e2 = 2 * err
+        if e2 >= dy:
+            err, x0 = err + dy, x0 + sx
+        if e2 <= dx:
+            err, y0 = err + dx, y0 + sy
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_every_beam_frees_its_line_and_marks_its_end_cell(seed):
+    """Beams in every direction and at every length, one at a time: the
+    cells before the end lose l_free, the end cell gains l_occ."""
+    rng = np.random.default_rng(seed)
+    for _ in range(25):
+        angle, r = rng.uniform(-np.pi, np.pi), rng.uniform(0.05, 1.9)
+        pose = (0.025 + rng.uniform(-0.02, 0.02), 0.025 + rng.uniform(-0.02, 0.02), 0.0)
+        g = one_scan_map([r], [angle], pose=pose)
+        end = (int(np.floor((pose[0] + r * np.cos(angle)) / RES)), int(np.floor((pose[1] + r * np.sin(angle)) / RES)))
+        line = _bresenham(0, 0, *end)
+        assert touched(g) == set(line)
+        assert all(cell(g, *c) == (pytest.approx(L_FREE), 0) for c in line[:-1])
+        assert cell(g, *end) == (pytest.approx(L_OCC), 1)

@@ -63,3 +63,61 @@ def test_a_particle_whose_pose_does_not_fit_its_map_gains_the_least_weight():
     gain = pf.log_weights - before
     assert np.argmin(gain) == 3
     assert pf.weights()[3] == pf.weights().min()
+
+
+def _plain_match(maps, particle, pose, r, cos_a, sin_a, params):
+    """GMapping's hill climb as the module docstring states it, each pose
+    scored on its own against the particle's map (`scan_likelihood`: no
+    memo of neighbourhoods, no candidate given up early): what `match_scan`
+    must return bit for bit."""
+    def score(x, y, th):
+        s, lik = scan_likelihood(maps, np.tile([x, y, th], (particle + 1, 1)), r, cos_a, sin_a, params)
+        return float(s[particle]), float(lik[particle])
+
+    x, y, th = (float(v) for v in pose)
+    current = score(x, y, th)[0]
+    best, ld, ad, halvings, rounds, undo = -1.0, params.linear_step, params.angular_step, 0, 0, -1
+    while True:
+        if best >= current:
+            halvings, ld, ad, undo = halvings + 1, ld * 0.5, ad * 0.5, -1
+        best = current
+        bx, by, bth, taken = x, y, th, -1
+        for move in range(6):
+            if move == undo:
+                continue
+            step = [(ld, 0, 0), (-ld, 0, 0), (0, -ld, 0), (0, ld, 0), (0, 0, ad), (0, 0, -ad)][move]
+            cx, cy, cth = (x + step[0], y, th) if move < 2 else (x, y + step[1], th) if move < 4 else \
+                (x, y, th + step[2])
+            sc = score(cx, cy, cth)[0]
+            if sc > current:
+                current, bx, by, bth, taken = sc, cx, cy, cth, move
+        x, y, th = bx, by, bth
+        undo = taken ^ 1 if taken >= 0 else -1
+        rounds += 1
+        if not (current > best or halvings < params.refinements) or rounds >= params.max_rounds:
+            break
+    th = (th + np.pi) % (2 * np.pi) - np.pi
+    matched = best > params.min_score
+    if not matched:
+        x, y, th = (float(v) for v in pose)
+    return x, y, th, best, score(x, y, th)[1], matched, rounds
+
+
+def test_matching_equals_the_plain_hill_climb_bit_for_bit():
+    """The matcher remembers each beam's neighbourhood and gives up a
+    candidate once it cannot win; neither may change a single bit."""
+    run = room_run(seed=3)
+    pf = ParticleFilter(RBPFParams(particles=4, linear_update=0.2), run.laser, seed=5)
+    for k in range(40):
+        pf.step(run.odom[k], run.ranges[k], t=float(k))
+    scan = run.ranges[40]
+    beams = run.laser.matching_beams(scan, pf.params.usable_range, pf.params.beam_skip)
+    args = (scan[beams], run.laser.cos[beams], run.laser.sin[beams])
+    rng = np.random.default_rng(0)
+    start = pf.robots[0].poses + rng.normal(0, [0.08, 0.08, 0.05], (4, 3))
+    m = match_scan(pf.maps, start, *args, pf.params)
+    for p in range(4):
+        x, y, th, sc, lik, matched, rounds = _plain_match(pf.maps, p, start[p], *args, pf.params)
+        assert (m.poses[p, 0], m.poses[p, 1], m.poses[p, 2]) == (x, y, th)
+        assert (m.score[p], m.log_likelihood[p], m.matched[p], m.rounds[p]) == (sc, lik, matched, rounds)
+    assert m.matched.any() and m.rounds.max() > 5

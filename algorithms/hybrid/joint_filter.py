@@ -220,7 +220,7 @@ class HybridSLAM:
     def _relative_pose(self, fa: TrackedFilter, fb: TrackedFilter, name_b: str) -> MergeResult:
         with self._phase("map_merging"):
             self.attempts += 1
-            result = relative_pose(fa.map_of(), fb.map_of(), self.params.merge)
+            result = relative_pose(fa.map_of(endpoints=False), fb.map_of(endpoints=False), self.params.merge)
         return result
 
     def _commit(self, key: str, result: MergeResult, t: float, name_b: str) -> bool:

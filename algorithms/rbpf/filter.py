@@ -127,11 +127,12 @@ class ParticleFilter:
         ancestry of `particle` (default: the best one)."""
         return self.lineage.path(self.best_particle() if particle is None else particle, robot)
 
-    def map_of(self, particle: int | None = None, crop: bool = True, region=None) -> DenseGrid:
+    def map_of(self, particle: int | None = None, crop: bool = True, region=None,
+               endpoints: bool = True) -> DenseGrid:
         """A particle's map (default: the best one's) as a dense grid; see
         `TiledMaps.dense`."""
         return self.maps.dense(self.best_particle() if particle is None else particle, crop=crop,
-                               region=region)
+                               region=region, endpoints=endpoints)
 
     def grid_map(self, particle: int | None = None) -> GridMap:
         p = self.params

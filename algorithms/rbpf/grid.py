@@ -58,6 +58,23 @@ def pack_hits_array(hits: np.ndarray, mean: np.ndarray) -> np.ndarray:
 
 
 @nb.njit(cache=True, inline="always")
+def copy_tile(cells, dst, src):
+    """cells[dst] = cells[src], as one flat copy: numba's assignment of a 3-d
+    slice loops over every index and costs several times as much."""
+    flat = cells.reshape(cells.size)
+    n = cells.size // cells.shape[0]
+    flat[dst * n:(dst + 1) * n] = flat[src * n:(src + 1) * n]
+
+
+@nb.njit(cache=True, inline="always")
+def clear_tile(cells, dst):
+    """cells[dst] = 0, as one flat fill (see `copy_tile`)."""
+    flat = cells.reshape(cells.size)
+    n = cells.size // cells.shape[0]
+    flat[dst * n:(dst + 1) * n] = 0
+
+
+@nb.njit(cache=True, inline="always")
 def alloc_slot(free, counters):
     """A slot from the free stack, else the next never-used one (the caller
     has reserved room)."""
@@ -242,10 +259,12 @@ class TiledMaps:
         dense = blocks.transpose(0, 2, 1, 3, 4).reshape(ty * s, tx * s, CHANNELS)
         return dense, ((int(self.tile_origin[0]) + jx0) * s, (int(self.tile_origin[1]) + jy0) * s)
 
-    def dense(self, p: int, crop: bool = True, region=None) -> DenseGrid:
+    def dense(self, p: int, crop: bool = True, region=None, endpoints: bool = True) -> DenseGrid:
         """Particle p's map as a dense log-odds grid: the whole map, or the
         tiles overlapping `region` (x0, y0, x1, y1 in metres), cropped to the
-        cells that were ever observed unless `crop` is False."""
+        cells that were ever observed unless `crop` is False; with the beam
+        endpoints' counts and means unless `endpoints` is False (unpacking
+        them costs more than the rest)."""
         cells, (ix0, iy0) = self._cells_of(p, region)
         if crop:
             seen = (cells[..., CH_LO] != 0) | (cells[..., CH_HITS] > 0)
@@ -257,7 +276,7 @@ class TiledMaps:
                 cells = cells[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
                 ix0 += int(cols[0])
                 iy0 += int(rows[0])
-        hits, mean = unpack_hits(cells[..., CH_HITS])
+        hits, mean = unpack_hits(cells[..., CH_HITS]) if endpoints else (None, None)
         return DenseGrid(logodds=cells[..., CH_LO].astype(np.float32) / LO_SCALE,
                          origin=(ix0 * self.resolution, iy0 * self.resolution),
                          resolution=self.resolution, hits=hits, mean=mean)

@@ -18,7 +18,7 @@ import numpy as np
 
 from .dense import DenseGrid
 from .grid import (CH_HITS, CH_LO, HITS_MAX, HITS_SHIFT, LO_SCALE, MEAN_BITS, MEAN_MASK, MEAN_STEPS, TiledMaps,
-                   alloc_slot)
+                   alloc_slot, clear_tile, copy_tile)
 
 
 @nb.njit(cache=True, inline="always")
@@ -102,11 +102,11 @@ def _add_group(cells, refcount, free, counters, tables, tx0, ty0, shift, members
                         count += 1
                 if slot < 0:
                     target = alloc_slot(free, counters)
-                    cells[target] = 0
+                    clear_tile(cells, target)
                     refcount[target] = count
                 elif refcount[slot] > count:
                     target = alloc_slot(free, counters)
-                    cells[target] = cells[slot]
+                    copy_tile(cells, target, slot)
                     refcount[target] = count
                     refcount[slot] -= count
                 else:

@@ -9,7 +9,7 @@ import numba as nb
 import numpy as np
 
 from .grid import (CH_HITS, CH_LO, HITS_MAX, HITS_SHIFT, LO_SCALE, MEAN_BITS, MEAN_MASK, MEAN_STEPS,
-                   TiledMaps, alloc_slot, pack_hits)
+                   TiledMaps, alloc_slot, clear_tile, copy_tile, pack_hits)
 
 
 @nb.njit(cache=True, inline="always")
@@ -20,9 +20,9 @@ def _writable(cells, refcount, free, counters, tables, p, jy, jx):
         return slot
     new = alloc_slot(free, counters)
     if slot < 0:
-        cells[new] = 0
+        clear_tile(cells, new)
     else:
-        cells[new] = cells[slot]
+        copy_tile(cells, new, slot)
         refcount[slot] -= 1
     refcount[new] = 1
     tables[p, jy, jx] = new
@@ -152,10 +152,10 @@ def _integrate(cells, refcount, free, counters, tables, tx0, ty0, shift, res,
             sx = 1 if cx < x1 else -1
             sy = 1 if cy < y1 else -1
             err = dx + dy
-            while True:
-                last = cx == x1 and cy == y1
-                if last and kind[b] != 1:
-                    break
+            # The line reaches (x1, y1) after exactly max(dx, -dy) steps; the
+            # cells before it become freer, then the end cell (a hit) more occupied.
+            steps = dx if dx > -dy else -dy
+            for _ in range(steps):
                 jx = (cx >> shift) - tx0
                 jy = (cy >> shift) - ty0
                 if 0 <= jx < tx_n and 0 <= jy < ty_n:
@@ -165,26 +165,8 @@ def _integrate(cells, refcount, free, counters, tables, tx0, ty0, shift, res,
                         cur_jy = jy
                     lx = cx & mask
                     ly = cy & mask
-                    if last:
-                        v = cells[slot, ly, lx, CH_LO] + l_occ
-                        cells[slot, ly, lx, CH_LO] = v if v < l_max else l_max
-                        packed = cells[slot, ly, lx, CH_HITS]
-                        n = (packed >> HITS_SHIFT) + 1
-                        if n > HITS_MAX:
-                            n = HITS_MAX
-                        # Running mean of the endpoints, in 1/MEAN_STEPS of a cell.
-                        mx = ((packed >> MEAN_BITS) & MEAN_MASK) + 0.5
-                        my = (packed & MEAN_MASK) + 0.5
-                        mx += ((ex * inv - cx) * MEAN_STEPS - mx) / n
-                        my += ((ey * inv - cy) * MEAN_STEPS - my) / n
-                        qx = min(max(int(mx), 0), MEAN_MASK)
-                        qy = min(max(int(my), 0), MEAN_MASK)
-                        cells[slot, ly, lx, CH_HITS] = pack_hits(n, qx, qy)
-                    else:
-                        v = cells[slot, ly, lx, CH_LO] + l_free
-                        cells[slot, ly, lx, CH_LO] = v if v > l_min else l_min
-                if last:
-                    break
+                    v = cells[slot, ly, lx, CH_LO] + l_free
+                    cells[slot, ly, lx, CH_LO] = v if v > l_min else l_min
                 e2 = 2 * err
                 if e2 >= dy:
                     err += dy
@@ -192,6 +174,31 @@ def _integrate(cells, refcount, free, counters, tables, tx0, ty0, shift, res,
                 if e2 <= dx:
                     err += dx
                     cy += sy
+            if kind[b] != 1:
+                continue
+            jx = (cx >> shift) - tx0
+            jy = (cy >> shift) - ty0
+            if 0 <= jx < tx_n and 0 <= jy < ty_n:
+                if jx != cur_jx or jy != cur_jy:
+                    slot = _writable(cells, refcount, free, counters, tables, p, jy, jx)
+                    cur_jx = jx
+                    cur_jy = jy
+                lx = cx & mask
+                ly = cy & mask
+                v = cells[slot, ly, lx, CH_LO] + l_occ
+                cells[slot, ly, lx, CH_LO] = v if v < l_max else l_max
+                packed = cells[slot, ly, lx, CH_HITS]
+                n = (packed >> HITS_SHIFT) + 1
+                if n > HITS_MAX:
+                    n = HITS_MAX
+                # Running mean of the endpoints, in 1/MEAN_STEPS of a cell.
+                mx = ((packed >> MEAN_BITS) & MEAN_MASK) + 0.5
+                my = (packed & MEAN_MASK) + 0.5
+                mx += ((ex * inv - cx) * MEAN_STEPS - mx) / n
+                my += ((ey * inv - cy) * MEAN_STEPS - my) / n
+                qx = min(max(int(mx), 0), MEAN_MASK)
+                qy = min(max(int(my), 0), MEAN_MASK)
+                cells[slot, ly, lx, CH_HITS] = pack_hits(n, qx, qy)
     return particles.shape[0]
 
 

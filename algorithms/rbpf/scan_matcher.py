@@ -16,6 +16,15 @@ by the current step, move to the best, and halve the steps after a round
 without gain; stop after `refinements` halvings once nothing improves.
 Particles are independent and run in parallel; each one is written by one
 thread only, so results do not depend on the thread count.
+
+Two shortcuts change no bit of the result (`tests/test_rbpf_scan_matcher.py`
+compares with the plain climb): a candidate pose is given up once its
+score could not beat the best even if every remaining beam added the most
+a beam can, 1; and each beam remembers the explaining points of the last
+endpoint cells it fell in (`_WAYS`, one per heading a round tries), since
+the climb's steps are mostly smaller than a cell, so an endpoint landing
+in a remembered cell reads no map. Measured in tests/benchmarks/RESULTS.md
+("Engine").
 """
 from __future__ import annotations
 
@@ -28,6 +37,10 @@ import numpy as np
 from .grid import CH_HITS, CH_LO, HITS_SHIFT, LO_SCALE, MEAN_BITS, MEAN_MASK, MEAN_STEPS, TiledMaps, slot_at
 
 _SECTOR = math.sin(math.pi / 8)   # beam direction components below it round to 0
+# A candidate whose score provably stays below the best by more than this
+# is given up early (far above the rounding of a sum of a few hundred terms).
+_SLACK = 1e-6
+_WAYS = 3      # neighbourhoods remembered per beam: the headings of a round
 
 
 @nb.njit(cache=True, inline="always")
@@ -38,95 +51,163 @@ def _awaits(pending, slot):
 
 
 @nb.njit(cache=True)
-def _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, th, r, cos_a, sin_a,
+def _rotate(th, r, cos_a, sin_a, beams):
+    """The scan's beams seen at heading th: per beam the endpoint offset from
+    the sensor (beams[0], beams[1]) and the step towards the sensor
+    (beams[2], beams[3]). The neighbour towards the sensor is taken by the
+    beam's direction rounded to one of 8: a fixed step back from the
+    endpoint can slide along a wall that lies on a cell boundary and land on
+    the wall itself."""
+    c = math.cos(th)
+    s = math.sin(th)
+    for b in range(r.shape[0]):
+        ca = c * cos_a[b] - s * sin_a[b]
+        sa = s * cos_a[b] + c * sin_a[b]
+        beams[0, b] = r[b] * ca
+        beams[1, b] = r[b] * sa
+        beams[2, b] = -1.0 if ca > _SECTOR else (1.0 if ca < -_SECTOR else 0.0)
+        beams[3, b] = -1.0 if sa > _SECTOR else (1.0 if sa < -_SECTOR else 0.0)
+
+
+@nb.njit(cache=True)
+def _new_memo(n_beams, kernel):
+    """An empty memo of each beam's neighbourhood for `_evaluate`: per beam
+    and way the key (endpoint cell and step back), when it was last used,
+    and the points that can explain an endpoint in that cell."""
+    keys = np.full((n_beams, _WAYS, 3), np.iinfo(np.int64).min, np.int64)
+    used = np.zeros((n_beams, _WAYS), np.int64)
+    count = np.zeros((n_beams, _WAYS), np.int64)
+    points = np.empty((n_beams, _WAYS, (2 * kernel + 1) ** 2, 2))
+    clock = np.zeros(1, np.int64)
+    return keys, used, count, points, clock
+
+
+@nb.njit(cache=True)
+def _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, beams,
               occ, kernel, free_check, same_surface2, use_mean, score_sigma, likelihood_sigma,
-              null_likelihood, pending, wanted, missed):
-    """(score, log-likelihood) of particle p's map for the scan from (x, y, th).
-    A tile whose deferred fill is still pending (pending[slot] >= 0) is not
-    read correctly: it is marked in `wanted` and the particle in `missed`,
-    for the caller to fill the tiles and match the particle again."""
+              null_likelihood, pending, wanted, missed, memo, beat=-np.inf):
+    """(score, log-likelihood) of particle p's map for the scan `beams`
+    (from `_rotate`) seen from (x, y). A tile whose deferred fill is still
+    pending (pending[slot] >= 0) is not read correctly: it is marked in
+    `wanted` and the particle in `missed`, for the caller to fill the tiles
+    and match the particle again. Once the score can no longer exceed
+    `beat` the scan is given up and -1 returned as its score. `memo`
+    (from `_new_memo`) holds the neighbourhoods read before in this map."""
     size = 1 << shift
     mask = size - 1
     inv = 1.0 / res
-    c = math.cos(th)
-    s = math.sin(th)
+    keys, used, count, points, clock = memo
     # Endpoints whose whole neighbourhood (kernel, plus the cell behind) lies
     # in one tile need one table lookup instead of one per cell.
     margin = kernel + 1
     score = 0.0
     lik = 0.0
     no_hit = null_likelihood / likelihood_sigma
-    for b in range(r.shape[0]):
-        ca = c * cos_a[b] - s * sin_a[b]
-        sa = s * cos_a[b] + c * sin_a[b]
-        hx = x + r[b] * ca
-        hy = y + r[b] * sa
+    n = beams.shape[1]
+    for b in range(n):
+        if score + (n - b) < beat:      # each beam adds at most 1
+            return -1.0, lik
+        hx = x + beams[0, b]
+        hy = y + beams[1, b]
         ix = int(math.floor(hx * inv))
         iy = int(math.floor(hy * inv))
-        # The neighbour towards the sensor, by the beam's direction rounded to
-        # one of 8: a fixed step back from the endpoint can slide along a wall
-        # that lies on a cell boundary and land on the wall itself.
-        fx = -1 if ca > _SECTOR else (1 if ca < -_SECTOR else 0)
-        fy = -1 if sa > _SECTOR else (1 if sa < -_SECTOR else 0)
-        lx0 = ix & mask
-        ly0 = iy & mask
-        one_tile = margin <= lx0 < size - margin and margin <= ly0 < size - margin
-        tile = slot_at(tables, p, tx0, ty0, shift, ix, iy) if one_tile else -1
-        if tile >= 0 and _awaits(pending, tile):
-            wanted[tile] = 1
-            missed[p] = 1
+        fx = int(beams[2, b])
+        fy = int(beams[3, b])
+        step = (fx + 1) * 3 + fy + 1
+        clock[0] += 1
+        way = -1
+        for w in range(_WAYS):
+            if keys[b, w, 0] == ix and keys[b, w, 1] == iy and keys[b, w, 2] == step:
+                way = w
+                break
+        if way < 0:
+            way = 0
+            for w in range(1, _WAYS):
+                if used[b, w] < used[b, way]:
+                    way = w
+            keys[b, way, 0] = ix
+            keys[b, way, 1] = iy
+            keys[b, way, 2] = step
+            count[b, way] = _explaining(cells, tables, p, tx0, ty0, shift, res, ix, iy, fx, fy, occ, kernel,
+                                        margin, size, mask, free_check, same_surface2, use_mean, pending, wanted,
+                                        missed, points[b, way])
+        used[b, way] = clock[0]
         best = np.inf
-        if not (one_tile and tile < 0):
-            for dy in range(-kernel, kernel + 1):
-                cy = iy + dy
-                for dx in range(-kernel, kernel + 1):
-                    cx = ix + dx
-                    slot = tile if one_tile else slot_at(tables, p, tx0, ty0, shift, cx, cy)
-                    if slot < 0:
-                        continue
-                    if not one_tile and _awaits(pending, slot):    # one tile: tested above
-                        wanted[slot] = 1
-                        missed[p] = 1
-                    lx = cx & mask
-                    ly = cy & mask
-                    if cells[slot, ly, lx, CH_LO] <= occ:
-                        continue
-                    packed = cells[slot, ly, lx, CH_HITS]
-                    if use_mean and (packed >> HITS_SHIFT) > 0:
-                        mx = (cx + (((packed >> MEAN_BITS) & MEAN_MASK) + 0.5) / MEAN_STEPS) * res
-                        my = (cy + ((packed & MEAN_MASK) + 0.5) / MEAN_STEPS) * res
-                    else:
-                        mx = (cx + 0.5) * res
-                        my = (cy + 0.5) * res
-                    if free_check:
-                        bx = cx + fx
-                        by = cy + fy
-                        fslot = tile if one_tile else slot_at(tables, p, tx0, ty0, shift, bx, by)
-                        if not one_tile and fslot >= 0 and _awaits(pending, fslot):
-                            wanted[fslot] = 1
-                            missed[p] = 1
-                        if fslot >= 0 and cells[fslot, by & mask, bx & mask, CH_LO] > occ:
-                            # Occupied in front: another surface, unless its endpoints
-                            # lie right next to this cell's (one wall smeared over
-                            # two cells, as when it runs along a cell boundary).
-                            bp = cells[fslot, by & mask, bx & mask, CH_HITS]
-                            if use_mean and (bp >> HITS_SHIFT) > 0:
-                                ex = (bx + (((bp >> MEAN_BITS) & MEAN_MASK) + 0.5) / MEAN_STEPS) * res - mx
-                                ey = (by + ((bp & MEAN_MASK) + 0.5) / MEAN_STEPS) * res - my
-                            else:
-                                ex = (bx + 0.5) * res - mx
-                                ey = (by + 0.5) * res - my
-                            if ex * ex + ey * ey > same_surface2:
-                                continue
-                    d2 = (hx - mx) * (hx - mx) + (hy - my) * (hy - my)
-                    if d2 < best:
-                        best = d2
+        for j in range(count[b, way]):
+            d2 = (hx - points[b, way, j, 0]) * (hx - points[b, way, j, 0]) + \
+                 (hy - points[b, way, j, 1]) * (hy - points[b, way, j, 1])
+            if d2 < best:
+                best = d2
         if best < np.inf:
             score += math.exp(-best / score_sigma)
             lik -= best / likelihood_sigma
         else:
             lik += no_hit
     return score, lik
+
+
+@nb.njit(cache=True, inline="always")
+def _explaining(cells, tables, p, tx0, ty0, shift, res, ix, iy, fx, fy, occ, kernel, margin, size, mask,
+                free_check, same_surface2, use_mean, pending, wanted, missed, points):
+    """Write into `points` the points that can explain an endpoint in cell
+    (ix, iy) of particle p's map, whose step back towards the sensor is
+    (fx, fy): the occupied cells within `kernel`, at the mean of their
+    endpoints, that pass the free check; returns how many."""
+    lx0 = ix & mask
+    ly0 = iy & mask
+    one_tile = margin <= lx0 < size - margin and margin <= ly0 < size - margin
+    tile = slot_at(tables, p, tx0, ty0, shift, ix, iy) if one_tile else -1
+    if tile >= 0 and _awaits(pending, tile):
+        wanted[tile] = 1
+        missed[p] = 1
+    found = 0
+    if one_tile and tile < 0:
+        return found
+    for dy in range(-kernel, kernel + 1):
+        cy = iy + dy
+        for dx in range(-kernel, kernel + 1):
+            cx = ix + dx
+            slot = tile if one_tile else slot_at(tables, p, tx0, ty0, shift, cx, cy)
+            if slot < 0:
+                continue
+            if not one_tile and _awaits(pending, slot):    # one tile: tested above
+                wanted[slot] = 1
+                missed[p] = 1
+            lx = cx & mask
+            ly = cy & mask
+            if cells[slot, ly, lx, CH_LO] <= occ:
+                continue
+            packed = cells[slot, ly, lx, CH_HITS]
+            if use_mean and (packed >> HITS_SHIFT) > 0:
+                mx = (cx + (((packed >> MEAN_BITS) & MEAN_MASK) + 0.5) / MEAN_STEPS) * res
+                my = (cy + ((packed & MEAN_MASK) + 0.5) / MEAN_STEPS) * res
+            else:
+                mx = (cx + 0.5) * res
+                my = (cy + 0.5) * res
+            if free_check:
+                bx = cx + fx
+                by = cy + fy
+                fslot = tile if one_tile else slot_at(tables, p, tx0, ty0, shift, bx, by)
+                if not one_tile and fslot >= 0 and _awaits(pending, fslot):
+                    wanted[fslot] = 1
+                    missed[p] = 1
+                if fslot >= 0 and cells[fslot, by & mask, bx & mask, CH_LO] > occ:
+                    # Occupied in front: another surface, unless its endpoints
+                    # lie right next to this cell's (one wall smeared over
+                    # two cells, as when it runs along a cell boundary).
+                    bp = cells[fslot, by & mask, bx & mask, CH_HITS]
+                    if use_mean and (bp >> HITS_SHIFT) > 0:
+                        ex = (bx + (((bp >> MEAN_BITS) & MEAN_MASK) + 0.5) / MEAN_STEPS) * res - mx
+                        ey = (by + ((bp & MEAN_MASK) + 0.5) / MEAN_STEPS) * res - my
+                    else:
+                        ex = (bx + 0.5) * res - mx
+                        ey = (by + 0.5) * res - my
+                    if ex * ex + ey * ey > same_surface2:
+                        continue
+            points[found, 0] = mx
+            points[found, 1] = my
+            found += 1
+    return found
 
 
 @nb.njit(cache=True, inline="always")
@@ -137,13 +218,17 @@ def _wrap(a):
 @nb.njit(cache=True)
 def _climb(cells, tables, p, tx0, ty0, shift, res, x0, y0, th0, r, cos_a, sin_a, occ, kernel,
            free_check, same_surface2, use_mean, score_sigma, likelihood_sigma, null_likelihood,
-           linear_step, angular_step, refinements, max_rounds, pending, wanted, missed):
+           linear_step, angular_step, refinements, max_rounds, pending, wanted, missed, memo):
     """GMapping's ScanMatcher::optimize: best pose and its score (given up
     once the particle has read a pending tile: it is matched again)."""
     x, y, th = x0, y0, th0
-    current, _ = _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, th, r, cos_a, sin_a,
+    # The beams at the current heading, and at a candidate's when it turns.
+    here = np.empty((4, r.shape[0]))
+    turned = np.empty((4, r.shape[0]))
+    _rotate(th, r, cos_a, sin_a, here)
+    current, _ = _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, here,
                            occ, kernel, free_check, same_surface2, use_mean, score_sigma, likelihood_sigma,
-                           null_likelihood, pending, wanted, missed)
+                           null_likelihood, pending, wanted, missed, memo)
     best = -1.0
     ld = linear_step
     ad = angular_step
@@ -177,13 +262,19 @@ def _climb(cells, tables, p, tx0, ty0, shift, res, x0, y0, th0, r, cos_a, sin_a,
                 cth += ad
             else:
                 cth -= ad
-            sc, _ = _evaluate(cells, tables, p, tx0, ty0, shift, res, cx, cy, cth, r, cos_a, sin_a,
+            beams = here
+            if move >= 4:
+                _rotate(cth, r, cos_a, sin_a, turned)
+                beams = turned
+            sc, _ = _evaluate(cells, tables, p, tx0, ty0, shift, res, cx, cy, beams,
                               occ, kernel, free_check, same_surface2, use_mean, score_sigma, likelihood_sigma,
-                              null_likelihood, pending, wanted, missed)
+                              null_likelihood, pending, wanted, missed, memo, current - _SLACK)
             if sc > current:
                 current = sc
                 bx, by, bth = cx, cy, cth
                 taken = move
+        if taken >= 4:
+            _rotate(bth, r, cos_a, sin_a, here)
         x, y, th = bx, by, bth
         undo = taken ^ 1 if taken >= 0 else -1
         rounds += 1
@@ -198,16 +289,19 @@ def _match_all(cells, tables, tx0, ty0, shift, res, poses, r, cos_a, sin_a, occ,
                refinements, max_rounds, min_score, out, which, pending, wanted, missed):
     for i in nb.prange(which.shape[0]):
         p = which[i]
+        memo = _new_memo(r.shape[0], kernel)
         x, y, th, sc, rounds = _climb(cells, tables, p, tx0, ty0, shift, res, poses[p, 0], poses[p, 1],
                               poses[p, 2], r, cos_a, sin_a, occ, kernel, free_check, same_surface2, use_mean,
                               score_sigma, likelihood_sigma, null_likelihood, linear_step,
-                              angular_step, refinements, max_rounds, pending, wanted, missed)
+                              angular_step, refinements, max_rounds, pending, wanted, missed, memo)
         matched = sc > min_score
         if not matched:
             x, y, th = poses[p, 0], poses[p, 1], poses[p, 2]
-        _, lik = _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, th, r, cos_a, sin_a, occ,
+        beams = np.empty((4, r.shape[0]))
+        _rotate(th, r, cos_a, sin_a, beams)
+        _, lik = _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, beams, occ,
                            kernel, free_check, same_surface2, use_mean, score_sigma, likelihood_sigma,
-                           null_likelihood, pending, wanted, missed)
+                           null_likelihood, pending, wanted, missed, memo)
         out[p, 0] = x
         out[p, 1] = y
         out[p, 2] = th
@@ -272,11 +366,13 @@ def scan_likelihood(maps: TiledMaps, poses: np.ndarray, ranges: np.ndarray, cos_
     r = np.ascontiguousarray(ranges, dtype=np.float64)
     maps.materialise_all()
     wanted, missed = np.zeros(0, np.uint8), np.zeros(len(poses), np.uint8)
+    beams = np.empty((4, len(r)))
     for p, (x, y, th) in enumerate(np.asarray(poses, dtype=np.float64)):
+        _rotate(float(th), r, np.ascontiguousarray(cos_a, dtype=np.float64),
+                np.ascontiguousarray(sin_a, dtype=np.float64), beams)
         out[p] = _evaluate(maps.cells, maps.tables, p, int(maps.tile_origin[0]),
-                           int(maps.tile_origin[1]), maps.shift, maps.resolution, x, y, th, r,
-                           cos_a, sin_a, occ, int(params.kernel), bool(params.free_check),
+                           int(maps.tile_origin[1]), maps.shift, maps.resolution, x, y, beams, occ, int(params.kernel), bool(params.free_check),
                            float(params.same_surface) ** 2, bool(params.use_cell_mean), float(params.score_sigma),
                            float(params.likelihood_sigma), float(params.null_likelihood), _NOTHING_PENDING,
-                           wanted, missed)
+                           wanted, missed, _new_memo(len(r), int(params.kernel)))
     return out[:, 0], out[:, 1]

@@ -34,7 +34,7 @@ def run(cfg: dict, results: Path, chunk: int) -> dict:
     path.write_text(yaml.safe_dump(cfg | {"results": str(results), "chunk_seeds": chunk}))
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    out = subprocess.run([str(Path(sys.executable).parent / "snakemake"), "--cores", "2", "--quiet", "all",
+    out = subprocess.run([str(Path(sys.executable).parent / "snakemake"), "--cores", "2", "--quiet", "rules",
                           "--configfile", str(path), "--replace-workflow-config"], cwd=REPO,
                          capture_output=True, text=True)
     wall = time.perf_counter() - t0
