@@ -10,11 +10,12 @@ CI_CONFIG := --configfile pipelines/config.ci.yaml --replace-workflow-config
 CI_METRICS := results/ci/report/metrics.json
 BASELINE := reports/baseline/metrics.json
 
-.PHONY: help env test reproduce sensitivity ci-report report-diff baseline download lint lock unlock clean
+.PHONY: help env test test-fast reproduce sensitivity ci-report report-diff baseline download lint lock unlock clean
 
 help:
 	@echo "make reproduce  - set up .venv and run the default reproduction (results/)"
 	@echo "make test       - set up .venv and run the test suite"
+	@echo "make test-fast  - the tests not marked slow (a minute)"
 	@echo "make sensitivity - the sensitivity study of the headline claim (results/sensitivity/)"
 	@echo "make ci-report  - run the small CI matrix into results/ci/"
 	@echo "make report-diff - compare the CI report with reports/baseline/metrics.json"
@@ -38,6 +39,10 @@ $(STAMP): requirements.lock pyproject.toml
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# the tests not marked slow (over 10 s each), two at a time (pytest-xdist): a quick check while working
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow" -n 2
 
 reproduce: $(STAMP)
 	$(SNAKEMAKE)

@@ -65,6 +65,7 @@ def _same_run(a: Path, b: Path) -> None:
     assert ia == ib
 
 
+@pytest.mark.slow
 def test_a_chunk_writes_exactly_what_one_job_per_seed_writes(mcaps, tmp_path):
     seeds, dirs = ["1", "2"], [str(tmp_path / "chunk" / f"seed{s}") for s in (1, 2)]
     logs = [str(tmp_path / "logs" / f"seed{s}.log") for s in (1, 2)]

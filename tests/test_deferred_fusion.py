@@ -12,14 +12,14 @@ import pytest
 from mrslam.algorithms.hybrid import HybridParams, HybridSLAM
 from mrslam.algorithms.interface import PhaseTimer
 from mrslam.algorithms.rbpf import RBPFParams
-from test_hybrid_batch_update import MU, PARAMS, _filter, _pool_consistent
-from test_rbpf_world import room_run
+from helpers.hybrid_room import MU, PARAMS, assert_pool_consistent, room_filter
+from helpers.rbpf_world import room_run
 
 COV = np.diag([1e-4, 1e-4, 1e-6])
 
 
 def _pair():
-    fa, fb = _filter(3, 25), _filter(4, 25)
+    fa, fb = room_filter(3, 25), room_filter(4, 25)
     return fa, copy.deepcopy(fa), fb
 
 
@@ -31,12 +31,12 @@ def test_deferred_transfer_reads_as_the_eager_one():
     assert n_lazy == n_eager > 0
     deferred = lazy.maps.deferred
     assert deferred.open == n_lazy and deferred.filled == 0 and lazy.maps.has_pending()
-    _pool_consistent(lazy.maps)
+    assert_pool_consistent(lazy.maps)
     for i in range(6):
         a, b = eager.map_of(i), lazy.map_of(i)                  # reading a map fills its tiles
         assert a.origin == b.origin and np.array_equal(a.logodds, b.logodds) and np.array_equal(a.hits, b.hits)
     assert deferred.open == 0 and deferred.filled == n_lazy and not lazy.maps.holds.any()
-    _pool_consistent(lazy.maps)
+    assert_pool_consistent(lazy.maps)
 
 
 def test_tiles_whose_particles_die_are_never_computed():
@@ -47,11 +47,11 @@ def test_tiles_whose_particles_die_are_never_computed():
     lazy.select(np.full(6, 2))                                 # resampling keeps particle 2 only
     deferred = lazy.maps.deferred
     assert deferred.dropped > 0 and deferred.filled == 0 and deferred.open == n - deferred.dropped
-    _pool_consistent(lazy.maps)
+    assert_pool_consistent(lazy.maps)
     a, b = eager.map_of(2), lazy.map_of(0)
     assert np.array_equal(a.logodds, b.logodds)
     assert deferred.open == 0 and deferred.filled + deferred.dropped == n
-    _pool_consistent(lazy.maps)
+    assert_pool_consistent(lazy.maps)
 
 
 def test_an_eager_transfer_after_a_deferred_one_reads_filled_tiles():
@@ -60,7 +60,7 @@ def test_an_eager_transfer_after_a_deferred_one_reads_filled_tiles():
     runs = {}
     for later in ("eager", "lazy"):
         eager, lazy, fb = _pair()
-        fc = _filter(5, 25)
+        fc = room_filter(5, 25)
         src = np.array([1, 1, 0, 3, 2, 5])
         eager.maps.add_moved(fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max)
         lazy.maps.add_moved(fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max, defer=True)
@@ -68,9 +68,9 @@ def test_an_eager_transfer_after_a_deferred_one_reads_filled_tiles():
         eager.maps.add_moved(fc.maps, np.arange(6), src[::-1], second, PARAMS.l_min, PARAMS.l_max)
         lazy.maps.add_moved(fc.maps, np.arange(6), src[::-1], second, PARAMS.l_min, PARAMS.l_max,
                             defer=later == "lazy")
-        _pool_consistent(lazy.maps)
+        assert_pool_consistent(lazy.maps)
         runs[later] = [(eager.map_of(i), lazy.map_of(i)) for i in range(6)]
-        _pool_consistent(lazy.maps)
+        assert_pool_consistent(lazy.maps)
     for pairs in runs.values():
         for a, b in pairs:
             assert a.origin == b.origin and np.array_equal(a.logodds, b.logodds)
@@ -114,7 +114,7 @@ def test_the_joint_filter_runs_the_same_with_lazy_and_eager_fusion(eager_run, la
         a, b = eager.joint.map_of(i), lazy.joint.map_of(i)
         assert a.origin == b.origin and np.array_equal(a.logodds, b.logodds)
     assert deferred.open == 0
-    _pool_consistent(lazy.joint.maps)
+    assert_pool_consistent(lazy.joint.maps)
 
 
 def test_fusion_options_are_checked():

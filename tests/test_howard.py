@@ -17,7 +17,7 @@ from mrslam.algorithms.rbpf import ParticleFilter, RBPFParams
 from mrslam.algorithms.se2 import between, compose, wrap
 from mrslam.datasets.streams import Dataset, Odometry, Poses, RobotDetections, RobotStreams, Scans
 from mrslam.reports.trajectory_metrics import ape_team, associate, merge_error
-from test_rbpf_world import ANGLES, RANGE_MAX, cast, loop_path
+from helpers.rbpf_world import ANGLES, RANGE_MAX, cast, loop_path
 
 FAST = {"particles": 6, "linear_update": 0.3, "angular_update": 0.3}
 

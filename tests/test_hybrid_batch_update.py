@@ -5,21 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mrslam.algorithms.hybrid import TrackedFilter, batch_update, joint_weights, pair, regenerate
-from mrslam.algorithms.rbpf import DenseGrid, RBPFParams, fuse_grids, normalized_weights, transform_grid
-from test_rbpf_world import room_run
+from mrslam.algorithms.hybrid import batch_update, joint_weights, pair, regenerate
+from mrslam.algorithms.rbpf import DenseGrid, fuse_grids, normalized_weights, transform_grid
+from helpers.hybrid_room import MU, PARAMS, assert_pool_consistent, room_filter
 
-PARAMS = RBPFParams(particles=6, linear_update=0.3, angular_update=0.3)
-MU = np.array([0.8, -0.4, 2.4])
 SIGMA = np.diag([0.01, 0.01, 0.001])
-
-
-def _filter(seed: int, steps: int = 40) -> TrackedFilter:
-    run = room_run(step=0.15, seed=seed)
-    f = TrackedFilter(PARAMS, run.laser, seed=seed)
-    for k in range(steps):
-        f.step(run.odom[k], run.ranges[k], t=0.1 * k)
-    return f
 
 
 def _same_lattice(a: DenseGrid, b: DenseGrid) -> tuple[np.ndarray, np.ndarray]:
@@ -31,7 +21,7 @@ def _same_lattice(a: DenseGrid, b: DenseGrid) -> tuple[np.ndarray, np.ndarray]:
 
 @pytest.fixture(scope="module")
 def merged():
-    fa, fb = _filter(1), _filter(2)
+    fa, fb = room_filter(1), room_filter(2)
     a_maps = [fa.map_of(i) for i in range(fa.n)]
     b_maps = [fb.map_of(i) for i in range(fb.n)]
     lw_a = fa.log_weights.copy()
@@ -81,7 +71,7 @@ def test_resampling_carries_the_merge_bookkeeping(merged):
 def test_dense_path_equals_tile_transfer():
     """add_per_particle with maps moved beforehand, and add_moved reading
     the source pool directly, write the same grids."""
-    fa1, fa2, fb = _filter(3, 25), _filter(3, 25), _filter(4, 25)
+    fa1, fa2, fb = room_filter(3, 25), room_filter(3, 25), room_filter(4, 25)
     src = np.array([5, 4, 3, 2, 1, 0])
     moved = [transform_grid(fb.map_of(int(j)), MU) for j in src]
     fa1.maps.add_per_particle(moved, np.arange(6), PARAMS.l_min, PARAMS.l_max)
@@ -92,7 +82,7 @@ def test_dense_path_equals_tile_transfer():
 
 
 def test_maps_of_untouched_particles_stay_as_they_were():
-    f = _filter(5, 25)
+    f = room_filter(5, 25)
     before = [f.map_of(i) for i in range(f.n)]
     g = DenseGrid(np.full((10, 10), 0.5, np.float32), (1.0, 1.0), PARAMS.resolution)
     f.maps.add_per_particle([g], np.array([0, -1, -1, 0, -1, -1]), PARAMS.l_min, PARAMS.l_max)
@@ -116,38 +106,26 @@ def test_pairing_options():
         pair(w, 3, 8, rng, "greedy")
 
 
-def _pool_consistent(maps) -> None:
-    """Every slot's reference count is the number of table entries naming
-    it plus the holds of deferred fills on it (`test_deferred_fusion`), and
-    no free slot is referenced, held or awaiting a fill."""
-    used = int(maps.counters[0])
-    live = maps.tables[maps.tables >= 0]
-    assert np.array_equal(np.bincount(live, minlength=used)[:used] + maps.holds[:used], maps.refcount[:used])
-    free = maps.free[:int(maps.counters[1])]
-    assert len(set(free.tolist())) == len(free) and not np.isin(free, live).any()
-    assert not maps.holds[free].any() and np.all(maps.pending[free] < 0)
-
-
 def test_transfer_shares_equal_fused_tiles_and_keeps_copy_on_write():
     """Particles reading the same source tiles get one shared fused tile
     (fewer tiles computed than particles x tiles), the pool's reference
     counts stay exact, and a later write into one particle's map leaves its
     siblings' maps as they were."""
-    fa, fb = _filter(6, 25), _filter(7, 25)
+    fa, fb = room_filter(6, 25), room_filter(7, 25)
     src = np.array([0, 0, 1, 1, 2, 2])                        # pairs read identical maps
     moved = [transform_grid(fb.map_of(int(j)), MU) for j in src]
     expected = [fuse_grids(fa.map_of(i), moved[i], PARAMS.l_min, PARAMS.l_max) for i in range(6)]
     held_b = int(np.count_nonzero(fb.maps.tables[src] >= 0))
     computed = fa.maps.add_moved(fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max)
     assert 0 < computed < held_b
-    _pool_consistent(fa.maps)
+    assert_pool_consistent(fa.maps)
     for i in range(6):
         got, want = _same_lattice(fa.map_of(i), expected[i])
         assert np.allclose(got, want, atol=1e-5)
     before = [fa.map_of(i) for i in range(6)]
     g = DenseGrid(np.full((40, 40), 0.7, np.float32), (-1.0, -1.0), PARAMS.resolution)
     fa.maps.add_per_particle([g], np.array([0, -1, -1, -1, -1, -1]), PARAMS.l_min, PARAMS.l_max)
-    _pool_consistent(fa.maps)
+    assert_pool_consistent(fa.maps)
     for i in range(1, 6):
         a, b = _same_lattice(fa.map_of(i), before[i])
         assert np.array_equal(a, b)

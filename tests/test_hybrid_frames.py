@@ -10,7 +10,7 @@ from mrslam.algorithms.hybrid import HybridParams, HybridSLAM
 from mrslam.algorithms.interface import PhaseTimer
 from mrslam.algorithms.rbpf import RBPFParams
 from mrslam.algorithms.se2 import compose, inverse
-from test_rbpf_world import room_run
+from helpers.rbpf_world import room_run
 
 COV = np.diag([1e-6, 1e-6, 1e-8])
 

@@ -14,7 +14,7 @@ from mrslam.datasets.convert import build
 from mrslam.datasets.simulator import generate
 from mrslam.datasets.streams import Dataset, Odometry, RobotStreams, Scans
 from mrslam.reports import trajectory_metrics as tm
-from test_rbpf_world import CORRIDOR, corridor_run, room_dataset
+from helpers.rbpf_world import CORRIDOR, corridor_run, room_dataset
 
 PARAMS = {"particles": 10}
 SECONDS = 70.0

@@ -7,7 +7,7 @@ import pytest
 
 from mrslam.algorithms.rbpf import DenseGrid, ParticleFilter, RBPFParams, fuse_grids, transform_grid
 from mrslam.algorithms.se2 import inverse
-from test_rbpf_world import room_run
+from helpers.rbpf_world import room_run
 
 RES = 0.05
 

@@ -5,7 +5,7 @@ import numba
 import numpy as np
 
 from mrslam.algorithms.rbpf import ParticleFilter, RBPFParams
-from test_rbpf_world import room_run
+from helpers.rbpf_world import room_run
 
 RUN = room_run(seed=5)
 

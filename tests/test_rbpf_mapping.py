@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from mrslam.algorithms.rbpf import ParticleFilter, RBPFParams
-from test_rbpf_world import aligned_ate, precision_recall, room_run, seen_wall_cells
+from helpers.rbpf_world import aligned_ate, precision_recall, room_run, seen_wall_cells
 
 ATE_BOUND = 0.04          # m; measured 0.008 to 0.022 over seeds 0-9
 PR_TOLERANCE = 2          # cells (10 cm)

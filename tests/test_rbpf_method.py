@@ -8,7 +8,7 @@ from mrslam.algorithms import rbpf_method
 from mrslam.algorithms.interface import MethodResult, without_ground_truth
 from mrslam.algorithms.rbpf import RBPFParams
 from mrslam.datasets.streams import Odometry
-from test_rbpf_world import aligned_ate, room_dataset
+from helpers.rbpf_world import aligned_ate, room_dataset
 
 PARAMS = {"particles": 6, "linear_update": 0.3, "angular_update": 0.3}
 

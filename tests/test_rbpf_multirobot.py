@@ -6,7 +6,7 @@ import numpy as np
 
 from mrslam.algorithms.motion_model import OdometryNoise, simulate_odometry
 from mrslam.algorithms.rbpf import ParticleFilter, RBPFParams
-from test_rbpf_world import aligned_ate, cast, loop_path, room_run
+from helpers.rbpf_world import aligned_ate, cast, loop_path, room_run
 
 
 def test_a_robot_added_at_a_known_pose_maps_into_the_same_particles():

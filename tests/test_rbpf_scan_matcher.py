@@ -6,7 +6,7 @@ import pytest
 
 from mrslam.algorithms.rbpf import ParticleFilter, RBPFParams
 from mrslam.algorithms.rbpf.scan_matcher import match_scan, scan_likelihood
-from test_rbpf_world import cast, room_run
+from helpers.rbpf_world import cast, room_run
 
 POSE = np.array([1.0, 0.5, 0.2])
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from mrslam.algorithms.rbpf import ParticleFilter, RBPFParams
-from test_rbpf_world import corridor_run, room_run
+from helpers.rbpf_world import corridor_run, room_run
 
 N = 16
 

@@ -10,7 +10,7 @@ import pytest
 
 from mrslam.algorithms.rbpf import ParticleFilter, RBPFParams, TiledMaps, tile_memory
 from mrslam.algorithms.rbpf.tile_memory import GrowingRows
-from test_rbpf_world import room_run
+from helpers.rbpf_world import room_run
 
 
 @pytest.fixture(params=[True, False], ids=["mapped", "numpy"])

@@ -97,7 +97,7 @@ def test_ukf_and_ekf_agree_when_the_noise_makes_the_problem_locally_linear():
 
 @pytest.mark.parametrize("kind", ["ukf", "ekf"])
 def test_covariance_stays_positive_definite_over_a_long_noisy_run(kind):
-    from test_ukf_slam import two_robots
+    from helpers.landmark_world import two_robots
 
     ds = two_robots(duration=600.0, noise=(0.05, 0.02, 0.02), seed=3)
     p = SlamParams.from_dict({"init": "encounter", "range_sd": 0.05, "bearing_sd": 0.02, "trans_var_rate": 1e-3,

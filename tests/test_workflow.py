@@ -15,6 +15,7 @@ import yaml
 
 from mrslam.reports.aggregate import is_volatile
 from mrslam.reports.claims import load_claims
+from helpers import find_data_root
 
 REPO = Path(__file__).resolve().parents[1]
 SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
@@ -30,9 +31,7 @@ SMALL = {
 
 
 def config_file(tmp_path: Path, results: Path, **changes) -> Path:
-    from conftest import _data_root
-
-    root = _data_root()
+    root = find_data_root()
     cfg = SMALL | {"results": str(results), "data_root": str(root) if root else None} | changes
     path = tmp_path / f"config-{results.name}.yaml"
     path.write_text(yaml.safe_dump(cfg))

@@ -1,5 +1,10 @@
-"""Small synthetic datasets for tests."""
+"""Helpers shared by the tests: where the real data sets are, and small
+synthetic datasets (`rbpf_world`, `hybrid_room` and `landmark_world` hold
+the larger synthetic worlds)."""
 from __future__ import annotations
+
+import os
+from pathlib import Path
 
 import numpy as np
 
@@ -14,6 +19,21 @@ from mrslam.datasets.streams import (
     RobotStreams,
     Scans,
 )
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def find_data_root() -> Path | None:
+    """The mirror of the real data sets: MRSLAM_DATA_ROOT, else the
+    repository's data/, else ../shared/datasets beside the clone; None if
+    none holds radish/ or mrclam/."""
+    env = os.environ.get("MRSLAM_DATA_ROOT")
+    candidates = [Path(env)] if env else []
+    candidates += [REPO / "data", REPO.parent / "shared" / "datasets"]
+    for c in candidates:
+        if (c / "radish").is_dir() or (c / "mrclam").is_dir():
+            return c.resolve()
+    return None
 
 
 def toy_robot(name: str, n: int = 50, rng: np.random.Generator | None = None, beams: int = 37) -> RobotStreams:

@@ -1,0 +1,31 @@
+"""The test suite's own layout: shared helpers live in `tests/helpers/`,
+and no test module imports another (a test module is not a library)."""
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+TESTS = Path(__file__).resolve().parent
+
+
+def _imports(path: Path):
+    """(line, module) of every import in `path`, function-level ones too."""
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            yield from ((node.lineno, a.name) for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+            yield node.lineno, node.module
+
+
+def test_no_test_module_imports_another():
+    found = [f"{p.relative_to(TESTS)}:{line}: imports {module}"
+             for p in sorted(TESTS.rglob("*.py"))
+             for line, module in _imports(p)
+             if module.split(".")[0].startswith(("test_", "conftest"))]
+    assert not found, "move what they share into tests/helpers/:\n" + "\n".join(found)
+
+
+def test_helpers_import_no_test_module():
+    helpers = sorted((TESTS / "helpers").glob("*.py"))
+    assert helpers and all(not m.split(".")[-1].startswith("test_")
+                           for p in helpers for _, m in _imports(p))
