@@ -39,7 +39,7 @@ def compile_seconds() -> float:
     to now (a phase may end inside one only if it raises).
 
     Zero until something has imported numba: importing it here would add
-    its ~50 MB to the peak memory of methods that never use it. Methods
+    numba's memory to the peak of methods that never use it. Methods
     import their kernels before they are timed, so the clock is running
     before their first compilation."""
     if not _state["installed"]:

@@ -34,27 +34,8 @@ a robot brought in by a detection that a backward replay swept), with the
 engine's timer off meanwhile: this is what the hybrid paper's "about 12 s"
 refers to; "encounter" (placing newcomers); "map_export".
 
-Fairness with `hybrid`. Shared: the grid RBPF engine `algorithms/rbpf`
-(`ParticleFilter`: GMapping proposal with scan matching, tempered weights,
-selective low-variance resampling, copy-on-write tile maps, numba kernels);
-`RBPFParams` with the same defaults unless configured (30 particles, 0.05 m
-cells, the 1 m / 0.5 rad processing rule, motion noise, scan-matcher
-settings; a beam with no return clears free space up to the usable range
-but never beyond its laser's range_max, an engine rule); the same readings (every scan with the
-odometry pose interpolated at its time by `rbpf_method.odometry_at`, fed in
-time order); the same best-particle rule (highest lineage log-likelihood)
-and trajectories at processed scans read through the ancestry. Differs, by
-algorithm only: (1) before robots meet, Howard's filter holds robot 1 alone
-and the others' data wait in queues, while the hybrid runs one single-robot
-filter per robot; (2) the relative pose, and so the merge time: Howard takes
-it from the first robot-robot detection and treats it as exact, the hybrid
-estimates it by map merging once the maps overlap enough and propagates its
-uncertainty (particle regeneration); (3) the data from before the merge:
-Howard replays the newcomer's whole past, reading by reading, backwards
-through the joint filter (proposal, weighting, map update, resampling: cost
-~ particles x scans before the encounter), the hybrid fuses the two filters
-once (batch update). Any gap in accuracy or time must come from these
-points.
+Fairness with `hybrid` (what the two share and where they differ): README,
+"Fairness: hybrid and Howard".
 """
 from __future__ import annotations
 

@@ -28,8 +28,8 @@ for _chunk in SEED_CHUNKS:
             each=[f"{RESULTS}/logs/simulate/{{dataset}}/r{k}.log" for k in _chunk],
         benchmark:
             f"{RESULTS}/benchmarks/simulate/{{dataset}}/{chunk_label(_chunk)}.tsv"
-        # Per realisation (tests/benchmarks/RESULTS.md, "Cluster runs"): at most
-        # 214 MB max_rss (vicon_lab), 12.5 s wall on a loaded machine; one core.
+        # Requests per realisation from the measured jobs (tests/benchmarks/
+        # RESULTS.md, "Cluster runs"), the time times the realisations; one core.
         threads: 1
         resources:
             mem_mb=512,
@@ -59,8 +59,8 @@ for _chunk in SEED_CHUNKS:
             each=[f"{RESULTS}/logs/convert/{{dataset}}/r{k}.log" for k in _chunk],
         benchmark:
             f"{RESULTS}/benchmarks/convert/{{dataset}}/{chunk_label(_chunk)}.tsv"
-        # Per realisation: at most 120 MB max_rss (ap_hill), 88 s wall (mrclam6,
-        # 15 s CPU, on a loaded machine); one core.
+        # Requests per realisation from the measured jobs (tests/benchmarks/
+        # RESULTS.md, "Cluster runs"), the time times the realisations; one core.
         threads: 1
         resources:
             mem_mb=512,
@@ -90,7 +90,7 @@ rule convert:
         f"{RESULTS}/logs/convert/{{dataset}}/r1.log",
     benchmark:
         f"{RESULTS}/benchmarks/convert/{{dataset}}/r1.tsv"
-    # Measured: at most 88 s wall (mrclam6, 15 s CPU, on a loaded machine).
+    # Requests from the measured jobs (tests/benchmarks/RESULTS.md, "Cluster runs").
     threads: 1
     resources:
         mem_mb=512,
@@ -117,7 +117,7 @@ rule conversion_summary:
         f"{RESULTS}/logs/summary.log",
     benchmark:
         f"{RESULTS}/benchmarks/summary.tsv"
-    # Measured: 30 MB max_rss, 0.9 s wall.
+    # Requests from the measured jobs (tests/benchmarks/RESULTS.md, "Cluster runs").
     threads: 1
     resources:
         mem_mb=256,

@@ -21,8 +21,8 @@ for _chunk in SEED_CHUNKS:
             seeds=[f"{RESULTS}/logs/evaluate/{{dataset}}/{{method}}/seed{s}.log" for s in _chunk],
         benchmark:
             f"{RESULTS}/benchmarks/evaluate/{{dataset}}/{{method}}/{chunk_label(_chunk)}.tsv"
-        # Requests per seed from the measured evaluations (RESULTS.md,
-        # "Cluster runs": at most 641 MB, mrclam6), the time times the seeds.
+        # Requests per seed from the measured evaluations (tests/benchmarks/
+        # RESULTS.md, "Cluster runs"), the time times the seeds.
         threads: 1
         resources:
             mem_mb=lambda wc, attempt: attempt * 1500,

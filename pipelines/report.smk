@@ -14,11 +14,9 @@ rule report:
         f"{RESULTS}/logs/report.log",
     benchmark:
         f"{RESULTS}/benchmarks/report.tsv"
-    # Measured: 189 MB, 14 s (CI matrix, 2 methods); 492 MB, 64 s (default
-    # run, 8 datasets); 631 MB, 307 s wall, 14 s CPU on a loaded machine
-    # (3 datasets x 4 particle-filter methods, with their maps). It reads one
-    # seed per dataset, so it grows with datasets x methods (the full matrix
-    # has 10x the last), not with seeds. One core.
+    # Requests from the measured jobs (tests/benchmarks/RESULTS.md, "Cluster
+    # runs"). It reads one seed per dataset, so it grows with datasets x
+    # methods, not with seeds. One core.
     threads: 1
     resources:
         mem_mb=4000,

@@ -4,11 +4,10 @@ The pool grows often and sometimes by a lot at once (the hybrid method's
 batch update adds tens of thousands of fused tiles to robot a's pool).
 numpy's resize reallocates and zero-fills the new part, faulting the new
 pages in one by one (or as huge pages that may make the kernel compact
-memory first): 70-85 ms for the 75 MB an ap_hill join adds. Here the pool
-lives in an anonymous mapping of reserved address space (no memory is
-committed for it) and growing commits the new pages in one
-`madvise(MADV_POPULATE_WRITE)` call, 8-10 ms for the same growth; the rows
-never move. Measured side by side in tests/benchmarks/RESULTS.md (Hybrid,
+memory first). Here the pool lives in an anonymous mapping of reserved
+address space (no memory is committed for it) and growing commits the new
+pages in one `madvise(MADV_POPULATE_WRITE)` call, several times faster
+for an ap_hill join's growth; the rows never move. Measured side by side in tests/benchmarks/RESULTS.md (Hybrid,
 "Integration"; RBPF, "pool memory").
 
 Fallbacks: where address space cannot be reserved (strict overcommit, an
