@@ -212,6 +212,8 @@ def variant(base: DatasetEntry, name: str, overrides: dict) -> DatasetEntry:
 
 
 def resolve_data_root(config_root: str | Path | None = None) -> Path:
+    """The data root, in the README's order ("Data root"): MRSLAM_DATA_ROOT,
+    else `config_root` (relative to the repository), else data/."""
     env = os.environ.get(ENV_DATA_ROOT)
     if env:
         return Path(env).expanduser().resolve()
@@ -219,6 +221,14 @@ def resolve_data_root(config_root: str | Path | None = None) -> Path:
         root = Path(config_root).expanduser()
         return (root if root.is_absolute() else REPO_DIR / root).resolve()
     return REPO_DIR / "data"
+
+
+def data_root_holding(folder: str, explicit: str | Path | None = None) -> Path | None:
+    """`explicit` (a command's --data-root), else the data root of
+    `resolve_data_root`, if it holds the mirror's `folder` (e.g. "radish");
+    else None. The one search the tests and benchmarks use."""
+    root = Path(explicit).expanduser().resolve() if explicit else resolve_data_root()
+    return root if (root / folder).is_dir() else None
 
 
 def sha256_of(path: Path) -> str:

@@ -93,6 +93,16 @@ def test_data_root_prefers_environment_then_config_then_repo(tmp_path, monkeypat
     assert registry.resolve_data_root(tmp_path / "cfg") == (tmp_path / "env").resolve()
 
 
+
+def test_the_data_root_holding_a_mirror_folder_is_explicit_then_environment(tmp_path, monkeypatch):
+    (tmp_path / "env" / "radish").mkdir(parents=True)
+    (tmp_path / "arg" / "mrclam").mkdir(parents=True)
+    monkeypatch.setenv(registry.ENV_DATA_ROOT, str(tmp_path / "env"))
+    assert registry.data_root_holding("radish") == (tmp_path / "env").resolve()
+    assert registry.data_root_holding("mrclam") is None          # not in the environment's root
+    assert registry.data_root_holding("mrclam", tmp_path / "arg") == (tmp_path / "arg").resolve()
+    assert registry.data_root_holding("radish", tmp_path / "arg") is None
+
 def _entry_for(tmp_path, content: bytes, recorded: str | None = None):
     data = yaml.safe_load(yaml.safe_dump(GOOD))
     data["files"][0]["sha256"] = recorded or hashlib.sha256(content).hexdigest()

@@ -67,13 +67,9 @@ VARIANTS = {
 
 
 def data_root(arg: str | None) -> Path | None:
-    if arg:
-        return Path(arg)
-    env = os.environ.get("MRSLAM_DATA_ROOT")
-    for c in ([Path(env)] if env else []) + [REPO / "data", REPO.parent / "shared" / "datasets"]:
-        if (c / "radish").is_dir():
-            return c
-    return None
+    from mrslam.datasets import registry
+
+    return registry.data_root_holding("radish", arg)
 
 
 def build_mcap(name: str, root: Path | None, cache: Path) -> Path:
@@ -236,7 +232,7 @@ def main(argv=None) -> None:
     ap.add_argument("--datasets", default=",".join(DATASETS))
     ap.add_argument("--variants", default="howard,howard_known")
     ap.add_argument("--seeds", default="1,2,3")
-    ap.add_argument("--data-root", help="folder holding radish/ (default: MRSLAM_DATA_ROOT, data/, ../shared/datasets)")
+    ap.add_argument("--data-root", help="folder holding radish/ (default: MRSLAM_DATA_ROOT, else data/)")
     ap.add_argument("--cache", type=Path, help="folder for the built MCAPs (default: a temporary one)")
     ap.add_argument("--json", type=Path, help="also write every run's record here")
     ap.add_argument("--one", nargs=3, metavar=("MCAP", "VARIANT", "SEED"), help=argparse.SUPPRESS)

@@ -59,11 +59,9 @@ CORRECT_TRANS, CORRECT_ROT = 0.3, np.radians(3.0)
 
 
 def data_root() -> Path:
-    env = os.environ.get("MRSLAM_DATA_ROOT")
-    for c in ([Path(env)] if env else []) + [REPO / "data", REPO.parent / "shared" / "datasets"]:
-        if (c / "radish").is_dir():
-            return c
-    sys.exit("no data root with radish/: set MRSLAM_DATA_ROOT")
+    from mrslam.datasets import registry
+
+    return registry.data_root_holding("radish") or sys.exit("no data root with radish/: set MRSLAM_DATA_ROOT")
 
 
 def load(name: str, tmp: Path):

@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -42,10 +43,10 @@ SIMULATED = ("vicon_lab", "landmark_field", "ap_hill")
 
 
 def data_root(arg: str | None) -> Path:
-    for c in [arg, os.environ.get("MRSLAM_DATA_ROOT"), REPO / "data", REPO.parent / "shared" / "datasets"]:
-        if c and (Path(c) / "posegraph").is_dir():
-            return Path(c)
-    raise SystemExit("no data root with posegraph/: pass --data-root")
+    from mrslam.datasets import registry
+
+    return registry.data_root_holding("posegraph", arg) or sys.exit(
+        "no data root with posegraph/: set MRSLAM_DATA_ROOT or pass --data-root")
 
 
 def bench_g2o(root: Path, repeat: int) -> None:

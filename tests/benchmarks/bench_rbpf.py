@@ -64,13 +64,10 @@ LOGS = {"intel": "intel-corrected.log.gz", "fr079": "freiburg-079-corrected.log.
 
 
 def data_root(arg: str | None) -> Path:
-    if arg:
-        return Path(arg)
-    env = os.environ.get("MRSLAM_DATA_ROOT")
-    for c in ([Path(env)] if env else []) + [REPO / "data", REPO.parent / "shared" / "datasets"]:
-        if (c / "radish").is_dir():
-            return c
-    sys.exit("no data root with radish/: set MRSLAM_DATA_ROOT or pass --data-root")
+    from mrslam.datasets import registry
+
+    return registry.data_root_holding("radish", arg) or sys.exit(
+        "no data root with radish/: set MRSLAM_DATA_ROOT or pass --data-root")
 
 
 def peak_rss_mb() -> float:
@@ -269,7 +266,7 @@ def main(argv=None) -> None:
     ap.add_argument("--only", choices=sorted(LOGS), help="one log only")
     ap.add_argument("--particles", type=int, choices=(10, 30, 100), help="one particle count only")
     ap.add_argument("--write-log", type=Path, help="write each noisy input as a CARMEN log into this folder")
-    ap.add_argument("--data-root", help="folder holding radish/ (default: MRSLAM_DATA_ROOT, data/, ../shared/datasets)")
+    ap.add_argument("--data-root", help="folder holding radish/ (default: MRSLAM_DATA_ROOT, else data/)")
     ap.add_argument("--params", help="RBPFParams other than the defaults, as JSON (e.g. for a sweep)")
     ap.add_argument("--pools", default="mapped",
                     help="tile pool memory: mapped or numpy; both (mapped,numpy) to compare them side by side")

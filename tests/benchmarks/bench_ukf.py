@@ -27,6 +27,7 @@ import argparse
 import json
 import os
 import platform
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -65,11 +66,9 @@ CONFIG = {
 
 
 def data_root() -> Path:
-    env = os.environ.get("MRSLAM_DATA_ROOT")
-    for c in ([Path(env)] if env else []) + [REPO / "data", REPO.parent / "shared" / "datasets"]:
-        if (c / "mrclam").is_dir():
-            return c
-    raise SystemExit("no data root with mrclam/: set MRSLAM_DATA_ROOT")
+    from mrslam.datasets import registry
+
+    return registry.data_root_holding("mrclam") or sys.exit("no data root with mrclam/: set MRSLAM_DATA_ROOT")
 
 
 def load(name: str, tmp: Path):

@@ -3,10 +3,11 @@ synthetic datasets (`rbpf_world`, `hybrid_room` and `landmark_world` hold
 the larger synthetic worlds)."""
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
+
+from mrslam.datasets import registry
 
 from mrslam.datasets.streams import (
     Dataset,
@@ -20,20 +21,13 @@ from mrslam.datasets.streams import (
     Scans,
 )
 
-REPO = Path(__file__).resolve().parents[2]
 
 
 def find_data_root() -> Path | None:
-    """The mirror of the real data sets: MRSLAM_DATA_ROOT, else the
-    repository's data/, else ../shared/datasets beside the clone; None if
-    none holds radish/ or mrclam/."""
-    env = os.environ.get("MRSLAM_DATA_ROOT")
-    candidates = [Path(env)] if env else []
-    candidates += [REPO / "data", REPO.parent / "shared" / "datasets"]
-    for c in candidates:
-        if (c / "radish").is_dir() or (c / "mrclam").is_dir():
-            return c.resolve()
-    return None
+    """The mirror of the real data sets (README, "Data root":
+    MRSLAM_DATA_ROOT, else the repository's data/), or None if it holds
+    neither radish/ nor mrclam/."""
+    return registry.data_root_holding("radish") or registry.data_root_holding("mrclam")
 
 
 def toy_robot(name: str, n: int = 50, rng: np.random.Generator | None = None, beams: int = 37) -> RobotStreams:
