@@ -244,8 +244,7 @@ def _carmen(entry: DatasetEntry, paths: list[Path], on_error: str) -> tuple[dict
         scans, meta["laser.range_max"] = _carmen_scans(entry, log, paths[0])
         t_fixed, note = scan_times(scans.t, entry.protocol.get("scan_times", "log"),
                                    entry.protocol.get("scan_rate_hz"), paths[0], config)
-        scans = Scans(t=t_fixed, ranges=scans.ranges, angle_min=scans.angle_min,
-                      angle_increment=scans.angle_increment, range_min=scans.range_min, range_max=scans.range_max)
+        scans = replace(scans, t=t_fixed)
         meta["protocol.scan_times"] = note
         t0 = float(scans.t[0])
         recorded = log.flaser.odom_pose if entry.protocol.get("odometry", {}).get("source") == "recorded" else None
@@ -274,9 +273,7 @@ def _carmen(entry: DatasetEntry, paths: list[Path], on_error: str) -> tuple[dict
     t0 = min(float(rec.t[0]) for log in logs for rec in (log.flaser, log.odom, log.truepos) if len(rec))
     robots = {}
     for k, (path, log, scans) in enumerate(zip(paths, logs, all_scans), start=1):
-        scans = Scans(t=scans.t - t0, ranges=scans.ranges, angle_min=scans.angle_min,
-                      angle_increment=scans.angle_increment, range_min=scans.range_min,
-                      range_max=scans.range_max)
+        scans = replace(scans, t=scans.t - t0)
         od = log.odom
         odom = Odometry(t=od.t - t0, pose=between(od.pose[0], od.pose),
                         twist=np.column_stack([od.tv, od.rv]))
