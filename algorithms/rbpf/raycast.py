@@ -176,6 +176,8 @@ def _integrate(cells, refcount, free, counters, tables, tx0, ty0, shift, res,
                     cy += sy
             if kind[b] != 1:
                 continue
+            # The tile lookup of the loop above, written out again: numba
+            # compiled the loop several times slower with it in a helper.
             jx = (cx >> shift) - tx0
             jy = (cy >> shift) - ty0
             if 0 <= jx < tx_n and 0 <= jy < ty_n:
