@@ -371,8 +371,9 @@ def scan_likelihood(maps: TiledMaps, poses: np.ndarray, ranges: np.ndarray, cos_
         _rotate(float(th), r, np.ascontiguousarray(cos_a, dtype=np.float64),
                 np.ascontiguousarray(sin_a, dtype=np.float64), beams)
         out[p] = _evaluate(maps.cells, maps.tables, p, int(maps.tile_origin[0]),
-                           int(maps.tile_origin[1]), maps.shift, maps.resolution, x, y, beams, occ, int(params.kernel), bool(params.free_check),
-                           float(params.same_surface) ** 2, bool(params.use_cell_mean), float(params.score_sigma),
-                           float(params.likelihood_sigma), float(params.null_likelihood), _NOTHING_PENDING,
+                           int(maps.tile_origin[1]), maps.shift, maps.resolution, x, y, beams, occ,
+                           int(params.kernel), bool(params.free_check), float(params.same_surface) ** 2,
+                           bool(params.use_cell_mean), float(params.score_sigma), float(params.likelihood_sigma),
+                           float(params.null_likelihood), _NOTHING_PENDING,
                            wanted, missed, _new_memo(len(r), int(params.kernel)))
     return out[:, 0], out[:, 1]
