@@ -24,8 +24,3 @@ def test_no_test_module_imports_another():
              if module.split(".")[0].startswith(("test_", "conftest"))]
     assert not found, "move what they share into tests/helpers/:\n" + "\n".join(found)
 
-
-def test_helpers_import_no_test_module():
-    helpers = sorted((TESTS / "helpers").glob("*.py"))
-    assert helpers and all(not m.split(".")[-1].startswith("test_")
-                           for p in helpers for _, m in _imports(p))

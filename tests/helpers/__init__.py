@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 
 from mrslam.datasets import registry
-
 from mrslam.datasets.streams import (
     Dataset,
     GridMap,
@@ -20,7 +19,6 @@ from mrslam.datasets.streams import (
     RobotStreams,
     Scans,
 )
-
 
 
 def find_data_root() -> Path | None:
