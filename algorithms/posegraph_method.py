@@ -20,7 +20,7 @@ default): `solver` batch (Levenberg-Marquardt) or isam2 (incremental);
 """
 from __future__ import annotations
 
-from mrslam.datasets.streams import Dataset
+from mrslam.datasets.streams import Dataset, robot_name
 
 from .interface import Merge, MethodResult, PhaseTimer
 from .posegraph import config
@@ -56,13 +56,13 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
     common = g.graph.cluster_of[first]
     trajectories, merges, notes = {}, [], []
     for r in sorted(common.robots):
-        name = f"robot{r}"
+        name = robot_name(r)
         nodes = g.graph.pose_arrays(r, range(len(g.tracks[r])))
         trajectories[name] = trajectory(g.tracks[r], nodes, dataset.robots[name].odom)
         if r != first:
             t, start = g.joined[r]
             merges.append(Merge(robot=name, t=t, start_in_common=start, via="graph"))
-    left_out = [f"robot{r}" for r in g.robots if r not in common.robots]
+    left_out = [robot_name(r) for r in g.robots if r not in common.robots]
     if left_out:
         notes.append(f"{', '.join(left_out)} never joined robot{first}'s frame (no detections that fix "
                      "the relative pose): left out of the common-frame trajectories")
@@ -78,7 +78,7 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
     if common.landmark_origin:
         landmarks, who = g.landmark_map(first)
         history = list(g.history) + [(max(float(tr.t[-1]) for tr in g.tracks.values()), landmarks)]
-        origin = {i: f"robot{r}" for i, r in who.items()}
+        origin = {i: robot_name(r) for i, r in who.items()}
     grid = None
     if p.get("grid") and trajectories:
         # imported here: landmark data sets need nothing of the RBPF package
@@ -88,7 +88,7 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
         with timer.phase("mapping"):
             grid = grid_map(trajectories, {r: dataset.robots[r].scans for r in trajectories},
                             RBPFParams(resolution=float(p["grid_resolution"])))
-    return MethodResult(trajectories=trajectories, frame="common", merges=merges, frame_origin=f"robot{first}",
+    return MethodResult(trajectories=trajectories, frame="common", merges=merges, frame_origin=robot_name(first),
                         grid_map=grid, landmarks=landmarks,
                         landmark_history=history, landmark_origin=origin, phases=timer.totals,
                         phases_cpu=timer.cpu, deferred=timer.deferred,

@@ -32,7 +32,7 @@ from .errors import ConfigError, FormatError
 from .log_split import add_detections, scan_times, split_log
 from .mcap_io import metadata_json, write_dataset
 from .registry import DatasetEntry
-from .streams import Dataset, Odometry, Poses, RobotStreams, Scans
+from .streams import Dataset, Odometry, Poses, RobotStreams, Scans, robot_name, robot_names
 
 
 def converter_version() -> str:
@@ -162,7 +162,7 @@ def _check_rosbag_vicon_entry(entry: DatasetEntry) -> None:
                            f"robots: {entry.robots} needs {entry.robots} .bag files (one per robot) and one "
                            "Vicon .csv")
     stems = [b.stem for b in _bag_order(bags)]
-    if all(_ROBOT_STEM.fullmatch(s) for s in stems) and stems != [f"robot{k}" for k in range(1, len(bags) + 1)]:
+    if all(_ROBOT_STEM.fullmatch(s) for s in stems) and stems != robot_names(len(bags)):
         raise _entry_error(entry, ["files"], f"key 'files': bags {', '.join(s + '.bag' for s in stems)}; "
                            f"robots: {entry.robots} needs robot1.bag..robot{entry.robots}.bag")
 
@@ -280,13 +280,13 @@ def _carmen(entry: DatasetEntry, paths: list[Path], on_error: str) -> tuple[dict
         gt = None
         if len(log.truepos.t):
             gt = Poses(t=log.truepos.t - t0, pose=log.truepos.true_pose)
-        robots[f"robot{k}"] = RobotStreams(name=f"robot{k}", odom=odom, scans=scans, ground_truth=gt)
+        robots[robot_name(k)] = RobotStreams(name=robot_name(k), odom=odom, scans=scans, ground_truth=gt)
     meta["time_origin"] = f"earliest FLASER, ODOM or TRUEPOS ipc_timestamp over the logs: {t0:.6f} s"
     meta["protocol.odometry"] = "recorded (ODOM lines, relative to each log's first ODOM pose)"
     if with_truth:
         add_detections(robots, entry.protocol, _noise_seed(entry, "robot detections"), meta)
         meta["ground_truth"] = "TRUEPOS lines"
-    sources = _per_robot(_whole(paths), {f"robot{k}": p for k, p in enumerate(paths, start=1)})
+    sources = _per_robot(_whole(paths), {robot_name(k): p for k, p in enumerate(paths, start=1)})
     return robots, meta, sources
 
 
@@ -307,7 +307,7 @@ def _mrclam(entry: DatasetEntry, paths: list[Path], on_error: str) -> tuple[Data
         raise _entry_error(entry, ["robots"], f"key 'robots': {entry.robots}, but {BARCODES_FILE} of the data "
                            f"lists {len(ds.robots)} robots")
     for n in numbers:
-        rs = ds.robots[f"robot{n}"]
+        rs = ds.robots[robot_name(n)]
         if len(rs.odom) < 2:
             # the reader keeps one record per stamp, so a count of 1 may hide repeated stamps
             what = "no odometry records" if not len(rs.odom) else "1 odometry record with a distinct stamp"
@@ -318,7 +318,7 @@ def _mrclam(entry: DatasetEntry, paths: list[Path], on_error: str) -> tuple[Data
                               "trajectory, which the evaluation and oracle-initialised methods need")
     kind = {"odom": "Odometry", "ground_truth": "Groundtruth", "landmarks": "Measurement",
             "detections": "Measurement"}
-    sources = Sources(folder, {(f"robot{n}", s): folder / f"Robot{n}_{k}.dat" for n in numbers
+    sources = Sources(folder, {(robot_name(n), s): folder / f"Robot{n}_{k}.dat" for n in numbers
                                for s, k in kind.items()})
     return ds, {"ground_truth": "Vicon motion capture"}, sources
 
@@ -345,7 +345,7 @@ def _dpslam(entry: DatasetEntry, paths: list[Path], on_error: str) -> tuple[dict
 def _rosbag_vicon(entry: DatasetEntry, paths: list[Path], on_error: str) -> tuple[Dataset, dict, Sources]:
     from .rosbag_vicon import read_rosbag_vicon
 
-    bags = {f"robot{k}": p for k, p in enumerate(_bag_order([p for p in paths if p.suffix == ".bag"]), start=1)}
+    bags = {robot_name(k): p for k, p in enumerate(_bag_order([p for p in paths if p.suffix == ".bag"]), start=1)}
     csv = next(p for p in paths if p.suffix == ".csv")
     ds = read_rosbag_vicon(bags, csv, name=entry.name)
     occluded = json.loads(ds.metadata.get("skipped.vicon_occluded", "{}"))
@@ -431,7 +431,7 @@ def check_usable(ds: Dataset, entry: DatasetEntry, sources: Sources) -> None:
     A robot that never sees a landmark or another robot is legitimate: its
     landmark and detection streams may be empty."""
     names = sorted(ds.robots, key=lambda r: (len(r), r))
-    want = [f"robot{k}" for k in range(1, len(names) + 1)]
+    want = robot_names(len(names))
     if names != want or any(rs.name != r for r, rs in ds.robots.items()):
         raise FormatError(sources.whole, f"the robots are {', '.join(names) or 'none'}; "
                           f"they must be robot1..robot{len(names)}")

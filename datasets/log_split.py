@@ -23,7 +23,7 @@ from mrslam.algorithms.se2 import between
 
 from .detections import DetectionSensor, synthesize
 from .errors import ConfigError, FormatError
-from .streams import Odometry, Poses, RobotStreams, Scans
+from .streams import Odometry, Poses, RobotStreams, Scans, robot_name
 
 ROBOT_SEED_OFFSET = 0      # robot k's odometry noise: SeedSequence([seed, k])
 DETECTION_STREAM = 1000    # detection noise: SeedSequence([seed, 1000])
@@ -137,7 +137,7 @@ def split_log(t: np.ndarray, reference: np.ndarray, scans: Scans, protocol: dict
             pose = simulate_odometry(ref, noise, rng)
         else:
             pose = between(recorded_odometry[start], recorded_odometry[start:stop])
-        name = f"robot{r}"
+        name = robot_name(r)
         robots[name] = RobotStreams(
             name=name,
             odom=Odometry(t=ts, pose=pose, twist=np.full((len(ts), 2), np.nan)),
@@ -168,7 +168,7 @@ def add_detections(robots: dict[str, RobotStreams], protocol: dict, seed: int, m
     observers = {rs.index: (rs.scans, rs.ground_truth) for rs in robots.values()}
     rng = np.random.default_rng(np.random.SeedSequence([seed, DETECTION_STREAM]))
     for i, det in synthesize(observers, sensor, rng).items():
-        robots[f"robot{i}"].detections = det
+        robots[robot_name(i)].detections = det
     meta["protocol.detections"] = (
         f"synthesised from ground truth with laser line of sight: max_range={sensor.max_range} m, "
         f"sigma range={sensor.range_sigma} m, bearing={sensor.bearing_sigma} rad, "

@@ -66,6 +66,8 @@ from .streams import (
     RobotDetections,
     RobotStreams,
     Scans,
+    robot_name,
+    robot_number,
 )
 
 MSG_DIR = Path(__file__).resolve().parent / "msg"
@@ -246,7 +248,7 @@ def _write_landmarks(out: _McapOut, r: str, obs: LandmarkObservations) -> None:
 def _write_detections(out: _McapOut, r: str, det: RobotDetections) -> None:
     T = out._t["mrslam_msgs/msg/RobotDetection"]
     for t, k, rng, brg, hdg in zip(det.t, det.robot, det.range, det.bearing, det.heading):
-        msg = T(header=out.header(t, f"{r}/base_link"), observed_robot=f"robot{int(k)}",
+        msg = T(header=out.header(t, f"{r}/base_link"), observed_robot=robot_name(k),
                 observed_index=int(k), range=float(rng), bearing=float(brg),
                 relative_heading=float(hdg))
         out.write(f"/{r}/robot_detections", "mrslam_msgs/msg/RobotDetection", msg, t)
@@ -755,10 +757,6 @@ def _poses(cols: dict, prefix: str) -> Poses:
                                                     _yaw(cols, prefix)]))
 
 
-def _robot_key(robot: str) -> int:
-    return int(robot.removeprefix("robot"))
-
-
 def read_dataset(path: str | Path) -> Dataset:
     """Read a canonical MCAP file back into typed per-robot streams, after
     checking its CRCs, its structure and that its payloads decode as the
@@ -779,7 +777,7 @@ def read_dataset(path: str | Path) -> Dataset:
         if parts[0] not in robots:
             raise FormatError(path, f"{name}: {parts[0]} is not among the robots the 'dataset' metadata lists")
         per_robot[parts[0]][parts[1]] = _columns(store, topic, parts[1], path)
-    robot_streams = {r: _robot_streams(r, per_robot[r], path) for r in sorted(per_robot, key=_robot_key)}
+    robot_streams = {r: _robot_streams(r, per_robot[r], path) for r in sorted(per_robot, key=robot_number)}
     world = {name: _world_message(store, topics[name], path) for name in ("/world/landmarks", "/world/map")
              if name in topics}
     try:
@@ -874,7 +872,7 @@ def write_trajectories(path: str | Path, trajectories: dict[str, Poses], frame_o
     with atomic_file(path) as tmp, open(tmp, "wb") as f:
         out = _McapOut(f, store)
         T = out._t
-        for r in sorted(trajectories, key=_robot_key):
+        for r in sorted(trajectories, key=robot_number):
             traj = trajectories[r]
             for t, (x, y, th) in zip(traj.t, traj.pose):
                 msg = T[POSE_STAMPED](header=out.header(t, frame_of[r]), pose=out.pose(x, y, th))
@@ -901,4 +899,4 @@ def read_trajectories(path: str | Path) -> tuple[dict[str, Poses], dict[str, str
             trajs[parts[0]] = _poses(_columns(store, topic, "estimate", path), "pose.")
         except ValueError as exc:
             raise FormatError(path, f"{name}: inconsistent poses ({exc})") from None
-    return dict(sorted(trajs.items(), key=lambda kv: _robot_key(kv[0]))), contents.metadata[ESTIMATE_METADATA]
+    return dict(sorted(trajs.items(), key=lambda kv: robot_number(kv[0]))), contents.metadata[ESTIMATE_METADATA]

@@ -63,6 +63,7 @@ from mrslam.datasets.streams import (
     Poses,
     RobotDetections,
     RobotStreams,
+    robot_name,
 )
 
 __all__ = ["read_mrclam", "write_mrclam", "read_barcodes", "integrate_odometry", "robot_file_kinds"]
@@ -509,7 +510,7 @@ def _robot_streams(n: int, raw: _RawRobot, t0: float, barcodes: Mapping[int, int
     if len(gt):
         truth = Poses(t=gt[:, 0] - t0,
                       pose=np.column_stack([gt[:, 1], gt[:, 2], wrap(gt[:, 3])]))
-    return RobotStreams(name=f"robot{n}", odom=odom, ground_truth=truth,
+    return RobotStreams(name=robot_name(n), odom=odom, ground_truth=truth,
                         landmarks=landmarks, detections=detections)
 
 
@@ -549,7 +550,7 @@ def read_mrclam(folder: str | Path, *, name: str = "mrclam",
     raw = {n: _read_raw_robot(folder, n, barcodes, on_error, tally) for n in chosen}
     t0 = _time_origin(folder, raw, [n for n in all_robots if n not in raw])
     unknown: set[int] = set()
-    streams = {f"robot{n}": _robot_streams(n, r, t0, barcodes, all_robots, tally, unknown)
+    streams = {robot_name(n): _robot_streams(n, r, t0, barcodes, all_robots, tally, unknown)
                for n, r in raw.items()}
     return Dataset(name=name, robots=streams, landmark_map=landmark_map,
                    metadata=_metadata(t0, tally, unknown))

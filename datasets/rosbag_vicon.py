@@ -79,6 +79,8 @@ from .streams import (
     RobotDetections,
     RobotStreams,
     Scans,
+    robot_name,
+    robot_names,
 )
 
 ODOMETRY = "nav_msgs/msg/Odometry"
@@ -113,7 +115,7 @@ def _wrap(a: np.ndarray) -> np.ndarray:
 
 def _robot_names(names: Sequence[str], where) -> list[str]:
     ordered = sorted(names, key=lambda n: int(n[5:]) if n[5:].isdigit() else 0)
-    want = [f"robot{k}" for k in range(1, len(names) + 1)]
+    want = robot_names(len(names))
     if ordered != want:
         raise ConfigError(where, f"robots must be named robot1..robot{len(names)}, got {sorted(names)}")
     return want
@@ -579,7 +581,7 @@ def _put_detections(out: _BagOut, r: str, det: RobotDetections) -> None:
         ns = out.ns(t)
         out.put(TOPICS["detections"], ROBOT_DETECTION, ns,
                 T(header=out.header(TOPICS["detections"], ns, f"{r}/base_link"),
-                  observed_robot=f"robot{int(k)}", observed_index=int(k), range=float(rng),
+                  observed_robot=robot_name(k), observed_index=int(k), range=float(rng),
                   bearing=float(brg), relative_heading=float(hdg)))
 
 

@@ -15,6 +15,21 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
+def robot_name(k: int) -> str:
+    """The name of robot k (1, 2, ...), as every dataset spells it."""
+    return f"robot{int(k)}"
+
+
+def robot_number(name: str) -> int:
+    """k of `robot_name(k)`."""
+    return int(name.removeprefix("robot"))
+
+
+def robot_names(n: int) -> list[str]:
+    """The names of robots 1 .. n."""
+    return [robot_name(k) for k in range(1, n + 1)]
+
+
 def _as(a, dtype, ndim: int, name: str, cols: int | None = None) -> np.ndarray:
     arr = np.ascontiguousarray(a, dtype=dtype)
     if arr.ndim != ndim or (cols is not None and arr.shape[1] != cols):
@@ -192,7 +207,7 @@ class RobotStreams:
     @property
     def index(self) -> int:
         """robotK -> K."""
-        return int(self.name.removeprefix("robot"))
+        return robot_number(self.name)
 
 
 @dataclass
@@ -206,4 +221,4 @@ class Dataset:
     metadata: dict[str, str] = field(default_factory=dict)
 
     def robot_names(self) -> list[str]:
-        return sorted(self.robots, key=lambda r: int(r.removeprefix("robot")))
+        return sorted(self.robots, key=robot_number)

@@ -12,7 +12,7 @@ from mrslam.datasets.errors import FormatError
 from mrslam.datasets.ground_truth import true_start_pose
 from mrslam.datasets.mcap_io import read_dataset, read_trajectories
 from mrslam.datasets.run_record import read_maps, read_run_info, write_evaluation
-from mrslam.datasets.streams import Dataset, LandmarkMap
+from mrslam.datasets.streams import Dataset, LandmarkMap, robot_number
 from mrslam.reports import map_metrics as mm
 from mrslam.reports import trajectory_metrics as tm
 
@@ -57,7 +57,7 @@ def evaluate(dataset_mcap: Path, run_dir: Path, dataset: Dataset | None = None) 
             missing(name, f"{ds.name} has no ground truth")
         return out
 
-    robots = sorted(set(est) & set(refs), key=lambda r: int(r.removeprefix("robot")))
+    robots = sorted(set(est) & set(refs), key=robot_number)
     pairs = {r: tm.associate(refs[r], est[r]) for r in robots}
     per = [tm.ape_per_robot(pairs[r]) for r in robots]
     for r, v in zip(robots, per):

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from mrslam.datasets.mcap_io import read_summary
+from mrslam.datasets.streams import robot_number
 
 TOPICS = ("odom", "scan", "ground_truth", "landmarks", "robot_detections")
 
@@ -24,7 +25,7 @@ def mcap_overview(path: Path) -> dict:
     skipped = json.loads(meta.get("skipped", "{}") or "{}")
     return {
         "name": meta.get("name") or path.stem,
-        "robots": sorted(per_robot, key=lambda r: int(r.removeprefix("robot"))),
+        "robots": sorted(per_robot, key=robot_number),
         "counts": per_robot,
         "duration_s": (summary.end_ns - summary.start_ns) / 1e9,
         "messages": summary.message_count,

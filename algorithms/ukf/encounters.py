@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrslam.datasets.streams import Dataset, RobotDetections
+from mrslam.datasets.streams import Dataset, RobotDetections, robot_name
 
 
 @dataclass(frozen=True)
@@ -46,13 +46,13 @@ class EncounterFinder:
             if de is None:
                 continue
             for idx in np.unique(de.robot):
-                target = f"robot{int(idx)}"
+                target = robot_name(idx)
                 if target in ds.robots and target != name:
                     self._rows[(name, target)] = np.flatnonzero(de.robot == idx)
 
     def target(self, observer: str, row: int) -> str | None:
         de = self.ds.robots[observer].detections
-        name = f"robot{int(de.robot[row])}"
+        name = robot_name(de.robot[row])
         return name if name in self.ds.robots and name != observer else None
 
     def pair(self, observer: str, row: int, merged: set[str]) -> Encounter | None:

@@ -52,6 +52,7 @@ from pathlib import Path
 import yaml
 
 from ..errors import ConfigError, MissingFileError
+from ..streams import robot_names, robot_number
 from .routes import MotionLimits, Route, Waypoint
 from .sensors import (
     DetectorConfig,
@@ -87,7 +88,7 @@ class RobotSpec:
 
     @property
     def index(self) -> int:
-        return int(self.name.removeprefix("robot"))
+        return robot_number(self.name)
 
 
 @dataclass(frozen=True)
@@ -255,7 +256,7 @@ def build_scenario(spec: Mapping, world: World, *, source: str = "scenario.yaml"
     for n in names:
         if not (isinstance(n, str) and n.startswith("robot") and n[5:].isdigit() and int(n[5:]) >= 1):
             r.fail(f"robots.{n}", "robot names must be robot1, robot2, ...")
-    want = [f"robot{k}" for k in range(1, len(names) + 1)]
+    want = robot_names(len(names))
     if sorted(names, key=lambda s: int(s[5:])) != want:
         r.fail("robots", f"robots must be numbered {want[0]}..{want[-1]} without gaps, got {names}")
 

@@ -23,6 +23,8 @@ from ..streams import (
     RobotDetections,
     RobotStreams,
     Scans,
+    robot_name,
+    robot_number,
 )
 from .routes import Trajectory, drive
 from .scenario import Scenario
@@ -58,7 +60,7 @@ class RobotRun:
 
     @property
     def index(self) -> int:
-        return int(self.name.removeprefix("robot"))
+        return robot_number(self.name)
 
     def true_poses(self, t: np.ndarray | None = None) -> Poses:
         """Exact poses at the integration step, or at the given times."""
@@ -77,7 +79,7 @@ class SimulationResult:
     metadata: dict[str, str] = field(default_factory=dict)
 
     def robot_names(self) -> list[str]:
-        return sorted(self.robots, key=lambda r: int(r.removeprefix("robot")))
+        return sorted(self.robots, key=robot_number)
 
     def to_dataset(self, name: str | None = None) -> Dataset:
         """The recorded streams as a `Dataset` (ground truth as the motion
@@ -96,7 +98,7 @@ class SimulationResult:
         out = []
         for r, run in self.robots.items():
             if run.detections is not None:
-                out += [(float(t), r, f"robot{k}") for t, k in zip(run.detections.t, run.detections.robot)]
+                out += [(float(t), r, robot_name(k)) for t, k in zip(run.detections.t, run.detections.robot)]
         return sorted(out)
 
 
