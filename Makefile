@@ -15,7 +15,7 @@ BASELINE := reports/baseline/metrics.json
 help:
 	@echo "make reproduce  - set up .venv and run the default reproduction (results/)"
 	@echo "make test       - set up .venv and run the test suite"
-	@echo "make test-fast  - the tests not marked slow (a minute)"
+	@echo "make test-fast  - the tests not marked slow, two at a time (about 1.5 minutes)"
 	@echo "make sensitivity - the sensitivity study of the headline claim (results/sensitivity/)"
 	@echo "make ci-report  - run the small CI matrix into results/ci/"
 	@echo "make report-diff - compare the CI report with reports/baseline/metrics.json"

@@ -191,7 +191,6 @@ def cmd_run(args) -> None:
 def cmd_evaluate(args) -> None:
     from mrslam.pipelines.evaluate_stage import evaluate, write
 
-
     def one(mcap, run_dir, out_path, dataset=None):
         out = evaluate(Path(mcap), Path(run_dir), dataset=dataset)
         write(out, Path(out_path))

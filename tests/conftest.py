@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from helpers import find_data_root
+from helpers import SLOW_FIXTURES, find_data_root
 
 
 @pytest.fixture(scope="session")
@@ -17,11 +17,6 @@ def data_root() -> Path:
     if root is None:
         pytest.skip("no data root: set MRSLAM_DATA_ROOT to the real data sets")
     return root
-
-
-# A test that needs one of these module fixtures takes over 10 s alone (a
-# workflow run, the conversion of the real data sets), so it is `slow`.
-SLOW_FIXTURES = {"first_run", "converted"}
 
 
 def pytest_collection_modifyitems(items):

@@ -5,6 +5,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+from helpers import SLOW_FIXTURES
+
 TESTS = Path(__file__).resolve().parent
 
 
@@ -24,3 +26,9 @@ def test_no_test_module_imports_another():
              if module.split(".")[0].startswith(("test_", "conftest"))]
     assert not found, "move what they share into tests/helpers/:\n" + "\n".join(found)
 
+
+
+def test_the_fixtures_that_make_a_test_slow_exist():
+    defined = {node.name for p in TESTS.rglob("test_*.py") for node in ast.walk(ast.parse(p.read_text()))
+               if isinstance(node, ast.FunctionDef)}
+    assert SLOW_FIXTURES <= defined, f"no such fixture: {sorted(SLOW_FIXTURES - defined)}"

@@ -366,10 +366,10 @@ def scan_likelihood(maps: TiledMaps, poses: np.ndarray, ranges: np.ndarray, cos_
     r = np.ascontiguousarray(ranges, dtype=np.float64)
     maps.materialise_all()
     wanted, missed = np.zeros(0, np.uint8), np.zeros(len(poses), np.uint8)
+    cos_a, sin_a = np.ascontiguousarray(cos_a, dtype=np.float64), np.ascontiguousarray(sin_a, dtype=np.float64)
     beams = np.empty((4, len(r)))
     for p, (x, y, th) in enumerate(np.asarray(poses, dtype=np.float64)):
-        _rotate(float(th), r, np.ascontiguousarray(cos_a, dtype=np.float64),
-                np.ascontiguousarray(sin_a, dtype=np.float64), beams)
+        _rotate(float(th), r, cos_a, sin_a, beams)
         out[p] = _evaluate(maps.cells, maps.tables, p, int(maps.tile_origin[0]),
                            int(maps.tile_origin[1]), maps.shift, maps.resolution, x, y, beams, occ,
                            int(params.kernel), bool(params.free_check), float(params.same_surface) ** 2,

@@ -20,6 +20,10 @@ from mrslam.datasets.streams import (
     Scans,
 )
 
+# A test that needs one of these module fixtures takes over 10 s alone (a
+# workflow run, the conversion of the real data sets): conftest marks it `slow`.
+SLOW_FIXTURES = {"first_run", "converted"}
+
 
 def find_data_root() -> Path | None:
     """The mirror of the real data sets (README, "Data root":
