@@ -6,7 +6,7 @@ from __future__ import annotations
 from mrslam.algorithms.interface import MethodResult
 from mrslam.algorithms.ukf.method_result import run_method
 from mrslam.algorithms.ukf.params import SlamParams
-from mrslam.datasets.streams import Dataset
+from mrslam.core.streams import Dataset
 
 ORACLE_INPUTS = ("initial_poses",)
 REQUIRES = ("landmarks",)

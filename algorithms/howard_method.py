@@ -44,7 +44,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from mrslam.datasets.streams import Dataset, Poses
+from mrslam.core.streams import Dataset, Poses
 
 from .howard import (DEFAULT_SIGMA, HowardConfig, HowardFilter, RobotLog, collect_detections,
                      protocol_sigma)
@@ -52,7 +52,7 @@ from .interface import Merge, MethodResult, PhaseTimer
 from .params import load_flat
 from .rbpf import RBPFParams
 from .rbpf_method import run_robot
-from .se2 import between, compose, inverse
+from mrslam.core.se2 import between, compose, inverse
 
 REQUIRES = ("scan",)
 ORACLE_INPUTS = ("initial_poses",)

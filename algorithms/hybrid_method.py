@@ -30,13 +30,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from mrslam.datasets.streams import Dataset, Poses
+from mrslam.core.streams import Dataset, Poses
 
 from .hybrid import HybridParams, HybridSLAM, warp_grid
 from .interface import Merge, MethodResult, PhaseTimer
 from .rbpf import LaserGeometry
 from .rbpf_method import odometry_at
-from .se2 import compose, inverse
+from mrslam.core.se2 import compose, inverse
 
 REQUIRES = ("scan",)
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mrslam.datasets.streams import Dataset, GridMap, LandmarkMap, Poses
+from mrslam.core.streams import Dataset, GridMap, LandmarkMap, Poses
 
 from .compile_clock import compile_seconds
 

@@ -14,11 +14,11 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from mrslam.datasets.streams import Dataset, Poses
+from mrslam.core.streams import Dataset, Poses
 
 from .interface import Merge, MethodResult, PhaseTimer
 from .params import load
-from .se2 import between, compose
+from mrslam.core.se2 import between, compose
 
 ORACLE_INPUTS = ("initial_poses",)
 INIT = ("oracle", "none")

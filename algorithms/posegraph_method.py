@@ -20,7 +20,7 @@ default): `solver` batch (Levenberg-Marquardt) or isam2 (incremental);
 """
 from __future__ import annotations
 
-from mrslam.datasets.streams import Dataset, robot_name
+from mrslam.core.streams import Dataset, robot_name
 
 from .interface import Merge, MethodResult, PhaseTimer
 from .posegraph import config

@@ -13,11 +13,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mrslam.datasets.streams import Dataset, GridMap, Odometry, Poses
+from mrslam.core.streams import Dataset, GridMap, Odometry, Poses
 
 from .interface import MethodResult, PhaseTimer
 from .rbpf import LaserGeometry, ParticleFilter, RBPFParams
-from .se2 import wrap
+from mrslam.core.se2 import wrap
 
 REQUIRES = ("scan",)
 

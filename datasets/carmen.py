@@ -81,7 +81,7 @@ import numpy as np
 
 from mrslam.datasets.atomic import atomic_file
 from mrslam.datasets.errors import FormatError, MissingFileError
-from mrslam.datasets.streams import _as, _same_length
+from mrslam.core.streams import _as, _same_length
 
 # SICK LMS "no valid return" codes start at 8183 in the sensor's unit (cm here).
 DEFAULT_RANGE_MAX = 81.83

@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrslam.algorithms.se2 import wrap
+from mrslam.core.se2 import wrap
 
-from .streams import Poses, RobotDetections, Scans
+from mrslam.core.streams import Poses, RobotDetections, Scans
 
 
 @dataclass(frozen=True)

@@ -18,38 +18,17 @@ dropped edge would change the optimum without a trace.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable
 
 import numpy as np
 
+from mrslam.core.pose_graph import PoseGraph2D
+
 from .errors import FormatError, MissingFileError
 
 _FIELDS = {"VERTEX_SE2": 5, "EDGE_SE2": 12, "FIX": 2}
 _UPPER = np.triu_indices(3)
-
-
-@dataclass(frozen=True)
-class PoseGraph2D:
-    """Vertices (ids in file order, initial poses) and edges (endpoints by
-    vertex id, measurement, 3x3 information)."""
-
-    vertex_id: np.ndarray
-    vertex_pose: np.ndarray
-    edge_from: np.ndarray
-    edge_to: np.ndarray
-    edge_measurement: np.ndarray
-    edge_information: np.ndarray
-    fixed: np.ndarray
-
-    @property
-    def n_vertices(self) -> int:
-        return len(self.vertex_id)
-
-    @property
-    def n_edges(self) -> int:
-        return len(self.edge_from)
 
 
 def _numbers(tokens: list[str], source, line: int, what: str) -> list[float]:

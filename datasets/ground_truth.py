@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .detections import interpolate_poses
-from .streams import RobotStreams
+from mrslam.core.streams import RobotStreams
 
 
 def true_start_pose(rs: RobotStreams) -> np.ndarray:

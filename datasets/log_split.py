@@ -10,7 +10,7 @@ becomes K robots:
   `concurrent: false`, which keeps the log's own time axis;
 - where the log has no raw odometry (the corrected RADISH logs) odometry is
   simulated from the reference increments with the seeded odometry motion
-  model of `mrslam.algorithms.motion_model`;
+  model of `mrslam.core.motion_model`;
 - robot detections are synthesised from the ground truth and the laser line
   of sight (`detections.py`); if the robots never meet, there are none.
 """
@@ -18,12 +18,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from mrslam.algorithms.motion_model import OdometryNoise, simulate_odometry
-from mrslam.algorithms.se2 import between
+from mrslam.core.motion_model import OdometryNoise, simulate_odometry
+from mrslam.core.se2 import between
 
 from .detections import DetectionSensor, synthesize
 from .errors import ConfigError, FormatError
-from .streams import Odometry, Poses, RobotStreams, Scans, robot_name
+from mrslam.core.streams import Odometry, Poses, RobotStreams, Scans, robot_name
 
 ROBOT_SEED_OFFSET = 0      # robot k's odometry noise: SeedSequence([seed, k])
 DETECTION_STREAM = 1000    # detection noise: SeedSequence([seed, 1000])

@@ -56,7 +56,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from .atomic import atomic_file
 from .cdr_columns import columns_from_messages, decode_columns
 from .errors import DataError, FormatError, MissingFileError
-from .streams import (
+from mrslam.core.streams import (
     Dataset,
     GridMap,
     LandmarkMap,

@@ -51,11 +51,11 @@ from typing import Callable, Iterable, Mapping
 
 import numpy as np
 
-from mrslam.algorithms.se2 import wrap
+from mrslam.core.se2 import wrap
 
 from mrslam.datasets.atomic import atomic_dir
 from mrslam.datasets.errors import ConfigError, FormatError, MissingFileError
-from mrslam.datasets.streams import (
+from mrslam.core.streams import (
     Dataset,
     LandmarkMap,
     LandmarkObservations,

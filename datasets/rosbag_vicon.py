@@ -69,7 +69,7 @@ from scipy.spatial.transform import Rotation
 
 from .errors import ConfigError, FormatError, MissingFileError
 from .mcap_io import quat_to_yaw, register_custom_types, yaw_to_quat
-from .streams import (
+from mrslam.core.streams import (
     Dataset,
     GridMap,
     LandmarkMap,

@@ -37,7 +37,7 @@ import numpy as np
 
 from .atomic import atomic_file
 from .errors import DataError, FormatError, MissingFileError
-from .streams import GridMap, LandmarkMap
+from mrslam.core.streams import GridMap, LandmarkMap
 
 _NAME = {"type": "string", "minLength": 1}
 _NUMBER = {"type": "number"}

@@ -11,7 +11,7 @@ A stage's code is found, not listed: the import graph of its entry modules
 (`STAGE_ENTRIES`), read from the source with `ast` (nothing is imported, so
 this is quick and has no side effects), plus the data files those modules
 read (`DATA_FILES`). A hand-written list misses what a module imports from
-another folder, e.g. the converters' use of `algorithms/motion_model.py`.
+another folder, e.g. the converters' use of `core/motion_model.py`.
 
 Dataset folders (`datasets/<name>/`) are data, not code: they are in no
 stage digest, so adding or editing one dataset does not re-run the jobs of
@@ -33,6 +33,7 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1]
 # as `[tool.setuptools] package-dir` in pyproject.toml (a test checks that they agree)
 PACKAGE_DIRS = {
+    "mrslam.core": "core",
     "mrslam.algorithms": "algorithms",
     "mrslam.datasets": "datasets",
     "mrslam.pipelines": "pipelines",

@@ -12,7 +12,7 @@ from mrslam.datasets.errors import FormatError
 from mrslam.datasets.ground_truth import true_start_pose
 from mrslam.datasets.mcap_io import read_dataset, read_trajectories
 from mrslam.datasets.run_record import read_maps, read_run_info, write_evaluation
-from mrslam.datasets.streams import Dataset, LandmarkMap, robot_number
+from mrslam.core.streams import Dataset, LandmarkMap, robot_number
 from mrslam.reports import map_metrics as mm
 from mrslam.reports import trajectory_metrics as tm
 

@@ -17,7 +17,7 @@ from mrslam.algorithms.interface import MethodResult, without_ground_truth
 from mrslam.datasets.ground_truth import true_start_pose
 from mrslam.datasets.mcap_io import read_dataset, write_trajectories
 from mrslam.datasets.run_record import write_maps, write_run_info
-from mrslam.datasets.streams import Dataset
+from mrslam.core.streams import Dataset
 from mrslam.pipelines.methods import dataset_params, load_method, parse
 
 STREAMS = {"scan": "scans", "landmarks": "landmarks", "robot_detections": "detections"}

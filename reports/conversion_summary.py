@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 from mrslam.datasets.mcap_io import read_summary
-from mrslam.datasets.streams import robot_number
+from mrslam.core.streams import robot_number
 
 TOPICS = ("odom", "scan", "ground_truth", "landmarks", "robot_detections")
 

@@ -9,7 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from mrslam.datasets.streams import Dataset, GridMap, Poses  # noqa: E402
+from mrslam.core.streams import Dataset, GridMap, Poses  # noqa: E402
 
 from . import trajectory_metrics as tm  # noqa: E402
 from .map_metrics import MapAgreement  # noqa: E402

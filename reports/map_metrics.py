@@ -11,7 +11,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from mrslam.datasets.streams import GridMap, LandmarkMap
+from mrslam.core.streams import GridMap, LandmarkMap
 
 from .trajectory_metrics import Alignment
 

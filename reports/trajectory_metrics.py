@@ -22,8 +22,8 @@ import numpy as np
 from evo.core import geometry, lie_algebra, metrics, sync
 from evo.core.trajectory import PoseTrajectory3D
 
-from mrslam.algorithms.se2 import between, compose, wrap
-from mrslam.datasets.streams import Poses
+from mrslam.core.se2 import between, compose, wrap
+from mrslam.core.streams import Poses
 
 MAX_TIME_DIFF = 0.02  # s; estimates are stamped at sensor times, so matches are exact or near
 # evo builds a 4x4 matrix per pose in Python; trajectories at odometry or

@@ -53,9 +53,9 @@ def test_package_dirs_are_those_of_pyproject():
 
 def test_motion_model_change_reruns_conversion_and_the_runs(pkg):
     convert = rel(stage_files("convert", pkg), pkg)
-    assert {"algorithms/motion_model.py", "algorithms/se2.py"} <= convert
+    assert {"core/motion_model.py", "core/se2.py"} <= convert
     before = stage_digests(pkg)
-    touch(pkg / "algorithms" / "motion_model.py")
+    touch(pkg / "core" / "motion_model.py")
     assert {"convert", "run"} <= changed(before, stage_digests(pkg))
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mrslam.algorithms.se2 import between
+from mrslam.core.se2 import between
 from mrslam.datasets import mcap_io, registry
 from mrslam.datasets.convert import ENTRY_CHECKS, build, convert
 from mrslam.datasets.errors import ChecksumError, ConfigError, FormatError, MissingFileError

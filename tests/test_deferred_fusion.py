@@ -12,6 +12,7 @@ import pytest
 from mrslam.algorithms.hybrid import HybridParams, HybridSLAM
 from mrslam.algorithms.interface import PhaseTimer
 from mrslam.algorithms.rbpf import RBPFParams
+from mrslam.algorithms.rbpf.pool_transfer import transfer
 from helpers.hybrid_room import MU, PARAMS, assert_pool_consistent, room_filter
 from helpers.rbpf_world import room_run
 
@@ -26,8 +27,8 @@ def _pair():
 def test_deferred_transfer_reads_as_the_eager_one():
     eager, lazy, fb = _pair()
     src = np.array([5, 4, 3, 2, 1, 0])
-    n_eager = eager.maps.add_moved(fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max)
-    n_lazy = lazy.maps.add_moved(fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max, defer=True)
+    n_eager = transfer(eager.maps, fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max)
+    n_lazy = transfer(lazy.maps, fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max, defer=True)
     assert n_lazy == n_eager > 0
     deferred = lazy.maps.deferred
     assert deferred.open == n_lazy and deferred.filled == 0 and lazy.maps.has_pending()
@@ -42,8 +43,8 @@ def test_deferred_transfer_reads_as_the_eager_one():
 def test_tiles_whose_particles_die_are_never_computed():
     eager, lazy, fb = _pair()
     src = np.array([0, 1, 2, 3, 4, 5])
-    n = lazy.maps.add_moved(fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max, defer=True)
-    eager.maps.add_moved(fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max)
+    n = transfer(lazy.maps, fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max, defer=True)
+    transfer(eager.maps, fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max)
     lazy.select(np.full(6, 2))                                 # resampling keeps particle 2 only
     deferred = lazy.maps.deferred
     assert deferred.dropped > 0 and deferred.filled == 0 and deferred.open == n - deferred.dropped
@@ -62,11 +63,11 @@ def test_an_eager_transfer_after_a_deferred_one_reads_filled_tiles():
         eager, lazy, fb = _pair()
         fc = room_filter(5, 25)
         src = np.array([1, 1, 0, 3, 2, 5])
-        eager.maps.add_moved(fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max)
-        lazy.maps.add_moved(fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max, defer=True)
+        transfer(eager.maps, fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max)
+        transfer(lazy.maps, fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max, defer=True)
         second = np.array([0.3, 1.1, -0.7])
-        eager.maps.add_moved(fc.maps, np.arange(6), src[::-1], second, PARAMS.l_min, PARAMS.l_max)
-        lazy.maps.add_moved(fc.maps, np.arange(6), src[::-1], second, PARAMS.l_min, PARAMS.l_max,
+        transfer(eager.maps, fc.maps, np.arange(6), src[::-1], second, PARAMS.l_min, PARAMS.l_max)
+        transfer(lazy.maps, fc.maps, np.arange(6), src[::-1], second, PARAMS.l_min, PARAMS.l_max,
                             defer=later == "lazy")
         assert_pool_consistent(lazy.maps)
         runs[later] = [(eager.map_of(i), lazy.map_of(i)) for i in range(6)]

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from mrslam.datasets.ground_truth import true_start_pose
-from mrslam.datasets.streams import Odometry, Poses, RobotStreams
+from mrslam.core.streams import Odometry, Poses, RobotStreams
 
 
 def robot(odom_t0: float, gt: Poses | None) -> RobotStreams:

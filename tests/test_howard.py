@@ -12,10 +12,10 @@ from mrslam.algorithms.howard import (AcausalQueue, CausalQueue, Detection, Howa
                                       sample_relative_poses)
 from mrslam.algorithms.howard.encounter import measurement_of
 from mrslam.algorithms.interface import without_ground_truth
-from mrslam.algorithms.motion_model import OdometryNoise, simulate_odometry
+from mrslam.core.motion_model import OdometryNoise, simulate_odometry
 from mrslam.algorithms.rbpf import ParticleFilter, RBPFParams
-from mrslam.algorithms.se2 import between, compose, wrap
-from mrslam.datasets.streams import Dataset, Odometry, Poses, RobotDetections, RobotStreams, Scans
+from mrslam.core.se2 import between, compose, wrap
+from mrslam.core.streams import Dataset, Odometry, Poses, RobotDetections, RobotStreams, Scans
 from mrslam.reports.trajectory_metrics import ape_team, associate, merge_error
 from helpers.rbpf_world import ANGLES, RANGE_MAX, cast, loop_path
 

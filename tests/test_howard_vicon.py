@@ -12,7 +12,7 @@ from mrslam.algorithms.interface import without_ground_truth
 from mrslam.datasets import registry
 from mrslam.datasets.convert import build
 from mrslam.datasets.simulator import generate
-from mrslam.datasets.streams import Dataset, Odometry, Poses, RobotDetections, Scans
+from mrslam.core.streams import Dataset, Odometry, Poses, RobotDetections, Scans
 from mrslam.pipelines.run_stage import oracle_inputs
 from mrslam.reports.trajectory_metrics import ape_team, associate, merge_error
 

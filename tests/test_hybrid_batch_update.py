@@ -7,6 +7,8 @@ import pytest
 
 from mrslam.algorithms.hybrid import batch_update, joint_weights, pair, regenerate
 from mrslam.algorithms.rbpf import DenseGrid, fuse_grids, normalized_weights, transform_grid
+from mrslam.algorithms.rbpf.pool_add import add_grids
+from mrslam.algorithms.rbpf.pool_transfer import transfer
 from helpers.hybrid_room import MU, PARAMS, assert_pool_consistent, room_filter
 
 SIGMA = np.diag([0.01, 0.01, 0.001])
@@ -69,13 +71,13 @@ def test_resampling_carries_the_merge_bookkeeping(merged):
 
 
 def test_dense_path_equals_tile_transfer():
-    """add_per_particle with maps moved beforehand, and add_moved reading
+    """add_grids with maps moved beforehand, and transfer reading
     the source pool directly, write the same grids."""
     fa1, fa2, fb = room_filter(3, 25), room_filter(3, 25), room_filter(4, 25)
     src = np.array([5, 4, 3, 2, 1, 0])
     moved = [transform_grid(fb.map_of(int(j)), MU) for j in src]
-    fa1.maps.add_per_particle(moved, np.arange(6), PARAMS.l_min, PARAMS.l_max)
-    fa2.maps.add_moved(fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max)
+    add_grids(fa1.maps, moved, np.arange(6), PARAMS.l_min, PARAMS.l_max)
+    transfer(fa2.maps, fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max)
     for i in range(6):
         a, b = _same_lattice(fa1.map_of(i), fa2.map_of(i))
         assert np.allclose(a, b, atol=1e-5)
@@ -85,7 +87,7 @@ def test_maps_of_untouched_particles_stay_as_they_were():
     f = room_filter(5, 25)
     before = [f.map_of(i) for i in range(f.n)]
     g = DenseGrid(np.full((10, 10), 0.5, np.float32), (1.0, 1.0), PARAMS.resolution)
-    f.maps.add_per_particle([g], np.array([0, -1, -1, 0, -1, -1]), PARAMS.l_min, PARAMS.l_max)
+    add_grids(f.maps, [g], np.array([0, -1, -1, 0, -1, -1]), PARAMS.l_min, PARAMS.l_max)
     for i in (1, 2, 4, 5):
         a, b = _same_lattice(f.map_of(i), before[i])
         assert np.array_equal(a, b)
@@ -116,7 +118,7 @@ def test_transfer_shares_equal_fused_tiles_and_keeps_copy_on_write():
     moved = [transform_grid(fb.map_of(int(j)), MU) for j in src]
     expected = [fuse_grids(fa.map_of(i), moved[i], PARAMS.l_min, PARAMS.l_max) for i in range(6)]
     held_b = int(np.count_nonzero(fb.maps.tables[src] >= 0))
-    computed = fa.maps.add_moved(fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max)
+    computed = transfer(fa.maps, fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max)
     assert 0 < computed < held_b
     assert_pool_consistent(fa.maps)
     for i in range(6):
@@ -124,7 +126,7 @@ def test_transfer_shares_equal_fused_tiles_and_keeps_copy_on_write():
         assert np.allclose(got, want, atol=1e-5)
     before = [fa.map_of(i) for i in range(6)]
     g = DenseGrid(np.full((40, 40), 0.7, np.float32), (-1.0, -1.0), PARAMS.resolution)
-    fa.maps.add_per_particle([g], np.array([0, -1, -1, -1, -1, -1]), PARAMS.l_min, PARAMS.l_max)
+    add_grids(fa.maps, [g], np.array([0, -1, -1, -1, -1, -1]), PARAMS.l_min, PARAMS.l_max)
     assert_pool_consistent(fa.maps)
     for i in range(1, 6):
         a, b = _same_lattice(fa.map_of(i), before[i])

@@ -9,7 +9,7 @@ from mrslam.algorithms import hybrid_method
 from mrslam.algorithms.hybrid import HybridParams, HybridSLAM
 from mrslam.algorithms.interface import PhaseTimer
 from mrslam.algorithms.rbpf import RBPFParams
-from mrslam.algorithms.se2 import compose, inverse
+from mrslam.core.se2 import compose, inverse
 from helpers.rbpf_world import room_run
 
 COV = np.diag([1e-6, 1e-6, 1e-8])

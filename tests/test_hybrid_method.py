@@ -8,11 +8,11 @@ import pytest
 
 from mrslam.algorithms import hybrid_method
 from mrslam.algorithms.interface import MethodResult, without_ground_truth
-from mrslam.algorithms.se2 import between
+from mrslam.core.se2 import between
 from mrslam.datasets import registry
 from mrslam.datasets.convert import build
 from mrslam.datasets.simulator import generate
-from mrslam.datasets.streams import Dataset, Odometry, RobotStreams, Scans
+from mrslam.core.streams import Dataset, Odometry, RobotStreams, Scans
 from mrslam.reports import trajectory_metrics as tm
 from helpers.rbpf_world import CORRIDOR, corridor_run, room_dataset
 

@@ -8,7 +8,7 @@ import pytest
 from mrslam.algorithms.hybrid import regenerate, sample_poses, transform_jacobian, warp_grid
 from mrslam.algorithms.hybrid.regeneration import displacement_sd
 from mrslam.algorithms.rbpf import DenseGrid, transform_grid
-from mrslam.algorithms.se2 import compose, wrap
+from mrslam.core.se2 import compose, wrap
 
 MU = np.array([2.0, -1.0, 0.7])
 SIGMA = np.array([[0.04, 0.01, 0.002],

@@ -4,12 +4,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mrslam.algorithms import motion_model as mm
-from mrslam.algorithms.se2 import between, compose, wrap
+from mrslam.core import motion_model as mm
+from mrslam.core.se2 import between, compose, wrap
 from mrslam.datasets.detections import DetectionSensor, synthesize
 from mrslam.datasets.errors import ConfigError
 from mrslam.datasets.log_split import segment_bounds, split_log
-from mrslam.datasets.streams import Poses, Scans
+from mrslam.core.streams import Poses, Scans
 
 
 def corridor_log(n=400, beams=181, free=20.0):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mrslam.datasets.streams import Dataset, GridMap, Odometry, Poses, RobotStreams
+from mrslam.core.streams import Dataset, GridMap, Odometry, Poses, RobotStreams
 from mrslam.pipelines import report_stage
 from mrslam.reports import map_metrics as mm
 from mrslam.reports.trajectory_metrics import Alignment

@@ -10,7 +10,7 @@ from mrslam.algorithms.map_merging import MergeParams, hough_transform, relative
 from mrslam.algorithms.map_merging.alignment import AcceptanceIndex
 from mrslam.algorithms.map_merging.hough import circular_cross_correlation, occupancy_image
 from mrslam.algorithms.rbpf import DenseGrid
-from mrslam.algorithms.se2 import compose, inverse
+from mrslam.core.se2 import compose, inverse
 
 RES = 0.05
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mrslam.datasets.streams import GridMap, LandmarkMap
+from mrslam.core.streams import GridMap, LandmarkMap
 from mrslam.reports import map_metrics as mm
 from mrslam.reports.trajectory_metrics import Alignment
 

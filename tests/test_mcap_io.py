@@ -295,7 +295,7 @@ def test_garbage_payloads_that_pass_the_crcs_are_a_format_error(tmp_path, payloa
 
 
 def test_a_listed_robot_without_odometry_is_a_format_error(tmp_path):
-    from mrslam.datasets.streams import Odometry
+    from mrslam.core.streams import Odometry
 
     ds = toy_dataset()
     ds.robots["robot2"].odom = Odometry(t=np.zeros(0), pose=np.zeros((0, 3)), twist=np.zeros((0, 2)))

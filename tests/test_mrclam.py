@@ -12,7 +12,7 @@ import pytest
 from mrslam.datasets import mrclam
 from mrslam.datasets.errors import ConfigError, FormatError, MissingFileError
 from mrslam.datasets.mrclam import integrate_odometry, read_barcodes, read_mrclam, write_mrclam
-from mrslam.datasets.streams import (
+from mrslam.core.streams import (
     Dataset,
     LandmarkMap,
     LandmarkObservations,

@@ -16,7 +16,7 @@ from mrslam.algorithms.posegraph.backend import (
 )
 from mrslam.algorithms.posegraph.keys import decode, landmark_key, pose_key
 from mrslam.algorithms.posegraph.registration import ate_rmse, fit_se2
-from mrslam.algorithms.se2 import compose
+from mrslam.core.se2 import compose
 from mrslam.datasets.g2o import read_g2o, read_node_poses
 
 # Measured with gtsam 4.3 LM (defaults of SolverSettings). M3500's optimum

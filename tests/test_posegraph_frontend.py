@@ -6,12 +6,12 @@ import gtsam
 import numpy as np
 import pytest
 
-from mrslam.algorithms.motion_model import OdometryNoise, corrupt_steps, decompose, recompose
+from mrslam.core.motion_model import OdometryNoise, corrupt_steps, decompose, recompose
 from mrslam.algorithms.posegraph.backend import pose2
 from mrslam.algorithms.posegraph.encounters import EncounterNoise, MergeRule, encounter, relative_pose
 from mrslam.algorithms.posegraph.keys import pose_key
 from mrslam.algorithms.posegraph.timeline import node_times, odometry_covariance
-from mrslam.algorithms.se2 import between, compose, inverse, wrap
+from mrslam.core.se2 import between, compose, inverse, wrap
 
 
 def test_events_become_nodes_unless_a_node_is_near():

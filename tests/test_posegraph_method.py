@@ -14,12 +14,12 @@ import yaml
 from mrslam.algorithms import posegraph_method
 from mrslam.algorithms.interface import without_ground_truth
 from mrslam.algorithms.posegraph.registration import fit_se2, residuals
-from mrslam.algorithms.se2 import between
+from mrslam.core.se2 import between
 from mrslam.datasets import registry
 from mrslam.datasets.convert import build
 from mrslam.datasets.detections import interpolate_poses
 from mrslam.datasets.simulator import generate
-from mrslam.datasets.streams import Dataset
+from mrslam.core.streams import Dataset
 
 
 def _simulated(name: str, root: Path, duration: float | None = None) -> Dataset:

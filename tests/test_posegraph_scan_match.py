@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from mrslam.algorithms.posegraph.scan_match import MatchSettings, Reference, match, scan_points
-from mrslam.algorithms.se2 import between, compose, wrap
+from mrslam.core.se2 import between, compose, wrap
 from mrslam.datasets.simulator.raycast import cast_scans
 
 ANGLES = np.linspace(-np.pi / 2, np.pi / 2, 181)

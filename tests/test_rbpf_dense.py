@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mrslam.algorithms.rbpf import DenseGrid, ParticleFilter, RBPFParams, fuse_grids, transform_grid
-from mrslam.algorithms.se2 import inverse
+from mrslam.core.se2 import inverse
 from helpers.rbpf_world import room_run
 
 RES = 0.05

@@ -7,7 +7,7 @@ import pytest
 from mrslam.algorithms import rbpf_method
 from mrslam.algorithms.interface import MethodResult, without_ground_truth
 from mrslam.algorithms.rbpf import RBPFParams
-from mrslam.datasets.streams import Odometry
+from mrslam.core.streams import Odometry
 from helpers.rbpf_world import aligned_ate, room_dataset
 
 PARAMS = {"particles": 6, "linear_update": 0.3, "angular_update": 0.3}

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mrslam.algorithms.motion_model import OdometryNoise, simulate_odometry
+from mrslam.core.motion_model import OdometryNoise, simulate_odometry
 from mrslam.algorithms.rbpf import ParticleFilter, RBPFParams
 from helpers.rbpf_world import aligned_ate, cast, loop_path, room_run
 

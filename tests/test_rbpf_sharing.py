@@ -61,12 +61,12 @@ def test_resampling_copies_no_tiles_and_memory_grows_far_less_than_n_grids():
 
 def test_tiles_no_longer_referenced_are_recycled():
     pf, run = mapped_filter()
-    used = int(pf.maps.counters[0])
+    used = pf.maps.slots_used
     for _ in range(3):
         pf.select(np.zeros(N, dtype=int))
         pf.insert_scan(run.ranges[60], poses=np.tile(run.truth[60], (N, 1)))
-    assert pf.maps.counters[1] > 0                          # free slots are kept for reuse
-    assert pf.maps.counters[0] - used < 3 * N * len(pf.particle(0).map.slots())
+    assert len(pf.maps.free_slots()) > 0                          # free slots are kept for reuse
+    assert pf.maps.slots_used - used < 3 * N * len(pf.particle(0).map.slots())
     live = pf.maps.tables[pf.maps.tables >= 0]
     counts = np.bincount(live, minlength=pf.maps.capacity)
     assert np.array_equal(counts[:used], pf.maps.refcount[:used])

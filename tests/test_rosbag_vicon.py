@@ -17,7 +17,7 @@ from mrslam.datasets.rosbag_vicon import (
     write_rosbag_vicon,
     write_vicon_csv,
 )
-from mrslam.datasets.streams import (
+from mrslam.core.streams import (
     Dataset,
     GridMap,
     LandmarkMap,

@@ -11,7 +11,7 @@ import pytest
 
 from mrslam.datasets import run_record as rr
 from mrslam.datasets.errors import FormatError, MissingFileError
-from mrslam.datasets.streams import GridMap, LandmarkMap
+from mrslam.core.streams import GridMap, LandmarkMap
 
 INFO = {
     "status": "ok", "dataset": "toy", "method": "odometry", "seed": 3, "realisation": 2, "frame": "common",

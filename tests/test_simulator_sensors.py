@@ -27,8 +27,8 @@ from mrslam.datasets.simulator.sensors import (
     sample_times,
 )
 from mrslam.datasets.simulator.world import build_world
-from mrslam.algorithms.motion_model import decompose, recompose, step_sigmas
-from mrslam.algorithms.se2 import integrate
+from mrslam.core.motion_model import decompose, recompose, step_sigmas
+from mrslam.core.se2 import integrate
 
 
 def odometry_increments(poses, min_trans):

@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mrslam.algorithms.se2 import compose
-from mrslam.datasets.streams import Poses
+from mrslam.core.se2 import compose
+from mrslam.core.streams import Poses
 from mrslam.reports import trajectory_metrics as tm
 
 
@@ -65,7 +65,7 @@ def test_long_trajectories_are_thinned_evenly():
 
 def test_merge_error_compares_relative_start_poses():
     s1, s2 = np.array([1.0, 2.0, 0.3]), np.array([4.0, -1.0, 2.0])
-    from mrslam.algorithms.se2 import between
+    from mrslam.core.se2 import between
     true_rel = between(s1, s2)
     trans, rot = tm.merge_error(s1, s2, true_rel, np.zeros(3))
     assert trans < 1e-12 and rot < 1e-12
@@ -74,7 +74,7 @@ def test_merge_error_compares_relative_start_poses():
 
 
 def test_merge_errors_are_relative_to_the_robot_whose_frame_is_the_common_one():
-    from mrslam.algorithms.se2 import between
+    from mrslam.core.se2 import between
     s = {"robot1": np.array([0.0, 0.0, 0.0]), "robot2": np.array([5.0, 1.0, 1.0]),
          "robot3": np.array([-2.0, 3.0, -0.5])}
     # a method whose common frame is robot2's start, exactly right about robot3

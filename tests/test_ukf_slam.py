@@ -10,11 +10,11 @@ import pytest
 
 from mrslam.algorithms import ekf_method, ukf_method
 from mrslam.algorithms.interface import without_ground_truth
-from mrslam.algorithms.se2 import between
+from mrslam.core.se2 import between
 from mrslam.algorithms.ukf.events import InputError
 from mrslam.algorithms.ukf.multi_robot import run_slam
 from mrslam.algorithms.ukf.params import SlamParams
-from mrslam.datasets.streams import Dataset, LandmarkObservations, Odometry
+from mrslam.core.streams import Dataset, LandmarkObservations, Odometry
 from helpers.landmark_world import LANDMARKS, QUIET, synthetic, two_robots
 
 

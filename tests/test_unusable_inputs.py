@@ -17,7 +17,7 @@ from mrslam.datasets.convert import Sources, build, check_usable
 from mrslam.datasets.errors import ConfigError, DataError, FormatError
 from mrslam.datasets.mrclam import write_mrclam
 from mrslam.datasets.rosbag_vicon import write_rosbag_vicon
-from mrslam.datasets.streams import (
+from mrslam.core.streams import (
     Dataset,
     LandmarkMap,
     LandmarkObservations,

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrslam.algorithms.se2 import inverse, wrap
-from mrslam.datasets.streams import Dataset
+from mrslam.core.se2 import inverse, wrap
+from mrslam.core.streams import Dataset
 
 # Detection noise assumed when the data set's protocol does not state it:
 # the synthesised detections' defaults (datasets/detections.py).

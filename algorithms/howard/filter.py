@@ -50,7 +50,7 @@ import numpy as np
 
 from mrslam.algorithms.interface import PhaseTimer
 from mrslam.algorithms.rbpf import ParticleFilter, RBPFParams
-from mrslam.algorithms.se2 import compose
+from mrslam.core.se2 import compose
 
 from .encounter import DEFAULT_SIGMA, Detection, DetectionLog
 from .queues import AcausalQueue, CausalQueue, RobotLog

@@ -23,8 +23,8 @@ import numpy as np
 
 from mrslam.algorithms.rbpf import LaserGeometry, ParticleFilter
 from mrslam.algorithms.rbpf_method import odometry_at
-from mrslam.algorithms.se2 import between, compose, inverse
-from mrslam.datasets.streams import Odometry, RobotStreams
+from mrslam.core.se2 import between, compose, inverse
+from mrslam.core.streams import Odometry, RobotStreams
 
 
 @dataclass

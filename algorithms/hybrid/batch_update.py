@@ -22,8 +22,8 @@ whenever it needs weights.
 The joint filter is robot a's filter itself: the pairing is a `select` of
 its particles, b becomes a new robot slot with the paired poses, and b's
 maps are added particle by particle into a's tile pool (the engine's
-`TiledMaps.add_moved` straight from b's pool, or
-`TiledMaps.add_per_particle` for maps already moved).
+`pool_transfer.transfer` straight from b's pool, or `pool_add.add_grids`
+for maps already moved).
 """
 from __future__ import annotations
 
@@ -32,6 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mrslam.algorithms.rbpf import LaserGeometry, low_variance_indices, normalized_weights
+from mrslam.algorithms.rbpf.pool_add import add_grids
+from mrslam.algorithms.rbpf.pool_transfer import transfer
 
 from .regeneration import RegeneratedParticles
 from .tracked import TrackedFilter
@@ -99,10 +101,10 @@ def batch_update(joint: TrackedFilter, regen: RegeneratedParticles, laser_b: Las
     p = joint.params
     computed = 0
     if regen.pool is not None:
-        computed = joint.maps.add_moved(regen.pool, np.arange(n), regen.parents[ib], regen.pool_transform,
-                                        p.l_min, p.l_max, defer=defer)
+        computed = transfer(joint.maps, regen.pool, np.arange(n), regen.parents[ib], regen.pool_transform,
+                            p.l_min, p.l_max, defer=defer)
     elif regen.maps:
-        joint.maps.add_per_particle(regen.maps, regen.map_index[ib], p.l_min, p.l_max)
+        add_grids(joint.maps, regen.maps, regen.map_index[ib], p.l_min, p.l_max)
     joint.carried[f"{name_b}.parent"] = regen.parents[ib].copy()
     joint.carried[f"{name_b}.delta"] = regen.deltas[ib].copy()
     return BatchResult(pairs_a=ia, pairs_b=ib, weights=joint.weights(), slot=slot, tiles_computed=computed)

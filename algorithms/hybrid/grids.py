@@ -13,7 +13,7 @@ import numpy as np
 
 from mrslam.algorithms.map_merging.alignment import pixel_affine
 from mrslam.algorithms.rbpf import DenseGrid
-from mrslam.algorithms.se2 import compose
+from mrslam.core.se2 import compose
 
 
 def warp_grid(grid: DenseGrid, transform, resolution: float | None = None) -> DenseGrid:

@@ -40,7 +40,7 @@ from mrslam.algorithms.params import ParamError, coerce, load_flat, settings
 from mrslam.algorithms.rbpf import LaserGeometry, RBPFParams
 from mrslam.algorithms.rbpf.lineage import Lineage
 from mrslam.algorithms.rbpf.pool_transfer import warm_up
-from mrslam.algorithms.se2 import compose
+from mrslam.core.se2 import compose
 
 from .batch_update import FUSION_OPTIONS, PAIRING_OPTIONS, batch_update
 from .regeneration import LUP_OPTIONS, regenerate

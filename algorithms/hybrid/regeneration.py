@@ -33,7 +33,7 @@ from typing import Callable
 import numpy as np
 
 from mrslam.algorithms.rbpf import DenseGrid, TiledMaps
-from mrslam.algorithms.se2 import compose, inverse, wrap
+from mrslam.core.se2 import compose, inverse, wrap
 
 from .grids import blur_grid, warp_grid
 

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mrslam.algorithms.se2 import wrap
+from mrslam.core.se2 import wrap
 
 CHI2_3_999 = 16.266236196238129         # chi-squared quantile, 3 dof, 0.999
 

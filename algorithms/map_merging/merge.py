@@ -70,7 +70,7 @@ from scipy import signal
 
 from mrslam.algorithms.params import load
 from mrslam.algorithms.rbpf import DenseGrid
-from mrslam.algorithms.se2 import between, wrap
+from mrslam.core.se2 import between, wrap
 
 from .alignment import AcceptanceIndex, Agreement, Fit, WallTarget
 from .hough import (FREE, OCCUPIED, HoughTransform, OccupancyImage, circular_cross_correlation, circular_peaks,

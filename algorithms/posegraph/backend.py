@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import gtsam
 import numpy as np
 
-from mrslam.datasets.g2o import PoseGraph2D
+from mrslam.core.pose_graph import PoseGraph2D
 
 from .keys import pose_key
 

@@ -12,7 +12,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from mrslam.algorithms.motion_model import OdometryNoise
+from mrslam.core.motion_model import OdometryNoise
 from mrslam.algorithms.params import ParamError, coerce, settings
 
 from .backend import KERNELS, SOLVERS, SolverSettings

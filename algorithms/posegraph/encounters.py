@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import gtsam
 import numpy as np
 
-from mrslam.algorithms.se2 import compose, inverse
+from mrslam.core.se2 import compose, inverse
 
 from .backend import diagonal, gaussian, robust
 from .keys import pose_key

@@ -14,9 +14,9 @@ import gtsam
 import numpy as np
 
 from mrslam.algorithms.interface import PhaseTimer
-from mrslam.algorithms.motion_model import OdometryNoise
-from mrslam.algorithms.se2 import compose, inverse
-from mrslam.datasets.streams import Dataset
+from mrslam.core.motion_model import OdometryNoise
+from mrslam.core.se2 import compose, inverse
+from mrslam.core.streams import Dataset
 
 from .backend import SolverSettings, gaussian, pose2
 from .encounters import Encounter, EncounterNoise, MergeRule, encounter, relative_pose

@@ -11,8 +11,8 @@ import numpy as np
 
 from mrslam.algorithms.rbpf import LaserGeometry, RBPFParams, TiledMaps
 from mrslam.algorithms.rbpf.raycast import integrate_scan
-from mrslam.algorithms.se2 import wrap
-from mrslam.datasets.streams import GridMap, Poses, Scans
+from mrslam.core.se2 import wrap
+from mrslam.core.streams import GridMap, Poses, Scans
 
 from .timeline import KeyframeRule, keyframes
 

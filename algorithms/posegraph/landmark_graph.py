@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import gtsam
 import numpy as np
 
-from mrslam.algorithms.se2 import compose
-from mrslam.datasets.streams import LandmarkMap
+from mrslam.core.se2 import compose
+from mrslam.core.streams import LandmarkMap
 
 from .backend import diagonal, robust
 from .frontend import CommonParams, FrontEnd

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import gtsam
 import numpy as np
 
-from mrslam.algorithms.se2 import between, compose
+from mrslam.core.se2 import between, compose
 
 from .backend import gaussian, pose2, robust
 from .keys import pose_key

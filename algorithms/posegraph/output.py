@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mrslam.algorithms.se2 import compose, inverse, wrap
-from mrslam.datasets.streams import Odometry, Poses
+from mrslam.core.se2 import compose, inverse, wrap
+from mrslam.core.streams import Odometry, Poses
 
 from .timeline import Track
 

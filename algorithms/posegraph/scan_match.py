@@ -29,7 +29,7 @@ import numpy as np
 from scipy.ndimage import distance_transform_edt
 from scipy.spatial import cKDTree
 
-from mrslam.algorithms.se2 import compose, wrap
+from mrslam.core.se2 import compose, wrap
 
 
 @dataclass(frozen=True)

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrslam.algorithms.motion_model import OdometryNoise, decompose
-from mrslam.algorithms.se2 import between, wrap
-from mrslam.datasets.streams import Odometry
+from mrslam.core.motion_model import OdometryNoise, decompose
+from mrslam.core.se2 import between, wrap
+from mrslam.core.streams import Odometry
 
 
 @dataclass(frozen=True)

@@ -16,11 +16,11 @@ shared tiles shared), `particle(i)` / `select` / `resample` /
 
 Modules: `params` (RBPFParams), `laser` (beam geometry), `grid` (tile pool,
 per-particle tables, copy on write), `raycast` (map update), `scan_matcher`
-(hill climbing, likelihood), `tile_memory` (the pool's memory, grown in place), `motion` (proposal), `resampling`, `lineage`
-(trajectories through resampling), `dense` (dense grids and the hooks),
-`pool_add` / `pool_transfer` (per-particle additions and moved maps, the
-multi-robot fusion: `TiledMaps.add_per_particle` / `add_moved`),
-`filter` (ParticleFilter).
+(hill climbing, likelihood), `tile_memory` (the pool's memory, grown in
+place), `motion` (proposal), `resampling`, `lineage` (trajectories through
+resampling), `dense` (dense grids and the hooks), `pool_add` /
+`pool_transfer` (per-particle additions and moved maps, the multi-robot
+fusion: `add_grids` / `transfer`), `filter` (ParticleFilter).
 """
 from .dense import DenseGrid, fuse_grids, transform_grid
 from .filter import MapHandle, Particle, ParticleFilter, RobotSlot

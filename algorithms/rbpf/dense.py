@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrslam.algorithms.se2 import compose, inverse
-from mrslam.datasets.streams import GridMap
+from mrslam.core.se2 import compose, inverse
+from mrslam.core.streams import GridMap
 
 
 @dataclass

@@ -25,8 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mrslam.algorithms.interface import PhaseTimer
-from mrslam.algorithms.se2 import between
-from mrslam.datasets.streams import GridMap
+from mrslam.core.se2 import between
+from mrslam.core.streams import GridMap
 
 from .dense import DenseGrid
 from .grid import TiledMaps
@@ -183,7 +183,7 @@ class ParticleFilter:
         """Process a scan of `robot` now: match, weight, resample, insert."""
         slot = self.robots[robot]
         r = slot.laser.check(ranges)
-        if self.maps.counters[0] == 0:        # nothing was ever mapped: nothing to match against
+        if self.maps.slots_used == 0:        # nothing was ever mapped: nothing to match against
             self.lineage.record(robot, t, slot.poses)
             with self._phase("map_update"):
                 self._insert_into_empty(r, slot)

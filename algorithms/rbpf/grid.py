@@ -20,6 +20,12 @@ Cell (ix, iy) covers [ix, ix + 1) x [iy, iy + 1) resolutions in the map
 frame; global cell and tile indices may be negative (the map grows in
 every direction), the tables cover a rectangle of tiles that grows on
 demand.
+
+What changes many particles' maps at once is built on this module's pool
+interface (`take_slot`, `release`, `alloc_slot` in kernels, the `USED` and
+`FREE_TOP` counters): a different grid per group of particles
+(`pool_add.add_grids`) and another filter's maps moved by a transform
+(`pool_transfer.transfer`). They import this module, never the reverse.
 """
 from __future__ import annotations
 
@@ -37,6 +43,8 @@ MEAN_STEPS = 1 << MEAN_BITS           # positions per cell side
 MEAN_MASK = MEAN_STEPS - 1
 HITS_SHIFT = 2 * MEAN_BITS
 HITS_MAX = 7                          # beyond it the mean becomes a moving average
+# The pool's two counters (`TiledMaps.counters`, passed to the kernels):
+USED, FREE_TOP = 0, 1                 # slots ever used, height of the free stack
 
 
 @nb.njit(cache=True, inline="always")
@@ -78,12 +86,12 @@ def clear_tile(cells, dst):
 def alloc_slot(free, counters):
     """A slot from the free stack, else the next never-used one (the caller
     has reserved room)."""
-    top = counters[1]
+    top = counters[FREE_TOP]
     if top > 0:
-        counters[1] = top - 1
+        counters[FREE_TOP] = top - 1
         return free[top - 1]
-    slot = counters[0]
-    counters[0] = slot + 1
+    slot = counters[USED]
+    counters[USED] = slot + 1
     return slot
 
 
@@ -119,7 +127,7 @@ class TiledMaps:
         self.pending_job = np.full(capacity, -1, np.int32)
         self.holds = np.zeros(capacity, np.int32)
         self.deferred = None
-        self.counters = np.zeros(2, np.int64)  # [slots ever used, free stack height]
+        self.counters = np.zeros(2, np.int64)  # [USED, FREE_TOP]
         self.tables = np.full((n, 0, 0), -1, np.int32)
         self.tile_origin = np.zeros(2, np.int64)  # global (tile x, tile y) of tables[:, 0, 0]
 
@@ -142,8 +150,31 @@ class TiledMaps:
     def tile_bytes(self) -> int:
         return self.tile_size * self.tile_size * CHANNELS * 2
 
+    @property
+    def slots_used(self) -> int:
+        """Slots ever handed out (those below it are live or on the free stack)."""
+        return int(self.counters[USED])
+
+    def free_slots(self) -> np.ndarray:
+        """The slots on the free stack, bottom first."""
+        return self.free[:int(self.counters[FREE_TOP])]
+
     def available(self) -> int:
-        return int(self.counters[1] + self.capacity - self.counters[0])
+        return int(self.counters[FREE_TOP] + self.capacity - self.counters[USED])
+
+    def take_slot(self, refs: int) -> int:
+        """A cleared slot with `refs` references (room is made if needed)."""
+        self.reserve(1)
+        slot = int(alloc_slot(self.free, self.counters))
+        self.cells[slot] = 0
+        self.refcount[slot] = refs
+        return slot
+
+    def release(self, slots: np.ndarray) -> None:
+        """Push `slots` (no longer referenced) on the free stack."""
+        top = int(self.counters[FREE_TOP])
+        self.free[top:top + len(slots)] = slots
+        self.counters[FREE_TOP] = top + len(slots)
 
     def reserve(self, k: int, commit: bool = True) -> None:
         """Make room for `k` more tiles (their memory committed now, or, without
@@ -186,14 +217,12 @@ class TiledMaps:
         self.tile_origin = new_lo.astype(np.int64)
 
     def _recount(self) -> None:
-        used = int(self.counters[0])
+        used = self.slots_used
         live = self.tables[self.tables >= 0]
         counts = np.bincount(live, minlength=used).astype(np.int32) + self.holds[:used]
         released = np.flatnonzero((self.refcount[:used] > 0) & (counts == 0)).astype(np.int32)
         self.refcount[:used] = counts
-        top = int(self.counters[1])
-        self.free[top:top + len(released)] = released
-        self.counters[1] = top + len(released)
+        self.release(released)
         if self.deferred is not None:
             self.deferred.drop(released)       # fills nobody will read any more
 
@@ -313,42 +342,9 @@ class TiledMaps:
                 column = self.tables[:, jy, jx]
                 for slot in np.unique(column):
                     if slot < 0:
-                        slot = self._new_tile(int(np.count_nonzero(column < 0)))
+                        slot = self.take_slot(int(np.count_nonzero(column < 0)))
                         column[column < 0] = slot
                     _merge_block(self.cells[slot][dst], d_lo, d_hits, d_mean, lim)
-
-    def add_per_particle(self, grids: list[DenseGrid], owner, l_min: float, l_max: float) -> None:
-        """Add grid owner[i] to the map of particle i (owner[i] < 0: none);
-        particles of one grid that shared a tile still share it
-        (`pool_add`)."""
-        from .pool_add import add_grids  # pool_add builds on this module
-
-        self.materialise_all()
-        add_grids(self, grids, owner, l_min, l_max)
-
-    def add_moved(self, src: "TiledMaps", particles, src_particles, transform, l_min: float,
-                  l_max: float, defer: bool = False) -> int:
-        """Add to particle particles[k]'s map src particle src_particles[k]'s
-        map moved by `transform` (src's frame in this one), reading src's
-        tiles directly and computing each distinct result tile once
-        (`pool_transfer`); with `defer`, each tile only when first read.
-        Returns the number of tiles computed (or to be computed)."""
-        from .pool_transfer import transfer  # pool_transfer builds on this module
-
-        return transfer(self, src, particles, src_particles, transform, l_min, l_max, defer=defer)
-
-    def _new_tile(self, refs: int) -> int:
-        self.reserve(1)
-        top = int(self.counters[1])
-        if top:
-            slot = int(self.free[top - 1])
-            self.counters[1] = top - 1
-        else:
-            slot = int(self.counters[0])
-            self.counters[0] = slot + 1
-        self.cells[slot] = 0
-        self.refcount[slot] = refs
-        return slot
 
 
 def _merge_block(block, d_lo, d_hits, d_mean, lim) -> None:

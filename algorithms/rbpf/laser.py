@@ -5,7 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrslam.datasets.streams import Scans
+from mrslam.core.streams import Scans
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mrslam.algorithms.se2 import compose
+from mrslam.core.se2 import compose
 
 from .params import RBPFParams
 

@@ -1,5 +1,5 @@
 """Adding a different grid to different particles of one filter
-(`TiledMaps.add_per_particle`), on the copy-on-write tile pool.
+(`add_grids`), on the copy-on-write tile pool of `grid.TiledMaps`.
 
 `TiledMaps.add` adds one grid to every particle; the hybrid method's batch
 update needs m^a(i) + lup(m^b(j(i))), a grid per group of particles. This
@@ -132,10 +132,11 @@ def add_grids(maps: TiledMaps, grids: list[DenseGrid], owner, l_min: float, l_ma
     """Add grid owner[i] to the map of particle i, for every i with
     owner[i] >= 0. The grids are in the maps' frame and lattice (e.g. from
     `grids.warp_grid`); log-odds are clamped to [l_min, l_max] as the
-    engine does."""
+    engine does. Particles of one grid that shared a tile still share it."""
     owner = np.asarray(owner, dtype=np.int64)
     if owner.shape != (maps.n,):
         raise ValueError(f"owner: need one entry per particle ({maps.n}), got shape {owner.shape}")
+    maps.materialise_all()
     res = maps.resolution
     lim = (int(round(l_min * LO_SCALE)), int(round(l_max * LO_SCALE)))
     for g, grid in enumerate(grids):

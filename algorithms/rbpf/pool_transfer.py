@@ -1,5 +1,5 @@
 """Adding one filter's particle maps, moved by a rigid transform, into
-another's, tile pool to tile pool (`TiledMaps.add_moved`): the map fusion
+another's, tile pool to tile pool (`transfer`): the map fusion
 of the hybrid method's batch update (robot b's maps into robot a's) with
 lup "mean".
 
@@ -12,10 +12,10 @@ grid per particle and warping each.
 
 Work is done once per distinct destination tile, not once per particle:
 b's particles share most of their tiles (copy on write since their common
-ancestors; 2.4-10 references per tile at mid-run on the RADISH splits and
-ap_hill, see tests/benchmarks/RESULTS.md),
-so two source particles that hold the same slots in every source tile a
-destination tile reads move it identically; and when, in addition, their
+ancestors; tests/benchmarks/RESULTS.md, "Integration (particle
+regeneration + batch update)", has the counts), so two source particles
+that hold the same slots in every source tile a destination tile reads
+move it identically; and when, in addition, their
 destination particles held the same slot there (a's particles share tiles
 too), the fused tile is the same. Each distinct (old slot, source tiles)
 pair is computed once, into the old slot itself when nobody else holds it,
@@ -24,14 +24,12 @@ counts of the engine's copy on write, so a later scan that writes into one
 particle's tile copies it first as for any shared tile. The moved source
 tile, the costly part (a rotated read), is gathered once per distinct
 (destination tile, source tiles) and added into every fused tile that
-takes it: 1.4-1.8 times fewer gathers than fused tiles on the RADISH
-splits and ap_hill.
+takes it (fewer gathers than fused tiles: RESULTS, as above).
 
 Deferred (`defer`, the hybrid's `fusion: lazy`): the slots, tables and
 reference counts are set as above, and each fused tile's cells are
-computed when the tile is first read (`DeferredFills`); a third to two
-thirds of the tiles belong to particles that die before anything reads
-them and are never computed.
+computed when the tile is first read (`DeferredFills`); the tiles of
+particles that die before anything reads them are never computed.
 """
 from __future__ import annotations
 
@@ -43,7 +41,7 @@ from contextlib import nullcontext
 import numba as nb
 import numpy as np
 
-from mrslam.algorithms.se2 import compose, inverse
+from mrslam.core.se2 import compose, inverse
 
 from .dense import DenseGrid
 from .grid import CH_HITS, CH_LO, CHANNELS, HITS_SHIFT, LO_SCALE, TiledMaps, alloc_slot
@@ -401,14 +399,8 @@ def transfer(dst: TiledMaps, src: TiledMaps, dst_particles, src_particles, trans
     # Old tiles still awaiting a deferred fill are filled before they are read.
     dst.materialise(jobs[:, 1][jobs[:, 1] >= 0])
     fill.run(dst, np.arange(n_jobs))
-    _free(dst, released[:n_rel])
+    dst.release(released[:n_rel])
     return n_jobs
-
-
-def _free(maps: TiledMaps, slots: np.ndarray) -> None:
-    top = int(maps.counters[1])
-    maps.free[top:top + len(slots)] = slots
-    maps.counters[1] = top + len(slots)
 
 
 class _Fill:
@@ -548,7 +540,7 @@ class DeferredFills:
         np.subtract.at(maps.holds, olds, 1)
         np.subtract.at(maps.refcount, olds, 1)
         dead = np.unique(olds[maps.refcount[olds] == 0])
-        _free(maps, dead.astype(np.int32))
+        maps.release(dead.astype(np.int32))
         self.drop(dead)
 
     def drop(self, slots: np.ndarray) -> None:

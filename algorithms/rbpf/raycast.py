@@ -9,7 +9,7 @@ import numba as nb
 import numpy as np
 
 from .grid import (CH_HITS, CH_LO, HITS_MAX, HITS_SHIFT, LO_SCALE, MEAN_BITS, MEAN_MASK, MEAN_STEPS,
-                   TiledMaps, alloc_slot, clear_tile, copy_tile, pack_hits)
+                   FREE_TOP, USED, TiledMaps, alloc_slot, clear_tile, copy_tile, pack_hits)
 
 
 @nb.njit(cache=True, inline="always")
@@ -133,7 +133,7 @@ def _integrate(cells, refcount, free, counters, tables, tx0, ty0, shift, res,
             by1 = max(by1, iy)
         # Every tile this particle can touch lies in the bounding box of its rays.
         bound = ((bx1 >> shift) - (bx0 >> shift) + 1) * ((by1 >> shift) - (by0 >> shift) + 1)
-        if counters[1] + cap - counters[0] < bound:
+        if counters[FREE_TOP] + cap - counters[USED] < bound:
             return k
         cur_jx = -1
         cur_jy = -1

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrslam.datasets.streams import Dataset, RobotDetections, robot_name
+from mrslam.core.streams import Dataset, RobotDetections, robot_name
 
 
 @dataclass(frozen=True)

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrslam.algorithms.se2 import between
-from mrslam.datasets.streams import Dataset, Odometry
+from mrslam.core.se2 import between
+from mrslam.core.streams import Dataset, Odometry
 
 LANDMARK = 0
 DETECTION = 1

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mrslam.algorithms.ukf.association import match_duplicates
-from mrslam.algorithms.se2 import wrap
+from mrslam.core.se2 import wrap
 from mrslam.algorithms.ukf.linearize import linearize
 from mrslam.algorithms.ukf.models import (
     compose_jacobians,

@@ -8,7 +8,7 @@ import numpy as np
 from mrslam.algorithms.interface import Merge, MethodResult
 from mrslam.algorithms.ukf.multi_robot import SlamRun, run_slam
 from mrslam.algorithms.ukf.params import SlamParams
-from mrslam.datasets.streams import Dataset, LandmarkMap, Poses
+from mrslam.core.streams import Dataset, LandmarkMap, Poses
 
 REFORMULATION = (
     "sigma points span only the states a step touches plus its noise (robot pose + motion noise; "

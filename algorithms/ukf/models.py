@@ -35,7 +35,7 @@ import math
 import numba as nb
 import numpy as np
 
-from mrslam.algorithms.se2 import wrap
+from mrslam.core.se2 import wrap
 
 _TWO_PI = 2.0 * math.pi
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mrslam.algorithms.interface import PhaseTimer
-from mrslam.algorithms.se2 import between, compose
+from mrslam.core.se2 import between, compose
 from mrslam.algorithms.ukf.encounters import Encounter, EncounterFinder
 from mrslam.algorithms.ukf.events import DETECTION, LANDMARK, build_events, check_inputs, twist_of
 from mrslam.algorithms.ukf.integration import integrate
@@ -34,7 +34,7 @@ from mrslam.algorithms.ukf.models import compose_jacobians
 from mrslam.algorithms.ukf.params import SlamParams
 from mrslam.algorithms.ukf.relative_pose import combine_ranges, relative_pose
 from mrslam.algorithms.ukf.slam_filter import RobotTrack, SlamFilter
-from mrslam.datasets.streams import Dataset
+from mrslam.core.streams import Dataset
 
 # labels of landmarks whose data-set id is taken by another (nearest association)
 SPARE_LABELS = 100_000

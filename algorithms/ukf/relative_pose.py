@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrslam.algorithms.se2 import wrap
+from mrslam.core.se2 import wrap
 from mrslam.algorithms.ukf.linearize import linearize
 from mrslam.algorithms.ukf.models import (
     compose_jacobians,

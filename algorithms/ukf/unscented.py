@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from mrslam.algorithms.se2 import wrap
+from mrslam.core.se2 import wrap
 
 # A pivot below this share of its diagonal entry is a direction without
 # variance; one below minus this share is an indefinite matrix.

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..atomic import atomic_dir
 from ..errors import ConfigError
-from ..streams import Dataset, Odometry, RobotStreams
+from mrslam.core.streams import Dataset, Odometry, RobotStreams
 from .routes import wrap
 from .scenario import dataset_scenario
 from .simulation import SimulationResult, simulate

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrslam.algorithms.se2 import wrap
+from mrslam.core.se2 import wrap
 
 
 def _wrap(a: float) -> float:

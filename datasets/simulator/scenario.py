@@ -52,7 +52,7 @@ from pathlib import Path
 import yaml
 
 from ..errors import ConfigError, MissingFileError
-from ..streams import robot_names, robot_number
+from mrslam.core.streams import robot_names, robot_number
 from .routes import MotionLimits, Route, Waypoint
 from .sensors import (
     DetectorConfig,

@@ -15,10 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrslam.algorithms.motion_model import OdometryNoise, corrupt_steps, decompose, recompose
-from mrslam.algorithms.se2 import integrate
+from mrslam.core.motion_model import OdometryNoise, corrupt_steps, decompose, recompose
+from mrslam.core.se2 import integrate
 
-from ..streams import LandmarkObservations, Odometry, Poses, RobotDetections, Scans
+from mrslam.core.streams import LandmarkObservations, Odometry, Poses, RobotDetections, Scans
 from .raycast import cast_scans, lines_clear
 from .routes import wrap
 from .world import World

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..streams import (
+from mrslam.core.streams import (
     Dataset,
     GridMap,
     LandmarkMap,

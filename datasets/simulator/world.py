@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..streams import GridMap, LandmarkMap
+from mrslam.core.streams import GridMap, LandmarkMap
 
 
 class WorldError(ValueError):

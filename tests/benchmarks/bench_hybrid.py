@@ -78,7 +78,7 @@ def load(name: str, tmp: Path):
 
 
 def truth_between(ds, a: str, b: str) -> np.ndarray:
-    from mrslam.algorithms.se2 import between
+    from mrslam.core.se2 import between
     from mrslam.datasets.ground_truth import true_start_pose
 
     return between(true_start_pose(ds.robots[a]), true_start_pose(ds.robots[b]))
@@ -91,7 +91,7 @@ def true_map_snapshots(rs, times, frame, usable_range: float, every: int = 2):
     """Maps from the robot's scans at its true poses (in its start frame,
     then in `frame`), one per time in `times`."""
     from mrslam.algorithms.rbpf import LaserGeometry, ParticleFilter, RBPFParams
-    from mrslam.algorithms.se2 import between, compose
+    from mrslam.core.se2 import between, compose
     from mrslam.datasets.detections import interpolate_poses
     from mrslam.datasets.ground_truth import true_start_pose
 
@@ -131,7 +131,7 @@ def _merge_record(res, truth, **info) -> dict:
 
 def bench_merge(datasets, times, out, seed: int = 0):
     from mrslam.algorithms.map_merging import relative_pose
-    from mrslam.algorithms.se2 import compose, inverse
+    from mrslam.core.se2 import compose, inverse
 
     rng = np.random.default_rng(seed)
     finals = {}
@@ -232,7 +232,7 @@ def bench_integration(datasets, particles: int, at: float, out, seed: int = 1, p
                     slam.params = dataclasses.replace(slam.params, fusion=fusion)
                     for b in names[1:]:
                         dst = slam.robots[names[0]].filter.maps if slam.joint is None else slam.joint.maps
-                        tiles_before = int(dst.counters[0])
+                        tiles_before = dst.slots_used
                         src = slam.robots[b].filter.maps
                         src_refs = int(np.count_nonzero(src.tables >= 0))        # b's tile references
                         src_distinct = len(src.unique_slots())
@@ -244,7 +244,7 @@ def bench_integration(datasets, particles: int, at: float, out, seed: int = 1, p
                                    wall_s=ev.integration_s, cpu_s=ev.integration_cpu_s, tiles_held=tiles_b,
                                    source_refs=src_refs, source_distinct=src_distinct,
                                    tiles_computed=ev.tiles_computed,
-                                   pool_slots_used=int(slam.joint.maps.counters[0]) - tiles_before,
+                                   pool_slots_used=slam.joint.maps.slots_used - tiles_before,
                                    load=os.getloadavg()[0])
                         print(json.dumps(rec), file=out, flush=True)
                     del slam

@@ -168,7 +168,7 @@ def load_source(source: str, realisation: int, tmp: Path):
 
 
 def true_between(ds, a: str, b: str) -> np.ndarray:
-    from mrslam.algorithms.se2 import between
+    from mrslam.core.se2 import between
     from mrslam.datasets.ground_truth import true_start_pose
 
     return between(true_start_pose(ds.robots[a]), true_start_pose(ds.robots[b]))

@@ -89,7 +89,7 @@ def load(path: Path):
 
 
 def noisy_odometry(reference: np.ndarray, seed: int) -> np.ndarray:
-    from mrslam.algorithms.motion_model import OdometryNoise, simulate_odometry
+    from mrslam.core.motion_model import OdometryNoise, simulate_odometry
 
     return simulate_odometry(reference, OdometryNoise(), np.random.default_rng(seed))
 

@@ -36,7 +36,7 @@ import numba
 import numpy as np
 
 from mrslam.algorithms.interface import without_ground_truth
-from mrslam.algorithms.se2 import between, wrap
+from mrslam.core.se2 import between, wrap
 from mrslam.algorithms.ukf.method_result import to_method_result
 from mrslam.algorithms.ukf.multi_robot import run_slam
 from mrslam.algorithms.ukf.params import SlamParams

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from mrslam.datasets import registry
-from mrslam.datasets.streams import (
+from mrslam.core.streams import (
     Dataset,
     GridMap,
     LandmarkMap,

@@ -25,9 +25,9 @@ def assert_pool_consistent(maps) -> None:
     """Every slot's reference count is the number of table entries naming
     it plus the holds of deferred fills on it, and no free slot is
     referenced, held or awaiting a fill."""
-    used = int(maps.counters[0])
+    used = maps.slots_used
     live = maps.tables[maps.tables >= 0]
     assert np.array_equal(np.bincount(live, minlength=used)[:used] + maps.holds[:used], maps.refcount[:used])
-    free = maps.free[:int(maps.counters[1])]
+    free = maps.free_slots()
     assert len(set(free.tolist())) == len(free) and not np.isin(free, live).any()
     assert not maps.holds[free].any() and np.all(maps.pending[free] < 0)

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from mrslam.algorithms.se2 import compose, wrap
+from mrslam.core.se2 import compose, wrap
 from mrslam.datasets.mrclam import integrate_odometry
-from mrslam.datasets.streams import (
+from mrslam.core.streams import (
     Dataset,
     LandmarkMap,
     LandmarkObservations,

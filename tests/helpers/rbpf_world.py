@@ -9,10 +9,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from mrslam.algorithms.motion_model import OdometryNoise, simulate_odometry
+from mrslam.core.motion_model import OdometryNoise, simulate_odometry
 from mrslam.algorithms.rbpf import LaserGeometry
-from mrslam.algorithms.se2 import wrap
-from mrslam.datasets.streams import Dataset, Odometry, Poses, RobotStreams, Scans
+from mrslam.core.se2 import wrap
+from mrslam.core.streams import Dataset, Odometry, Poses, RobotStreams, Scans
 
 
 def _box(cx, cy, w, h):
