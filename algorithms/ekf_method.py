@@ -4,6 +4,7 @@ that a comparison shows what the unscented transform buys."""
 from __future__ import annotations
 
 from mrslam.algorithms.interface import MethodResult
+from mrslam.algorithms.params import load
 from mrslam.algorithms.ukf.method_result import run_method
 from mrslam.algorithms.ukf.params import SlamParams
 from mrslam.core.streams import Dataset
@@ -13,7 +14,7 @@ REQUIRES = ("landmarks",)
 
 
 def parse_params(params) -> SlamParams:
-    return SlamParams.from_dict(params)
+    return load(SlamParams, params)
 
 
 def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:

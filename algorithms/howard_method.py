@@ -46,7 +46,7 @@ import numpy as np
 
 from mrslam.core.streams import Dataset, Poses
 
-from .howard import (DEFAULT_SIGMA, HowardConfig, HowardFilter, RobotLog, collect_detections,
+from .howard import (DEFAULT_SIGMA, HowardFilter, HowardFilterParams, RobotLog, collect_detections,
                      protocol_sigma)
 from .interface import Merge, MethodResult, PhaseTimer
 from .params import load_flat
@@ -74,14 +74,15 @@ class HowardParams:
     def __post_init__(self):
         if self.init not in INIT:
             raise ValueError(f"init must be one of {INIT}, got {self.init!r}")
-        self.howard_config(None)    # HowardConfig checks the other settings
+        self.filter_params(None)    # HowardFilterParams checks the other settings
 
-    def howard_config(self, dataset: Dataset | None) -> HowardConfig:
+    def filter_params(self, dataset: Dataset | None) -> HowardFilterParams:
+        """The filter's own parameters on `dataset` (None: not known yet)."""
         sigma = self.encounter_sigma
         if sigma is None and dataset is not None and self.init == "encounter" and self.encounter_noise:
             sigma = protocol_sigma(dataset)
-        return HowardConfig(encounter_noise=self.encounter_noise, encounter_sigma=sigma or DEFAULT_SIGMA,
-                            interleave=self.interleave, acausal_per_step=self.acausal_per_step)
+        return HowardFilterParams(encounter_noise=self.encounter_noise, encounter_sigma=sigma or DEFAULT_SIGMA,
+                                  interleave=self.interleave, acausal_per_step=self.acausal_per_step)
 
 
 def parse_params(params: Mapping[str, Any] | None) -> HowardParams:
@@ -102,7 +103,7 @@ def start_frames(dataset: Dataset, initial_poses: dict, root: str) -> dict[str, 
 
 def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
     hp = parse_params(params)
-    init, cfg, rbpf, initial_poses = hp.init, hp.howard_config(dataset), hp.rbpf, params.get("initial_poses")
+    init, cfg, rbpf, initial_poses = hp.init, hp.filter_params(dataset), hp.rbpf, params.get("initial_poses")
     names = dataset.robot_names()
     root = names[0]
     timer = PhaseTimer()
@@ -162,7 +163,7 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
                         labels=labels, notes=notes)
 
 
-def _describe(hf: HowardFilter, merged: list[str], cfg: HowardConfig, init: str) -> list[str]:
+def _describe(hf: HowardFilter, merged: list[str], cfg: HowardFilterParams, init: str) -> list[str]:
     out = []
     for r in merged:
         m = hf.members[r]

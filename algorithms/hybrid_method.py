@@ -28,12 +28,15 @@ read, taken out of the phases that read them).
 """
 from __future__ import annotations
 
+from typing import Any, Mapping
+
 import numpy as np
 
 from mrslam.core.streams import Dataset, Poses
 
 from .hybrid import HybridParams, HybridSLAM, warp_grid
 from .interface import Merge, MethodResult, PhaseTimer
+from .params import ParamError, coerce, load_flat, settings
 from .rbpf import LaserGeometry
 from .rbpf_method import odometry_at
 from mrslam.core.se2 import compose, inverse
@@ -55,8 +58,22 @@ def readings(dataset: Dataset):
         yield float(t[j]), name, odom[k[j]], scans.ranges[k[j]]
 
 
-def parse_params(params) -> HybridParams:
-    return HybridParams.from_dict(params)
+def parse_params(params: Mapping[str, Any] | None) -> HybridParams:
+    """From the flat `params`: HybridParams' own keys (`merge` a mapping of
+    MergeParams fields, `acceptance_threshold` a shortcut for the one most
+    often set); every other key is an RBPFParams field."""
+    params = settings(params)
+    if "acceptance_threshold" in params:
+        merge = params.get("merge") or {}
+        if not isinstance(merge, Mapping):
+            raise ParamError("merge", "must be a mapping of map merging parameters")
+        if "acceptance_threshold" in merge:
+            raise ParamError("acceptance_threshold", "given twice, here and as merge.acceptance_threshold")
+        value = coerce(float, params.pop("acceptance_threshold"), "acceptance_threshold")
+        if not 0.0 < value <= 1.0:
+            raise ParamError("acceptance_threshold", f"must be in (0, 1], got {value}")
+        params["merge"] = dict(merge) | {"acceptance_threshold": value}
+    return load_flat(HybridParams, params, rest="rbpf")
 
 
 def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:

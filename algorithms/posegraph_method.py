@@ -14,35 +14,37 @@ smoother". Robots that never join robot 1's frame are left out, with a note.
 On laser data it also returns an occupancy grid: every scan inserted at its
 smoothed pose, with the RBPF's ray casting (`posegraph.grid`).
 
-Params (all optional; see `posegraph.config` for every key and its
-default): `solver` batch (Levenberg-Marquardt) or isam2 (incremental);
-`sensor` auto, laser or landmarks.
+Params (all optional): any field of `posegraph.params.PosegraphParams`,
+e.g. `solver` batch (Levenberg-Marquardt) or isam2 (incremental), `sensor`
+auto, laser or landmarks; some defaults depend on the sensor.
 """
 from __future__ import annotations
 
 from mrslam.core.streams import Dataset, robot_name
 
 from .interface import Merge, MethodResult, PhaseTimer
-from .posegraph import config
+from .params import load
 from .posegraph.landmark_graph import LandmarkGraph
 from .posegraph.laser_graph import LaserGraph
 from .posegraph.output import trajectory
+from .posegraph.params import PosegraphParams, common_params, landmark_params, laser_params
 
 REQUIRES = ()
 
 
-def parse_params(params) -> dict:
-    """The params checked for both sensors' defaults (the sensor is known
-    only once the data are)."""
-    return config.check(params)
+def parse_params(params) -> PosegraphParams:
+    """The params, checked; the sensor's defaults are filled in once the
+    data are known (`PosegraphParams.resolved`)."""
+    return load(PosegraphParams, params)
 
 
-def build_graph(dataset: Dataset, params: dict, timer: PhaseTimer) -> tuple[LandmarkGraph, dict]:
-    sensor = config.sensor_of(dataset, params.get("sensor", "auto"))
-    p = config.resolve(params, sensor)
-    common, landmarks = config.common_params(p), config.landmark_params(p)
-    if sensor == "laser":
-        ms, seq, loop = config.laser_params(p)
+def build_graph(dataset: Dataset, params: PosegraphParams,
+                timer: PhaseTimer) -> tuple[LandmarkGraph, PosegraphParams]:
+    """The graph builder for `dataset`'s sensor, and the params resolved for it."""
+    p = params.resolved(dataset)
+    common, landmarks = common_params(p), landmark_params(p)
+    if p.sensor == "laser":
+        ms, seq, loop = laser_params(p)
         return LaserGraph(dataset, common, landmarks, timer, ms, seq, loop), p
     return LandmarkGraph(dataset, common, landmarks, timer), p
 
@@ -50,7 +52,7 @@ def build_graph(dataset: Dataset, params: dict, timer: PhaseTimer) -> tuple[Land
 def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
     del seed  # deterministic
     timer = PhaseTimer()
-    g, p = build_graph(dataset, params, timer)
+    g, p = build_graph(dataset, parse_params(params), timer)
     g.run()
     first = g.robots[0]
     common = g.graph.cluster_of[first]
@@ -72,7 +74,7 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
     stats = getattr(g, "stats", None)
     if stats:
         notes.append("scan matching: " + ", ".join(f"{k} {v}" for k, v in stats.items()))
-    notes.append(f"solver {p['solver']}, {common.smoother.graph.size()} factors, "
+    notes.append(f"solver {p.solver}, {common.smoother.graph.size()} factors, "
                  f"{sum(len(g.tracks[r]) for r in common.robots)} poses in robot{first}'s graph")
     landmarks, history, origin = None, [], {}
     if common.landmark_origin:
@@ -80,14 +82,14 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
         history = list(g.history) + [(max(float(tr.t[-1]) for tr in g.tracks.values()), landmarks)]
         origin = {i: robot_name(r) for i, r in who.items()}
     grid = None
-    if p.get("grid") and trajectories:
+    if p.sensor == "laser" and p.grid and trajectories:
         # imported here: landmark data sets need nothing of the RBPF package
         from .posegraph.grid import grid_map
         from .rbpf import RBPFParams
 
         with timer.phase("mapping"):
             grid = grid_map(trajectories, {r: dataset.robots[r].scans for r in trajectories},
-                            RBPFParams(resolution=float(p["grid_resolution"])))
+                            RBPFParams(resolution=p.grid_resolution))
     return MethodResult(trajectories=trajectories, frame="common", merges=merges, frame_origin=robot_name(first),
                         grid_map=grid, landmarks=landmarks,
                         landmark_history=history, landmark_origin=origin, phases=timer.totals,

@@ -16,6 +16,7 @@ import numpy as np
 from mrslam.core.streams import Dataset, GridMap, Odometry, Poses
 
 from .interface import MethodResult, PhaseTimer
+from .params import load
 from .rbpf import LaserGeometry, ParticleFilter, RBPFParams
 from mrslam.core.se2 import wrap
 
@@ -48,7 +49,7 @@ def run_robot(odom: Odometry, scans, params: RBPFParams, seed, timer: PhaseTimer
 
 
 def parse_params(params) -> RBPFParams:
-    return RBPFParams.from_dict(params)
+    return load(RBPFParams, params)
 
 
 def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:

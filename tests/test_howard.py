@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from mrslam.algorithms import howard_method
-from mrslam.algorithms.howard import (AcausalQueue, CausalQueue, Detection, HowardConfig, RobotLog,
+from mrslam.algorithms.howard import (AcausalQueue, CausalQueue, Detection, HowardFilterParams, RobotLog,
                                       collect_detections, mutual_heading, relative_pose,
                                       sample_relative_poses)
 from mrslam.algorithms.howard.encounter import measurement_of
@@ -258,6 +258,6 @@ def test_parameters_are_checked():
     with pytest.raises(ValueError, match="init"):
         howard_method.run(ds, {"init": "guess"}, seed=0)
     with pytest.raises(ValueError, match="interleave"):
-        HowardConfig(interleave="sideways")
+        HowardFilterParams(interleave="sideways")
     with pytest.raises(ValueError, match="initial_poses"):
         howard_method.run(ds, {"init": "oracle"}, seed=0)

@@ -8,6 +8,7 @@ import pytest
 
 from mrslam.algorithms import hybrid_method
 from mrslam.algorithms.interface import MethodResult, without_ground_truth
+from mrslam.algorithms.params import ParamError
 from mrslam.core.se2 import between
 from mrslam.datasets import registry
 from mrslam.datasets.convert import build
@@ -106,6 +107,15 @@ def test_unknown_parameters_are_rejected(vicon):
         hybrid_method.run(vicon, {"partciles": 3}, seed=0)
     with pytest.raises(ValueError, match="lup"):
         hybrid_method.run(vicon, {"lup": "exact"}, seed=0)
+
+
+def test_acceptance_threshold_is_a_shortcut_for_the_map_merging_one():
+    hp = hybrid_method.parse_params({"acceptance_threshold": 0.8, "merge": {"rival_ratio": 3}})
+    assert (hp.merge.acceptance_threshold, hp.merge.rival_ratio) == (0.8, 3.0)
+    for bad in ({"acceptance_threshold": 1.5}, {"acceptance_threshold": 0.8, "merge": {"acceptance_threshold": 0.7}}):
+        with pytest.raises(ParamError) as err:
+            hybrid_method.parse_params(bad)
+        assert err.value.key == "acceptance_threshold"
 
 
 def test_the_default_waits_for_a_confirming_attempt_and_the_literal_variant_does_not(vicon, result):

@@ -9,6 +9,7 @@ import pytest
 from mrslam.algorithms.map_merging import MergeParams, hough_transform, relative_pose, transform_error
 from mrslam.algorithms.map_merging.alignment import AcceptanceIndex
 from mrslam.algorithms.map_merging.hough import circular_cross_correlation, occupancy_image
+from mrslam.algorithms.params import load
 from mrslam.algorithms.rbpf import DenseGrid
 from mrslam.core.se2 import compose, inverse
 
@@ -150,6 +151,6 @@ def test_hough_spectrum_ignores_translation_and_shifts_with_rotation():
 
 def test_unknown_merge_parameters_are_rejected():
     with pytest.raises(ValueError, match="acceptence"):
-        MergeParams.from_dict({"acceptence_threshold": 0.9})
+        load(MergeParams, {"acceptence_threshold": 0.9})
     with pytest.raises(ValueError, match="translation"):
         MergeParams(translation="phase")

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mrslam.algorithms.hybrid import HybridParams
+from mrslam.algorithms.hybrid_method import parse_params
 from mrslam.algorithms.map_merging.confirmation import CHI2_3_999, MergeGate, mahalanobis2
 from mrslam.algorithms.params import ParamError
 
@@ -91,17 +91,17 @@ def test_a_confirmation_needs_new_evidence_in_the_overlap():
 
 
 def test_the_hybrid_reads_the_safeguard_and_rejects_bad_values():
-    assert HybridParams.from_dict({}).merge_confirmations == 1
-    assert HybridParams.from_dict({"merge_confirmations": 0}).merge_confirmations == 0
+    assert parse_params({}).merge_confirmations == 1
+    assert parse_params({"merge_confirmations": 0}).merge_confirmations == 0
     with pytest.raises((ParamError, ValueError), match="merge_confirmations"):
-        HybridParams.from_dict({"merge_confirmations": -1})
+        parse_params({"merge_confirmations": -1})
     with pytest.raises((ParamError, ValueError), match="merge_gate_chi2"):
-        HybridParams.from_dict({"merge_gate_chi2": 0.0})
+        parse_params({"merge_gate_chi2": 0.0})
     with pytest.raises((ParamError, ValueError), match="merge_gate_wall"):
-        HybridParams.from_dict({"merge_gate_wall": 1.5})
+        parse_params({"merge_gate_wall": 1.5})
     with pytest.raises((ParamError, ValueError), match="merge_gate_floor"):
-        HybridParams.from_dict({"merge_gate_floor_m": -0.1})
+        parse_params({"merge_gate_floor_m": -0.1})
     with pytest.raises((ParamError, ValueError), match="merge_gate_growth"):
-        HybridParams.from_dict({"merge_gate_growth": -0.5})
+        parse_params({"merge_gate_growth": -0.5})
     with pytest.raises(ValueError, match="floor_sd"):
         MergeGate(floor_sd=(-1.0, 0.0))

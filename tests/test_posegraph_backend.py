@@ -19,7 +19,7 @@ from mrslam.algorithms.posegraph.registration import ate_rmse, fit_se2
 from mrslam.core.se2 import compose
 from mrslam.datasets.g2o import read_g2o, read_node_poses
 
-# Measured with gtsam 4.3 LM (defaults of SolverSettings). M3500's optimum
+# Measured with gtsam 4.3 LM (defaults of SolverParams). M3500's optimum
 # is chi2 146.08 (the figure g2o reports for this file); it is 0.794 m RMS
 # from the true poses after SE(2) alignment (initial guess: 4.09 m). The
 # true poses themselves score chi2 386: the optimum fits the noise.

@@ -1,11 +1,13 @@
 """Method `posegraph` end to end on the simulated data sets (landmarks:
 landmark_field; laser: vicon_lab cut to 40 s, in which robot 2 glimpses
-robot 1 once), in both solvers."""
+robot 1 once), in both solvers; its parameters and their sensor defaults."""
 from __future__ import annotations
 
+import math
 import shutil
-from dataclasses import replace
+from dataclasses import fields, replace
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -13,6 +15,8 @@ import yaml
 
 from mrslam.algorithms import posegraph_method
 from mrslam.algorithms.interface import without_ground_truth
+from mrslam.algorithms.params import ParamError
+from mrslam.algorithms.posegraph.params import SENSOR_DEFAULTS, PosegraphParams
 from mrslam.algorithms.posegraph.registration import fit_se2, residuals
 from mrslam.core.se2 import between
 from mrslam.datasets import registry
@@ -129,3 +133,39 @@ def test_parameters_are_checked():
         posegraph_method.run(ds, {"solvr": "batch"}, seed=1)
     with pytest.raises(ValueError, match="solver: must be one of .* got 'lm'"):
         posegraph_method.run(ds, {"solver": "lm"}, seed=1)
+
+
+@pytest.mark.parametrize("params, key, problem", [
+    ({"loop_evry": 2}, "loop_evry", "unknown parameter"),
+    ({"relinearize_skip": 2.5}, "relinearize_skip", "must be an integer"),
+    ({"grid": "yes"}, "grid", "must be true or false"),
+    ({"detection_sigma": [0.1, 0.02]}, "detection_sigma", "must be a list of 3 values"),
+    ({"loop_radius": -1}, "loop_radius", "must be >= 0, got -1.0"),
+    ({"detection_sigma": [0.1, -0.2, 0.1]}, "detection_sigma", "must be >= 0, got [0.1, -0.2, 0.1]"),
+    ({"max_iterations": 0}, "max_iterations", "must be >= 1, got 0"),
+    ({"loop_kernel": "tukey"}, "loop_kernel", "must be one of 'none', 'huber', 'cauchy', got 'tukey'"),
+])
+def test_bad_params_name_the_key(params, key, problem):
+    with pytest.raises(ParamError) as err:
+        posegraph_method.parse_params(params)
+    assert err.value.key == key and problem in err.value.problem
+
+
+def _data(scans: bool) -> SimpleNamespace:
+    return SimpleNamespace(robots={"robot1": SimpleNamespace(scans=object() if scans else None)})
+
+
+def test_fields_left_unset_take_the_sensors_defaults():
+    p = posegraph_method.parse_params({"merge_dt": 0.2})
+    laser, landmarks = p.resolved(_data(scans=True)), p.resolved(_data(scans=False))
+    assert (laser.sensor, landmarks.sensor) == ("laser", "landmarks")
+    assert laser.keyframe_period == math.inf and landmarks.keyframe_period == 5.0
+    assert (laser.relinearize_skip, landmarks.relinearize_skip) == (5, 10)
+    assert laser.merge_dt == landmarks.merge_dt == 0.2          # given: the same on either sensor
+    forced = posegraph_method.parse_params({"sensor": "landmarks"}).resolved(_data(scans=True))
+    assert forced.sensor == "landmarks" and forced.merge_dt == 0.5
+
+
+def test_the_sensor_defaults_are_the_fields_left_none():
+    unset = {f.name for f in fields(PosegraphParams) if f.default is None}
+    assert all({f.name for f in fields(d)} == unset for d in SENSOR_DEFAULTS.values())

@@ -4,12 +4,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mrslam.algorithms.posegraph.scan_match import MatchSettings, Reference, match, scan_points
+from mrslam.algorithms.posegraph.scan_match import Reference, ScanMatchParams, match, scan_points
 from mrslam.core.se2 import between, compose, wrap
 from mrslam.datasets.simulator.raycast import cast_scans
 
 ANGLES = np.linspace(-np.pi / 2, np.pi / 2, 181)
-SETTINGS = MatchSettings()
+SETTINGS = ScanMatchParams()
 
 
 def _segments(polylines):

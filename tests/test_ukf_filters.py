@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from mrslam.algorithms.interface import without_ground_truth
+from mrslam.algorithms.params import load
 from mrslam.algorithms.ukf import ekf_slam, ukf_slam
 from mrslam.algorithms.ukf.models import (
     inverse_observe,
@@ -100,8 +101,8 @@ def test_covariance_stays_positive_definite_over_a_long_noisy_run(kind):
     from helpers.landmark_world import two_robots
 
     ds = two_robots(duration=600.0, noise=(0.05, 0.02, 0.02), seed=3)
-    p = SlamParams.from_dict({"init": "encounter", "range_sd": 0.05, "bearing_sd": 0.02, "trans_var_rate": 1e-3,
-                              "rot_var_rate": 1e-3, "psd_check_every": 1})
+    p = load(SlamParams, {"init": "encounter", "range_sd": 0.05, "bearing_sd": 0.02, "trans_var_rate": 1e-3,
+                          "rot_var_rate": 1e-3, "psd_check_every": 1})
     run = run_slam(without_ground_truth(ds), p, kind)
     # checked after every update: never indefinite, never repaired, and the
     # recorded pose covariances are positive definite after the start

@@ -10,6 +10,7 @@ import pytest
 
 from mrslam.algorithms import ekf_method, ukf_method
 from mrslam.algorithms.interface import without_ground_truth
+from mrslam.algorithms.params import for_dataset, load
 from mrslam.core.se2 import between
 from mrslam.algorithms.ukf.events import InputError
 from mrslam.algorithms.ukf.multi_robot import run_slam
@@ -99,8 +100,8 @@ def test_a_robot_that_never_meets_stays_out_of_the_common_frame():
 def test_duplicates_can_be_fused_instead_of_ignored():
     ds = two_robots(noise=(0.02, 0.005, 0.01))
     base = {"init": "encounter", "range_sd": 0.02, "bearing_sd": 0.005}
-    ignored = run_slam(without_ground_truth(ds), SlamParams.from_dict(base), "ukf")
-    fused = run_slam(without_ground_truth(ds), SlamParams.from_dict(base | {"duplicates": "fuse"}), "ukf")
+    ignored = run_slam(without_ground_truth(ds), load(SlamParams, base), "ukf")
+    fused = run_slam(without_ground_truth(ds), load(SlamParams, base | {"duplicates": "fuse"}), "ukf")
     assert ignored.merges[0].duplicates and fused.merges[0].duplicates == ignored.merges[0].duplicates
     # fusing adds what the newcomer knew: the common copies become more certain
     dup = ignored.merges[0].duplicates[0]
@@ -140,22 +141,23 @@ def test_odometry_without_twist_is_driven_by_its_poses():
 
 def test_unknown_parameters_are_refused_with_their_names():
     with pytest.raises(ValueError, match="range_sdd"):
-        SlamParams.from_dict({"range_sdd": 0.1})
+        load(SlamParams, {"range_sdd": 0.1})
     with pytest.raises(ValueError, match="duplicates"):
-        SlamParams.from_dict({"duplicates": "merge"})
+        load(SlamParams, {"duplicates": "merge"})
 
 
 def test_numbers_written_the_yaml_1_1_way_are_numbers():
     import yaml
 
-    p = SlamParams.from_dict(yaml.safe_load("{trans_var_rate: 1e-4, psd_check_every: 50}"))
+    p = load(SlamParams, yaml.safe_load("{trans_var_rate: 1e-4, psd_check_every: 50}"))
     assert p.trans_var_rate == 1e-4 and p.psd_check_every == 50
 
 
 def test_per_dataset_parameters_override_the_shared_ones():
-    p = SlamParams.from_dict({"range_sd": 0.1, "per_dataset": {"synthetic": {"range_sd": 0.3}}}, "synthetic")
+    p = load(SlamParams, for_dataset({"range_sd": 0.1, "per_dataset": {"synthetic": {"range_sd": 0.3}}}, "synthetic"))
     assert p.range_sd == 0.3
-    assert SlamParams.from_dict({"range_sd": 0.1, "per_dataset": {"other": {"range_sd": 0.3}}}, "x").range_sd == 0.1
+    other = {"range_sd": 0.1, "per_dataset": {"other": {"range_sd": 0.3}}}
+    assert load(SlamParams, for_dataset(other, "x")).range_sd == 0.1
 
 
 @pytest.fixture(scope="module")
@@ -177,7 +179,7 @@ LANDMARK_FIELD = {"trans_var_rate": 1e-6, "trans_var_dist": 1e-4, "rot_var_rate"
 @pytest.mark.parametrize("kind", ["ukf", "ekf"])
 def test_landmark_field_merge_recovers_the_relative_pose(landmark_field, kind):
     ds = landmark_field
-    run = run_slam(without_ground_truth(ds), SlamParams.from_dict({"init": "encounter"} | LANDMARK_FIELD), kind)
+    run = run_slam(without_ground_truth(ds), load(SlamParams, {"init": "encounter"} | LANDMARK_FIELD), kind)
     (m,) = run.merges
     assert 101.0 < m.t < 110.0  # the scenario's meeting
     s = {r: rs.ground_truth.pose[0] for r, rs in ds.robots.items()}

@@ -4,11 +4,11 @@ robots joining at their first encounter with causal and acausal (backward
 replayed) queues."""
 from .encounter import (DEFAULT_SIGMA, Detection, DetectionLog, collect_detections, mutual_heading,
                         protocol_sigma, relative_pose, sample_relative_poses)
-from .filter import INTERLEAVE, HowardConfig, HowardFilter, Member
+from .filter import INTERLEAVE, HowardFilter, HowardFilterParams, Member
 from .queues import AcausalQueue, CausalQueue, RobotLog
 
 __all__ = [
-    "DEFAULT_SIGMA", "INTERLEAVE", "AcausalQueue", "CausalQueue", "Detection", "DetectionLog", "HowardConfig",
-    "HowardFilter", "Member", "RobotLog", "collect_detections", "mutual_heading", "protocol_sigma",
+    "DEFAULT_SIGMA", "INTERLEAVE", "AcausalQueue", "CausalQueue", "Detection", "DetectionLog", "HowardFilter",
+    "HowardFilterParams", "Member", "RobotLog", "collect_detections", "mutual_heading", "protocol_sigma",
     "relative_pose", "sample_relative_poses",
 ]

@@ -59,7 +59,9 @@ INTERLEAVE = ("causal_first", "end")
 
 
 @dataclass(frozen=True)
-class HowardConfig:
+class HowardFilterParams:
+    """The filter's own parameters, beside the engine's RBPFParams."""
+
     encounter_noise: bool = False
     encounter_sigma: tuple[float, float, float] = DEFAULT_SIGMA   # range [m], bearing, heading [rad]
     interleave: str = "causal_first"
@@ -101,10 +103,10 @@ class _Join:
 
 class HowardFilter:
     def __init__(self, logs: dict[str, RobotLog], params: RBPFParams | None = None,
-                 config: HowardConfig | None = None, seed=0, timer: PhaseTimer | None = None):
+                 filter_params: HowardFilterParams | None = None, seed=0, timer: PhaseTimer | None = None):
         self.logs = logs
         self.params = params or RBPFParams()
-        self.config = config or HowardConfig()
+        self.filter_params = filter_params or HowardFilterParams()
         ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
         filter_ss, noise_ss = ss.spawn(2)
         self.pf = ParticleFilter(self.params, seed=np.random.default_rng(filter_ss), timer=timer)
@@ -154,8 +156,8 @@ class HowardFilter:
             while m.forward.pending(self.now):
                 joins += self._sweep(m.forward, name)
             self._handle(joins)
-            if self.config.interleave == "causal_first":
-                self._serve_acausal(self.config.acausal_per_step)
+            if self.filter_params.interleave == "causal_first":
+                self._serve_acausal(self.filter_params.acausal_per_step)
         self.now = np.inf
         while True:
             self._serve_acausal(None)
@@ -224,8 +226,8 @@ class HowardFilter:
         d, anchor = j.detection, j.anchor
         newcomer = d.other(anchor)
         at = j.queue.pose_at(d.t)
-        if self.config.encounter_noise:
-            delta = d.sample_deltas(anchor, self.config.encounter_sigma, self.pf.n, self.noise_rng)
+        if self.filter_params.encounter_noise:
+            delta = d.sample_deltas(anchor, self.filter_params.encounter_sigma, self.pf.n, self.noise_rng)
         else:
             delta = d.delta(anchor)
         poses = compose(at, delta)

@@ -29,14 +29,11 @@ from __future__ import annotations
 from contextlib import nullcontext
 from dataclasses import dataclass, field
 from itertools import combinations
-from typing import Any, Mapping
-
 import numpy as np
 
 from mrslam.algorithms.interface import PhaseTimer
 from mrslam.algorithms.map_merging import MergeParams, MergeResult, relative_pose
 from mrslam.algorithms.map_merging.confirmation import CHI2_3_999, MergeGate
-from mrslam.algorithms.params import ParamError, coerce, load_flat, settings
 from mrslam.algorithms.rbpf import LaserGeometry, RBPFParams
 from mrslam.algorithms.rbpf.lineage import Lineage
 from mrslam.algorithms.rbpf.pool_transfer import warm_up
@@ -49,6 +46,9 @@ from .tracked import TrackedFilter
 
 @dataclass(frozen=True)
 class HybridParams:
+    """The hybrid method's parameters, built from its flat `params` by
+    `hybrid_method.parse_params` (which also reads `acceptance_threshold`)."""
+
     merge_interval_s: float = 10.0     # data time between relativePose attempts
     min_scans: int = 5                 # processed scans a robot needs before it is tried
     lup: str = "mean"                  # how a particle's map follows the uncertain transform
@@ -85,24 +85,6 @@ class HybridParams:
             raise ValueError(f"merge_gate_wall must be in [0, 1], got {self.merge_gate_wall}")
         if self.merge_gate_growth < 0:
             raise ValueError(f"merge_gate_growth must be >= 0, got {self.merge_gate_growth}")
-
-    @classmethod
-    def from_dict(cls, params: Mapping[str, Any] | None) -> "HybridParams":
-        """From a method's flat `params`: this class's own keys (`merge` a
-        mapping of MergeParams fields, `acceptance_threshold` a shortcut for
-        the one most often set); every other key is an RBPFParams field."""
-        params = settings(params)
-        if "acceptance_threshold" in params:
-            merge = params.get("merge") or {}
-            if not isinstance(merge, Mapping):
-                raise ParamError("merge", "must be a mapping of map merging parameters")
-            if "acceptance_threshold" in merge:
-                raise ParamError("acceptance_threshold", "given twice, here and as merge.acceptance_threshold")
-            value = coerce(float, params.pop("acceptance_threshold"), "acceptance_threshold")
-            if not 0.0 < value <= 1.0:
-                raise ParamError("acceptance_threshold", f"must be in (0, 1], got {value}")
-            params["merge"] = dict(merge) | {"acceptance_threshold": value}
-        return load_flat(cls, params, rest="rbpf")
 
 
 @dataclass

@@ -63,12 +63,10 @@ the seed names the uncertain transform but not how it is obtained):
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Any, Mapping
 
 import numpy as np
 from scipy import signal
 
-from mrslam.algorithms.params import load
 from mrslam.algorithms.rbpf import DenseGrid
 from mrslam.core.se2 import between, wrap
 
@@ -123,11 +121,6 @@ class MergeParams:
             raise ValueError("need n_theta >= 8, directions >= 2 and at least one candidate of each kind")
         if self.rival_ratio < 1.0:
             raise ValueError(f"rival_ratio must be >= 1, got {self.rival_ratio}")
-
-    @classmethod
-    def from_dict(cls, params: Mapping[str, Any] | None, prefix: str = "") -> "MergeParams":
-        """From a mapping (`algorithms.params.load`)."""
-        return load(cls, params, prefix)
 
 
 @dataclass

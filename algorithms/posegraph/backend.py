@@ -26,7 +26,7 @@ KERNELS = (None, "none", "huber", "cauchy")
 
 
 @dataclass(frozen=True)
-class SolverSettings:
+class SolverParams:
     max_iterations: int = 100
     relative_error_tol: float = 1e-6
     absolute_error_tol: float = 1e-6
@@ -107,7 +107,7 @@ class BatchReport:
 
 
 def optimize_batch(graph: gtsam.NonlinearFactorGraph, initial: gtsam.Values,
-                   settings: SolverSettings = SolverSettings()) -> tuple[gtsam.Values, BatchReport]:
+                   settings: SolverParams = SolverParams()) -> tuple[gtsam.Values, BatchReport]:
     params = gtsam.LevenbergMarquardtParams()
     params.setMaxIterations(settings.max_iterations)
     params.setRelativeErrorTol(settings.relative_error_tol)
@@ -118,7 +118,7 @@ def optimize_batch(graph: gtsam.NonlinearFactorGraph, initial: gtsam.Values,
     return result, BatchReport(iterations=optimizer.iterations(), error_initial=e0, error_final=graph.error(result))
 
 
-def isam2(settings: SolverSettings = SolverSettings()) -> gtsam.ISAM2:
+def isam2(settings: SolverParams = SolverParams()) -> gtsam.ISAM2:
     params = gtsam.ISAM2Params()
     params.setRelinearizeThreshold(settings.relinearize_threshold)
     params.relinearizeSkip = settings.relinearize_skip
@@ -130,7 +130,7 @@ class Smoother:
     ("batch" or "isam2"). New factors and variables wait in a queue until
     `optimize()`; `pose()` sees queued variables too."""
 
-    def __init__(self, mode: str = "batch", settings: SolverSettings = SolverSettings()):
+    def __init__(self, mode: str = "batch", settings: SolverParams = SolverParams()):
         if mode not in SOLVERS:
             raise ValueError(f"solver {mode!r} is not one of {SOLVERS}")
         self.mode = mode
@@ -256,7 +256,7 @@ class Smoother:
 
 
 def replay_incrementally(graph: gtsam.NonlinearFactorGraph, initial: gtsam.Values, keys: list[int],
-                         settings: SolverSettings = SolverSettings()) -> Smoother:
+                         settings: SolverParams = SolverParams()) -> Smoother:
     """Solve a pose graph the way a robot would build it: with iSAM2, one
     pose (in `keys` order) at a time together with the factors to earlier
     poses, each new pose placed by chaining its odometry factor (the one

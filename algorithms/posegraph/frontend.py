@@ -18,7 +18,7 @@ from mrslam.core.motion_model import OdometryNoise
 from mrslam.core.se2 import compose, inverse
 from mrslam.core.streams import Dataset
 
-from .backend import SolverSettings, gaussian, pose2
+from .backend import SolverParams, gaussian, pose2
 from .encounters import Encounter, EncounterNoise, MergeRule, encounter, relative_pose
 from .keys import pose_key, robot_index
 from .multirobot import MultiRobotGraph
@@ -46,7 +46,7 @@ class CommonParams:
     batch_growth: float = 1.5
     # data seconds between attempts to place one cluster in another's frame
     merge_retry: float = 1.0
-    solver_settings: SolverSettings = SolverSettings()
+    solver_params: SolverParams = SolverParams()
 
 
 @dataclass
@@ -62,7 +62,7 @@ class FrontEnd:
         self.ds = dataset
         self.p = params
         self.timer = timer
-        self.graph = MultiRobotGraph(params.solver, params.solver_settings)
+        self.graph = MultiRobotGraph(params.solver, params.solver_params)
         self.robots = [robot_index(r) for r in dataset.robot_names()]
         self.streams = {robot_index(r): dataset.robots[r] for r in dataset.robot_names()}
         self.tracks: dict[int, Track] = {}

@@ -34,7 +34,7 @@ from mrslam.core.se2 import between, compose
 from .backend import gaussian, pose2, robust
 from .keys import pose_key
 from .landmark_graph import LandmarkGraph
-from .scan_match import Match, MatchSettings, Reference, match, scan_points, transform
+from .scan_match import Match, Reference, ScanMatchParams, match, scan_points, transform
 from .timeline import keyframes, odom_at
 
 
@@ -72,7 +72,7 @@ class SequentialParams:
 
 
 class LaserGraph(LandmarkGraph):
-    def __init__(self, dataset, params, landmark, timer, matcher: MatchSettings = MatchSettings(),
+    def __init__(self, dataset, params, landmark, timer, matcher: ScanMatchParams = ScanMatchParams(),
                  sequential: SequentialParams = SequentialParams(), loop: LoopParams = LoopParams()):
         super().__init__(dataset, params, landmark, timer)
         self.ms, self.seq, self.loop = matcher, sequential, loop

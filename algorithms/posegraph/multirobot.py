@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import gtsam
 import numpy as np
 
-from .backend import SolverSettings, Smoother, as_array, diagonal, pose2
+from .backend import Smoother, SolverParams, as_array, diagonal, pose2
 from .keys import decode, landmark_key, pose_key
 
 
@@ -47,7 +47,7 @@ class MergeEvent:
 
 
 class MultiRobotGraph:
-    def __init__(self, solver: str = "batch", settings: SolverSettings = SolverSettings(),
+    def __init__(self, solver: str = "batch", settings: SolverParams = SolverParams(),
                  prior_sigmas=(1e-4, 1e-4, 1e-4)):
         self.solver = solver
         self.settings = settings

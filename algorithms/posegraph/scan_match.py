@@ -33,7 +33,7 @@ from mrslam.core.se2 import compose, wrap
 
 
 @dataclass(frozen=True)
-class MatchSettings:
+class ScanMatchParams:
     usable_range: float = 20.0
     voxel: float = 0.05                 # m: point clouds thinned to one point per cell
     # the correlative search only has to land in ICP's basin (~0.15 m,
@@ -94,7 +94,7 @@ class Reference:
     """Reference points with what matching against them needs: a k-d tree,
     line normals, and (built on first use) the likelihood field."""
 
-    def __init__(self, points: np.ndarray, settings: MatchSettings):
+    def __init__(self, points: np.ndarray, settings: ScanMatchParams):
         self.s = settings
         self.points = thin(np.asarray(points, dtype=float).reshape(-1, 2), settings.voxel)
         self.tree = cKDTree(self.points) if len(self.points) else None
@@ -135,7 +135,7 @@ class Reference:
 
 
 def correlative(ref: Reference, query: np.ndarray, guess, window_xy: float, window_theta: float,
-                settings: MatchSettings) -> tuple[np.ndarray, float, float]:
+                settings: ScanMatchParams) -> tuple[np.ndarray, float, float]:
     """Best pose of the query in the reference frame within +-window_xy
     (m) and +-window_theta (rad) of `guess`, its score (mean field value
     of the query points, 1 = every point on a reference point), and the
@@ -186,7 +186,7 @@ def _score_volume(grid, qx, qy, thetas, x0, y0, res, k):
     return out / max(n, 1)
 
 
-def icp(ref: Reference, query: np.ndarray, guess, settings: MatchSettings) -> Match | None:
+def icp(ref: Reference, query: np.ndarray, guess, settings: ScanMatchParams) -> Match | None:
     """Point-to-line ICP of `query` (sensor-frame points) onto `ref` from
     `guess`; None when too few correspondences remain."""
     T = np.asarray(guess, dtype=float).copy()
@@ -231,7 +231,7 @@ def _linearise(T, q, p, m, n):
     return A, r
 
 
-def match(ref: Reference, query: np.ndarray, guess, settings: MatchSettings,
+def match(ref: Reference, query: np.ndarray, guess, settings: ScanMatchParams,
           window_xy: float = 0.0, window_theta: float = 0.0) -> Match | None:
     """Correlative search over the window (if any), then ICP."""
     if len(ref) < settings.min_points or len(query) < settings.min_points:

@@ -5,10 +5,7 @@ run of the original can be configured to match.
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-from typing import Any, Mapping
-
-from mrslam.algorithms.params import load
+from dataclasses import dataclass
 
 
 @dataclass(frozen=True)
@@ -78,11 +75,3 @@ class RBPFParams:
             raise ValueError("log-odds: need l_min < 0 < l_max and l_free < 0 < l_occ")
         if max(-self.l_min, self.l_max) * 1000.0 > 32000:
             raise ValueError("log-odds clamp must stay within +/-32 (int16 storage)")
-
-    @classmethod
-    def from_dict(cls, params: Mapping[str, Any] | None) -> "RBPFParams":
-        """From a method's `params` mapping (`algorithms.params.load`)."""
-        return load(cls, params)
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from mrslam.algorithms.interface import Merge, MethodResult
+from mrslam.algorithms.params import for_dataset, load
 from mrslam.algorithms.ukf.multi_robot import SlamRun, run_slam
 from mrslam.algorithms.ukf.params import SlamParams
 from mrslam.core.streams import Dataset, LandmarkMap, Poses
@@ -17,7 +18,7 @@ REFORMULATION = (
 
 
 def run_method(kind: str, dataset: Dataset, params: dict) -> MethodResult:
-    p = SlamParams.from_dict(params, dataset.name)
+    p = load(SlamParams, for_dataset(params, dataset.name))
     run = run_slam(dataset, p, kind, params.get("initial_poses"))
     return to_method_result(run, dataset)
 

@@ -6,12 +6,10 @@ settings (`algorithms.params.for_dataset`).
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-from typing import Any, Mapping
+from dataclasses import dataclass
 
 import numpy as np
 
-from mrslam.algorithms.params import for_dataset, load
 from mrslam.algorithms.ukf.unscented import UTParams, check_ut_params
 
 INITS = ("oracle", "encounter")
@@ -115,15 +113,6 @@ class SlamParams:
     @property
     def detection_bearing_var(self) -> float:
         return (self.bearing_sd if self.detection_bearing_sd is None else self.detection_bearing_sd) ** 2
-
-    @classmethod
-    def from_dict(cls, params: Mapping[str, Any] | None, dataset: str | None = None) -> "SlamParams":
-        """From a method's `params` (`algorithms.params.load`), with the
-        `per_dataset` entries of `dataset` laid over the shared ones."""
-        return load(cls, for_dataset(params, dataset))
-
-    def as_dict(self) -> dict:
-        return asdict(self)
 
 
 def _one_of(name: str, value, allowed) -> None:

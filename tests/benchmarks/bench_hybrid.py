@@ -187,13 +187,13 @@ def _state_at(ds, particles: int, seed: int, at: float):
     (ground truth hidden) up to the fraction `at` of the shortest robot's
     data: (the method's state, the last stamp it took in)."""
     from mrslam.algorithms import hybrid_method
-    from mrslam.algorithms.hybrid import HybridParams, HybridSLAM
+    from mrslam.algorithms.hybrid import HybridSLAM
     from mrslam.algorithms.interface import PhaseTimer
     from mrslam.algorithms.rbpf import LaserGeometry
 
     names = ds.robot_names()
     lasers = {n: LaserGeometry.from_scans(ds.robots[n].scans) for n in names}
-    slam = HybridSLAM(lasers, HybridParams.from_dict({"particles": particles}), seed, PhaseTimer())
+    slam = HybridSLAM(lasers, hybrid_method.parse_params({"particles": particles}), seed, PhaseTimer())
     end = at * min(float(ds.robots[n].scans.t[-1]) for n in names)
     t_last = 0.0
     for t, n, odom, ranges in hybrid_method.readings(_hide(ds)):

@@ -198,12 +198,12 @@ def _rival_acceptance(result, p, need: int) -> float:
 
 def record_decisions(ds, particles: int, seed: int, source: str) -> list[dict]:
     from mrslam.algorithms import hybrid_method
-    from mrslam.algorithms.hybrid import HybridParams, HybridSLAM
+    from mrslam.algorithms.hybrid import HybridSLAM
     from mrslam.algorithms.interface import without_ground_truth
     from mrslam.algorithms.map_merging import evidence_at, relative_pose, transform_error
     from mrslam.algorithms.rbpf import LaserGeometry
 
-    hp = HybridParams.from_dict({"particles": particles})
+    hp = hybrid_method.parse_params({"particles": particles})
     low = replace(hp.merge, acceptance_threshold=LOW_THRESHOLD)
     hidden = without_ground_truth(ds)
     names = hidden.robot_names()

@@ -31,7 +31,7 @@ from mrslam.algorithms import posegraph_method
 from mrslam.algorithms.interface import without_ground_truth
 from mrslam.algorithms.posegraph.backend import chi2, graph_from_g2o, optimize_batch, poses_of, replay_incrementally
 from mrslam.algorithms.posegraph.registration import ate_rmse, fit_se2, residuals
-from mrslam.algorithms.posegraph.scan_match import MatchSettings, Reference, match
+from mrslam.algorithms.posegraph.scan_match import Reference, ScanMatchParams, match
 from mrslam.datasets import registry
 from mrslam.datasets.convert import build
 from mrslam.datasets.detections import interpolate_poses
@@ -90,7 +90,7 @@ def team_ate(ds, result) -> float:
 
 def warm_up() -> None:
     pts = np.random.default_rng(0).uniform(-3, 3, (200, 2))
-    match(Reference(pts, MatchSettings()), pts, np.zeros(3), MatchSettings(), 0.2, 0.05)
+    match(Reference(pts, ScanMatchParams()), pts, np.zeros(3), ScanMatchParams(), 0.2, 0.05)
 
 
 def bench_datasets(root: Path, names: list[str], solvers: list[str]) -> None:

@@ -140,7 +140,8 @@ def run_one(name: str, particles: int, seed: int, root: Path, write_log: Path | 
     import numba
 
     from mrslam.algorithms.interface import PhaseTimer
-    from mrslam.algorithms.rbpf import ParticleFilter, RBPFParams, tile_memory
+    from mrslam.algorithms.rbpf import ParticleFilter, tile_memory
+    from mrslam.algorithms.rbpf_method import parse_params
 
     tile_memory.MAPPED = pool == "mapped"
 
@@ -153,8 +154,7 @@ def run_one(name: str, particles: int, seed: int, root: Path, write_log: Path | 
     warm_up(laser)
     rss_ready = peak_rss_mb()
     timer = PhaseTimer()
-    pf = ParticleFilter(RBPFParams.from_dict({"particles": particles} | dict(extra or {})), laser, seed=seed,
-                        timer=timer)
+    pf = ParticleFilter(parse_params({"particles": particles} | dict(extra or {})), laser, seed=seed, timer=timer)
     load0 = os.getloadavg()[0]
     t0, c0 = time.perf_counter(), time.process_time()
     for k in range(len(reference)):

@@ -36,6 +36,7 @@ import numba
 import numpy as np
 
 from mrslam.algorithms.interface import without_ground_truth
+from mrslam.algorithms.params import for_dataset, load
 from mrslam.core.se2 import between, wrap
 from mrslam.algorithms.ukf.method_result import to_method_result
 from mrslam.algorithms.ukf.multi_robot import run_slam
@@ -132,7 +133,7 @@ def evaluate(kind: str, ds, init: str, overrides: dict, repeat: int) -> dict:
     if init == "oracle":
         params = params | {"initial_poses": starts}
     hidden = without_ground_truth(ds)
-    p = SlamParams.from_dict(params, ds.name)
+    p = load(SlamParams, for_dataset(params, ds.name))
 
     def once():
         run = run_slam(hidden, p, kind, params.get("initial_poses"))
