@@ -2,9 +2,11 @@
 
 Every file or folder the package writes is first written to a temporary
 sibling and renamed into place only when complete: a run that fails or is
-killed leaves no partial output and never touches what was there. The
-result is readable by the group and others as the umask allows (a
-temporary file is created 0600), or keeps the mode of the file it replaces.
+killed leaves no partial output and never touches what was there. A set of
+files written into one folder (`atomic_files`) is staged in a hidden
+folder inside it and renamed into place together. The result is readable
+by the group and others as the umask allows (a temporary file is created
+0600), or keeps the mode of the file it replaces.
 """
 from __future__ import annotations
 
@@ -84,3 +86,68 @@ def atomic_dir(path: str | Path) -> Iterator[Path]:
         shutil.rmtree(old, ignore_errors=True)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+@contextmanager
+def atomic_files(folder: str | Path) -> Iterator[Path]:
+    """Yield a fresh staging folder; when the block completes, each file
+    written into it replaces its namesake in `folder` (its data flushed to
+    disk first, an existing file's mode kept), and other files in `folder`
+    stay as they are. On any error, in the block or in the renames, no
+    staged file is left in `folder` and the ones replaced are put back.
+    (POSIX renames one file at a time: a process killed amid the renames
+    can leave some files new, the old ones kept in the hidden staging
+    folder; a whole folder swaps at once with `atomic_dir`.)"""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    # inside `folder`, so that every rename stays on one file system
+    stage = folder / f".staging-{uuid.uuid4().hex[:12]}"
+    stage.mkdir()
+    try:
+        yield stage
+        _replace_all(stage, folder)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+def _replace_all(stage: Path, folder: Path) -> None:
+    names = sorted(p.name for p in stage.iterdir())
+    for name in names:
+        if not (stage / name).is_file():
+            raise IsADirectoryError(f"atomic_files: staged {name!r} is not a file; only files are moved into place")
+        if (folder / name).is_dir():
+            raise IsADirectoryError(f"atomic_files: {folder / name} is a folder; a file cannot replace it")
+    # Hard links keep the files being replaced, without copying them, until
+    # every rename has succeeded.
+    previous = stage / f".previous-{uuid.uuid4().hex[:12]}"
+    previous.mkdir()
+    for name in names:
+        src = stage / name
+        mode = _existing_mode(folder / name)
+        if mode is not None:
+            os.chmod(src, mode)
+            _keep(folder / name, previous / name)
+        fd = os.open(src, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+    done: list[str] = []
+    try:
+        for name in names:
+            os.replace(stage / name, folder / name)
+            done.append(name)
+    except BaseException:
+        for name in reversed(done):
+            if (previous / name).exists():
+                os.replace(previous / name, folder / name)
+            else:
+                (folder / name).unlink(missing_ok=True)
+        raise
+
+
+def _keep(path: Path, copy: Path) -> None:
+    try:
+        os.link(path, copy)
+    except OSError:     # a file system without hard links
+        shutil.copy2(path, copy)

@@ -68,10 +68,8 @@ decimals, come back bit-exact as float32).
 from __future__ import annotations
 
 import gzip
-import io
 import math
 import re
-import zlib
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -80,7 +78,17 @@ from typing import Callable, Iterable, Iterator, Literal, Mapping
 import numpy as np
 
 from mrslam.datasets.atomic import atomic_file
-from mrslam.datasets.errors import FormatError, MissingFileError
+from mrslam.datasets.errors import FormatError
+from mrslam.datasets.text_lines import (
+    LineError,
+    LineErrors,
+    check_on_error,
+    count_token,
+    finite_number_tokens,
+    iter_lines,
+    need_tokens,
+    range_tokens,
+)
 from mrslam.core.streams import _as, _same_length
 
 # SICK LMS "no valid return" codes start at 8183 in the sensor's unit (cm here).
@@ -88,7 +96,6 @@ DEFAULT_RANGE_MAX = 81.83
 BAD_LINE_KEY = "<bad>"
 DEFAULT_HOST = "mrslam"
 
-_GZIP_MAGIC = b"\x1f\x8b"
 _TYPE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 RANGE_MAX_PARAMS = {
     "front": ("robot_front_laser_max", "laser_front_laser_max_range"),
@@ -287,129 +294,40 @@ def _range_max(params: Mapping[str, str], laser: str) -> float:
 # ---------------------------------------------------------------- reading
 
 
-def _open_text(path: Path) -> io.TextIOBase:
-    with open(path, "rb") as f:
-        is_gzip = f.read(2) == _GZIP_MAGIC
-    # Undecodable bytes must still reach the parser, which names the line.
-    if is_gzip:
-        return io.TextIOWrapper(gzip.open(path, "rb"), encoding="utf-8", errors="replace")
-    return open(path, encoding="utf-8", errors="replace")
-
-
-def iter_lines(path: str | Path) -> Iterator[tuple[int, str]]:
-    """Yield ``(line_number, text)`` of a plain or gzip (by magic bytes) file.
-
-    Raises `MissingFileError` if the file is missing and `FormatError` naming
-    the last complete line if the gzip stream is truncated or corrupt.
-    """
-    path = Path(path)
-    if not path.exists():
-        raise MissingFileError(path, "file not found")
-    if not path.is_file():
-        raise MissingFileError(path, "not a regular file")
-    with _open_text(path) as f:
-        lineno = 0
-        try:
-            for lineno, text in enumerate(f, 1):
-                yield lineno, text
-        except (EOFError, gzip.BadGzipFile, zlib.error) as exc:
-            raise FormatError(path, f"gzip data is truncated or corrupt after line {lineno}, "
-                              f"the last complete line ({exc})") from exc
-
-
-class _LineError(Exception):
-    """A problem with the current line; the caller adds file and line."""
-
-
-def _count(tok: list[str], i: int, what: str) -> int:
-    if i >= len(tok):
-        raise _LineError(f"{tok[0]}: the line ends before the {what} (truncated line)")
-    try:
-        value = int(tok[i])
-    except ValueError:
-        raise _LineError(f"{tok[0]}: {what} {tok[i]!r} (token {i + 1}) is not an integer") from None
-    if value < 0:
-        raise _LineError(f"{tok[0]}: {what} is negative ({value})")
-    return value
-
-
-def _need_tokens(tok: list[str], want: int, layout: str) -> None:
-    diff = len(tok) - want
-    if diff:
-        amount = f"{-diff} too few" if diff < 0 else f"{diff} too many"
-        raise _LineError(f"{layout}, so the line needs {want} tokens but has {len(tok)} ({amount})")
-
-
-def _floats(tok: list[str], start: int, stop: int) -> np.ndarray:
-    try:
-        values = np.array(tok[start:stop], dtype=np.float64)
-    except ValueError:
-        values = np.array([_float(tok, i) for i in range(start, stop)])
-    bad = np.flatnonzero(~np.isfinite(values))
-    if bad.size:
-        i = start + int(bad[0])
-        raise _LineError(f"{tok[0]}: token {i + 1} is {tok[i]!r}, not a finite number")
-    return values
-
-
-def _float(tok: list[str], i: int) -> float:
-    try:
-        return float(tok[i])
-    except ValueError:
-        raise _LineError(f"{tok[0]}: token {i + 1} is {tok[i]!r}, not a number (non-numeric)") from None
-
-
-def _ranges(tok: list[str], start: int, n: int) -> np.ndarray:
-    try:
-        values = np.array(tok[start:start + n], dtype=np.float64)
-    except ValueError:
-        values = np.array([_float(tok, i) for i in range(start, start + n)])
-    # Checked after the cast: 1e39 is finite as float64 but inf as float32.
-    with np.errstate(over="ignore"):
-        ranges = values.astype(np.float32)
-    bad = np.flatnonzero(~(np.isfinite(ranges) & (ranges >= 0)))
-    if bad.size:
-        i = int(bad[0])
-        kind = "negative" if ranges[i] < 0 else "not finite"
-        raise _LineError(f"{tok[0]}: range of beam {i} (0-based) is {tok[start + i]!r}, {kind}; "
-                         "ranges must be finite and >= 0")
-    return ranges
-
-
 def _parse_odom(tok):
-    _need_tokens(tok, 10, "ODOM has x y theta tv rv accel and 3 trailer fields")
-    v = _floats(tok, 1, 8)
-    _floats(tok, 9, 10)
+    need_tokens(tok, 10, "ODOM has x y theta tv rv accel and 3 trailer fields")
+    v = finite_number_tokens(tok, 1, 8)
+    finite_number_tokens(tok, 9, 10)
     return v[6], None, v[:6]
 
 
 def _parse_truepos(tok):
-    _need_tokens(tok, 10, "TRUEPOS has 6 pose fields and 3 trailer fields")
-    v = _floats(tok, 1, 8)
-    _floats(tok, 9, 10)
+    need_tokens(tok, 10, "TRUEPOS has 6 pose fields and 3 trailer fields")
+    v = finite_number_tokens(tok, 1, 8)
+    finite_number_tokens(tok, 9, 10)
     return v[6], None, v[:6]
 
 
 def _parse_laser(tok):
-    n = _count(tok, 1, "beam count")
-    _need_tokens(tok, n + 11, f"{tok[0]} declares {n} beams")
-    ranges = _ranges(tok, 2, n)
-    v = _floats(tok, n + 2, n + 9)
-    _floats(tok, n + 10, n + 11)
+    n = count_token(tok, 1, "beam count")
+    need_tokens(tok, n + 11, f"{tok[0]} declares {n} beams")
+    ranges = range_tokens(tok, 2, n)
+    v = finite_number_tokens(tok, n + 2, n + 9)
+    finite_number_tokens(tok, n + 10, n + 11)
     return v[6], n, (ranges, v[:6])
 
 
 def _parse_robotlaser(tok):
     if len(tok) < 9:
-        raise _LineError(f"ROBOTLASER1 needs 8 fields before its ranges but the line has "
-                         f"{len(tok)} tokens (truncated line)")
-    head = _floats(tok, 1, 8)
-    n = _count(tok, 8, "beam count")
-    k = _count(tok, 9 + n, "remission count")
-    _need_tokens(tok, n + k + 24, f"ROBOTLASER1 declares {n} beams and {k} remissions")
-    ranges = _ranges(tok, 9, n)
-    rest = _floats(tok, 10 + n, n + k + 22)
-    _floats(tok, n + k + 23, n + k + 24)
+        raise LineError(f"ROBOTLASER1 needs 8 fields before its ranges but the line has "
+                        f"{len(tok)} tokens (truncated line)")
+    head = finite_number_tokens(tok, 1, 8)
+    n = count_token(tok, 8, "beam count")
+    k = count_token(tok, 9 + n, "remission count")
+    need_tokens(tok, n + k + 24, f"ROBOTLASER1 declares {n} beams and {k} remissions")
+    ranges = range_tokens(tok, 9, n)
+    rest = finite_number_tokens(tok, 10 + n, n + k + 22)
+    finite_number_tokens(tok, n + k + 23, n + k + 24)
     poses = rest[k:k + 6]
     # start_angle, fov, angular_resolution, maximum_range
     return rest[-1], n, (head[1:5], ranges, poses)
@@ -448,9 +366,9 @@ class _Stream:
 
     def _check_beams(self, n_beams: int | None) -> None:
         if self.n_beams is not None and n_beams != self.n_beams:
-            raise _LineError(f"{self.kind} has {n_beams} beams but the earlier {self.kind} scans "
-                             f"have {self.n_beams} (first at line {self.first_line}); "
-                             "the beam count must not change")
+            raise LineError(f"{self.kind} has {n_beams} beams but the earlier {self.kind} scans "
+                            f"have {self.n_beams} (first at line {self.first_line}); "
+                            "the beam count must not change")
 
     def _check_time(self, t: float, lineno: int) -> None:
         if not self.t or t > self.t[-1]:
@@ -463,13 +381,13 @@ class _Stream:
             problem = (f"time goes backwards: {self.kind} time {t!r} is earlier than "
                        f"{prev!r} of the previous {self.kind} (line {prev_line})")
         if self.keep_time_issues is None:
-            raise _LineError(problem)
+            raise LineError(problem)
         self.keep_time_issues.append((lineno, problem))
 
 
 def _parse_param(tok: list[str], params: dict[str, str]) -> None:
     if len(tok) < 3:
-        raise _LineError("PARAM needs a name and a value (truncated line)")
+        raise LineError("PARAM needs a name and a value (truncated line)")
     # A later PARAM is a change made while logging, so the last value wins.
     params[tok[1]] = tok[2]
 
@@ -496,14 +414,13 @@ def read_carmen(path: str | Path, *, on_error: Literal["strict", "skip"] = "stri
     -------
     CarmenLog
     """
-    if on_error not in ("strict", "skip"):
-        raise ValueError(f"on_error must be 'strict' or 'skip', got {on_error!r}")
+    check_on_error(on_error)
     if time_order not in ("strict", "keep"):
         raise ValueError(f"time_order must be 'strict' or 'keep', got {time_order!r}")
     path = Path(path)
     params: dict[str, str] = {}
     skipped: Counter[str] = Counter()
-    bad_lines: list[tuple[int, str]] = []
+    bad = LineErrors(path, on_error, tally=skipped, key=BAD_LINE_KEY)
     time_issues: list[tuple[int, str]] = []
     keep = time_issues if time_order == "keep" else None
     streams = {kind: _Stream(kind, keep) for kind in _PARSERS}
@@ -512,16 +429,8 @@ def read_carmen(path: str | Path, *, on_error: Literal["strict", "skip"] = "stri
         tok = text.split()
         if not tok or tok[0].startswith("#"):
             continue
-        try:
+        with bad.on_line(lineno, text):
             _read_line(tok, lineno, params, streams, skipped)
-        except _LineError as exc:
-            problem = str(exc)
-            if not text.endswith("\n"):
-                problem += "; the file ends inside this line (truncated)"
-            if on_error == "strict":
-                raise FormatError(path, problem, line=lineno) from None
-            bad_lines.append((lineno, problem))
-            skipped[BAD_LINE_KEY] += 1
 
     return CarmenLog(
         path=path, params=params,
@@ -530,7 +439,7 @@ def read_carmen(path: str | Path, *, on_error: Literal["strict", "skip"] = "stri
         rlaser=_laser(streams["RLASER"]),
         robotlaser=_robotlaser(streams["ROBOTLASER1"]),
         truepos=_truepos(streams["TRUEPOS"]),
-        skipped=dict(skipped), bad_lines=bad_lines, time_issues=time_issues,
+        skipped=dict(skipped), bad_lines=bad.bad_lines, time_issues=time_issues,
     )
 
 
@@ -546,7 +455,7 @@ def _read_line(tok: list[str], lineno: int, params: dict, streams: dict, skipped
         skipped[kind] += 1
     else:
         # A wrapped or spliced line would otherwise be counted as a "type".
-        raise _LineError(f"line does not start with a message type: {kind!r}")
+        raise LineError(f"line does not start with a message type: {kind!r}")
 
 
 def _table(stream: _Stream, width: int) -> np.ndarray:

@@ -35,8 +35,16 @@ from typing import Literal
 
 import numpy as np
 
-from mrslam.datasets.carmen import iter_lines
-from mrslam.datasets.errors import FormatError
+from mrslam.datasets.text_lines import (
+    LineError,
+    LineErrors,
+    check_on_error,
+    integer_token,
+    iter_lines,
+    number_tokens,
+    range_tokens,
+    too_few_or_many,
+)
 
 N_BEAMS = 181
 DEFAULT_RATE_HZ = 5.0
@@ -70,90 +78,60 @@ class DpslamLog:
         return len(self.t)
 
 
-class _LineError(Exception):
-    """A problem with one line; the caller adds file and line."""
-
-
-def _values(tok: list[str], start: int) -> np.ndarray:
-    try:
-        return np.array(tok[start:], dtype=np.float64)
-    except ValueError:
-        return np.array([_float(tok, i) for i in range(start, len(tok))])
-
-
-def _float(tok: list[str], i: int) -> float:
-    try:
-        return float(tok[i])
-    except ValueError:
-        raise _LineError(f"{tok[0]}: token {i + 1} is {tok[i]!r}, not a number (non-numeric)") from None
-
-
 def _parse_odometry(tok: list[str]) -> np.ndarray:
     if len(tok) != 4:
-        amount = "too few" if len(tok) < 4 else "too many"
-        raise _LineError(f"Odometry needs x y theta (4 tokens) but the line has {len(tok)} ({amount})")
-    pose = _values(tok, 1)
+        raise LineError(f"Odometry needs x y theta (4 tokens) but the line has {len(tok)} "
+                        f"({too_few_or_many(len(tok), 4)})")
+    pose = number_tokens(tok, 1, 4)
     if not np.all(np.isfinite(pose)):
-        raise _LineError(f"Odometry: pose {tok[1:]} is not finite")
+        raise LineError(f"Odometry: pose {tok[1:]} is not finite")
     return pose
 
 
 def _parse_laser(tok: list[str]) -> np.ndarray:
-    if len(tok) < 2:
-        raise _LineError("Laser: the line ends before the beam count (truncated line)")
-    try:
-        n = int(tok[1])
-    except ValueError:
-        raise _LineError(f"Laser: beam count {tok[1]!r} is not an integer") from None
+    n = integer_token(tok, 1, "beam count")
     if n != N_BEAMS:
-        raise _LineError(f"Laser declares {n} beams; DP-SLAM logs have {N_BEAMS} "
-                         "(wrong beam count)")
+        raise LineError(f"Laser declares {n} beams; DP-SLAM logs have {N_BEAMS} "
+                        "(wrong beam count)")
     found = len(tok) - 2
     if found != n:
-        amount = f"{n - found} too few" if found < n else f"{found - n} too many"
-        raise _LineError(f"Laser declares {n} beams but {found} values follow ({amount})")
-    # Checked after the cast: 1e39 is finite as float64 but inf as float32.
-    with np.errstate(over="ignore"):
-        ranges = _values(tok, 2).astype(np.float32)
-    bad = np.flatnonzero(~(np.isfinite(ranges) & (ranges >= 0)))
-    if bad.size:
-        i = int(bad[0])
-        kind = "negative" if ranges[i] < 0 else "not finite"
-        raise _LineError(f"Laser: range of beam {i} (0-based) is {tok[2 + i]!r}, {kind}; "
-                         "ranges must be finite and >= 0")
-    return ranges
+        raise LineError(f"Laser declares {n} beams but {found} values follow "
+                        f"({too_few_or_many(found, n)})")
+    return range_tokens(tok, 2, n)
 
 
 class _Pairs:
-    """Collects Odometry/Laser pairs, reporting bad lines per the policy."""
+    """Collects Odometry/Laser pairs; bad lines go to `errors`."""
 
-    def __init__(self, path: Path, on_error: str):
-        self.path, self.strict = path, on_error == "strict"
+    def __init__(self, errors: LineErrors):
+        self.errors = errors
         self.pending: tuple[np.ndarray, int] | None = None
         self.slot = 0
         self.rows: list[tuple[int, np.ndarray, np.ndarray, int, int]] = []
-        self.bad_lines: list[tuple[int, str]] = []
-
-    def bad(self, lineno: int, problem: str) -> None:
-        if self.strict:
-            raise FormatError(self.path, problem, line=lineno)
-        self.bad_lines.append((lineno, problem))
 
     def odometry(self, pose: np.ndarray, lineno: int) -> None:
         self.pending = (pose, lineno)
 
     def laser(self, ranges: np.ndarray, lineno: int, slot: int) -> None:
         if self.pending is None:
-            raise _LineError("Laser line without a preceding Odometry line")
+            raise LineError("Laser line without a preceding Odometry line")
         pose, odom_line = self.pending
         self.pending = None
         self.rows.append((slot, pose, ranges, odom_line, lineno))
+
+    def drop_pending(self) -> str:
+        """Forget the Odometry line waiting for its Laser; the note saying so."""
+        if self.pending is None:
+            return ""
+        line = self.pending[1]
+        self.pending = None
+        return f"; the pair with the Odometry line {line} is dropped"
 
     def unpaired_odometry(self, why: str) -> None:
         if self.pending is not None:
             line = self.pending[1]
             self.pending = None
-            self.bad(line, f"Odometry line is not followed by a Laser line ({why})")
+            self.errors.add(line, f"Odometry line is not followed by a Laser line ({why})")
 
 
 def read_dpslam(path: str | Path, *, rate_hz: float = DEFAULT_RATE_HZ,
@@ -176,42 +154,38 @@ def read_dpslam(path: str | Path, *, rate_hz: float = DEFAULT_RATE_HZ,
     -------
     DpslamLog
     """
-    if on_error not in ("strict", "skip"):
-        raise ValueError(f"on_error must be 'strict' or 'skip', got {on_error!r}")
+    check_on_error(on_error)
     if not (math.isfinite(rate_hz) and rate_hz > 0):
         raise ValueError(f"rate_hz must be a positive number, got {rate_hz!r}")
     if not (math.isfinite(range_max) and range_max > 0):
         raise ValueError(f"range_max must be a positive number, got {range_max!r}")
     path = Path(path)
-    pairs = _Pairs(path, on_error)
+    errors = LineErrors(path, on_error)
+    pairs = _Pairs(errors)
     for lineno, text in iter_lines(path):
         tok = text.split()
         if tok:
-            _read_line(pairs, tok, lineno, text.endswith("\n"))
+            with errors.on_line(lineno, text):
+                _read_line(pairs, tok, lineno)
     pairs.unpaired_odometry("the file ends after it; truncated?")
     return _assemble(path, pairs, rate_hz, range_max)
 
 
-def _read_line(pairs: _Pairs, tok: list[str], lineno: int, complete: bool) -> None:
+def _read_line(pairs: _Pairs, tok: list[str], lineno: int) -> None:
     kind = tok[0]
-    try:
-        if kind == "Odometry":
-            pairs.unpaired_odometry("two Odometry lines in a row")
-            pairs.odometry(_parse_odometry(tok), lineno)
-        elif kind == "Laser":
-            slot = pairs.slot
-            pairs.slot += 1
-            pairs.laser(_parse_laser(tok), lineno, slot)
-        else:
-            raise _LineError(f"unknown record {kind!r}; expected 'Odometry' or 'Laser'")
-    except _LineError as exc:
-        problem = str(exc)
-        if kind == "Laser" and pairs.pending is not None:
-            problem += f"; the pair with the Odometry line {pairs.pending[1]} is dropped"
-            pairs.pending = None
-        if not complete:
-            problem += "; the file ends inside this line (truncated)"
-        pairs.bad(lineno, problem)
+    if kind == "Odometry":
+        pairs.unpaired_odometry("two Odometry lines in a row")
+        pairs.odometry(_parse_odometry(tok), lineno)
+    elif kind == "Laser":
+        slot = pairs.slot
+        pairs.slot += 1
+        try:
+            ranges = _parse_laser(tok)
+        except LineError as exc:
+            raise LineError(f"{exc}{pairs.drop_pending()}") from None
+        pairs.laser(ranges, lineno, slot)
+    else:
+        raise LineError(f"unknown record {kind!r}; expected 'Odometry' or 'Laser'")
 
 
 def _assemble(path: Path, pairs: _Pairs, rate_hz: float, range_max: float) -> DpslamLog:
@@ -224,5 +198,5 @@ def _assemble(path: Path, pairs: _Pairs, rate_hz: float, range_max: float) -> Dp
         angle_min=ANGLE_MIN, angle_increment=ANGLE_INCREMENT, range_max=float(range_max),
         odom_line=np.array([r[3] for r in pairs.rows], dtype=np.int64),
         laser_line=np.array([r[4] for r in pairs.rows], dtype=np.int64),
-        bad_lines=pairs.bad_lines,
+        bad_lines=pairs.errors.bad_lines,
     )

@@ -55,6 +55,7 @@ from mrslam.core.se2 import wrap
 
 from mrslam.datasets.atomic import atomic_dir
 from mrslam.datasets.errors import ConfigError, FormatError, MissingFileError
+from mrslam.datasets.text_lines import ON_ERROR, LineErrors
 from mrslam.core.streams import (
     Dataset,
     LandmarkMap,
@@ -75,7 +76,6 @@ LANDMARKS_FILE = "Landmark_Groundtruth.dat"
 _KINDS = ("Odometry", "Measurement", "Groundtruth")
 ROBOT_FILE_KINDS = _KINDS
 _ROBOT_FILE = re.compile(r"Robot([1-9][0-9]*)_(Odometry|Measurement|Groundtruth)\.dat")
-_POLICIES = ("strict", "skip")
 
 # A row check: which rows are bad, and the problem text for one bad row.
 Check = tuple[np.ndarray, Callable[[int], str]]
@@ -288,14 +288,14 @@ def _load_table(path: Path, layout: _Layout, policy: str, tally: Counter,
     values, lines, syntax = _parse_slow(text, layout.columns)
     bad, describe = _row_faults(values, layout, checks, syntax)
     if bad.any():
-        if policy == "strict":
-            first = int(np.argmax(bad))
-            raise FormatError(path, describe(first), line=int(lines[first]))
-        tally["skipped.bad_line"] += int(bad.sum())
+        errors = LineErrors(path, policy, tally=tally, key="skipped.bad_line")
+        for i in np.flatnonzero(bad):
+            errors.add(int(lines[i]), describe(int(i)))
         if rejected is not None:
             rejected.append(values[bad])
+        first_line, first_problem = errors.bad_lines[0]
         log.warning("%s: skipped %d bad line(s), first at line %d: %s", path,
-                    int(bad.sum()), int(lines[bad][0]), describe(int(np.argmax(bad))))
+                    len(errors), first_line, first_problem)
         values = values[~bad]
     return _drop_duplicate_stamps(values, layout, tally)
 
@@ -417,8 +417,8 @@ def _selected(robots: Iterable[int | str] | None, available: list[int], folder: 
 
 
 def _check_policy(on_error: str) -> None:
-    if on_error not in _POLICIES:
-        raise ConfigError(None, f"on_error: expected one of {_POLICIES}, got {on_error!r}")
+    if on_error not in ON_ERROR:
+        raise ConfigError(None, f"on_error: expected one of {ON_ERROR}, got {on_error!r}")
 
 
 @dataclass

@@ -54,9 +54,6 @@ import csv
 import io
 import json
 import math
-import os
-import shutil
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -67,6 +64,7 @@ from rosbags.rosbag1 import Writer
 from rosbags.typesys import Stores, get_typestore
 from scipy.spatial.transform import Rotation
 
+from .atomic import atomic_files, write_text
 from .errors import ConfigError, FormatError, MissingFileError
 from .mcap_io import quat_to_yaw, register_custom_types, yaw_to_quat
 from mrslam.core.streams import (
@@ -106,11 +104,6 @@ VICON_FILE = "vicon.csv"
 def ros1_typestore():
     """ROS 1 Noetic types plus the project's own messages."""
     return register_custom_types(get_typestore(Stores.ROS1_NOETIC))
-
-
-def _wrap(a: np.ndarray) -> np.ndarray:
-    w = np.mod(np.asarray(a, dtype=np.float64) + np.pi, 2.0 * np.pi) - np.pi
-    return np.where(w >= np.pi, w - 2.0 * np.pi, w)
 
 
 def _robot_names(names: Sequence[str], where) -> list[str]:
@@ -288,8 +281,7 @@ def write_vicon_csv(path: str | Path, tracks: Mapping[str, tuple[np.ndarray, np.
         by_frame.append(cells)
     for f in range(1, last + 1):
         out.write(f"{f},0," + ",".join(c[f] or ",,,,," for c in by_frame) + "\n")
-    path.write_text(out.getvalue())
-    return path
+    return write_text(path, out.getvalue())
 
 
 # ---------------------------------------------------------------------------
@@ -626,19 +618,18 @@ def write_rosbag_vicon(folder: str | Path, dataset: Dataset, *, epoch: float = D
     ground-truth spacing) with frame 1 at t = 0, which is what
     `read_rosbag_vicon` assumes when the first bag message is at t = 0.
     The landmark map and grid map, if any, go into every bag once. The
-    files appear in `folder` only once all of them are complete.
+    files appear in `folder` only once all of them are complete; on failure
+    none does and those already there stay as they were (`atomic_files`).
     """
     folder = Path(folder)
     robots = _robot_names(list(dataset.robots), None)
-    folder.mkdir(parents=True, exist_ok=True)
     store = ros1_typestore()
     epoch_ns = int(round(epoch * 1e9))
-    tmp = Path(tempfile.mkdtemp(prefix=".rosbag_vicon-", dir=folder))
-    try:
+    with atomic_files(folder) as stage:
         written = []
         for r in robots:
             rs = dataset.robots[r]
-            path = tmp / f"{r}.bag"
+            path = stage / f"{r}.bag"
             with Writer(path) as w:
                 out = _BagOut(w, store, epoch_ns)
                 _put_world(out, dataset)
@@ -659,10 +650,6 @@ def write_rosbag_vicon(folder: str | Path, dataset: Dataset, *, epoch: float = D
                 spacing = np.concatenate([np.diff(g.t) for g in gts.values()])
                 rate = float(round(1.0 / float(np.min(spacing[spacing > 0]))))
             tracks = {r: (_vicon_frames(g, rate, r), g.pose) for r, g in gts.items()}
-            write_vicon_csv(tmp / VICON_FILE, tracks, rate)
+            write_vicon_csv(stage / VICON_FILE, tracks, rate)
             written.append(VICON_FILE)
-        for name in written:
-            os.replace(tmp / name, folder / name)
-        return [folder / n for n in written]
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+    return [folder / n for n in written]

@@ -1,4 +1,5 @@
-"""Outputs appear whole or not at all, readable by the group and others."""
+"""Outputs appear whole or not at all (a file, a folder, a set of files in
+a folder), readable by the group and others."""
 from __future__ import annotations
 
 import os
@@ -6,7 +7,8 @@ import stat
 
 import pytest
 
-from mrslam.datasets.atomic import atomic_dir, atomic_file, write_text
+from mrslam.datasets import atomic
+from mrslam.datasets.atomic import atomic_dir, atomic_file, atomic_files, write_text
 
 
 def mode(path) -> int:
@@ -59,3 +61,60 @@ def test_folder_swapped_whole_and_readable(tmp_path, umask_022):
         (tmp / "b.md").write_text("two")
     assert sorted(p.name for p in dest.iterdir()) == ["b.md"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
+
+
+def test_files_replace_their_namesakes_together_and_leave_the_rest(tmp_path, umask_022):
+    (tmp_path / "a.bag").write_text("old a")
+    os.chmod(tmp_path / "a.bag", 0o640)
+    (tmp_path / "notes.txt").write_text("mine")
+    with atomic_files(tmp_path) as stage:
+        (stage / "a.bag").write_text("new a")
+        (stage / "b.csv").write_text("new b")
+        assert not (tmp_path / "b.csv").exists()
+    assert (tmp_path / "a.bag").read_text() == "new a" and mode(tmp_path / "a.bag") == 0o640
+    assert (tmp_path / "b.csv").read_text() == "new b" and mode(tmp_path / "b.csv") == 0o644
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.bag", "b.csv", "notes.txt"]
+
+
+def test_failure_in_the_block_changes_nothing(tmp_path):
+    (tmp_path / "a.bag").write_text("old a")
+    with pytest.raises(RuntimeError):
+        with atomic_files(tmp_path) as stage:
+            (stage / "a.bag").write_text("half")
+            (stage / "b.csv").write_text("new b")
+            raise RuntimeError("killed")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.bag"]
+    assert (tmp_path / "a.bag").read_text() == "old a"
+
+
+def test_failed_rename_puts_back_the_files_already_replaced(tmp_path, monkeypatch):
+    for name in ("a.bag", "b.bag"):
+        (tmp_path / name).write_text(f"old {name}")
+    real_replace = os.replace
+    calls = []
+
+    def replace(src, dst):
+        calls.append(dst)
+        if len(calls) == 3:     # a.bag and b.bag moved in, c.csv fails
+            raise OSError("disk full")
+        real_replace(src, dst)
+
+    monkeypatch.setattr(atomic.os, "replace", replace)
+    with pytest.raises(OSError, match="disk full"):
+        with atomic_files(tmp_path) as stage:
+            for name in ("a.bag", "b.bag", "c.csv"):
+                (stage / name).write_text(f"new {name}")
+    monkeypatch.undo()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.bag", "b.bag"]
+    assert [(tmp_path / n).read_text() for n in ("a.bag", "b.bag")] == ["old a.bag", "old b.bag"]
+
+
+def test_only_files_are_moved_into_place(tmp_path):
+    (tmp_path / "sub").mkdir()
+    with pytest.raises(IsADirectoryError, match="is a folder"):
+        with atomic_files(tmp_path) as stage:
+            (stage / "sub").write_text("a file over a folder")
+    with pytest.raises(IsADirectoryError, match="not a file"):
+        with atomic_files(tmp_path) as stage:
+            (stage / "nested").mkdir()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sub"]

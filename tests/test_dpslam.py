@@ -128,7 +128,12 @@ def test_wrong_beam_count_names_line(tmp_path):
 
 def test_odometry_with_a_missing_field_names_line(tmp_path):
     path = write_log(tmp_path, ["Odometry 1.0 2.0", laser()])
-    raises_at(path, 1, "odometry", "too few")
+    raises_at(path, 1, "odometry", "has 3 (1 too few)")
+
+
+def test_non_integer_beam_count_names_line_and_token(tmp_path):
+    path = write_log(tmp_path, [odometry(), "Laser many 1 2 "])
+    raises_at(path, 2, "beam count 'many' (token 2) is not an integer", "odometry line 1 is dropped")
 
 
 def test_non_numeric_token_names_line(tmp_path):

@@ -35,9 +35,10 @@ def test_edges_may_come_before_their_vertices():
 @pytest.mark.parametrize("line, problem", [
     ("VERTEX_SE3:QUAT 2 0 0 0 0 0 0 1", "unsupported record 'VERTEX_SE3:QUAT'"),
     ("VERTEX_SE2 2 0 0", "expected 4 fields, got 3"),
-    ("VERTEX_SE2 2 0 zero 0", "expected numbers"),
-    ("VERTEX_SE2 2 0 nan 0", "non-finite"),
-    ("VERTEX_SE2 x 0 0 0", "vertex id 'x' is not an integer"),
+    ("VERTEX_SE2 2 0 zero 0", "VERTEX_SE2: token 4 is 'zero', not a number"),
+    ("VERTEX_SE2 2 0 nan 0", "VERTEX_SE2: token 4 is 'nan', not a finite number"),
+    ("VERTEX_SE2 x 0 0 0", r"vertex id 'x' \(token 2\) is not an integer"),
+    ("EDGE_SE2 0 1 1 0 0 1 0 0 1 0 inf", "EDGE_SE2: token 12 is 'inf', not a finite number"),
     ("VERTEX_SE2 1 0 0 0", "vertex 1 defined twice"),
     ("EDGE_SE2 0 1 1 0 0 1 0 0 1 0", "expected 11 fields, got 10"),
     ("EDGE_SE2 0 1 1 0 0 1 0 0 -1 0 1", "not positive definite"),

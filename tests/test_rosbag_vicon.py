@@ -133,6 +133,18 @@ def test_writing_twice_gives_identical_bytes(tmp_path):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
 
 
+def test_a_failed_write_leaves_the_earlier_files_and_nothing_partial(written):
+    _, folder = written
+    (folder / "notes.txt").write_text("mine")
+    before = {p.name: p.read_bytes() for p in folder.iterdir()}
+    ds = toy()
+    ds.robots["robot2"].ground_truth = Poses(t=[0.0, 0.013], pose=np.zeros((2, 3)))
+    # the bags are complete by then; the off-grid ground truth fails the CSV
+    with pytest.raises(ValueError, match="not on a 100.0 Hz frame grid"):
+        write_rosbag_vicon(folder, ds, epoch=EPOCH + 1.0, vicon_rate=100.0)
+    assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
+
+
 def test_vicon_csv_has_the_tracker_header_layout(written):
     _, folder = written
     head = (folder / "vicon.csv").read_text().splitlines()[:5]

@@ -1,0 +1,211 @@
+"""Numbered lines of a text input, the checks of their tokens, and the bad ones.
+
+What the line-by-line readers (CARMEN, DP-SLAM, g2o, MRCLAM) share:
+
+- `iter_lines`: ``(line number, text)`` of a plain or gzip file;
+- `LineError`: a parser's problem with the line at hand, without file or
+  line, which `LineErrors` adds;
+- `LineErrors`: the bad lines of one file under an ``on_error`` policy:
+  ``"strict"`` raises `FormatError` naming the file, the 1-based line and
+  the problem at the first bad line, ``"skip"`` lists ``(line, problem)``;
+- token checks that raise `LineError` naming the record, the token and the
+  problem: `integer_token`, `count_token`, `need_tokens`, `number_tokens`,
+  `finite_number_tokens`, `range_tokens`.
+"""
+from __future__ import annotations
+
+import gzip
+import io
+import zlib
+from collections import Counter
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+
+from mrslam.datasets.errors import FormatError, MissingFileError
+
+ON_ERROR = ("strict", "skip")
+TRUNCATED = "; the file ends inside this line (truncated)"
+
+_GZIP_MAGIC = b"\x1f\x8b"
+
+
+# ---------------------------------------------------------------- lines
+
+
+def _open_text(path: Path) -> io.TextIOBase:
+    with open(path, "rb") as f:
+        is_gzip = f.read(2) == _GZIP_MAGIC
+    # Undecodable bytes must still reach the parser, which names the line.
+    if is_gzip:
+        return io.TextIOWrapper(gzip.open(path, "rb"), encoding="utf-8", errors="replace")
+    return open(path, encoding="utf-8", errors="replace")
+
+
+def iter_lines(path: str | Path) -> Iterator[tuple[int, str]]:
+    """Yield ``(line_number, text)`` of a plain or gzip (by magic bytes) file,
+    each text with its line end.
+
+    Raises `MissingFileError` if the file is missing and `FormatError` naming
+    the last complete line if the gzip stream is truncated or corrupt.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise MissingFileError(path, "file not found")
+    if not path.is_file():
+        raise MissingFileError(path, "not a regular file")
+    with _open_text(path) as f:
+        lineno = 0
+        try:
+            for lineno, text in enumerate(f, 1):
+                yield lineno, text
+        except (EOFError, gzip.BadGzipFile, zlib.error) as exc:
+            raise FormatError(path, f"gzip data is truncated or corrupt after line {lineno}, "
+                              f"the last complete line ({exc})") from exc
+
+
+# ---------------------------------------------------------------- bad lines
+
+
+class LineError(Exception):
+    """A problem with the line being parsed; `LineErrors` adds file and line."""
+
+
+def check_on_error(on_error: str) -> None:
+    """ValueError unless `on_error` is one of `ON_ERROR`."""
+    if on_error not in ON_ERROR:
+        raise ValueError(f"on_error must be 'strict' or 'skip', got {on_error!r}")
+
+
+class LineErrors:
+    """The bad lines of one file, handled per the ``on_error`` policy.
+
+    ``add(line, problem)`` raises `FormatError` (``"strict"``) or appends
+    ``(line, problem)`` to `bad_lines` and counts it in ``tally[key]``, if
+    a tally is given (``"skip"``). ``with errors.on_line(line, text):``
+    around the parse of one line turns a `LineError` raised in it into
+    ``add``.
+    """
+
+    def __init__(self, path: str | Path | None, on_error: str = "strict", *,
+                 tally: Counter | None = None, key: str = "<bad>"):
+        check_on_error(on_error)
+        self.path = path
+        self.strict = on_error == "strict"
+        self.bad_lines: list[tuple[int, str]] = []
+        self.tally, self.key = tally, key
+        self._line = 0
+        self._text: str | None = None
+
+    def __len__(self) -> int:
+        return len(self.bad_lines)
+
+    def add(self, line: int, problem: str) -> None:
+        """Report `problem` on 1-based `line` per the policy."""
+        if self.strict:
+            raise FormatError(self.path, problem, line=line) from None
+        self.bad_lines.append((line, problem))
+        if self.tally is not None:
+            self.tally[self.key] += 1
+
+    def on_line(self, line: int, text: str | None = None) -> LineErrors:
+        """Context for parsing `line`; `text`, the line as read, tells
+        whether the file ends inside it (no line end), which the problem
+        then says. One line at a time: the context is not reentrant."""
+        self._line, self._text = line, text
+        return self
+
+    def __enter__(self) -> LineErrors:
+        return self
+
+    def __exit__(self, kind, exc, tb) -> bool:
+        if kind is None or not issubclass(kind, LineError):
+            return False
+        problem = str(exc)
+        if self._text is not None and not self._text.endswith("\n"):
+            problem += TRUNCATED
+        self.add(self._line, problem)
+        return True
+
+
+# ---------------------------------------------------------------- tokens
+#
+# `tok` is a line split at whitespace; indices are 0-based, messages count
+# tokens from 1 and name the record by its first token unless told.
+
+
+def too_few_or_many(have: int, want: int) -> str:
+    """``"3 too few"`` or ``"2 too many"`` (empty when they agree)."""
+    if have < want:
+        return f"{want - have} too few"
+    return f"{have - want} too many" if have > want else ""
+
+
+def need_tokens(tok: list[str], want: int, layout: str) -> None:
+    """The line has exactly `want` tokens; `layout` says why."""
+    if len(tok) != want:
+        raise LineError(f"{layout}, so the line needs {want} tokens but has {len(tok)} "
+                        f"({too_few_or_many(len(tok), want)})")
+
+
+def integer_token(tok: list[str], i: int, what: str) -> int:
+    """Token `i` as an integer; `what` names it (e.g. "beam count")."""
+    if i >= len(tok):
+        raise LineError(f"{tok[0]}: the line ends before the {what} (truncated line)")
+    try:
+        return int(tok[i])
+    except ValueError:
+        raise LineError(f"{tok[0]}: {what} {tok[i]!r} (token {i + 1}) is not an integer") from None
+
+
+def count_token(tok: list[str], i: int, what: str) -> int:
+    """Token `i` as an integer >= 0."""
+    value = integer_token(tok, i, what)
+    if value < 0:
+        raise LineError(f"{tok[0]}: {what} is negative ({value})")
+    return value
+
+
+def _number(tok: list[str], i: int, record: str) -> float:
+    try:
+        return float(tok[i])
+    except ValueError:
+        raise LineError(f"{record}: token {i + 1} is {tok[i]!r}, not a number (non-numeric)") from None
+
+
+def number_tokens(tok: list[str], start: int, stop: int, *, record: str | None = None) -> np.ndarray:
+    """Tokens ``start:stop`` as float64 (inf and NaN included)."""
+    try:
+        return np.array(tok[start:stop], dtype=np.float64)
+    except ValueError:
+        # the slow path only to name the token that is not a number
+        record = tok[0] if record is None else record
+        return np.array([_number(tok, i, record) for i in range(start, stop)])
+
+
+def finite_number_tokens(tok: list[str], start: int, stop: int, *,
+                         record: str | None = None) -> np.ndarray:
+    """Tokens ``start:stop`` as finite float64."""
+    values = number_tokens(tok, start, stop, record=record)
+    bad = np.flatnonzero(~np.isfinite(values))
+    if bad.size:
+        i = start + int(bad[0])
+        record = tok[0] if record is None else record
+        raise LineError(f"{record}: token {i + 1} is {tok[i]!r}, not a finite number")
+    return values
+
+
+def range_tokens(tok: list[str], start: int, n: int) -> np.ndarray:
+    """The `n` range readings from token `start`, float32, finite and >= 0."""
+    values = number_tokens(tok, start, start + n)
+    # Checked after the cast: 1e39 is finite as float64 but inf as float32.
+    with np.errstate(over="ignore"):
+        ranges = values.astype(np.float32)
+    bad = np.flatnonzero(~(np.isfinite(ranges) & (ranges >= 0)))
+    if bad.size:
+        i = int(bad[0])
+        kind = "negative" if ranges[i] < 0 else "not finite"
+        raise LineError(f"{tok[0]}: range of beam {i} (0-based) is {tok[start + i]!r}, {kind}; "
+                        "ranges must be finite and >= 0")
+    return ranges

@@ -1,0 +1,146 @@
+"""The shared line machinery of the text readers: numbered lines of plain
+and gzip files, bad lines under the on_error policy, token checks."""
+from __future__ import annotations
+
+import gzip
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from mrslam.datasets.errors import FormatError, MissingFileError
+from mrslam.datasets.text_lines import (
+    TRUNCATED,
+    LineError,
+    LineErrors,
+    check_on_error,
+    count_token,
+    finite_number_tokens,
+    integer_token,
+    iter_lines,
+    need_tokens,
+    number_tokens,
+    range_tokens,
+    too_few_or_many,
+)
+
+
+# ---------------------------------------------------------------- lines
+
+
+def test_lines_are_numbered_from_one_and_keep_their_line_ends(tmp_path):
+    path = tmp_path / "a.log"
+    path.write_text("one\ntwo\nthree")
+    assert list(iter_lines(path)) == [(1, "one\n"), (2, "two\n"), (3, "three")]
+
+
+def test_gzip_is_recognised_by_its_magic_bytes_not_its_name(tmp_path):
+    path = tmp_path / "plain-name.log"
+    path.write_bytes(gzip.compress(b"a\nb\n"))
+    assert list(iter_lines(path)) == [(1, "a\n"), (2, "b\n")]
+
+
+def test_truncated_gzip_names_the_last_complete_line(tmp_path):
+    data = gzip.compress("".join(f"line {i}\n" for i in range(5000)).encode(), mtime=0)
+    path = tmp_path / "cut.log.gz"
+    path.write_bytes(data[: len(data) // 2])
+    with pytest.raises(FormatError, match=r"cut\.log\.gz: gzip data is truncated or corrupt after line \d+"):
+        list(iter_lines(path))
+
+
+def test_missing_file_and_folder_are_missing_file_errors(tmp_path):
+    with pytest.raises(MissingFileError, match="nowhere.log: file not found"):
+        list(iter_lines(tmp_path / "nowhere.log"))
+    with pytest.raises(MissingFileError, match="not a regular file"):
+        list(iter_lines(tmp_path))
+
+
+# ---------------------------------------------------------------- bad lines
+
+
+def test_strict_raises_one_line_naming_file_line_and_problem():
+    errors = LineErrors("logs/run.log")
+    with pytest.raises(FormatError) as info:
+        errors.add(7, "ODOM: token 3 is 'x', not a number (non-numeric)")
+    assert str(info.value) == "logs/run.log:7: ODOM: token 3 is 'x', not a number (non-numeric)"
+    assert info.value.line == 7 and info.value.__cause__ is None and info.value.__suppress_context__
+
+
+def test_skip_lists_and_counts_bad_lines():
+    tally = Counter({"NEFF": 2})
+    errors = LineErrors("run.log", "skip", tally=tally, key="<bad>")
+    errors.add(3, "first")
+    errors.add(9, "second")
+    assert errors.bad_lines == [(3, "first"), (9, "second")] and len(errors) == 2
+    assert tally == {"NEFF": 2, "<bad>": 2}
+
+
+def test_a_line_error_in_the_block_becomes_a_bad_line_and_other_errors_pass():
+    errors = LineErrors("run.log", "skip")
+    with errors.on_line(4, "FLASER 3 1 2\n"):
+        raise LineError("FLASER declares 3 beams")
+    with errors.on_line(5, "FLASER 3 1"):
+        raise LineError("FLASER declares 3 beams")
+    with errors.on_line(6, "ODOM 1 2 3\n"):
+        pass
+    assert errors.bad_lines == [(4, "FLASER declares 3 beams"), (5, "FLASER declares 3 beams" + TRUNCATED)]
+    with pytest.raises(KeyError):
+        with errors.on_line(7):
+            raise KeyError("not a line problem")
+    assert len(errors) == 2
+
+
+def test_without_the_text_no_truncation_is_claimed():
+    with pytest.raises(FormatError) as info:
+        with LineErrors(None).on_line(2):
+            raise LineError("bad")
+    assert str(info.value) == "<input>:2: bad"
+
+
+def test_unknown_policy_is_rejected():
+    check_on_error("skip")
+    with pytest.raises(ValueError, match="on_error must be 'strict' or 'skip', got 'ignore'"):
+        LineErrors("run.log", "ignore")
+
+
+# ---------------------------------------------------------------- tokens
+
+
+def problem(check, *args, **kwargs) -> str:
+    with pytest.raises(LineError) as info:
+        check(*args, **kwargs)
+    return str(info.value)
+
+
+def test_token_counts():
+    assert too_few_or_many(3, 5) == "2 too few" and too_few_or_many(6, 5) == "1 too many"
+    assert too_few_or_many(5, 5) == ""
+    need_tokens("A 1 2".split(), 3, "A has 2 fields")
+    assert problem(need_tokens, "A 1".split(), 3, "A has 2 fields") == \
+        "A has 2 fields, so the line needs 3 tokens but has 2 (1 too few)"
+
+
+def test_integer_and_count_tokens():
+    tok = "FLASER 3 x -2".split()
+    assert integer_token(tok, 1, "beam count") == 3 and integer_token(tok, 3, "offset") == -2
+    assert problem(integer_token, tok, 2, "beam count") == "FLASER: beam count 'x' (token 3) is not an integer"
+    assert problem(integer_token, tok, 4, "beam count") == "FLASER: the line ends before the beam count (truncated line)"
+    assert count_token(tok, 1, "beam count") == 3
+    assert problem(count_token, tok, 3, "beam count") == "FLASER: beam count is negative (-2)"
+
+
+def test_number_tokens_name_the_token_that_is_not_a_number():
+    tok = "ODOM 1 nan far".split()
+    np.testing.assert_array_equal(number_tokens(tok, 1, 3), [1.0, np.nan])
+    assert problem(number_tokens, tok, 1, 4) == "ODOM: token 4 is 'far', not a number (non-numeric)"
+    assert problem(finite_number_tokens, tok, 1, 3) == "ODOM: token 3 is 'nan', not a finite number"
+    assert problem(finite_number_tokens, "1 2 inf".split(), 0, 3, record="node pose") == \
+        "node pose: token 3 is 'inf', not a finite number"
+
+
+@pytest.mark.parametrize("value, kind", [("nan", "not finite"), ("1e39", "not finite"), ("-0.5", "negative")])
+def test_range_tokens_are_float32_finite_and_non_negative(value, kind):
+    ranges = range_tokens("L 2 1.5 81.83 7".split(), 2, 2)
+    assert ranges.dtype == np.float32 and ranges.tolist() == [1.5, np.float32(81.83)]
+    assert problem(range_tokens, f"L 3 1 2 {value}".split(), 2, 3) == \
+        f"L: range of beam 2 (0-based) is {value!r}, {kind}; ranges must be finite and >= 0"
