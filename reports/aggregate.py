@@ -5,8 +5,9 @@ mean, std, ci95_low, ci95_high, n_seeds; a metric no seed could compute
 has `<dataset>.<method>.<metric>.unavailable` with the reason instead.
 Paired comparisons are `<dataset>.compare.<a>_vs_<b>.<metric>.<stat>` with
 stat one of mean_difference, ratio_of_means, t_statistic, p_value, n_pairs.
-Timing and memory metrics (`time.*`, `cpu_time.*`, `memory.*`) vary from run to run;
-everything else is a deterministic function of configuration and seeds.
+Timing and memory metrics (`metric_registry`: volatile kinds) vary from run
+to run; everything else is a deterministic function of configuration and
+seeds.
 """
 from __future__ import annotations
 
@@ -15,15 +16,17 @@ from pathlib import Path
 
 from mrslam.datasets.run_record import read_evaluation
 
+from .metric_registry import COMPARED, lookup
 from .statistics import paired, summarize
-
-VOLATILE_PARTS = ("time", "cpu_time", "memory")
-COMPARED_METRICS = ("team_ape_rmse", "ape_rmse", "rpe_1m", "landmark_rmse", "time.integration_s", "time.total_s")
 
 
 def is_volatile(key: str) -> bool:
-    """A metrics.json key whose value depends on the machine's speed."""
-    return any(part in VOLATILE_PARTS for part in key.split(".")[2:])
+    """A metrics.json key (`<dataset>.<method>.<metric>.<stat>`, or a paired
+    comparison's) whose value depends on the machine's speed."""
+    parts = key.split(".")
+    start = 3 if len(parts) > 2 and parts[1] == "compare" else 2
+    return any(m is not None and m.volatile for m in (lookup(".".join(parts[start:end]))
+                                                       for end in range(len(parts), start, -1)))
 
 
 def load_evaluations(paths: list[Path]) -> dict:
@@ -91,7 +94,7 @@ def flat_metrics(per_seed: dict, comparisons: list[list[str]] = ()) -> dict:
                 continue
             ra, rb = per_seed[dataset][a], per_seed[dataset][b]
             seeds = sorted(set(ra) & set(rb))
-            for name in COMPARED_METRICS:
+            for name in COMPARED:
                 pa = [ra[s].get("metrics", {}).get(name) for s in seeds]
                 pb = [rb[s].get("metrics", {}).get(name) for s in seeds]
                 res = paired(pa, pb)

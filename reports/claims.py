@@ -26,7 +26,7 @@ import numpy as np
 import yaml
 
 from .statistics import half_width, seeds_needed, summarize
-from .aggregate import VOLATILE_PARTS
+from .metric_registry import lookup
 
 CLAIMS_PATH = Path(__file__).resolve().parent / "claims.yaml"
 VERDICTS = ("reproduced", "contradicted", "inconclusive")
@@ -67,8 +67,16 @@ CLAIM_SCHEMA = {
 
 
 def load_claims(path: Path = CLAIMS_PATH) -> list[dict]:
+    """The claims, checked against the schema; every metric they name must
+    be declared in `metric_registry` (a typo would leave a claim "not
+    evaluated" without saying why)."""
     claims = yaml.safe_load(path.read_text())
     jsonschema.validate(claims, CLAIM_SCHEMA)
+    for claim in claims:
+        for ref in _refs(claim) + list(claim.get("beside", {}).values()):
+            if lookup(_split(ref)[1]) is None:
+                raise ValueError(f"{path}: claim {claim['id']}: {ref!r} names no metric of "
+                                 "reports/metric_registry.py")
     return claims
 
 
@@ -90,7 +98,7 @@ def scale(claim: dict) -> str:
 def machine_dependent(claim: dict) -> bool:
     """Whether the claim's measure is a timing (or memory) metric, whose
     value depends on the machine it ran on."""
-    return any(_split(ref)[1].split(".")[0] in VOLATILE_PARTS for ref in _refs(claim))
+    return any(getattr(lookup(_split(ref)[1]), "volatile", False) for ref in _refs(claim))
 
 
 def claim_runs(claims: list[dict]) -> set[tuple[str, str]]:

@@ -1,7 +1,17 @@
-"""Compare a fresh metrics.json with a baseline, metric kind by metric kind.
+"""Compare a fresh metrics.json with a baseline, metric by metric.
 
 Prints a Markdown table of what changed; `check` is False when any metric
-moved beyond its tolerance or disappeared."""
+moved beyond its tolerance or disappeared.
+
+Rules are tried in order; the first whose pattern (fnmatch) matches
+"<metric>.<statistic>" (the key without "<dataset>.<method>.") applies:
+- abs/rel: |fresh - baseline| <= abs + rel * |baseline|;
+- ratio: baseline / ratio <= fresh <= baseline * ratio (values under
+  `floor` count as equal, too small to time reliably);
+- ignore: not compared.
+Each metric's own rule comes from its declaration
+(`metric_registry.Metric.tolerance`); the rules of the statistics below
+apply to every metric."""
 from __future__ import annotations
 
 import fnmatch
@@ -10,9 +20,22 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
+from .metric_registry import diff_rules
 
-TOLERANCES_PATH = Path(__file__).resolve().parent / "diff_tolerances.yaml"
+# t statistics of paired comparisons are not compared (their p-values are,
+# loosely); seed and pair counts must not change; spreads move more than
+# means; anything else, including strings, verdicts and the keys no metric
+# declares, by the default.
+STATISTIC_RULES_FIRST = (
+    {"pattern": "*.t_statistic", "ignore": True},
+    {"pattern": "*.p_value", "abs": 0.25},
+)
+STATISTIC_RULES_LAST = (
+    {"pattern": "*.n_seeds", "abs": 0},
+    {"pattern": "*.n_pairs", "abs": 0},
+    {"pattern": "*.std", "abs": 0.01, "rel": 0.25},
+    {"pattern": "*", "abs": 0.005, "rel": 0.05},
+)
 
 
 class ReportInputError(Exception):
@@ -28,8 +51,14 @@ class Change:
     ok: bool
 
 
-def load_rules(path: Path = TOLERANCES_PATH) -> list[dict]:
-    return yaml.safe_load(path.read_text())["rules"]
+def load_rules() -> list[dict]:
+    """Every rule in the order tried: comparisons of volatile metrics
+    between methods (ignored) first, then the statistics', then the
+    metrics' own, then the defaults."""
+    own = diff_rules()
+    between = [r for r in own if r["pattern"].startswith("*_vs_*.")]
+    return between + list(STATISTIC_RULES_FIRST) + [r for r in own if r not in between] + \
+        list(STATISTIC_RULES_LAST)
 
 
 def _metric_part(key: str) -> str:

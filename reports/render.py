@@ -5,29 +5,15 @@ import base64
 import html
 from pathlib import Path
 
-TABLE_METRICS = (
-    ("team_ape_rmse", "team APE [m]"),
-    ("ape_rmse", "APE per robot [m]"),
-    ("rpe_1m", "RPE /1 m [m]"),
-    ("rpe_10f", "RPE /10 frames [m]"),
-    ("landmark_rmse", "landmark RMSE [m]"),
-    ("map_precision", "map precision"),
-    ("map_recall", "map recall"),
-    ("time.integration_s", "integration [s]"),
-    ("cpu_time.integration_whole_per_merge_s", "whole fusion per merge, CPU [s]"),
-    ("time.total_s", "total [s]"),
-    ("memory.peak_rss_mb", "peak RSS [MB]"),
-)
+from .metric_registry import PER_ROBOT, TABLE
 
-
-# Metrics averaged over the robots a result covers: flagged when it covers
-# fewer than the dataset has (README, "Evaluation: partial teams").
-PER_ROBOT_METRICS = {"team_ape_rmse", "ape_rmse", "rpe_1m", "rpe_10f"}
+TABLE_METRICS = tuple((m.name, m.heading) for m in TABLE)
 
 
 def cell(flat: dict, prefix: str, metric: str) -> str:
     key = f"{prefix}.{metric}"
-    partial = f" (robots {flat[prefix + '.robots']})" if metric in PER_ROBOT_METRICS and \
+    # a mean over fewer robots than the dataset has is flagged (README, "Evaluation: partial teams")
+    partial = f" (robots {flat[prefix + '.robots']})" if metric in PER_ROBOT and \
         f"{prefix}.robots" in flat else ""
     if f"{key}.mean" in flat:
         mean, n = flat[f"{key}.mean"], flat[f"{key}.n_seeds"]

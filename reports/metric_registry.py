@@ -1,0 +1,390 @@
+"""Every metric of an evaluation, declared once (README, "Evaluation:
+adding a metric").
+
+A `Metric` says what it is (name, kind, unit, what it measures), when it
+exists (`applies`: otherwise it is left out, as landmark errors are on a
+laser dataset), what it needs (`needs`: otherwise it is None with the need's
+reason under `unavailable`, never a made-up value), how it is computed
+from a `RunView`, how much `make report-diff` lets it move, and where the
+report shows it. The evaluate stage (`evaluate`), the report's tables,
+the paired comparisons, the claims' timing test and the diff's tolerances
+all read `METRICS`.
+
+A family (a `name` whose last part is a placeholder: `ape_rmse.<robot>`,
+`time.<phase>`) is one declaration for keys made at evaluation time
+(`ape_rmse.robot2`, `time.map_update_s`); its `compute` returns
+{last part: value}.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from mrslam.core.streams import LandmarkMap
+from mrslam.datasets.ground_truth import true_start_pose
+
+from . import map_metrics as mm
+from . import trajectory_metrics as tm
+from .run_view import RunView
+
+RPE_METRES = 1.0
+RPE_FRAMES = 10
+KINDS = ("coverage", "timing", "memory", "trajectory", "merge", "landmarks", "map")
+VOLATILE_KINDS = ("timing", "memory")         # vary with the machine's speed and load
+ABSENT = object()                              # a compute's "not for this run": the key is left out
+
+
+class Unavailable(Exception):
+    """Raised by a compute: the metric applies but cannot be computed; the
+    message is the reason recorded beside it."""
+
+
+@dataclass(frozen=True)
+class Need:
+    name: str
+    reason: Callable[[RunView], str | None]     # None when the run meets it
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """How far `make report-diff` lets a metric's statistics move."""
+    abs: float = 0.005                # |fresh - baseline| <= abs + rel |baseline| ...
+    rel: float = 0.05
+    ratio: float | None = None        # ... or: the mean within this factor (timings, memory),
+    floor: float = 0.0                # values under floor counting as equal; its spread not compared
+    ignore: bool = False              # not compared at all
+
+
+VALUE = Tolerance()
+# Timings are net of numba compilation; a loaded CI machine moves them by
+# orders of magnitude, so only their means are compared, loosely, and
+# phases under 0.1 s are scheduler noise.
+TIMING = Tolerance(ratio=4.0, floor=0.1)
+MEMORY = Tolerance(ratio=2.0, floor=50.0)
+IGNORED = Tolerance(ignore=True)
+
+
+@dataclass(frozen=True)
+class Metric:
+    name: str
+    kind: str
+    unit: str
+    doc: str
+    compute: Callable[[RunView], object]
+    applies: tuple[Need, ...] = ()
+    needs: tuple[Need, ...] = ()
+    tolerance: Tolerance = VALUE
+    label: str | None = None          # its column in the report's tables (None: none)
+    per_robot: bool = False           # a mean over the robots a result covers (flagged when partial)
+    compared: bool = False            # compared between methods, paired by seed
+
+    @property
+    def family(self) -> bool:
+        return "<" in self.name.rsplit(".", 1)[-1]
+
+    @property
+    def key(self) -> str:
+        """The evaluation key, or a family's prefix."""
+        return self.name.rsplit(".", 1)[0] if self.family else self.name
+
+    @property
+    def pattern(self) -> str:
+        """fnmatch pattern of its keys."""
+        return f"{self.key}.*" if self.family else self.name
+
+    @property
+    def heading(self) -> str:
+        return f"{self.label} [{self.unit}]" if self.unit else str(self.label)
+
+    @property
+    def volatile(self) -> bool:
+        return self.kind in VOLATILE_KINDS
+
+
+# ------------------------------------------------------------------ needs
+
+GROUND_TRUTH = Need("ground truth", lambda v: None if v.references else f"{v.dataset.name} has no ground truth")
+COMMON_FRAME = Need("one common frame", lambda v: None if v.common_frame else
+                    "the method never merged the robots: each is in its own frame")
+
+
+def _team_reason(v: RunView) -> str | None:
+    if len(v.robots) >= 2:
+        return None
+    if len(v.dataset.robots) < 2:
+        return "single robot"
+    left_out = [r for r in v.dataset.robot_names() if r not in v.estimate]
+    return (f"only {', '.join(v.robots) or 'no robot'} of the {len(v.dataset.robots)} robots in the result: "
+            f"the method merged no other robot into its frame (left out: {', '.join(left_out)})")
+
+
+TEAM = Need("two robots or more in the common frame", _team_reason)
+MERGES = Need("a merge found by the method", lambda v: None if v.estimated_merges else
+              "the run made no merge (oracle-given ones aside)")
+FRAME_ORIGIN = Need("the robot whose start frame is the common frame", lambda v: None if
+                    v.info.get("frame_origin") is not None else
+                    "the run does not say which robot's start frame is the common frame")
+ALIGNMENT = Need("an alignment of the common frame to the world", lambda v: None if v.alignment is not None
+                 else "the result is not in one frame with a robot that has ground truth")
+LANDMARK_ESTIMATE = Need("estimated landmarks", lambda v: None if v.landmarks is not None else
+                         "the method estimates no landmarks")
+LANDMARK_TRUTH = Need("a true landmark map", lambda v: None if v.dataset.landmark_map is not None else
+                      f"{v.dataset.name} has no true landmark map")
+GRID_ESTIMATE = Need("an estimated occupancy grid", lambda v: None if v.grid is not None else
+                     "the method builds no occupancy grid")
+GRID_TRUTH = Need("a true occupancy grid", lambda v: None if v.dataset.grid_map is not None else
+                  f"{v.dataset.name} has no true occupancy grid")
+LANDMARKS = (GROUND_TRUTH, LANDMARK_ESTIMATE, LANDMARK_TRUTH, ALIGNMENT)
+GRIDS = (GROUND_TRUTH, GRID_ESTIMATE, GRID_TRUTH, ALIGNMENT)
+
+
+# ------------------------------------------------------------------ computations
+
+def _timing(kind: str, phase: str) -> Callable[[RunView], object]:
+    table = "timing" if kind == "time" else "cpu_timing"
+    return lambda v: v.info[table].get(f"{phase}_s", ABSENT)
+
+
+def _phases(kind: str) -> Callable[[RunView], dict]:
+    """Every timed phase not declared as a metric of its own."""
+    table = "timing" if kind == "time" else "cpu_timing"
+
+    def compute(v: RunView) -> dict:
+        return {k: t for k, t in v.info[table].items() if f"{kind}.{k}" not in _DECLARED}
+    return compute
+
+
+def _whole_parts(v: RunView, target: str) -> list[str]:
+    deferred = v.info.get("deferred", {})
+    return [target, *sorted(p for p, t in deferred.items() if t == target)]
+
+
+def _whole_phases(kind: str) -> Callable[[RunView], dict]:
+    """`<phase>_whole_s`: a phase plus the carved phases that complete its
+    work later (run.json's `deferred`, such as the hybrid's lazy fusion
+    finishing its integration), so that methods that defer work and
+    methods that do not compare."""
+    table = "timing" if kind == "time" else "cpu_timing"
+
+    def compute(v: RunView) -> dict:
+        timing, deferred = v.info[table], v.info.get("deferred", {})
+        return {f"{target}_whole_s": sum(timing.get(f"{p}_s", 0.0) for p in _whole_parts(v, target))
+                for target in sorted({"integration", *deferred.values()}) if f"{target}_s" in timing}
+    return compute
+
+
+def _per_merge(kind: str) -> Callable[[RunView], object]:
+    whole = _whole_phases(kind)
+
+    def compute(v: RunView):
+        total = whole(v).get("integration_whole_s")
+        if total is None:
+            return ABSENT
+        if not v.estimated_merges:
+            raise Unavailable("the run made no merge (oracle-given ones aside) to divide its integration by")
+        return total / len(v.estimated_merges)
+    return compute
+
+
+def _mean_or_none(values):
+    vals = [x for x in values if x is not None and np.isfinite(x)]
+    return float(np.mean(vals)) if vals else None
+
+
+def _rpe(delta: float, unit: str) -> Callable[[RunView], object]:
+    def one(pair):
+        try:
+            return tm.rpe(pair, delta, unit)
+        except tm.EvaluationError:
+            return None
+    return lambda v: _mean_or_none([one(v.pairs[r]) for r in v.robots])
+
+
+def _per_robot_ape(v: RunView) -> dict:
+    return {r: tm.ape_per_robot(v.pairs[r]) for r in v.robots}
+
+
+def _merge_errors(v: RunView) -> dict:
+    start = {r: true_start_pose(rs) if rs.ground_truth is not None else None for r, rs in v.dataset.robots.items()}
+    errors = tm.merge_errors(v.info["merges"], start, v.info.get("frame_origin"))
+    return {m["robot"]: (errors[m["robot"]], m["t"]) for m in v.info["merges"] if m["robot"] in errors}
+
+
+def _landmark_error(v: RunView) -> tuple[float, int]:
+    return mm.landmark_rmse(v.landmarks, v.dataset.landmark_map, v.alignment)
+
+
+def _precision_recall(v: RunView) -> tuple[float, float]:
+    return mm.occupancy_precision_recall(v.grid, v.dataset.grid_map, v.alignment)
+
+
+def _after_first_merge(v: RunView):
+    """(robot1's, the newcomer's at the merge, the newcomer's final) landmark
+    RMSE of the first merge, over the landmarks each brought into the
+    common map (the UKF paper's Fig. 1); None when the run has no landmark
+    snapshots or origins."""
+    origin = {int(k): x for k, x in v.info.get("landmark_origin", {}).items()}
+    merges = sorted(v.estimated_merges, key=lambda m: m["t"])
+    history = v.landmark_history
+    if not origin or not merges or not history:
+        return None
+    merge = merges[0]
+    after = next(((t, lm) for t, lm in history if t >= merge["t"]), None)
+    if after is None:
+        return None
+
+    def rmse(lm: LandmarkMap, robot: str) -> float:
+        keep = np.array([origin.get(int(i)) == robot for i in lm.landmark_id], dtype=bool)
+        sub = LandmarkMap(landmark_id=lm.landmark_id[keep], xy=lm.xy[keep], sd=lm.sd[keep])
+        return mm.landmark_rmse(sub, v.dataset.landmark_map, v.alignment)[0] if keep.any() else float("nan")
+
+    return rmse(after[1], "robot1"), rmse(after[1], merge["robot"]), rmse(history[-1][1], merge["robot"])
+
+
+def _at_merge(i: int) -> Callable[[RunView], object]:
+    def compute(v: RunView):
+        errors = _after_first_merge(v)
+        return ABSENT if errors is None else errors[i]
+    return compute
+
+
+def _ratio(num: int, den: int) -> Callable[[RunView], object]:
+    def compute(v: RunView):
+        errors = _after_first_merge(v)
+        if errors is None:
+            return ABSENT
+        a, b = errors[num], errors[den]
+        return a / b if np.isfinite(b) and b > 0 and np.isfinite(a) else ABSENT
+    return compute
+
+
+# ------------------------------------------------------------------ the metrics
+# Declaration order is the order of the report's table columns.
+
+METRICS: tuple[Metric, ...] = (
+    Metric("robots.dataset", "coverage", "robots", "robots the dataset has",
+           lambda v: len(v.dataset.robot_names())),
+    Metric("robots.in_result", "coverage", "robots", "robots the result covers",
+           lambda v: sum(r in v.estimate for r in v.dataset.robot_names())),
+    Metric("robots.evaluated", "coverage", "robots", "robots in the result with ground truth",
+           lambda v: len(v.robots)),
+    Metric("team_ape_rmse", "trajectory", "m",
+           "APE RMSE of every robot in the common frame under one SE(2) alignment",
+           lambda v: v.team[0], needs=(GROUND_TRUTH, COMMON_FRAME, TEAM),
+           label="team APE", per_robot=True, compared=True),
+    Metric("team_ape_rmse.<robot>", "trajectory", "m", "each robot's APE under the team's alignment",
+           lambda v: v.team[1], applies=(GROUND_TRUTH, COMMON_FRAME, TEAM)),
+    Metric("ape_rmse", "trajectory", "m", "APE RMSE, each robot aligned on its own, mean over robots",
+           lambda v: float(np.mean(list(_per_robot_ape(v).values()))), needs=(GROUND_TRUTH,),
+           label="APE per robot", per_robot=True, compared=True),
+    Metric("ape_rmse.<robot>", "trajectory", "m", "APE RMSE of one robot aligned on its own",
+           _per_robot_ape, applies=(GROUND_TRUTH,)),
+    Metric("rpe_1m", "trajectory", "m", "RPE over 1 m of travel, mean over robots",
+           _rpe(RPE_METRES, "m"), needs=(GROUND_TRUTH,), label="RPE /1 m", per_robot=True, compared=True),
+    Metric("rpe_10f", "trajectory", "m", "RPE over 10 frames, mean over robots",
+           _rpe(RPE_FRAMES, "frames"), needs=(GROUND_TRUTH,), label="RPE /10 frames", per_robot=True),
+    Metric("landmark_rmse", "landmarks", "m", "RMSE of the estimated landmarks under the team's alignment",
+           lambda v: _landmark_error(v)[0], applies=LANDMARKS, label="landmark RMSE", compared=True),
+    Metric("landmarks_mapped", "landmarks", "landmarks", "estimated landmarks matched to true ones",
+           lambda v: _landmark_error(v)[1], applies=LANDMARKS),
+    Metric("map_precision", "map", "", "occupied cells of the estimate near a true obstacle",
+           lambda v: _precision_recall(v)[0], applies=GRIDS, label="map precision"),
+    Metric("map_recall", "map", "", "true obstacle surface near an occupied estimated cell",
+           lambda v: _precision_recall(v)[1], applies=GRIDS, label="map recall"),
+    Metric("time.integration_s", "timing", "s", "wall time of the integration phase",
+           _timing("time", "integration"), tolerance=TIMING, label="integration", compared=True),
+    Metric("cpu_time.integration_whole_per_merge_s", "timing", "s",
+           "CPU time of the whole fusion (integration and what completes it later) per merge",
+           _per_merge("cpu_time"), tolerance=TIMING, label="whole fusion per merge, CPU"),
+    Metric("time.total_s", "timing", "s", "wall time of the run, net of numba compilation",
+           lambda v: v.info["timing"]["total_s"], tolerance=TIMING, label="total", compared=True),
+    Metric("memory.peak_rss_mb", "memory", "MB", "peak resident memory of the run",
+           lambda v: v.info["memory"]["peak_rss_mb"], tolerance=MEMORY, label="peak RSS"),
+    # Numba's compile time depends on the state of its cache (cold on a fresh clone).
+    Metric("time.jit_compile_s", "timing", "s", "wall time of numba compilation",
+           _timing("time", "jit_compile"), tolerance=IGNORED),
+    Metric("time.integration_whole_per_merge_s", "timing", "s",
+           "wall time of the whole fusion per merge", _per_merge("time"), tolerance=TIMING),
+    Metric("time.<phase>", "timing", "s", "wall time of one phase of the method", _phases("time"),
+           tolerance=TIMING),
+    Metric("time.<phase>_whole_s", "timing", "s", "a phase and the phases completing its work later, wall",
+           _whole_phases("time"), tolerance=TIMING),
+    Metric("cpu_time.<phase>", "timing", "s", "CPU time of one phase (every thread's)", _phases("cpu_time"),
+           tolerance=TIMING),
+    Metric("cpu_time.<phase>_whole_s", "timing", "s", "a phase and the phases completing its work later, CPU",
+           _whole_phases("cpu_time"), tolerance=TIMING),
+    Metric("merge_trans_error.<robot>", "merge", "m",
+           "translation error of a merge's relative pose (robot's start in the common frame)",
+           lambda v: {r: e[0][0] for r, e in _merge_errors(v).items()},
+           applies=(GROUND_TRUTH, MERGES), needs=(FRAME_ORIGIN,)),
+    Metric("merge_rot_error.<robot>", "merge", "rad", "rotation error of a merge's relative pose",
+           lambda v: {r: e[0][1] for r, e in _merge_errors(v).items()}, applies=(GROUND_TRUTH, MERGES, FRAME_ORIGIN)),
+    Metric("merge_time.<robot>", "merge", "s", "data time of the merge",
+           lambda v: {r: e[1] for r, e in _merge_errors(v).items()}, applies=(GROUND_TRUTH, MERGES, FRAME_ORIGIN)),
+    Metric("landmark_rmse_robot1_at_merge", "landmarks", "m",
+           "robot1's landmarks right after the first merge", _at_merge(0), applies=LANDMARKS),
+    Metric("landmark_rmse_transformed_at_merge", "landmarks", "m",
+           "the newcomer's landmarks right after the first merge", _at_merge(1), applies=LANDMARKS),
+    Metric("landmark_rmse_transformed_final", "landmarks", "m",
+           "the newcomer's landmarks at the end", _at_merge(2), applies=LANDMARKS),
+    Metric("merge_landmark_error_ratio", "landmarks", "",
+           "newcomer's over robot1's landmark error right after the first merge", _ratio(1, 0), applies=LANDMARKS),
+    Metric("transformed_landmark_error_final_over_merge", "landmarks", "",
+           "the newcomer's landmark error at the end over that right after the merge", _ratio(2, 1),
+           applies=LANDMARKS),
+)
+_DECLARED = {m.name for m in METRICS if not m.family}
+TABLE = tuple(m for m in METRICS if m.label)
+COMPARED = tuple(m.name for m in METRICS if m.compared)
+PER_ROBOT = frozenset(m.name for m in METRICS if m.per_robot)
+
+
+def lookup(key: str) -> Metric | None:
+    """The declaration of evaluation key `key` (a family member's is its
+    family's), or None."""
+    exact = next((m for m in METRICS if not m.family and m.name == key), None)
+    return exact or next((m for m in METRICS if m.family and key.startswith(m.key + ".")), None)
+
+
+def evaluate(view: RunView) -> tuple[dict, dict]:
+    """(metrics, unavailable) of one run: every metric that applies, each a
+    number or None with the reason under `unavailable`."""
+    metrics: dict = {}
+    unavailable: dict = {}
+    for m in METRICS:
+        if any(n.reason(view) is not None for n in m.applies):
+            continue
+        why = next((r for r in (n.reason(view) for n in m.needs) if r is not None), None)
+        if why is None:
+            try:
+                value = m.compute(view)
+            except Unavailable as exc:
+                why = str(exc)
+        if why is not None:
+            metrics[m.key] = None
+            unavailable[m.key] = why
+        elif m.family:
+            metrics |= {f"{m.key}.{k}": x for k, x in value.items()}
+        elif value is not ABSENT:
+            metrics[m.key] = value
+    return metrics, unavailable
+
+
+def diff_rules() -> list[dict]:
+    """The metrics' own rules for `reports.diff`, volatile comparisons
+    between methods first, exact names before families."""
+    ordered = sorted(METRICS, key=lambda m: m.family)
+    rules = [{"pattern": f"*_vs_*.{m.pattern}.*", "ignore": True} for m in ordered if m.compared and m.volatile]
+    for m in ordered:
+        t = m.tolerance
+        if t.ignore:
+            rules.append({"pattern": f"{m.pattern}.*", "ignore": True})
+        elif t.ratio is not None:
+            rules += [{"pattern": f"{m.pattern}.mean", "ratio": t.ratio, "floor": t.floor},
+                      {"pattern": f"{m.pattern}.*", "ignore": True}]
+        elif (t.abs, t.rel) != (VALUE.abs, VALUE.rel):
+            rules += [{"pattern": f"{m.pattern}.{s}", "abs": t.abs, "rel": t.rel}
+                      for s in ("mean", "ci95_low", "ci95_high")]
+    return [r for i, r in enumerate(rules) if r not in rules[:i]]
