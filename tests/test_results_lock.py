@@ -178,6 +178,7 @@ def test_should_lock_cases():
     assert not _should_lock_from_cli(w, unlock=True, delete_all_output=True)
 
 
+@pytest.mark.slow
 def test_snakemake_runs_on_one_results_folder(tmp_path):
     """(a) a real run holds the folder; (b) a second real run fails at once,
     naming it; (c) a dry run and a job process (as on Slurm) still work;

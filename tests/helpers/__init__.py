@@ -21,8 +21,9 @@ from mrslam.core.streams import (
 )
 
 # A test that needs one of these module fixtures takes over 10 s alone (a
-# workflow run, the conversion of the real data sets): conftest marks it `slow`.
-SLOW_FIXTURES = {"first_run", "converted"}
+# workflow run, the conversion of the real data sets, two simulations):
+# conftest marks it `slow`.
+SLOW_FIXTURES = {"first_run", "converted", "mcaps"}
 
 
 def find_data_root() -> Path | None:
