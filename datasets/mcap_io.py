@@ -15,6 +15,18 @@ Topics (see README, "Canonical MCAP"):
     /<r>/robot_detections  mrslam_msgs/msg/RobotDetection   frame <r>/base_link
     /world/landmarks       mrslam_msgs/msg/LandmarkArray    frame world (once)
     /world/map             nav_msgs/msg/OccupancyGrid       frame world (once)
+    /<r>/ground_truth_path nav_msgs/msg/Path                frame world (once)
+    /tf                    tf2_msgs/msg/TFMessage           <r>/odom -> <r>/base_link (odometry)
+    /tf_static             tf2_msgs/msg/TFMessage           <r>/base_link -> <r>/laser (once)
+
+The last three are for viewers (Foxglove's 3D panel places a scan through
+/tf); `read_dataset` skips them. /tf and the paths hold at most one pose per
+TF_PERIOD_S of each stream (the first of each such interval), the paths one
+message at their stream's first time. A run's estimate file
+(`write_trajectories`) adds the like for its frames (`/<r>/estimate_path`,
+/tf from its frame to each `<r>/odom`, `/estimate/map`,
+`/estimate/landmarks`), and an evaluation's alignment file
+(`write_alignment`) /tf_static from `world` to the estimate's frames.
 
 One metadata record named `dataset` holds the provenance (name, citation,
 protocol, input checksums, converter version, time origin, skip counts).
@@ -40,7 +52,7 @@ import re
 import struct
 import zlib
 from collections import defaultdict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -80,7 +92,15 @@ ODOMETRY = "nav_msgs/msg/Odometry"
 LASER_SCAN = "sensor_msgs/msg/LaserScan"
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 OCCUPANCY_GRID = "nav_msgs/msg/OccupancyGrid"
+TF_MESSAGE = "tf2_msgs/msg/TFMessage"
+PATH = "nav_msgs/msg/Path"
+MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
 METADATA_NAME = "dataset"
+GROUND_TRUTH_PATH = "/{robot}/ground_truth_path"
+# Viewer topics hold at most one pose per this interval of their stream:
+# no faster than the odometry, which keeps the files small, and fast enough
+# for a viewer interpolating between transforms.
+TF_PERIOD_S = 0.1
 
 
 def register_custom_types(store):
@@ -105,7 +125,7 @@ def prepare() -> None:
     and writes now rather than on first use, so that processes forked
     afterwards (`pipelines/chunk.py`) start with them."""
     store = typestore()
-    for name in (*CUSTOM_TYPES, ODOMETRY, LASER_SCAN, POSE_STAMPED, OCCUPANCY_GRID):
+    for name in (*CUSTOM_TYPES, ODOMETRY, LASER_SCAN, POSE_STAMPED, OCCUPANCY_GRID, TF_MESSAGE, PATH, MARKER_ARRAY):
         store.get_msgdef(name)
 
 
@@ -264,21 +284,115 @@ def _write_world(out: _McapOut, ds: Dataset, t0: float) -> None:
         )
         out.write("/world/landmarks", "mrslam_msgs/msg/LandmarkArray", msg, t0)
     if ds.grid_map is not None:
-        g = ds.grid_map
-        rows, cols = g.occupancy.shape
-        # ROS occupancy values: 100 occupied, 0 free, -1 unknown.
-        data = np.where(g.occupancy > 0, 100, np.where(g.occupancy == 0, 0, -1)).astype(np.int8)
-        sec, nsec = split_stamp(t0)
-        msg = T[OCCUPANCY_GRID](
-            header=out.header(t0, "world"),
-            info=T["nav_msgs/msg/MapMetaData"](
-                map_load_time=T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec),
-                resolution=float(g.resolution), width=cols, height=rows,
-                origin=out.pose(float(g.origin[0]), float(g.origin[1]), 0.0),
-            ),
-            data=data.ravel(),
-        )
-        out.write("/world/map", OCCUPANCY_GRID, msg, t0)
+        out.write("/world/map", OCCUPANCY_GRID, _occupancy_grid(out, ds.grid_map, t0, "world"), t0)
+
+
+def _occupancy_grid(out: _McapOut, g: GridMap, t: float, frame: str):
+    """`g` as a nav_msgs/msg/OccupancyGrid in `frame`, stamped `t`."""
+    T = out._t
+    rows, cols = g.occupancy.shape
+    # ROS occupancy values: 100 occupied, 0 free, -1 unknown.
+    data = np.where(g.occupancy > 0, 100, np.where(g.occupancy == 0, 0, -1)).astype(np.int8)
+    sec, nsec = split_stamp(t)
+    return T[OCCUPANCY_GRID](
+        header=out.header(t, frame),
+        info=T["nav_msgs/msg/MapMetaData"](
+            map_load_time=T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec),
+            resolution=float(g.resolution), width=cols, height=rows,
+            origin=out.pose(float(g.origin[0]), float(g.origin[1]), 0.0),
+        ),
+        data=data.ravel(),
+    )
+
+
+# ---------------------------------------------------------------------------
+# viewer topics: transforms, paths, markers
+
+
+def thinned(t: np.ndarray, period: float = TF_PERIOD_S) -> np.ndarray:
+    """Indices of the first time in each `period`-long interval from t[0]
+    (times in file order, non-decreasing)."""
+    t = np.asarray(t, dtype=np.float64)
+    if len(t) == 0:
+        return np.zeros(0, dtype=np.int64)
+    # the small offset keeps a time one period after another, but rounded
+    # just below it, in the next interval
+    _, first = np.unique(np.floor((t - t[0]) / period + 1e-6), return_index=True)
+    return np.sort(first)
+
+
+def _transform(out: _McapOut, t: float, parent: str, child: str, pose) -> object:
+    """geometry_msgs/msg/TransformStamped: `child` at planar `pose` in `parent`."""
+    T = out._t
+    x, y, th = (float(v) for v in pose)
+    qx, qy, qz, qw = yaw_to_quat(th)
+    return T["geometry_msgs/msg/TransformStamped"](
+        header=out.header(t, parent), child_frame_id=child,
+        transform=T["geometry_msgs/msg/Transform"](
+            translation=T["geometry_msgs/msg/Vector3"](x=x, y=y, z=0.0),
+            rotation=T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
+        ),
+    )
+
+
+def _write_static(out: _McapOut, transforms: list[tuple[str, str, tuple]], t: float) -> None:
+    """One /tf_static message holding every (parent, child, pose), at `t`."""
+    if transforms:
+        msg = out._t[TF_MESSAGE](transforms=[_transform(out, t, *tr) for tr in transforms])
+        out.write("/tf_static", TF_MESSAGE, msg, t)
+
+
+def _write_tf(out: _McapOut, parent: str, child: str, poses: Poses) -> None:
+    """`child` in `parent` over time on /tf, thinned to TF_PERIOD_S."""
+    TF = out._t[TF_MESSAGE]
+    for k in thinned(poses.t):
+        t = float(poses.t[k])
+        out.write("/tf", TF_MESSAGE, TF(transforms=[_transform(out, t, parent, child, poses.pose[k])]), t)
+
+
+def _write_path(out: _McapOut, topic: str, frame: str, poses: Poses) -> None:
+    """`poses` (thinned to TF_PERIOD_S) as one nav_msgs/msg/Path in `frame`,
+    at the first pose's time: the whole path shows from the start."""
+    if len(poses) == 0:
+        return
+    T = out._t
+    keep = thinned(poses.t)
+    stamped = [T[POSE_STAMPED](header=out.header(float(poses.t[k]), frame), pose=out.pose(*map(float, poses.pose[k])))
+               for k in keep]
+    t0 = float(poses.t[0])
+    out.write(topic, PATH, T[PATH](header=out.header(t0, frame), poses=stamped), t0)
+
+
+def _landmark_markers(out: _McapOut, lm: LandmarkMap, t: float, frame: str):
+    """One cylinder per landmark (marker id = landmark id) in `frame`."""
+    T = out._t
+    M = T["visualization_msgs/msg/Marker"]
+    empty_image = T["sensor_msgs/msg/CompressedImage"](header=out.header(t, frame), format="",
+                                                       data=np.zeros(0, dtype=np.uint8))
+    markers = [M(header=out.header(t, frame), ns="landmarks", id=int(lid), type=M.CYLINDER, action=M.ADD,
+                 pose=out.pose(float(x), float(y), 0.0),
+                 scale=T["geometry_msgs/msg/Vector3"](x=0.15, y=0.15, z=0.4),
+                 color=T["std_msgs/msg/ColorRGBA"](r=1.0, g=0.6, b=0.0, a=1.0),
+                 lifetime=T["builtin_interfaces/msg/Duration"](sec=0, nanosec=0), frame_locked=False,
+                 points=[], colors=[], texture_resource="", texture=empty_image, uv_coordinates=[],
+                 text=str(int(lid)), mesh_resource="",
+                 mesh_file=T["visualization_msgs/msg/MeshFile"](filename="", data=np.zeros(0, dtype=np.uint8)),
+                 mesh_use_embedded_materials=False)
+               for lid, (x, y) in zip(lm.landmark_id, lm.xy)]
+    return T[MARKER_ARRAY](markers=markers)
+
+
+def _write_dataset_frames(out: _McapOut, ds: Dataset, t0: float) -> None:
+    """The viewer topics of a dataset: each laser's mounting (none is
+    recorded: the scans are taken at the robot's pose, so identity), the
+    odometry on /tf and each ground truth as a path."""
+    _write_static(out, [(f"{r}/base_link", f"{r}/laser", (0.0, 0.0, 0.0))
+                        for r in ds.robot_names() if ds.robots[r].scans is not None], t0)
+    for r in ds.robot_names():
+        rs = ds.robots[r]
+        _write_tf(out, f"{r}/odom", f"{r}/base_link", Poses(t=rs.odom.t, pose=rs.odom.pose))
+        if rs.ground_truth is not None:
+            _write_path(out, GROUND_TRUTH_PATH.format(robot=r), "world", rs.ground_truth)
 
 
 def write_dataset(path: str | Path, ds: Dataset) -> Path:
@@ -287,7 +401,7 @@ def write_dataset(path: str | Path, ds: Dataset) -> Path:
     store = typestore()
     with atomic_file(path) as tmp, open(tmp, "wb") as f:
         out = _McapOut(f, store)
-        t0 = _first_time(ds)
+        t0 = first_time(ds)
         _write_world(out, ds, t0)
         for r in ds.robot_names():
             rs = ds.robots[r]
@@ -300,13 +414,15 @@ def write_dataset(path: str | Path, ds: Dataset) -> Path:
                 _write_landmarks(out, r, rs.landmarks)
             if rs.detections is not None:
                 _write_detections(out, r, rs.detections)
+        _write_dataset_frames(out, ds, t0)
         out.metadata(METADATA_NAME, {k: str(v) for k, v in sorted(ds.metadata.items())}
                      | {"name": ds.name, "robots": ",".join(ds.robot_names())})
         out.finish()
     return path
 
 
-def _first_time(ds: Dataset) -> float:
+def first_time(ds: Dataset) -> float:
+    """The earliest odometry, scan or ground-truth time of `ds` (0 if none)."""
     firsts = [s.t[0] for rs in ds.robots.values()
               for s in (rs.odom, rs.scans, rs.ground_truth) if s is not None and len(s)]
     return float(min(firsts)) if firsts else 0.0
@@ -860,15 +976,38 @@ def metadata_json(value) -> str:
 # method estimates
 
 ESTIMATE_TOPIC = "/{robot}/estimate"
+ESTIMATE_PATH = "/{robot}/estimate_path"
+ESTIMATE_MAP = "/estimate/map"
+ESTIMATE_LANDMARKS = "/estimate/landmarks"
 ESTIMATE_METADATA = "estimate"
+# the estimate file's viewer topics, which `read_trajectories` checks by type only
+ESTIMATE_VIEW_TYPES = {"/tf": TF_MESSAGE, ESTIMATE_MAP: OCCUPANCY_GRID, ESTIMATE_LANDMARKS: MARKER_ARRAY}
+
+
+@dataclass(frozen=True)
+class EstimateScene:
+    """What a viewer shows of a run beside its poses: where each robot's
+    odom frame (`<r>/odom`) lies in the frame of its estimate over time,
+    and the method's map and landmarks in `map_frame` (left out without one)."""
+
+    odom_frames: dict[str, Poses] = field(default_factory=dict)
+    grid_map: GridMap | None = None
+    landmarks: LandmarkMap | None = None
+    map_frame: str | None = None
 
 
 def write_trajectories(path: str | Path, trajectories: dict[str, Poses], frame_of: dict[str, str],
-                       metadata: dict[str, str]) -> Path:
+                       metadata: dict[str, str], scene: EstimateScene | None = None) -> Path:
     """Per-robot estimated trajectories as geometry_msgs/msg/PoseStamped on
-    `/<r>/estimate` (readable by `evo_traj mcap`), atomically."""
+    `/<r>/estimate` (readable by `evo_traj mcap`), atomically; for viewers
+    also each as a nav_msgs/msg/Path on `/<r>/estimate_path`, and what
+    `scene` holds: `frame_of[r]` -> `<r>/odom` on /tf, the map on
+    /estimate/map (nav_msgs/msg/OccupancyGrid), the landmarks on
+    /estimate/landmarks (visualization_msgs/msg/MarkerArray). Paths, map
+    and landmarks are logged once, at the first estimated time."""
     path = Path(path)
     store = typestore()
+    scene = scene or EstimateScene()
     with atomic_file(path) as tmp, open(tmp, "wb") as f:
         out = _McapOut(f, store)
         T = out._t
@@ -877,14 +1016,33 @@ def write_trajectories(path: str | Path, trajectories: dict[str, Poses], frame_o
             for t, (x, y, th) in zip(traj.t, traj.pose):
                 msg = T[POSE_STAMPED](header=out.header(t, frame_of[r]), pose=out.pose(x, y, th))
                 out.write(ESTIMATE_TOPIC.format(robot=r), POSE_STAMPED, msg, t)
+        _write_estimate_scene(out, trajectories, frame_of, scene)
         out.metadata(ESTIMATE_METADATA, {k: str(v) for k, v in sorted(metadata.items())})
         out.finish()
     return path
 
 
+def _write_estimate_scene(out: _McapOut, trajectories: dict[str, Poses], frame_of: dict[str, str],
+                          scene: EstimateScene) -> None:
+    robots = sorted(trajectories, key=robot_number)
+    for r in robots:
+        _write_path(out, ESTIMATE_PATH.format(robot=r), frame_of[r], trajectories[r])
+        if r in scene.odom_frames:
+            _write_tf(out, frame_of[r], f"{r}/odom", scene.odom_frames[r])
+    starts = [float(trajectories[r].t[0]) for r in robots if len(trajectories[r])]
+    if scene.map_frame is None or not starts:
+        return
+    t0 = min(starts)
+    if scene.grid_map is not None:
+        out.write(ESTIMATE_MAP, OCCUPANCY_GRID, _occupancy_grid(out, scene.grid_map, t0, scene.map_frame), t0)
+    if scene.landmarks is not None and len(scene.landmarks):
+        out.write(ESTIMATE_LANDMARKS, MARKER_ARRAY, _landmark_markers(out, scene.landmarks, t0, scene.map_frame), t0)
+
+
 def read_trajectories(path: str | Path) -> tuple[dict[str, Poses], dict[str, str]]:
     """Back from `write_trajectories`: trajectories per robot, and metadata,
-    after the same checks as `read_dataset`; any problem raises FormatError."""
+    after the same checks as `read_dataset` (the viewer topics: their types
+    only); any problem raises FormatError."""
     path = Path(path)
     contents = _scan(path, with_messages=True)
     if ESTIMATE_METADATA not in contents.metadata:
@@ -893,10 +1051,58 @@ def read_trajectories(path: str | Path) -> tuple[dict[str, Poses], dict[str, str
     trajs = {}
     for name, topic in _topics(path, contents).items():
         parts = name.strip("/").split("/")
-        if len(parts) != 2 or parts[1] != "estimate" or not ROBOT_NAME.match(parts[0]):
+        robot_topic = len(parts) == 2 and ROBOT_NAME.match(parts[0])
+        if name in ESTIMATE_VIEW_TYPES or (robot_topic and parts[1] == "estimate_path"):
+            _expect(path, topic, ESTIMATE_VIEW_TYPES.get(name, PATH))
+            continue
+        if not robot_topic or parts[1] != "estimate":
             raise FormatError(path, f"topic {name} in an estimate file (expected /robot<K>/estimate)")
         try:
             trajs[parts[0]] = _poses(_columns(store, topic, "estimate", path), "pose.")
         except ValueError as exc:
             raise FormatError(path, f"{name}: inconsistent poses ({exc})") from None
     return dict(sorted(trajs.items(), key=lambda kv: robot_number(kv[0]))), contents.metadata[ESTIMATE_METADATA]
+
+
+# ---------------------------------------------------------------------------
+# the alignment of an evaluation: world -> the estimate's frames
+
+ALIGNMENT_METADATA = "alignment"
+
+
+def write_alignment(path: str | Path, frames: dict[str, tuple[float, float, float]], t: float,
+                    metadata: dict[str, str]) -> Path:
+    """Where each estimate frame lies in `world` (frame -> (x, y, theta)) as
+    one /tf_static message at time `t`, atomically: beside a dataset and an
+    estimate file it puts the estimate in the ground truth's frame."""
+    path = Path(path)
+    with atomic_file(path) as tmp, open(tmp, "wb") as f:
+        out = _McapOut(f, typestore())
+        _write_static(out, [("world", frame, pose) for frame, pose in sorted(frames.items())], t)
+        out.metadata(ALIGNMENT_METADATA, {k: str(v) for k, v in sorted(metadata.items())})
+        out.finish()
+    return path
+
+
+def read_alignment(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """Back from `write_alignment`: frame -> (x, y, theta) in `world`, and
+    the metadata, after the file checks; any problem raises FormatError."""
+    path = Path(path)
+    contents = _scan(path, with_messages=True)
+    if ALIGNMENT_METADATA not in contents.metadata:
+        raise FormatError(path, f"no {ALIGNMENT_METADATA!r} metadata record (not an alignment file?)")
+    frames = {}
+    for name, topic in _topics(path, contents).items():
+        if name != "/tf_static":
+            raise FormatError(path, f"topic {name} in an alignment file (expected /tf_static)")
+        _expect(path, topic, TF_MESSAGE)
+        for raw in topic.payloads:
+            try:
+                msg = typestore().deserialize_cdr(raw, TF_MESSAGE)
+            except _DECODE_ERRORS as exc:
+                raise FormatError(path, f"{name}: cannot decode {TF_MESSAGE} ({_why(exc)})") from None
+            for tr in msg.transforms:
+                q = tr.transform.rotation
+                frames[tr.child_frame_id] = np.array([tr.transform.translation.x, tr.transform.translation.y,
+                                                      float(quat_to_yaw(q.x, q.y, q.z, q.w))])
+    return frames, contents.metadata[ALIGNMENT_METADATA]

@@ -12,8 +12,11 @@ for _chunk in SEED_CHUNKS:
             info=run_paths(_chunk, "run.json"),
             estimate=run_paths(_chunk, "estimate.mcap"),
             maps=run_paths(_chunk, "maps.npz"),
+        # each evaluation JSON with its alignment file for viewers (world ->
+        # the estimate's frame, evaluate_stage.tf_path), written together
         output:
-            [f"{RESULTS}/eval/{{dataset}}/{{method}}/seed{s}.json" for s in _chunk],
+            evaluation=[f"{RESULTS}/eval/{{dataset}}/{{method}}/seed{s}.json" for s in _chunk],
+            tf=[f"{RESULTS}/eval/{{dataset}}/{{method}}/seed{s}.tf.mcap" for s in _chunk],
         conda:
             "envs/mrslam.yaml"
         log:
@@ -33,4 +36,4 @@ for _chunk in SEED_CHUNKS:
             run_dirs=lambda wc, input: " ".join(str(Path(p).parent) for p in input.info),
         shell:
             "NUMBA_NUM_THREADS={threads} {params.cli} evaluate --mcap {input.mcap} --run-dir {params.run_dirs} "
-            "--out {output} --log {log.seeds} 2> {log.chunk}"
+            "--out {output.evaluation} --log {log.seeds} 2> {log.chunk}"

@@ -3,7 +3,9 @@
 Reads the canonical MCAP, hides the ground truth from the method (passing
 only the oracle inputs a method declares, such as the true initial poses of
 an oracle-initialised baseline), runs it, and writes the estimates (MCAP,
-readable by `evo_traj mcap`), a JSON of timings and resources, and the maps.
+readable by `evo_traj mcap` and, with the dataset MCAP, by Foxglove: the
+map, landmarks and each robot's odom frame in the estimate's frame), a JSON
+of timings and resources, and the maps.
 """
 from __future__ import annotations
 
@@ -14,10 +16,12 @@ from pathlib import Path
 
 from mrslam.algorithms.compile_clock import compile_seconds
 from mrslam.algorithms.interface import MethodResult, without_ground_truth
+from mrslam.datasets.detections import interpolate_poses
 from mrslam.datasets.ground_truth import true_start_pose
-from mrslam.datasets.mcap_io import read_dataset, write_trajectories
+from mrslam.datasets.mcap_io import EstimateScene, read_dataset, write_trajectories
 from mrslam.datasets.run_record import write_maps, write_run_info
-from mrslam.core.streams import Dataset
+from mrslam.core.se2 import compose, inverse
+from mrslam.core.streams import Dataset, Poses
 from mrslam.pipelines.methods import dataset_params, load_method, parse
 
 STREAMS = {"scan": "scans", "landmarks": "landmarks", "robot_detections": "detections"}
@@ -50,6 +54,32 @@ def oracle_inputs(module, ds: Dataset, params) -> dict:
 
 def _frames(result: MethodResult) -> dict[str, str]:
     return {r: ("map" if result.frame == "common" else f"{r}/map") for r in result.trajectories}
+
+
+def _map_frame(result: MethodResult, frames: dict[str, str]) -> str | None:
+    """The frame of the method's map and landmarks: the common frame, or the
+    one robot's own frame; None when the robots are in frames of their own."""
+    if result.frame == "common":
+        return "map"
+    return next(iter(frames.values())) if len(frames) == 1 else None
+
+
+def _odom_frames(result: MethodResult, ds: Dataset) -> dict[str, Poses]:
+    """Robot -> where its odom frame lies in its estimate's frame at each
+    estimated time: the estimated pose after the odometry's pose (linearly
+    interpolated) undone, so that a viewer chaining the two puts the robot
+    where the method does."""
+    out = {}
+    for r, est in result.trajectories.items():
+        odom = ds.robots[r].odom
+        at, _ = interpolate_poses(Poses(t=odom.t, pose=odom.pose), est.t)
+        out[r] = Poses(t=est.t, pose=compose(est.pose, inverse(at)))
+    return out
+
+
+def _scene(result: MethodResult, ds: Dataset, frames: dict[str, str]) -> EstimateScene:
+    return EstimateScene(odom_frames=_odom_frames(result, ds), grid_map=result.grid_map,
+                         landmarks=result.landmarks, map_frame=_map_frame(result, frames))
 
 
 def _realisation(ds: Dataset) -> int:
@@ -110,8 +140,10 @@ def run(mcap: Path, method: str, cfg: dict, seed: int, out_dir: Path, dataset: D
         wall = time.perf_counter() - t0 - jit
         cpu = max(time.process_time() - p0 - jit, 0.0)
         info = _result_json(result, ds, method, seed, wall, cpu, jit, rss0)
-        write_trajectories(out_dir / "estimate.mcap", result.trajectories, _frames(result),
-                           {"method": method, "seed": str(seed), "frame": result.frame})
+        frames = _frames(result)
+        write_trajectories(out_dir / "estimate.mcap", result.trajectories, frames,
+                           {"method": method, "seed": str(seed), "frame": result.frame},
+                           scene=_scene(result, ds, frames))
         _save_maps(out_dir / "maps.npz", result)
     # run.json last: its presence marks a complete run
     write_run_info(out_dir / "run.json", info)

@@ -95,11 +95,15 @@ def test_mcap_ros2_decoder_reads_every_message(tmp_path):
     with open(path, "rb") as f:
         for _, channel, _, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
             n += 1
-            frames.add((channel.topic, msg.header.frame_id))
+            # a tf2_msgs/TFMessage has no header of its own: its transforms do
+            for m in getattr(msg, "transforms", [msg]):
+                frames.add((channel.topic, m.header.frame_id))
     assert n == sum(sum(mcap_io.topic_counts(path).values()) for _ in [0])
     assert ("/robot1/odom", "robot1/odom") in frames
     assert ("/robot2/scan", "robot2/laser") in frames
     assert ("/robot1/ground_truth", "world") in frames
+    assert {("/tf", "robot1/odom"), ("/tf_static", "robot2/base_link"), ("/robot1/ground_truth_path", "world")} \
+        <= frames
 
 
 def test_rosbags_reader_iterates_every_topic(tmp_path):
@@ -316,3 +320,44 @@ def test_an_estimate_needs_its_metadata(tmp_path):
     assert meta == {"method": "m"}
     with pytest.raises(FormatError, match="no 'dataset' metadata"):
         mcap_io.read_dataset(est)
+
+
+def test_an_estimate_with_its_viewer_topics_reads_back_the_same(tmp_path):
+    ds = toy_dataset()
+    traj = {r: ds.robots[r].ground_truth for r in ds.robot_names()}
+    scene = mcap_io.EstimateScene(odom_frames=traj, grid_map=ds.grid_map, landmarks=ds.landmark_map,
+                                  map_frame="map")
+    est = mcap_io.write_trajectories(tmp_path / "est.mcap", traj, {r: "map" for r in traj}, {"method": "m"}, scene)
+    assert {"/tf", "/estimate/map", "/estimate/landmarks", "/robot1/estimate_path"} <= set(mcap_io.topic_counts(est))
+    back, meta = mcap_io.read_trajectories(est)
+    for r in traj:
+        np.testing.assert_allclose(back[r].pose, traj[r].pose, atol=1e-12)
+    assert meta == {"method": "m"}
+
+
+def test_an_estimate_topic_of_the_wrong_type_is_a_format_error(tmp_path):
+    path = tmp_path / "est.mcap"
+    with open(path, "wb") as f:
+        out = mcap_io._McapOut(f, mcap_io.typestore())
+        msg = out._t[mcap_io.POSE_STAMPED](header=out.header(1.0, "map"), pose=out.pose(0.0, 0.0, 0.0))
+        out.write("/estimate/map", mcap_io.POSE_STAMPED, msg, 1.0)
+        out.metadata("estimate", {"method": "m"})
+        out.finish()
+    with pytest.raises(FormatError, match="/estimate/map carries geometry_msgs/msg/PoseStamped, expected nav_msgs"):
+        mcap_io.read_trajectories(path)
+
+
+def test_an_alignment_reads_back_the_same(tmp_path):
+    path = mcap_io.write_alignment(tmp_path / "seed1.tf.mcap", {"map": (1.0, -2.0, 0.5)}, 3.0, {"seed": "1"})
+    frames, meta = mcap_io.read_alignment(path)
+    np.testing.assert_allclose(frames["map"], [1.0, -2.0, 0.5], atol=1e-12)
+    assert meta == {"seed": "1"}
+    with pytest.raises(FormatError, match="no 'alignment' metadata"):
+        mcap_io.read_alignment(mcap_io.write_dataset(tmp_path / "toy.mcap", toy_dataset()))
+
+
+def test_thinning_keeps_the_first_time_of_each_period():
+    t = np.arange(0, 1.0001, 0.05)
+    assert list(mcap_io.thinned(t, 0.1)) == list(range(0, len(t), 2))
+    assert list(mcap_io.thinned(np.array([0.0, 0.1, 0.2, 0.30000000000000004, 0.3999999999]), 0.1)) == [0, 1, 2, 3, 4]
+    assert len(mcap_io.thinned(np.zeros(0))) == 0
