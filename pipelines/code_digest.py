@@ -62,6 +62,7 @@ DATA_FILES = {
     "mrslam.datasets.mcap_io": ("datasets/msg/**/*.msg",),
     "mrslam.datasets.registry": ("datasets/schema/*.yaml",),
     "mrslam.reports.claims": ("reports/claims.yaml",),
+    "mrslam.reports.render": ("reports/templates/*",),
 }
 
 DATASET_NAME = re.compile(r"^[a-z][a-z0-9_]{0,39}$")

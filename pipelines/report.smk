@@ -1,5 +1,22 @@
 # Stage 4: statistics over seeds, claims, figures, report.
 
+# What `snakemake --report` shows of the report folder, and where: the page
+# itself ("Report"), the claims table ("Claims"), each dataset's table and
+# figures (its category; dataset names longest first, since one may begin
+# another), a sensitivity study's ("Sensitivity"). The wildcard a file
+# matches says where it goes.
+REPORT_PATTERNS = [
+    "{page,report}.html",
+    "tables/{table,claims}.html",
+    "tables/dataset_{dataset}.html",
+    f"figures/{{dataset,{dataset_names(sorted(AVAILABLE, key=len, reverse=True))}}}_{{figure}}.png",
+    "tables/sensitivity_{study}.html",
+    "figures/{figure,sensitivity}_{study}.png",
+]
+
+
+report: "../reports/templates/snakemake_report.rst"
+
 
 rule report:
     input:
@@ -7,7 +24,13 @@ rule report:
         sensitivity_input(),
         f"{RESULTS}/mcap/summary.md",
     output:
-        directory(f"{RESULTS}/report"),
+        report(
+            directory(f"{RESULTS}/report"),
+            patterns=REPORT_PATTERNS,
+            category=lambda wc: wc.get("dataset") or
+            ("Sensitivity" if wc.get("study") else "Claims" if wc.get("table") else "Report"),
+            subcategory=lambda wc: "Figures" if wc.get("figure") else None if wc.get("page") else "Tables",
+        ),
     conda:
         "envs/mrslam.yaml"
     log:

@@ -1,6 +1,7 @@
 """Stage `report`: evaluations -> metrics.json, claims.json, figures,
-report.md and a self-contained report.html (all written atomically); with
-variants of a sensitivity study, also sensitivity.json and its figure."""
+report.md, a self-contained report.html and each table as an HTML page of
+its own under tables/ (all written atomically); with variants of a
+sensitivity study, also sensitivity.json and its figure."""
 from __future__ import annotations
 
 import json
@@ -140,7 +141,12 @@ def build_report(results: Path, evaluations: list[Path], comparisons: list[list[
                       "seeds": ", ".join(str(s) for s in sorted({s for d in per_seed.values() for r in d.values() for s in r}))}
         md = render.markdown(flat, claims, figs, tmp, provenance, notes=notes, studies=study_figs)
         (tmp / "report.md").write_text(md)
-        (tmp / "report.html").write_text(render.to_html(md, tmp))
+        (tmp / "report.html").write_text(render.html_page(flat, claims, figs, tmp, provenance, notes=notes,
+                                                          studies=study_figs))
+        # each table as a page of its own, which Snakemake's report shows beside the figures
+        for name, page in render.table_pages(flat, claims, notes=notes, studies=study_figs).items():
+            (tmp / "tables").mkdir(exist_ok=True)
+            (tmp / "tables" / f"{name}.html").write_text(page)
         # the verdicts too, so that the CI report diff fails when one changes
         flat = flat | verdict_keys(claims)
         (tmp / "metrics.json").write_text(json.dumps(flat, indent=1, sort_keys=True))

@@ -15,6 +15,9 @@ from . import trajectory_metrics as tm  # noqa: E402
 from .map_metrics import MapAgreement  # noqa: E402
 
 COLORS = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+# panels per row of the trajectory figure: a dozen methods in one row are
+# too small to read on a page
+TRAJECTORY_COLUMNS = 4
 
 
 def team_alignment(refs: dict[str, Poses], est: dict[str, Poses]) -> tm.Alignment | None:
@@ -42,11 +45,16 @@ def _aligned(refs: dict[str, Poses], est: dict[str, Poses], frame: str) -> dict[
 
 
 def trajectories(path: Path, ds: Dataset, runs: dict[str, tuple[dict[str, Poses], str]]) -> Path:
-    """One panel per method: ground truth (grey) and the aligned estimate."""
+    """One panel per method, TRAJECTORY_COLUMNS to a row: ground truth
+    (grey) and the aligned estimate."""
     refs = {r: rs.ground_truth for r, rs in ds.robots.items() if rs.ground_truth is not None}
     n = max(len(runs), 1)
-    fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 4.0), squeeze=False)
-    for ax, (method, (est, frame)) in zip(axes[0], sorted(runs.items())):
+    cols = min(n, TRAJECTORY_COLUMNS)
+    rows = -(-n // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 4.0 * rows + 0.4), squeeze=False)
+    for ax in axes.flat[len(runs):]:
+        ax.set_visible(False)
+    for ax, (method, (est, frame)) in zip(axes.flat, sorted(runs.items())):
         if ds.grid_map is not None:
             g = ds.grid_map
             h, w = g.occupancy.shape
@@ -61,14 +69,15 @@ def trajectories(path: Path, ds: Dataset, runs: dict[str, tuple[dict[str, Poses]
         ax.set_aspect("equal")
         ax.set_xlabel("x [m]")
         ax.legend(fontsize=7, loc="best")
-    axes[0][0].set_ylabel("y [m]")
+    for row in axes:
+        row[0].set_ylabel("y [m]")
     fig.suptitle(f"{ds.name}: estimates (colour) over ground truth (grey)", fontsize=10)
     return _save(fig, path)
 
 
 def error_over_time(path: Path, ds: Dataset, runs: dict[str, tuple[dict[str, Poses], str]]) -> Path:
     refs = {r: rs.ground_truth for r, rs in ds.robots.items() if rs.ground_truth is not None}
-    fig, ax = plt.subplots(figsize=(7.5, 3.2))
+    fig, ax = plt.subplots(figsize=(10.0, 3.6))
     for k, (method, (est, frame)) in enumerate(sorted(runs.items())):
         for j, (r, pose) in enumerate(sorted(_aligned(refs, est, frame).items())):
             ref = refs[r]
@@ -80,7 +89,8 @@ def error_over_time(path: Path, ds: Dataset, runs: dict[str, tuple[dict[str, Pos
     ax.set_xlabel("time [s]")
     ax.set_ylabel("position error [m]")
     ax.set_title(f"{ds.name}: position error over time (after alignment)", fontsize=10)
-    ax.legend(fontsize=6, ncol=3)
+    # beside the axes: inside, a dozen methods' entries hide the curves
+    ax.legend(fontsize=7, ncol=2, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     return _save(fig, path)
 
 
@@ -88,15 +98,18 @@ def timing_bars(path: Path, dataset: str, phases: dict[str, dict[str, float]]) -
     """phases: {method: {phase: mean seconds}}"""
     methods = sorted(phases)
     names = sorted({p for m in phases.values() for p in m})
-    fig, ax = plt.subplots(figsize=(max(4.0, 1.2 * len(methods) + 2), 3.0))
+    # at most a page wide, the method names slanted to fit
+    fig, ax = plt.subplots(figsize=(min(12.0, max(4.0, 0.9 * len(methods) + 3)), 3.8))
     bottom = np.zeros(len(methods))
     for k, name in enumerate(names):
         vals = np.array([phases[m].get(name, 0.0) for m in methods])
         ax.bar(methods, vals, bottom=bottom, label=name, color=COLORS[k % len(COLORS)])
         bottom += vals
     ax.set_ylabel("seconds (mean over seeds)")
+    ax.tick_params(axis="x", labelrotation=25)
+    plt.setp(ax.get_xticklabels(), ha="right", rotation_mode="anchor")
     ax.set_title(f"{dataset}: time per phase", fontsize=10)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     return _save(fig, path)
 
 

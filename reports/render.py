@@ -1,39 +1,43 @@
-"""The report as Markdown and as one self-contained HTML page."""
+"""The report as Markdown and as one self-contained HTML page.
+
+Its tables are computed once, as rows of cells (`metric_table`,
+`claim_table`, `comparison_rows`, `study_rows`); `markdown` writes them as
+Markdown, `html_page` fills the Jinja2 templates in `templates/` with them.
+Text that is Markdown at its source (the introductions, the data notes, a
+study's regions, a Markdown document given to `to_html`) goes through
+Python-Markdown with raw HTML switched off, so that it is escaped like
+everything else on the page."""
 from __future__ import annotations
 
 import base64
-import html
+import xml.etree.ElementTree as etree
+from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
+
+import jinja2
+import markdown as markdown_lib
+from markdown.extensions import Extension
+from markdown.treeprocessors import Treeprocessor
+from markupsafe import Markup
 
 from .metric_registry import PER_ROBOT, TABLE
 
 TABLE_METRICS = tuple((m.name, m.heading) for m in TABLE)
+# the page splits a metric table in two: what a method got right, then what it cost
+# (time and memory, which vary with the machine)
+COST_METRICS = frozenset(m.name for m in TABLE if m.volatile)
+TEMPLATES = Path(__file__).resolve().parent / "templates"
+VERDICTS = ("reproduced", "contradicted", "inconclusive", "not evaluated")
+TITLE = "Multi-robot SLAM reproduction report"
 
-
-def cell(flat: dict, prefix: str, metric: str) -> str:
-    key = f"{prefix}.{metric}"
-    # a mean over fewer robots than the dataset has is flagged (README, "Evaluation: partial teams")
-    partial = f" (robots {flat[prefix + '.robots']})" if metric in PER_ROBOT and \
-        f"{prefix}.robots" in flat else ""
-    if f"{key}.mean" in flat:
-        mean, n = flat[f"{key}.mean"], flat[f"{key}.n_seeds"]
-        if n > 1:
-            return (f"{mean:.4g} ± {flat[f'{key}.std']:.2g} "
-                    f"[{flat[f'{key}.ci95_low']:.4g}, {flat[f'{key}.ci95_high']:.4g}] (n={n}){partial}")
-        return f"{mean:.4g} (n=1){partial}"
-    if f"{key}.unavailable" in flat:
-        return f"n/a: {flat[f'{key}.unavailable']}"
-    return "-"
-
-
-def datasets_and_methods(flat: dict) -> dict[str, list[str]]:
-    out: dict[str, set] = {}
-    for key in flat:
-        d, m = key.split(".")[:2]
-        if m != "compare":
-            out.setdefault(d, set()).add(m)
-    return {d: sorted(ms) for d, ms in sorted(out.items())}
-
+INTRO = (
+    "This page tests the claims of two multi-robot SLAM papers, the hybrid particle filter of Saeedi, "
+    "Trentini and Li (against Howard's algorithm) and the enhanced UKF of Dong, Lee and Han, by running "
+    "every method on every dataset below with paired seeds. The claims table comes first: one verdict per "
+    "claim, and per dataset it applies to. Each dataset then has its own section with the metrics of every "
+    "method (mean ± standard deviation over seeds, the 95% interval below it) and its figures. The same "
+    "report is in `report.md`; every number is in `metrics.json` and `claims.json`.")
 
 CLAIMS_INTRO = (
     "Each claim on every dataset it applies to, from paired seeds (seed k on data realisation k where the "
@@ -45,54 +49,258 @@ CLAIMS_INTRO = (
     "Timing claims use the "
     "process CPU time; the wall time is shown beside it.")
 
+STALE = ("**Stale:** the code of the convert, run or evaluate stage changed since this study ran; "
+         "run `make sensitivity` again.")
+
+CLAIM_COLUMNS = ("dataset", "measured", "95% CI", "seeds (realisations)", "effect [95% CI]", "half-width",
+                 "seeds for 80% power", "beside", "verdict", "reason")
+COMPARISON_COLUMNS = ("comparison", "metric", "mean difference", "ratio of means", "p-value", "pairs")
+STUDY_COLUMNS = ("variant", "detector noise", "glimpse", "measured", "95% CI", "seeds", "verdict")
+
+# what a figure shows, from the end of its file name (report_stage names them)
+FIGURE_KINDS = {"trajectories": "Trajectories over ground truth (first seed)",
+                "error": "Position error over time (first seed)",
+                "timing": "Time per phase (mean over seeds)"}
+
+
+# ------------------------------------------------------------------ cells
+
+@dataclass(frozen=True)
+class Cell:
+    """One metric of one method: its summary over seeds, the reason it is
+    unavailable, or nothing (the metric does not apply)."""
+    mean: float | None = None
+    std: float | None = None
+    low: float | None = None
+    high: float | None = None
+    n: int = 0
+    partial: str = ""
+    unavailable: str | None = None
+
+    @property
+    def main(self) -> str:
+        """The value as the HTML table shows it large: mean ± sd."""
+        if self.unavailable is not None:
+            return "n/a"
+        if self.mean is None:
+            return "-"
+        return f"{self.mean:.4g} ± {self.std:.2g}" if self.n > 1 else f"{self.mean:.4g}"
+
+    @property
+    def detail(self) -> str:
+        """What the HTML table shows small below it: interval, seeds, robots, or why n/a."""
+        if self.unavailable is not None:
+            return self.unavailable
+        if self.mean is None:
+            return ""
+        ci = f"[{self.low:.4g}, {self.high:.4g}] " if self.n > 1 else ""
+        return f"{ci}n={self.n}{self.partial}"
+
+    def text(self) -> str:
+        """The cell as the Markdown table writes it."""
+        if self.unavailable is not None:
+            return f"n/a: {self.unavailable}"
+        if self.mean is None:
+            return "-"
+        if self.n > 1:
+            return f"{self.mean:.4g} ± {self.std:.2g} [{self.low:.4g}, {self.high:.4g}] (n={self.n}){self.partial}"
+        return f"{self.mean:.4g} (n=1){self.partial}"
+
+
+def metric_cell(flat: dict, prefix: str, metric: str) -> Cell:
+    """The cell of `metric` for the method `prefix` ("<dataset>.<method>")."""
+    key = f"{prefix}.{metric}"
+    # a mean over fewer robots than the dataset has is flagged (README, "Evaluation: partial teams")
+    partial = f" (robots {flat[prefix + '.robots']})" if metric in PER_ROBOT and \
+        f"{prefix}.robots" in flat else ""
+    if f"{key}.mean" in flat:
+        n = flat[f"{key}.n_seeds"]
+        if n > 1:
+            return Cell(flat[f"{key}.mean"], flat[f"{key}.std"], flat[f"{key}.ci95_low"], flat[f"{key}.ci95_high"],
+                        n, partial)
+        return Cell(flat[f"{key}.mean"], n=n, partial=partial)
+    if f"{key}.unavailable" in flat:
+        return Cell(unavailable=flat[f"{key}.unavailable"])
+    return Cell()
+
+
+def cell(flat: dict, prefix: str, metric: str) -> str:
+    """The Markdown text of one metric cell."""
+    return metric_cell(flat, prefix, metric).text()
+
 
 def _num(x) -> str:
     return "-" if x is None else f"{x:.4g}"
 
 
-def claim_rows(c: dict) -> list[str]:
-    """The claim's section: its sentence, then one row per dataset and the overall line."""
+def _ci(low, high) -> str:
+    return "-" if low is None else f"[{low:.4g}, {high:.4g}]"
+
+
+# ------------------------------------------------------------------ tables
+
+def datasets_and_methods(flat: dict) -> dict[str, list[str]]:
+    out: dict[str, set] = {}
+    for key in flat:
+        d, m = key.split(".")[:2]
+        if m != "compare":
+            out.setdefault(d, set()).add(m)
+    return {d: sorted(ms) for d, ms in sorted(out.items())}
+
+
+@dataclass(frozen=True)
+class MethodRow:
+    """One method's row of a dataset's metric table; `status` says why it did not run."""
+    method: str
+    name: str
+    cells: tuple[Cell, ...] = ()
+    status: str | None = None
+
+
+@dataclass(frozen=True)
+class MetricTable:
+    """A dataset's metric table: the columns of `TABLE` that any of its methods has."""
+    columns: tuple[tuple[str, str], ...]
+    rows: tuple[MethodRow, ...]
+
+    def part(self, cost: bool) -> MetricTable:
+        """The columns of COST_METRICS (`cost`) or the others; rows that did
+        not run only among the others."""
+        keep = [i for i, (m, _) in enumerate(self.columns) if (m in COST_METRICS) == cost]
+        rows = tuple(MethodRow(r.method, r.name, tuple(r.cells[i] for i in keep)) if r.status is None else r
+                     for r in self.rows if r.status is None or not cost)
+        return MetricTable(tuple(self.columns[i] for i in keep), rows)
+
+
+def metric_table(flat: dict, dataset: str, methods: list[str]) -> MetricTable:
+    """The metric table of `dataset`, one row per method."""
+    shown = tuple((m, label) for m, label in TABLE_METRICS
+                  if any(f"{dataset}.{me}.{m}.mean" in flat or f"{dataset}.{me}.{m}.unavailable" in flat
+                         for me in methods))
+    rows = []
+    for method in methods:
+        prefix = f"{dataset}.{method}"
+        if f"{prefix}.status" in flat:
+            rows.append(MethodRow(method, method, status=flat[prefix + ".status"]))
+            continue
+        label = flat.get(f"{prefix}.labels")
+        name = f"{method} ({label})" if label else method
+        if f"{prefix}.robots_left_out" in flat:
+            name += f"; robots {flat[prefix + '.robots']}, left out: {flat[prefix + '.robots_left_out']}"
+        rows.append(MethodRow(method, name, tuple(metric_cell(flat, prefix, m) for m, _ in shown)))
+    return MetricTable(shown, tuple(rows))
+
+
+def comparison_rows(flat: dict, dataset: str) -> list[tuple[str, ...]]:
+    """The dataset's paired comparisons, one row of COMPARISON_COLUMNS each."""
+    comps = sorted({k.rsplit(".", 1)[0] for k in flat if k.startswith(f"{dataset}.compare.")})
+    rows = []
+    for key in comps:
+        _, _, pair, metric = key.split(".", 3)
+        rows.append((pair.replace("_vs_", " vs "), metric, f"{flat[key + '.mean_difference']:.4g}",
+                     f"{flat[key + '.ratio_of_means']:.4g}", f"{flat[key + '.p_value']:.3g}",
+                     str(flat[key + ".n_pairs"])))
+    return rows
+
+
+def claim_rule(c: dict) -> str:
+    """The claim's measure and decision rule, in one sentence."""
     (side, rule), = c["decision"].items()
     pv = "-" if c["paper_value"] is None else f"{c['paper_value']:g}"
-    lines = [f"### {c['id']}", "", f"> \"{c['quote']}\" ({c['paper']}; `{c['source_file']}`)", "",
-             f"Measured: {c['meaning']}. Rule: {side} {rule:g}; paper value {pv}; {c['scale']} scale.", "",
-             "| dataset | measured | 95% CI | seeds (realisations) | effect [95% CI] | half-width | "
-             "seeds for 80% power | beside | verdict | reason |",
-             "|---|---:|---|---:|---|---:|---:|---|---|---|"]
+    return f"Measured: {c['meaning']}. Rule: {side} {rule:g}; paper value {pv}; {c['scale']} scale."
+
+
+def claim_table(c: dict) -> list[dict]:
+    """The claim's rows, one per dataset: the cells of CLAIM_COLUMNS as text
+    (the effect and its interval apart), the verdict as it is."""
+    rows = []
     for r in c["datasets"]:
-        ci = "-" if r["ci95_low"] is None else f"[{r['ci95_low']:.4g}, {r['ci95_high']:.4g}]"
-        eff = "-" if r["effect"] is None else f"{r['effect']:+.3g} [{r['effect_ci95'][0]:+.3g}, {r['effect_ci95'][1]:+.3g}]"
+        none = r["effect"] is None
         beside = "; ".join(f"{k}: {_num(v)}" for k, v in (r.get("beside") or {}).items()) or "-"
-        need = "-" if r["seeds_needed"] is None else str(r["seeds_needed"])
-        lines.append(f"| {r['dataset']} | {_num(r['measured'])} | {ci} | {r['n_seeds']} ({r['n_realisations']}) | "
-                     f"{eff} | {_num(r['half_width'])} | {need} | {beside} | **{r['verdict']}** | {r['reason']} |")
+        rows.append({"dataset": r["dataset"], "measured": _num(r["measured"]),
+                     "ci": _ci(r["ci95_low"], r["ci95_high"]),
+                     "seeds": f"{r['n_seeds']} ({r['n_realisations']})",
+                     "effect": "-" if none else f"{r['effect']:+.3g}",
+                     "effect_ci": "-" if none else f"[{r['effect_ci95'][0]:+.3g}, {r['effect_ci95'][1]:+.3g}]",
+                     "half_width": _num(r["half_width"]),
+                     "seeds_needed": "-" if r["seeds_needed"] is None else str(r["seeds_needed"]),
+                     "beside": beside, "verdict": r["verdict"], "reason": r["reason"]})
+    return rows
+
+
+def study_rows(data: dict) -> list[dict]:
+    """A sensitivity study's points, one row each."""
+    return [{"variant": p["variant"], "noise": f"{p['detector_noise']:g}",
+             "glimpse": "yes" if p["glimpse"] else "no", "measured": _num(p["record"]["measured"]),
+             "ci": _ci(p["record"]["ci95_low"], p["record"]["ci95_high"]),
+             "seeds": str(p["record"]["n_seeds"]), "verdict": p["record"]["verdict"]}
+            for p in data["points"]]
+
+
+# ------------------------------------------------------------------ Markdown
+
+def _md_row(cells) -> str:
+    return "| " + " | ".join(cells) + " |"
+
+
+def claim_rows(c: dict) -> list[str]:
+    """The claim's Markdown section: its sentence, then one row per dataset and the overall line."""
+    lines = [f"### {c['id']}", "", f"> \"{c['quote']}\" ({c['paper']}; `{c['source_file']}`)", "",
+             claim_rule(c), "", _md_row(CLAIM_COLUMNS),
+             "|---|---:|---|---:|---|---:|---:|---|---|---|"]
+    for r in claim_table(c):
+        effect = r["effect"] if r["effect_ci"] == "-" else f"{r['effect']} {r['effect_ci']}"
+        lines.append(_md_row((r["dataset"], r["measured"], r["ci"], r["seeds"], effect, r["half_width"],
+                              r["seeds_needed"], r["beside"], f"**{r['verdict']}**", r["reason"])))
     o = c["overall"]
     lines.append(f"| **overall** | | | | | | | | **{o['verdict']}** | {o['reason']} |")
     return lines + [""]
 
 
 def study_lines(data: dict, fig: Path | None, report_dir: Path) -> list[str]:
+    """A sensitivity study's Markdown section."""
     lines = [f"## Sensitivity: {data['claim']} on variants of {data['dataset']}", ""]
     if data.get("stale"):
-        lines += ["**Stale:** the code of the convert, run or evaluate stage changed since this study ran; "
-                  "run `make sensitivity` again.", ""]
+        lines += [STALE, ""]
     lines += [f"- {r}" for r in data["regions"]] + [""]
-    lines += ["| variant | detector noise | glimpse | measured | 95% CI | seeds | verdict |",
-              "|---|---:|---|---:|---|---:|---|"]
-    for p in data["points"]:
-        r = p["record"]
-        ci = "-" if r["ci95_low"] is None else f"[{r['ci95_low']:.4g}, {r['ci95_high']:.4g}]"
-        lines.append(f"| {p['variant']} | {p['detector_noise']:g} | {'yes' if p['glimpse'] else 'no'} | "
-                     f"{_num(r['measured'])} | {ci} | {r['n_seeds']} | **{r['verdict']}** |")
+    lines += [_md_row(STUDY_COLUMNS), "|---|---:|---|---:|---|---:|---|"]
+    for r in study_rows(data):
+        lines.append(_md_row((r["variant"], r["noise"], r["glimpse"], r["measured"], r["ci"], r["seeds"],
+                              f"**{r['verdict']}**")))
     if fig is not None:
         lines += ["", f"![sensitivity]({fig.relative_to(report_dir).as_posix()})"]
+    return lines + [""]
+
+
+def dataset_lines(flat: dict, dataset: str, methods: list[str], figures: list[Path], report_dir: Path,
+                  note: str | None) -> list[str]:
+    """A dataset's Markdown section: data note, metric table, comparisons, figures."""
+    lines = [f"## {dataset}", ""]
+    if note:
+        lines += [f"Data: {note}.", ""]
+    table = metric_table(flat, dataset, methods)
+    lines.append("| method | " + " | ".join(label for _, label in table.columns) + " |")
+    lines.append("|---|" + "---|" * len(table.columns))
+    for row in table.rows:
+        if row.status is not None:
+            lines.append(f"| {row.method} | not run: {row.status} |" + " |" * (len(table.columns) - 1))
+        else:
+            lines.append(f"| {row.name} | " + " | ".join(c.text() for c in row.cells) + " |")
+    comps = comparison_rows(flat, dataset)
+    if comps:
+        lines += ["", "Paired comparisons over seeds (paired t-test):", "", _md_row(COMPARISON_COLUMNS),
+                  "|---|---|---:|---:|---:|---:|"]
+        lines += [_md_row(r) for r in comps]
+    for fig in figures:
+        lines += ["", f"![{fig.stem}]({fig.relative_to(report_dir).as_posix()})"]
     return lines + [""]
 
 
 def markdown(flat: dict, claims: list[dict], figures: dict[str, list[Path]], report_dir: Path,
              provenance: dict[str, str], notes: dict[str, str] | None = None,
              studies: list[tuple[dict, Path | None]] = ()) -> str:
-    lines = ["# Multi-robot SLAM reproduction report", ""]
+    """The report as Markdown (report.md), figures linked relative to `report_dir`."""
+    lines = [f"# {TITLE}", ""]
     lines += [f"- {k}: {v}" for k, v in provenance.items()] + [""]
     lines += ["## Claims", "", CLAIMS_INTRO, "",
               "| claim | overall verdict | per dataset |", "|---|---|---|"]
@@ -105,82 +313,168 @@ def markdown(flat: dict, claims: list[dict], figures: dict[str, list[Path]], rep
     for data, fig in studies:
         lines += study_lines(data, fig, report_dir)
     for dataset, methods in datasets_and_methods(flat).items():
-        lines += [f"## {dataset}", ""]
-        if notes and dataset in notes:
-            lines += [f"Data: {notes[dataset]}.", ""]
-        shown = [(m, label) for m, label in TABLE_METRICS
-                 if any(f"{dataset}.{me}.{m}.mean" in flat or f"{dataset}.{me}.{m}.unavailable" in flat
-                        for me in methods)]
-        lines.append("| method | " + " | ".join(label for _, label in shown) + " |")
-        lines.append("|---|" + "---|" * len(shown))
-        for method in methods:
-            prefix = f"{dataset}.{method}"
-            if f"{prefix}.status" in flat:
-                lines.append(f"| {method} | not run: {flat[prefix + '.status']} |" + " |" * (len(shown) - 1))
-                continue
-            label = flat.get(f"{prefix}.labels")
-            name = f"{method} ({label})" if label else method
-            if f"{prefix}.robots_left_out" in flat:
-                name += f"; robots {flat[prefix + '.robots']}, left out: {flat[prefix + '.robots_left_out']}"
-            lines.append(f"| {name} | " + " | ".join(cell(flat, prefix, m) for m, _ in shown) + " |")
-        comps = sorted({k.rsplit(".", 1)[0] for k in flat if k.startswith(f"{dataset}.compare.")})
-        if comps:
-            lines += ["", "Paired comparisons over seeds (paired t-test):", "",
-                      "| comparison | metric | mean difference | ratio of means | p-value | pairs |",
-                      "|---|---|---:|---:|---:|---:|"]
-            for key in comps:
-                _, _, pair, metric = key.split(".", 3)
-                lines.append(f"| {pair.replace('_vs_', ' vs ')} | {metric} | {flat[key + '.mean_difference']:.4g} | "
-                             f"{flat[key + '.ratio_of_means']:.4g} | {flat[key + '.p_value']:.3g} | {flat[key + '.n_pairs']} |")
-        for fig in figures.get(dataset, []):
-            lines += ["", f"![{fig.stem}]({fig.relative_to(report_dir).as_posix()})"]
-        lines.append("")
+        lines += dataset_lines(flat, dataset, methods, figures.get(dataset, []), report_dir,
+                               (notes or {}).get(dataset))
     return "\n".join(lines) + "\n"
 
 
-def _inline(md_line: str) -> str:
-    text = html.escape(md_line)
-    while "**" in text:
-        text = text.replace("**", "<b>", 1).replace("**", "</b>", 1)
-    return text
+# ------------------------------------------------------------------ HTML
+
+class _NoRawHtml(Extension):
+    """Markdown without raw HTML: a tag in the source is shown, escaped."""
+
+    def extendMarkdown(self, md):
+        md.preprocessors.deregister("html_block")
+        md.inlinePatterns.deregister("html")
 
 
-def to_html(md: str, report_dir: Path) -> str:
-    """A small Markdown subset (headings, lists, tables, images) to HTML,
-    with figures embedded so the page stands alone."""
-    out = ["<!doctype html><html><head><meta charset='utf-8'><title>mrslam-eval report</title>",
-           "<style>body{font-family:sans-serif;max-width:1200px;margin:2em auto;font-size:14px}"
-           "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:3px 6px;font-size:12px}"
-           "img{max-width:100%}</style></head><body>"]
-    rows: list[str] = []
+class _EmbedImages(Treeprocessor):
+    """Every <img> whose source is a path under `report_dir` becomes a data URI."""
 
-    def flush():
-        if rows:
-            out.append("<table>" + "".join(rows) + "</table>")
-            rows.clear()
+    def __init__(self, md, report_dir: Path):
+        super().__init__(md)
+        self.report_dir = report_dir
 
-    for line in md.splitlines():
-        if line.startswith("|"):
-            cells = [c.strip() for c in line.strip("|").split("|")]
-            if all(set(c) <= set("-:") for c in cells):
-                continue
-            tag = "th" if not rows else "td"
-            rows.append("<tr>" + "".join(f"<{tag}>{_inline(c)}</{tag}>" for c in cells) + "</tr>")
-            continue
-        flush()
-        if line.startswith("#"):
-            level = len(line) - len(line.lstrip("#"))
-            out.append(f"<h{level}>{_inline(line[level:].strip())}</h{level}>")
-        elif line.startswith("- "):
-            out.append(f"<li>{_inline(line[2:])}</li>")
-        elif line.startswith("> "):
-            out.append(f"<blockquote>{_inline(line[2:])}</blockquote>")
-        elif line.startswith("!["):
-            src = line[line.index("(") + 1:-1]
-            data = base64.b64encode((report_dir / src).read_bytes()).decode()
-            out.append(f"<p><img alt='{html.escape(src)}' src='data:image/png;base64,{data}'></p>")
-        elif line.strip():
-            out.append(f"<p>{_inline(line)}</p>")
-    flush()
-    out.append("</body></html>")
-    return "\n".join(out) + "\n"
+    def run(self, root: etree.Element) -> None:
+        for img in root.iter("img"):
+            src = img.get("src", "")
+            if ":" not in src:  # a path, not a URL or data URI
+                img.set("src", data_uri(self.report_dir / src))
+
+
+class _EmbedImagesExtension(Extension):
+    def __init__(self, report_dir: Path):
+        super().__init__()
+        self.report_dir = report_dir
+
+    def extendMarkdown(self, md):
+        md.treeprocessors.register(_EmbedImages(md, self.report_dir), "embed_images", 0)
+
+
+def data_uri(path: Path) -> str:
+    """The PNG at `path` as a data URI, so that the page stands alone."""
+    return "data:image/png;base64," + base64.b64encode(Path(path).read_bytes()).decode()
+
+
+def md_block(text: str) -> Markup:
+    """Markdown source (paragraphs, lists, tables) as safe HTML."""
+    return Markup(markdown_lib.markdown(text, extensions=["tables", _NoRawHtml()]))
+
+
+def md_inline(text: str) -> Markup:
+    """One line of Markdown source as safe inline HTML (no <p> around it)."""
+    out = str(md_block(text)).strip()
+    if out.startswith("<p>") and out.endswith("</p>"):
+        out = out[3:-4]
+    return Markup(out)
+
+
+def verdict_class(verdict: str) -> str:
+    """The CSS class of a verdict: verdict-reproduced, ..., verdict-not-evaluated."""
+    return "verdict-" + verdict.replace(" ", "-")
+
+
+@cache
+def _env() -> jinja2.Environment:
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), autoescape=True,
+                             undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True)
+    env.filters.update(md=md_inline, verdict_class=verdict_class, data_uri=data_uri)
+    return env
+
+
+@dataclass(frozen=True)
+class Figure:
+    """An embedded figure: its anchor id, caption and file; a wide one takes a row of its own."""
+    id: str
+    caption: str
+    path: Path
+    wide: bool = True
+
+
+def figure_caption(dataset: str, path: Path) -> str:
+    """What a dataset's figure shows, from its file name."""
+    kind = path.stem.removeprefix(f"{dataset}_")
+    if kind in FIGURE_KINDS:
+        return FIGURE_KINDS[kind]
+    if kind.endswith("_map"):
+        return f"Map of {kind.removesuffix('_map')} (first seed)"
+    return kind.replace("_", " ")
+
+
+def _slug(text: str) -> str:
+    return "".join(ch if ch.isalnum() else "-" for ch in text.lower())
+
+
+@dataclass
+class DatasetSection:
+    """Everything the page shows of one dataset."""
+    name: str
+    note: str | None
+    table: MetricTable
+    comparisons: list[tuple[str, ...]]
+    figures: list[Figure] = field(default_factory=list)
+
+    @property
+    def id(self) -> str:
+        return "dataset-" + _slug(self.name)
+
+
+def _sections(flat: dict, figures: dict[str, list[Path]], notes: dict[str, str] | None) -> list[DatasetSection]:
+    return [DatasetSection(d, (notes or {}).get(d), metric_table(flat, d, methods), comparison_rows(flat, d),
+                           [Figure(_slug(p.stem), figure_caption(d, p), p, not p.stem.endswith("_map"))
+                            for p in figures.get(d, [])])
+            for d, methods in datasets_and_methods(flat).items()]
+
+
+def _claim_views(claims: list[dict]) -> list[dict]:
+    return [c | {"anchor": "claim-" + _slug(c["id"]), "rule": claim_rule(c), "rows": claim_table(c)}
+            for c in claims]
+
+
+def _study_views(studies) -> list[dict]:
+    return [{"data": data, "rows": study_rows(data), "id": "sensitivity-" + _slug(data["dataset"]),
+             "figure": None if fig is None else
+             Figure(_slug(fig.stem), f"{data['claim']} against the detector noise", fig)}
+            for data, fig in studies]
+
+
+def _tally(claims: list[dict]) -> dict[str, int]:
+    return {v: sum(c["overall"]["verdict"] == v for c in claims) for v in VERDICTS}
+
+
+def html_page(flat: dict, claims: list[dict], figures: dict[str, list[Path]], report_dir: Path,
+              provenance: dict[str, str], notes: dict[str, str] | None = None,
+              studies: list[tuple[dict, Path | None]] = ()) -> str:
+    """The report as one self-contained HTML page (templates/report.html.j2):
+    the claims table first, then the sensitivity studies, then one section
+    per dataset with its tables and figures, every figure embedded."""
+    return _env().get_template("report.html.j2").render(
+        title=TITLE, intro=INTRO, claims_intro=CLAIMS_INTRO, stale=STALE, provenance=provenance,
+        claims=_claim_views(claims), tally=_tally(claims), verdicts=VERDICTS, studies=_study_views(studies),
+        sections=_sections(flat, figures, notes),
+        comparison_columns=COMPARISON_COLUMNS, study_columns=STUDY_COLUMNS) + "\n"
+
+
+def table_pages(flat: dict, claims: list[dict], notes: dict[str, str] | None = None,
+                studies: list[tuple[dict, Path | None]] = ()) -> dict[str, str]:
+    """The report's tables as small HTML pages of their own, by name:
+    `claims`, `dataset_<dataset>` per dataset, `sensitivity_<dataset>` per
+    study (for Snakemake's report, which shows HTML files)."""
+    env = _env()
+    common = {"comparison_columns": COMPARISON_COLUMNS, "study_columns": STUDY_COLUMNS, "stale": STALE}
+    pages = {"claims": env.get_template("claims_page.html.j2").render(
+        title="Claims", claims_intro=CLAIMS_INTRO, claims=_claim_views(claims), verdicts=VERDICTS, **common)}
+    for section in _sections(flat, {}, notes):
+        pages[f"dataset_{section.name}"] = env.get_template("dataset_page.html.j2").render(
+            title=section.name, section=section, **common)
+    for view in _study_views([(data, None) for data, _ in studies]):
+        pages[f"sensitivity_{view['data']['dataset']}"] = env.get_template("study_page.html.j2").render(
+            title=f"Sensitivity on {view['data']['dataset']}", study=view, **common)
+    return pages
+
+
+def to_html(md: str, report_dir: Path, title: str = TITLE) -> str:
+    """A Markdown document (e.g. report.md) as one self-contained HTML page
+    in the report's style, its images embedded from `report_dir`."""
+    body = markdown_lib.markdown(md, extensions=["tables", _NoRawHtml(), _EmbedImagesExtension(report_dir)])
+    return _env().get_template("markdown_page.html.j2").render(title=title, body=Markup(body)) + "\n"
