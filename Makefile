@@ -44,8 +44,17 @@ test: $(STAMP)
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not slow" -n 2
 
+# narrows the default matrix (README, "Narrowing the matrix"), each a comma- or space-separated list:
+# make reproduce DATASETS=aces METHODS=hybrid,howard SEEDS=1,2 [CLAIM_SEEDS=1,2,3]
+comma := ,
+empty :=
+space := $(empty) $(empty)
+matrix = $(if $(strip $(2)),'$(1)=$(subst $(space),$(comma),$(strip $(2)))')
+MATRIX := $(strip $(call matrix,datasets,$(DATASETS)) $(call matrix,methods,$(METHODS)) \
+	$(call matrix,seeds,$(SEEDS)) $(call matrix,claim_seeds,$(CLAIM_SEEDS)))
+
 reproduce: $(STAMP)
-	$(SNAKEMAKE)
+	$(SNAKEMAKE) $(if $(MATRIX),--config $(MATRIX))
 
 # its own report (results/sensitivity/report/); the default one shows its figure once it exists
 sensitivity: $(STAMP)

@@ -1,7 +1,8 @@
 # The reproduction workflow: raw logs -> MCAP -> methods x seeds -> metrics
-# -> report. Stages live in pipelines/*.smk; the configuration is validated
-# at start-up. `--configfile pipelines/config.ci.yaml` selects the CI matrix.
-from snakemake.utils import validate
+# -> report. Stages live in pipelines/*.smk; the configuration is narrowed
+# by --config datasets=, methods=, seeds= and validated at start-up
+# (pipelines/common.smk). `--configfile pipelines/config.ci.yaml` selects the
+# CI matrix.
 
 
 # Only when no --configfile is given: Slurm jobs restart Snakemake with the
@@ -13,9 +14,6 @@ if not workflow.overwrite_configfiles:
 
 
 
-validate(config, schema="pipelines/config.schema.yaml")
-
-
 include: "pipelines/common.smk"
 include: "pipelines/convert.smk"
 include: "pipelines/run.smk"
@@ -25,12 +23,12 @@ include: "pipelines/report.smk"
 
 onsuccess:
     if PROGRESS is not None:
-        print(PROGRESS.table(), file=sys.stderr)
+        PROGRESS.show_table()
 
 
 onerror:
     if PROGRESS is not None:
-        print(PROGRESS.table(), file=sys.stderr)
+        PROGRESS.show_table()
 
 
 rule all:

@@ -214,13 +214,21 @@ def variant(base: DatasetEntry, name: str, overrides: dict) -> DatasetEntry:
 def resolve_data_root(config_root: str | Path | None = None) -> Path:
     """The data root, in the README's order ("Data root"): MRSLAM_DATA_ROOT,
     else `config_root` (relative to the repository), else data/."""
+    return data_root_source(config_root)[0]
+
+
+def data_root_source(config_root: str | Path | None = None,
+                     config_what: str = "the configured data_root") -> tuple[Path, str]:
+    """The data root of `resolve_data_root` and how it was chosen, in words
+    (`config_what` names where `config_root` came from)."""
     env = os.environ.get(ENV_DATA_ROOT)
     if env:
-        return Path(env).expanduser().resolve()
+        overridden = f", which overrides {config_what}" if config_root else ""
+        return Path(env).expanduser().resolve(), f"from the environment variable {ENV_DATA_ROOT}{overridden}"
     if config_root:
         root = Path(config_root).expanduser()
-        return (root if root.is_absolute() else REPO_DIR / root).resolve()
-    return REPO_DIR / "data"
+        return (root if root.is_absolute() else REPO_DIR / root).resolve(), f"from {config_what}"
+    return REPO_DIR / "data", f"the default, data/ in the repository ({ENV_DATA_ROOT} is not set)"
 
 
 def data_root_holding(folder: str, explicit: str | Path | None = None) -> Path | None:
@@ -245,6 +253,19 @@ def input_paths(entry: DatasetEntry, root: Path) -> list[Path]:
 
 def is_available(entry: DatasetEntry, root: Path) -> bool:
     return entry.simulated or all(p.is_file() for p in input_paths(entry, root))
+
+
+def file_state(entry: DatasetEntry, root: Path) -> str:
+    """What the data root holds of `entry`: "simulated", "missing" (a file
+    is not there), "checksum mismatch" (a file's sha256 differs from the one
+    its dataset.yaml records) or "available"."""
+    if entry.simulated:
+        return "simulated"
+    if not is_available(entry, root):
+        return "missing"
+    if any(f.sha256 and sha256_of(root / f.path) != f.sha256 for f in entry.files):
+        return "checksum mismatch"
+    return "available"
 
 
 def verify_files(entry: DatasetEntry, root: Path) -> dict[str, str]:

@@ -13,6 +13,7 @@ half complete.
 """
 from __future__ import annotations
 
+import logging
 import os
 import re
 import signal
@@ -21,6 +22,7 @@ import time
 from pathlib import Path
 from typing import Callable, Sequence
 
+logger = logging.getLogger(__name__)
 
 # the last line of a chunk job's log (run_each writes it, read_summary reads it)
 SUMMARY = "chunk of {calls}: {total:.2f} s CPU, {parent:.2f} s of it before and between the calls"
@@ -102,15 +104,15 @@ def run_each(calls: Sequence[tuple[str, Callable[[], int], Path]]) -> int:
             children_cpu += cpu
             if status != 0:
                 why = f"killed by signal {-status}" if status < 0 else _last_line(Path(log))
-                print(f"error: {log}: {label}: {why}", file=sys.stderr, flush=True)
+                logger.error("error: %s: %s: %s", log, label, why)
                 return status if status > 0 else 1
-            print(f"[mrslam {time.strftime('%H:%M:%S')}] {label}: done in {time.perf_counter() - t0:.1f} s, "
-                  f"{cpu:.2f} s CPU (log {log})", file=sys.stderr, flush=True)
+            logger.info("%s: done in %.1f s, %.2f s CPU (log %s)", label, time.perf_counter() - t0, cpu, log)
         # the job's process since it started: interpreter, imports, shared inputs
         end = os.times()
         parent = end.user + end.system
         summary = SUMMARY.format(calls=len(calls), total=parent + children_cpu, parent=parent)
-        print(f"[mrslam {time.strftime('%H:%M:%S')}] {summary}", file=sys.stderr, flush=True)
+        # the job's CPU for the end table (progress.py reads this line back from the job's log)
+        logger.info("%s", summary)
         return 0
     finally:
         for s, h in old.items():

@@ -4,11 +4,18 @@ mrslam.pipelines.cli ...`, or `mrslam ...` once installed).
 Every expected error (a DataError: a bad input file, configuration or
 option) ends the command with status 2 and one line `error: <file or
 option>: <problem>` on stderr; a traceback means a bug.
+
+Messages go through `logging` (the `mrslam.*` loggers), set up once here
+(`configure_logging`): -v/-q before the command, else MRSLAM_LOG_LEVEL,
+which the workflow's jobs inherit. What a command outputs (the `list` and
+`diff` tables, the summary) goes to stdout.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import logging
+import os
 import sys
 import time
 from pathlib import Path
@@ -16,9 +23,69 @@ from pathlib import Path
 from mrslam.datasets import registry
 from mrslam.datasets.errors import ConfigError, DataError
 
+# by name: run as `python -m`, this module is __main__
+log = logging.getLogger("mrslam.pipelines.cli")
 
-def _log(msg: str) -> None:
-    print(f"[mrslam {time.strftime('%H:%M:%S')}] {msg}", file=sys.stderr, flush=True)
+# the level of the `mrslam` loggers when no -v/-q is given
+ENV_LOG_LEVEL = "MRSLAM_LOG_LEVEL"
+LEVELS = {"debug": logging.DEBUG, "info": logging.INFO, "warning": logging.WARNING, "error": logging.ERROR}
+
+
+class _Stderr(logging.Handler):
+    """Writes to whatever `sys.stderr` is when a record comes: a chunk's
+    child points it at its own log (`pipelines/chunk.py`)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            sys.stderr.write(self.format(record) + "\n")
+            sys.stderr.flush()
+        except Exception:
+            self.handleError(record)
+
+
+class _Lines(logging.Formatter):
+    """`[mrslam HH:MM:SS] message` for notices (INFO, DEBUG); warnings and
+    errors as they are, since their message is the whole line (`error: ...`,
+    `note: ...`), so that they read the same where nothing configured logging
+    (Python's last-resort handler prints them bare); and a record with
+    `verbatim` set (the progress lines, `[mrslam] ...`) as it is."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        text = record.getMessage()
+        if record.exc_info:
+            text += "\n" + self.formatException(record.exc_info)
+        if record.levelno >= logging.WARNING or getattr(record, "verbatim", False):
+            return text
+        return f"[mrslam {time.strftime('%H:%M:%S', time.localtime(record.created))}] {text}"
+
+
+def log_level(verbose: int = 0, quiet: int = 0, env: str | None = None) -> int:
+    """The level of the `mrslam` loggers: -v/-q when given (each step one
+    level: -v debug, -q warnings and errors, -qq errors only), else
+    MRSLAM_LOG_LEVEL (a name of LEVELS), else info."""
+    if verbose or quiet:
+        return min(max(logging.INFO - 10 * verbose + 10 * quiet, logging.DEBUG), logging.ERROR)
+    if not env:
+        return logging.INFO
+    level = LEVELS.get(env.strip().lower())
+    if level is None:
+        raise ConfigError(ENV_LOG_LEVEL, f"{env!r} is not a log level (use one of {', '.join(LEVELS)})")
+    return level
+
+
+def configure_logging(verbose: int = 0, quiet: int = 0) -> None:
+    """Send the `mrslam` loggers' records to stderr as one line each, at
+    `log_level` (ConfigError on a bad MRSLAM_LOG_LEVEL). The entry points
+    call it, the `mrslam` command and the workflow (pipelines/common.smk);
+    library code only logs. Calling it again replaces the earlier set-up."""
+    level = log_level(verbose, quiet, os.environ.get(ENV_LOG_LEVEL))
+    package = logging.getLogger("mrslam")
+    for old in [h for h in package.handlers if isinstance(h, _Stderr)]:
+        package.removeHandler(old)
+    handler = _Stderr()
+    handler.setFormatter(_Lines())
+    package.addHandler(handler)
+    package.setLevel(level)
 
 
 def _json_option(option: str, text: str, kind: type, shape: str):
@@ -91,12 +158,12 @@ def cmd_convert(args) -> None:
 
     def one(realisation, out, raw):
         what = _which(entry, realisation)
-        _log(f"{what}: reading {entry.format} input" + (f" from {raw}" if entry.simulated else f" from {root}"))
+        log.info("%s: reading %s input from %s", what, entry.format, raw if entry.simulated else root)
         t0 = time.perf_counter()
         ds = build(entry, root, Path(raw) if raw else None, realisation=realisation)
-        _log(f"{what}: {len(ds.robots)} robots read in {time.perf_counter() - t0:.1f} s; writing {out}")
+        log.info("%s: %d robots read in %.1f s; writing %s", what, len(ds.robots), time.perf_counter() - t0, out)
         write_dataset(out, ds)
-        _log(f"{what}: done in {time.perf_counter() - t0:.1f} s")
+        log.info("%s: done in %.1f s", what, time.perf_counter() - t0)
 
     _each(args, ("realisation", "out", "raw"), one)
 
@@ -110,10 +177,10 @@ def cmd_simulate(args) -> None:
 
     def one(realisation, out):
         seed = entry.data_seed(realisation)
-        _log(f"{_which(entry, realisation)}: simulating scenario {entry.simulate} (seed {seed})")
+        log.info("%s: simulating scenario %s (seed %d)", _which(entry, realisation), entry.simulate, seed)
         t0 = time.perf_counter()
         files = generate(entry.folder, Path(out), seed=seed, variation=variation)
-        _log(f"{entry.name}: wrote {len(files)} raw files in {time.perf_counter() - t0:.1f} s")
+        log.info("%s: wrote %d raw files in %.1f s", entry.name, len(files), time.perf_counter() - t0)
 
     _each(args, ("realisation", "out"), one)
 
@@ -134,7 +201,7 @@ def _guarded(call) -> int:
     try:
         call()
     except DataError as exc:
-        print("error: " + " ".join(str(exc).splitlines()), file=sys.stderr)
+        log.error("error: %s", " ".join(str(exc).splitlines()))
         return 2
     return 0
 
@@ -175,9 +242,9 @@ def cmd_run(args) -> None:
         info = run(Path(mcap), args.method, cfg, seed, Path(out_dir), dataset=dataset)
         what = f"{args.method} (seed {seed}) on {mcap}"
         if info["status"] == "ok":
-            _log(f"{what}: {info['timing']['total_s']:.2f} s, peak RSS {info['memory']['peak_rss_mb']:.0f} MB")
+            log.info("%s: %.2f s, peak RSS %.0f MB", what, info["timing"]["total_s"], info["memory"]["peak_rss_mb"])
         else:
-            _log(f"{what}: not applicable: {info['reason']}")
+            log.info("%s: not applicable: %s", what, info["reason"])
 
     def shared(calls):
         load_method(args.method, cfg)   # imported once, before the children fork
@@ -195,7 +262,7 @@ def cmd_evaluate(args) -> None:
         out = evaluate(Path(mcap), Path(run_dir), dataset=dataset)
         write(out, Path(out_path))
         shown = {k: v for k, v in out["metrics"].items() if k in ("team_ape_rmse", "ape_rmse")}
-        _log(f"evaluated {run_dir}: {shown or out['status']}")
+        log.info("evaluated %s: %s", run_dir, shown or out["status"])
 
     def shared(calls):
         from mrslam.datasets.run_record import read_run_info
@@ -221,10 +288,10 @@ def cmd_report(args) -> None:
     res = build_report(Path(args.results), evals, comparisons, Path(args.out), variants=variants, studies=studies,
                        code=code)
     for c in res["claims"]:
-        _log(f"claim {c['id']}: {c['overall']['verdict']} ({c['overall']['reason']})")
+        log.info("claim %s: %s (%s)", c["id"], c["overall"]["verdict"], c["overall"]["reason"])
         for row in c["datasets"]:
-            _log(f"  on {row['dataset']}: {row['verdict']} ({row['reason']})")
-    _log(f"report written to {args.out}/report.md and report.html")
+            log.info("  on %s: %s (%s)", row["dataset"], row["verdict"], row["reason"])
+    log.info("report written to %s/report.md and report.html", args.out)
 
 
 def _text_file(path: Path) -> None:
@@ -248,7 +315,7 @@ def cmd_diff(args) -> None:
     try:
         ok, table = check(Path(args.baseline), Path(args.fresh), verbose=args.verbose)
     except ReportInputError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        log.error("error: %s", exc)
         raise SystemExit(2) from None
     print(table)
     if not ok:
@@ -264,19 +331,42 @@ def cmd_download(args) -> None:
             continue
         fetched = registry.download(entry, root)
         registry.verify_files(entry, root)
-        _log(f"{name}: {len(fetched)} file(s) fetched, all checksums match ({root})")
+        log.info("%s: %d file(s) fetched, all checksums match (%s)", name, len(fetched), root)
+
+
+def _list_row(name: str, root: Path) -> tuple[str, bool]:
+    """A line of `mrslam list` for dataset `name`, and whether its entry
+    loaded: a broken dataset.yaml (or an unreadable file) is its one-line
+    error, so that the other entries are still listed."""
+    try:
+        entry = registry.load_entry(name)
+        state = registry.file_state(entry, root)
+    except DataError as exc:
+        return f"{name:16s} error: {' '.join(str(exc).splitlines())}", False
+    except OSError as exc:
+        return f"{name:16s} error: {exc.filename}: cannot read the file ({exc.strerror})", False
+    return f"{name:16s} {entry.format:13s} {entry.robots} robot(s)  {state:17s}  {entry.description}", True
 
 
 def cmd_list(args) -> None:
-    root = registry.resolve_data_root(args.data_root)
-    for name in registry.list_datasets():
-        entry = registry.load_entry(name)
-        state = "simulated" if entry.simulated else ("available" if registry.is_available(entry, root) else "missing")
-        print(f"{name:16s} {entry.format:13s} {entry.robots} robot(s)  {state:9s}  {entry.description}")
+    """The registry's entries and what the data root holds of each; exit
+    status 2, after every entry, when an entry is broken."""
+    root, how = registry.data_root_source(args.data_root, "--data-root")
+    print(f"data root: {root} ({how})")
+    rows = [_list_row(name, root) for name in registry.list_datasets()]
+    for line, _ in rows:
+        print(line)
+    if not all(ok for _, ok in rows):
+        raise SystemExit(2)
 
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="mrslam", description=__doc__.splitlines()[0])
+    # before the command (`mrslam -v convert ...`): `diff --verbose` has a meaning of its own
+    p.add_argument("-v", "--verbose", dest="log_verbose", action="count", default=0,
+                   help="more messages (debug); overrides MRSLAM_LOG_LEVEL")
+    p.add_argument("-q", "--quiet", dest="log_quiet", action="count", default=0,
+                   help="fewer messages: warnings and errors (-qq: errors); overrides MRSLAM_LOG_LEVEL")
     sub = p.add_subparsers(dest="command", required=True)
     c = sub.add_parser("convert", help="convert one dataset to canonical MCAP")
     c.add_argument("--dataset", required=True)
@@ -338,9 +428,27 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def _drop_stdout() -> None:
+    """After the reader of stdout went away (`mrslam list | head`): stdout
+    to /dev/null, so that the flush at exit does not fail again."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    return _guarded(lambda: args.func(args))
+    status = _guarded(lambda: configure_logging(args.log_verbose, args.log_quiet))
+    if status:
+        return status
+    try:
+        status = _guarded(lambda: args.func(args))
+        # a closed pipe shows here rather than in the flush at exit
+        sys.stdout.flush()
+    except BrokenPipeError:
+        _drop_stdout()
+        return 0
+    return status
 
 
 if __name__ == "__main__":

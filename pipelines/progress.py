@@ -15,13 +15,13 @@ from __future__ import annotations
 import csv
 import logging
 import statistics
-import sys
 import time
 from collections import defaultdict
 from pathlib import Path
 
 from mrslam.pipelines.chunk import read_summary
 
+log = logging.getLogger(__name__)
 _EVENTS = ("job_info", "job_finished", "progress")
 
 
@@ -62,13 +62,14 @@ def _duration(seconds: float) -> str:
 
 class Progress(logging.Handler):
     """See the module docstring. `jobs_left()` returns the (rule, benchmark
-    path) of every job not finished yet, or None when unknown."""
+    path) of every job not finished yet, or None when unknown. The lines go
+    to `stream` where one is given, else to this module's logger."""
 
     def __init__(self, results: str, cores: int, jobs_left=None, stream=None, clock=time.monotonic):
         super().__init__(level=logging.INFO)
         self.cores = max(int(cores or 1), 1)
         self.jobs_left = jobs_left
-        self.stream = stream if stream is not None else sys.stderr
+        self.stream = stream
         self.clock = clock
         self.t0 = clock()
         self.earlier: dict[str, float] = {}
@@ -97,11 +98,22 @@ class Progress(logging.Handler):
                     self.finished.append((rule, bench, self.clock() - start))
                     self._last = (rule, what, self.clock() - start)
             elif event == "progress" and self._last is not None:
-                self.stream.write(self.line(int(record.done), int(record.total)) + "\n")
-                self.stream.flush()
+                self._show(self.line(int(record.done), int(record.total)))
                 self._last = None
         except Exception:  # a progress line must never stop the run
             self.handleError(record)
+
+    def _show(self, text: str) -> None:
+        if self.stream is None:
+            # INFO, shown as it is: the text brings its own `[mrslam]` prefix
+            log.info("%s", text, extra={"verbatim": True})
+        else:
+            self.stream.write(text + "\n")
+            self.stream.flush()
+
+    def show_table(self) -> None:
+        """The end table (`table`), where the progress lines go."""
+        self._show(self.table())
 
     # --- estimates -----------------------------------------------------------
     def _medians(self) -> dict[str, float]:

@@ -21,6 +21,7 @@ from __future__ import annotations
 import errno
 import fcntl
 import json
+import logging
 import os
 import shlex
 import socket
@@ -31,6 +32,10 @@ from pathlib import Path
 
 from mrslam.datasets.errors import ConfigError
 
+# Its messages are whole lines at WARNING and above, which Python prints as
+# they are where nothing configured logging (`make unlock`, a bare Snakefile).
+# by name: run as `python -m`, this module is __main__
+log = logging.getLogger("mrslam.pipelines.results_lock")
 LOCK_NAME = ".mrslam.lock"
 # folders `check` looks at when given none, if the configuration files cannot be read
 DEFAULT_RESULTS = ("results", "results/ci")
@@ -284,7 +289,7 @@ def hold(workflow, results_dir: str | os.PathLike) -> None:
     try:
         acquire(results_dir)
     except ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        log.error("error: %s", exc)
         sys.exit(2)
 
 
@@ -313,19 +318,19 @@ def main(argv: list[str] | None = None) -> int:
     ones); 0 when all are free."""
     argv = sys.argv[1:] if argv is None else argv
     if not argv or argv[0] != "check" or any(a.startswith("-") for a in argv[1:]):
-        print(USAGE, file=sys.stderr)
+        log.error("%s", USAGE)
         return 1
     held = 0
     for folder in argv[1:] or configured_results():
         try:
             info = holder(folder)
         except OSError as exc:
-            print(f"{_shown(folder)}: cannot check the lock: {exc.strerror or exc}", file=sys.stderr)
+            log.error("%s: cannot check the lock: %s", _shown(folder), exc.strerror or exc)
             return 1
         if info is not None:
             held += 1
-            print(f"{_shown(folder)}: in use by a running workflow ({describe(info)}); not unlocking: "
-                  "wait for it to finish, or stop it first", file=sys.stderr)
+            log.error("%s: in use by a running workflow (%s); not unlocking: wait for it to finish, or stop it "
+                      "first", _shown(folder), describe(info))
     return 2 if held else 0
 
 
@@ -335,5 +340,5 @@ if __name__ == "__main__":
     except KeyboardInterrupt:
         sys.exit(130)
     except Exception as exc:  # one line, never a traceback: this runs from `make unlock`
-        print(f"results_lock: {type(exc).__name__}: {exc}", file=sys.stderr)
+        log.error("results_lock: %s: %s", type(exc).__name__, exc)
         sys.exit(1)

@@ -112,15 +112,16 @@ def test_several_calls_need_one_log_each_and_lists_of_the_same_length(mcaps, tmp
     assert "error: --run-dir: 2 values for 1 calls" in capsys.readouterr().err
 
 
-def test_a_crashing_call_is_reported_with_its_traceback_in_its_log(tmp_path, capsys):
+def test_a_crashing_call_is_reported_with_its_traceback_in_its_log(tmp_path, caplog):
     def boom():
         raise RuntimeError("kernel exploded")
 
     log = tmp_path / "x.log"
     assert run_each([("first", lambda: 0, tmp_path / "ok.log"), ("second", boom, log),
                      ("third", lambda: 0, tmp_path / "never.log")]) == 1
-    err = capsys.readouterr().err
-    assert f"error: {log}: second: RuntimeError: kernel exploded" in err
+    # the library logs; the command formats (tests/test_cli_logging.py)
+    errors = [r.getMessage() for r in caplog.records if r.levelno == logging.ERROR]
+    assert errors == [f"error: {log}: second: RuntimeError: kernel exploded"]
     assert "Traceback" in log.read_text() and not (tmp_path / "never.log").exists()
 
 

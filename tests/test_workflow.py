@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -194,8 +195,56 @@ def test_interrupted_run_resumes_to_the_same_metrics(first_run):
 def test_bad_configuration_fails_at_start_naming_the_key(tmp_path, changes, message):
     out = snakemake(config_file(tmp_path, tmp_path / "r", **changes), "-n", check=False)
     assert out.returncode != 0
-    assert message in out.stdout + out.stderr
+    errors = [ln for ln in (out.stdout + out.stderr).splitlines() if ln.startswith("error: ")]
+    assert len(errors) == 1 and message in errors[0], out.stdout[-2000:] + out.stderr[-2000:]
+    assert "Traceback" not in out.stderr
     assert not (tmp_path / "r").exists()
+
+
+def planned_runs(tmp_path, *config, cfg: Path | None = None) -> tuple[set[str], str]:
+    """The runs (dataset/method/seed) a dry run plans with `--config
+    *config`, on `cfg` or else the default configuration, and its output."""
+    files = ["--configfile", str(cfg), "--replace-workflow-config"] if cfg else []
+    out = subprocess.run([SNAKEMAKE, "-n", "-p", *files, "--config", *config], cwd=REPO, capture_output=True,
+                         text=True, env=os.environ | {"HOME": str(tmp_path)})
+    text = out.stdout + out.stderr
+    assert out.returncode == 0, text[-3000:]
+    found = re.findall(r"runs/([a-z_]+)/([a-z_]+)/seed(\d+)/run\.json", text)
+    return {f"{d}/{m}/{s}" for d, m, s in found}, text
+
+
+@pytest.mark.parametrize("config", [
+    ("datasets=vicon_lab", "methods=hybrid_literal,howard", "seeds=1,2"),
+    ("datasets=[vicon_lab]", "methods=[hybrid_literal, howard]", "seeds=[1,2]"),
+])
+def test_config_narrows_the_default_matrix(tmp_path, config):
+    """Only the datasets, methods and seeds named, the claim runs too, with
+    each method's params from the configuration file."""
+    runs, text = planned_runs(tmp_path, *config)
+    assert runs == {f"vicon_lab/{m}/{s}" for m in ("hybrid_literal", "howard") for s in (1, 2)}
+    assert '"merge_confirmations": 0' in text and '"init": "encounter"' in text
+
+
+def test_claim_seeds_follow_the_seeds_unless_given(tmp_path):
+    hybrid = {"module": "hybrid_method", "params": {"particles": 5, "merge_confirmations": 0}}
+    cfg = config_file(tmp_path, tmp_path / "r", datasets=["vicon_lab"], seeds=[1, 2], claim_seeds=[1, 2, 3],
+                      methods=SMALL["methods"] | {"hybrid_literal": hybrid})
+    runs, _ = planned_runs(tmp_path, "methods=odometry,hybrid_literal", "seeds=1", cfg=cfg)
+    assert runs == {"vicon_lab/odometry/1", "vicon_lab/hybrid_literal/1"}
+    runs, _ = planned_runs(tmp_path, "methods=odometry,hybrid_literal", "seeds=1", "claim_seeds=2,3", cfg=cfg)
+    assert runs == {"vicon_lab/odometry/1"} | {f"vicon_lab/hybrid_literal/{s}" for s in (1, 2, 3)}
+
+
+@pytest.mark.parametrize("config, message", [
+    (("methods=odometry,nosuch",), "error: --config: key 'methods': 'nosuch' is not configured in "),
+    (("seeds=[1,0]",), "error: --config: key 'seeds': '0' is not a seed >= 1"),
+    (("datasets=nosuch",), "--config: unknown dataset 'nosuch'"),
+])
+def test_a_bad_narrowing_is_one_line_naming_the_key(tmp_path, config, message):
+    cfg = config_file(tmp_path, tmp_path / "r")
+    out = snakemake(cfg, "-n", "--config", *config, check=False)
+    errors = [ln for ln in (out.stdout + out.stderr).splitlines() if ln.startswith("error: ")]
+    assert out.returncode == 2 and len(errors) == 1 and message in errors[0], out.stderr[-2000:]
 
 
 def test_runs_and_evaluations_are_chunked_by_seed(tmp_path):
