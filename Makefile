@@ -10,7 +10,8 @@ CI_CONFIG := --configfile pipelines/config.ci.yaml --replace-workflow-config
 CI_METRICS := results/ci/report/metrics.json
 BASELINE := reports/baseline/metrics.json
 
-.PHONY: help env test test-fast reproduce sensitivity ci-report report-diff baseline download lint lock unlock clean
+.PHONY: help env test test-fast reproduce sensitivity ci-report report-diff baseline download lint format lock unlock clean \
+	snakemake-report browser-check
 
 help:
 	@echo "make reproduce  - set up .venv and run the default reproduction (results/)"
@@ -22,7 +23,10 @@ help:
 	@echo "make baseline   - re-record the baseline from a fresh CI report"
 	@echo "make download   - fetch missing real data sets into the data root (needs network)"
 	@echo "make unlock     - release Snakemake's lock after a hard kill (refused while a run holds results/)"
-	@echo "make lint       - snakemake --lint"
+	@echo "make lint       - ruff (lint and format check), mypy, snakefmt --check, snakemake --lint"
+	@echo "make format     - ruff format and snakefmt: rewrite the code as make lint expects"
+	@echo "make snakemake-report - Snakemake's own report of the CI run (results/ci/snakemake_report.html)"
+	@echo "make browser-check - the CI report in headless Chromium, screenshot beside it"
 	@echo "make lock       - re-pin requirements.lock from the current .venv"
 	@echo "make slurm-test - the CI matrix on a one-node Slurm cluster (root, apt-get), compared with a local run"
 	@echo "make full-report / full-report-slurm - the full matrix (pipelines/config.full.yaml), locally / on Slurm"
@@ -80,7 +84,19 @@ download: $(STAMP)
 	$(BIN)/python -m mrslam.pipelines.cli download
 
 lint: $(STAMP)
-	$(BIN)/snakemake --lint
+	.ci/lint
+
+format: $(STAMP)
+	$(BIN)/ruff format .
+	$(BIN)/snakefmt Snakefile pipelines/*.smk
+
+# Snakemake's own report of the CI run (after make ci-report): the report page, its tables and figures by category
+snakemake-report: $(STAMP)
+	$(BIN)/snakemake $(CI_CONFIG) --report results/ci/snakemake_report.html
+
+# the CI report in headless Chromium (installs chromium with apt-get as root); screenshot results/ci/report/report.png
+browser-check: $(STAMP)
+	$(BIN)/python tests/browser/check_report.py results/ci/report/report.html
 
 lock: $(STAMP)
 	@{ echo "# Pinned environment of mrslam-eval (Python 3.11). Regenerate with: make lock"; \

@@ -13,7 +13,6 @@ if not workflow.overwrite_configfiles:
     configfile: "pipelines/config.yaml"
 
 
-
 include: "pipelines/common.smk"
 include: "pipelines/convert.smk"
 include: "pipelines/run.smk"
@@ -32,7 +31,7 @@ onerror:
 
 
 rule all:
+    default_target: True
     input:
         f"{RESULTS}/mcap/summary.md",
         f"{RESULTS}/report",
-    default_target: True

@@ -6,6 +6,7 @@ warm one. Phase timings subtract this clock, so that they measure the
 algorithm and not the state of the cache; the compile time itself is
 reported on its own (`time.jit_compile_s`).
 """
+
 from __future__ import annotations
 
 import sys

@@ -1,6 +1,7 @@
 """Method `ekf`: the EKF twin of `ukf` (same models, state layout, data
 association and merge; analytic Jacobians instead of sigma points), so
 that a comparison shows what the unscented transform buys."""
+
 from __future__ import annotations
 
 from mrslam.algorithms.interface import MethodResult

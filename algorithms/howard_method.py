@@ -37,22 +37,23 @@ refers to; "encounter" (placing newcomers); "map_export".
 Fairness with `hybrid` (what the two share and where they differ): README,
 "Fairness: hybrid and Howard".
 """
+
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
+from mrslam.core.se2 import between, compose, inverse
 from mrslam.core.streams import Dataset, Poses
 
-from .howard import (DEFAULT_SIGMA, HowardFilter, HowardFilterParams, RobotLog, collect_detections,
-                     protocol_sigma)
+from .howard import DEFAULT_SIGMA, HowardFilter, HowardFilterParams, RobotLog, collect_detections, protocol_sigma
 from .interface import Merge, MethodResult, PhaseTimer
 from .params import load_flat
 from .rbpf import RBPFParams
 from .rbpf_method import run_robot
-from mrslam.core.se2 import between, compose, inverse
 
 REQUIRES = ("scan",)
 ORACLE_INPUTS = ("initial_poses",)
@@ -66,7 +67,7 @@ class HowardParams:
 
     init: str = "encounter"
     encounter_noise: bool = False
-    encounter_sigma: tuple[float, float, float] | None = None   # None: the protocol's, else DEFAULT_SIGMA
+    encounter_sigma: tuple[float, float, float] | None = None  # None: the protocol's, else DEFAULT_SIGMA
     interleave: str = "causal_first"
     acausal_per_step: int | None = None
     rbpf: RBPFParams = field(default_factory=RBPFParams)
@@ -74,15 +75,19 @@ class HowardParams:
     def __post_init__(self):
         if self.init not in INIT:
             raise ValueError(f"init must be one of {INIT}, got {self.init!r}")
-        self.filter_params(None)    # HowardFilterParams checks the other settings
+        self.filter_params(None)  # HowardFilterParams checks the other settings
 
     def filter_params(self, dataset: Dataset | None) -> HowardFilterParams:
         """The filter's own parameters on `dataset` (None: not known yet)."""
         sigma = self.encounter_sigma
         if sigma is None and dataset is not None and self.init == "encounter" and self.encounter_noise:
             sigma = protocol_sigma(dataset)
-        return HowardFilterParams(encounter_noise=self.encounter_noise, encounter_sigma=sigma or DEFAULT_SIGMA,
-                                  interleave=self.interleave, acausal_per_step=self.acausal_per_step)
+        return HowardFilterParams(
+            encounter_noise=self.encounter_noise,
+            encounter_sigma=sigma or DEFAULT_SIGMA,
+            interleave=self.interleave,
+            acausal_per_step=self.acausal_per_step,
+        )
 
 
 def parse_params(params: Mapping[str, Any] | None) -> HowardParams:
@@ -131,8 +136,10 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
     grid_map = None
     if len(merged) == 1 and len(names) > 1:
         frame = "per_robot"
-        notes.append(f"no encounter with {root}: no merge, every robot in its own frame "
-                     f"({root} from the filter, the others from their own single-robot RBPF)")
+        notes.append(
+            f"no encounter with {root}: no merge, every robot in its own frame "
+            f"({root} from the filter, the others from their own single-robot RBPF)"
+        )
         with timer.phase("map_export"):
             t, pose = hf.trajectory(root)
             trajectories[root] = Poses(t=t, pose=pose)
@@ -157,10 +164,18 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
         if unmerged:
             notes.append(f"never met the filter, left out of the common-frame result: {', '.join(unmerged)}")
     notes += _describe(hf, merged, cfg, init)
-    return MethodResult(trajectories=trajectories, frame=frame, merges=merges, grid_map=grid_map,
-                        frame_origin=root if frame == "common" else None,
-                        phases=dict(timer.totals), phases_cpu=dict(timer.cpu), deferred=dict(timer.deferred),
-                        labels=labels, notes=notes)
+    return MethodResult(
+        trajectories=trajectories,
+        frame=frame,
+        merges=merges,
+        grid_map=grid_map,
+        frame_origin=root if frame == "common" else None,
+        phases=dict(timer.totals),
+        phases_cpu=dict(timer.cpu),
+        deferred=dict(timer.deferred),
+        labels=labels,
+        notes=notes,
+    )
 
 
 def _describe(hf: HowardFilter, merged: list[str], cfg: HowardFilterParams, init: str) -> list[str]:
@@ -170,19 +185,23 @@ def _describe(hf: HowardFilter, merged: list[str], cfg: HowardFilterParams, init
         causal, acausal = hf.processed(r)
         if m.via == "encounter":
             d = m.detection
+            assert d is not None and m.backward is not None  # joined by an encounter
             how = "backward replay's detection" if m.acausal else "detection"
             placed = "noisy, one draw per particle" if cfg.encounter_noise else "exact"
-            out.append(f"{r} joined at {m.t:.2f} s by {how}: {d.observer} saw {d.target} at {d.range:.2f} m, "
-                       f"bearing {np.degrees(d.bearing):.1f} deg, heading {np.degrees(d.heading):.1f} deg; "
-                       f"placed from {m.anchor} ({placed}); "
-                       f"{len(m.backward.order)} earlier readings replayed backwards ({acausal} scans processed, "
-                       f"{m.backward_s:.2f} s), {causal} scans processed after")
+            out.append(
+                f"{r} joined at {m.t:.2f} s by {how}: {d.observer} saw {d.target} at {d.range:.2f} m, "
+                f"bearing {np.degrees(d.bearing):.1f} deg, heading {np.degrees(d.heading):.1f} deg; "
+                f"placed from {m.anchor} ({placed}); "
+                f"{len(m.backward.order)} earlier readings replayed backwards ({acausal} scans processed, "
+                f"{m.backward_s:.2f} s), {causal} scans processed after"
+            )
         else:
             out.append(f"{r}: {causal} scans processed")
     if init == "encounter":
-        out.append(f"interleave {cfg.interleave}, acausal_per_step {cfg.acausal_per_step}; "
-                   f"{len(hf.unused_detections)} later detections between robots already in the filter not used")
+        out.append(
+            f"interleave {cfg.interleave}, acausal_per_step {cfg.acausal_per_step}; "
+            f"{len(hf.unused_detections)} later detections between robots already in the filter not used"
+        )
     pf = hf.pf
-    out.append(f"{pf.n} particles, {pf.resamplings} resamplings, "
-               f"{pf.maps.unique_bytes() / 1e6:.1f} MB of map tiles")
+    out.append(f"{pf.n} particles, {pf.resamplings} resamplings, {pf.maps.unique_bytes() / 1e6:.1f} MB of map tiles")
     return out

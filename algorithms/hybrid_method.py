@@ -26,30 +26,37 @@ fused map. Phases: the engine's, `map_merging` (relativePose attempts),
 with lazy fusion, `deferred_fusion` (the fused tiles computed on first
 read, taken out of the phases that read them).
 """
+
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
-from mrslam.core.streams import Dataset, Poses
+from mrslam.core.se2 import compose, inverse
+from mrslam.core.streams import Dataset, Poses, Scans
 
 from .hybrid import HybridParams, HybridSLAM, warp_grid
 from .interface import Merge, MethodResult, PhaseTimer
 from .params import ParamError, coerce, load_flat, settings
 from .rbpf import LaserGeometry
 from .rbpf_method import odometry_at
-from mrslam.core.se2 import compose, inverse
 
 REQUIRES = ("scan",)
+
+
+def _scans(dataset: Dataset, name: str) -> Scans:
+    scans = dataset.robots[name].scans
+    assert scans is not None  # REQUIRES: every robot has scans
+    return scans
 
 
 def readings(dataset: Dataset):
     """(t, robot name, odometry pose, ranges) of every scan of every robot,
     in time order (ties: robot order)."""
     names = dataset.robot_names()
-    streams = [(n, dataset.robots[n].scans, odometry_at(dataset.robots[n].odom, dataset.robots[n].scans.t))
-               for n in names]
+    streams = [(n, _scans(dataset, n), odometry_at(dataset.robots[n].odom, _scans(dataset, n).t)) for n in names]
     t = np.concatenate([s.t for _, s, _ in streams])
     who = np.concatenate([np.full(len(s.t), i) for i, (_, s, _) in enumerate(streams)])
     k = np.concatenate([np.arange(len(s.t)) for _, s, _ in streams])
@@ -79,7 +86,7 @@ def parse_params(params: Mapping[str, Any] | None) -> HybridParams:
 def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
     hp = parse_params(params)
     timer = PhaseTimer()
-    lasers = {n: LaserGeometry.from_scans(dataset.robots[n].scans) for n in dataset.robot_names()}
+    lasers = {n: LaserGeometry.from_scans(_scans(dataset, n)) for n in dataset.robot_names()}
     slam = HybridSLAM(lasers, hp, seed, timer)
     due = hp.merge_interval_s
     for t, name, odom, ranges in readings(dataset):
@@ -93,22 +100,34 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
 
 def _result(slam: HybridSLAM, timer: PhaseTimer, hp: HybridParams) -> MethodResult:
     merged, alone = slam.merged(), slam.alone()
-    notes = [f"{slam.attempts} relativePose attempts; particles {hp.rbpf.particles}, lup {hp.lup}, "
-             f"pairing {hp.pairing}, fusion {hp.fusion}, usable_range {hp.rbpf.usable_range:g} m"]
+    notes = [
+        f"{slam.attempts} relativePose attempts; particles {hp.rbpf.particles}, lup {hp.lup}, "
+        f"pairing {hp.pairing}, fusion {hp.fusion}, usable_range {hp.rbpf.usable_range:g} m"
+    ]
     labels = []
     if hp.merge_confirmations:
         labels.append(f"merges confirmed x{hp.merge_confirmations} (not in Algorithm 3)")
-        notes.append(f"merge safeguard: a success merges once {hp.merge_confirmations} later attempt(s) agree "
-                     f"(d^2 <= {hp.merge_gate_chi2:.3g}, sd floors {hp.merge_gate_floor_m:g} m and "
-                     f"{hp.merge_gate_floor_deg:g} deg; wall agreement >= {hp.merge_gate_wall:g}; agreeing walls "
-                     f"+{hp.merge_gate_growth:.0%} over the candidate's); "
-                     f"{slam.gate.rejected} candidate(s) replaced by a disagreeing success, "
-                     f"{len(slam.gate.candidates)} unconfirmed at the end")
+        notes.append(
+            f"merge safeguard: a success merges once {hp.merge_confirmations} later attempt(s) agree "
+            f"(d^2 <= {hp.merge_gate_chi2:.3g}, sd floors {hp.merge_gate_floor_m:g} m and "
+            f"{hp.merge_gate_floor_deg:g} deg; wall agreement >= {hp.merge_gate_wall:g}; agreeing walls "
+            f"+{hp.merge_gate_growth:.0%} over the candidate's); "
+            f"{slam.gate.rejected} candidate(s) replaced by a disagreeing success, "
+            f"{len(slam.gate.candidates)} unconfirmed at the end"
+        )
     if not merged:
         trajectories = {n: Poses(*slam.trajectory(n)) for n in slam.robots}
         notes.append("no merge: every robot in its own start frame")
-        return MethodResult(trajectories=trajectories, frame="per_robot", phases=timer.totals,
-                            phases_cpu=timer.cpu, deferred=timer.deferred, labels=labels, notes=notes)
+        return MethodResult(
+            trajectories=trajectories,
+            frame="per_robot",
+            phases=timer.totals,
+            phases_cpu=timer.cpu,
+            deferred=timer.deferred,
+            labels=labels,
+            notes=notes,
+        )
+    assert slam.joint is not None and slam.anchor is not None  # a robot merged
     # Starts of the merged robots in the anchor's frame, as estimated when each joined.
     start = {slam.anchor: np.zeros(3)} | {e.robot: e.transform for e in slam.events}
     common = "robot1" if "robot1" in merged else slam.anchor
@@ -123,31 +142,51 @@ def _result(slam: HybridSLAM, timer: PhaseTimer, hp: HybridParams) -> MethodResu
     t_common = next((e.t for e in slam.events if e.robot == common), -np.inf)
     merges = []
     for e in slam.events:
-        notes.append(f"{e.robot} joined {e.into} at t={e.t:.1f} s after {e.attempts} attempt(s): acceptance "
-                     f"{e.acceptance:.3f}, transform {np.round(e.transform, 3).tolist()}, sd "
-                     f"{np.round(np.sqrt(np.diag(e.covariance)), 4).tolist()}, integration {e.integration_s:.3f} s "
-                     f"({e.integration_cpu_s:.3f} s CPU)")
+        notes.append(
+            f"{e.robot} joined {e.into} at t={e.t:.1f} s after {e.attempts} attempt(s): acceptance "
+            f"{e.acceptance:.3f}, transform {np.round(e.transform, 3).tolist()}, sd "
+            f"{np.round(np.sqrt(np.diag(e.covariance)), 4).tolist()}, integration {e.integration_s:.3f} s "
+            f"({e.integration_cpu_s:.3f} s CPU)"
+        )
         if e.robot != common:
-            merges.append(Merge(robot=e.robot, t=max(e.t, t_common),
-                                start_in_common=compose(to_common, e.transform), via="map_merging"))
+            merges.append(
+                Merge(
+                    robot=e.robot,
+                    t=max(e.t, t_common),
+                    start_in_common=compose(to_common, e.transform),
+                    via="map_merging",
+                )
+            )
     if common != slam.anchor:
         # ... and the first robot of the joint filter is the one robot1 met.
         merges.append(Merge(robot=slam.anchor, t=t_common, start_in_common=to_common.copy(), via="map_merging"))
     elif common != "robot1":
-        notes.append(f"robot1 never merged: the common frame is {common}'s start frame, and the merges are "
-                     f"relative to {common}, not robot1")
+        notes.append(
+            f"robot1 never merged: the common frame is {common}'s start frame, and the merges are "
+            f"relative to {common}, not robot1"
+        )
     if alone:
         notes.append(f"never merged (left out): {', '.join(alone)}")
     grid = slam.joint.map_of(slam.best())
     deferred = slam.joint.maps.deferred
     if deferred is not None:
-        notes.append(f"lazy fusion: {sum(e.tiles_computed for e in slam.events)} fused tiles planned, "
-                     f"{deferred.filled} computed on first read ({deferred.seconds:.3f} s), "
-                     f"{deferred.dropped} never read (their particles died), {deferred.open} still pending")
+        notes.append(
+            f"lazy fusion: {sum(e.tiles_computed for e in slam.events)} fused tiles planned, "
+            f"{deferred.filled} computed on first read ({deferred.seconds:.3f} s), "
+            f"{deferred.dropped} never read (their particles died), {deferred.open} still pending"
+        )
     if common != slam.anchor:
         grid = warp_grid(grid, to_common)
     p = hp.rbpf
-    return MethodResult(trajectories=trajectories, frame="common", merges=merges, frame_origin=common,
-                        grid_map=grid.to_grid_map(occupied=p.occupied_threshold, free=0.0),
-                        phases=timer.totals, phases_cpu=timer.cpu, deferred=timer.deferred, labels=labels,
-                        notes=notes)
+    return MethodResult(
+        trajectories=trajectories,
+        frame="common",
+        merges=merges,
+        frame_origin=common,
+        grid_map=grid.to_grid_map(occupied=p.occupied_threshold, free=0.0),
+        phases=timer.totals,
+        phases_cpu=timer.cpu,
+        deferred=timer.deferred,
+        labels=labels,
+        notes=notes,
+    )

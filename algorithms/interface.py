@@ -10,6 +10,7 @@ for the initial poses), and returns per-robot trajectories in one frame of
 its choosing, its maps or landmarks where it has them, and named, timed
 phases. It does no file I/O.
 """
+
 from __future__ import annotations
 
 import time
@@ -53,9 +54,9 @@ class MethodResult:
     # evaluator follow how transformed landmarks' errors evolve
     landmark_history: list[tuple[float, LandmarkMap]] = field(default_factory=list)
     landmark_origin: dict[int, str] = field(default_factory=dict)
-    phases: dict[str, float] = field(default_factory=dict)        # wall seconds (`PhaseTimer.totals`)
-    phases_cpu: dict[str, float] = field(default_factory=dict)    # CPU seconds (`PhaseTimer.cpu`)
-    deferred: dict[str, str] = field(default_factory=dict)        # `PhaseTimer.deferred`
+    phases: dict[str, float] = field(default_factory=dict)  # wall seconds (`PhaseTimer.totals`)
+    phases_cpu: dict[str, float] = field(default_factory=dict)  # CPU seconds (`PhaseTimer.cpu`)
+    deferred: dict[str, str] = field(default_factory=dict)  # `PhaseTimer.deferred`
     labels: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
 
@@ -71,11 +72,11 @@ class PhaseTimer:
     phase whose work it finishes (`deferred`: carved phase -> that phase),
     so that the whole of that work can be told."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.totals: dict[str, float] = {}
         self.cpu: dict[str, float] = {}
         self.deferred: dict[str, str] = {}
-        self._carved: list[list[float]] = []   # per open phase: carved-out [wall, cpu] seconds inside it
+        self._carved: list[list[float]] = []  # per open phase: carved-out [wall, cpu] seconds inside it
 
     @contextmanager
     def phase(self, name: str, carve: bool = False, completes: str | None = None):

@@ -7,18 +7,20 @@ oracle-initialised, because no real method knows those poses. With
 `init: none` each robot stays in its own odom frame (`frame="per_robot"`),
 the honest baseline for unknown initial poses.
 """
+
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
+from mrslam.core.se2 import between, compose
 from mrslam.core.streams import Dataset, Poses
 
 from .interface import Merge, MethodResult, PhaseTimer
 from .params import load
-from mrslam.core.se2 import between, compose
 
 ORACLE_INPUTS = ("initial_poses",)
 INIT = ("oracle", "none")
@@ -59,6 +61,13 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
                 odom = dataset.robots[r].odom
                 trajectories[r] = Poses(t=odom.t, pose=odom.pose)
             frame, labels = "per_robot", []
-    return MethodResult(trajectories=trajectories, frame=frame, merges=merges[1:],
-                        frame_origin=dataset.robot_names()[0] if frame == "common" else None,
-                        phases=timer.totals, phases_cpu=timer.cpu, deferred=timer.deferred, labels=labels)
+    return MethodResult(
+        trajectories=trajectories,
+        frame=frame,
+        merges=merges[1:],
+        frame_origin=dataset.robot_names()[0] if frame == "common" else None,
+        phases=timer.totals,
+        phases_cpu=timer.cpu,
+        deferred=timer.deferred,
+        labels=labels,
+    )

@@ -8,6 +8,7 @@ range raise `ParamError` naming the key, so that a typo never falls back
 to a default and the workflow can check every method's parameters before
 any job runs (see README, "Methods").
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -15,7 +16,8 @@ import math
 import re
 import types
 import typing
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 # Keys the runner adds to a method's params (oracle inputs); not settings.
 RUNNER_INPUTS = ("initial_poses",)
@@ -48,6 +50,7 @@ def for_dataset(params: Mapping[str, Any] | None, dataset: str | None) -> dict[s
     override = per.get(dataset) if dataset is not None else None
     if override is None:
         return params
+    assert dataset is not None  # no override without a dataset
     return params | settings(override, join(PER_DATASET, dataset))
 
 
@@ -108,7 +111,7 @@ def construct(cls, values: dict[str, Any], prefix: str = ""):
         name = next((n for n in names if text.startswith(n + " ")), None)
         if name is None:
             raise ParamError(prefix, text) from None
-        raise ParamError(join(prefix, name), text[len(name) + 1:]) from None
+        raise ParamError(join(prefix, name), text[len(name) + 1 :]) from None
 
 
 def coerce(hint, value, key: str):
@@ -166,8 +169,9 @@ def coerce(hint, value, key: str):
             return tuple(coerce(args[0], v, f"{key}[{i}]") for i, v in enumerate(value))
         if len(value) != len(args):
             raise ParamError(key, f"must be a list of {len(args)} values, got {len(value)}")
-        return tuple(coerce(a, v, f"{key}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+        return tuple(coerce(a, v, f"{key}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True)))
     if dataclasses.is_dataclass(hint):
+        assert isinstance(hint, type)  # a type hint: the class, not an instance
         if isinstance(value, hint):
             return value
         return load(hint, value, key)
@@ -182,4 +186,3 @@ def _show(value) -> str:
     if isinstance(value, Mapping):
         return "a mapping"
     return repr(value)
-

@@ -18,6 +18,7 @@ Params (all optional): any field of `posegraph.params.PosegraphParams`,
 e.g. `solver` batch (Levenberg-Marquardt) or isam2 (incremental), `sensor`
 auto, laser or landmarks; some defaults depend on the sensor.
 """
+
 from __future__ import annotations
 
 from mrslam.core.streams import Dataset, robot_name
@@ -38,8 +39,7 @@ def parse_params(params) -> PosegraphParams:
     return load(PosegraphParams, params)
 
 
-def build_graph(dataset: Dataset, params: PosegraphParams,
-                timer: PhaseTimer) -> tuple[LandmarkGraph, PosegraphParams]:
+def build_graph(dataset: Dataset, params: PosegraphParams, timer: PhaseTimer) -> tuple[LandmarkGraph, PosegraphParams]:
     """The graph builder for `dataset`'s sensor, and the params resolved for it."""
     p = params.resolved(dataset)
     common, landmarks = common_params(p), landmark_params(p)
@@ -66,16 +66,20 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
             merges.append(Merge(robot=name, t=t, start_in_common=start, via="graph"))
     left_out = [robot_name(r) for r in g.robots if r not in common.robots]
     if left_out:
-        notes.append(f"{', '.join(left_out)} never joined robot{first}'s frame (no detections that fix "
-                     "the relative pose): left out of the common-frame trajectories")
+        notes.append(
+            f"{', '.join(left_out)} never joined robot{first}'s frame (no detections that fix "
+            "the relative pose): left out of the common-frame trajectories"
+        )
     for what, n in sorted(g.counters.dropped.items()):
         if n:
             notes.append(f"{n} {what} not used")
     stats = getattr(g, "stats", None)
     if stats:
         notes.append("scan matching: " + ", ".join(f"{k} {v}" for k, v in stats.items()))
-    notes.append(f"solver {p.solver}, {common.smoother.graph.size()} factors, "
-                 f"{sum(len(g.tracks[r]) for r in common.robots)} poses in robot{first}'s graph")
+    notes.append(
+        f"solver {p.solver}, {common.smoother.graph.size()} factors, "
+        f"{sum(len(g.tracks[r]) for r in common.robots)} poses in robot{first}'s graph"
+    )
     landmarks, history, origin = None, [], {}
     if common.landmark_origin:
         landmarks, who = g.landmark_map(first)
@@ -88,11 +92,24 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
         from .rbpf import RBPFParams
 
         with timer.phase("mapping"):
-            grid = grid_map(trajectories, {r: dataset.robots[r].scans for r in trajectories},
-                            RBPFParams(resolution=p.grid_resolution))
-    return MethodResult(trajectories=trajectories, frame="common", merges=merges, frame_origin=robot_name(first),
-                        grid_map=grid, landmarks=landmarks,
-                        landmark_history=history, landmark_origin=origin, phases=timer.totals,
-                        phases_cpu=timer.cpu, deferred=timer.deferred,
-                        labels=["offline smoother"], notes=notes)
-
+            scans = {}
+            for rn in trajectories:
+                sc = dataset.robots[rn].scans
+                assert sc is not None  # sensor "laser": every robot has scans
+                scans[rn] = sc
+            grid = grid_map(trajectories, scans, RBPFParams(resolution=p.grid_resolution))
+    return MethodResult(
+        trajectories=trajectories,
+        frame="common",
+        merges=merges,
+        frame_origin=robot_name(first),
+        grid_map=grid,
+        landmarks=landmarks,
+        landmark_history=history,
+        landmark_origin=origin,
+        phases=timer.totals,
+        phases_cpu=timer.cpu,
+        deferred=timer.deferred,
+        labels=["offline smoother"],
+        notes=notes,
+    )

@@ -7,18 +7,19 @@ log-likelihood at the end) at each processed scan, read back through its
 ancestors, and that particle's map (`robot_maps`; `grid_map` too when there
 is a single robot, since `MethodResult` has room for one map).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from mrslam.core.se2 import wrap
 from mrslam.core.streams import Dataset, GridMap, Odometry, Poses
 
 from .interface import MethodResult, PhaseTimer
 from .params import load
 from .rbpf import LaserGeometry, ParticleFilter, RBPFParams
-from mrslam.core.se2 import wrap
 
 REQUIRES = ("scan",)
 
@@ -35,15 +36,19 @@ def odometry_at(odom: Odometry, t: np.ndarray) -> np.ndarray:
     if len(odom.t) == len(t) and np.array_equal(odom.t, t):
         return odom.pose.copy()
     theta = np.unwrap(odom.pose[:, 2])
-    return np.column_stack([np.interp(t, odom.t, odom.pose[:, 0]),
-                            np.interp(t, odom.t, odom.pose[:, 1]),
-                            wrap(np.interp(t, odom.t, theta))])
+    return np.column_stack(
+        [
+            np.interp(t, odom.t, odom.pose[:, 0]),
+            np.interp(t, odom.t, odom.pose[:, 1]),
+            wrap(np.interp(t, odom.t, theta)),
+        ]
+    )
 
 
 def run_robot(odom: Odometry, scans, params: RBPFParams, seed, timer: PhaseTimer | None = None) -> ParticleFilter:
     """One robot's filter, fed with every scan and the odometry at its time."""
     pf = ParticleFilter(params, LaserGeometry.from_scans(scans), seed=seed, timer=timer)
-    for t, pose, ranges in zip(scans.t, odometry_at(odom, scans.t), scans.ranges):
+    for t, pose, ranges in zip(scans.t, odometry_at(odom, scans.t), scans.ranges, strict=True):
         pf.step(pose, ranges, t=float(t))
     return pf
 
@@ -62,14 +67,23 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
         rs = dataset.robots[name]
         # Each robot gets its own stream of random numbers, fixed by (seed, robot).
         rng = np.random.default_rng(np.random.SeedSequence([seed, rs.index]))
+        assert rs.scans is not None  # REQUIRES: scans
         pf = run_robot(rs.odom, rs.scans, p, rng, timer)
         with timer.phase("map_export"):
             t, pose = pf.trajectory()
             trajectories[name] = Poses(t=t, pose=pose)
             maps[name] = pf.grid_map()
-        notes.append(f"{name}: {len(t)} of {len(rs.scans)} scans processed, {pf.resamplings} resamplings, "
-                     f"{pf.maps.unique_bytes() / 1e6:.1f} MB of map tiles for {p.particles} particles")
-    return RBPFResult(trajectories=trajectories, frame="per_robot",
-                      grid_map=next(iter(maps.values())) if len(maps) == 1 else None,
-                      phases=timer.totals, phases_cpu=timer.cpu, deferred=timer.deferred, notes=notes,
-                      robot_maps=maps)
+        notes.append(
+            f"{name}: {len(t)} of {len(rs.scans)} scans processed, {pf.resamplings} resamplings, "
+            f"{pf.maps.unique_bytes() / 1e6:.1f} MB of map tiles for {p.particles} particles"
+        )
+    return RBPFResult(
+        trajectories=trajectories,
+        frame="per_robot",
+        grid_map=next(iter(maps.values())) if len(maps) == 1 else None,
+        phases=timer.totals,
+        phases_cpu=timer.cpu,
+        deferred=timer.deferred,
+        notes=notes,
+        robot_maps=maps,
+    )

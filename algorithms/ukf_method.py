@@ -6,6 +6,7 @@ the true start poses in `params["initial_poses"]`; the result is labelled
 oracle-initialised); `init: encounter` the unknown-initial-poses case,
 merging robots when they meet. Other parameters: `ukf.params.SlamParams`.
 """
+
 from __future__ import annotations
 
 from mrslam.algorithms.interface import MethodResult

@@ -16,6 +16,7 @@ GMapping comparison used. Two details keep the noise physical:
 - rotation magnitudes that size the noise are folded to min(|r|, pi - |r|),
   so that a small step backwards (rot1 ~ pi) is not treated as a half turn.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -34,7 +35,7 @@ class OdometryNoise:
     min_trans: float = 0.01
 
 
-def decompose(p0, p1, min_trans: float = 0.01):
+def decompose(p0, p1, min_trans: float = 0.01) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(rot1, trans, rot2) of each step p0[k] -> p1[k] (arrays (N, 3))."""
     p0 = np.asarray(p0, dtype=float)
     p1 = np.asarray(p1, dtype=float)

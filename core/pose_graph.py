@@ -1,6 +1,7 @@
 """A 2-D pose graph as plain arrays: what the g2o reader
 (`datasets.g2o`) returns and the pose-graph back end
 (`algorithms.posegraph.backend`) optimises."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass

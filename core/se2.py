@@ -1,4 +1,5 @@
 """Planar rigid-body helpers on (x, y, theta) arrays, vectorised over rows."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -16,21 +17,27 @@ def compose(a, b):
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     c, s = np.cos(a[..., 2]), np.sin(a[..., 2])
-    return np.stack([
-        a[..., 0] + c * b[..., 0] - s * b[..., 1],
-        a[..., 1] + s * b[..., 0] + c * b[..., 1],
-        wrap(a[..., 2] + b[..., 2]),
-    ], axis=-1)
+    return np.stack(
+        [
+            a[..., 0] + c * b[..., 0] - s * b[..., 1],
+            a[..., 1] + s * b[..., 0] + c * b[..., 1],
+            wrap(a[..., 2] + b[..., 2]),
+        ],
+        axis=-1,
+    )
 
 
 def inverse(a):
     a = np.asarray(a, dtype=float)
     c, s = np.cos(a[..., 2]), np.sin(a[..., 2])
-    return np.stack([
-        -c * a[..., 0] - s * a[..., 1],
-        s * a[..., 0] - c * a[..., 1],
-        wrap(-a[..., 2]),
-    ], axis=-1)
+    return np.stack(
+        [
+            -c * a[..., 0] - s * a[..., 1],
+            s * a[..., 0] - c * a[..., 1],
+            wrap(-a[..., 2]),
+        ],
+        axis=-1,
+    )
 
 
 def between(a, b):

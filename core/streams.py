@@ -8,6 +8,7 @@ format; they all take a `Dataset`.
 Angles are radians, lengths metres, poses (x, y, theta) with theta wrapped
 to [-pi, pi).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -128,8 +129,7 @@ class LandmarkObservations:
         object.__setattr__(self, "landmark_id", _as(self.landmark_id, np.int64, 1, "landmarks.landmark_id"))
         object.__setattr__(self, "range", _as(self.range, np.float64, 1, "landmarks.range"))
         object.__setattr__(self, "bearing", _as(self.bearing, np.float64, 1, "landmarks.bearing"))
-        _same_length("landmarks", t=self.t, landmark_id=self.landmark_id,
-                     range=self.range, bearing=self.bearing)
+        _same_length("landmarks", t=self.t, landmark_id=self.landmark_id, range=self.range, bearing=self.bearing)
 
     def __len__(self) -> int:
         return len(self.t)
@@ -153,8 +153,9 @@ class RobotDetections:
         object.__setattr__(self, "range", _as(self.range, np.float64, 1, "detections.range"))
         object.__setattr__(self, "bearing", _as(self.bearing, np.float64, 1, "detections.bearing"))
         object.__setattr__(self, "heading", _as(self.heading, np.float64, 1, "detections.heading"))
-        _same_length("detections", t=self.t, robot=self.robot, range=self.range,
-                     bearing=self.bearing, heading=self.heading)
+        _same_length(
+            "detections", t=self.t, robot=self.robot, range=self.range, bearing=self.bearing, heading=self.heading
+        )
 
     def __len__(self) -> int:
         return len(self.t)

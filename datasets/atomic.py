@@ -8,15 +8,16 @@ folder inside it and renamed into place together. The result is readable
 by the group and others as the umask allows (a temporary file is created
 0600), or keeps the mode of the file it replaces.
 """
+
 from __future__ import annotations
 
 import os
 import shutil
 import stat
 import uuid
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
 
 
 def _existing_mode(path: Path) -> int | None:
@@ -67,7 +68,7 @@ def atomic_dir(path: str | Path) -> Iterator[Path]:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{uuid.uuid4().hex[:12]}")
-    tmp.mkdir()     # 0777 less the umask
+    tmp.mkdir()  # 0777 less the umask
     mode = _existing_mode(path)
     if mode is not None:
         os.chmod(tmp, mode)
@@ -149,5 +150,5 @@ def _replace_all(stage: Path, folder: Path) -> None:
 def _keep(path: Path, copy: Path) -> None:
     try:
         os.link(path, copy)
-    except OSError:     # a file system without hard links
+    except OSError:  # a file system without hard links
         shutil.copy2(path, copy)

@@ -65,18 +65,21 @@ round-trip repr (a bit-exact round trip of float64) and ranges with 4 decimals
 (within 5e-5 m; values that came from a CARMEN file, which has at most 3
 decimals, come back bit-exact as float32).
 """
+
 from __future__ import annotations
 
 import gzip
 import math
 import re
 from collections import Counter
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable, Iterator, Literal, Mapping
+from typing import Any, Literal
 
 import numpy as np
 
+from mrslam.core.streams import _as, _same_length
 from mrslam.datasets.atomic import atomic_file
 from mrslam.datasets.errors import FormatError
 from mrslam.datasets.text_lines import (
@@ -89,7 +92,6 @@ from mrslam.datasets.text_lines import (
     need_tokens,
     range_tokens,
 )
-from mrslam.core.streams import _as, _same_length
 
 # SICK LMS "no valid return" codes start at 8183 in the sensor's unit (cm here).
 DEFAULT_RANGE_MAX = 81.83
@@ -135,8 +137,7 @@ class CarmenOdometry:
             col = _zeros_if_none(getattr(self, name), n)
             object.__setattr__(self, name, _as(col, np.float64, 1, f"odom.{name}"))
         object.__setattr__(self, "line", _lines_col(self.line, n))
-        _same_length("odom", t=t, pose=self.pose, tv=self.tv, rv=self.rv,
-                     accel=self.accel, line=self.line)
+        _same_length("odom", t=t, pose=self.pose, tv=self.tv, rv=self.rv, accel=self.accel, line=self.line)
 
     def __len__(self) -> int:
         return len(self.t)
@@ -160,8 +161,9 @@ class CarmenLaser:
         object.__setattr__(self, "laser_pose", _as(self.laser_pose, np.float64, 2, "laser.laser_pose", 3))
         object.__setattr__(self, "odom_pose", _as(self.odom_pose, np.float64, 2, "laser.odom_pose", 3))
         object.__setattr__(self, "line", _lines_col(self.line, len(t)))
-        _same_length("laser", t=t, ranges=self.ranges, laser_pose=self.laser_pose,
-                     odom_pose=self.odom_pose, line=self.line)
+        _same_length(
+            "laser", t=t, ranges=self.ranges, laser_pose=self.laser_pose, odom_pose=self.odom_pose, line=self.line
+        )
 
     @property
     def n_beams(self) -> int:
@@ -195,10 +197,18 @@ class CarmenRobotLaser:
         object.__setattr__(self, "laser_pose", _as(self.laser_pose, np.float64, 2, "robotlaser.laser_pose", 3))
         object.__setattr__(self, "robot_pose", _as(self.robot_pose, np.float64, 2, "robotlaser.robot_pose", 3))
         object.__setattr__(self, "line", _lines_col(self.line, len(t)))
-        _same_length("robotlaser", t=t, start_angle=self.start_angle, fov=self.fov,
-                     resolution=self.resolution, max_range=self.max_range,
-                     ranges=self.ranges, laser_pose=self.laser_pose,
-                     robot_pose=self.robot_pose, line=self.line)
+        _same_length(
+            "robotlaser",
+            t=t,
+            start_angle=self.start_angle,
+            fov=self.fov,
+            resolution=self.resolution,
+            max_range=self.max_range,
+            ranges=self.ranges,
+            laser_pose=self.laser_pose,
+            robot_pose=self.robot_pose,
+            line=self.line,
+        )
 
     @property
     def n_beams(self) -> int:
@@ -223,8 +233,7 @@ class CarmenTruePos:
         object.__setattr__(self, "true_pose", _as(self.true_pose, np.float64, 2, "truepos.true_pose", 3))
         object.__setattr__(self, "odom_pose", _as(self.odom_pose, np.float64, 2, "truepos.odom_pose", 3))
         object.__setattr__(self, "line", _lines_col(self.line, len(t)))
-        _same_length("truepos", t=t, true_pose=self.true_pose,
-                     odom_pose=self.odom_pose, line=self.line)
+        _same_length("truepos", t=t, true_pose=self.true_pose, odom_pose=self.odom_pose, line=self.line)
 
     def __len__(self) -> int:
         return len(self.t)
@@ -254,8 +263,9 @@ class CarmenLog:
 # ---------------------------------------------------------------- geometry
 
 
-def flaser_geometry(n_beams: int, params: Mapping[str, str] | None = None, *,
-                    laser: Literal["front", "rear"] = "front") -> tuple[float, float, float]:
+def flaser_geometry(
+    n_beams: int, params: Mapping[str, str] | None = None, *, laser: Literal["front", "rear"] = "front"
+) -> tuple[float, float, float]:
     """Beam geometry of an old-format FLASER / RLASER scan.
 
     Parameters
@@ -319,8 +329,9 @@ def _parse_laser(tok):
 
 def _parse_robotlaser(tok):
     if len(tok) < 9:
-        raise LineError(f"ROBOTLASER1 needs 8 fields before its ranges but the line has "
-                        f"{len(tok)} tokens (truncated line)")
+        raise LineError(
+            f"ROBOTLASER1 needs 8 fields before its ranges but the line has {len(tok)} tokens (truncated line)"
+        )
     head = finite_number_tokens(tok, 1, 8)
     n = count_token(tok, 8, "beam count")
     k = count_token(tok, 9 + n, "remission count")
@@ -328,7 +339,7 @@ def _parse_robotlaser(tok):
     ranges = range_tokens(tok, 9, n)
     rest = finite_number_tokens(tok, 10 + n, n + k + 22)
     finite_number_tokens(tok, n + k + 23, n + k + 24)
-    poses = rest[k:k + 6]
+    poses = rest[k : k + 6]
     # start_angle, fov, angular_resolution, maximum_range
     return rest[-1], n, (head[1:5], ranges, poses)
 
@@ -366,20 +377,26 @@ class _Stream:
 
     def _check_beams(self, n_beams: int | None) -> None:
         if self.n_beams is not None and n_beams != self.n_beams:
-            raise LineError(f"{self.kind} has {n_beams} beams but the earlier {self.kind} scans "
-                            f"have {self.n_beams} (first at line {self.first_line}); "
-                            "the beam count must not change")
+            raise LineError(
+                f"{self.kind} has {n_beams} beams but the earlier {self.kind} scans "
+                f"have {self.n_beams} (first at line {self.first_line}); "
+                "the beam count must not change"
+            )
 
     def _check_time(self, t: float, lineno: int) -> None:
         if not self.t or t > self.t[-1]:
             return
         prev, prev_line = self.t[-1], self.lines[-1]
         if t == prev:
-            problem = (f"duplicate timestamp: {self.kind} time {t!r} equals that of the "
-                       f"previous {self.kind} (line {prev_line})")
+            problem = (
+                f"duplicate timestamp: {self.kind} time {t!r} equals that of the "
+                f"previous {self.kind} (line {prev_line})"
+            )
         else:
-            problem = (f"time goes backwards: {self.kind} time {t!r} is earlier than "
-                       f"{prev!r} of the previous {self.kind} (line {prev_line})")
+            problem = (
+                f"time goes backwards: {self.kind} time {t!r} is earlier than "
+                f"{prev!r} of the previous {self.kind} (line {prev_line})"
+            )
         if self.keep_time_issues is None:
             raise LineError(problem)
         self.keep_time_issues.append((lineno, problem))
@@ -392,8 +409,12 @@ def _parse_param(tok: list[str], params: dict[str, str]) -> None:
     params[tok[1]] = tok[2]
 
 
-def read_carmen(path: str | Path, *, on_error: Literal["strict", "skip"] = "strict",
-                time_order: Literal["strict", "keep"] = "strict") -> CarmenLog:
+def read_carmen(
+    path: str | Path,
+    *,
+    on_error: Literal["strict", "skip"] = "strict",
+    time_order: Literal["strict", "keep"] = "strict",
+) -> CarmenLog:
     """Read a CARMEN log (plain or gzip).
 
     Parameters
@@ -433,13 +454,16 @@ def read_carmen(path: str | Path, *, on_error: Literal["strict", "skip"] = "stri
             _read_line(tok, lineno, params, streams, skipped)
 
     return CarmenLog(
-        path=path, params=params,
+        path=path,
+        params=params,
         odom=_odometry(streams["ODOM"]),
         flaser=_laser(streams["FLASER"]),
         rlaser=_laser(streams["RLASER"]),
         robotlaser=_robotlaser(streams["ROBOTLASER1"]),
         truepos=_truepos(streams["TRUEPOS"]),
-        skipped=dict(skipped), bad_lines=bad.bad_lines, time_issues=time_issues,
+        skipped=dict(skipped),
+        bad_lines=bad.bad_lines,
+        time_issues=time_issues,
     )
 
 
@@ -470,18 +494,25 @@ def _stack_ranges(rows: list[np.ndarray], n_beams: int | None) -> np.ndarray:
 
 def _odometry(s: _Stream) -> CarmenOdometry:
     v = _table(s, 6)
-    return CarmenOdometry(t=s.t, pose=v[:, :3], tv=v[:, 3], rv=v[:, 4], accel=v[:, 5], line=s.lines)
+    return CarmenOdometry(
+        t=np.asarray(s.t), pose=v[:, :3], tv=v[:, 3], rv=v[:, 4], accel=v[:, 5], line=np.asarray(s.lines)
+    )
 
 
 def _truepos(s: _Stream) -> CarmenTruePos:
     v = _table(s, 6)
-    return CarmenTruePos(t=s.t, true_pose=v[:, :3], odom_pose=v[:, 3:], line=s.lines)
+    return CarmenTruePos(t=np.asarray(s.t), true_pose=v[:, :3], odom_pose=v[:, 3:], line=np.asarray(s.lines))
 
 
 def _laser(s: _Stream) -> CarmenLaser:
     poses = np.array([p for _, p in s.rows]).reshape(len(s.rows), 6)
-    return CarmenLaser(t=s.t, ranges=_stack_ranges([r for r, _ in s.rows], s.n_beams),
-                       laser_pose=poses[:, :3], odom_pose=poses[:, 3:], line=s.lines)
+    return CarmenLaser(
+        t=np.asarray(s.t),
+        ranges=_stack_ranges([r for r, _ in s.rows], s.n_beams),
+        laser_pose=poses[:, :3],
+        odom_pose=poses[:, 3:],
+        line=np.asarray(s.lines),
+    )
 
 
 def _robotlaser(s: _Stream) -> CarmenRobotLaser:
@@ -489,15 +520,26 @@ def _robotlaser(s: _Stream) -> CarmenRobotLaser:
     geometry = np.array([g for g, _, _ in s.rows]).reshape(n, 4)
     poses = np.array([p for _, _, p in s.rows]).reshape(n, 6)
     return CarmenRobotLaser(
-        t=s.t, start_angle=geometry[:, 0], fov=geometry[:, 1], resolution=geometry[:, 2],
-        max_range=geometry[:, 3], ranges=_stack_ranges([r for _, r, _ in s.rows], s.n_beams),
-        laser_pose=poses[:, :3], robot_pose=poses[:, 3:], line=s.lines)
+        t=np.asarray(s.t),
+        start_angle=geometry[:, 0],
+        fov=geometry[:, 1],
+        resolution=geometry[:, 2],
+        max_range=geometry[:, 3],
+        ranges=_stack_ranges([r for _, r, _ in s.rows], s.n_beams),
+        laser_pose=poses[:, :3],
+        robot_pose=poses[:, 3:],
+        line=np.asarray(s.lines),
+    )
 
 
 # ---------------------------------------------------------------- writing
 
-_KINDS = (("ODOM", CarmenOdometry), ("TRUEPOS", CarmenTruePos),
-          ("FLASER", CarmenLaser), ("RLASER", CarmenLaser))
+_KINDS: tuple[tuple[str, type[Any]], ...] = (
+    ("ODOM", CarmenOdometry),
+    ("TRUEPOS", CarmenTruePos),
+    ("FLASER", CarmenLaser),
+    ("RLASER", CarmenLaser),
+)
 _FORMAT_COMMENTS = {
     "ODOM": "# ODOM x y theta tv rv accel",
     "TRUEPOS": "# TRUEPOS true_x true_y true_theta odom_x odom_y odom_theta",
@@ -506,10 +548,17 @@ _FORMAT_COMMENTS = {
 }
 
 
-def write_carmen(path: str | Path, *, params: Mapping[str, object] | None = None,
-                 odom: CarmenOdometry | None = None, flaser: CarmenLaser | None = None,
-                 rlaser: CarmenLaser | None = None, truepos: CarmenTruePos | None = None,
-                 host: str = DEFAULT_HOST, comments: Iterable[str] = ()) -> Path:
+def write_carmen(
+    path: str | Path,
+    *,
+    params: Mapping[str, object] | None = None,
+    odom: CarmenOdometry | None = None,
+    flaser: CarmenLaser | None = None,
+    rlaser: CarmenLaser | None = None,
+    truepos: CarmenTruePos | None = None,
+    host: str = DEFAULT_HOST,
+    comments: Iterable[str] = (),
+) -> Path:
     """Write a CARMEN log atomically (gzip if `path` ends in ``.gz``).
 
     PARAM lines come first, then all records merged in time order (ODOM before
@@ -537,19 +586,19 @@ def write_carmen(path: str | Path, *, params: Mapping[str, object] | None = None
     """
     path = Path(path)
     _check_word(host, "host")
-    params = {str(k): str(v) for k, v in (params or {}).items()}
-    for name, value in params.items():
+    words = {str(k): str(v) for k, v in (params or {}).items()}
+    for name, value in words.items():
         _check_word(name, "PARAM name")
         _check_word(value, f"PARAM {name} value")
     comments = [str(c) for c in comments]
     if any("\n" in c or "\r" in c for c in comments):
         raise ValueError("a comment must be a single line")
     given = {"ODOM": odom, "TRUEPOS": truepos, "FLASER": flaser, "RLASER": rlaser}
-    tables = [(kind, given[kind]) for kind, _ in _KINDS if given[kind] is not None]
+    tables = [(kind, rec) for kind, _ in _KINDS if (rec := given[kind]) is not None]
     for kind, rec in tables:
         _check_record(kind, rec)
     t0 = min((float(rec.t[0]) for _, rec in tables if len(rec)), default=0.0)
-    _write_atomically(path, _log_lines(params, tables, host, t0, comments))
+    _write_atomically(path, _log_lines(words, tables, host, t0, comments))
     return path
 
 
@@ -568,21 +617,29 @@ def _check_record(kind: str, rec) -> None:
     back = np.flatnonzero(np.diff(t) <= 0)
     if back.size:
         i = int(back[0]) + 1
-        raise ValueError(f"{kind}: times must increase strictly, record {i} at {t[i]!r} "
-                         f"follows {t[i - 1]!r} (read_carmen would reject the file)")
+        raise ValueError(
+            f"{kind}: times must increase strictly, record {i} at {t[i]!r} "
+            f"follows {t[i - 1]!r} (read_carmen would reject the file)"
+        )
     for name in _value_fields(kind):
         if not np.all(np.isfinite(getattr(rec, name))):
             raise ValueError(f"{kind}: {name} must be finite")
     if kind in ("FLASER", "RLASER"):
         r = rec.ranges
         if not np.all(np.isfinite(r) & (r >= 0)):
-            raise ValueError(f"{kind}: ranges must be finite and >= 0; write a beam with no "
-                             f"return as the maximum range (e.g. {DEFAULT_RANGE_MAX} m)")
+            raise ValueError(
+                f"{kind}: ranges must be finite and >= 0; write a beam with no "
+                f"return as the maximum range (e.g. {DEFAULT_RANGE_MAX} m)"
+            )
 
 
 def _value_fields(kind: str) -> tuple[str, ...]:
-    return {"ODOM": ("pose", "tv", "rv", "accel"), "TRUEPOS": ("true_pose", "odom_pose"),
-            "FLASER": ("laser_pose", "odom_pose"), "RLASER": ("laser_pose", "odom_pose")}[kind]
+    return {
+        "ODOM": ("pose", "tv", "rv", "accel"),
+        "TRUEPOS": ("true_pose", "odom_pose"),
+        "FLASER": ("laser_pose", "odom_pose"),
+        "RLASER": ("laser_pose", "odom_pose"),
+    }[kind]
 
 
 def _numbers(values) -> str:
@@ -592,6 +649,7 @@ def _numbers(values) -> str:
 
 def _odom_line(kind: str, rec: CarmenOdometry, i: int, host: str, t0: float) -> str:
     t = float(rec.t[i])
+    assert rec.tv is not None and rec.rv is not None and rec.accel is not None  # zeros if not given
     values = rec.pose[i].tolist() + [float(rec.tv[i]), float(rec.rv[i]), float(rec.accel[i]), t]
     return f"ODOM {_numbers(values)} {host} {t - t0!r}\n"
 
@@ -609,12 +667,15 @@ def _laser_line(kind: str, rec: CarmenLaser, i: int, host: str, t0: float) -> st
     return f"{kind} {len(ranges)} {'%.4f ' * len(ranges) % tuple(ranges)}{_numbers(values)} {host} {t - t0!r}\n"
 
 
-_LINE_WRITERS = {"ODOM": _odom_line, "TRUEPOS": _truepos_line,
-                 "FLASER": _laser_line, "RLASER": _laser_line}
+_LINE_WRITERS: dict[str, Callable[..., str]] = {
+    "ODOM": _odom_line,
+    "TRUEPOS": _truepos_line,
+    "FLASER": _laser_line,
+    "RLASER": _laser_line,
+}
 
 
-def _log_lines(params: dict[str, str], tables: list, host: str, t0: float,
-               comments: list[str]) -> Iterator[str]:
+def _log_lines(params: dict[str, str], tables: list, host: str, t0: float, comments: list[str]) -> Iterator[str]:
     yield "# CARMEN Logfile\n"
     yield "# file format is one message per line\n"
     yield "# message_name [message contents] ipc_timestamp ipc_hostname logger_timestamp\n"
@@ -654,4 +715,3 @@ def _write_chunks(out, lines: Iterable[str], chunk: int = 1000) -> None:
             out.write("".join(buffer).encode("utf-8"))
             buffer.clear()
     out.write("".join(buffer).encode("utf-8"))
-

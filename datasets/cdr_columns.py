@@ -9,6 +9,7 @@ every message with one numpy view. Anything else (other byte order,
 sequences of structs, messages that differ in length or strings) returns
 None and the caller falls back to rosbags' per-message deserialisation.
 """
+
 from __future__ import annotations
 
 import struct
@@ -17,9 +18,19 @@ import numpy as np
 from rosbags.typesys.store import Nodetype
 
 PRIMITIVES = {
-    "bool": ("u1", 1), "byte": ("u1", 1), "char": ("u1", 1), "int8": ("i1", 1), "uint8": ("u1", 1),
-    "int16": ("<i2", 2), "uint16": ("<u2", 2), "int32": ("<i4", 4), "uint32": ("<u4", 4),
-    "int64": ("<i8", 8), "uint64": ("<u8", 8), "float32": ("<f4", 4), "float64": ("<f8", 8),
+    "bool": ("u1", 1),
+    "byte": ("u1", 1),
+    "char": ("u1", 1),
+    "int8": ("i1", 1),
+    "uint8": ("u1", 1),
+    "int16": ("<i2", 2),
+    "uint16": ("<u2", 2),
+    "int32": ("<i4", 4),
+    "uint32": ("<u4", 4),
+    "int64": ("<i8", 8),
+    "uint64": ("<u8", 8),
+    "float32": ("<f4", 4),
+    "float64": ("<f8", 8),
 }
 CDR_LE = b"\x00\x01"
 HEADER = 4  # encapsulation header; CDR alignment counts from its end
@@ -94,7 +105,7 @@ def decode_columns(store, typename: str, payloads: list[bytes]) -> dict[str, np.
     cols = {}
     for path, (off, dtype, size, count) in fields.items():
         n = 1 if count is None else count
-        block = np.ascontiguousarray(buf[:, off:off + size * n])
+        block = np.ascontiguousarray(buf[:, off : off + size * n])
         arr = block.view(np.dtype(dtype)).reshape(len(payloads), n)
         cols[path] = arr[:, 0] if count is None else arr
     return cols
@@ -102,6 +113,7 @@ def decode_columns(store, typename: str, payloads: list[bytes]) -> dict[str, np.
 
 def columns_from_messages(messages: list, paths: list[str]) -> dict[str, np.ndarray]:
     """The same columns taken from deserialised messages (the slow path)."""
+
     def get(msg, path):
         for part in path.split("."):
             msg = getattr(msg, part)

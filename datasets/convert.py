@@ -13,26 +13,30 @@ inputs that would leave a robot without data, naming the file; and
 non-empty odometry, scans and ground truth, finite values, time order),
 again naming the input file each stream came from.
 """
+
 from __future__ import annotations
 
 import json
 import os
 import re
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path, PurePosixPath
-from typing import Mapping
+from typing import Literal
 
 import numpy as np
 
 from mrslam.core.se2 import between
+from mrslam.core.streams import Dataset, Odometry, Poses, RobotStreams, Scans, robot_name, robot_names
 
 from . import registry
 from .errors import ConfigError, FormatError
 from .log_split import add_detections, scan_times, split_log
 from .mcap_io import metadata_json, write_dataset
 from .registry import DatasetEntry
-from mrslam.core.streams import Dataset, Odometry, Poses, RobotStreams, Scans, robot_name, robot_names
+
+OnError = Literal["strict", "skip"]
 
 
 def converter_version() -> str:
@@ -97,15 +101,23 @@ def _check_carmen_entry(entry: DatasetEntry) -> None:
     split = entry.protocol.get("split")
     if split is not None:
         if n != 1:
-            raise _entry_error(entry, ["files"], f"key 'files': protocol.split splits exactly one log, "
-                               f"but {n} files are listed")
+            raise _entry_error(
+                entry, ["files"], f"key 'files': protocol.split splits exactly one log, but {n} files are listed"
+            )
         segments = split.get("segments", 2)
         if segments != entry.robots:
-            raise _entry_error(entry, ["robots"], f"key 'robots': {entry.robots}, but protocol.split.segments "
-                               f"is {segments}, and the split makes one robot per segment")
+            raise _entry_error(
+                entry,
+                ["robots"],
+                f"key 'robots': {entry.robots}, but protocol.split.segments "
+                f"is {segments}, and the split makes one robot per segment",
+            )
     elif n != entry.robots:
-        raise _entry_error(entry, ["files"], f"key 'files': {n} logs for {entry.robots} robots (one log per "
-                           "robot, or protocol.split to split one log)")
+        raise _entry_error(
+            entry,
+            ["files"],
+            f"key 'files': {n} logs for {entry.robots} robots (one log per robot, or protocol.split to split one log)",
+        )
 
 
 def _check_mrclam_entry(entry: DatasetEntry) -> None:
@@ -121,21 +133,28 @@ def _check_mrclam_entry(entry: DatasetEntry) -> None:
     kinds = robot_file_kinds(names)
     if sorted(kinds) != list(range(1, entry.robots + 1)):
         listed = ", ".join(f"Robot{k}" for k in sorted(kinds)) or "none"
-        raise _entry_error(entry, ["robots"], f"key 'robots': {entry.robots}, but the files listed are those "
-                           f"of {listed} (robots: K needs the files of Robot1..RobotK)")
+        raise _entry_error(
+            entry,
+            ["robots"],
+            f"key 'robots': {entry.robots}, but the files listed are those "
+            f"of {listed} (robots: K needs the files of Robot1..RobotK)",
+        )
     for k in sorted(kinds):
         missing = [kind for kind in ROBOT_FILE_KINDS if kind not in kinds[k]]
         if missing:
-            raise _entry_error(entry, ["files"], f"key 'files': Robot{k}_{missing[0]}.dat is not listed "
-                               f"(every robot has {', '.join(ROBOT_FILE_KINDS)} files)")
+            raise _entry_error(
+                entry,
+                ["files"],
+                f"key 'files': Robot{k}_{missing[0]}.dat is not listed "
+                f"(every robot has {', '.join(ROBOT_FILE_KINDS)} files)",
+            )
 
 
 def _check_dpslam_entry(entry: DatasetEntry) -> None:
     if entry.robots != 1:
         raise _entry_error(entry, ["robots"], f"key 'robots': {entry.robots}, but a DP-SLAM log records one robot")
     if len(entry.files) != 1:
-        raise _entry_error(entry, ["files"], f"key 'files': {len(entry.files)} files, but a DP-SLAM dataset "
-                           "is one log")
+        raise _entry_error(entry, ["files"], f"key 'files': {len(entry.files)} files, but a DP-SLAM dataset is one log")
 
 
 _ROBOT_STEM = re.compile(r"robot([1-9][0-9]*)")
@@ -146,7 +165,7 @@ def _bag_order(bags: list) -> list:
     robot10 follows robot9), else by name."""
     numbers = [_ROBOT_STEM.fullmatch(PurePosixPath(b).stem) for b in bags]
     if all(numbers):
-        return [b for _, b in sorted(zip((int(m.group(1)) for m in numbers), bags))]
+        return [b for _, b in sorted(zip((int(m.group(1)) for m in numbers if m is not None), bags, strict=True))]
     return sorted(bags)
 
 
@@ -158,17 +177,29 @@ def _check_rosbag_vicon_entry(entry: DatasetEntry) -> None:
     if other:
         raise _entry_error(entry, ["files"], f"key 'files': {other[0]} is neither a .bag nor the Vicon .csv")
     if len(csvs) != 1 or len(bags) != entry.robots:
-        raise _entry_error(entry, ["files"], f"key 'files': {len(bags)} .bag and {len(csvs)} .csv files; "
-                           f"robots: {entry.robots} needs {entry.robots} .bag files (one per robot) and one "
-                           "Vicon .csv")
+        raise _entry_error(
+            entry,
+            ["files"],
+            f"key 'files': {len(bags)} .bag and {len(csvs)} .csv files; "
+            f"robots: {entry.robots} needs {entry.robots} .bag files (one per robot) and one "
+            "Vicon .csv",
+        )
     stems = [b.stem for b in _bag_order(bags)]
     if all(_ROBOT_STEM.fullmatch(s) for s in stems) and stems != robot_names(len(bags)):
-        raise _entry_error(entry, ["files"], f"key 'files': bags {', '.join(s + '.bag' for s in stems)}; "
-                           f"robots: {entry.robots} needs robot1.bag..robot{entry.robots}.bag")
+        raise _entry_error(
+            entry,
+            ["files"],
+            f"key 'files': bags {', '.join(s + '.bag' for s in stems)}; "
+            f"robots: {entry.robots} needs robot1.bag..robot{entry.robots}.bag",
+        )
 
 
-ENTRY_CHECKS = {"carmen": _check_carmen_entry, "mrclam": _check_mrclam_entry, "dpslam": _check_dpslam_entry,
-                "rosbag_vicon": _check_rosbag_vicon_entry}
+ENTRY_CHECKS = {
+    "carmen": _check_carmen_entry,
+    "mrclam": _check_mrclam_entry,
+    "dpslam": _check_dpslam_entry,
+    "rosbag_vicon": _check_rosbag_vicon_entry,
+}
 
 
 # ---------------------------------------------------------------------------
@@ -182,8 +213,9 @@ def _carmen_scans(entry: DatasetEntry, log, path: Path) -> tuple[Scans, str]:
     if len(fl.t) == 0:
         raise FormatError(path, "no FLASER scans in the log")
     if fl.n_beams < 2:
-        raise FormatError(path, f"FLASER scans have {fl.n_beams} beams; a laser scan needs at least 2",
-                          line=int(fl.line[0]) or None)
+        raise FormatError(
+            path, f"FLASER scans have {fl.n_beams} beams; a laser scan needs at least 2", line=int(fl.line[0]) or None
+        )
     laser = entry.protocol.get("laser", {})
     try:
         angle_min, inc, range_max = flaser_geometry(fl.n_beams, log.params)
@@ -196,12 +228,18 @@ def _carmen_scans(entry: DatasetEntry, log, path: Path) -> tuple[Scans, str]:
     if "angle_min_deg" in laser:
         angle_min = np.radians(laser["angle_min_deg"])
     range_max, note = _carmen_range_max(laser, log.params, fl.ranges, range_max)
-    scans = Scans(t=fl.t, ranges=fl.ranges, angle_min=float(angle_min), angle_increment=float(inc),
-                  range_min=0.0, range_max=float(range_max))
+    scans = Scans(
+        t=fl.t,
+        ranges=fl.ranges,
+        angle_min=float(angle_min),
+        angle_increment=float(inc),
+        range_min=0.0,
+        range_max=float(range_max),
+    )
     return scans, note
 
 
-MARKER_SHARE = 0.01      # share of all readings at one value that makes it the no-return marker
+MARKER_SHARE = 0.01  # share of all readings at one value that makes it the no-return marker
 
 
 def _carmen_range_max(laser: dict, params: dict, ranges: np.ndarray, from_log: float) -> tuple[float, str]:
@@ -222,15 +260,19 @@ def _carmen_range_max(laser: dict, params: dict, ranges: np.ndarray, from_log: f
         top = float(finite.max())
         share = float(np.mean(finite == top))
         if share >= MARKER_SHARE and top < from_log:
-            return top, (f"{top:g} m: no PARAM line, and {share:.1%} of the readings are exactly {top:g} m, the "
-                         "largest value, taken as the no-return marker (set protocol.laser.range_max to override)")
+            return top, (
+                f"{top:g} m: no PARAM line, and {share:.1%} of the readings are exactly {top:g} m, the "
+                "largest value, taken as the no-return marker (set protocol.laser.range_max to override)"
+            )
         if share >= MARKER_SHARE:
-            return from_log, (f"{from_log:g} m (no PARAM line: CARMEN's default; the {share:.1%} of the readings "
-                              f"at {top:g} m are its no-return code)")
+            return from_log, (
+                f"{from_log:g} m (no PARAM line: CARMEN's default; the {share:.1%} of the readings "
+                f"at {top:g} m are its no-return code)"
+            )
     return from_log, f"{from_log:g} m (no PARAM line and no marker value: CARMEN's default)"
 
 
-def _carmen(entry: DatasetEntry, paths: list[Path], on_error: str) -> tuple[dict, dict, Sources]:
+def _carmen(entry: DatasetEntry, paths: list[Path], on_error: OnError) -> tuple[dict, dict, Sources]:
     from .carmen import read_carmen
 
     split = "split" in entry.protocol
@@ -238,45 +280,61 @@ def _carmen(entry: DatasetEntry, paths: list[Path], on_error: str) -> tuple[dict
     # A split uses only the FLASER records, whose times get their own policy
     # below; the corrected logs' ODOM lines have unusable stamps.
     logs = [read_carmen(p, on_error=on_error, time_order="keep" if split else "strict") for p in paths]
-    meta = {"skipped": metadata_json({p.name: dict(log.skipped) for p, log in zip(paths, logs)})}
+    meta = {"skipped": metadata_json({p.name: dict(log.skipped) for p, log in zip(paths, logs, strict=True)})}
     if split:
         log = logs[0]
         scans, meta["laser.range_max"] = _carmen_scans(entry, log, paths[0])
-        t_fixed, note = scan_times(scans.t, entry.protocol.get("scan_times", "log"),
-                                   entry.protocol.get("scan_rate_hz"), paths[0], config)
+        t_fixed, note = scan_times(
+            scans.t, entry.protocol.get("scan_times", "log"), entry.protocol.get("scan_rate_hz"), paths[0], config
+        )
         scans = replace(scans, t=t_fixed)
         meta["protocol.scan_times"] = note
         t0 = float(scans.t[0])
         recorded = log.flaser.odom_pose if entry.protocol.get("odometry", {}).get("source") == "recorded" else None
-        robots, split_meta = split_log(scans.t, log.flaser.laser_pose, scans, entry.protocol,
-                                       _noise_seed(entry, "the split robots' odometry and detections"),
-                                       recorded_odometry=recorded, log=paths[0], config=config)
-        meta |= split_meta | {"time_origin": f"first FLASER ipc_timestamp of the log: {t0:.6f} s",
-                              "ground_truth": "the corrected log trajectory (reference, not motion capture)"}
+        robots, split_meta = split_log(
+            scans.t,
+            log.flaser.laser_pose,
+            scans,
+            entry.protocol,
+            _noise_seed(entry, "the split robots' odometry and detections"),
+            recorded_odometry=recorded,
+            log=paths[0],
+            config=config,
+        )
+        meta |= split_meta | {
+            "time_origin": f"first FLASER ipc_timestamp of the log: {t0:.6f} s",
+            "ground_truth": "the corrected log trajectory (reference, not motion capture)",
+        }
         return robots, meta, Sources(paths[0])
     # every log is checked before the time origin is taken over their scans
-    read = [_carmen_scans(entry, log, path) for path, log in zip(paths, logs)]
+    read = [_carmen_scans(entry, log, path) for path, log in zip(paths, logs, strict=True)]
     all_scans = [scans for scans, _ in read]
-    notes = {path.name: note for path, (_, note) in zip(paths, read)}
+    notes = {path.name: note for path, (_, note) in zip(paths, read, strict=True)}
     meta["laser.range_max"] = next(iter(notes.values())) if len(set(notes.values())) == 1 else metadata_json(notes)
-    for path, log in zip(paths, logs):
+    for path, log in zip(paths, logs, strict=True):
         if len(log.odom.t) < 2:
-            raise FormatError(path, f"{_records(len(log.odom.t), 'ODOM line')}: this protocol uses the recorded "
-                              "odometry, and a robot needs at least 2 records")
-    with_truth = [path for path, log in zip(paths, logs) if len(log.truepos.t)]
+            raise FormatError(
+                path,
+                f"{_records(len(log.odom.t), 'ODOM line')}: this protocol uses the recorded "
+                "odometry, and a robot needs at least 2 records",
+            )
+    with_truth = [path for path, log in zip(paths, logs, strict=True) if len(log.truepos.t)]
     if with_truth and len(with_truth) != len(paths):
         lacking = next(path for path in paths if path not in with_truth)
-        raise FormatError(lacking, f"no TRUEPOS lines, but {with_truth[0].name} has them: detections are "
-                          "synthesised only with every robot's ground truth, so give TRUEPOS in every log or "
-                          "in none")
+        raise FormatError(
+            lacking,
+            f"no TRUEPOS lines, but {with_truth[0].name} has them: detections are "
+            "synthesised only with every robot's ground truth, so give TRUEPOS in every log or "
+            "in none",
+        )
     # the origin precedes every record, so that no time is negative
     t0 = min(float(rec.t[0]) for log in logs for rec in (log.flaser, log.odom, log.truepos) if len(rec))
     robots = {}
-    for k, (path, log, scans) in enumerate(zip(paths, logs, all_scans), start=1):
+    for k, (log, scans) in enumerate(zip(logs, all_scans, strict=True), start=1):
         scans = replace(scans, t=scans.t - t0)
         od = log.odom
-        odom = Odometry(t=od.t - t0, pose=between(od.pose[0], od.pose),
-                        twist=np.column_stack([od.tv, od.rv]))
+        assert od.tv is not None and od.rv is not None  # zeros where the log has none
+        odom = Odometry(t=od.t - t0, pose=between(od.pose[0], od.pose), twist=np.column_stack([od.tv, od.rv]))
         gt = None
         if len(log.truepos.t):
             gt = Poses(t=log.truepos.t - t0, pose=log.truepos.true_pose)
@@ -294,18 +352,24 @@ def _carmen(entry: DatasetEntry, paths: list[Path], on_error: str) -> tuple[dict
 # MRCLAM, DP-SLAM, ROS bag + Vicon CSV
 
 
-def _mrclam(entry: DatasetEntry, paths: list[Path], on_error: str) -> tuple[Dataset, dict, Sources]:
+def _mrclam(entry: DatasetEntry, paths: list[Path], on_error: OnError) -> tuple[Dataset, dict, Sources]:
     from .mrclam import BARCODES_FILE, LANDMARKS_FILE, read_mrclam
 
     folder = paths[0].parent
     ds = read_mrclam(folder, name=entry.name, on_error=on_error)
     numbers = sorted(rs.index for rs in ds.robots.values())
     if numbers != list(range(1, len(numbers) + 1)):
-        raise FormatError(folder / BARCODES_FILE, f"the robots (subjects that are not landmarks in "
-                          f"{LANDMARKS_FILE}) are {', '.join(map(str, numbers))}; they must be 1..{len(numbers)}")
+        raise FormatError(
+            folder / BARCODES_FILE,
+            f"the robots (subjects that are not landmarks in "
+            f"{LANDMARKS_FILE}) are {', '.join(map(str, numbers))}; they must be 1..{len(numbers)}",
+        )
     if len(ds.robots) != entry.robots:
-        raise _entry_error(entry, ["robots"], f"key 'robots': {entry.robots}, but {BARCODES_FILE} of the data "
-                           f"lists {len(ds.robots)} robots")
+        raise _entry_error(
+            entry,
+            ["robots"],
+            f"key 'robots': {entry.robots}, but {BARCODES_FILE} of the data lists {len(ds.robots)} robots",
+        )
     for n in numbers:
         rs = ds.robots[robot_name(n)]
         if len(rs.odom) < 2:
@@ -313,36 +377,44 @@ def _mrclam(entry: DatasetEntry, paths: list[Path], on_error: str) -> tuple[Data
             what = "no odometry records" if not len(rs.odom) else "1 odometry record with a distinct stamp"
             raise FormatError(folder / f"Robot{n}_Odometry.dat", f"{what}; robot{n} needs at least 2")
         if rs.ground_truth is None:
-            raise FormatError(folder / f"Robot{n}_Groundtruth.dat",
-                              f"no ground-truth records; a MRCLAM dataset has robot{n}'s motion-capture "
-                              "trajectory, which the evaluation and oracle-initialised methods need")
-    kind = {"odom": "Odometry", "ground_truth": "Groundtruth", "landmarks": "Measurement",
-            "detections": "Measurement"}
-    sources = Sources(folder, {(robot_name(n), s): folder / f"Robot{n}_{k}.dat" for n in numbers
-                               for s, k in kind.items()})
+            raise FormatError(
+                folder / f"Robot{n}_Groundtruth.dat",
+                f"no ground-truth records; a MRCLAM dataset has robot{n}'s motion-capture "
+                "trajectory, which the evaluation and oracle-initialised methods need",
+            )
+    kind = {"odom": "Odometry", "ground_truth": "Groundtruth", "landmarks": "Measurement", "detections": "Measurement"}
+    sources = Sources(
+        folder, {(robot_name(n), s): folder / f"Robot{n}_{k}.dat" for n in numbers for s, k in kind.items()}
+    )
     return ds, {"ground_truth": "Vicon motion capture"}, sources
 
 
-def _dpslam(entry: DatasetEntry, paths: list[Path], on_error: str) -> tuple[dict, dict, Sources]:
+def _dpslam(entry: DatasetEntry, paths: list[Path], on_error: OnError) -> tuple[dict, dict, Sources]:
     from .dpslam import read_dpslam
 
     rate = entry.protocol.get("time_rate_hz", 5.0)
     log = read_dpslam(paths[0], rate_hz=rate, on_error=on_error)
     if len(log) < 2:
         skipped = f" ({_records(len(log.bad_lines), 'bad line')} skipped)" if log.bad_lines else ""
-        raise FormatError(paths[0], f"{_records(len(log), 'Odometry/Laser pair')}{skipped}; the robot needs "
-                          "at least 2")
-    scans = Scans(t=log.t, ranges=log.ranges, angle_min=log.angle_min, angle_increment=log.angle_increment,
-                  range_min=0.0, range_max=log.range_max)
-    odom = Odometry(t=log.t, pose=between(log.odometry[0], log.odometry),
-                    twist=np.full((len(log.t), 2), np.nan))
-    meta = {"time_origin": f"first record; timestamps synthesised at {rate} Hz (the log has none)",
-            "protocol.odometry": "recorded (raw wheel odometry, relative to the first record)",
-            "ground_truth": "none"}
+        raise FormatError(paths[0], f"{_records(len(log), 'Odometry/Laser pair')}{skipped}; the robot needs at least 2")
+    scans = Scans(
+        t=log.t,
+        ranges=log.ranges,
+        angle_min=log.angle_min,
+        angle_increment=log.angle_increment,
+        range_min=0.0,
+        range_max=log.range_max,
+    )
+    odom = Odometry(t=log.t, pose=between(log.odometry[0], log.odometry), twist=np.full((len(log.t), 2), np.nan))
+    meta = {
+        "time_origin": f"first record; timestamps synthesised at {rate} Hz (the log has none)",
+        "protocol.odometry": "recorded (raw wheel odometry, relative to the first record)",
+        "ground_truth": "none",
+    }
     return {"robot1": RobotStreams(name="robot1", odom=odom, scans=scans)}, meta, Sources(paths[0])
 
 
-def _rosbag_vicon(entry: DatasetEntry, paths: list[Path], on_error: str) -> tuple[Dataset, dict, Sources]:
+def _rosbag_vicon(entry: DatasetEntry, paths: list[Path], on_error: OnError) -> tuple[Dataset, dict, Sources]:
     from .rosbag_vicon import read_rosbag_vicon
 
     bags = {robot_name(k): p for k, p in enumerate(_bag_order([p for p in paths if p.suffix == ".bag"]), start=1)}
@@ -351,13 +423,18 @@ def _rosbag_vicon(entry: DatasetEntry, paths: list[Path], on_error: str) -> tupl
     occluded = json.loads(ds.metadata.get("skipped.vicon_occluded", "{}"))
     for r, rs in ds.robots.items():
         if rs.ground_truth is not None and not len(rs.ground_truth):
-            raise FormatError(csv, f"subject {r} has no frame with its markers visible "
-                              f"({_records(occluded.get(r, 0), 'occluded frame')}): {r} has no ground truth")
+            raise FormatError(
+                csv,
+                f"subject {r} has no frame with its markers visible "
+                f"({_records(occluded.get(r, 0), 'occluded frame')}): {r} has no ground truth",
+            )
     files = {(r, s): (csv if s == "ground_truth" else bag) for r, bag in bags.items() for s in STREAMS}
     return ds, {"ground_truth": "Vicon motion capture (CSV export)"}, Sources(_whole(paths), files)
 
 
-ADAPTERS = {"carmen": _carmen, "mrclam": _mrclam, "dpslam": _dpslam, "rosbag_vicon": _rosbag_vicon}
+ADAPTERS: dict[
+    str, Callable[[DatasetEntry, list[Path], OnError], tuple[Dataset | dict[str, RobotStreams], dict, Sources]]
+] = {"carmen": _carmen, "mrclam": _mrclam, "dpslam": _dpslam, "rosbag_vicon": _rosbag_vicon}
 
 
 # ---------------------------------------------------------------------------
@@ -378,8 +455,11 @@ def _check_times(path: Path, robot: str, what: str, t: np.ndarray) -> None:
     back = np.flatnonzero(np.diff(t) < 0)
     if back.size:
         i = int(back[0]) + 1
-        raise FormatError(path, f"{robot}: {what} record {i + 1} at {t[i]!r} s is earlier than record {i} at "
-                          f"{t[i - 1]!r} s; times must not decrease")
+        raise FormatError(
+            path,
+            f"{robot}: {what} record {i + 1} at {t[i]!r} s is earlier than record {i} at "
+            f"{t[i - 1]!r} s; times must not decrease",
+        )
 
 
 def _check_finite(path: Path, robot: str, what: str, values: np.ndarray) -> None:
@@ -395,17 +475,22 @@ def _check_scans(path: Path, robot: str, scans: Scans) -> None:
     if scans.n_beams < 2:
         raise FormatError(path, f"{robot}: scans have {scans.n_beams} beams; a laser scan needs at least 2")
     geometry = (scans.angle_min, scans.angle_increment, scans.range_min, scans.range_max)
-    if not (all(np.isfinite(geometry)) and scans.angle_increment != 0
-            and 0 <= scans.range_min < scans.range_max):
-        raise FormatError(path, f"{robot}: scan geometry angle_min={scans.angle_min!r}, "
-                          f"angle_increment={scans.angle_increment!r}, range_min={scans.range_min!r}, "
-                          f"range_max={scans.range_max!r}; it needs a finite non-zero increment and "
-                          "0 <= range_min < range_max")
+    if not (all(np.isfinite(geometry)) and scans.angle_increment != 0 and 0 <= scans.range_min < scans.range_max):
+        raise FormatError(
+            path,
+            f"{robot}: scan geometry angle_min={scans.angle_min!r}, "
+            f"angle_increment={scans.angle_increment!r}, range_min={scans.range_min!r}, "
+            f"range_max={scans.range_max!r}; it needs a finite non-zero increment and "
+            "0 <= range_min < range_max",
+        )
     bad = np.isnan(scans.ranges) | (scans.ranges < 0)
     if bad.any():
         k, b = map(int, np.argwhere(bad)[0])
-        raise FormatError(path, f"{robot}: scan {k + 1}, beam {b}: range {float(scans.ranges[k, b])!r}; ranges "
-                          "must be >= 0 (+inf for no return)")
+        raise FormatError(
+            path,
+            f"{robot}: scan {k + 1}, beam {b}: range {float(scans.ranges[k, b])!r}; ranges "
+            "must be >= 0 (+inf for no return)",
+        )
 
 
 def _check_observations(path: Path, robot: str, what: str, obs) -> None:
@@ -413,8 +498,11 @@ def _check_observations(path: Path, robot: str, what: str, obs) -> None:
     bad = np.flatnonzero(~(np.isfinite(obs.range) & (obs.range >= 0) & np.isfinite(obs.bearing)))
     if bad.size:
         i = int(bad[0])
-        raise FormatError(path, f"{robot}: {what} {i + 1} has range {float(obs.range[i])!r}, bearing "
-                          f"{float(obs.bearing[i])!r}; they must be finite and the range >= 0")
+        raise FormatError(
+            path,
+            f"{robot}: {what} {i + 1} has range {float(obs.range[i])!r}, bearing "
+            f"{float(obs.bearing[i])!r}; they must be finite and the range >= 0",
+        )
 
 
 def check_usable(ds: Dataset, entry: DatasetEntry, sources: Sources) -> None:
@@ -433,17 +521,20 @@ def check_usable(ds: Dataset, entry: DatasetEntry, sources: Sources) -> None:
     names = sorted(ds.robots, key=lambda r: (len(r), r))
     want = robot_names(len(names))
     if names != want or any(rs.name != r for r, rs in ds.robots.items()):
-        raise FormatError(sources.whole, f"the robots are {', '.join(names) or 'none'}; "
-                          f"they must be robot1..robot{len(names)}")
+        raise FormatError(
+            sources.whole, f"the robots are {', '.join(names) or 'none'}; they must be robot1..robot{len(names)}"
+        )
     if len(names) != entry.robots:
-        raise _entry_error(entry, ["robots"], f"key 'robots': {entry.robots}, but the input gives "
-                           f"{len(names)} robot(s)")
+        raise _entry_error(
+            entry, ["robots"], f"key 'robots': {entry.robots}, but the input gives {len(names)} robot(s)"
+        )
     for r in names:
         rs = ds.robots[r]
         path = sources.of(r, "odom")
         if len(rs.odom) < MIN_ODOMETRY:
-            raise FormatError(path, f"{r} has {_records(len(rs.odom), 'odometry record')}; a method needs at "
-                              f"least {MIN_ODOMETRY}")
+            raise FormatError(
+                path, f"{r} has {_records(len(rs.odom), 'odometry record')}; a method needs at least {MIN_ODOMETRY}"
+            )
         _check_times(path, r, "odometry", rs.odom.t)
         _check_finite(path, r, "odometry poses", rs.odom.pose)
         if rs.scans is not None:
@@ -462,16 +553,21 @@ def check_usable(ds: Dataset, entry: DatasetEntry, sources: Sources) -> None:
             others = set(range(1, len(names) + 1)) - {rs.index}
             stray = sorted(set(rs.detections.robot.tolist()) - others)
             if stray:
-                raise FormatError(path, f"{r} detects robot {stray[0]}, which is not another robot of the "
-                                  f"dataset (robots 1..{len(names)})")
+                raise FormatError(
+                    path,
+                    f"{r} detects robot {stray[0]}, which is not another robot of the dataset (robots 1..{len(names)})",
+                )
     lasers = [r for r in names if ds.robots[r].scans is not None]
     if lasers and len(lasers) != len(names):
         lacking = next(r for r in names if r not in lasers)
-        raise FormatError(sources.of(lacking, "scans"), f"{lacking} has no laser scans, but {lasers[0]} has: "
-                          "the laser methods need every robot's scans")
+        raise FormatError(
+            sources.of(lacking, "scans"),
+            f"{lacking} has no laser scans, but {lasers[0]} has: the laser methods need every robot's scans",
+        )
     if not lasers and not any(rs.landmarks is not None and len(rs.landmarks) for rs in ds.robots.values()):
-        raise FormatError(sources.whole, "no robot has laser scans or a landmark observation: a SLAM method "
-                          "has nothing to observe")
+        raise FormatError(
+            sources.whole, "no robot has laser scans or a landmark observation: a SLAM method has nothing to observe"
+        )
     lmap = ds.landmark_map
     if lmap is not None and (len(np.unique(lmap.landmark_id)) != len(lmap) or not np.isfinite(lmap.xy).all()):
         raise FormatError(sources.whole, "the landmark map has repeated ids or non-finite positions")
@@ -480,8 +576,12 @@ def check_usable(ds: Dataset, entry: DatasetEntry, sources: Sources) -> None:
 def _noise_seed(entry: DatasetEntry, what: str) -> int:
     """The seed of the noise the conversion draws for `what`."""
     if entry.seed is None:
-        raise _entry_error(entry, ["format"], f"missing key 'seed': the conversion synthesises {what}, and "
-                           "its noise needs a base seed (see schema/dataset.schema.yaml)")
+        raise _entry_error(
+            entry,
+            ["format"],
+            f"missing key 'seed': the conversion synthesises {what}, and "
+            "its noise needs a base seed (see schema/dataset.schema.yaml)",
+        )
     return entry.seed
 
 
@@ -518,23 +618,31 @@ def build(entry: DatasetEntry, data_root: Path, raw_dir: Path | None = None, rea
         # formats without a map record (CARMEN, MRCLAM): the evaluator's true
         # map comes straight from the scenario's world
         ds.grid_map = scenario_grid(entry.folder)
-    ds.metadata = meta | {
-        "description": entry.description,
-        "citation": entry.citation,
-        "sources": metadata_json(list(entry.sources)),
-        "format": entry.format,
-        "protocol": metadata_json(entry.protocol),
-        "seed": "" if entry.seed is None else str(entry.seed),
-        "realisation": str(realisation),
-        "realisations": ("synthetic: each realisation draws its own noise" if entry.has_realisations
-                         else "recorded: one realisation"),
-        "inputs.sha256": metadata_json(sums),
-        "converter": converter_version(),
-        "simulated": "yes" if entry.simulated else "no",
-    } | ({"variant_of": entry.variant_of, "variation": metadata_json(entry.overrides)} if entry.variant_of else {})
+    ds.metadata = (
+        meta
+        | {
+            "description": entry.description,
+            "citation": entry.citation,
+            "sources": metadata_json(list(entry.sources)),
+            "format": entry.format,
+            "protocol": metadata_json(entry.protocol),
+            "seed": "" if entry.seed is None else str(entry.seed),
+            "realisation": str(realisation),
+            "realisations": (
+                "synthetic: each realisation draws its own noise"
+                if entry.has_realisations
+                else "recorded: one realisation"
+            ),
+            "inputs.sha256": metadata_json(sums),
+            "converter": converter_version(),
+            "simulated": "yes" if entry.simulated else "no",
+        }
+        | ({"variant_of": entry.variant_of, "variation": metadata_json(entry.overrides)} if entry.variant_of else {})
+    )
     return ds
 
 
-def convert(entry: DatasetEntry, data_root: Path, out_path: Path, raw_dir: Path | None = None,
-            realisation: int = 1) -> Path:
+def convert(
+    entry: DatasetEntry, data_root: Path, out_path: Path, raw_dir: Path | None = None, realisation: int = 1
+) -> Path:
     return write_dataset(out_path, build(entry, data_root, raw_dir, realisation))

@@ -12,6 +12,7 @@ Robot i detects robot j at the time of each of i's scans when
 Range, bearing and relative heading get Gaussian noise with the configured
 standard deviations.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -19,7 +20,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from mrslam.core.se2 import wrap
-
 from mrslam.core.streams import Poses, RobotDetections, Scans
 
 
@@ -38,16 +38,19 @@ def interpolate_poses(gt: Poses, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     which times lie inside the ground truth's time span."""
     inside = (t >= gt.t[0]) & (t <= gt.t[-1])
     theta = np.unwrap(gt.pose[:, 2])
-    out = np.column_stack([
-        np.interp(t, gt.t, gt.pose[:, 0]),
-        np.interp(t, gt.t, gt.pose[:, 1]),
-        wrap(np.interp(t, gt.t, theta)),
-    ])
+    out = np.column_stack(
+        [
+            np.interp(t, gt.t, gt.pose[:, 0]),
+            np.interp(t, gt.t, gt.pose[:, 1]),
+            wrap(np.interp(t, gt.t, theta)),
+        ]
+    )
     return out, inside
 
 
-def line_of_sight(scans: Scans, rows: np.ndarray, bearing: np.ndarray, distance: np.ndarray,
-                  clearance: float, window: int) -> np.ndarray:
+def line_of_sight(
+    scans: Scans, rows: np.ndarray, bearing: np.ndarray, distance: np.ndarray, clearance: float, window: int
+) -> np.ndarray:
     """For scan rows[k], is every beam within `window` of bearing[k] free up
     to distance[k] - clearance? Bearings outside the field of view fail."""
     idx = np.rint((bearing - scans.angle_min) / scans.angle_increment).astype(np.int64)
@@ -61,8 +64,9 @@ def line_of_sight(scans: Scans, rows: np.ndarray, bearing: np.ndarray, distance:
     return ok
 
 
-def synthesize(observers: dict[int, tuple[Scans, Poses]], sensor: DetectionSensor,
-               rng: np.random.Generator) -> dict[int, RobotDetections]:
+def synthesize(
+    observers: dict[int, tuple[Scans, Poses]], sensor: DetectionSensor, rng: np.random.Generator
+) -> dict[int, RobotDetections]:
     """Detections per observer index; `observers` maps robot index -> (its
     scans, its ground truth), all on the common time axis."""
     out: dict[int, RobotDetections] = {}
@@ -78,8 +82,7 @@ def synthesize(observers: dict[int, tuple[Scans, Poses]], sensor: DetectionSenso
             dist = np.hypot(d[:, 0], d[:, 1])
             bearing = wrap(np.arctan2(d[:, 1], d[:, 0]) - pose_i[:, 2])
             cand = np.flatnonzero(inside_i & inside_j & (dist <= sensor.max_range) & (dist > 0))
-            seen = cand[line_of_sight(scans_i, cand, bearing[cand], dist[cand],
-                                      sensor.clearance, sensor.beam_window)]
+            seen = cand[line_of_sight(scans_i, cand, bearing[cand], dist[cand], sensor.clearance, sensor.beam_window)]
             heading = wrap(pose_j[seen, 2] - pose_i[seen, 2])
             parts.append((scans_i.t[seen], np.full(len(seen), j), dist[seen], bearing[seen], heading))
         t = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0)
@@ -88,7 +91,8 @@ def synthesize(observers: dict[int, tuple[Scans, Poses]], sensor: DetectionSenso
         n = len(order)
         z = rng.standard_normal((n, 3))
         out[i] = RobotDetections(
-            t=cols[0], robot=cols[1].astype(np.int64),
+            t=cols[0],
+            robot=cols[1].astype(np.int64),
             range=np.maximum(cols[2] + sensor.range_sigma * z[:, 0], 0.0),
             bearing=wrap(cols[3] + sensor.bearing_sigma * z[:, 1]),
             heading=wrap(cols[4] + sensor.heading_sigma * z[:, 2]),

@@ -26,6 +26,7 @@ Bad input
     listed in `DpslamLog.bad_lines`. A truncated gzip stream and a missing
     file are errors in both modes.
 """
+
 from __future__ import annotations
 
 import math
@@ -80,8 +81,9 @@ class DpslamLog:
 
 def _parse_odometry(tok: list[str]) -> np.ndarray:
     if len(tok) != 4:
-        raise LineError(f"Odometry needs x y theta (4 tokens) but the line has {len(tok)} "
-                        f"({too_few_or_many(len(tok), 4)})")
+        raise LineError(
+            f"Odometry needs x y theta (4 tokens) but the line has {len(tok)} ({too_few_or_many(len(tok), 4)})"
+        )
     pose = number_tokens(tok, 1, 4)
     if not np.all(np.isfinite(pose)):
         raise LineError(f"Odometry: pose {tok[1:]} is not finite")
@@ -91,12 +93,10 @@ def _parse_odometry(tok: list[str]) -> np.ndarray:
 def _parse_laser(tok: list[str]) -> np.ndarray:
     n = integer_token(tok, 1, "beam count")
     if n != N_BEAMS:
-        raise LineError(f"Laser declares {n} beams; DP-SLAM logs have {N_BEAMS} "
-                        "(wrong beam count)")
+        raise LineError(f"Laser declares {n} beams; DP-SLAM logs have {N_BEAMS} (wrong beam count)")
     found = len(tok) - 2
     if found != n:
-        raise LineError(f"Laser declares {n} beams but {found} values follow "
-                        f"({too_few_or_many(found, n)})")
+        raise LineError(f"Laser declares {n} beams but {found} values follow ({too_few_or_many(found, n)})")
     return range_tokens(tok, 2, n)
 
 
@@ -134,9 +134,13 @@ class _Pairs:
             self.errors.add(line, f"Odometry line is not followed by a Laser line ({why})")
 
 
-def read_dpslam(path: str | Path, *, rate_hz: float = DEFAULT_RATE_HZ,
-                range_max: float = DEFAULT_RANGE_MAX,
-                on_error: Literal["strict", "skip"] = "strict") -> DpslamLog:
+def read_dpslam(
+    path: str | Path,
+    *,
+    rate_hz: float = DEFAULT_RATE_HZ,
+    range_max: float = DEFAULT_RANGE_MAX,
+    on_error: Literal["strict", "skip"] = "strict",
+) -> DpslamLog:
     """Read a DP-SLAM raw log.
 
     Parameters
@@ -194,8 +198,14 @@ def _assemble(path: Path, pairs: _Pairs, rate_hz: float, range_max: float) -> Dp
     odometry = np.array([r[1] for r in pairs.rows], dtype=np.float64).reshape(n, 3)
     ranges = np.array([r[2] for r in pairs.rows], dtype=np.float32).reshape(n, N_BEAMS)
     return DpslamLog(
-        path=path, t=slots / rate_hz, odometry=odometry, ranges=ranges, rate_hz=float(rate_hz),
-        angle_min=ANGLE_MIN, angle_increment=ANGLE_INCREMENT, range_max=float(range_max),
+        path=path,
+        t=slots / rate_hz,
+        odometry=odometry,
+        ranges=ranges,
+        rate_hz=float(rate_hz),
+        angle_min=ANGLE_MIN,
+        angle_increment=ANGLE_INCREMENT,
+        range_max=float(range_max),
         odom_line=np.array([r[3] for r in pairs.rows], dtype=np.int64),
         laser_line=np.array([r[4] for r in pairs.rows], dtype=np.int64),
         bad_lines=pairs.errors.bad_lines,

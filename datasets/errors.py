@@ -3,6 +3,7 @@
 Every message names the file, the line (where there is one) and the problem,
 so that a user can open the file at the right place without a debugger.
 """
+
 from __future__ import annotations
 
 from pathlib import Path

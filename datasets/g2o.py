@@ -15,10 +15,11 @@ that is not symmetric positive definite, a duplicate vertex, a self-loop or
 an edge (or FIX) naming a vertex the file does not define: a silently
 dropped edge would change the optimum without a trace.
 """
+
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Iterable
 
 import numpy as np
 
@@ -53,8 +54,7 @@ def _information(upper: np.ndarray, lines: list[int], errors: LineErrors) -> np.
 def _read_record(tokens: list[str], n: int, vertices: dict, edges: list, fixed: list) -> None:
     tag = tokens[0]
     if tag not in _FIELDS:
-        raise LineError(f"unsupported record {tag!r} (this reader takes 2-D graphs: "
-                        f"{', '.join(_FIELDS)})")
+        raise LineError(f"unsupported record {tag!r} (this reader takes 2-D graphs: {', '.join(_FIELDS)})")
     if len(tokens) != _FIELDS[tag]:
         raise LineError(f"{tag}: expected {_FIELDS[tag] - 1} fields, got {len(tokens) - 1}")
     if tag == "VERTEX_SE2":

@@ -6,12 +6,14 @@ compare against that pose, so they take it from here: ground truth
 interpolated at that stamp (motion capture and simulators sample faster than
 odometry, and seldom at the same instants), or the first ground-truth
 sample when the odometry begins before the ground truth does."""
+
 from __future__ import annotations
 
 import numpy as np
 
-from .detections import interpolate_poses
 from mrslam.core.streams import RobotStreams
+
+from .detections import interpolate_poses
 
 
 def true_start_pose(rs: RobotStreams) -> np.ndarray:

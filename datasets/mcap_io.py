@@ -41,10 +41,10 @@ with a known schema), then the content the reader needs (the `dataset` or
 as their topic's type with header stamps equal to their log times). Any
 problem raises FormatError naming the file and the place.
 """
+
 from __future__ import annotations
 
 import functools
-
 import io
 import json
 import math
@@ -65,9 +65,6 @@ from mcap.writer import CompressionType, Writer
 from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from .atomic import atomic_file
-from .cdr_columns import columns_from_messages, decode_columns
-from .errors import DataError, FormatError, MissingFileError
 from mrslam.core.streams import (
     Dataset,
     GridMap,
@@ -81,6 +78,10 @@ from mrslam.core.streams import (
     robot_name,
     robot_number,
 )
+
+from .atomic import atomic_file
+from .cdr_columns import columns_from_messages, decode_columns
+from .errors import DataError, FormatError, MissingFileError
 
 MSG_DIR = Path(__file__).resolve().parent / "msg"
 CUSTOM_TYPES = (
@@ -188,7 +189,9 @@ class _McapOut:
         channel = self.channel(topic, msgtype)
         ns = stamp_ns(t)
         self._writer.add_message(
-            channel_id=channel, log_time=ns, publish_time=ns,
+            channel_id=channel,
+            log_time=ns,
+            publish_time=ns,
             data=self._store.serialize_cdr(msg, msgtype),
         )
 
@@ -218,7 +221,7 @@ def _write_odometry(out: _McapOut, r: str, odom: Odometry) -> None:
     T = out._t
     zeros36 = np.zeros(36)
     vec3 = T["geometry_msgs/msg/Vector3"]
-    for t, (x, y, th), (v, w) in zip(odom.t, odom.pose, odom.twist):
+    for t, (x, y, th), (v, w) in zip(odom.t, odom.pose, odom.twist, strict=True):
         msg = T[ODOMETRY](
             header=out.header(t, f"{r}/odom"),
             child_frame_id=f"{r}/base_link",
@@ -239,38 +242,47 @@ def _write_scans(out: _McapOut, r: str, scans: Scans) -> None:
     angle_max = scans.angle_min + scans.angle_increment * (n - 1)
     scan_time = float(np.median(np.diff(scans.t))) if len(scans) > 1 else 0.0
     empty = np.zeros(0, dtype=np.float32)
-    for t, ranges in zip(scans.t, scans.ranges):
+    for t, ranges in zip(scans.t, scans.ranges, strict=True):
         msg = T[LASER_SCAN](
             header=out.header(t, f"{r}/laser"),
-            angle_min=scans.angle_min, angle_max=angle_max,
-            angle_increment=scans.angle_increment, time_increment=0.0,
-            scan_time=scan_time, range_min=scans.range_min, range_max=scans.range_max,
-            ranges=ranges, intensities=empty,
+            angle_min=scans.angle_min,
+            angle_max=angle_max,
+            angle_increment=scans.angle_increment,
+            time_increment=0.0,
+            scan_time=scan_time,
+            range_min=scans.range_min,
+            range_max=scans.range_max,
+            ranges=ranges,
+            intensities=empty,
         )
         out.write(f"/{r}/scan", LASER_SCAN, msg, t)
 
 
 def _write_ground_truth(out: _McapOut, r: str, gt: Poses) -> None:
     T = out._t
-    for t, (x, y, th) in zip(gt.t, gt.pose):
+    for t, (x, y, th) in zip(gt.t, gt.pose, strict=True):
         msg = T[POSE_STAMPED](header=out.header(t, "world"), pose=out.pose(x, y, th))
         out.write(f"/{r}/ground_truth", POSE_STAMPED, msg, t)
 
 
 def _write_landmarks(out: _McapOut, r: str, obs: LandmarkObservations) -> None:
     T = out._t["mrslam_msgs/msg/LandmarkObservation"]
-    for t, lid, rng, brg in zip(obs.t, obs.landmark_id, obs.range, obs.bearing):
-        msg = T(header=out.header(t, f"{r}/base_link"), landmark_id=int(lid),
-                range=float(rng), bearing=float(brg))
+    for t, lid, rng, brg in zip(obs.t, obs.landmark_id, obs.range, obs.bearing, strict=True):
+        msg = T(header=out.header(t, f"{r}/base_link"), landmark_id=int(lid), range=float(rng), bearing=float(brg))
         out.write(f"/{r}/landmarks", "mrslam_msgs/msg/LandmarkObservation", msg, t)
 
 
 def _write_detections(out: _McapOut, r: str, det: RobotDetections) -> None:
     T = out._t["mrslam_msgs/msg/RobotDetection"]
-    for t, k, rng, brg, hdg in zip(det.t, det.robot, det.range, det.bearing, det.heading):
-        msg = T(header=out.header(t, f"{r}/base_link"), observed_robot=robot_name(k),
-                observed_index=int(k), range=float(rng), bearing=float(brg),
-                relative_heading=float(hdg))
+    for t, k, rng, brg, hdg in zip(det.t, det.robot, det.range, det.bearing, det.heading, strict=True):
+        msg = T(
+            header=out.header(t, f"{r}/base_link"),
+            observed_robot=robot_name(k),
+            observed_index=int(k),
+            range=float(rng),
+            bearing=float(brg),
+            relative_heading=float(hdg),
+        )
         out.write(f"/{r}/robot_detections", "mrslam_msgs/msg/RobotDetection", msg, t)
 
 
@@ -279,8 +291,12 @@ def _write_world(out: _McapOut, ds: Dataset, t0: float) -> None:
     if ds.landmark_map is not None:
         lm = ds.landmark_map
         msg = T["mrslam_msgs/msg/LandmarkArray"](
-            header=out.header(t0, "world"), landmark_id=lm.landmark_id.astype(np.int32),
-            x=lm.xy[:, 0].copy(), y=lm.xy[:, 1].copy(), sd_x=lm.sd[:, 0].copy(), sd_y=lm.sd[:, 1].copy(),
+            header=out.header(t0, "world"),
+            landmark_id=lm.landmark_id.astype(np.int32),
+            x=lm.xy[:, 0].copy(),
+            y=lm.xy[:, 1].copy(),
+            sd_x=lm.sd[:, 0].copy(),
+            sd_y=lm.sd[:, 1].copy(),
         )
         out.write("/world/landmarks", "mrslam_msgs/msg/LandmarkArray", msg, t0)
     if ds.grid_map is not None:
@@ -298,7 +314,9 @@ def _occupancy_grid(out: _McapOut, g: GridMap, t: float, frame: str):
         header=out.header(t, frame),
         info=T["nav_msgs/msg/MapMetaData"](
             map_load_time=T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec),
-            resolution=float(g.resolution), width=cols, height=rows,
+            resolution=float(g.resolution),
+            width=cols,
+            height=rows,
             origin=out.pose(float(g.origin[0]), float(g.origin[1]), 0.0),
         ),
         data=data.ravel(),
@@ -327,7 +345,8 @@ def _transform(out: _McapOut, t: float, parent: str, child: str, pose) -> object
     x, y, th = (float(v) for v in pose)
     qx, qy, qz, qw = yaw_to_quat(th)
     return T["geometry_msgs/msg/TransformStamped"](
-        header=out.header(t, parent), child_frame_id=child,
+        header=out.header(t, parent),
+        child_frame_id=child,
         transform=T["geometry_msgs/msg/Transform"](
             translation=T["geometry_msgs/msg/Vector3"](x=x, y=y, z=0.0),
             rotation=T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
@@ -357,8 +376,10 @@ def _write_path(out: _McapOut, topic: str, frame: str, poses: Poses) -> None:
         return
     T = out._t
     keep = thinned(poses.t)
-    stamped = [T[POSE_STAMPED](header=out.header(float(poses.t[k]), frame), pose=out.pose(*map(float, poses.pose[k])))
-               for k in keep]
+    stamped = [
+        T[POSE_STAMPED](header=out.header(float(poses.t[k]), frame), pose=out.pose(*map(float, poses.pose[k])))
+        for k in keep
+    ]
     t0 = float(poses.t[0])
     out.write(topic, PATH, T[PATH](header=out.header(t0, frame), poses=stamped), t0)
 
@@ -367,18 +388,33 @@ def _landmark_markers(out: _McapOut, lm: LandmarkMap, t: float, frame: str):
     """One cylinder per landmark (marker id = landmark id) in `frame`."""
     T = out._t
     M = T["visualization_msgs/msg/Marker"]
-    empty_image = T["sensor_msgs/msg/CompressedImage"](header=out.header(t, frame), format="",
-                                                       data=np.zeros(0, dtype=np.uint8))
-    markers = [M(header=out.header(t, frame), ns="landmarks", id=int(lid), type=M.CYLINDER, action=M.ADD,
-                 pose=out.pose(float(x), float(y), 0.0),
-                 scale=T["geometry_msgs/msg/Vector3"](x=0.15, y=0.15, z=0.4),
-                 color=T["std_msgs/msg/ColorRGBA"](r=1.0, g=0.6, b=0.0, a=1.0),
-                 lifetime=T["builtin_interfaces/msg/Duration"](sec=0, nanosec=0), frame_locked=False,
-                 points=[], colors=[], texture_resource="", texture=empty_image, uv_coordinates=[],
-                 text=str(int(lid)), mesh_resource="",
-                 mesh_file=T["visualization_msgs/msg/MeshFile"](filename="", data=np.zeros(0, dtype=np.uint8)),
-                 mesh_use_embedded_materials=False)
-               for lid, (x, y) in zip(lm.landmark_id, lm.xy)]
+    empty_image = T["sensor_msgs/msg/CompressedImage"](
+        header=out.header(t, frame), format="", data=np.zeros(0, dtype=np.uint8)
+    )
+    markers = [
+        M(
+            header=out.header(t, frame),
+            ns="landmarks",
+            id=int(lid),
+            type=M.CYLINDER,
+            action=M.ADD,
+            pose=out.pose(float(x), float(y), 0.0),
+            scale=T["geometry_msgs/msg/Vector3"](x=0.15, y=0.15, z=0.4),
+            color=T["std_msgs/msg/ColorRGBA"](r=1.0, g=0.6, b=0.0, a=1.0),
+            lifetime=T["builtin_interfaces/msg/Duration"](sec=0, nanosec=0),
+            frame_locked=False,
+            points=[],
+            colors=[],
+            texture_resource="",
+            texture=empty_image,
+            uv_coordinates=[],
+            text=str(int(lid)),
+            mesh_resource="",
+            mesh_file=T["visualization_msgs/msg/MeshFile"](filename="", data=np.zeros(0, dtype=np.uint8)),
+            mesh_use_embedded_materials=False,
+        )
+        for lid, (x, y) in zip(lm.landmark_id, lm.xy, strict=True)
+    ]
     return T[MARKER_ARRAY](markers=markers)
 
 
@@ -386,8 +422,11 @@ def _write_dataset_frames(out: _McapOut, ds: Dataset, t0: float) -> None:
     """The viewer topics of a dataset: each laser's mounting (none is
     recorded: the scans are taken at the robot's pose, so identity), the
     odometry on /tf and each ground truth as a path."""
-    _write_static(out, [(f"{r}/base_link", f"{r}/laser", (0.0, 0.0, 0.0))
-                        for r in ds.robot_names() if ds.robots[r].scans is not None], t0)
+    _write_static(
+        out,
+        [(f"{r}/base_link", f"{r}/laser", (0.0, 0.0, 0.0)) for r in ds.robot_names() if ds.robots[r].scans is not None],
+        t0,
+    )
     for r in ds.robot_names():
         rs = ds.robots[r]
         _write_tf(out, f"{r}/odom", f"{r}/base_link", Poses(t=rs.odom.t, pose=rs.odom.pose))
@@ -415,16 +454,20 @@ def write_dataset(path: str | Path, ds: Dataset) -> Path:
             if rs.detections is not None:
                 _write_detections(out, r, rs.detections)
         _write_dataset_frames(out, ds, t0)
-        out.metadata(METADATA_NAME, {k: str(v) for k, v in sorted(ds.metadata.items())}
-                     | {"name": ds.name, "robots": ",".join(ds.robot_names())})
+        out.metadata(
+            METADATA_NAME,
+            {k: str(v) for k, v in sorted(ds.metadata.items())}
+            | {"name": ds.name, "robots": ",".join(ds.robot_names())},
+        )
         out.finish()
     return path
 
 
 def first_time(ds: Dataset) -> float:
     """The earliest odometry, scan or ground-truth time of `ds` (0 if none)."""
-    firsts = [s.t[0] for rs in ds.robots.values()
-              for s in (rs.odom, rs.scans, rs.ground_truth) if s is not None and len(s)]
+    firsts = [
+        s.t[0] for rs in ds.robots.values() for s in (rs.odom, rs.scans, rs.ground_truth) if s is not None and len(s)
+    ]
     return float(min(firsts)) if firsts else 0.0
 
 
@@ -441,9 +484,9 @@ def first_time(ds: Dataset) -> float:
 # The library's record classes still decode the records' fields.
 
 MAGIC = b"\x89MCAP0\r\n"
-_HEAD = 9                     # opcode (1 byte) and record length (8)
-_FOOTER_SIZE = _HEAD + 20     # summary_start, summary_offset_start, summary_crc
-_MESSAGE_HEAD = 22            # channel_id, sequence, log_time, publish_time
+_HEAD = 9  # opcode (1 byte) and record length (8)
+_FOOTER_SIZE = _HEAD + 20  # summary_start, summary_offset_start, summary_crc
+_MESSAGE_HEAD = 22  # channel_id, sequence, log_time, publish_time
 # what the record classes raise on bytes that do not hold the record they read
 _RECORD_ERRORS = (McapError, struct.error, UnicodeDecodeError)
 # what decoding a CDR payload raises when it does not hold the message type
@@ -504,9 +547,11 @@ class _Scanner:
             opcode = buf[pos]
             (length,) = struct.unpack_from("<Q", buf, pos + 1)
             if length > end - pos - _HEAD:
-                self.fail(f"{where}: record at byte {pos} (opcode 0x{opcode:02x}) claims {length} bytes, "
-                          f"past the end of the section at byte {end}")
-            yield pos, opcode, buf[pos + _HEAD:pos + _HEAD + length]
+                self.fail(
+                    f"{where}: record at byte {pos} (opcode 0x{opcode:02x}) claims {length} bytes, "
+                    f"past the end of the section at byte {end}"
+                )
+            yield pos, opcode, buf[pos + _HEAD : pos + _HEAD + length]
             pos += _HEAD + length
 
     def decode(self, cls, body: memoryview, where: str):
@@ -532,14 +577,14 @@ class _Scanner:
         footer_at = n - len(MAGIC) - _FOOTER_SIZE
         if buf[footer_at] != Opcode.FOOTER or struct.unpack_from("<Q", buf, footer_at + 1)[0] != 20:
             self.fail(f"no Footer record before the final magic (byte {footer_at})")
-        footer = self.decode(Footer, buf[footer_at + _HEAD:footer_at + _FOOTER_SIZE], "footer")
+        footer = self.decode(Footer, buf[footer_at + _HEAD : footer_at + _FOOTER_SIZE], "footer")
         start = footer.summary_start
         if start == 0:
             self.fail("no summary section (was the file finished?)")
         if not len(MAGIC) < start <= footer_at:
             self.fail(f"the footer puts the summary section at byte {start}, outside the file ({n} bytes)")
         if footer.summary_crc:
-            crc = zlib.crc32(buf[start:footer_at + _FOOTER_SIZE - 4])
+            crc = zlib.crc32(buf[start : footer_at + _FOOTER_SIZE - 4])
             if crc != footer.summary_crc:
                 self.fail(f"summary section CRC mismatch (recorded {footer.summary_crc:08x}, computed {crc:08x})")
         summary = self.summary(start, footer_at)
@@ -552,34 +597,49 @@ class _Scanner:
                 self.chunk(at, body, False)
         self.cross_check(summary, with_messages)
         channels = self.channels if with_messages else summary["channels"]
-        return _Contents(schemas=self.schemas if with_messages else summary["schemas"], channels=channels,
-                         statistics=summary["statistics"], metadata=self.metadata,
-                         messages=self.messages if with_messages else None)
+        return _Contents(
+            schemas=self.schemas if with_messages else summary["schemas"],
+            channels=channels,
+            statistics=summary["statistics"],
+            metadata=self.metadata,
+            messages=self.messages if with_messages else None,
+        )
 
     def summary(self, start: int, end: int) -> dict:
         """The summary section's schemas, channels and statistics."""
-        out = {"schemas": {}, "channels": {}, "statistics": None}
+        schemas: dict = {}
+        channels: dict = {}
+        out: dict = {"schemas": schemas, "channels": channels, "statistics": None}
         for at, opcode, body in self.records(self.buf, start, end, "summary section"):
             where = f"summary section, byte {at}"
             if opcode == Opcode.SCHEMA:
                 rec = self.decode(Schema, body, where)
-                out["schemas"][rec.id] = rec
+                schemas[rec.id] = rec
             elif opcode == Opcode.CHANNEL:
                 rec = self.decode(Channel, body, where)
-                out["channels"][rec.id] = rec
+                channels[rec.id] = rec
             elif opcode == Opcode.STATISTICS:
                 if out["statistics"] is not None:
                     self.fail(f"{where}: a second Statistics record")
                 out["statistics"] = self.decode(Statistics, body, where)
-            elif opcode in (Opcode.HEADER, Opcode.FOOTER, Opcode.MESSAGE, Opcode.CHUNK, Opcode.DATA_END,
-                            Opcode.METADATA, Opcode.ATTACHMENT):
+            elif opcode in (
+                Opcode.HEADER,
+                Opcode.FOOTER,
+                Opcode.MESSAGE,
+                Opcode.CHUNK,
+                Opcode.DATA_END,
+                Opcode.METADATA,
+                Opcode.ATTACHMENT,
+            ):
                 self.fail(f"{where}: a {Opcode(opcode).name} record, which belongs in the data section")
         if out["statistics"] is None:
             self.fail("the summary section has no Statistics record")
-        for cid, ch in out["channels"].items():
-            if ch.schema_id and ch.schema_id not in out["schemas"]:
-                self.fail(f"summary section: channel {cid} ({ch.topic}) refers to schema {ch.schema_id}, "
-                          "which the summary does not define")
+        for cid, ch in channels.items():
+            if ch.schema_id and ch.schema_id not in schemas:
+                self.fail(
+                    f"summary section: channel {cid} ({ch.topic}) refers to schema {ch.schema_id}, "
+                    "which the summary does not define"
+                )
         return out
 
     def data_end(self, records: list) -> None:
@@ -664,8 +724,10 @@ class _Scanner:
                 self.fail(f"{where}, offset {pos}: a {Opcode(opcode).name} record inside a chunk")
             # records of opcodes this version of the format does not define are skipped, as the spec says
         if times and (min(times), max(times)) != (chunk.message_start_time, chunk.message_end_time):
-            self.fail(f"{where}: its messages span log times {min(times)}..{max(times)} ns, the record says "
-                      f"{chunk.message_start_time}..{chunk.message_end_time}")
+            self.fail(
+                f"{where}: its messages span log times {min(times)}..{max(times)} ns, the record says "
+                f"{chunk.message_start_time}..{chunk.message_end_time}"
+            )
 
     def content(self, opcode: int, body: memoryview, where: str) -> int | None:
         """A schema, channel or message record, in file order; a message's log time."""
@@ -687,8 +749,10 @@ class _Scanner:
         else:
             rec = self.decode(Channel, body, where)
             if rec.schema_id and rec.schema_id not in self.schemas:
-                self.fail(f"{where}: channel {rec.id} ({rec.topic}) refers to schema {rec.schema_id}, "
-                          "which no Schema record before it defines")
+                self.fail(
+                    f"{where}: channel {rec.id} ({rec.topic}) refers to schema {rec.schema_id}, "
+                    "which no Schema record before it defines"
+                )
             self.channels[rec.id] = rec
         return None
 
@@ -704,13 +768,17 @@ class _Scanner:
         if unknown:
             self.fail(f"the statistics count messages on channel {unknown[0]}, which the summary does not define")
         if sum(counts.values()) != stats.message_count:
-            self.fail(f"the statistics count {stats.message_count} messages in all but "
-                      f"{sum(counts.values())} over the channels")
+            self.fail(
+                f"the statistics count {stats.message_count} messages in all but "
+                f"{sum(counts.values())} over the channels"
+            )
         if not with_messages:
             return
         if (len(self.schemas), len(self.channels)) != (stats.schema_count, stats.channel_count):
-            self.fail(f"the statistics count {stats.schema_count} schemas and {stats.channel_count} channels, "
-                      f"the data section defines {len(self.schemas)} and {len(self.channels)}")
+            self.fail(
+                f"the statistics count {stats.schema_count} schemas and {stats.channel_count} channels, "
+                f"the data section defines {len(self.schemas)} and {len(self.channels)}"
+            )
         for cid, ch in summary["channels"].items():
             if cid not in self.channels or self.channels[cid] != ch:
                 self.fail(f"channel {cid} ({ch.topic}) differs between the summary and the data section")
@@ -723,8 +791,10 @@ class _Scanner:
             first = min(min(times) for times, _ in self.messages.values())
             last = max(max(times) for times, _ in self.messages.values())
             if (first, last) != (stats.message_start_time, stats.message_end_time):
-                self.fail(f"messages span log times {first}..{last} ns, the statistics say "
-                          f"{stats.message_start_time}..{stats.message_end_time}")
+                self.fail(
+                    f"messages span log times {first}..{last} ns, the statistics say "
+                    f"{stats.message_start_time}..{stats.message_end_time}"
+                )
 
 
 def _read_bytes(path: Path) -> bytes:
@@ -765,8 +835,13 @@ def read_summary(path: str | Path) -> McapSummary:
     counts = dict(sorted(contents.topic_counts().items()))
     if METADATA_NAME in contents.metadata:
         _check_dataset(Path(path), contents.metadata[METADATA_NAME], counts)
-    return McapSummary(topic_counts=counts, message_count=stats.message_count, start_ns=stats.message_start_time,
-                       end_ns=stats.message_end_time, metadata=contents.metadata)
+    return McapSummary(
+        topic_counts=counts,
+        message_count=stats.message_count,
+        start_ns=stats.message_start_time,
+        end_ns=stats.message_end_time,
+        metadata=contents.metadata,
+    )
 
 
 def read_metadata(path: str | Path) -> dict[str, str]:
@@ -805,9 +880,14 @@ FIELDS = {
     "robot_detections": STAMP + ["observed_index", "range", "bearing", "relative_heading"],
 }
 TYPES = {
-    "odom": ODOMETRY, "scan": LASER_SCAN, "ground_truth": POSE_STAMPED, "estimate": POSE_STAMPED,
-    "landmarks": "mrslam_msgs/msg/LandmarkObservation", "robot_detections": "mrslam_msgs/msg/RobotDetection",
-    "/world/landmarks": "mrslam_msgs/msg/LandmarkArray", "/world/map": OCCUPANCY_GRID,
+    "odom": ODOMETRY,
+    "scan": LASER_SCAN,
+    "ground_truth": POSE_STAMPED,
+    "estimate": POSE_STAMPED,
+    "landmarks": "mrslam_msgs/msg/LandmarkObservation",
+    "robot_detections": "mrslam_msgs/msg/RobotDetection",
+    "/world/landmarks": "mrslam_msgs/msg/LandmarkArray",
+    "/world/map": OCCUPANCY_GRID,
 }
 
 
@@ -824,6 +904,7 @@ class _Topic:
 
 def _topics(path: Path, contents: _Contents) -> dict[str, _Topic]:
     out: dict[str, _Topic] = {}
+    assert contents.messages is not None  # scanned with its messages
     for cid, (times, payloads) in contents.messages.items():
         ch = contents.channels[cid]
         if ch.topic in out:
@@ -844,7 +925,7 @@ def _expect(path: Path, topic: _Topic, msgtype: str) -> None:
 def _columns(store, topic: _Topic, kind: str, path: Path) -> dict[str, np.ndarray]:
     _expect(path, topic, TYPES[kind])
     try:
-        cols = decode_columns(store, topic.msgtype, topic.payloads)
+        cols = decode_columns(store, TYPES[kind], topic.payloads)
         if cols is None:
             msgs = [store.deserialize_cdr(r, topic.msgtype) for r in topic.payloads]
             cols = columns_from_messages(msgs, FIELDS[kind])
@@ -858,8 +939,11 @@ def _columns(store, topic: _Topic, kind: str, path: Path) -> dict[str, np.ndarra
     bad = np.flatnonzero((nsec >= 1_000_000_000) | (sec < 0) | (ns != topic.log_times.astype(np.int64)))
     if len(bad):
         k = int(bad[0])
-        raise FormatError(path, f"{topic.name}: message {k} has header stamp {int(sec[k])} s {int(nsec[k])} ns, "
-                          f"not its log time {int(topic.log_times[k])} ns")
+        raise FormatError(
+            path,
+            f"{topic.name}: message {k} has header stamp {int(sec[k])} s {int(nsec[k])} ns, "
+            f"not its log time {int(topic.log_times[k])} ns",
+        )
     t = sec.astype(np.float64) + nsec.astype(np.float64) * 1e-9
     return cols | {"t": t}
 
@@ -869,8 +953,10 @@ def _yaw(cols: dict, prefix: str) -> np.ndarray:
 
 
 def _poses(cols: dict, prefix: str) -> Poses:
-    return Poses(t=cols["t"], pose=np.column_stack([cols[f"{prefix}position.x"], cols[f"{prefix}position.y"],
-                                                    _yaw(cols, prefix)]))
+    return Poses(
+        t=cols["t"],
+        pose=np.column_stack([cols[f"{prefix}position.x"], cols[f"{prefix}position.y"], _yaw(cols, prefix)]),
+    )
 
 
 def read_dataset(path: str | Path) -> Dataset:
@@ -894,16 +980,22 @@ def read_dataset(path: str | Path) -> Dataset:
             raise FormatError(path, f"{name}: {parts[0]} is not among the robots the 'dataset' metadata lists")
         per_robot[parts[0]][parts[1]] = _columns(store, topic, parts[1], path)
     robot_streams = {r: _robot_streams(r, per_robot[r], path) for r in sorted(per_robot, key=robot_number)}
-    world = {name: _world_message(store, topics[name], path) for name in ("/world/landmarks", "/world/map")
-             if name in topics}
+    world = {
+        name: _world_message(store, topics[name], path) for name in ("/world/landmarks", "/world/map") if name in topics
+    }
     try:
         landmark_map = _landmark_map(world.get("/world/landmarks"))
         grid_map = _grid_map(world.get("/world/map"))
     except ValueError as exc:
         raise FormatError(path, f"/world: inconsistent message ({exc})") from None
     ds_meta = {k: v for k, v in meta.items() if k not in ("name", "robots")}
-    return Dataset(name=meta.get("name", path.stem), robots=robot_streams, landmark_map=landmark_map,
-                   grid_map=grid_map, metadata=ds_meta)
+    return Dataset(
+        name=meta.get("name", path.stem),
+        robots=robot_streams,
+        landmark_map=landmark_map,
+        grid_map=grid_map,
+        metadata=ds_meta,
+    )
 
 
 def _world_message(store, topic: _Topic, path: Path):
@@ -928,16 +1020,24 @@ def _robot_streams(robot: str, kinds: dict[str, dict], path: Path) -> RobotStrea
 def _robot_streams_of(robot: str, kinds: dict[str, dict]) -> RobotStreams:
     if "odom" in kinds:
         c = kinds["odom"]
-        odom = Odometry(t=c["t"], pose=_poses(c, "pose.pose.").pose,
-                        twist=np.column_stack([c["twist.twist.linear.x"], c["twist.twist.angular.z"]]))
+        odom = Odometry(
+            t=c["t"],
+            pose=_poses(c, "pose.pose.").pose,
+            twist=np.column_stack([c["twist.twist.linear.x"], c["twist.twist.angular.z"]]),
+        )
     else:
         odom = Odometry(t=np.zeros(0), pose=np.zeros((0, 3)), twist=np.zeros((0, 2)))
     scans = gt = lms = det = None
     if "scan" in kinds:
         c = kinds["scan"]
-        scans = Scans(t=c["t"], ranges=np.asarray(c["ranges"], dtype=np.float32),
-                      angle_min=float(c["angle_min"][0]), angle_increment=float(c["angle_increment"][0]),
-                      range_min=float(c["range_min"][0]), range_max=float(c["range_max"][0]))
+        scans = Scans(
+            t=c["t"],
+            ranges=np.asarray(c["ranges"], dtype=np.float32),
+            angle_min=float(c["angle_min"][0]),
+            angle_increment=float(c["angle_increment"][0]),
+            range_min=float(c["range_min"][0]),
+            range_max=float(c["range_max"][0]),
+        )
     if "ground_truth" in kinds:
         gt = _poses(kinds["ground_truth"], "pose.")
     if "landmarks" in kinds:
@@ -945,16 +1045,20 @@ def _robot_streams_of(robot: str, kinds: dict[str, dict]) -> RobotStreams:
         lms = LandmarkObservations(t=c["t"], landmark_id=c["landmark_id"], range=c["range"], bearing=c["bearing"])
     if "robot_detections" in kinds:
         c = kinds["robot_detections"]
-        det = RobotDetections(t=c["t"], robot=c["observed_index"], range=c["range"], bearing=c["bearing"],
-                              heading=c["relative_heading"])
+        det = RobotDetections(
+            t=c["t"], robot=c["observed_index"], range=c["range"], bearing=c["bearing"], heading=c["relative_heading"]
+        )
     return RobotStreams(name=robot, odom=odom, scans=scans, ground_truth=gt, landmarks=lms, detections=det)
 
 
 def _landmark_map(msg) -> LandmarkMap | None:
     if msg is None:
         return None
-    return LandmarkMap(landmark_id=np.asarray(msg.landmark_id, dtype=np.int64),
-                       xy=np.column_stack([msg.x, msg.y]), sd=np.column_stack([msg.sd_x, msg.sd_y]))
+    return LandmarkMap(
+        landmark_id=np.asarray(msg.landmark_id, dtype=np.int64),
+        xy=np.column_stack([msg.x, msg.y]),
+        sd=np.column_stack([msg.sd_x, msg.sd_y]),
+    )
 
 
 def _grid_map(msg) -> GridMap | None:
@@ -963,8 +1067,7 @@ def _grid_map(msg) -> GridMap | None:
     info = msg.info
     data = np.asarray(msg.data, dtype=np.int8).reshape(info.height, info.width)
     occ = np.where(data >= 50, 1, np.where(data < 0, -1, 0)).astype(np.int8)
-    return GridMap(occupancy=occ, origin=(info.origin.position.x, info.origin.position.y),
-                   resolution=info.resolution)
+    return GridMap(occupancy=occ, origin=(info.origin.position.x, info.origin.position.y), resolution=info.resolution)
 
 
 def metadata_json(value) -> str:
@@ -996,8 +1099,13 @@ class EstimateScene:
     map_frame: str | None = None
 
 
-def write_trajectories(path: str | Path, trajectories: dict[str, Poses], frame_of: dict[str, str],
-                       metadata: dict[str, str], scene: EstimateScene | None = None) -> Path:
+def write_trajectories(
+    path: str | Path,
+    trajectories: dict[str, Poses],
+    frame_of: dict[str, str],
+    metadata: dict[str, str],
+    scene: EstimateScene | None = None,
+) -> Path:
     """Per-robot estimated trajectories as geometry_msgs/msg/PoseStamped on
     `/<r>/estimate` (readable by `evo_traj mcap`), atomically; for viewers
     also each as a nav_msgs/msg/Path on `/<r>/estimate_path`, and what
@@ -1013,7 +1121,7 @@ def write_trajectories(path: str | Path, trajectories: dict[str, Poses], frame_o
         T = out._t
         for r in sorted(trajectories, key=robot_number):
             traj = trajectories[r]
-            for t, (x, y, th) in zip(traj.t, traj.pose):
+            for t, (x, y, th) in zip(traj.t, traj.pose, strict=True):
                 msg = T[POSE_STAMPED](header=out.header(t, frame_of[r]), pose=out.pose(x, y, th))
                 out.write(ESTIMATE_TOPIC.format(robot=r), POSE_STAMPED, msg, t)
         _write_estimate_scene(out, trajectories, frame_of, scene)
@@ -1022,8 +1130,9 @@ def write_trajectories(path: str | Path, trajectories: dict[str, Poses], frame_o
     return path
 
 
-def _write_estimate_scene(out: _McapOut, trajectories: dict[str, Poses], frame_of: dict[str, str],
-                          scene: EstimateScene) -> None:
+def _write_estimate_scene(
+    out: _McapOut, trajectories: dict[str, Poses], frame_of: dict[str, str], scene: EstimateScene
+) -> None:
     robots = sorted(trajectories, key=robot_number)
     for r in robots:
         _write_path(out, ESTIMATE_PATH.format(robot=r), frame_of[r], trajectories[r])
@@ -1070,8 +1179,9 @@ def read_trajectories(path: str | Path) -> tuple[dict[str, Poses], dict[str, str
 ALIGNMENT_METADATA = "alignment"
 
 
-def write_alignment(path: str | Path, frames: dict[str, tuple[float, float, float]], t: float,
-                    metadata: dict[str, str]) -> Path:
+def write_alignment(
+    path: str | Path, frames: dict[str, tuple[float, float, float]], t: float, metadata: dict[str, str]
+) -> Path:
     """Where each estimate frame lies in `world` (frame -> (x, y, theta)) as
     one /tf_static message at time `t`, atomically: beside a dataset and an
     estimate file it puts the estimate in the ground truth's frame."""
@@ -1103,6 +1213,7 @@ def read_alignment(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, s
                 raise FormatError(path, f"{name}: cannot decode {TF_MESSAGE} ({_why(exc)})") from None
             for tr in msg.transforms:
                 q = tr.transform.rotation
-                frames[tr.child_frame_id] = np.array([tr.transform.translation.x, tr.transform.translation.y,
-                                                      float(quat_to_yaw(q.x, q.y, q.z, q.w))])
+                frames[tr.child_frame_id] = np.array(
+                    [tr.transform.translation.x, tr.transform.translation.y, float(quat_to_yaw(q.x, q.y, q.z, q.w))]
+                )
     return frames, contents.metadata[ALIGNMENT_METADATA]

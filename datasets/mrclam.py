@@ -36,6 +36,7 @@ Conventions of `read_mrclam`:
   observations are kept. Files of robots not selected with `robots=` are
   only checked for existence and their first stamp.
 """
+
 from __future__ import annotations
 
 import io
@@ -45,17 +46,13 @@ import os
 import re
 import warnings
 from collections import Counter
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterable, Mapping
 
 import numpy as np
 
 from mrslam.core.se2 import wrap
-
-from mrslam.datasets.atomic import atomic_dir
-from mrslam.datasets.errors import ConfigError, FormatError, MissingFileError
-from mrslam.datasets.text_lines import ON_ERROR, LineErrors
 from mrslam.core.streams import (
     Dataset,
     LandmarkMap,
@@ -66,6 +63,9 @@ from mrslam.core.streams import (
     RobotStreams,
     robot_name,
 )
+from mrslam.datasets.atomic import atomic_dir
+from mrslam.datasets.errors import ConfigError, FormatError, MissingFileError
+from mrslam.datasets.text_lines import ON_ERROR, LineErrors
 
 __all__ = ["read_mrclam", "write_mrclam", "read_barcodes", "integrate_odometry", "robot_file_kinds"]
 
@@ -95,26 +95,43 @@ class _Layout:
 
 # The writer prints more digits than the originals (ms stamps, mm ranges) so
 # that simulated data survive a round trip; the reader accepts any precision.
-_BARCODES = _Layout("Barcode", ("subject", "barcode"),
-                    "Subject #    Barcode #", "%3d \t %3d")
-_LANDMARKS = _Layout("Landmark Groundtruth", ("subject", "x", "y", "sd_x", "sd_y"),
-                     "Subject #    x [m]    y [m]    x std-dev [m]    y std-dev [m]",
-                     "%3d \t %.8f \t %.8f \t %.8f \t %.8f")
-_ODOMETRY = _Layout("Odometry", ("time", "v", "omega"),
-                    "Time [s]    forward velocity [m/s]    angular velocity[rad/s]",
-                    "%.6f \t %.6f \t %.6f", timed=True, unique_time=True)
+_BARCODES = _Layout("Barcode", ("subject", "barcode"), "Subject #    Barcode #", "%3d \t %3d")
+_LANDMARKS = _Layout(
+    "Landmark Groundtruth",
+    ("subject", "x", "y", "sd_x", "sd_y"),
+    "Subject #    x [m]    y [m]    x std-dev [m]    y std-dev [m]",
+    "%3d \t %.8f \t %.8f \t %.8f \t %.8f",
+)
+_ODOMETRY = _Layout(
+    "Odometry",
+    ("time", "v", "omega"),
+    "Time [s]    forward velocity [m/s]    angular velocity[rad/s]",
+    "%.6f \t %.6f \t %.6f",
+    timed=True,
+    unique_time=True,
+)
 # The original header calls the second column "Subject #" but it holds barcodes.
-_MEASUREMENT = _Layout("Measurement", ("time", "barcode", "range", "bearing"),
-                       "Time [s]    Barcode #    range [m]    bearing [rad]",
-                       "%.6f \t %3d \t %.6f \t %.6f", timed=True)
-_GROUNDTRUTH = _Layout("Robot Groundtruth", ("time", "x", "y", "theta"),
-                       "Time [s]    x [m]    y [m]    orientation [rad]",
-                       "%.6f \t %.8f \t %.8f \t %.8f", timed=True, unique_time=True)
+_MEASUREMENT = _Layout(
+    "Measurement",
+    ("time", "barcode", "range", "bearing"),
+    "Time [s]    Barcode #    range [m]    bearing [rad]",
+    "%.6f \t %3d \t %.6f \t %.6f",
+    timed=True,
+)
+_GROUNDTRUTH = _Layout(
+    "Robot Groundtruth",
+    ("time", "x", "y", "theta"),
+    "Time [s]    x [m]    y [m]    orientation [rad]",
+    "%.6f \t %.8f \t %.8f \t %.8f",
+    timed=True,
+    unique_time=True,
+)
 
 
 # --------------------------------------------------------------------------
 # Geometry
 # --------------------------------------------------------------------------
+
 
 def integrate_odometry(t: np.ndarray, twist: np.ndarray) -> np.ndarray:
     """Poses (N, 3) from unicycle commands, starting at (0, 0, 0) at t[0].
@@ -145,6 +162,7 @@ def integrate_odometry(t: np.ndarray, twist: np.ndarray) -> np.ndarray:
 # Parsing and line validation
 # --------------------------------------------------------------------------
 
+
 def _read_text(path: Path) -> str:
     if not path.is_file():
         raise MissingFileError(path, "required file is missing")
@@ -169,9 +187,8 @@ def _parse_fast(text: str, ncols: int) -> np.ndarray | None:
 
 def _token_problem(tokens: list[str], columns: tuple[str, ...]) -> str | None:
     if len(tokens) != len(columns):
-        return (f"malformed or truncated line: expected {len(columns)} columns "
-                f"({', '.join(columns)}), got {len(tokens)}")
-    for token, column in zip(tokens, columns):
+        return f"malformed or truncated line: expected {len(columns)} columns ({', '.join(columns)}), got {len(tokens)}"
+    for token, column in zip(tokens, columns, strict=True):
         try:
             # Python accepts "1_000"; numpy.loadtxt (the fast path) does not.
             if "_" in token:
@@ -236,16 +253,17 @@ def _backwards_check(t: np.ndarray, ok: np.ndarray) -> Check:
         before = np.maximum.accumulate(t[idx])[:-1]
         latest[idx[1:]] = before
         bad[idx[1:]] = t[idx[1:]] < before
-    return bad, lambda i: (f"time goes backwards: {float(t[i])!r} is earlier than "
-                           f"{float(latest[i])!r} on a previous line")
+    return (
+        bad,
+        lambda i: f"time goes backwards: {float(t[i])!r} is earlier than {float(latest[i])!r} on a previous line",
+    )
 
 
 def _row_faults(values, layout: _Layout, checks, syntax=None):
     """Bad-row mask and a describer giving the highest-priority problem."""
     found: list[Check] = []
     if syntax is not None:
-        found.append((np.array([p is not None for p in syntax], dtype=bool),
-                      lambda i: syntax[i]))
+        found.append((np.array([p is not None for p in syntax], dtype=bool), lambda i: syntax[i]))
     found.append(_finite_check(values, layout.columns))
     found += checks(values)
     bad = np.logical_or.reduce([mask for mask, _ in found])
@@ -272,9 +290,14 @@ def _no_checks(values: np.ndarray) -> list[Check]:
     return []
 
 
-def _load_table(path: Path, layout: _Layout, policy: str, tally: Counter,
-                checks: Callable[[np.ndarray], list[Check]] = _no_checks,
-                rejected: list[np.ndarray] | None = None) -> np.ndarray:
+def _load_table(
+    path: Path,
+    layout: _Layout,
+    policy: str,
+    tally: Counter,
+    checks: Callable[[np.ndarray], list[Check]] = _no_checks,
+    rejected: list[np.ndarray] | None = None,
+) -> np.ndarray:
     """The valid rows of one file, as floats (N, len(layout.columns)).
 
     numpy parses the file; only when that fails or a check flags a row is
@@ -294,8 +317,7 @@ def _load_table(path: Path, layout: _Layout, policy: str, tally: Counter,
         if rejected is not None:
             rejected.append(values[bad])
         first_line, first_problem = errors.bad_lines[0]
-        log.warning("%s: skipped %d bad line(s), first at line %d: %s", path,
-                    len(errors), first_line, first_problem)
+        log.warning("%s: skipped %d bad line(s), first at line %d: %s", path, len(errors), first_line, first_problem)
         values = values[~bad]
     return _drop_duplicate_stamps(values, layout, tally)
 
@@ -304,11 +326,14 @@ def _load_table(path: Path, layout: _Layout, policy: str, tally: Counter,
 # Reader
 # --------------------------------------------------------------------------
 
+
 def _barcode_checks(values: np.ndarray) -> list[Check]:
-    return [_integer_check(values, 0, "subject", 1),
-            _integer_check(values, 1, "barcode", 0),
-            _repeat_check(values, 0, "subject"),
-            _repeat_check(values, 1, "barcode")]
+    return [
+        _integer_check(values, 0, "subject", 1),
+        _integer_check(values, 1, "barcode", 0),
+        _repeat_check(values, 0, "subject"),
+        _repeat_check(values, 1, "barcode"),
+    ]
 
 
 def _landmark_checks(subjects: Iterable[int]):
@@ -316,12 +341,12 @@ def _landmark_checks(subjects: Iterable[int]):
 
     def checks(values: np.ndarray) -> list[Check]:
         subject, sd = values[:, 0], values[:, 3:5]
-        return [_integer_check(values, 0, "subject", 1),
-                _repeat_check(values, 0, "subject"),
-                (~np.isin(subject, known),
-                 lambda i: f"subject {int(subject[i])} has no barcode in {BARCODES_FILE}"),
-                ((sd < 0).any(axis=1),
-                 lambda i: f"negative standard deviation {float(sd[i].min())!r}")]
+        return [
+            _integer_check(values, 0, "subject", 1),
+            _repeat_check(values, 0, "subject"),
+            (~np.isin(subject, known), lambda i: f"subject {int(subject[i])} has no barcode in {BARCODES_FILE}"),
+            (np.asarray((sd < 0).any(axis=1)), lambda i: f"negative standard deviation {float(sd[i].min())!r}"),
+        ]
 
     return checks
 
@@ -329,10 +354,11 @@ def _landmark_checks(subjects: Iterable[int]):
 def _measurement_checks(robot: int, own_barcode: int):
     def checks(values: np.ndarray) -> list[Check]:
         rng = values[:, 2]
-        return [_integer_check(values, 1, "barcode", 0),
-                (rng < 0, lambda i: f"negative range {float(rng[i])!r}"),
-                (values[:, 1] == own_barcode,
-                 lambda i: f"robot {robot} observes its own barcode {own_barcode}")]
+        return [
+            _integer_check(values, 1, "barcode", 0),
+            (rng < 0, lambda i: f"negative range {float(rng[i])!r}"),
+            (values[:, 1] == own_barcode, lambda i: f"robot {robot} observes its own barcode {own_barcode}"),
+        ]
 
     return checks
 
@@ -348,13 +374,11 @@ def read_barcodes(folder: str | Path) -> dict[int, int]:
     return _barcodes(Path(folder), "strict", Counter())
 
 
-def _landmarks(folder: Path, barcodes: Mapping[int, int], policy: str,
-               tally: Counter) -> tuple[LandmarkMap, set[int]]:
+def _landmarks(folder: Path, barcodes: Mapping[int, int], policy: str, tally: Counter) -> tuple[LandmarkMap, set[int]]:
     """The map, and the landmark subjects. A line skipped for a bad value
     still names a landmark; without it, its subject would pass for a robot."""
     rejected: list[np.ndarray] = []
-    rows = _load_table(folder / LANDMARKS_FILE, _LANDMARKS, policy, tally,
-                       _landmark_checks(barcodes), rejected)
+    rows = _load_table(folder / LANDMARKS_FILE, _LANDMARKS, policy, tally, _landmark_checks(barcodes), rejected)
     named = np.concatenate([rows[:, 0]] + [r[:, 0] for r in rejected])
     subjects = {int(s) for s in named if np.isfinite(s) and s == np.floor(s)}
     lmap = LandmarkMap(landmark_id=rows[:, 0].astype(np.int64), xy=rows[:, 1:3], sd=rows[:, 3:5])
@@ -372,8 +396,7 @@ def robot_file_kinds(names: Iterable[str]) -> dict[int, set[str]]:
     return kinds
 
 
-def _check_robot_files(folder: Path, barcodes: Mapping[int, int], landmarks: set[int],
-                       robots: list[int]) -> None:
+def _check_robot_files(folder: Path, barcodes: Mapping[int, int], landmarks: set[int], robots: list[int]) -> None:
     """Every robot has its three files, and every robot file has a robot."""
     for name in sorted(os.listdir(folder)):
         match = _ROBOT_FILE.fullmatch(name)
@@ -381,19 +404,23 @@ def _check_robot_files(folder: Path, barcodes: Mapping[int, int], landmarks: set
             continue
         n = int(match.group(1))
         if n not in barcodes:
-            raise FormatError(folder / name, f"robot {n} has files but subject {n} is not "
-                              f"in {BARCODES_FILE} (subjects: {sorted(barcodes)})")
+            raise FormatError(
+                folder / name,
+                f"robot {n} has files but subject {n} is not in {BARCODES_FILE} (subjects: {sorted(barcodes)})",
+            )
         if n in landmarks:
-            raise FormatError(folder / name, f"subject {n} is a landmark in "
-                              f"{LANDMARKS_FILE}, not a robot")
+            raise FormatError(folder / name, f"subject {n} is a landmark in {LANDMARKS_FILE}, not a robot")
     for n in robots:
         paths = [folder / f"Robot{n}_{kind}.dat" for kind in _KINDS]
         present = [p.is_file() for p in paths]
         if not any(present):
-            raise MissingFileError(folder, f"robot {n} is listed in {BARCODES_FILE} "
-                                   f"(subject {n}, barcode {barcodes[n]}, not a landmark in "
-                                   f"{LANDMARKS_FILE}) but has no Robot{n}_*.dat files")
-        for path, ok in zip(paths, present):
+            raise MissingFileError(
+                folder,
+                f"robot {n} is listed in {BARCODES_FILE} "
+                f"(subject {n}, barcode {barcodes[n]}, not a landmark in "
+                f"{LANDMARKS_FILE}) but has no Robot{n}_*.dat files",
+            )
+        for path, ok in zip(paths, present, strict=True):
             if not ok:
                 raise MissingFileError(path, f"required file of robot {n} is missing")
 
@@ -410,8 +437,7 @@ def _selected(robots: Iterable[int | str] | None, available: list[int], folder: 
         except ValueError:
             n = None
         if n not in available:
-            raise ConfigError(folder, f"robots: {r!r} is not a robot of this folder "
-                              f"(robots: {available})")
+            raise ConfigError(folder, f"robots: {r!r} is not a robot of this folder (robots: {available})")
         chosen.add(n)
     return sorted(chosen)
 
@@ -430,19 +456,16 @@ class _RawRobot:
     groundtruth: np.ndarray
 
     def first_stamps(self) -> list[float]:
-        return [float(a[0, 0]) for a in (self.odometry, self.measurement, self.groundtruth)
-                if len(a)]
+        return [float(a[0, 0]) for a in (self.odometry, self.measurement, self.groundtruth) if len(a)]
 
 
-def _read_raw_robot(folder: Path, n: int, barcodes: Mapping[int, int], policy: str,
-                    tally: Counter) -> _RawRobot:
+def _read_raw_robot(folder: Path, n: int, barcodes: Mapping[int, int], policy: str, tally: Counter) -> _RawRobot:
     def path(kind: str) -> Path:
         return folder / f"Robot{n}_{kind}.dat"
 
     return _RawRobot(
         odometry=_load_table(path("Odometry"), _ODOMETRY, policy, tally),
-        measurement=_load_table(path("Measurement"), _MEASUREMENT, policy, tally,
-                                _measurement_checks(n, barcodes[n])),
+        measurement=_load_table(path("Measurement"), _MEASUREMENT, policy, tally, _measurement_checks(n, barcodes[n])),
         groundtruth=_load_table(path("Groundtruth"), _GROUNDTRUTH, policy, tally),
     )
 
@@ -484,8 +507,9 @@ def _subjects_of(barcode: np.ndarray, barcodes: Mapping[int, int]) -> np.ndarray
     return np.where(codes[pos] == barcode, subjects[pos], -1)
 
 
-def _robot_streams(n: int, raw: _RawRobot, t0: float, barcodes: Mapping[int, int],
-                   robots: list[int], tally: Counter, unknown: set[int]) -> RobotStreams:
+def _robot_streams(
+    n: int, raw: _RawRobot, t0: float, barcodes: Mapping[int, int], robots: list[int], tally: Counter, unknown: set[int]
+) -> RobotStreams:
     odo = raw.odometry
     t_odo = odo[:, 0] - t0
     twist = odo[:, 1:3]
@@ -499,19 +523,25 @@ def _robot_streams(n: int, raw: _RawRobot, t0: float, barcodes: Mapping[int, int
     is_robot = np.isin(subject, robots)
     is_landmark = ~is_unknown & ~is_robot
     t_meas = meas[:, 0] - t0
-    landmarks = LandmarkObservations(t=t_meas[is_landmark], landmark_id=subject[is_landmark],
-                                     range=meas[is_landmark, 2], bearing=meas[is_landmark, 3])
-    detections = RobotDetections(t=t_meas[is_robot], robot=subject[is_robot],
-                                 range=meas[is_robot, 2], bearing=meas[is_robot, 3],
-                                 heading=np.full(int(is_robot.sum()), np.nan))
+    landmarks = LandmarkObservations(
+        t=t_meas[is_landmark],
+        landmark_id=subject[is_landmark],
+        range=meas[is_landmark, 2],
+        bearing=meas[is_landmark, 3],
+    )
+    detections = RobotDetections(
+        t=t_meas[is_robot],
+        robot=subject[is_robot],
+        range=meas[is_robot, 2],
+        bearing=meas[is_robot, 3],
+        heading=np.full(int(is_robot.sum()), np.nan),
+    )
 
     gt = raw.groundtruth
     truth = None
     if len(gt):
-        truth = Poses(t=gt[:, 0] - t0,
-                      pose=np.column_stack([gt[:, 1], gt[:, 2], wrap(gt[:, 3])]))
-    return RobotStreams(name=robot_name(n), odom=odom, ground_truth=truth,
-                        landmarks=landmarks, detections=detections)
+        truth = Poses(t=gt[:, 0] - t0, pose=np.column_stack([gt[:, 1], gt[:, 2], wrap(gt[:, 3])]))
+    return RobotStreams(name=robot_name(n), odom=odom, ground_truth=truth, landmarks=landmarks, detections=detections)
 
 
 def _metadata(t0: float, tally: Counter, unknown: set[int]) -> dict[str, str]:
@@ -526,9 +556,9 @@ def _metadata(t0: float, tally: Counter, unknown: set[int]) -> dict[str, str]:
     }
 
 
-def read_mrclam(folder: str | Path, *, name: str = "mrclam",
-                robots: Iterable[int | str] | None = None,
-                on_error: str = "strict") -> Dataset:
+def read_mrclam(
+    folder: str | Path, *, name: str = "mrclam", robots: Iterable[int | str] | None = None, on_error: str = "strict"
+) -> Dataset:
     """Read a MRCLAM folder into a `Dataset` (conventions: module docstring).
 
     robots: robot numbers or names (`3`, `"robot3"`) to load; default all.
@@ -550,15 +580,14 @@ def read_mrclam(folder: str | Path, *, name: str = "mrclam",
     raw = {n: _read_raw_robot(folder, n, barcodes, on_error, tally) for n in chosen}
     t0 = _time_origin(folder, raw, [n for n in all_robots if n not in raw])
     unknown: set[int] = set()
-    streams = {robot_name(n): _robot_streams(n, r, t0, barcodes, all_robots, tally, unknown)
-               for n, r in raw.items()}
-    return Dataset(name=name, robots=streams, landmark_map=landmark_map,
-                   metadata=_metadata(t0, tally, unknown))
+    streams = {robot_name(n): _robot_streams(n, r, t0, barcodes, all_robots, tally, unknown) for n, r in raw.items()}
+    return Dataset(name=name, robots=streams, landmark_map=landmark_map, metadata=_metadata(t0, tally, unknown))
 
 
 # --------------------------------------------------------------------------
 # Writer
 # --------------------------------------------------------------------------
+
 
 def _require(ok: bool, problem: str) -> None:
     if not ok:
@@ -574,10 +603,12 @@ def _require_times(t: np.ndarray, what: str, strict: bool) -> None:
 
 
 def _table_text(layout: _Layout, columns: list[np.ndarray]) -> str:
-    head = ("# UTIAS Multi-Robot Cooperative Localization and Mapping Dataset\n"
-            "# produced by mrslam.datasets.mrclam.write_mrclam\n"
-            f"# {layout.title} Data Format:\n"
-            f"# {layout.header}\n")
+    head = (
+        "# UTIAS Multi-Robot Cooperative Localization and Mapping Dataset\n"
+        "# produced by mrslam.datasets.mrclam.write_mrclam\n"
+        f"# {layout.title} Data Format:\n"
+        f"# {layout.header}\n"
+    )
     rows = np.column_stack(columns) if columns and len(columns[0]) else np.empty((0, 0))
     if not len(rows):
         return head
@@ -589,6 +620,7 @@ def _table_text(layout: _Layout, columns: list[np.ndarray]) -> str:
 def _robot_number(name: str) -> int:
     match = re.fullmatch(r"robot([1-9][0-9]*)", name)
     _require(match is not None, f"robot name {name!r} is not of the form robotN")
+    assert match is not None
     return int(match.group(1))
 
 
@@ -608,21 +640,20 @@ def _barcode_table(subjects: list[int], barcodes: Mapping[int, int] | None) -> d
 
 def _odometry_text(r: RobotStreams, origin: float) -> str:
     odom = r.odom
-    _require(bool(np.isfinite(odom.twist).all()),
-             f"{r.name}: odometry twist must be finite (MRCLAM stores v, omega)")
+    _require(bool(np.isfinite(odom.twist).all()), f"{r.name}: odometry twist must be finite (MRCLAM stores v, omega)")
     _require_times(odom.t, f"{r.name} odometry", strict=True)
     return _table_text(_ODOMETRY, [odom.t + origin, odom.twist[:, 0], odom.twist[:, 1]])
 
 
 def _check_range_bearing(name: str, obs) -> None:
     _require(bool(np.isfinite(obs.t).all()), f"{name}: times must be finite")
-    _require(bool(np.isfinite(obs.range).all() and (obs.range >= 0).all()),
-             f"{name}: ranges must be finite and >= 0")
+    _require(bool(np.isfinite(obs.range).all() and (obs.range >= 0).all()), f"{name}: ranges must be finite and >= 0")
     _require(bool(np.isfinite(obs.bearing).all()), f"{name}: bearings must be finite")
 
 
-def _measurement_text(n: int, r: RobotStreams, origin: float, codes: Mapping[int, int],
-                      robots: set[int], landmark_ids: set[int]) -> str:
+def _measurement_text(
+    n: int, r: RobotStreams, origin: float, codes: Mapping[int, int], robots: set[int], landmark_ids: set[int]
+) -> str:
     parts = []
     if r.landmarks is not None and len(r.landmarks):
         lm = r.landmarks
@@ -634,16 +665,14 @@ def _measurement_text(n: int, r: RobotStreams, origin: float, codes: Mapping[int
         det = r.detections
         _check_range_bearing(f"{r.name} detections", det)
         stray = sorted(set(det.robot.tolist()) - (robots - {n}))
-        _require(not stray, f"{r.name}: detections of robot(s) {stray}, which are not "
-                 "other robots of the dataset")
+        _require(not stray, f"{r.name}: detections of robot(s) {stray}, which are not other robots of the dataset")
         parts.append((det.t, det.robot, det.range, det.bearing))
     if not parts:
         return _table_text(_MEASUREMENT, [])
-    t, subject, rng, bearing = (np.concatenate(c) for c in zip(*parts))
+    t, subject, rng, bearing = (np.concatenate(c) for c in zip(*parts, strict=True))
     order = np.argsort(t, kind="stable")
     barcode = np.array([codes[int(s)] for s in subject], dtype=np.float64)
-    return _table_text(_MEASUREMENT, [t[order] + origin, barcode[order],
-                                      rng[order], bearing[order]])
+    return _table_text(_MEASUREMENT, [t[order] + origin, barcode[order], rng[order], bearing[order]])
 
 
 def _groundtruth_text(r: RobotStreams, origin: float) -> str:
@@ -652,20 +681,18 @@ def _groundtruth_text(r: RobotStreams, origin: float) -> str:
         return _table_text(_GROUNDTRUTH, [])
     _require_times(gt.t, f"{r.name} ground truth", strict=True)
     _require(bool(np.isfinite(gt.pose).all()), f"{r.name}: ground-truth poses must be finite")
-    return _table_text(_GROUNDTRUTH, [gt.t + origin, gt.pose[:, 0], gt.pose[:, 1],
-                                      wrap(gt.pose[:, 2])])
+    return _table_text(_GROUNDTRUTH, [gt.t + origin, gt.pose[:, 0], gt.pose[:, 1], wrap(gt.pose[:, 2])])
 
 
 def _landmark_text(lmap: LandmarkMap) -> str:
-    _require(bool(np.isfinite(lmap.xy).all() and np.isfinite(lmap.sd).all()
-                  and (lmap.sd >= 0).all()),
-             "landmark map: positions must be finite, sd finite and >= 0")
-    return _table_text(_LANDMARKS, [lmap.landmark_id, lmap.xy[:, 0], lmap.xy[:, 1],
-                                    lmap.sd[:, 0], lmap.sd[:, 1]])
+    _require(
+        bool(np.isfinite(lmap.xy).all() and np.isfinite(lmap.sd).all() and (lmap.sd >= 0).all()),
+        "landmark map: positions must be finite, sd finite and >= 0",
+    )
+    return _table_text(_LANDMARKS, [lmap.landmark_id, lmap.xy[:, 0], lmap.xy[:, 1], lmap.sd[:, 0], lmap.sd[:, 1]])
 
 
-def _render(dataset: Dataset, origin: float,
-            barcodes: Mapping[int, int] | None) -> dict[str, str]:
+def _render(dataset: Dataset, origin: float, barcodes: Mapping[int, int] | None) -> dict[str, str]:
     """The text of every file; raises before anything is written."""
     _require(math.isfinite(origin), "time_origin_unix must be finite")
     robots = {_robot_number(name): r for name, r in dataset.robots.items()}
@@ -678,20 +705,19 @@ def _render(dataset: Dataset, origin: float,
     codes = _barcode_table(sorted(robots) + sorted(landmark_ids), barcodes)
 
     files = {
-        BARCODES_FILE: _table_text(_BARCODES, [np.array(list(codes)),
-                                               np.array(list(codes.values()))]),
+        BARCODES_FILE: _table_text(_BARCODES, [np.array(list(codes)), np.array(list(codes.values()))]),
         LANDMARKS_FILE: _landmark_text(lmap),
     }
     for n, r in sorted(robots.items()):
         files[f"Robot{n}_Odometry.dat"] = _odometry_text(r, origin)
-        files[f"Robot{n}_Measurement.dat"] = _measurement_text(
-            n, r, origin, codes, set(robots), set(landmark_ids))
+        files[f"Robot{n}_Measurement.dat"] = _measurement_text(n, r, origin, codes, set(robots), set(landmark_ids))
         files[f"Robot{n}_Groundtruth.dat"] = _groundtruth_text(r, origin)
     return files
 
 
-def write_mrclam(folder: str | Path, dataset: Dataset, *, time_origin_unix: float = 0.0,
-                 barcodes: Mapping[int, int] | None = None) -> Path:
+def write_mrclam(
+    folder: str | Path, dataset: Dataset, *, time_origin_unix: float = 0.0, barcodes: Mapping[int, int] | None = None
+) -> Path:
     """Write `dataset` as a MRCLAM folder, replacing `folder` atomically.
 
     Stamps are written as `time_origin_unix + t`. Odometry is written as its

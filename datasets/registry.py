@@ -5,6 +5,7 @@ Files are found under the data root, resolved in this order:
 the environment variable MRSLAM_DATA_ROOT, else `data_root` from the
 workflow configuration, else `data/` in the repository.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -79,9 +80,12 @@ class DatasetEntry:
             raise ConfigError(None, f"{self.name}: realisation {realisation}: realisations count from 1")
         if not self.has_realisations:
             if realisation != 1:
-                raise ConfigError(self.folder / "dataset.yaml", f"realisation {realisation}: {self.name} is "
-                                  "recorded data with one realisation (no 'seed' key)")
+                raise ConfigError(
+                    self.folder / "dataset.yaml",
+                    f"realisation {realisation}: {self.name} is recorded data with one realisation (no 'seed' key)",
+                )
             return 0
+        assert self.seed is not None
         return int(self.seed) + int(realisation) - 1
 
 
@@ -117,8 +121,9 @@ def load_yaml(path: Path) -> tuple[dict, str]:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
-        raise ConfigError(path, f"invalid YAML: {getattr(exc, 'problem', exc)}",
-                          line=None if mark is None else mark.line + 1) from None
+        raise ConfigError(
+            path, f"invalid YAML: {getattr(exc, 'problem', exc)}", line=None if mark is None else mark.line + 1
+        ) from None
     if not isinstance(data, dict):
         raise ConfigError(path, "expected a mapping at the top level")
     return data, text
@@ -180,24 +185,36 @@ def parse_entry(path: Path) -> DatasetEntry:
     data, text = load_yaml(path)
     validate(data, schema(), path, text)
     if data["name"] != path.parent.name:
-        raise ConfigError(path, f"key 'name': {data['name']!r} differs from the folder name "
-                          f"{path.parent.name!r}", line=yaml_line(text, ["name"]))
+        raise ConfigError(
+            path,
+            f"key 'name': {data['name']!r} differs from the folder name {path.parent.name!r}",
+            line=yaml_line(text, ["name"]),
+        )
     if "simulate" not in data:
         for i, f in enumerate(data["files"]):
             if "sha256" not in f:
-                raise ConfigError(path, f"missing required key 'files.{i}.sha256' "
-                                  "(every downloaded file needs a checksum)",
-                                  line=yaml_line(text, ["files", i]))
+                raise ConfigError(
+                    path,
+                    f"missing required key 'files.{i}.sha256' (every downloaded file needs a checksum)",
+                    line=yaml_line(text, ["files", i]),
+                )
     if "simulate" in data and "seed" not in data:
-        raise ConfigError(path, "missing required key 'seed' (a simulated dataset draws its noise from it)",
-                          line=yaml_line(text, ["simulate"]))
+        raise ConfigError(
+            path,
+            "missing required key 'seed' (a simulated dataset draws its noise from it)",
+            line=yaml_line(text, ["simulate"]),
+        )
     return DatasetEntry(
-        name=data["name"], folder=path.parent, format=data["format"],
-        description=data["description"], citation=data["citation"].strip(),
+        name=data["name"],
+        folder=path.parent,
+        format=data["format"],
+        description=data["description"],
+        citation=data["citation"].strip(),
         robots=data["robots"],
         files=tuple(DataFile(**f) for f in data["files"]),
         sources=tuple(s["url"] for s in data.get("sources", [])),
-        simulate=data.get("simulate"), seed=data.get("seed"),
+        simulate=data.get("simulate"),
+        seed=data.get("seed"),
         protocol=data.get("protocol", {}),
     )
 
@@ -217,8 +234,9 @@ def resolve_data_root(config_root: str | Path | None = None) -> Path:
     return data_root_source(config_root)[0]
 
 
-def data_root_source(config_root: str | Path | None = None,
-                     config_what: str = "the configured data_root") -> tuple[Path, str]:
+def data_root_source(
+    config_root: str | Path | None = None, config_what: str = "the configured data_root"
+) -> tuple[Path, str]:
     """The data root of `resolve_data_root` and how it was chosen, in words
     (`config_what` names where `config_root` came from)."""
     env = os.environ.get(ENV_DATA_ROOT)

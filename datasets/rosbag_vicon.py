@@ -48,6 +48,7 @@ Time axis
     `vicon_start` (ROS time, s) defaults to that same origin, i.e. the
     motion capture is assumed to have been started with the recording.
 """
+
 from __future__ import annotations
 
 import csv
@@ -57,6 +58,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from rosbags.highlevel import AnyReader, AnyReaderError
@@ -64,9 +66,9 @@ from rosbags.rosbag1 import Writer
 from rosbags.typesys import Stores, get_typestore
 from scipy.spatial.transform import Rotation
 
-from .atomic import atomic_files, write_text
-from .errors import ConfigError, FormatError, MissingFileError
-from .mcap_io import quat_to_yaw, register_custom_types, yaw_to_quat
+if TYPE_CHECKING:
+    from rosbags.interfaces import Connection
+
 from mrslam.core.streams import (
     Dataset,
     GridMap,
@@ -81,6 +83,10 @@ from mrslam.core.streams import (
     robot_names,
 )
 
+from .atomic import atomic_files, write_text
+from .errors import ConfigError, FormatError, MissingFileError
+from .mcap_io import quat_to_yaw, register_custom_types, yaw_to_quat
+
 ODOMETRY = "nav_msgs/msg/Odometry"
 LASER_SCAN = "sensor_msgs/msg/LaserScan"
 OCCUPANCY_GRID = "nav_msgs/msg/OccupancyGrid"
@@ -88,12 +94,10 @@ LANDMARK_OBS = "mrslam_msgs/msg/LandmarkObservation"
 ROBOT_DETECTION = "mrslam_msgs/msg/RobotDetection"
 LANDMARK_ARRAY = "mrslam_msgs/msg/LandmarkArray"
 
-TOPICS = {"odom": "/odom", "scan": "/scan", "landmarks": "/landmarks",
-          "detections": "/robot_detections"}
+TOPICS = {"odom": "/odom", "scan": "/scan", "landmarks": "/landmarks", "detections": "/robot_detections"}
 WORLD_LANDMARKS = "/world/landmarks"
 WORLD_MAP = "/world/map"
-TYPES = {"odom": ODOMETRY, "scan": LASER_SCAN, "landmarks": LANDMARK_OBS,
-         "detections": ROBOT_DETECTION}
+TYPES = {"odom": ODOMETRY, "scan": LASER_SCAN, "landmarks": LANDMARK_OBS, "detections": ROBOT_DETECTION}
 
 # 2015-01-01T00:00:00Z: a plausible clock for simulated recordings, so that
 # stamps look like those of a real lab recording of the time.
@@ -131,7 +135,7 @@ class ViconTrack:
 @dataclass(frozen=True)
 class ViconCsv:
     rate: float
-    tracks: dict[str, ViconTrack]     # subject name (before the colon) -> track
+    tracks: dict[str, ViconTrack]  # subject name (before the colon) -> track
 
 
 _UNITS = {"mm": 1e-3, "m": 1.0, "rad": 1.0, "deg": math.pi / 180.0}
@@ -176,8 +180,11 @@ def read_vicon_csv(path: str | Path, *, rotation: str = "helical") -> ViconCsv:
         if not cell:
             continue
         if col < 2 or (col - 2) % 6:
-            raise FormatError(path, f"subject name {cell!r} in column {col + 1}: names must start a "
-                              "group of six columns from column 3", line=3)
+            raise FormatError(
+                path,
+                f"subject name {cell!r} in column {col + 1}: names must start a group of six columns from column 3",
+                line=3,
+            )
         subject = cell.removeprefix("Global Angle ").strip().split(":")[0]
         subjects.append((subject, col))
     if not subjects:
@@ -190,16 +197,18 @@ def read_vicon_csv(path: str | Path, *, rotation: str = "helical") -> ViconCsv:
     header = row(4)
     expected = ["Frame", "Sub Frame"] + ["RX", "RY", "RZ", "TX", "TY", "TZ"] * ((width - 2) // 6)
     if header[:width] != expected or any(header[width:]):
-        raise FormatError(path, f"expected the column labels {','.join(expected[:8])},..., "
-                          f"got {','.join(header)!r}", line=4)
+        raise FormatError(
+            path, f"expected the column labels {','.join(expected[:8])},..., got {','.join(header)!r}", line=4
+        )
     units = row(5)
     scale = np.ones(width)
     for col in range(2, width):
         unit = units[col] if col < len(units) else ""
         want = ("rad", "deg") if (col - 2) % 6 < 3 else ("mm", "m")
         if unit not in want:
-            raise FormatError(path, f"column {col + 1} ({header[col]}): unit {unit!r}, expected "
-                              f"{' or '.join(want)}", line=5)
+            raise FormatError(
+                path, f"column {col + 1} ({header[col]}): unit {unit!r}, expected {' or '.join(want)}", line=5
+            )
         scale[col] = _UNITS[unit]
 
     frames: dict[str, list[int]] = {s: [] for s in names}
@@ -216,39 +225,45 @@ def read_vicon_csv(path: str | Path, *, rotation: str = "helical") -> ViconCsv:
         try:
             frame, sub = int(cells[0]), int(cells[1] or 0)
         except ValueError:
-            raise FormatError(path, f"frame number {cells[0]!r} / sub frame {cells[1]!r} "
-                              "is not an integer", line=lineno) from None
+            raise FormatError(
+                path, f"frame number {cells[0]!r} / sub frame {cells[1]!r} is not an integer", line=lineno
+            ) from None
         if sub != 0:
             raise FormatError(path, f"sub frame {sub}: only whole frames are supported", line=lineno)
         if last_frame is not None and frame <= last_frame:
-            raise FormatError(path, f"frame {frame} after frame {last_frame}: time going backwards",
-                              line=lineno)
+            raise FormatError(path, f"frame {frame} after frame {last_frame}: time going backwards", line=lineno)
         last_frame = frame
         for subject, col in subjects:
-            group = cells[col:col + 6]
+            group = cells[col : col + 6]
             if not any(group):
                 occluded[subject] += 1
                 continue
             if not all(group):
-                raise FormatError(path, f"frame {frame}, subject {subject}: some of RX..TZ are "
-                                  "empty (a hidden frame has all six empty)", line=lineno)
+                raise FormatError(
+                    path,
+                    f"frame {frame}, subject {subject}: some of RX..TZ are empty (a hidden frame has all six empty)",
+                    line=lineno,
+                )
             try:
                 nums = [float(v) for v in group]
             except ValueError:
-                raise FormatError(path, f"frame {frame}, subject {subject}: non-numeric value in "
-                                  f"{','.join(group)!r}", line=lineno) from None
+                raise FormatError(
+                    path, f"frame {frame}, subject {subject}: non-numeric value in {','.join(group)!r}", line=lineno
+                ) from None
             if not all(map(math.isfinite, nums)):
                 raise FormatError(path, f"frame {frame}, subject {subject}: non-finite value", line=lineno)
             frames[subject].append(frame)
-            values[subject].append([v * s for v, s in zip(nums, scale[col:col + 6])])
+            values[subject].append([v * s for v, s in zip(nums, scale[col : col + 6], strict=True)])
 
     tracks = {}
     for subject in names:
         v = np.asarray(values[subject], dtype=np.float64).reshape(-1, 6)
         yaw = _yaw_from_rotation(v[:, :3], rotation) if len(v) else np.zeros(0)
-        tracks[subject] = ViconTrack(frames=np.asarray(frames[subject], dtype=np.int64),
-                                     pose=np.column_stack([v[:, 3], v[:, 4], yaw]),
-                                     occluded=occluded[subject])
+        tracks[subject] = ViconTrack(
+            frames=np.asarray(frames[subject], dtype=np.int64),
+            pose=np.column_stack([v[:, 3], v[:, 4], yaw]),
+            occluded=occluded[subject],
+        )
     return ViconCsv(rate=rate, tracks=tracks)
 
 
@@ -257,8 +272,9 @@ def _csv_number(v: float, digits: int) -> str:
     return "0" if float(text) == 0.0 else text.rstrip("0").rstrip(".")
 
 
-def write_vicon_csv(path: str | Path, tracks: Mapping[str, tuple[np.ndarray, np.ndarray]],
-                    rate: float, *, height: float = 0.25) -> Path:
+def write_vicon_csv(
+    path: str | Path, tracks: Mapping[str, tuple[np.ndarray, np.ndarray]], rate: float, *, height: float = 0.25
+) -> Path:
     """Write subject -> (frame numbers, poses (N, 3) in m and rad) as a
     Tracker object export; frames a subject lacks get empty cells. The
     markers float at `height` metres; roll and pitch are zero."""
@@ -275,9 +291,8 @@ def write_vicon_csv(path: str | Path, tracks: Mapping[str, tuple[np.ndarray, np.
         frames, pose = tracks[n]
         cells = np.full(last + 1, "", dtype=object)
         z = _csv_number(height * 1000.0, 4)
-        for f, (x, y, th) in zip(frames, pose):
-            cells[int(f)] = (f"0,0,{_csv_number(th, 7)},{_csv_number(x * 1000.0, 4)},"
-                             f"{_csv_number(y * 1000.0, 4)},{z}")
+        for f, (x, y, th) in zip(frames, pose, strict=True):
+            cells[int(f)] = f"0,0,{_csv_number(th, 7)},{_csv_number(x * 1000.0, 4)},{_csv_number(y * 1000.0, 4)},{z}"
         by_frame.append(cells)
     for f in range(1, last + 1):
         out.write(f"{f},0," + ",".join(c[f] or ",,,,," for c in by_frame) + "\n")
@@ -313,16 +328,18 @@ class _TopicRows:
         if self.t:
             prev = self.t[-1]
             if t_ns < prev or (self.strict and t_ns == prev):
-                raise FormatError(self.path, f"topic {self.topic}: message {len(self.t) + 1} has "
-                                  f"stamp {t_ns / 1e9:.9f} s, {'not after' if t_ns == prev else 'before'} "
-                                  f"message {len(self.t)} ({prev / 1e9:.9f} s): time going backwards")
+                raise FormatError(
+                    self.path,
+                    f"topic {self.topic}: message {len(self.t) + 1} has "
+                    f"stamp {t_ns / 1e9:.9f} s, {'not after' if t_ns == prev else 'before'} "
+                    f"message {len(self.t)} ({prev / 1e9:.9f} s): time going backwards",
+                )
         self.t.append(t_ns)
         self.rows.append(row)
 
 
 def _scan_row(path: Path, msg, geometry: list):
-    g = (float(msg.angle_min), float(msg.angle_increment), float(msg.range_min),
-         float(msg.range_max), len(msg.ranges))
+    g = (float(msg.angle_min), float(msg.angle_increment), float(msg.range_min), float(msg.range_max), len(msg.ranges))
     if not geometry:
         geometry.append(g)
     elif not np.allclose(g, geometry[0], rtol=0, atol=1e-6):
@@ -349,17 +366,18 @@ def _read_open_bag(robot, path, reader, topics, require_scan) -> dict:
         conn = _find_topic(conns, topic, robot)
         if conn is None:
             if kind == "odom" or (kind == "scan" and require_scan):
-                raise FormatError(path, f"missing topic {topic} ({TYPES[kind]}); the bag has "
-                                  f"{', '.join(sorted(conns)) or 'no topics'}")
+                raise FormatError(
+                    path,
+                    f"missing topic {topic} ({TYPES[kind]}); the bag has {', '.join(sorted(conns)) or 'no topics'}",
+                )
             continue
         if conn.msgtype != TYPES[kind]:
             raise FormatError(path, f"topic {conn.topic}: type {conn.msgtype}, expected {TYPES[kind]}")
         found[conn.topic] = kind
     world = {t: conns[t] for t in (WORLD_LANDMARKS, WORLD_MAP) if t in conns}
-    rows = {kind: _TopicRows(path, topic, strict=kind in ("odom", "scan"))
-            for topic, kind in found.items()}
+    rows = {kind: _TopicRows(path, topic, strict=kind in ("odom", "scan")) for topic, kind in found.items()}
     geometry: list = []
-    out = {"world": {}}
+    out: dict[str, Any] = {"world": {}}
     wanted = [conns[t] for t in found] + list(world.values())
     for conn, bag_ns, raw in reader.messages(connections=wanted):
         msg = reader.deserialize(raw, conn.msgtype)
@@ -397,38 +415,56 @@ def _streams(robot: str, bag: dict, t0: int) -> RobotStreams:
         n = g[4] if g else 0
         ranges = np.vstack(sc.rows) if sc.rows else np.zeros((0, n), dtype=np.float32)
         angle_min, inc, rmin, rmax = g[:4] if g else (0.0, 0.0, 0.0, 0.0)
-        rs.scans = Scans(t=_seconds(sc.t, t0), ranges=ranges, angle_min=angle_min,
-                         angle_increment=inc, range_min=rmin, range_max=rmax)
+        rs.scans = Scans(
+            t=_seconds(sc.t, t0),
+            ranges=ranges,
+            angle_min=angle_min,
+            angle_increment=inc,
+            range_min=rmin,
+            range_max=rmax,
+        )
     if "landmarks" in rows:
         lm = rows["landmarks"]
         a = np.asarray(lm.rows, dtype=np.float64).reshape(-1, 3)
-        rs.landmarks = LandmarkObservations(t=_seconds(lm.t, t0), landmark_id=a[:, 0].astype(np.int64),
-                                            range=a[:, 1], bearing=a[:, 2])
+        rs.landmarks = LandmarkObservations(
+            t=_seconds(lm.t, t0), landmark_id=a[:, 0].astype(np.int64), range=a[:, 1], bearing=a[:, 2]
+        )
     if "detections" in rows:
         d = rows["detections"]
         a = np.asarray(d.rows, dtype=np.float64).reshape(-1, 4)
-        rs.detections = RobotDetections(t=_seconds(d.t, t0), robot=a[:, 0].astype(np.int64),
-                                        range=a[:, 1], bearing=a[:, 2], heading=a[:, 3])
+        rs.detections = RobotDetections(
+            t=_seconds(d.t, t0), robot=a[:, 0].astype(np.int64), range=a[:, 1], bearing=a[:, 2], heading=a[:, 3]
+        )
     return rs
 
 
 def _landmark_map(msg) -> LandmarkMap:
-    return LandmarkMap(landmark_id=np.asarray(msg.landmark_id, dtype=np.int64),
-                       xy=np.column_stack([msg.x, msg.y]), sd=np.column_stack([msg.sd_x, msg.sd_y]))
+    return LandmarkMap(
+        landmark_id=np.asarray(msg.landmark_id, dtype=np.int64),
+        xy=np.column_stack([msg.x, msg.y]),
+        sd=np.column_stack([msg.sd_x, msg.sd_y]),
+    )
 
 
 def _grid_map(msg) -> GridMap:
     info = msg.info
     data = np.asarray(msg.data, dtype=np.int8).reshape(info.height, info.width)
     occ = np.where(data >= 50, 1, np.where(data < 0, -1, 0)).astype(np.int8)
-    return GridMap(occupancy=occ, origin=(info.origin.position.x, info.origin.position.y),
-                   resolution=float(info.resolution))
+    return GridMap(
+        occupancy=occ, origin=(info.origin.position.x, info.origin.position.y), resolution=float(info.resolution)
+    )
 
 
-def read_rosbag_vicon(bags: Mapping[str, str | Path], vicon_csv: str | Path | None, *,
-                      name: str = "rosbag_vicon", topics: Mapping[str, str] | None = None,
-                      vicon_start: float | None = None, rotation: str = "helical",
-                      require_scan: bool = True) -> Dataset:
+def read_rosbag_vicon(
+    bags: Mapping[str, str | Path],
+    vicon_csv: str | Path | None,
+    *,
+    name: str = "rosbag_vicon",
+    topics: Mapping[str, str] | None = None,
+    vicon_start: float | None = None,
+    rotation: str = "helical",
+    require_scan: bool = True,
+) -> Dataset:
     """Read one bag per robot and the Vicon CSV into a `Dataset`.
 
     bags: robot name (`robot1` ... `robotK`) -> bag path.
@@ -449,8 +485,10 @@ def read_rosbag_vicon(bags: Mapping[str, str | Path], vicon_csv: str | Path | No
         if not len(streams[r].odom):
             raise FormatError(Path(bags[r]), f"topic {topic_names['odom']} has no messages")
 
-    meta = {"time_origin_unix": repr(t0 / 1e9),
-            "time_origin": f"earliest header.stamp over the bags: {t0 / 1e9:.9f} s (unix time)"}
+    meta = {
+        "time_origin_unix": repr(t0 / 1e9),
+        "time_origin": f"earliest header.stamp over the bags: {t0 / 1e9:.9f} s (unix time)",
+    }
     if vicon_csv is not None:
         vicon_csv = Path(vicon_csv)
         vicon = read_vicon_csv(vicon_csv, rotation=rotation)
@@ -458,14 +496,14 @@ def read_rosbag_vicon(bags: Mapping[str, str | Path], vicon_csv: str | Path | No
         offset = start - t0 / 1e9
         missing = [r for r in robots if r not in vicon.tracks]
         if missing:
-            raise FormatError(vicon_csv, f"no subject for {', '.join(missing)} "
-                              f"(subjects: {', '.join(vicon.tracks)})", line=3)
+            raise FormatError(
+                vicon_csv, f"no subject for {', '.join(missing)} (subjects: {', '.join(vicon.tracks)})", line=3
+            )
         for r in robots:
             tr = vicon.tracks[r]
             streams[r].ground_truth = Poses(t=offset + (tr.frames - 1) / vicon.rate, pose=tr.pose)
         meta["vicon.rate_hz"] = repr(vicon.rate)
-        meta["skipped.vicon_occluded"] = json.dumps({r: vicon.tracks[r].occluded for r in robots},
-                                                    sort_keys=True)
+        meta["skipped.vicon_occluded"] = json.dumps({r: vicon.tracks[r].occluded for r in robots}, sort_keys=True)
         ignored = sorted(set(vicon.tracks) - set(robots))
         if ignored:
             meta["vicon.ignored_subjects"] = ",".join(ignored)
@@ -477,8 +515,7 @@ def read_rosbag_vicon(bags: Mapping[str, str | Path], vicon_csv: str | Path | No
             landmark_map = _landmark_map(world[WORLD_LANDMARKS])
         if grid_map is None and WORLD_MAP in world:
             grid_map = _grid_map(world[WORLD_MAP])
-    return Dataset(name=name, robots=streams, landmark_map=landmark_map, grid_map=grid_map,
-                   metadata=meta)
+    return Dataset(name=name, robots=streams, landmark_map=landmark_map, grid_map=grid_map, metadata=meta)
 
 
 # ---------------------------------------------------------------------------
@@ -489,7 +526,7 @@ class _BagOut:
     def __init__(self, writer: Writer, store, epoch_ns: int):
         self.w, self.store, self.epoch_ns = writer, store, epoch_ns
         self.T = store.types
-        self.conns: dict[str, object] = {}
+        self.conns: dict[str, Connection] = {}
         self.seq: dict[str, int] = {}
         self.queue: list[tuple[int, int, str, str, object]] = []
 
@@ -497,9 +534,10 @@ class _BagOut:
         seq = self.seq.get(topic, 0)
         self.seq[topic] = seq + 1
         return self.T["std_msgs/msg/Header"](
-            seq=seq, stamp=self.T["builtin_interfaces/msg/Time"](sec=t_ns // 1_000_000_000,
-                                                                 nanosec=t_ns % 1_000_000_000),
-            frame_id=frame_id)
+            seq=seq,
+            stamp=self.T["builtin_interfaces/msg/Time"](sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000),
+            frame_id=frame_id,
+        )
 
     def ns(self, t: float) -> int:
         return self.epoch_ns + int(round(float(t) * 1e9))
@@ -509,7 +547,8 @@ class _BagOut:
         qx, qy, qz, qw = yaw_to_quat(float(th))
         return T["geometry_msgs/msg/Pose"](
             position=T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=0.0),
-            orientation=T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw))
+            orientation=T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
+        )
 
     def topic(self, topic: str, msgtype: str) -> None:
         if topic not in self.conns:
@@ -528,15 +567,19 @@ def _put_odometry(out: _BagOut, r: str, odom: Odometry) -> None:
     T = out.T
     vec3 = T["geometry_msgs/msg/Vector3"]
     zeros = np.zeros(36)
-    for t, (x, y, th), (v, w) in zip(odom.t, odom.pose, odom.twist):
+    for t, (x, y, th), (v, w) in zip(odom.t, odom.pose, odom.twist, strict=True):
         ns = out.ns(t)
         msg = T[ODOMETRY](
-            header=out.header(TOPICS["odom"], ns, f"{r}/odom"), child_frame_id=f"{r}/base_link",
+            header=out.header(TOPICS["odom"], ns, f"{r}/odom"),
+            child_frame_id=f"{r}/base_link",
             pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=out.pose(x, y, th), covariance=zeros),
             twist=T["geometry_msgs/msg/TwistWithCovariance"](
-                twist=T["geometry_msgs/msg/Twist"](linear=vec3(x=float(v), y=0.0, z=0.0),
-                                                   angular=vec3(x=0.0, y=0.0, z=float(w))),
-                covariance=zeros))
+                twist=T["geometry_msgs/msg/Twist"](
+                    linear=vec3(x=float(v), y=0.0, z=0.0), angular=vec3(x=0.0, y=0.0, z=float(w))
+                ),
+                covariance=zeros,
+            ),
+        )
         out.put(TOPICS["odom"], ODOMETRY, ns, msg)
 
 
@@ -546,35 +589,59 @@ def _put_scans(out: _BagOut, r: str, scans: Scans) -> None:
     period = float(np.median(np.diff(scans.t))) if len(scans) > 1 else 0.0
     empty = np.zeros(0, dtype=np.float32)
     out.topic(TOPICS["scan"], LASER_SCAN)
-    for t, ranges in zip(scans.t, scans.ranges):
+    for t, ranges in zip(scans.t, scans.ranges, strict=True):
         ns = out.ns(t)
         msg = T[LASER_SCAN](
             header=out.header(TOPICS["scan"], ns, f"{r}/laser"),
-            angle_min=scans.angle_min, angle_max=scans.angle_min + scans.angle_increment * (n - 1),
-            angle_increment=scans.angle_increment, time_increment=0.0, scan_time=period,
-            range_min=scans.range_min, range_max=scans.range_max, ranges=ranges, intensities=empty)
+            angle_min=scans.angle_min,
+            angle_max=scans.angle_min + scans.angle_increment * (n - 1),
+            angle_increment=scans.angle_increment,
+            time_increment=0.0,
+            scan_time=period,
+            range_min=scans.range_min,
+            range_max=scans.range_max,
+            ranges=ranges,
+            intensities=empty,
+        )
         out.put(TOPICS["scan"], LASER_SCAN, ns, msg)
 
 
 def _put_landmarks(out: _BagOut, r: str, obs: LandmarkObservations) -> None:
     T = out.T[LANDMARK_OBS]
     out.topic(TOPICS["landmarks"], LANDMARK_OBS)
-    for t, lid, rng, brg in zip(obs.t, obs.landmark_id, obs.range, obs.bearing):
+    for t, lid, rng, brg in zip(obs.t, obs.landmark_id, obs.range, obs.bearing, strict=True):
         ns = out.ns(t)
-        out.put(TOPICS["landmarks"], LANDMARK_OBS, ns,
-                T(header=out.header(TOPICS["landmarks"], ns, f"{r}/base_link"),
-                  landmark_id=int(lid), range=float(rng), bearing=float(brg)))
+        out.put(
+            TOPICS["landmarks"],
+            LANDMARK_OBS,
+            ns,
+            T(
+                header=out.header(TOPICS["landmarks"], ns, f"{r}/base_link"),
+                landmark_id=int(lid),
+                range=float(rng),
+                bearing=float(brg),
+            ),
+        )
 
 
 def _put_detections(out: _BagOut, r: str, det: RobotDetections) -> None:
     T = out.T[ROBOT_DETECTION]
     out.topic(TOPICS["detections"], ROBOT_DETECTION)
-    for t, k, rng, brg, hdg in zip(det.t, det.robot, det.range, det.bearing, det.heading):
+    for t, k, rng, brg, hdg in zip(det.t, det.robot, det.range, det.bearing, det.heading, strict=True):
         ns = out.ns(t)
-        out.put(TOPICS["detections"], ROBOT_DETECTION, ns,
-                T(header=out.header(TOPICS["detections"], ns, f"{r}/base_link"),
-                  observed_robot=robot_name(k), observed_index=int(k), range=float(rng),
-                  bearing=float(brg), relative_heading=float(hdg)))
+        out.put(
+            TOPICS["detections"],
+            ROBOT_DETECTION,
+            ns,
+            T(
+                header=out.header(TOPICS["detections"], ns, f"{r}/base_link"),
+                observed_robot=robot_name(k),
+                observed_index=int(k),
+                range=float(rng),
+                bearing=float(brg),
+                relative_heading=float(hdg),
+            ),
+        )
 
 
 def _put_world(out: _BagOut, ds: Dataset) -> None:
@@ -582,35 +649,52 @@ def _put_world(out: _BagOut, ds: Dataset) -> None:
     ns = out.ns(0.0)
     if ds.landmark_map is not None:
         lm = ds.landmark_map
-        out.put(WORLD_LANDMARKS, LANDMARK_ARRAY, ns, T[LANDMARK_ARRAY](
-            header=out.header(WORLD_LANDMARKS, ns, "world"),
-            landmark_id=lm.landmark_id.astype(np.int32), x=lm.xy[:, 0].copy(), y=lm.xy[:, 1].copy(),
-            sd_x=lm.sd[:, 0].copy(), sd_y=lm.sd[:, 1].copy()))
+        out.put(
+            WORLD_LANDMARKS,
+            LANDMARK_ARRAY,
+            ns,
+            T[LANDMARK_ARRAY](
+                header=out.header(WORLD_LANDMARKS, ns, "world"),
+                landmark_id=lm.landmark_id.astype(np.int32),
+                x=lm.xy[:, 0].copy(),
+                y=lm.xy[:, 1].copy(),
+                sd_x=lm.sd[:, 0].copy(),
+                sd_y=lm.sd[:, 1].copy(),
+            ),
+        )
     if ds.grid_map is not None:
         g = ds.grid_map
         rows, cols = g.occupancy.shape
         data = np.where(g.occupancy > 0, 100, np.where(g.occupancy == 0, 0, -1)).astype(np.int8)
-        out.put(WORLD_MAP, OCCUPANCY_GRID, ns, T[OCCUPANCY_GRID](
-            header=out.header(WORLD_MAP, ns, "world"),
-            info=T["nav_msgs/msg/MapMetaData"](
-                map_load_time=T["builtin_interfaces/msg/Time"](sec=ns // 1_000_000_000,
-                                                               nanosec=ns % 1_000_000_000),
-                resolution=float(g.resolution), width=cols, height=rows,
-                origin=out.pose(float(g.origin[0]), float(g.origin[1]), 0.0)),
-            data=data.ravel()))
+        out.put(
+            WORLD_MAP,
+            OCCUPANCY_GRID,
+            ns,
+            T[OCCUPANCY_GRID](
+                header=out.header(WORLD_MAP, ns, "world"),
+                info=T["nav_msgs/msg/MapMetaData"](
+                    map_load_time=T["builtin_interfaces/msg/Time"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000),
+                    resolution=float(g.resolution),
+                    width=cols,
+                    height=rows,
+                    origin=out.pose(float(g.origin[0]), float(g.origin[1]), 0.0),
+                ),
+                data=data.ravel(),
+            ),
+        )
 
 
 def _vicon_frames(gt: Poses, rate: float, robot: str) -> np.ndarray:
     k = gt.t * rate
     frames = np.round(k).astype(np.int64)
     if len(k) and (np.any(k < -1e-6) or np.max(np.abs(k - frames)) > 1e-3):
-        raise ValueError(f"write_rosbag_vicon: {robot} ground truth is not on a {rate} Hz frame grid "
-                         "starting at t = 0")
+        raise ValueError(f"write_rosbag_vicon: {robot} ground truth is not on a {rate} Hz frame grid starting at t = 0")
     return frames + 1
 
 
-def write_rosbag_vicon(folder: str | Path, dataset: Dataset, *, epoch: float = DEFAULT_EPOCH,
-                       vicon_rate: float | None = None) -> list[Path]:
+def write_rosbag_vicon(
+    folder: str | Path, dataset: Dataset, *, epoch: float = DEFAULT_EPOCH, vicon_rate: float | None = None
+) -> list[Path]:
     """Write `robotK.bag` per robot and `vicon.csv` into `folder`.
 
     Dataset time t is written as ROS time `epoch + t`; the ground truth
@@ -642,8 +726,7 @@ def write_rosbag_vicon(folder: str | Path, dataset: Dataset, *, epoch: float = D
                     _put_detections(out, r, rs.detections)
                 out.flush()
             written.append(path.name)
-        gts = {r: dataset.robots[r].ground_truth for r in robots
-               if dataset.robots[r].ground_truth is not None}
+        gts = {r: gt for r in robots if (gt := dataset.robots[r].ground_truth) is not None}
         if gts:
             rate = vicon_rate
             if rate is None:

@@ -22,6 +22,7 @@ missing file raises MissingFileError, a cut or garbage file, a schema
 violation, a damaged archive or an array of the wrong shape or type raises
 FormatError naming the file and the problem.
 """
+
 from __future__ import annotations
 
 import io
@@ -30,14 +31,16 @@ import re
 import struct
 import zipfile
 import zlib
+from collections.abc import Sequence
 from pathlib import Path
 
 import jsonschema
 import numpy as np
 
+from mrslam.core.streams import GridMap, LandmarkMap
+
 from .atomic import atomic_file
 from .errors import DataError, FormatError, MissingFileError
-from mrslam.core.streams import GridMap, LandmarkMap
 
 _NAME = {"type": "string", "minLength": 1}
 _NUMBER = {"type": "number"}
@@ -81,8 +84,7 @@ RUN_SCHEMA = {
         "cpu_timing": {"type": "object", "required": ["total_s"], "additionalProperties": _NUMBER},
         # carved phase -> the phase whose work it completes
         "deferred": {"type": "object", "additionalProperties": {"type": "string"}},
-        "memory": {"type": "object", "required": ["peak_rss_mb", "rss_before_run_mb"],
-                   "additionalProperties": _NUMBER},
+        "memory": {"type": "object", "required": ["peak_rss_mb", "rss_before_run_mb"], "additionalProperties": _NUMBER},
         "machine": {"type": "object", "additionalProperties": {"type": "string"}},
     },
     "if": {"properties": {"status": {"const": "ok"}}},
@@ -109,9 +111,11 @@ EVALUATION_SCHEMA = {
         "unavailable": {"type": "object", "additionalProperties": {"type": "string"}},
         "labels": _STRINGS,
         # which of the dataset's robots the result covers (absent for a run that failed)
-        "robots": {"type": "object", "required": ["dataset", "in_result", "left_out", "frame"],
-                   "properties": {"dataset": _STRINGS, "in_result": _STRINGS, "left_out": _STRINGS,
-                                  "frame": _NAME}},
+        "robots": {
+            "type": "object",
+            "required": ["dataset", "in_result", "left_out", "frame"],
+            "properties": {"dataset": _STRINGS, "in_result": _STRINGS, "left_out": _STRINGS, "frame": _NAME},
+        },
     },
 }
 
@@ -124,9 +128,14 @@ def _schema_problem(data, schema: dict) -> str | None:
     """The first violation of `schema` (the shallowest), naming the key."""
     # a key's own violation (a bad status) explains more than what the if/then/else
     # branch it selects then requires of the other keys
-    errors = sorted(jsonschema.Draft202012Validator(schema).iter_errors(data),
-                    key=lambda e: (list(e.schema_path)[:1] in (["then"], ["else"]), len(e.absolute_path),
-                                   list(map(str, e.absolute_path))))
+    errors = sorted(
+        jsonschema.Draft202012Validator(schema).iter_errors(data),
+        key=lambda e: (
+            list(e.schema_path)[:1] in (["then"], ["else"]),
+            len(e.absolute_path),
+            list(map(str, e.absolute_path)),
+        ),
+    )
     if not errors:
         return None
     err = errors[0]
@@ -165,8 +174,9 @@ def _read_json(path: str | Path, schema: dict) -> dict:
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise FormatError(path, f"not valid JSON ({exc.msg}, column {exc.colno}; cut short?)",
-                          line=exc.lineno) from None
+        raise FormatError(
+            path, f"not valid JSON ({exc.msg}, column {exc.colno}; cut short?)", line=exc.lineno
+        ) from None
     problem = _schema_problem(data, schema)
     if problem is not None:
         raise FormatError(path, f"not a valid {what} record: {problem}")
@@ -201,23 +211,33 @@ LANDMARKS = ("landmark_id", "landmark_xy")
 HISTORY = re.compile(r"^history(\d+)_(t|id|xy)$")
 
 
-def write_maps(path: str | Path, grid_map: GridMap | None, landmarks: LandmarkMap | None,
-               landmark_history: list[tuple[float, LandmarkMap]] = ()) -> Path:
+def write_maps(
+    path: str | Path,
+    grid_map: GridMap | None,
+    landmarks: LandmarkMap | None,
+    landmark_history: Sequence[tuple[float, LandmarkMap]] = (),
+) -> Path:
     """A method's maps as `maps.npz` (layout: module doc), atomically."""
     arrays: dict[str, np.ndarray] = {}
     if grid_map is not None:
-        arrays |= {"grid": np.asarray(grid_map.occupancy, dtype=np.int8),
-                   "grid_origin": np.asarray(grid_map.origin, dtype=np.float64),
-                   "grid_resolution": np.asarray(grid_map.resolution, dtype=np.float64)}
+        arrays |= {
+            "grid": np.asarray(grid_map.occupancy, dtype=np.int8),
+            "grid_origin": np.asarray(grid_map.origin, dtype=np.float64),
+            "grid_resolution": np.asarray(grid_map.resolution, dtype=np.float64),
+        }
     if landmarks is not None:
-        arrays |= {"landmark_id": np.asarray(landmarks.landmark_id, dtype=np.int64),
-                   "landmark_xy": np.asarray(landmarks.xy, dtype=np.float64)}
+        arrays |= {
+            "landmark_id": np.asarray(landmarks.landmark_id, dtype=np.int64),
+            "landmark_xy": np.asarray(landmarks.xy, dtype=np.float64),
+        }
     for k, (t, lm) in enumerate(landmark_history):
-        arrays |= {f"history{k}_t": np.asarray(t, dtype=np.float64),
-                   f"history{k}_id": np.asarray(lm.landmark_id, dtype=np.int64),
-                   f"history{k}_xy": np.asarray(lm.xy, dtype=np.float64)}
+        arrays |= {
+            f"history{k}_t": np.asarray(t, dtype=np.float64),
+            f"history{k}_id": np.asarray(lm.landmark_id, dtype=np.int64),
+            f"history{k}_xy": np.asarray(lm.xy, dtype=np.float64),
+        }
     with atomic_file(path) as tmp, open(tmp, "wb") as f:
-        np.savez_compressed(f, **arrays)
+        np.savez_compressed(f, **arrays)  # type: ignore[arg-type]  # mypy: a key might be "allow_pickle"
     return Path(path)
 
 
@@ -225,13 +245,13 @@ def _declared_members(raw: bytes) -> int | None:
     """The member count the end-of-central-directory record declares (None
     when there is no such record where numpy puts it, at the very end)."""
     eocd = len(raw) - 22
-    if eocd < 0 or raw[eocd:eocd + 4] != b"PK\x05\x06":
+    if eocd < 0 or raw[eocd : eocd + 4] != b"PK\x05\x06":
         return None
     (count,) = struct.unpack_from("<H", raw, eocd + 10)
     locator = eocd - 20
-    if count == 0xFFFF and locator >= 0 and raw[locator:locator + 4] == b"PK\x06\x07":
+    if count == 0xFFFF and locator >= 0 and raw[locator : locator + 4] == b"PK\x06\x07":
         (at,) = struct.unpack_from("<Q", raw, locator + 8)
-        if raw[at:at + 4] == b"PK\x06\x06" and at + 40 <= len(raw):
+        if raw[at : at + 4] == b"PK\x06\x06" and at + 40 <= len(raw):
             (count,) = struct.unpack_from("<Q", raw, at + 32)
     return count
 
@@ -253,8 +273,9 @@ def _load_arrays(path: Path) -> dict[str, np.ndarray]:
             # count: a damaged entry can hide the entries after it
             declared = _declared_members(raw)
             if declared != len(members):
-                raise FormatError(path, f"the archive's directory is damaged ({len(members)} members readable, "
-                                  f"{declared} declared)")
+                raise FormatError(
+                    path, f"the archive's directory is damaged ({len(members)} members readable, {declared} declared)"
+                )
             for member in members:
                 name = member.filename
                 if not name.endswith(".npy"):
@@ -262,10 +283,14 @@ def _load_arrays(path: Path) -> dict[str, np.ndarray]:
                 if member.flag_bits & 0x1:  # zipfile would ask for a password
                     raise FormatError(path, f"archive member {name!r} is marked encrypted")
                 if member.compress_type not in (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED):
-                    raise FormatError(path, f"archive member {name!r}: compression method {member.compress_type}, "
-                                      "which numpy does not write")
-                arrays[name.removesuffix(".npy")] = np.lib.format.read_array(io.BytesIO(zf.read(member)),
-                                                                             allow_pickle=False)
+                    raise FormatError(
+                        path,
+                        f"archive member {name!r}: compression method {member.compress_type}, "
+                        "which numpy does not write",
+                    )
+                arrays[name.removesuffix(".npy")] = np.lib.format.read_array(
+                    io.BytesIO(zf.read(member)), allow_pickle=False
+                )
     except (zipfile.BadZipFile, zlib.error, EOFError, ValueError, NotImplementedError) as exc:
         # ValueError: numpy's complaint about a .npy header or data it cannot read;
         # NotImplementedError: zipfile's, about a format version it does not know

@@ -12,14 +12,15 @@ What the line-by-line readers (CARMEN, DP-SLAM, g2o, MRCLAM) share:
   problem: `integer_token`, `count_token`, `need_tokens`, `number_tokens`,
   `finite_number_tokens`, `range_tokens`.
 """
+
 from __future__ import annotations
 
 import gzip
 import io
 import zlib
 from collections import Counter
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 
@@ -61,8 +62,9 @@ def iter_lines(path: str | Path) -> Iterator[tuple[int, str]]:
             for lineno, text in enumerate(f, 1):
                 yield lineno, text
         except (EOFError, gzip.BadGzipFile, zlib.error) as exc:
-            raise FormatError(path, f"gzip data is truncated or corrupt after line {lineno}, "
-                              f"the last complete line ({exc})") from exc
+            raise FormatError(
+                path, f"gzip data is truncated or corrupt after line {lineno}, the last complete line ({exc})"
+            ) from exc
 
 
 # ---------------------------------------------------------------- bad lines
@@ -88,8 +90,9 @@ class LineErrors:
     ``add``.
     """
 
-    def __init__(self, path: str | Path | None, on_error: str = "strict", *,
-                 tally: Counter | None = None, key: str = "<bad>"):
+    def __init__(
+        self, path: str | Path | None, on_error: str = "strict", *, tally: Counter | None = None, key: str = "<bad>"
+    ):
         check_on_error(on_error)
         self.path = path
         self.strict = on_error == "strict"
@@ -145,8 +148,9 @@ def too_few_or_many(have: int, want: int) -> str:
 def need_tokens(tok: list[str], want: int, layout: str) -> None:
     """The line has exactly `want` tokens; `layout` says why."""
     if len(tok) != want:
-        raise LineError(f"{layout}, so the line needs {want} tokens but has {len(tok)} "
-                        f"({too_few_or_many(len(tok), want)})")
+        raise LineError(
+            f"{layout}, so the line needs {want} tokens but has {len(tok)} ({too_few_or_many(len(tok), want)})"
+        )
 
 
 def integer_token(tok: list[str], i: int, what: str) -> int:
@@ -184,8 +188,7 @@ def number_tokens(tok: list[str], start: int, stop: int, *, record: str | None =
         return np.array([_number(tok, i, record) for i in range(start, stop)])
 
 
-def finite_number_tokens(tok: list[str], start: int, stop: int, *,
-                         record: str | None = None) -> np.ndarray:
+def finite_number_tokens(tok: list[str], start: int, stop: int, *, record: str | None = None) -> np.ndarray:
     """Tokens ``start:stop`` as finite float64."""
     values = number_tokens(tok, start, stop, record=record)
     bad = np.flatnonzero(~np.isfinite(values))
@@ -206,6 +209,7 @@ def range_tokens(tok: list[str], start: int, n: int) -> np.ndarray:
     if bad.size:
         i = int(bad[0])
         kind = "negative" if ranges[i] < 0 else "not finite"
-        raise LineError(f"{tok[0]}: range of beam {i} (0-based) is {tok[start + i]!r}, {kind}; "
-                        "ranges must be finite and >= 0")
+        raise LineError(
+            f"{tok[0]}: range of beam {i} (0-based) is {tok[start + i]!r}, {kind}; ranges must be finite and >= 0"
+        )
     return ranges

@@ -11,6 +11,7 @@ with its status and one line naming its log; the calls after it do not
 run, and Snakemake removes the job's outputs, so that no chunk is ever
 half complete.
 """
+
 from __future__ import annotations
 
 import logging
@@ -19,8 +20,8 @@ import re
 import signal
 import sys
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, Sequence
 
 logger = logging.getLogger(__name__)
 
@@ -129,7 +130,7 @@ def seed_chunks(seeds: Sequence[int], claim_seeds: Sequence[int], size: int) -> 
         raise ValueError(f"chunk size must be >= 1, got {size}")
     base = sorted(set(seeds))
     extra = sorted(set(claim_seeds) - set(base))
-    return [tuple(part[i:i + size]) for part in (base, extra) for i in range(0, len(part), size)]
+    return [tuple(part[i : i + size]) for part in (base, extra) for i in range(0, len(part), size)]
 
 
 def chunk_label(chunk: Sequence[int]) -> str:

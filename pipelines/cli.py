@@ -10,9 +10,11 @@ Messages go through `logging` (the `mrslam.*` loggers), set up once here
 which the workflow's jobs inherit. What a command outputs (the `list` and
 `diff` tables, the summary) goes to stdout.
 """
+
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import logging
 import os
@@ -142,7 +144,7 @@ def _each(args, names: tuple[str, ...], one, label=None, shared_mcaps=None) -> N
         extra = {"dataset": shared[str(values[0])]} if str(values[0]) in shared else {}
         return _guarded(lambda: one(*values, **extra))
 
-    status = run_each([(label(*v[:-1]), lambda v=v: call(v[:-1]), Path(v[-1])) for v in calls])
+    status = run_each([(label(*v[:-1]), functools.partial(call, v[:-1]), Path(v[-1])) for v in calls])
     if status:
         sys.exit(status)
 
@@ -211,13 +213,13 @@ def _chunk_lists(args, names: tuple[str, ...]) -> list[tuple]:
     call), checked to have the same length, with --log for several."""
     lists = [getattr(args, n) for n in names]
     n = len(lists[0])
-    for name, values in zip(names, lists):
+    for name, values in zip(names, lists, strict=True):
         if len(values) != n:
             raise ConfigError(f"--{name.replace('_', '-')}", f"{len(values)} values for {n} calls")
     logs = args.log or []
     if n > 1 and len(logs) != n:
         raise ConfigError("--log", f"{len(logs)} logs for {n} calls: a chunk needs one log per call")
-    return list(zip(*lists, logs or [None] * n))
+    return list(zip(*lists, logs or [None] * n, strict=True))
 
 
 def _shared_datasets(mcaps) -> dict:
@@ -247,12 +249,17 @@ def cmd_run(args) -> None:
             log.info("%s: not applicable: %s", what, info["reason"])
 
     def shared(calls):
-        load_method(args.method, cfg)   # imported once, before the children fork
+        load_method(args.method, cfg)  # imported once, before the children fork
         return [mcap for _, mcap, _, _ in calls]
 
     # the dataset MCAP first: _each passes a shared dataset by the first value
-    _each(args, ("mcap", "seed", "out_dir"), one, label=lambda mcap, seed, out: f"{args.method} seed {seed}",
-          shared_mcaps=shared)
+    _each(
+        args,
+        ("mcap", "seed", "out_dir"),
+        one,
+        label=lambda mcap, seed, out: f"{args.method} seed {seed}",
+        shared_mcaps=shared,
+    )
 
 
 def cmd_evaluate(args) -> None:
@@ -270,8 +277,13 @@ def cmd_evaluate(args) -> None:
         # only runs that produced estimates read the dataset
         return [m for m, run_dir, _, _ in calls if read_run_info(Path(run_dir) / "run.json")["status"] == "ok"]
 
-    _each(args, ("mcap", "run_dir", "out"), one, label=lambda mcap, run_dir, out: f"evaluate {run_dir}",
-          shared_mcaps=shared)
+    _each(
+        args,
+        ("mcap", "run_dir", "out"),
+        one,
+        label=lambda mcap, run_dir, out: f"evaluate {run_dir}",
+        shared_mcaps=shared,
+    )
 
 
 def cmd_report(args) -> None:
@@ -285,8 +297,9 @@ def cmd_report(args) -> None:
     studies = [Path(p) for p in args.sensitivity or []]
     evals = [Path(p) for p in args.evaluations if p.endswith(".json") and Path(p) not in studies]
     code = _json_option("--code", args.code, dict, "a JSON object {stage: digest}")
-    res = build_report(Path(args.results), evals, comparisons, Path(args.out), variants=variants, studies=studies,
-                       code=code)
+    res = build_report(
+        Path(args.results), evals, comparisons, Path(args.out), variants=variants, studies=studies, code=code
+    )
     for c in res["claims"]:
         log.info("claim %s: %s (%s)", c["id"], c["overall"]["verdict"], c["overall"]["reason"])
         for row in c["datasets"]:
@@ -363,10 +376,22 @@ def cmd_list(args) -> None:
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="mrslam", description=__doc__.splitlines()[0])
     # before the command (`mrslam -v convert ...`): `diff --verbose` has a meaning of its own
-    p.add_argument("-v", "--verbose", dest="log_verbose", action="count", default=0,
-                   help="more messages (debug); overrides MRSLAM_LOG_LEVEL")
-    p.add_argument("-q", "--quiet", dest="log_quiet", action="count", default=0,
-                   help="fewer messages: warnings and errors (-qq: errors); overrides MRSLAM_LOG_LEVEL")
+    p.add_argument(
+        "-v",
+        "--verbose",
+        dest="log_verbose",
+        action="count",
+        default=0,
+        help="more messages (debug); overrides MRSLAM_LOG_LEVEL",
+    )
+    p.add_argument(
+        "-q",
+        "--quiet",
+        dest="log_quiet",
+        action="count",
+        default=0,
+        help="fewer messages: warnings and errors (-qq: errors); overrides MRSLAM_LOG_LEVEL",
+    )
     sub = p.add_subparsers(dest="command", required=True)
     c = sub.add_parser("convert", help="convert one dataset to canonical MCAP")
     c.add_argument("--dataset", required=True)
@@ -377,9 +402,14 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--dataset", required=True)
     s.add_argument("--out", nargs="+", required=True)
     for stage in (c, s):
-        stage.add_argument("--realisation", type=int, nargs="+", default=[1],
-                           help="data realisation k >= 1 (synthetic noise drawn from the dataset's seed + k - 1); "
-                                "several: a chunk, with --out (and --raw) per realisation and --log")
+        stage.add_argument(
+            "--realisation",
+            type=int,
+            nargs="+",
+            default=[1],
+            help="data realisation k >= 1 (synthetic noise drawn from the dataset's seed + k - 1); "
+            "several: a chunk, with --out (and --raw) per realisation and --log",
+        )
         stage.add_argument("--variant", help="JSON {name, detector_noise, detector_off_before_s}: a generated variant")
         stage.add_argument("--log", nargs="+", help="each realisation's log (required for several)")
     c.set_defaults(func=cmd_convert)

@@ -21,6 +21,7 @@ the others. The jobs of one dataset pass both digests:
 
 (as a lambda of the wildcards), where `CODE = stage_digests()`.
 """
+
 from __future__ import annotations
 
 import ast
@@ -48,8 +49,12 @@ SUFFIXES = (".py", ".yaml", ".yml", ".msg")
 # configuration (methods.load_method), so every module there counts.
 STAGE_ENTRIES = {
     # the simulate rule passes the convert digest too
-    "convert": ("mrslam.datasets.convert", "mrslam.datasets.mcap_io", "mrslam.datasets.registry",
-                "mrslam.datasets.simulator"),
+    "convert": (
+        "mrslam.datasets.convert",
+        "mrslam.datasets.mcap_io",
+        "mrslam.datasets.registry",
+        "mrslam.datasets.simulator",
+    ),
     "summary": ("mrslam.reports.conversion_summary", "mrslam.datasets.mcap_io"),
     "run": ("mrslam.pipelines.run_stage", "mrslam.algorithms.*"),
     "evaluate": ("mrslam.pipelines.evaluate_stage",),
@@ -89,8 +94,7 @@ def digest(paths, root: Path = PACKAGE) -> str:
         if p.is_file():
             files.add(p)
         else:
-            files |= {f for f in p.rglob("*")
-                      if f.is_file() and f.suffix in SUFFIXES and "__pycache__" not in f.parts}
+            files |= {f for f in p.rglob("*") if f.is_file() and f.suffix in SUFFIXES and "__pycache__" not in f.parts}
     return _hash(files, root)
 
 
@@ -123,8 +127,9 @@ def _import_statements(source: bytes) -> ast.Module | None:
         while True:
             nl = text.find("\n", end)
             end = len(text) if nl < 0 else nl
-            if end == len(text) or (text.count("(", start, end) <= text.count(")", start, end)
-                                    and text[end - 1] != "\\"):
+            if end == len(text) or (
+                text.count("(", start, end) <= text.count(")", start, end) and text[end - 1] != "\\"
+            ):
                 break
             end += 1
         statements.append(text[start:end].lstrip())
@@ -148,15 +153,20 @@ def imported_names(tree: ast.AST, package: str) -> set[str]:
                 up = package.split(".")
                 if node.level - 1 >= len(up):
                     continue  # beyond the top package: fails at import, nothing to follow
-                base = ".".join(up[:len(up) - node.level + 1])
+                base = ".".join(up[: len(up) - node.level + 1])
                 source = f"{base}.{node.module}" if node.module else base
             else:
+                assert node.module is not None  # only a relative import may leave the module out
                 source = node.module
             found.add(source)
             found |= {f"{source}.{a.name}" for a in node.names if a.name != "*"}
-        elif (isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant)
-              and isinstance(node.args[0].value, str)
-              and getattr(node.func, "attr", getattr(node.func, "id", None)) == "import_module"):
+        elif (
+            isinstance(node, ast.Call)
+            and node.args
+            and isinstance(node.args[0], ast.Constant)
+            and isinstance(node.args[0].value, str)
+            and getattr(node.func, "attr", getattr(node.func, "id", None)) == "import_module"
+        ):
             found.add(node.args[0].value)  # importlib.import_module("mrslam....") with a literal name
     return found
 
@@ -199,7 +209,8 @@ class ImportGraph:
         init = self.file(package)
         if "*" in package or init is None or init.name != "__init__.py":
             raise ModuleNotFoundError(f"code digest: {pattern}: {package} is not a package")
-        names = {m[len(package) + 1:] for m in self._files if m.startswith(package + ".")}
+        assert self._files is not None  # indexed by self.file()
+        names = {m[len(package) + 1 :] for m in self._files if m.startswith(package + ".")}
         return [f"{package}.{n}" for n in sorted(names) if "." not in n and fnmatch.fnmatchcase(n, glob)]
 
     def imports(self, module: str) -> set[str]:
@@ -210,6 +221,7 @@ class ImportGraph:
 
     def _parse(self, module: str) -> set[str]:
         path = self.file(module)
+        assert path is not None, f"{module} is not in the package"
         source = path.read_bytes()
         # the package that relative imports start from
         package = module if path.name == "__init__.py" else module.rpartition(".")[0]
@@ -246,8 +258,10 @@ def _entry_modules(stage: str, graph: ImportGraph) -> list[str]:
         missing = [m for m in found if graph.file(m) is None]
         if not found or missing:
             where = PACKAGE_DIRS.get(".".join(entry.split(".")[:2]), "?")
-            raise ModuleNotFoundError(f"code digest: stage {stage!r}: entry module {(missing or [entry])[0]} "
-                                      f"not found under {graph.root / where}")
+            raise ModuleNotFoundError(
+                f"code digest: stage {stage!r}: entry module {(missing or [entry])[0]} "
+                f"not found under {graph.root / where}"
+            )
         modules += found
     return modules
 
@@ -262,7 +276,11 @@ def stage_files(stage: str, root: Path = PACKAGE, graph: ImportGraph | None = No
     """The source and data files of stage `stage`, sorted."""
     graph = graph or ImportGraph(root)
     modules = stage_modules(stage, root, graph)
-    files = {graph.file(m) for m in modules}
+    files = set()
+    for m in modules:
+        path = graph.file(m)
+        assert path is not None  # the closure holds in-package modules only
+        files.add(path)
     for module in sorted(modules & DATA_FILES.keys()):
         for pattern in DATA_FILES[module]:
             matched = [p for p in graph.root.glob(pattern) if p.is_file() and "__pycache__" not in p.parts]

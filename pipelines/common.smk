@@ -41,13 +41,21 @@ def _given_matrix():
     names or seeds ({key: [text, ...]}); a mapping given for `methods` is a
     configuration, which Snakemake merges as it merges any."""
     given = workflow.config_settings.config
-    return {k: _items(given[k]) for k in MATRIX_KEYS if k in given and not isinstance(given[k], Mapping)}
+    return {
+        k: _items(given[k])
+        for k in MATRIX_KEYS
+        if k in given and not isinstance(given[k], Mapping)
+    }
 
 
 def _items(value):
     # Snakemake hands `seeds=1,2` over as the text "1,2", `'seeds=[1,2]'` as
     # the list ["1", "2"] and `seeds=1` as the number 1
-    values = value if isinstance(value, list) else [] if value is None else str(value).split(",")
+    values = (
+        value
+        if isinstance(value, list)
+        else [] if value is None else str(value).split(",")
+    )
     return [str(v).strip() for v in values if str(v).strip()]
 
 
@@ -56,7 +64,9 @@ def _seeds(key, items):
     bad = next((s for s in items if not (s.isdigit() and int(s) >= 1)), None)
     if bad is not None or not items:
         got = f"{bad!r} is not" if bad is not None else "none given; give"
-        raise ConfigError("--config", f"key '{key}': {got} a seed >= 1 ({key}=1,2 or '{key}=[1,2]')")
+        raise ConfigError(
+            "--config", f"key '{key}': {got} a seed >= 1 ({key}=1,2 or '{key}=[1,2]')"
+        )
     return [int(s) for s in items]
 
 
@@ -74,12 +84,17 @@ def _chosen_methods(names):
     ConfigError naming the first one not configured."""
     known = _configured_methods()
     if not names:
-        raise ConfigError("--config", "key 'methods': none given; name configured ones (methods=a,b)")
+        raise ConfigError(
+            "--config", "key 'methods': none given; name configured ones (methods=a,b)"
+        )
     for name in names:
         if name not in known:
             files = ", ".join(map(str, workflow.configfiles)) or "the configuration"
-            raise ConfigError("--config", f"key 'methods': {name!r} is not configured in {files} "
-                                          f"(configured: {', '.join(known)})")
+            raise ConfigError(
+                "--config",
+                f"key 'methods': {name!r} is not configured in {files} "
+                f"(configured: {', '.join(known)})",
+            )
     return {name: known[name] for name in names}
 
 
@@ -105,7 +120,9 @@ def _checked_config():
     try:
         configure_logging()
         _narrow(config)
-        schema = registry.schema(Path(workflow.basedir) / "pipelines" / "config.schema.yaml")
+        schema = registry.schema(
+            Path(workflow.basedir) / "pipelines" / "config.schema.yaml"
+        )
         registry.validate(config, schema, None, "")
     except DataError as exc:
         _fail(exc)
@@ -118,11 +135,19 @@ def _checked_start():
         entries = {name: registry.load_entry(name) for name in config["datasets"]}
         study = config.get("sensitivity")
         if study and study["claim"] not in {c["id"] for c in load_claims()}:
-            raise DataError(None, f"key 'sensitivity.claim': {study['claim']!r} is not a claim of reports/claims.yaml")
+            raise DataError(
+                None,
+                f"key 'sensitivity.claim': {study['claim']!r} is not a claim of reports/claims.yaml",
+            )
         for name, point in sensitivity.variants(study).items():
-            entries[name] = registry.variant(registry.load_entry(point["of"]), name, sensitivity.variation(point))
+            entries[name] = registry.variant(
+                registry.load_entry(point["of"]), name, sensitivity.variation(point)
+            )
         if not entries:
-            raise DataError(None, "no datasets: name some under 'datasets' (or a 'sensitivity' study)")
+            raise DataError(
+                None,
+                "no datasets: name some under 'datasets' (or a 'sensitivity' study)",
+            )
         methods.validate(config["methods"], registry.list_datasets())
         for pair in config.get("comparisons", []):
             registry.check_name(pair[0], "method")
@@ -145,7 +170,9 @@ CLAIM_RUNS = claim_runs(load_claims())
 # .snakemake/locks; dry runs, queries and job processes do not lock
 results_lock.hold(workflow, RESULTS)
 # a line per finished job with the time left, a table by rule at the end
-PROGRESS = progress.install(workflow, RESULTS) if results_lock.should_lock(workflow) else None
+PROGRESS = (
+    progress.install(workflow, RESULTS) if results_lock.should_lock(workflow) else None
+)
 CLI = f"{sys.executable} -m mrslam.pipelines.cli"
 # a job re-runs when the source of its stage changed (pipelines/code_digest.py)
 CODE = stage_digests()
@@ -154,7 +181,9 @@ MISSING = [n for n in ENTRIES if n not in AVAILABLE]
 SIMULATED = [n for n in AVAILABLE if ENTRIES[n].simulated]
 REAL = [n for n in AVAILABLE if not ENTRIES[n].simulated]
 if MISSING:
-    LOG.warning(f"note: not in the data root {DATA_ROOT}, skipped: {', '.join(MISSING)}")
+    LOG.warning(
+        f"note: not in the data root {DATA_ROOT}, skipped: {', '.join(MISSING)}"
+    )
 
 
 def seeds_of(dataset, method):
@@ -168,7 +197,9 @@ SEED_CHUNKS = seed_chunks(SEEDS, CLAIM_SEEDS, config.get("chunk_seeds", 5))
 
 def seed_mcap(dataset, seed):
     """The dataset MCAP a run with `seed` reads: realisation k for seed k."""
-    return f"{RESULTS}/mcap/{dataset}/r{ENTRIES[dataset].realisation_of(int(seed))}.mcap"
+    return (
+        f"{RESULTS}/mcap/{dataset}/r{ENTRIES[dataset].realisation_of(int(seed))}.mcap"
+    )
 
 
 def chunk_mcaps(chunk):
@@ -181,7 +212,12 @@ def run_dir(chunk_seed):
 
 
 def all_evaluations():
-    return [f"{RESULTS}/eval/{d}/{m}/seed{s}.json" for d in AVAILABLE for m in METHODS for s in seeds_of(d, m)]
+    return [
+        f"{RESULTS}/eval/{d}/{m}/seed{s}.json"
+        for d in AVAILABLE
+        for m in METHODS
+        for s in seeds_of(d, m)
+    ]
 
 
 def sensitivity_input():
@@ -198,7 +234,9 @@ def data_digest(wc):
     entry = ENTRIES[wc.dataset]
     if entry.variant_of is None:
         return dataset_digest(wc.dataset)
-    return dataset_digest(entry.variant_of) + json.dumps(entry.overrides, sort_keys=True)
+    return dataset_digest(entry.variant_of) + json.dumps(
+        entry.overrides, sort_keys=True
+    )
 
 
 def variant_option(wc):
@@ -212,7 +250,11 @@ def variant_option(wc):
 def particles(wc):
     """The run's particle count (0 for methods without), as the runner
     resolves the method's params on this dataset."""
-    return int(methods.dataset_params(config["methods"][wc.method], wc.dataset).get("particles", 0))
+    return int(
+        methods.dataset_params(config["methods"][wc.method], wc.dataset).get(
+            "particles", 0
+        )
+    )
 
 
 def chunk_runtime(chunk, per_seed):

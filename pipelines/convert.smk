@@ -19,15 +19,15 @@ for _chunk in SEED_CHUNKS:
             lambda wc: sorted(str(p) for p in ENTRIES[wc.dataset].folder.glob("*.yaml")),
         output:
             [directory(d) for d in raw_dirs(_chunk)],
-        wildcard_constraints:
-            dataset=dataset_names(SIMULATED),
-        conda:
-            "envs/mrslam.yaml"
         log:
             chunk=f"{RESULTS}/logs/simulate/{{dataset}}/{chunk_label(_chunk)}.log",
             each=[f"{RESULTS}/logs/simulate/{{dataset}}/r{k}.log" for k in _chunk],
         benchmark:
             f"{RESULTS}/benchmarks/simulate/{{dataset}}/{chunk_label(_chunk)}.tsv"
+        wildcard_constraints:
+            dataset=dataset_names(SIMULATED),
+        conda:
+            "envs/mrslam.yaml"
         # Requests per realisation from the measured jobs (tests/benchmarks/
         # RESULTS.md, "Cluster runs"), the time times the realisations; one core.
         threads: 1
@@ -50,15 +50,15 @@ for _chunk in SEED_CHUNKS:
             chunk_raw_input(_chunk),
         output:
             chunk_mcap_outputs(_chunk),
-        wildcard_constraints:
-            dataset=dataset_names(REALISED),
-        conda:
-            "envs/mrslam.yaml"
         log:
             chunk=f"{RESULTS}/logs/convert/{{dataset}}/{chunk_label(_chunk)}.log",
             each=[f"{RESULTS}/logs/convert/{{dataset}}/r{k}.log" for k in _chunk],
         benchmark:
             f"{RESULTS}/benchmarks/convert/{{dataset}}/{chunk_label(_chunk)}.tsv"
+        wildcard_constraints:
+            dataset=dataset_names(REALISED),
+        conda:
+            "envs/mrslam.yaml"
         # Requests per realisation from the measured jobs (tests/benchmarks/
         # RESULTS.md, "Cluster runs"), the time times the realisations; one core.
         threads: 1
@@ -71,7 +71,9 @@ for _chunk in SEED_CHUNKS:
             dataset=variant_option,
             root=DATA_ROOT,
             realisations=" ".join(map(str, _chunk)),
-            raw=lambda wc, input: f"--raw {input}" if ENTRIES[wc.dataset].simulated else "",
+            raw=lambda wc, input: (
+                f"--raw {input}" if ENTRIES[wc.dataset].simulated else ""
+            ),
         shell:
             "NUMBA_NUM_THREADS={threads} {params.cli} convert {params.dataset} --realisation {params.realisations} "
             "--data-root {params.root} {params.raw} --out {output} --log {log.each} 2> {log.chunk}"
@@ -79,17 +81,19 @@ for _chunk in SEED_CHUNKS:
 
 rule convert:
     input:
-        lambda wc: [str(p) for p in registry.input_paths(ENTRIES[wc.dataset], DATA_ROOT)],
+        lambda wc: [
+            str(p) for p in registry.input_paths(ENTRIES[wc.dataset], DATA_ROOT)
+        ],
     output:
         f"{RESULTS}/mcap/{{dataset}}/r1.mcap",
-    wildcard_constraints:
-        dataset=dataset_names([n for n in AVAILABLE if n not in REALISED]),
-    conda:
-        "envs/mrslam.yaml"
     log:
         f"{RESULTS}/logs/convert/{{dataset}}/r1.log",
     benchmark:
         f"{RESULTS}/benchmarks/convert/{{dataset}}/r1.tsv"
+    wildcard_constraints:
+        dataset=dataset_names([n for n in AVAILABLE if n not in REALISED]),
+    conda:
+        "envs/mrslam.yaml"
     # Requests from the measured jobs (tests/benchmarks/RESULTS.md, "Cluster runs").
     threads: 1
     resources:
@@ -111,12 +115,12 @@ rule conversion_summary:
         expand(f"{RESULTS}/mcap/{{dataset}}/r1.mcap", dataset=AVAILABLE),
     output:
         f"{RESULTS}/mcap/summary.md",
-    conda:
-        "envs/mrslam.yaml"
     log:
         f"{RESULTS}/logs/summary.log",
     benchmark:
         f"{RESULTS}/benchmarks/summary.tsv"
+    conda:
+        "envs/mrslam.yaml"
     # Requests from the measured jobs (tests/benchmarks/RESULTS.md, "Cluster runs").
     threads: 1
     resources:

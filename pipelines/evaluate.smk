@@ -15,15 +15,23 @@ for _chunk in SEED_CHUNKS:
         # each evaluation JSON with its alignment file for viewers (world ->
         # the estimate's frame, evaluate_stage.tf_path), written together
         output:
-            evaluation=[f"{RESULTS}/eval/{{dataset}}/{{method}}/seed{s}.json" for s in _chunk],
-            tf=[f"{RESULTS}/eval/{{dataset}}/{{method}}/seed{s}.tf.mcap" for s in _chunk],
-        conda:
-            "envs/mrslam.yaml"
+            evaluation=[
+                f"{RESULTS}/eval/{{dataset}}/{{method}}/seed{s}.json" for s in _chunk
+            ],
+            tf=[
+                f"{RESULTS}/eval/{{dataset}}/{{method}}/seed{s}.tf.mcap"
+                for s in _chunk
+            ],
         log:
             chunk=f"{RESULTS}/logs/evaluate/{{dataset}}/{{method}}/{chunk_label(_chunk)}.log",
-            seeds=[f"{RESULTS}/logs/evaluate/{{dataset}}/{{method}}/seed{s}.log" for s in _chunk],
+            seeds=[
+                f"{RESULTS}/logs/evaluate/{{dataset}}/{{method}}/seed{s}.log"
+                for s in _chunk
+            ],
         benchmark:
             f"{RESULTS}/benchmarks/evaluate/{{dataset}}/{{method}}/{chunk_label(_chunk)}.tsv"
+        conda:
+            "envs/mrslam.yaml"
         # Requests per seed from the measured evaluations (tests/benchmarks/
         # RESULTS.md, "Cluster runs"), the time times the seeds.
         threads: 1

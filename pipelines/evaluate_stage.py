@@ -6,6 +6,7 @@ evaluation JSON goes `<name>.tf.mcap`: /tf_static `world` -> the estimate's
 frame(s) under the evaluation's alignment, so that a viewer opening it with
 the dataset and estimate MCAP files shows estimate and ground truth in one
 frame."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -30,16 +31,24 @@ def evaluate(dataset_mcap: Path, run_dir: Path, dataset: Dataset | None = None) 
     validated as it is read (FormatError on a damaged one). `dataset`: the
     contents of `dataset_mcap` when the caller has read it."""
     info = read_run_info(run_dir / "run.json")
-    out = {"dataset": info["dataset"], "method": info["method"], "seed": info["seed"],
-           "realisation": info.get("realisation", 1), "status": info["status"], "metrics": {}, "unavailable": {},
-           "labels": info.get("labels", [])}
+    out = {
+        "dataset": info["dataset"],
+        "method": info["method"],
+        "seed": info["seed"],
+        "realisation": info.get("realisation", 1),
+        "status": info["status"],
+        "metrics": {},
+        "unavailable": {},
+        "labels": info.get("labels", []),
+    }
     if info["status"] != "ok":
         out["reason"] = info.get("reason", "")
         return out
     ds = read_dataset(dataset_mcap) if dataset is None else dataset
     if ds.name != info["dataset"]:
-        raise FormatError(run_dir / "run.json", f"a run on dataset {info['dataset']!r}, "
-                          f"but {dataset_mcap} holds {ds.name!r}")
+        raise FormatError(
+            run_dir / "run.json", f"a run on dataset {info['dataset']!r}, but {dataset_mcap} holds {ds.name!r}"
+        )
     est = _estimate(run_dir / "estimate.mcap", info, ds)
     grid, landmarks, history = read_maps(run_dir / "maps.npz")
     view = RunView(info=info, dataset=ds, estimate=est, grid=grid, landmarks=landmarks, landmark_history=history)
@@ -54,8 +63,12 @@ def _coverage(view: RunView) -> dict:
     partial teams"), so that a number over fewer robots than the dataset has
     is never taken for the team's (the `robots.*` metrics count them)."""
     names = view.dataset.robot_names()
-    return {"dataset": names, "in_result": [r for r in names if r in view.estimate],
-            "left_out": [r for r in names if r not in view.estimate], "frame": view.info["frame"]}
+    return {
+        "dataset": names,
+        "in_result": [r for r in names if r in view.estimate],
+        "left_out": [r for r in names if r not in view.estimate],
+        "frame": view.info["frame"],
+    }
 
 
 def _world_frames(view: RunView) -> dict:
@@ -85,8 +98,11 @@ def _estimate(path: Path, info: dict, ds) -> dict:
     est, meta = read_trajectories(path)
     recorded = (meta.get("method"), meta.get("seed"))
     if recorded != (info["method"], str(info["seed"])):
-        raise FormatError(path, f"estimate of method {recorded[0]!r} seed {recorded[1]!r}, but run.json records "
-                          f"{info['method']!r} seed {info['seed']}")
+        raise FormatError(
+            path,
+            f"estimate of method {recorded[0]!r} seed {recorded[1]!r}, but run.json records "
+            f"{info['method']!r} seed {info['seed']}",
+        )
     strangers = sorted(set(est) - set(ds.robots))
     if strangers:
         raise FormatError(path, f"trajectory of {strangers[0]}, a robot {ds.name} does not have")
@@ -108,5 +124,4 @@ def write(out: dict, path: Path) -> None:
         meta["reason"] = world["reason"]
     with atomic_files(path.parent) as stage:
         write_evaluation(stage / path.name, {k: v for k, v in out.items() if k != WORLD_FRAMES})
-        write_alignment(stage / tf_path(path).name, {f: tuple(p) for f, p in world["frames"].items()},
-                        world["t"], meta)
+        write_alignment(stage / tf_path(path).name, {f: tuple(p) for f, p in world["frames"].items()}, world["t"], meta)

@@ -8,11 +8,13 @@ resolves the `per_dataset` overrides of every method the same way
 value therefore fails when the workflow starts, naming the configuration
 key, instead of inside a job hours later.
 """
+
 from __future__ import annotations
 
 import importlib
+from collections.abc import Iterable, Mapping
 from types import ModuleType
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 from mrslam.algorithms.params import PER_DATASET, ParamError, for_dataset, join, settings
 from mrslam.datasets.errors import ConfigError
@@ -26,8 +28,9 @@ def load_method(name: str, cfg: Mapping[str, Any]) -> ModuleType:
         raise ConfigError(None, f"key 'methods.{name}': must be a mapping with 'module' and 'params'")
     unknown = sorted(set(cfg) - set(ENTRY_KEYS))
     if unknown:
-        raise ConfigError(None, f"key 'methods.{name}.{unknown[0]}': unknown (a method entry has "
-                                f"{' and '.join(ENTRY_KEYS)})")
+        raise ConfigError(
+            None, f"key 'methods.{name}.{unknown[0]}': unknown (a method entry has {' and '.join(ENTRY_KEYS)})"
+        )
     module = cfg.get("module", "")
     if not isinstance(module, str) or not module.replace("_", "").isalnum():
         raise ConfigError(None, f"key 'methods.{name}.module': {module!r} is not a module name")
@@ -36,8 +39,11 @@ def load_method(name: str, cfg: Mapping[str, Any]) -> ModuleType:
     except ModuleNotFoundError as exc:
         raise ConfigError(None, f"key 'methods.{name}.module': no module mrslam.algorithms.{module} ({exc})") from None
     if not callable(getattr(mod, "parse_params", None)) or not callable(getattr(mod, "run", None)):
-        raise ConfigError(None, f"key 'methods.{name}.module': mrslam.algorithms.{module} declares no "
-                                "run(dataset, params, seed) and parse_params(params)")
+        raise ConfigError(
+            None,
+            f"key 'methods.{name}.module': mrslam.algorithms.{module} declares no "
+            "run(dataset, params, seed) and parse_params(params)",
+        )
     return mod
 
 
@@ -77,6 +83,7 @@ def validate(methods: Mapping[str, Any], known_datasets: Iterable[str]) -> None:
         per = settings(cfg.get("params")).get(PER_DATASET) or {}
         for ds in per if isinstance(per, Mapping) else ():
             if ds not in known:
-                raise ConfigError(None, f"key 'methods.{name}.params.{PER_DATASET}.{ds}': no dataset {ds!r} "
-                                        "in the registry")
+                raise ConfigError(
+                    None, f"key 'methods.{name}.params.{PER_DATASET}.{ds}': no dataset {ds!r} in the registry"
+                )
             parse(name, cfg, ds)

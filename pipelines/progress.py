@@ -10,6 +10,7 @@ finished jobs of the same method and stage, of its rule or of its stage
 (all chunk rules of the runs are one stage), else of its stage's earlier
 records; jobs with none of these yet are counted as of unknown duration.
 """
+
 from __future__ import annotations
 
 import csv
@@ -79,7 +80,7 @@ class Progress(logging.Handler):
                 self.earlier[str(p)] = row["s"]
         self.running: dict[int, tuple[str, str | None, str, float]] = {}
         self.finished: list[tuple[str, str | None, float]] = []
-        self._last: tuple[str, str, float] | None = None   # the job a progress event follows
+        self._last: tuple[str, str, float] | None = None  # the job a progress event follows
 
     # --- events -------------------------------------------------------------
     def emit(self, record: logging.LogRecord) -> None:
@@ -89,8 +90,10 @@ class Progress(logging.Handler):
                 wildcards = getattr(record, "wildcards", None) or {}
                 what = "/".join(str(v) for v in wildcards.values())
                 bench = getattr(record, "benchmark", None)
-                self.running[int(record.jobid)] = (record.rule_name, str(bench) if bench else None, what,
-                                                   self.clock())
+                rule = str(getattr(record, "rule_name", ""))
+                # Snakemake's log records carry these as extra attributes, which mypy cannot see
+                jobid = int(getattr(record, "jobid", -1))
+                self.running[jobid] = (rule, str(bench) if bench else None, what, self.clock())
             elif event == "job_finished":
                 job = self.running.pop(int(getattr(record, "job_id", -1)), None)
                 if job is not None:
@@ -98,7 +101,7 @@ class Progress(logging.Handler):
                     self.finished.append((rule, bench, self.clock() - start))
                     self._last = (rule, what, self.clock() - start)
             elif event == "progress" and self._last is not None:
-                self._show(self.line(int(record.done), int(record.total)))
+                self._show(self.line(int(getattr(record, "done", 0)), int(getattr(record, "total", 0))))
                 self._last = None
         except Exception:  # a progress line must never stop the run
             self.handleError(record)
@@ -139,11 +142,15 @@ class Progress(logging.Handler):
         started = {bench: self.clock() - start for _, bench, _, start in self.running.values() if bench}
         total, unknown = 0.0, 0
         for rule, bench in left:
-            if not bench:   # target rules (all): no work of their own
+            if not bench:  # target rules (all): no work of their own
                 continue
             guess = self.earlier.get(str(bench))
-            for key in (f"method:{stage_of(rule)}:{_method_dir(bench)}", rule, f"stage:{stage_of(rule)}",
-                        f"earlier:{stage_of(rule)}"):
+            for key in (
+                f"method:{stage_of(rule)}:{_method_dir(bench)}",
+                rule,
+                f"stage:{stage_of(rule)}",
+                f"earlier:{stage_of(rule)}",
+            ):
                 if guess is None:
                     guess = medians.get(key)
             if guess is None:
@@ -153,6 +160,7 @@ class Progress(logging.Handler):
         return total / self.cores, unknown
 
     def line(self, done: int, total: int) -> str:
+        assert self._last is not None  # called on the progress event after a finished job
         rule, what, seconds = self._last
         elapsed = self.clock() - self.t0
         left, unknown = self.expected_left()
@@ -164,17 +172,19 @@ class Progress(logging.Handler):
             eta = f"about {_duration(left)} left"
         pct = 100.0 * done / total if total else 100.0
         job = f"{rule} {what}" if what else rule
-        return (f"[mrslam] {done}/{total} jobs ({pct:.0f} %), {_duration(elapsed)} elapsed, {eta}; "
-                f"finished {job} in {_duration(seconds)}")
+        return (
+            f"[mrslam] {done}/{total} jobs ({pct:.0f} %), {_duration(elapsed)} elapsed, {eta}; "
+            f"finished {job} in {_duration(seconds)}"
+        )
 
     # --- the end table ---------------------------------------------------------
     def table(self) -> str:
         """Wall and CPU time by rule of the jobs this run finished (wall from
         their benchmark files, CPU as `_job_cpu` says), with the run's
         elapsed time."""
-        rows = defaultdict(lambda: [0, 0.0, 0.0, 0.0])
+        rows: defaultdict[str, list[float]] = defaultdict(lambda: [0, 0.0, 0.0, 0.0])
         for rule, bench, seconds in self.finished:
-            if not bench:   # target rules (all)
+            if not bench:  # target rules (all)
                 continue
             row = rows[rule]
             bench_row = read_benchmark(Path(bench)) if bench else None
@@ -183,9 +193,11 @@ class Progress(logging.Handler):
             row[2] += _job_cpu(bench, bench_row)
             row[3] = max(row[3], bench_row["s"] if bench_row else seconds)
         elapsed = self.clock() - self.t0
-        lines = [f"[mrslam] {len(self.finished)} jobs in {_duration(elapsed)} on {self.cores} cores; by rule "
-                 "(wall and CPU summed over jobs):",
-                 f"  {'rule':<24} {'jobs':>5} {'wall s':>9} {'CPU s':>9} {'max wall s':>11}"]
+        lines = [
+            f"[mrslam] {len(self.finished)} jobs in {_duration(elapsed)} on {self.cores} cores; by rule "
+            "(wall and CPU summed over jobs):",
+            f"  {'rule':<24} {'jobs':>5} {'wall s':>9} {'CPU s':>9} {'max wall s':>11}",
+        ]
         order = sorted(rows, key=lambda r: -rows[r][1])
         for rule in order:
             n, wall, cpu, top = rows[rule]
@@ -204,7 +216,7 @@ def _split(bench: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
     if "benchmarks" not in parts:
         return parts, ()
     i = len(parts) - 1 - parts[::-1].index("benchmarks")
-    return parts[:i], parts[i + 1:]
+    return parts[:i], parts[i + 1 :]
 
 
 def _job_cpu(bench: str, bench_row: dict | None) -> float:
@@ -239,6 +251,7 @@ def _cpu(seconds: float) -> str:
 def install(workflow, results: str):
     """The handler on Snakemake's logger for this run (None if Snakemake's
     logger cannot be found); `pipelines/common.smk` calls it."""
+
     def jobs_left():
         dag = workflow.dag
         if dag is None:

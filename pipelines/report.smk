@@ -27,16 +27,22 @@ rule report:
         report(
             directory(f"{RESULTS}/report"),
             patterns=REPORT_PATTERNS,
-            category=lambda wc: wc.get("dataset") or
-            ("Sensitivity" if wc.get("study") else "Claims" if wc.get("table") else "Report"),
-            subcategory=lambda wc: "Figures" if wc.get("figure") else None if wc.get("page") else "Tables",
+            category=lambda wc: wc.get("dataset")
+            or (
+                "Sensitivity"
+                if wc.get("study")
+                else "Claims" if wc.get("table") else "Report"
+            ),
+            subcategory=lambda wc: (
+                "Figures" if wc.get("figure") else None if wc.get("page") else "Tables"
+            ),
         ),
-    conda:
-        "envs/mrslam.yaml"
     log:
         f"{RESULTS}/logs/report.log",
     benchmark:
         f"{RESULTS}/benchmarks/report.tsv"
+    conda:
+        "envs/mrslam.yaml"
     # Requests from the measured jobs (tests/benchmarks/RESULTS.md, "Cluster
     # runs"). It reads one seed per dataset, so it grows with datasets x
     # methods, not with seeds. One core.
@@ -50,7 +56,9 @@ rule report:
         results=lambda wildcards, input: str(Path(input[-1]).parent.parent),
         comparisons=json.dumps(config.get("comparisons", [])),
         variants=json.dumps(VARIANTS),
-        study=lambda wc, input: " ".join(f"--sensitivity {p}" for p in sensitivity_input()),
+        study=lambda wc, input: " ".join(
+            f"--sensitivity {p}" for p in sensitivity_input()
+        ),
         digests=json.dumps({k: CODE[k] for k in ("convert", "run", "evaluate")}),
     shell:
         "NUMBA_NUM_THREADS={threads} {params.cli} report --results {params.results} --comparisons {params.comparisons:q} "

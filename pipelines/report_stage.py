@@ -2,18 +2,20 @@
 report.md, a self-contained report.html and each table as an HTML page of
 its own under tables/ (all written atomically); with variants of a
 sensitivity study, also sensitivity.json and its figure."""
+
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from mrslam.datasets.atomic import atomic_dir
 from mrslam.datasets.convert import converter_version
+from mrslam.datasets.errors import ConfigError, FormatError, MissingFileError
 from mrslam.datasets.mcap_io import read_dataset, read_trajectories
 from mrslam.datasets.run_record import read_maps, read_run_info
-from mrslam.datasets.errors import ConfigError, FormatError, MissingFileError
 from mrslam.reports import figures, render
 from mrslam.reports.aggregate import flat_metrics, load_evaluations
 from mrslam.reports.claims import evaluate_claims, load_claims, verdict_keys
@@ -71,8 +73,10 @@ def realisation_note(per_seed: dict, dataset: str) -> str:
     seeds = sorted({ev["seed"] for ev in runs})
     real = sorted({ev.get("realisation", 1) for ev in runs})
     if len(real) == 1 and len(seeds) > 1:
-        return (f"{len(seeds)} seeds on one data realisation (recorded data, or synthetic noise drawn once): "
-                "the seeds vary only the methods' own randomness")
+        return (
+            f"{len(seeds)} seeds on one data realisation (recorded data, or synthetic noise drawn once): "
+            "the seeds vary only the methods' own randomness"
+        )
     return f"{len(seeds)} seeds, seed k on data realisation k ({len(real)} realisations of the synthetic noise)"
 
 
@@ -88,9 +92,16 @@ def _read_study(path: Path) -> dict:
     return data
 
 
-def build_report(results: Path, evaluations: list[Path], comparisons: list[list[str]], out_dir: Path,
-                 claims_path: Path | None = None, variants: dict | None = None,
-                 studies: list[Path] = (), code: dict[str, str] | None = None) -> dict:
+def build_report(
+    results: Path,
+    evaluations: list[Path],
+    comparisons: list[list[str]],
+    out_dir: Path,
+    claims_path: Path | None = None,
+    variants: dict | None = None,
+    studies: Sequence[Path] = (),
+    code: dict[str, str] | None = None,
+) -> dict:
     """`code`: the digests of the STUDY_STAGES' code (`code_digest`), which a
     study records and a report that shows it compares."""
     per_seed = load_evaluations(evaluations)
@@ -114,8 +125,9 @@ def build_report(results: Path, evaluations: list[Path], comparisons: list[list[
         for data in found:
             (tmp / "sensitivity.json").write_text(json.dumps(data, indent=1, sort_keys=True))
         # drawn from the study's numbers, so a shown study needs only its JSON
-        study_figs = [(data, figures.sensitivity(tmp / "figures" / f"sensitivity_{data['dataset']}.png", data))
-                      for data in shown]
+        study_figs = [
+            (data, figures.sensitivity(tmp / "figures" / f"sensitivity_{data['dataset']}.png", data)) for data in shown
+        ]
         notes = {d: realisation_note(per_seed, d) for d in per_seed}
         for dataset in sorted(per_seed):
             methods = sorted(per_seed[dataset])
@@ -133,16 +145,26 @@ def build_report(results: Path, evaluations: list[Path], comparisons: list[list[
             if phases:
                 figs[dataset].append(figures.timing_bars(fd / f"{dataset}_timing.png", dataset, phases))
             for m in methods:
-                fig = _map_figure(fd / f"{dataset}_{m}_map.png", f"{dataset}: {m} map (seed {seed})",
-                                  results / "runs" / dataset / m / f"seed{seed}" / "maps.npz", ds, runs.get(m))
+                fig = _map_figure(
+                    fd / f"{dataset}_{m}_map.png",
+                    f"{dataset}: {m} map (seed {seed})",
+                    results / "runs" / dataset / m / f"seed{seed}" / "maps.npz",
+                    ds,
+                    runs.get(m),
+                )
                 if fig is not None:
                     figs[dataset].append(fig)
-        provenance = {"converter": converter_version(), "datasets": ", ".join(sorted(per_seed)),
-                      "seeds": ", ".join(str(s) for s in sorted({s for d in per_seed.values() for r in d.values() for s in r}))}
+        seeds = sorted({s for d in per_seed.values() for r in d.values() for s in r})
+        provenance = {
+            "converter": converter_version(),
+            "datasets": ", ".join(sorted(per_seed)),
+            "seeds": ", ".join(str(s) for s in seeds),
+        }
         md = render.markdown(flat, claims, figs, tmp, provenance, notes=notes, studies=study_figs)
         (tmp / "report.md").write_text(md)
-        (tmp / "report.html").write_text(render.html_page(flat, claims, figs, tmp, provenance, notes=notes,
-                                                          studies=study_figs))
+        (tmp / "report.html").write_text(
+            render.html_page(flat, claims, figs, tmp, provenance, notes=notes, studies=study_figs)
+        )
         # each table as a page of its own, which Snakemake's report shows beside the figures
         for name, page in render.table_pages(flat, claims, notes=notes, studies=study_figs).items():
             (tmp / "tables").mkdir(exist_ok=True)

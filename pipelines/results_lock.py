@@ -16,6 +16,7 @@ The Snakefile (pipelines/common.smk) calls `hold(workflow, RESULTS)`. `make unlo
 
 which exits 2, one line per folder, when a live run holds any of them.
 """
+
 from __future__ import annotations
 
 import errno
@@ -142,8 +143,11 @@ def acquire(results_dir: str | os.PathLike) -> None:
             if _try_lock(fd, fcntl.LOCK_EX):
                 break
             if attempt == _RETRIES - 1:
-                raise ConfigError(shown, f"in use by another workflow run ({describe(_read_info(fd))}); "
-                                         "wait for it to finish, or use another results folder")
+                raise ConfigError(
+                    shown,
+                    f"in use by another workflow run ({describe(_read_info(fd))}); "
+                    "wait for it to finish, or use another results folder",
+                )
             time.sleep(_RETRY_DELAY)
         info = _own_info()
         data = (json.dumps(info) + "\n").encode()
@@ -329,8 +333,11 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         if info is not None:
             held += 1
-            log.error("%s: in use by a running workflow (%s); not unlocking: wait for it to finish, or stop it "
-                      "first", _shown(folder), describe(info))
+            log.error(
+                "%s: in use by a running workflow (%s); not unlocking: wait for it to finish, or stop it first",
+                _shown(folder),
+                describe(info),
+            )
     return 2 if held else 0
 
 

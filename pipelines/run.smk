@@ -18,13 +18,16 @@ for _chunk in SEED_CHUNKS:
             estimate=run_paths(_chunk, "estimate.mcap"),
             maps=run_paths(_chunk, "maps.npz"),
             info=run_paths(_chunk, "run.json"),
-        conda:
-            "envs/mrslam.yaml"
         log:
             chunk=f"{RESULTS}/logs/run/{{dataset}}/{{method}}/{chunk_label(_chunk)}.log",
-            seeds=[f"{RESULTS}/logs/run/{{dataset}}/{{method}}/seed{s}.log" for s in _chunk],
+            seeds=[
+                f"{RESULTS}/logs/run/{{dataset}}/{{method}}/seed{s}.log"
+                for s in _chunk
+            ],
         benchmark:
             f"{RESULTS}/benchmarks/run/{{dataset}}/{{method}}/{chunk_label(_chunk)}.tsv"
+        conda:
+            "envs/mrslam.yaml"
         # Requests per seed from the measured runs (tests/benchmarks/RESULTS.md,
         # "Cluster runs"), times the seeds of the chunk for the time; memory is
         # one seed's, since the seeds run one after the other. One core: numba
@@ -38,9 +41,13 @@ for _chunk in SEED_CHUNKS:
         params:
             cli=CLI,
             code=CODE["run"],
-            method_config=lambda wc: json.dumps(config["methods"][wc.method], sort_keys=True),
+            method_config=lambda wc: json.dumps(
+                config["methods"][wc.method], sort_keys=True
+            ),
             seeds=" ".join(map(str, _chunk)),
-            out_dirs=lambda wc, output: " ".join(str(Path(p).parent) for p in output.info),
+            out_dirs=lambda wc, output: " ".join(
+                str(Path(p).parent) for p in output.info
+            ),
         shell:
             "NUMBA_NUM_THREADS={threads} {params.cli} run --method {wildcards.method} "
             "--method-config {params.method_config:q} --seed {params.seeds} --mcap {input} "

@@ -7,6 +7,7 @@ readable by `evo_traj mcap` and, with the dataset MCAP, by Foxglove: the
 map, landmarks and each robot's odom frame in the estimate's frame), a JSON
 of timings and resources, and the maps.
 """
+
 from __future__ import annotations
 
 import platform
@@ -16,12 +17,12 @@ from pathlib import Path
 
 from mrslam.algorithms.compile_clock import compile_seconds
 from mrslam.algorithms.interface import MethodResult, without_ground_truth
+from mrslam.core.se2 import compose, inverse
+from mrslam.core.streams import Dataset, Poses
 from mrslam.datasets.detections import interpolate_poses
 from mrslam.datasets.ground_truth import true_start_pose
 from mrslam.datasets.mcap_io import EstimateScene, read_dataset, write_trajectories
 from mrslam.datasets.run_record import write_maps, write_run_info
-from mrslam.core.se2 import compose, inverse
-from mrslam.core.streams import Dataset, Poses
 from mrslam.pipelines.methods import dataset_params, load_method, parse
 
 STREAMS = {"scan": "scans", "landmarks": "landmarks", "robot_detections": "detections"}
@@ -78,8 +79,12 @@ def _odom_frames(result: MethodResult, ds: Dataset) -> dict[str, Poses]:
 
 
 def _scene(result: MethodResult, ds: Dataset, frames: dict[str, str]) -> EstimateScene:
-    return EstimateScene(odom_frames=_odom_frames(result, ds), grid_map=result.grid_map,
-                         landmarks=result.landmarks, map_frame=_map_frame(result, frames))
+    return EstimateScene(
+        odom_frames=_odom_frames(result, ds),
+        grid_map=result.grid_map,
+        landmarks=result.landmarks,
+        map_frame=_map_frame(result, frames),
+    )
 
 
 def _realisation(ds: Dataset) -> int:
@@ -87,17 +92,24 @@ def _realisation(ds: Dataset) -> int:
     return int(ds.metadata.get("realisation", 1))
 
 
-def _result_json(result: MethodResult, ds: Dataset, method: str, seed: int, wall: float, cpu: float, jit: float,
-                 rss0: float) -> dict:
+def _result_json(
+    result: MethodResult, ds: Dataset, method: str, seed: int, wall: float, cpu: float, jit: float, rss0: float
+) -> dict:
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # kB on Linux
     return {
         "status": "ok",
-        "dataset": ds.name, "method": method, "seed": seed, "realisation": _realisation(ds),
+        "dataset": ds.name,
+        "method": method,
+        "seed": seed,
+        "realisation": _realisation(ds),
         "frame": result.frame,
         "frame_origin": result.frame_origin,
-        "merges": [{"robot": m.robot, "t": m.t, "start_in_common": list(map(float, m.start_in_common)),
-                    "via": m.via} for m in result.merges],
-        "labels": result.labels, "notes": result.notes,
+        "merges": [
+            {"robot": m.robot, "t": m.t, "start_in_common": list(map(float, m.start_in_common)), "via": m.via}
+            for m in result.merges
+        ],
+        "labels": result.labels,
+        "notes": result.notes,
         "landmark_origin": {str(k): v for k, v in sorted(result.landmark_origin.items())},
         # total_s and the phases are net of numba compilation, which depends
         # on the state of the on-disk cache and is reported apart
@@ -126,8 +138,14 @@ def run(mcap: Path, method: str, cfg: dict, seed: int, out_dir: Path, dataset: D
     (out_dir / "run.json").unlink(missing_ok=True)
     reason = applicability(module, ds, typed)
     if reason is not None:
-        info = {"status": "not_applicable", "reason": reason, "dataset": ds.name, "method": method, "seed": seed,
-                "realisation": _realisation(ds)}
+        info = {
+            "status": "not_applicable",
+            "reason": reason,
+            "dataset": ds.name,
+            "method": method,
+            "seed": seed,
+            "realisation": _realisation(ds),
+        }
         write_trajectories(out_dir / "estimate.mcap", {}, {}, {"status": "not_applicable"})
         _save_maps(out_dir / "maps.npz", MethodResult(trajectories={}))
     else:
@@ -141,9 +159,13 @@ def run(mcap: Path, method: str, cfg: dict, seed: int, out_dir: Path, dataset: D
         cpu = max(time.process_time() - p0 - jit, 0.0)
         info = _result_json(result, ds, method, seed, wall, cpu, jit, rss0)
         frames = _frames(result)
-        write_trajectories(out_dir / "estimate.mcap", result.trajectories, frames,
-                           {"method": method, "seed": str(seed), "frame": result.frame},
-                           scene=_scene(result, ds, frames))
+        write_trajectories(
+            out_dir / "estimate.mcap",
+            result.trajectories,
+            frames,
+            {"method": method, "seed": str(seed), "frame": result.frame},
+            scene=_scene(result, ds, frames),
+        )
         _save_maps(out_dir / "maps.npz", result)
     # run.json last: its presence marks a complete run
     write_run_info(out_dir / "run.json", info)

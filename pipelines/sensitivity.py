@@ -12,6 +12,7 @@ gives one variant per (noise, glimpse), named `<dataset>_det<noise>` with
 `_noglimpse` for glimpse false (`0.5` written `0p5`): datasets in their own
 right, generated from the base dataset's scenario (`simulator.variation`).
 """
+
 from __future__ import annotations
 
 
@@ -34,8 +35,12 @@ def variants(spec: dict | None) -> dict[str, dict]:
     for glimpse in spec["glimpse"]:
         for noise in spec["detector_noise"]:
             out[variant_name(spec["dataset"], noise, glimpse)] = {
-                "of": spec["dataset"], "claim": spec["claim"], "detector_noise": float(noise),
-                "detector_off_before_s": 0.0 if glimpse else float(spec["meeting_s"]), "glimpse": bool(glimpse)}
+                "of": spec["dataset"],
+                "claim": spec["claim"],
+                "detector_noise": float(noise),
+                "detector_off_before_s": 0.0 if glimpse else float(spec["meeting_s"]),
+                "glimpse": bool(glimpse),
+            }
     return out
 
 

@@ -9,9 +9,11 @@ Timing and memory metrics (`metric_registry`: volatile kinds) vary from run
 to run; everything else is a deterministic function of configuration and
 seeds.
 """
+
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Sequence
 from pathlib import Path
 
 from mrslam.datasets.run_record import read_evaluation
@@ -25,8 +27,10 @@ def is_volatile(key: str) -> bool:
     comparison's) whose value depends on the machine's speed."""
     parts = key.split(".")
     start = 3 if len(parts) > 2 and parts[1] == "compare" else 2
-    return any(m is not None and m.volatile for m in (lookup(".".join(parts[start:end]))
-                                                       for end in range(len(parts), start, -1)))
+    return any(
+        m is not None and m.volatile
+        for m in (lookup(".".join(parts[start:end])) for end in range(len(parts), start, -1))
+    )
 
 
 def load_evaluations(paths: list[Path]) -> dict:
@@ -64,7 +68,7 @@ def _seeds(seeds: list[int], of: int) -> str:
     return f"{len(seeds)} of {of} seeds ({', '.join(map(str, seeds))})"
 
 
-def flat_metrics(per_seed: dict, comparisons: list[list[str]] = ()) -> dict:
+def flat_metrics(per_seed: dict, comparisons: Sequence[Sequence[str]] = ()) -> dict:
     flat: dict[str, object] = {}
     for dataset in sorted(per_seed):
         for method in sorted(per_seed[dataset]):
@@ -101,7 +105,11 @@ def flat_metrics(per_seed: dict, comparisons: list[list[str]] = ()) -> dict:
                 if res is None:
                     continue
                 key = f"{dataset}.compare.{a}_vs_{b}.{name}"
-                flat |= {f"{key}.mean_difference": res.mean_difference, f"{key}.ratio_of_means": res.ratio_of_means,
-                         f"{key}.t_statistic": res.t_statistic, f"{key}.p_value": res.p_value,
-                         f"{key}.n_pairs": res.n}
+                flat |= {
+                    f"{key}.mean_difference": res.mean_difference,
+                    f"{key}.ratio_of_means": res.ratio_of_means,
+                    f"{key}.t_statistic": res.t_statistic,
+                    f"{key}.p_value": res.p_value,
+                    f"{key}.n_pairs": res.n,
+                }
     return flat

@@ -16,17 +16,19 @@ reason; it is never given a value. The overall verdict of a claim is
 `reproduced` (or `contradicted`) when every dataset evaluated says so, and
 `inconclusive` otherwise, with the tally.
 """
+
 from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import jsonschema
 import numpy as np
 import yaml
 
-from .statistics import half_width, seeds_needed, summarize
 from .metric_registry import lookup
+from .statistics import half_width, seeds_needed, summarize
 
 CLAIMS_PATH = Path(__file__).resolve().parent / "claims.yaml"
 VERDICTS = ("reproduced", "contradicted", "inconclusive")
@@ -43,23 +45,42 @@ CLAIM_SCHEMA = {
             "id": {"type": "string", "pattern": "^[a-z0-9_]+$"},
             "paper": {"type": "string"},
             "source": {"type": "object", "required": ["file", "quote"]},
-            "datasets": {"type": "array", "minItems": 1, "uniqueItems": True,
-                         "items": {"type": "string", "pattern": "^[a-z][a-z0-9_]{0,39}$"}},
+            "datasets": {
+                "type": "array",
+                "minItems": 1,
+                "uniqueItems": True,
+                "items": {"type": "string", "pattern": "^[a-z][a-z0-9_]{0,39}$"},
+            },
             "measure": {
                 "oneOf": [
-                    {"type": "object", "additionalProperties": False, "required": ["kind", "numerator", "denominator"],
-                     "properties": {"kind": {"const": "ratio"}, "numerator": _REF, "denominator": _REF}},
-                    {"type": "object", "additionalProperties": False, "required": ["kind", "metric"],
-                     "properties": {"kind": {"const": "value"}, "metric": _REF,
-                                    "scale": {"enum": ["linear", "log"]}}},
+                    {
+                        "type": "object",
+                        "additionalProperties": False,
+                        "required": ["kind", "numerator", "denominator"],
+                        "properties": {"kind": {"const": "ratio"}, "numerator": _REF, "denominator": _REF},
+                    },
+                    {
+                        "type": "object",
+                        "additionalProperties": False,
+                        "required": ["kind", "metric"],
+                        "properties": {
+                            "kind": {"const": "value"},
+                            "metric": _REF,
+                            "scale": {"enum": ["linear", "log"]},
+                        },
+                    },
                 ]
             },
             # metrics shown beside the measured one: {label: "<method>.<metric>"}
             "beside": {"type": "object", "additionalProperties": _REF},
             "paper_value": {"type": ["number", "null"]},
-            "decision": {"type": "object", "minProperties": 1, "maxProperties": 1,
-                         "properties": {"below": {"type": "number"}, "above": {"type": "number"}},
-                         "additionalProperties": False},
+            "decision": {
+                "type": "object",
+                "minProperties": 1,
+                "maxProperties": 1,
+                "properties": {"below": {"type": "number"}, "above": {"type": "number"}},
+                "additionalProperties": False,
+            },
             "meaning": {"type": "string"},
         },
     },
@@ -75,8 +96,7 @@ def load_claims(path: Path = CLAIMS_PATH) -> list[dict]:
     for claim in claims:
         for ref in _refs(claim) + list(claim.get("beside", {}).values()):
             if lookup(_split(ref)[1]) is None:
-                raise ValueError(f"{path}: claim {claim['id']}: {ref!r} names no metric of "
-                                 "reports/metric_registry.py")
+                raise ValueError(f"{path}: claim {claim['id']}: {ref!r} names no metric of reports/metric_registry.py")
     return claims
 
 
@@ -159,21 +179,38 @@ def decide(values: list[float], side: str, threshold: float, log: bool) -> dict:
     v = np.asarray(values, dtype=float)
     dropped = int(np.sum(~np.isfinite(v) | ((v <= 0) if log else False)))
     v = v[np.isfinite(v) & ((v > 0) if log else True)]
-    out = {"n_seeds": int(len(v)), "scale": "log" if log else "linear", "measured": None, "ci95_low": None,
-           "ci95_high": None, "effect": None, "effect_ci95": None, "half_width": None, "seeds_needed": None}
+    out: dict[str, Any] = {
+        "n_seeds": int(len(v)),
+        "scale": "log" if log else "linear",
+        "measured": None,
+        "ci95_low": None,
+        "ci95_high": None,
+        "effect": None,
+        "effect_ci95": None,
+        "half_width": None,
+        "seeds_needed": None,
+    }
     if not len(v):
-        return out | {"verdict": NOT_EVALUATED, "reason": "no finite per-seed value"
-                      + (" (a ratio needs positive values)" if log else "")}
+        return out | {
+            "verdict": NOT_EVALUATED,
+            "reason": "no finite per-seed value" + (" (a ratio needs positive values)" if log else ""),
+        }
     y = np.log(v) if log else v
     rule = math.log(threshold) if log else threshold
     s = summarize(y)
+    assert s is not None  # y is not empty and finite
     back = np.exp if log else (lambda x: x)
     effect = s.mean - rule
     hw = half_width(s.std, s.n) if s.n > 1 else None
-    out |= {"measured": float(back(s.mean)), "ci95_low": float(back(s.ci95_low)),
-            "ci95_high": float(back(s.ci95_high)), "effect": float(effect),
-            "effect_ci95": [float(s.ci95_low - rule), float(s.ci95_high - rule)],
-            "half_width": hw, "seeds_needed": seeds_needed(effect, s.std) if s.n > 1 else None}
+    out |= {
+        "measured": float(back(s.mean)),
+        "ci95_low": float(back(s.ci95_low)),
+        "ci95_high": float(back(s.ci95_high)),
+        "effect": float(effect),
+        "effect_ci95": [float(s.ci95_low - rule), float(s.ci95_high - rule)],
+        "half_width": hw,
+        "seeds_needed": seeds_needed(effect, s.std) if s.n > 1 else None,
+    }
     what = "geometric mean" if log else "mean"
     interval = f"95% CI [{_fmt(back(s.ci95_low))}, {_fmt(back(s.ci95_high))}]"
     if s.n == 1:
@@ -188,8 +225,11 @@ def decide(values: list[float], side: str, threshold: float, log: bool) -> dict:
         else:
             verdict, reason = "inconclusive", f"{interval} straddles {threshold:g}"
             need = out["seeds_needed"]
-            reason += (f"; about {need} paired seeds would decide it at 80% power for the effect measured"
-                       if need is not None else "; the effect measured is too small to decide with any seed count")
+            reason += (
+                f"; about {need} paired seeds would decide it at 80% power for the effect measured"
+                if need is not None
+                else "; the effect measured is too small to decide with any seed count"
+            )
         if s.std == 0.0:
             reason += f"; identical over the {s.n} seeds, so the interval carries no sampling spread"
     if dropped:
@@ -201,7 +241,7 @@ def evaluate_on(claim: dict, per_seed: dict, dataset: str) -> dict:
     """The record of `claim` on one dataset."""
     rec = {"id": claim["id"], "dataset": dataset, "paper_value": claim["paper_value"], "n_realisations": 0}
     values, why = _per_seed_values(claim, per_seed, dataset)
-    (side, threshold), = claim["decision"].items()
+    ((side, threshold),) = claim["decision"].items()
     if values is None:
         return rec | decide([], side, threshold, scale(claim) == "log") | {"verdict": NOT_EVALUATED, "reason": why}
     seeds = sorted(values)
@@ -228,18 +268,30 @@ def overall(claim: dict, records: list[dict]) -> dict:
         verdict = "contradicted"
     else:
         verdict = "inconclusive"
-    reason = (f"on {len(evaluated)} of {len(records)} datasets evaluated: {counts}" if evaluated
-              else "on no dataset: " + "; ".join(f"{r['dataset']}: {r['reason']}" for r in records))
+    reason = (
+        f"on {len(evaluated)} of {len(records)} datasets evaluated: {counts}"
+        if evaluated
+        else "on no dataset: " + "; ".join(f"{r['dataset']}: {r['reason']}" for r in records)
+    )
     return {"verdict": verdict, "reason": reason, "tally": tally}
 
 
 def evaluate_claim(claim: dict, per_seed: dict, datasets: list[str] | None = None) -> dict:
     """One claim on each of `datasets` (default: those it applies to)."""
     rows = [evaluate_on(claim, per_seed, d) for d in (datasets or claim["datasets"])]
-    return {"id": claim["id"], "paper": claim["paper"], "quote": claim["source"]["quote"],
-            "source_file": claim["source"]["file"], "meaning": claim["meaning"],
-            "paper_value": claim["paper_value"], "decision": claim["decision"], "scale": scale(claim),
-            "machine_dependent": machine_dependent(claim), "overall": overall(claim, rows), "datasets": rows}
+    return {
+        "id": claim["id"],
+        "paper": claim["paper"],
+        "quote": claim["source"]["quote"],
+        "source_file": claim["source"]["file"],
+        "meaning": claim["meaning"],
+        "paper_value": claim["paper_value"],
+        "decision": claim["decision"],
+        "scale": scale(claim),
+        "machine_dependent": machine_dependent(claim),
+        "overall": overall(claim, rows),
+        "datasets": rows,
+    }
 
 
 def evaluate_claims(per_seed: dict, claims: list[dict] | None = None) -> list[dict]:

@@ -1,13 +1,15 @@
 """The table `make reproduce` prints after conversion: per dataset and
 robot, the messages per topic and the duration, read from each MCAP file's
 summary section (nothing is decoded)."""
+
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
 
-from mrslam.datasets.mcap_io import read_summary
 from mrslam.core.streams import robot_number
+from mrslam.datasets.mcap_io import read_summary
 
 TOPICS = ("odom", "scan", "ground_truth", "landmarks", "robot_detections")
 
@@ -35,8 +37,13 @@ def mcap_overview(path: Path) -> dict:
 
 # the table's names of the kinds the readers count; others (a CARMEN
 # message type such as NEFF) keep theirs
-KIND_NAMES = {"<bad>": "bad line", "bad_line": "bad line", "unknown_barcode": "unknown barcode",
-              "duplicate_time": "repeated stamp", "vicon_occluded": "occluded Vicon frame"}
+KIND_NAMES = {
+    "<bad>": "bad line",
+    "bad_line": "bad line",
+    "unknown_barcode": "unknown barcode",
+    "duplicate_time": "repeated stamp",
+    "vicon_occluded": "occluded Vicon frame",
+}
 
 
 def _count(value) -> int | None:
@@ -48,7 +55,8 @@ def _count(value) -> int | None:
         return None
     if isinstance(value, dict):
         counts = [_count(v) for v in value.values()]
-        return None if None in counts else sum(counts)
+        known = [c for c in counts if c is not None]
+        return sum(known) if len(known) == len(counts) else None
     return int(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
 
 
@@ -61,8 +69,11 @@ def skipped_counts(meta: dict) -> dict[str, dict[str, int]]:
         files = json.loads(meta.get("skipped") or "{}")
     except ValueError:
         files = {}
-    found = {file: {kind: _count(n) for kind, n in kinds.items()}
-             for file, kinds in (files.items() if isinstance(files, dict) else []) if isinstance(kinds, dict)}
+    found = {
+        file: {kind: _count(n) for kind, n in kinds.items()}
+        for file, kinds in (files.items() if isinstance(files, dict) else [])
+        if isinstance(kinds, dict)
+    }
     for key, value in meta.items():
         # `skipped.<kind>.values` lists what was skipped (barcodes), not how many
         if key.startswith("skipped.") and not key.endswith(".values"):
@@ -85,9 +96,11 @@ def _skipped_text(skipped: dict[str, dict[str, int]]) -> str:
     return _cell("; ".join(parts)) or "-"
 
 
-def summary_table(paths: list[Path], skipped: list[str] = ()) -> str:
-    lines = ["| dataset | robot | " + " | ".join(TOPICS) + " | duration [s] | skipped lines |",
-             "|---|---|" + "---:|" * len(TOPICS) + "---:|---|"]
+def summary_table(paths: list[Path], skipped: Sequence[str] = ()) -> str:
+    lines = [
+        "| dataset | robot | " + " | ".join(TOPICS) + " | duration [s] | skipped lines |",
+        "|---|---|" + "---:|" * len(TOPICS) + "---:|---|",
+    ]
     for path in sorted(paths):
         ov = mcap_overview(path)
         for k, r in enumerate(ov["robots"]):
@@ -99,6 +112,8 @@ def summary_table(paths: list[Path], skipped: list[str] = ()) -> str:
             lines.append(f"| {name} | {r} | " + " | ".join(cells) + f" | {dur} | {skip} |")
     text = "\n".join(lines) + "\n"
     if skipped:
-        text += ("\nNot converted (files not in the data root; set MRSLAM_DATA_ROOT or run "
-                 f"`make download`): {', '.join(skipped)}\n")
+        text += (
+            "\nNot converted (files not in the data root; set MRSLAM_DATA_ROOT or run "
+            f"`make download`): {', '.join(skipped)}\n"
+        )
     return text

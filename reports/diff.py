@@ -12,6 +12,7 @@ Rules are tried in order; the first whose pattern (fnmatch) matches
 Each metric's own rule comes from its declaration
 (`metric_registry.Metric.tolerance`); the rules of the statistics below
 apply to every metric."""
+
 from __future__ import annotations
 
 import fnmatch
@@ -57,8 +58,7 @@ def load_rules() -> list[dict]:
     metrics' own, then the defaults."""
     own = diff_rules()
     between = [r for r in own if r["pattern"].startswith("*_vs_*.")]
-    return between + list(STATISTIC_RULES_FIRST) + [r for r in own if r not in between] + \
-        list(STATISTIC_RULES_LAST)
+    return between + list(STATISTIC_RULES_FIRST) + [r for r in own if r not in between] + list(STATISTIC_RULES_LAST)
 
 
 def _metric_part(key: str) -> str:
@@ -149,7 +149,8 @@ def markdown(changes: list[Change], new: list[str], verbose: bool = False) -> st
     if shown:
         lines += ["| metric | baseline | fresh | tolerance | within |", "|---|---:|---:|---|---|"]
         for c in shown:
-            lines.append(f"| {c.key} | {_fmt(c.baseline)} | {_fmt(c.fresh)} | {c.rule} | {'yes' if c.ok else '**NO**'} |")
+            within = "yes" if c.ok else "**NO**"
+            lines.append(f"| {c.key} | {_fmt(c.baseline)} | {_fmt(c.fresh)} | {c.rule} | {within} |")
     if new:
         lines += ["", "New keys (not in the baseline): " + ", ".join(new)]
     if shown:
@@ -181,8 +182,11 @@ def coverage(baseline: dict) -> str:
             methods.setdefault(dataset, set()).add(method)
     parts = [f"{d}: {', '.join(sorted(m))}" for d, m in sorted(methods.items())]
     verdicts = [k for k in baseline if k.startswith("claims.") and k.endswith(".verdict")]
-    return f"Compared {len(baseline)} baseline keys; methods per dataset: " + "; ".join(parts) + \
-        f"; {len(verdicts)} claim verdicts (overall and per dataset)"
+    return (
+        f"Compared {len(baseline)} baseline keys; methods per dataset: "
+        + "; ".join(parts)
+        + f"; {len(verdicts)} claim verdicts (overall and per dataset)"
+    )
 
 
 def check(baseline_path: Path, fresh_path: Path, verbose: bool = False) -> tuple[bool, str]:

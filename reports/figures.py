@@ -1,4 +1,5 @@
 """Figures of the report (matplotlib, Agg backend, PNG)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -6,13 +7,13 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from mrslam.core.streams import Dataset, GridMap, Poses  # noqa: E402
+from mrslam.core.streams import Dataset, GridMap, Poses
 
-from . import trajectory_metrics as tm  # noqa: E402
-from .map_metrics import MapAgreement  # noqa: E402
+from . import trajectory_metrics as tm
+from .map_metrics import MapAgreement
 
 COLORS = plt.rcParams["axes.prop_cycle"].by_key()["color"]
 # panels per row of the trajectory figure: a dozen methods in one row are
@@ -35,6 +36,7 @@ def _aligned(refs: dict[str, Poses], est: dict[str, Poses], frame: str) -> dict[
     robots = [r for r in est if r in refs]
     if frame == "common" and robots:
         al = team_alignment(refs, est)
+        assert al is not None  # robots with ground truth in one frame
         return {r: al.apply(est[r].pose) for r in robots}
     out = {}
     for r in robots:
@@ -52,15 +54,20 @@ def trajectories(path: Path, ds: Dataset, runs: dict[str, tuple[dict[str, Poses]
     cols = min(n, TRAJECTORY_COLUMNS)
     rows = -(-n // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 4.0 * rows + 0.4), squeeze=False)
-    for ax in axes.flat[len(runs):]:
+    for ax in axes.flat[len(runs) :]:
         ax.set_visible(False)
-    for ax, (method, (est, frame)) in zip(axes.flat, sorted(runs.items())):
+    for ax, (method, (est, frame)) in zip(axes.flat, sorted(runs.items()), strict=False):
         if ds.grid_map is not None:
             g = ds.grid_map
             h, w = g.occupancy.shape
-            ax.imshow(g.occupancy > 0, origin="lower", cmap="Greys", alpha=0.35,
-                      extent=(g.origin[0], g.origin[0] + w * g.resolution, g.origin[1], g.origin[1] + h * g.resolution))
-        for k, r in enumerate(sorted(refs)):
+            ax.imshow(
+                g.occupancy > 0,
+                origin="lower",
+                cmap="Greys",
+                alpha=0.35,
+                extent=(g.origin[0], g.origin[0] + w * g.resolution, g.origin[1], g.origin[1] + h * g.resolution),
+            )
+        for r in sorted(refs):
             ax.plot(refs[r].pose[:, 0], refs[r].pose[:, 1], color="0.6", lw=1.0)
         if refs:
             for k, (r, pose) in enumerate(sorted(_aligned(refs, est, frame).items())):
@@ -84,8 +91,14 @@ def error_over_time(path: Path, ds: Dataset, runs: dict[str, tuple[dict[str, Pos
             x = np.interp(est[r].t, ref.t, ref.pose[:, 0])
             y = np.interp(est[r].t, ref.t, ref.pose[:, 1])
             err = np.hypot(pose[:, 0] - x, pose[:, 1] - y)
-            ax.plot(est[r].t, err, color=COLORS[k % len(COLORS)], lw=0.9,
-                    ls=["-", "--", ":", "-."][j % 4], label=f"{method} {r}")
+            ax.plot(
+                est[r].t,
+                err,
+                color=COLORS[k % len(COLORS)],
+                lw=0.9,
+                ls=["-", "--", ":", "-."][j % 4],
+                label=f"{method} {r}",
+            )
     ax.set_xlabel("time [s]")
     ax.set_ylabel("position error [m]")
     ax.set_title(f"{ds.name}: position error over time (after alignment)", fontsize=10)
@@ -130,13 +143,19 @@ def map_against_truth(path: Path, title: str, truth: GridMap, agreement: MapAgre
     fig, ax = plt.subplots(figsize=(5, 5.3))
     occupied = truth.occupancy > 0
     h, w = occupied.shape
-    extent = (truth.origin[0], truth.origin[0] + w * truth.resolution,
-              truth.origin[1], truth.origin[1] + h * truth.resolution)
+    extent = (
+        truth.origin[0],
+        truth.origin[0] + w * truth.resolution,
+        truth.origin[1],
+        truth.origin[1] + h * truth.resolution,
+    )
     ax.imshow(np.where(occupied, 0.8, 1.0), origin="lower", cmap="gray", vmin=0, vmax=1, extent=extent)
     size = max(0.5, min(4.0, 4000.0 / max(1, len(agreement.walls))))
-    layers = ((agreement.walls[agreement.wall_true], COLORS[0], "estimated wall, true"),
-              (agreement.walls[~agreement.wall_true], COLORS[1], "estimated wall, not in the true map"),
-              (agreement.surface[~agreement.surface_found], "red", "true wall seen, not mapped"))
+    layers = (
+        (agreement.walls[agreement.wall_true], COLORS[0], "estimated wall, true"),
+        (agreement.walls[~agreement.wall_true], COLORS[1], "estimated wall, not in the true map"),
+        (agreement.surface[~agreement.surface_found], "red", "true wall seen, not mapped"),
+    )
     for xy, colour, label in layers:
         ax.scatter(xy[:, 0], xy[:, 1], s=size, color=colour, marker="s", linewidths=0, label=f"{label} ({len(xy)})")
     ax.set_title(f"{title}\nprecision {agreement.precision:.2f}, recall {agreement.recall:.2f}", fontsize=9)
@@ -160,10 +179,12 @@ def sensitivity(path: Path, result: dict) -> Path:
     """The claim's measured value with its 95 % band against the detector
     noise, one line per glimpse setting, with the rule and the paper's value."""
     fig, ax = plt.subplots(figsize=(7, 4))
-    (side, rule), = result["decision"].items()
+    ((side, rule),) = result["decision"].items()
     for k, glimpse in enumerate(sorted({p["glimpse"] for p in result["points"]}, reverse=True)):
-        pts = sorted((p for p in result["points"] if p["glimpse"] == glimpse and p["record"]["measured"] is not None),
-                     key=lambda p: p["detector_noise"])
+        pts = sorted(
+            (p for p in result["points"] if p["glimpse"] == glimpse and p["record"]["measured"] is not None),
+            key=lambda p: p["detector_noise"],
+        )
         if not pts:
             continue
         x = [p["detector_noise"] for p in pts]

@@ -3,6 +3,7 @@
 Both are computed in the world frame after mapping the estimate through the
 team alignment found from the trajectories (so a map is judged in the same
 frame its robots are)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -24,7 +25,7 @@ def landmark_rmse(est: LandmarkMap, truth: LandmarkMap, alignment: Alignment) ->
     c, s = np.cos(alignment.rotation), np.sin(alignment.rotation)
     xy = est.xy[ie] @ np.array([[c, s], [-s, c]]) + alignment.translation
     err = np.hypot(*(xy - truth.xy[it]).T)
-    return float(np.sqrt(np.mean(err ** 2))), int(len(common))
+    return float(np.sqrt(np.mean(err**2))), int(len(common))
 
 
 def occupied_points(grid: GridMap) -> np.ndarray:
@@ -33,8 +34,9 @@ def occupied_points(grid: GridMap) -> np.ndarray:
 
 
 def _cell_centres(grid: GridMap, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    return np.column_stack([grid.origin[0] + (cols + 0.5) * grid.resolution,
-                            grid.origin[1] + (rows + 0.5) * grid.resolution])
+    return np.column_stack(
+        [grid.origin[0] + (cols + 0.5) * grid.resolution, grid.origin[1] + (rows + 0.5) * grid.resolution]
+    )
 
 
 def obstacle_surface(truth: GridMap) -> np.ndarray:
@@ -80,12 +82,17 @@ def map_agreement(est: GridMap, truth: GridMap, alignment: Alignment, tolerance:
     pts = pts @ np.array([[c, s], [-s, c]]) + alignment.translation
     relevant = obstacle_surface(truth) & _known_region(est, truth, alignment)
     surface = _cell_centres(truth, *np.nonzero(relevant))
-    return MapAgreement(walls=pts, wall_true=_within(pts, occupied_points(truth), tolerance),
-                        surface=surface, surface_found=_within(surface, pts, tolerance))
+    return MapAgreement(
+        walls=pts,
+        wall_true=_within(pts, occupied_points(truth), tolerance),
+        surface=surface,
+        surface_found=_within(surface, pts, tolerance),
+    )
 
 
-def occupancy_precision_recall(est: GridMap, truth: GridMap, alignment: Alignment,
-                               tolerance: float = 0.1) -> tuple[float, float]:
+def occupancy_precision_recall(
+    est: GridMap, truth: GridMap, alignment: Alignment, tolerance: float = 0.1
+) -> tuple[float, float]:
     """Precision: share of estimated occupied cells within `tolerance` of a
     true occupied cell. Recall: share of the true obstacle surface
     (`obstacle_surface`) within `tolerance` of an estimated occupied cell,

@@ -15,10 +15,11 @@ A family (a `name` whose last part is a placeholder: `ape_rmse.<robot>`,
 (`ape_rmse.robot2`, `time.map_update_s`); its `compute` returns
 {last part: value}.
 """
+
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -32,8 +33,8 @@ from .run_view import RunView
 RPE_METRES = 1.0
 RPE_FRAMES = 10
 KINDS = ("coverage", "timing", "memory", "trajectory", "merge", "landmarks", "map")
-VOLATILE_KINDS = ("timing", "memory")         # vary with the machine's speed and load
-ABSENT = object()                              # a compute's "not for this run": the key is left out
+VOLATILE_KINDS = ("timing", "memory")  # vary with the machine's speed and load
+ABSENT = object()  # a compute's "not for this run": the key is left out
 
 
 class Unavailable(Exception):
@@ -44,17 +45,18 @@ class Unavailable(Exception):
 @dataclass(frozen=True)
 class Need:
     name: str
-    reason: Callable[[RunView], str | None]     # None when the run meets it
+    reason: Callable[[RunView], str | None]  # None when the run meets it
 
 
 @dataclass(frozen=True)
 class Tolerance:
     """How far `make report-diff` lets a metric's statistics move."""
-    abs: float = 0.005                # |fresh - baseline| <= abs + rel |baseline| ...
+
+    abs: float = 0.005  # |fresh - baseline| <= abs + rel |baseline| ...
     rel: float = 0.05
-    ratio: float | None = None        # ... or: the mean within this factor (timings, memory),
-    floor: float = 0.0                # values under floor counting as equal; its spread not compared
-    ignore: bool = False              # not compared at all
+    ratio: float | None = None  # ... or: the mean within this factor (timings, memory),
+    floor: float = 0.0  # values under floor counting as equal; its spread not compared
+    ignore: bool = False  # not compared at all
 
 
 VALUE = Tolerance()
@@ -76,9 +78,9 @@ class Metric:
     applies: tuple[Need, ...] = ()
     needs: tuple[Need, ...] = ()
     tolerance: Tolerance = VALUE
-    label: str | None = None          # its column in the report's tables (None: none)
-    per_robot: bool = False           # a mean over the robots a result covers (flagged when partial)
-    compared: bool = False            # compared between methods, paired by seed
+    label: str | None = None  # its column in the report's tables (None: none)
+    per_robot: bool = False  # a mean over the robots a result covers (flagged when partial)
+    compared: bool = False  # compared between methods, paired by seed
 
     @property
     def family(self) -> bool:
@@ -106,8 +108,10 @@ class Metric:
 # ------------------------------------------------------------------ needs
 
 GROUND_TRUTH = Need("ground truth", lambda v: None if v.references else f"{v.dataset.name} has no ground truth")
-COMMON_FRAME = Need("one common frame", lambda v: None if v.common_frame else
-                    "the method never merged the robots: each is in its own frame")
+COMMON_FRAME = Need(
+    "one common frame",
+    lambda v: None if v.common_frame else "the method never merged the robots: each is in its own frame",
+)
 
 
 def _team_reason(v: RunView) -> str | None:
@@ -116,31 +120,49 @@ def _team_reason(v: RunView) -> str | None:
     if len(v.dataset.robots) < 2:
         return "single robot"
     left_out = [r for r in v.dataset.robot_names() if r not in v.estimate]
-    return (f"only {', '.join(v.robots) or 'no robot'} of the {len(v.dataset.robots)} robots in the result: "
-            f"the method merged no other robot into its frame (left out: {', '.join(left_out)})")
+    return (
+        f"only {', '.join(v.robots) or 'no robot'} of the {len(v.dataset.robots)} robots in the result: "
+        f"the method merged no other robot into its frame (left out: {', '.join(left_out)})"
+    )
 
 
 TEAM = Need("two robots or more in the common frame", _team_reason)
-MERGES = Need("a merge found by the method", lambda v: None if v.estimated_merges else
-              "the run made no merge (oracle-given ones aside)")
-FRAME_ORIGIN = Need("the robot whose start frame is the common frame", lambda v: None if
-                    v.info.get("frame_origin") is not None else
-                    "the run does not say which robot's start frame is the common frame")
-ALIGNMENT = Need("an alignment of the common frame to the world", lambda v: None if v.alignment is not None
-                 else "the result is not in one frame with a robot that has ground truth")
-LANDMARK_ESTIMATE = Need("estimated landmarks", lambda v: None if v.landmarks is not None else
-                         "the method estimates no landmarks")
-LANDMARK_TRUTH = Need("a true landmark map", lambda v: None if v.dataset.landmark_map is not None else
-                      f"{v.dataset.name} has no true landmark map")
-GRID_ESTIMATE = Need("an estimated occupancy grid", lambda v: None if v.grid is not None else
-                     "the method builds no occupancy grid")
-GRID_TRUTH = Need("a true occupancy grid", lambda v: None if v.dataset.grid_map is not None else
-                  f"{v.dataset.name} has no true occupancy grid")
+MERGES = Need(
+    "a merge found by the method",
+    lambda v: None if v.estimated_merges else "the run made no merge (oracle-given ones aside)",
+)
+FRAME_ORIGIN = Need(
+    "the robot whose start frame is the common frame",
+    lambda v: (
+        None
+        if v.info.get("frame_origin") is not None
+        else "the run does not say which robot's start frame is the common frame"
+    ),
+)
+ALIGNMENT = Need(
+    "an alignment of the common frame to the world",
+    lambda v: None if v.alignment is not None else "the result is not in one frame with a robot that has ground truth",
+)
+LANDMARK_ESTIMATE = Need(
+    "estimated landmarks", lambda v: None if v.landmarks is not None else "the method estimates no landmarks"
+)
+LANDMARK_TRUTH = Need(
+    "a true landmark map",
+    lambda v: None if v.dataset.landmark_map is not None else f"{v.dataset.name} has no true landmark map",
+)
+GRID_ESTIMATE = Need(
+    "an estimated occupancy grid", lambda v: None if v.grid is not None else "the method builds no occupancy grid"
+)
+GRID_TRUTH = Need(
+    "a true occupancy grid",
+    lambda v: None if v.dataset.grid_map is not None else f"{v.dataset.name} has no true occupancy grid",
+)
 LANDMARKS = (GROUND_TRUTH, LANDMARK_ESTIMATE, LANDMARK_TRUTH, ALIGNMENT)
 GRIDS = (GROUND_TRUTH, GRID_ESTIMATE, GRID_TRUTH, ALIGNMENT)
 
 
 # ------------------------------------------------------------------ computations
+
 
 def _timing(kind: str, phase: str) -> Callable[[RunView], object]:
     table = "timing" if kind == "time" else "cpu_timing"
@@ -153,6 +175,7 @@ def _phases(kind: str) -> Callable[[RunView], dict]:
 
     def compute(v: RunView) -> dict:
         return {k: t for k, t in v.info[table].items() if f"{kind}.{k}" not in _DECLARED}
+
     return compute
 
 
@@ -170,8 +193,12 @@ def _whole_phases(kind: str) -> Callable[[RunView], dict]:
 
     def compute(v: RunView) -> dict:
         timing, deferred = v.info[table], v.info.get("deferred", {})
-        return {f"{target}_whole_s": sum(timing.get(f"{p}_s", 0.0) for p in _whole_parts(v, target))
-                for target in sorted({"integration", *deferred.values()}) if f"{target}_s" in timing}
+        return {
+            f"{target}_whole_s": sum(timing.get(f"{p}_s", 0.0) for p in _whole_parts(v, target))
+            for target in sorted({"integration", *deferred.values()})
+            if f"{target}_s" in timing
+        }
+
     return compute
 
 
@@ -185,6 +212,7 @@ def _per_merge(kind: str) -> Callable[[RunView], object]:
         if not v.estimated_merges:
             raise Unavailable("the run made no merge (oracle-given ones aside) to divide its integration by")
         return total / len(v.estimated_merges)
+
     return compute
 
 
@@ -199,6 +227,7 @@ def _rpe(delta: float, unit: str) -> Callable[[RunView], object]:
             return tm.rpe(pair, delta, unit)
         except tm.EvaluationError:
             return None
+
     return lambda v: _mean_or_none([one(v.pairs[r]) for r in v.robots])
 
 
@@ -213,10 +242,14 @@ def _merge_errors(v: RunView) -> dict:
 
 
 def _landmark_error(v: RunView) -> tuple[float, int]:
+    # applies=LANDMARKS: all three are there
+    assert v.landmarks is not None and v.dataset.landmark_map is not None and v.alignment is not None
     return mm.landmark_rmse(v.landmarks, v.dataset.landmark_map, v.alignment)
 
 
 def _precision_recall(v: RunView) -> tuple[float, float]:
+    # applies=GRIDS: all three are there
+    assert v.grid is not None and v.dataset.grid_map is not None and v.alignment is not None
     return mm.occupancy_precision_recall(v.grid, v.dataset.grid_map, v.alignment)
 
 
@@ -234,11 +267,13 @@ def _after_first_merge(v: RunView):
     after = next(((t, lm) for t, lm in history if t >= merge["t"]), None)
     if after is None:
         return None
+    truth, alignment = v.dataset.landmark_map, v.alignment
+    assert truth is not None and alignment is not None  # applies=LANDMARKS
 
     def rmse(lm: LandmarkMap, robot: str) -> float:
         keep = np.array([origin.get(int(i)) == robot for i in lm.landmark_id], dtype=bool)
         sub = LandmarkMap(landmark_id=lm.landmark_id[keep], xy=lm.xy[keep], sd=lm.sd[keep])
-        return mm.landmark_rmse(sub, v.dataset.landmark_map, v.alignment)[0] if keep.any() else float("nan")
+        return mm.landmark_rmse(sub, truth, alignment)[0] if keep.any() else float("nan")
 
     return rmse(after[1], "robot1"), rmse(after[1], merge["robot"]), rmse(history[-1][1], merge["robot"])
 
@@ -247,6 +282,7 @@ def _at_merge(i: int) -> Callable[[RunView], object]:
     def compute(v: RunView):
         errors = _after_first_merge(v)
         return ABSENT if errors is None else errors[i]
+
     return compute
 
 
@@ -257,6 +293,7 @@ def _ratio(num: int, den: int) -> Callable[[RunView], object]:
             return ABSENT
         a, b = errors[num], errors[den]
         return a / b if np.isfinite(b) and b > 0 and np.isfinite(a) else ABSENT
+
     return compute
 
 
@@ -264,76 +301,255 @@ def _ratio(num: int, den: int) -> Callable[[RunView], object]:
 # Declaration order is the order of the report's table columns.
 
 METRICS: tuple[Metric, ...] = (
-    Metric("robots.dataset", "coverage", "robots", "robots the dataset has",
-           lambda v: len(v.dataset.robot_names())),
-    Metric("robots.in_result", "coverage", "robots", "robots the result covers",
-           lambda v: sum(r in v.estimate for r in v.dataset.robot_names())),
-    Metric("robots.evaluated", "coverage", "robots", "robots in the result with ground truth",
-           lambda v: len(v.robots)),
-    Metric("team_ape_rmse", "trajectory", "m",
-           "APE RMSE of every robot in the common frame under one SE(2) alignment",
-           lambda v: v.team[0], needs=(GROUND_TRUTH, COMMON_FRAME, TEAM),
-           label="team APE", per_robot=True, compared=True),
-    Metric("team_ape_rmse.<robot>", "trajectory", "m", "each robot's APE under the team's alignment",
-           lambda v: v.team[1], applies=(GROUND_TRUTH, COMMON_FRAME, TEAM)),
-    Metric("ape_rmse", "trajectory", "m", "APE RMSE, each robot aligned on its own, mean over robots",
-           lambda v: float(np.mean(list(_per_robot_ape(v).values()))), needs=(GROUND_TRUTH,),
-           label="APE per robot", per_robot=True, compared=True),
-    Metric("ape_rmse.<robot>", "trajectory", "m", "APE RMSE of one robot aligned on its own",
-           _per_robot_ape, applies=(GROUND_TRUTH,)),
-    Metric("rpe_1m", "trajectory", "m", "RPE over 1 m of travel, mean over robots",
-           _rpe(RPE_METRES, "m"), needs=(GROUND_TRUTH,), label="RPE /1 m", per_robot=True, compared=True),
-    Metric("rpe_10f", "trajectory", "m", "RPE over 10 frames, mean over robots",
-           _rpe(RPE_FRAMES, "frames"), needs=(GROUND_TRUTH,), label="RPE /10 frames", per_robot=True),
-    Metric("landmark_rmse", "landmarks", "m", "RMSE of the estimated landmarks under the team's alignment",
-           lambda v: _landmark_error(v)[0], applies=LANDMARKS, label="landmark RMSE", compared=True),
-    Metric("landmarks_mapped", "landmarks", "landmarks", "estimated landmarks matched to true ones",
-           lambda v: _landmark_error(v)[1], applies=LANDMARKS),
-    Metric("map_precision", "map", "", "occupied cells of the estimate near a true obstacle",
-           lambda v: _precision_recall(v)[0], applies=GRIDS, label="map precision"),
-    Metric("map_recall", "map", "", "true obstacle surface near an occupied estimated cell",
-           lambda v: _precision_recall(v)[1], applies=GRIDS, label="map recall"),
-    Metric("time.integration_s", "timing", "s", "wall time of the integration phase",
-           _timing("time", "integration"), tolerance=TIMING, label="integration", compared=True),
-    Metric("cpu_time.integration_whole_per_merge_s", "timing", "s",
-           "CPU time of the whole fusion (integration and what completes it later) per merge",
-           _per_merge("cpu_time"), tolerance=TIMING, label="whole fusion per merge, CPU"),
-    Metric("time.total_s", "timing", "s", "wall time of the run, net of numba compilation",
-           lambda v: v.info["timing"]["total_s"], tolerance=TIMING, label="total", compared=True),
-    Metric("memory.peak_rss_mb", "memory", "MB", "peak resident memory of the run",
-           lambda v: v.info["memory"]["peak_rss_mb"], tolerance=MEMORY, label="peak RSS"),
+    Metric("robots.dataset", "coverage", "robots", "robots the dataset has", lambda v: len(v.dataset.robot_names())),
+    Metric(
+        "robots.in_result",
+        "coverage",
+        "robots",
+        "robots the result covers",
+        lambda v: sum(r in v.estimate for r in v.dataset.robot_names()),
+    ),
+    Metric("robots.evaluated", "coverage", "robots", "robots in the result with ground truth", lambda v: len(v.robots)),
+    Metric(
+        "team_ape_rmse",
+        "trajectory",
+        "m",
+        "APE RMSE of every robot in the common frame under one SE(2) alignment",
+        lambda v: v.team[0],
+        needs=(GROUND_TRUTH, COMMON_FRAME, TEAM),
+        label="team APE",
+        per_robot=True,
+        compared=True,
+    ),
+    Metric(
+        "team_ape_rmse.<robot>",
+        "trajectory",
+        "m",
+        "each robot's APE under the team's alignment",
+        lambda v: v.team[1],
+        applies=(GROUND_TRUTH, COMMON_FRAME, TEAM),
+    ),
+    Metric(
+        "ape_rmse",
+        "trajectory",
+        "m",
+        "APE RMSE, each robot aligned on its own, mean over robots",
+        lambda v: float(np.mean(list(_per_robot_ape(v).values()))),
+        needs=(GROUND_TRUTH,),
+        label="APE per robot",
+        per_robot=True,
+        compared=True,
+    ),
+    Metric(
+        "ape_rmse.<robot>",
+        "trajectory",
+        "m",
+        "APE RMSE of one robot aligned on its own",
+        _per_robot_ape,
+        applies=(GROUND_TRUTH,),
+    ),
+    Metric(
+        "rpe_1m",
+        "trajectory",
+        "m",
+        "RPE over 1 m of travel, mean over robots",
+        _rpe(RPE_METRES, "m"),
+        needs=(GROUND_TRUTH,),
+        label="RPE /1 m",
+        per_robot=True,
+        compared=True,
+    ),
+    Metric(
+        "rpe_10f",
+        "trajectory",
+        "m",
+        "RPE over 10 frames, mean over robots",
+        _rpe(RPE_FRAMES, "frames"),
+        needs=(GROUND_TRUTH,),
+        label="RPE /10 frames",
+        per_robot=True,
+    ),
+    Metric(
+        "landmark_rmse",
+        "landmarks",
+        "m",
+        "RMSE of the estimated landmarks under the team's alignment",
+        lambda v: _landmark_error(v)[0],
+        applies=LANDMARKS,
+        label="landmark RMSE",
+        compared=True,
+    ),
+    Metric(
+        "landmarks_mapped",
+        "landmarks",
+        "landmarks",
+        "estimated landmarks matched to true ones",
+        lambda v: _landmark_error(v)[1],
+        applies=LANDMARKS,
+    ),
+    Metric(
+        "map_precision",
+        "map",
+        "",
+        "occupied cells of the estimate near a true obstacle",
+        lambda v: _precision_recall(v)[0],
+        applies=GRIDS,
+        label="map precision",
+    ),
+    Metric(
+        "map_recall",
+        "map",
+        "",
+        "true obstacle surface near an occupied estimated cell",
+        lambda v: _precision_recall(v)[1],
+        applies=GRIDS,
+        label="map recall",
+    ),
+    Metric(
+        "time.integration_s",
+        "timing",
+        "s",
+        "wall time of the integration phase",
+        _timing("time", "integration"),
+        tolerance=TIMING,
+        label="integration",
+        compared=True,
+    ),
+    Metric(
+        "cpu_time.integration_whole_per_merge_s",
+        "timing",
+        "s",
+        "CPU time of the whole fusion (integration and what completes it later) per merge",
+        _per_merge("cpu_time"),
+        tolerance=TIMING,
+        label="whole fusion per merge, CPU",
+    ),
+    Metric(
+        "time.total_s",
+        "timing",
+        "s",
+        "wall time of the run, net of numba compilation",
+        lambda v: v.info["timing"]["total_s"],
+        tolerance=TIMING,
+        label="total",
+        compared=True,
+    ),
+    Metric(
+        "memory.peak_rss_mb",
+        "memory",
+        "MB",
+        "peak resident memory of the run",
+        lambda v: v.info["memory"]["peak_rss_mb"],
+        tolerance=MEMORY,
+        label="peak RSS",
+    ),
     # Numba's compile time depends on the state of its cache (cold on a fresh clone).
-    Metric("time.jit_compile_s", "timing", "s", "wall time of numba compilation",
-           _timing("time", "jit_compile"), tolerance=IGNORED),
-    Metric("time.integration_whole_per_merge_s", "timing", "s",
-           "wall time of the whole fusion per merge", _per_merge("time"), tolerance=TIMING),
-    Metric("time.<phase>", "timing", "s", "wall time of one phase of the method", _phases("time"),
-           tolerance=TIMING),
-    Metric("time.<phase>_whole_s", "timing", "s", "a phase and the phases completing its work later, wall",
-           _whole_phases("time"), tolerance=TIMING),
-    Metric("cpu_time.<phase>", "timing", "s", "CPU time of one phase (every thread's)", _phases("cpu_time"),
-           tolerance=TIMING),
-    Metric("cpu_time.<phase>_whole_s", "timing", "s", "a phase and the phases completing its work later, CPU",
-           _whole_phases("cpu_time"), tolerance=TIMING),
-    Metric("merge_trans_error.<robot>", "merge", "m",
-           "translation error of a merge's relative pose (robot's start in the common frame)",
-           lambda v: {r: e[0][0] for r, e in _merge_errors(v).items()},
-           applies=(GROUND_TRUTH, MERGES), needs=(FRAME_ORIGIN,)),
-    Metric("merge_rot_error.<robot>", "merge", "rad", "rotation error of a merge's relative pose",
-           lambda v: {r: e[0][1] for r, e in _merge_errors(v).items()}, applies=(GROUND_TRUTH, MERGES, FRAME_ORIGIN)),
-    Metric("merge_time.<robot>", "merge", "s", "data time of the merge",
-           lambda v: {r: e[1] for r, e in _merge_errors(v).items()}, applies=(GROUND_TRUTH, MERGES, FRAME_ORIGIN)),
-    Metric("landmark_rmse_robot1_at_merge", "landmarks", "m",
-           "robot1's landmarks right after the first merge", _at_merge(0), applies=LANDMARKS),
-    Metric("landmark_rmse_transformed_at_merge", "landmarks", "m",
-           "the newcomer's landmarks right after the first merge", _at_merge(1), applies=LANDMARKS),
-    Metric("landmark_rmse_transformed_final", "landmarks", "m",
-           "the newcomer's landmarks at the end", _at_merge(2), applies=LANDMARKS),
-    Metric("merge_landmark_error_ratio", "landmarks", "",
-           "newcomer's over robot1's landmark error right after the first merge", _ratio(1, 0), applies=LANDMARKS),
-    Metric("transformed_landmark_error_final_over_merge", "landmarks", "",
-           "the newcomer's landmark error at the end over that right after the merge", _ratio(2, 1),
-           applies=LANDMARKS),
+    Metric(
+        "time.jit_compile_s",
+        "timing",
+        "s",
+        "wall time of numba compilation",
+        _timing("time", "jit_compile"),
+        tolerance=IGNORED,
+    ),
+    Metric(
+        "time.integration_whole_per_merge_s",
+        "timing",
+        "s",
+        "wall time of the whole fusion per merge",
+        _per_merge("time"),
+        tolerance=TIMING,
+    ),
+    Metric("time.<phase>", "timing", "s", "wall time of one phase of the method", _phases("time"), tolerance=TIMING),
+    Metric(
+        "time.<phase>_whole_s",
+        "timing",
+        "s",
+        "a phase and the phases completing its work later, wall",
+        _whole_phases("time"),
+        tolerance=TIMING,
+    ),
+    Metric(
+        "cpu_time.<phase>",
+        "timing",
+        "s",
+        "CPU time of one phase (every thread's)",
+        _phases("cpu_time"),
+        tolerance=TIMING,
+    ),
+    Metric(
+        "cpu_time.<phase>_whole_s",
+        "timing",
+        "s",
+        "a phase and the phases completing its work later, CPU",
+        _whole_phases("cpu_time"),
+        tolerance=TIMING,
+    ),
+    Metric(
+        "merge_trans_error.<robot>",
+        "merge",
+        "m",
+        "translation error of a merge's relative pose (robot's start in the common frame)",
+        lambda v: {r: e[0][0] for r, e in _merge_errors(v).items()},
+        applies=(GROUND_TRUTH, MERGES),
+        needs=(FRAME_ORIGIN,),
+    ),
+    Metric(
+        "merge_rot_error.<robot>",
+        "merge",
+        "rad",
+        "rotation error of a merge's relative pose",
+        lambda v: {r: e[0][1] for r, e in _merge_errors(v).items()},
+        applies=(GROUND_TRUTH, MERGES, FRAME_ORIGIN),
+    ),
+    Metric(
+        "merge_time.<robot>",
+        "merge",
+        "s",
+        "data time of the merge",
+        lambda v: {r: e[1] for r, e in _merge_errors(v).items()},
+        applies=(GROUND_TRUTH, MERGES, FRAME_ORIGIN),
+    ),
+    Metric(
+        "landmark_rmse_robot1_at_merge",
+        "landmarks",
+        "m",
+        "robot1's landmarks right after the first merge",
+        _at_merge(0),
+        applies=LANDMARKS,
+    ),
+    Metric(
+        "landmark_rmse_transformed_at_merge",
+        "landmarks",
+        "m",
+        "the newcomer's landmarks right after the first merge",
+        _at_merge(1),
+        applies=LANDMARKS,
+    ),
+    Metric(
+        "landmark_rmse_transformed_final",
+        "landmarks",
+        "m",
+        "the newcomer's landmarks at the end",
+        _at_merge(2),
+        applies=LANDMARKS,
+    ),
+    Metric(
+        "merge_landmark_error_ratio",
+        "landmarks",
+        "",
+        "newcomer's over robot1's landmark error right after the first merge",
+        _ratio(1, 0),
+        applies=LANDMARKS,
+    ),
+    Metric(
+        "transformed_landmark_error_final_over_merge",
+        "landmarks",
+        "",
+        "the newcomer's landmark error at the end over that right after the merge",
+        _ratio(2, 1),
+        applies=LANDMARKS,
+    ),
 )
 _DECLARED = {m.name for m in METRICS if not m.family}
 TABLE = tuple(m for m in METRICS if m.label)
@@ -366,6 +582,7 @@ def evaluate(view: RunView) -> tuple[dict, dict]:
             metrics[m.key] = None
             unavailable[m.key] = why
         elif m.family:
+            assert isinstance(value, dict)  # a family's compute gives {placeholder value: value}
             metrics |= {f"{m.key}.{k}": x for k, x in value.items()}
         elif value is not ABSENT:
             metrics[m.key] = value
@@ -382,9 +599,12 @@ def diff_rules() -> list[dict]:
         if t.ignore:
             rules.append({"pattern": f"{m.pattern}.*", "ignore": True})
         elif t.ratio is not None:
-            rules += [{"pattern": f"{m.pattern}.mean", "ratio": t.ratio, "floor": t.floor},
-                      {"pattern": f"{m.pattern}.*", "ignore": True}]
+            rules += [
+                {"pattern": f"{m.pattern}.mean", "ratio": t.ratio, "floor": t.floor},
+                {"pattern": f"{m.pattern}.*", "ignore": True},
+            ]
         elif (t.abs, t.rel) != (VALUE.abs, VALUE.rel):
-            rules += [{"pattern": f"{m.pattern}.{s}", "abs": t.abs, "rel": t.rel}
-                      for s in ("mean", "ci95_low", "ci95_high")]
+            rules += [
+                {"pattern": f"{m.pattern}.{s}", "abs": t.abs, "rel": t.rel} for s in ("mean", "ci95_low", "ci95_high")
+            ]
     return [r for i, r in enumerate(rules) if r not in rules[:i]]

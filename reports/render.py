@@ -7,10 +7,12 @@ Text that is Markdown at its source (the introductions, the data notes, a
 study's regions, a Markdown document given to `to_html`) goes through
 Python-Markdown with raw HTML switched off, so that it is escaped like
 everything else on the page."""
+
 from __future__ import annotations
 
 import base64
 import xml.etree.ElementTree as etree
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
@@ -37,7 +39,8 @@ INTRO = (
     "every method on every dataset below with paired seeds. The claims table comes first: one verdict per "
     "claim, and per dataset it applies to. Each dataset then has its own section with the metrics of every "
     "method (mean ± standard deviation over seeds, the 95% interval below it) and its figures. The same "
-    "report is in `report.md`; every number is in `metrics.json` and `claims.json`.")
+    "report is in `report.md`; every number is in `metrics.json` and `claims.json`."
+)
 
 CLAIMS_INTRO = (
     "Each claim on every dataset it applies to, from paired seeds (seed k on data realisation k where the "
@@ -47,28 +50,45 @@ CLAIMS_INTRO = (
     "(geometric mean); the effect (distance from the rule) and the interval's half-width are on the claim's "
     "scale; seeds for 80% power: how many paired seeds a t-test would need to decide the effect measured. "
     "Timing claims use the "
-    "process CPU time; the wall time is shown beside it.")
+    "process CPU time; the wall time is shown beside it."
+)
 
-STALE = ("**Stale:** the code of the convert, run or evaluate stage changed since this study ran; "
-         "run `make sensitivity` again.")
+STALE = (
+    "**Stale:** the code of the convert, run or evaluate stage changed since this study ran; "
+    "run `make sensitivity` again."
+)
 
-CLAIM_COLUMNS = ("dataset", "measured", "95% CI", "seeds (realisations)", "effect [95% CI]", "half-width",
-                 "seeds for 80% power", "beside", "verdict", "reason")
+CLAIM_COLUMNS = (
+    "dataset",
+    "measured",
+    "95% CI",
+    "seeds (realisations)",
+    "effect [95% CI]",
+    "half-width",
+    "seeds for 80% power",
+    "beside",
+    "verdict",
+    "reason",
+)
 COMPARISON_COLUMNS = ("comparison", "metric", "mean difference", "ratio of means", "p-value", "pairs")
 STUDY_COLUMNS = ("variant", "detector noise", "glimpse", "measured", "95% CI", "seeds", "verdict")
 
 # what a figure shows, from the end of its file name (report_stage names them)
-FIGURE_KINDS = {"trajectories": "Trajectories over ground truth (first seed)",
-                "error": "Position error over time (first seed)",
-                "timing": "Time per phase (mean over seeds)"}
+FIGURE_KINDS = {
+    "trajectories": "Trajectories over ground truth (first seed)",
+    "error": "Position error over time (first seed)",
+    "timing": "Time per phase (mean over seeds)",
+}
 
 
 # ------------------------------------------------------------------ cells
+
 
 @dataclass(frozen=True)
 class Cell:
     """One metric of one method: its summary over seeds, the reason it is
     unavailable, or nothing (the metric does not apply)."""
+
     mean: float | None = None
     std: float | None = None
     low: float | None = None
@@ -111,13 +131,13 @@ def metric_cell(flat: dict, prefix: str, metric: str) -> Cell:
     """The cell of `metric` for the method `prefix` ("<dataset>.<method>")."""
     key = f"{prefix}.{metric}"
     # a mean over fewer robots than the dataset has is flagged (README, "Evaluation: partial teams")
-    partial = f" (robots {flat[prefix + '.robots']})" if metric in PER_ROBOT and \
-        f"{prefix}.robots" in flat else ""
+    partial = f" (robots {flat[prefix + '.robots']})" if metric in PER_ROBOT and f"{prefix}.robots" in flat else ""
     if f"{key}.mean" in flat:
         n = flat[f"{key}.n_seeds"]
         if n > 1:
-            return Cell(flat[f"{key}.mean"], flat[f"{key}.std"], flat[f"{key}.ci95_low"], flat[f"{key}.ci95_high"],
-                        n, partial)
+            return Cell(
+                flat[f"{key}.mean"], flat[f"{key}.std"], flat[f"{key}.ci95_low"], flat[f"{key}.ci95_high"], n, partial
+            )
         return Cell(flat[f"{key}.mean"], n=n, partial=partial)
     if f"{key}.unavailable" in flat:
         return Cell(unavailable=flat[f"{key}.unavailable"])
@@ -139,6 +159,7 @@ def _ci(low, high) -> str:
 
 # ------------------------------------------------------------------ tables
 
+
 def datasets_and_methods(flat: dict) -> dict[str, list[str]]:
     out: dict[str, set] = {}
     for key in flat:
@@ -151,6 +172,7 @@ def datasets_and_methods(flat: dict) -> dict[str, list[str]]:
 @dataclass(frozen=True)
 class MethodRow:
     """One method's row of a dataset's metric table; `status` says why it did not run."""
+
     method: str
     name: str
     cells: tuple[Cell, ...] = ()
@@ -160,6 +182,7 @@ class MethodRow:
 @dataclass(frozen=True)
 class MetricTable:
     """A dataset's metric table: the columns of `TABLE` that any of its methods has."""
+
     columns: tuple[tuple[str, str], ...]
     rows: tuple[MethodRow, ...]
 
@@ -167,16 +190,21 @@ class MetricTable:
         """The columns of COST_METRICS (`cost`) or the others; rows that did
         not run only among the others."""
         keep = [i for i, (m, _) in enumerate(self.columns) if (m in COST_METRICS) == cost]
-        rows = tuple(MethodRow(r.method, r.name, tuple(r.cells[i] for i in keep)) if r.status is None else r
-                     for r in self.rows if r.status is None or not cost)
+        rows = tuple(
+            MethodRow(r.method, r.name, tuple(r.cells[i] for i in keep)) if r.status is None else r
+            for r in self.rows
+            if r.status is None or not cost
+        )
         return MetricTable(tuple(self.columns[i] for i in keep), rows)
 
 
 def metric_table(flat: dict, dataset: str, methods: list[str]) -> MetricTable:
     """The metric table of `dataset`, one row per method."""
-    shown = tuple((m, label) for m, label in TABLE_METRICS
-                  if any(f"{dataset}.{me}.{m}.mean" in flat or f"{dataset}.{me}.{m}.unavailable" in flat
-                         for me in methods))
+    shown = tuple(
+        (m, label)
+        for m, label in TABLE_METRICS
+        if any(f"{dataset}.{me}.{m}.mean" in flat or f"{dataset}.{me}.{m}.unavailable" in flat for me in methods)
+    )
     rows = []
     for method in methods:
         prefix = f"{dataset}.{method}"
@@ -194,18 +222,25 @@ def metric_table(flat: dict, dataset: str, methods: list[str]) -> MetricTable:
 def comparison_rows(flat: dict, dataset: str) -> list[tuple[str, ...]]:
     """The dataset's paired comparisons, one row of COMPARISON_COLUMNS each."""
     comps = sorted({k.rsplit(".", 1)[0] for k in flat if k.startswith(f"{dataset}.compare.")})
-    rows = []
+    rows: list[tuple[str, ...]] = []
     for key in comps:
         _, _, pair, metric = key.split(".", 3)
-        rows.append((pair.replace("_vs_", " vs "), metric, f"{flat[key + '.mean_difference']:.4g}",
-                     f"{flat[key + '.ratio_of_means']:.4g}", f"{flat[key + '.p_value']:.3g}",
-                     str(flat[key + ".n_pairs"])))
+        rows.append(
+            (
+                pair.replace("_vs_", " vs "),
+                metric,
+                f"{flat[key + '.mean_difference']:.4g}",
+                f"{flat[key + '.ratio_of_means']:.4g}",
+                f"{flat[key + '.p_value']:.3g}",
+                str(flat[key + ".n_pairs"]),
+            )
+        )
     return rows
 
 
 def claim_rule(c: dict) -> str:
     """The claim's measure and decision rule, in one sentence."""
-    (side, rule), = c["decision"].items()
+    ((side, rule),) = c["decision"].items()
     pv = "-" if c["paper_value"] is None else f"{c['paper_value']:g}"
     return f"Measured: {c['meaning']}. Rule: {side} {rule:g}; paper value {pv}; {c['scale']} scale."
 
@@ -217,27 +252,42 @@ def claim_table(c: dict) -> list[dict]:
     for r in c["datasets"]:
         none = r["effect"] is None
         beside = "; ".join(f"{k}: {_num(v)}" for k, v in (r.get("beside") or {}).items()) or "-"
-        rows.append({"dataset": r["dataset"], "measured": _num(r["measured"]),
-                     "ci": _ci(r["ci95_low"], r["ci95_high"]),
-                     "seeds": f"{r['n_seeds']} ({r['n_realisations']})",
-                     "effect": "-" if none else f"{r['effect']:+.3g}",
-                     "effect_ci": "-" if none else f"[{r['effect_ci95'][0]:+.3g}, {r['effect_ci95'][1]:+.3g}]",
-                     "half_width": _num(r["half_width"]),
-                     "seeds_needed": "-" if r["seeds_needed"] is None else str(r["seeds_needed"]),
-                     "beside": beside, "verdict": r["verdict"], "reason": r["reason"]})
+        rows.append(
+            {
+                "dataset": r["dataset"],
+                "measured": _num(r["measured"]),
+                "ci": _ci(r["ci95_low"], r["ci95_high"]),
+                "seeds": f"{r['n_seeds']} ({r['n_realisations']})",
+                "effect": "-" if none else f"{r['effect']:+.3g}",
+                "effect_ci": "-" if none else f"[{r['effect_ci95'][0]:+.3g}, {r['effect_ci95'][1]:+.3g}]",
+                "half_width": _num(r["half_width"]),
+                "seeds_needed": "-" if r["seeds_needed"] is None else str(r["seeds_needed"]),
+                "beside": beside,
+                "verdict": r["verdict"],
+                "reason": r["reason"],
+            }
+        )
     return rows
 
 
 def study_rows(data: dict) -> list[dict]:
     """A sensitivity study's points, one row each."""
-    return [{"variant": p["variant"], "noise": f"{p['detector_noise']:g}",
-             "glimpse": "yes" if p["glimpse"] else "no", "measured": _num(p["record"]["measured"]),
-             "ci": _ci(p["record"]["ci95_low"], p["record"]["ci95_high"]),
-             "seeds": str(p["record"]["n_seeds"]), "verdict": p["record"]["verdict"]}
-            for p in data["points"]]
+    return [
+        {
+            "variant": p["variant"],
+            "noise": f"{p['detector_noise']:g}",
+            "glimpse": "yes" if p["glimpse"] else "no",
+            "measured": _num(p["record"]["measured"]),
+            "ci": _ci(p["record"]["ci95_low"], p["record"]["ci95_high"]),
+            "seeds": str(p["record"]["n_seeds"]),
+            "verdict": p["record"]["verdict"],
+        }
+        for p in data["points"]
+    ]
 
 
 # ------------------------------------------------------------------ Markdown
+
 
 def _md_row(cells) -> str:
     return "| " + " | ".join(cells) + " |"
@@ -245,13 +295,34 @@ def _md_row(cells) -> str:
 
 def claim_rows(c: dict) -> list[str]:
     """The claim's Markdown section: its sentence, then one row per dataset and the overall line."""
-    lines = [f"### {c['id']}", "", f"> \"{c['quote']}\" ({c['paper']}; `{c['source_file']}`)", "",
-             claim_rule(c), "", _md_row(CLAIM_COLUMNS),
-             "|---|---:|---|---:|---|---:|---:|---|---|---|"]
+    lines = [
+        f"### {c['id']}",
+        "",
+        f'> "{c["quote"]}" ({c["paper"]}; `{c["source_file"]}`)',
+        "",
+        claim_rule(c),
+        "",
+        _md_row(CLAIM_COLUMNS),
+        "|---|---:|---|---:|---|---:|---:|---|---|---|",
+    ]
     for r in claim_table(c):
         effect = r["effect"] if r["effect_ci"] == "-" else f"{r['effect']} {r['effect_ci']}"
-        lines.append(_md_row((r["dataset"], r["measured"], r["ci"], r["seeds"], effect, r["half_width"],
-                              r["seeds_needed"], r["beside"], f"**{r['verdict']}**", r["reason"])))
+        lines.append(
+            _md_row(
+                (
+                    r["dataset"],
+                    r["measured"],
+                    r["ci"],
+                    r["seeds"],
+                    effect,
+                    r["half_width"],
+                    r["seeds_needed"],
+                    r["beside"],
+                    f"**{r['verdict']}**",
+                    r["reason"],
+                )
+            )
+        )
     o = c["overall"]
     lines.append(f"| **overall** | | | | | | | | **{o['verdict']}** | {o['reason']} |")
     return lines + [""]
@@ -265,15 +336,17 @@ def study_lines(data: dict, fig: Path | None, report_dir: Path) -> list[str]:
     lines += [f"- {r}" for r in data["regions"]] + [""]
     lines += [_md_row(STUDY_COLUMNS), "|---|---:|---|---:|---|---:|---|"]
     for r in study_rows(data):
-        lines.append(_md_row((r["variant"], r["noise"], r["glimpse"], r["measured"], r["ci"], r["seeds"],
-                              f"**{r['verdict']}**")))
+        lines.append(
+            _md_row((r["variant"], r["noise"], r["glimpse"], r["measured"], r["ci"], r["seeds"], f"**{r['verdict']}**"))
+        )
     if fig is not None:
         lines += ["", f"![sensitivity]({fig.relative_to(report_dir).as_posix()})"]
     return lines + [""]
 
 
-def dataset_lines(flat: dict, dataset: str, methods: list[str], figures: list[Path], report_dir: Path,
-                  note: str | None) -> list[str]:
+def dataset_lines(
+    flat: dict, dataset: str, methods: list[str], figures: list[Path], report_dir: Path, note: str | None
+) -> list[str]:
     """A dataset's Markdown section: data note, metric table, comparisons, figures."""
     lines = [f"## {dataset}", ""]
     if note:
@@ -288,22 +361,32 @@ def dataset_lines(flat: dict, dataset: str, methods: list[str], figures: list[Pa
             lines.append(f"| {row.name} | " + " | ".join(c.text() for c in row.cells) + " |")
     comps = comparison_rows(flat, dataset)
     if comps:
-        lines += ["", "Paired comparisons over seeds (paired t-test):", "", _md_row(COMPARISON_COLUMNS),
-                  "|---|---|---:|---:|---:|---:|"]
+        lines += [
+            "",
+            "Paired comparisons over seeds (paired t-test):",
+            "",
+            _md_row(COMPARISON_COLUMNS),
+            "|---|---|---:|---:|---:|---:|",
+        ]
         lines += [_md_row(r) for r in comps]
     for fig in figures:
         lines += ["", f"![{fig.stem}]({fig.relative_to(report_dir).as_posix()})"]
     return lines + [""]
 
 
-def markdown(flat: dict, claims: list[dict], figures: dict[str, list[Path]], report_dir: Path,
-             provenance: dict[str, str], notes: dict[str, str] | None = None,
-             studies: list[tuple[dict, Path | None]] = ()) -> str:
+def markdown(
+    flat: dict,
+    claims: list[dict],
+    figures: dict[str, list[Path]],
+    report_dir: Path,
+    provenance: dict[str, str],
+    notes: dict[str, str] | None = None,
+    studies: Sequence[tuple[dict, Path | None]] = (),
+) -> str:
     """The report as Markdown (report.md), figures linked relative to `report_dir`."""
     lines = [f"# {TITLE}", ""]
     lines += [f"- {k}: {v}" for k, v in provenance.items()] + [""]
-    lines += ["## Claims", "", CLAIMS_INTRO, "",
-              "| claim | overall verdict | per dataset |", "|---|---|---|"]
+    lines += ["## Claims", "", CLAIMS_INTRO, "", "| claim | overall verdict | per dataset |", "|---|---|---|"]
     for c in claims:
         per = ", ".join(f"{r['dataset']} {r['verdict']}" for r in c["datasets"])
         lines.append(f"| {c['id']} | **{c['overall']['verdict']}** | {per} |")
@@ -313,12 +396,12 @@ def markdown(flat: dict, claims: list[dict], figures: dict[str, list[Path]], rep
     for data, fig in studies:
         lines += study_lines(data, fig, report_dir)
     for dataset, methods in datasets_and_methods(flat).items():
-        lines += dataset_lines(flat, dataset, methods, figures.get(dataset, []), report_dir,
-                               (notes or {}).get(dataset))
+        lines += dataset_lines(flat, dataset, methods, figures.get(dataset, []), report_dir, (notes or {}).get(dataset))
     return "\n".join(lines) + "\n"
 
 
 # ------------------------------------------------------------------ HTML
+
 
 class _NoRawHtml(Extension):
     """Markdown without raw HTML: a tag in the source is shown, escaped."""
@@ -376,8 +459,13 @@ def verdict_class(verdict: str) -> str:
 
 @cache
 def _env() -> jinja2.Environment:
-    env = jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), autoescape=True,
-                             undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True)
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(TEMPLATES),
+        autoescape=True,
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+    )
     env.filters.update(md=md_inline, verdict_class=verdict_class, data_uri=data_uri)
     return env
 
@@ -385,6 +473,7 @@ def _env() -> jinja2.Environment:
 @dataclass(frozen=True)
 class Figure:
     """An embedded figure: its anchor id, caption and file; a wide one takes a row of its own."""
+
     id: str
     caption: str
     path: Path
@@ -408,6 +497,7 @@ def _slug(text: str) -> str:
 @dataclass
 class DatasetSection:
     """Everything the page shows of one dataset."""
+
     name: str
     note: str | None
     table: MetricTable
@@ -420,56 +510,97 @@ class DatasetSection:
 
 
 def _sections(flat: dict, figures: dict[str, list[Path]], notes: dict[str, str] | None) -> list[DatasetSection]:
-    return [DatasetSection(d, (notes or {}).get(d), metric_table(flat, d, methods), comparison_rows(flat, d),
-                           [Figure(_slug(p.stem), figure_caption(d, p), p, not p.stem.endswith("_map"))
-                            for p in figures.get(d, [])])
-            for d, methods in datasets_and_methods(flat).items()]
+    return [
+        DatasetSection(
+            d,
+            (notes or {}).get(d),
+            metric_table(flat, d, methods),
+            comparison_rows(flat, d),
+            [Figure(_slug(p.stem), figure_caption(d, p), p, not p.stem.endswith("_map")) for p in figures.get(d, [])],
+        )
+        for d, methods in datasets_and_methods(flat).items()
+    ]
 
 
 def _claim_views(claims: list[dict]) -> list[dict]:
-    return [c | {"anchor": "claim-" + _slug(c["id"]), "rule": claim_rule(c), "rows": claim_table(c)}
-            for c in claims]
+    return [c | {"anchor": "claim-" + _slug(c["id"]), "rule": claim_rule(c), "rows": claim_table(c)} for c in claims]
 
 
 def _study_views(studies) -> list[dict]:
-    return [{"data": data, "rows": study_rows(data), "id": "sensitivity-" + _slug(data["dataset"]),
-             "figure": None if fig is None else
-             Figure(_slug(fig.stem), f"{data['claim']} against the detector noise", fig)}
-            for data, fig in studies]
+    return [
+        {
+            "data": data,
+            "rows": study_rows(data),
+            "id": "sensitivity-" + _slug(data["dataset"]),
+            "figure": None
+            if fig is None
+            else Figure(_slug(fig.stem), f"{data['claim']} against the detector noise", fig),
+        }
+        for data, fig in studies
+    ]
 
 
 def _tally(claims: list[dict]) -> dict[str, int]:
     return {v: sum(c["overall"]["verdict"] == v for c in claims) for v in VERDICTS}
 
 
-def html_page(flat: dict, claims: list[dict], figures: dict[str, list[Path]], report_dir: Path,
-              provenance: dict[str, str], notes: dict[str, str] | None = None,
-              studies: list[tuple[dict, Path | None]] = ()) -> str:
+def html_page(
+    flat: dict,
+    claims: list[dict],
+    figures: dict[str, list[Path]],
+    report_dir: Path,
+    provenance: dict[str, str],
+    notes: dict[str, str] | None = None,
+    studies: Sequence[tuple[dict, Path | None]] = (),
+) -> str:
     """The report as one self-contained HTML page (templates/report.html.j2):
     the claims table first, then the sensitivity studies, then one section
     per dataset with its tables and figures, every figure embedded."""
-    return _env().get_template("report.html.j2").render(
-        title=TITLE, intro=INTRO, claims_intro=CLAIMS_INTRO, stale=STALE, provenance=provenance,
-        claims=_claim_views(claims), tally=_tally(claims), verdicts=VERDICTS, studies=_study_views(studies),
-        sections=_sections(flat, figures, notes),
-        comparison_columns=COMPARISON_COLUMNS, study_columns=STUDY_COLUMNS) + "\n"
+    return (
+        _env()
+        .get_template("report.html.j2")
+        .render(
+            title=TITLE,
+            intro=INTRO,
+            claims_intro=CLAIMS_INTRO,
+            stale=STALE,
+            provenance=provenance,
+            claims=_claim_views(claims),
+            tally=_tally(claims),
+            verdicts=VERDICTS,
+            studies=_study_views(studies),
+            sections=_sections(flat, figures, notes),
+            comparison_columns=COMPARISON_COLUMNS,
+            study_columns=STUDY_COLUMNS,
+        )
+        + "\n"
+    )
 
 
-def table_pages(flat: dict, claims: list[dict], notes: dict[str, str] | None = None,
-                studies: list[tuple[dict, Path | None]] = ()) -> dict[str, str]:
+def table_pages(
+    flat: dict,
+    claims: list[dict],
+    notes: dict[str, str] | None = None,
+    studies: Sequence[tuple[dict, Path | None]] = (),
+) -> dict[str, str]:
     """The report's tables as small HTML pages of their own, by name:
     `claims`, `dataset_<dataset>` per dataset, `sensitivity_<dataset>` per
     study (for Snakemake's report, which shows HTML files)."""
     env = _env()
     common = {"comparison_columns": COMPARISON_COLUMNS, "study_columns": STUDY_COLUMNS, "stale": STALE}
-    pages = {"claims": env.get_template("claims_page.html.j2").render(
-        title="Claims", claims_intro=CLAIMS_INTRO, claims=_claim_views(claims), verdicts=VERDICTS, **common)}
+    pages = {
+        "claims": env.get_template("claims_page.html.j2").render(
+            title="Claims", claims_intro=CLAIMS_INTRO, claims=_claim_views(claims), verdicts=VERDICTS, **common
+        )
+    }
     for section in _sections(flat, {}, notes):
         pages[f"dataset_{section.name}"] = env.get_template("dataset_page.html.j2").render(
-            title=section.name, section=section, **common)
+            title=section.name, section=section, **common
+        )
     for view in _study_views([(data, None) for data, _ in studies]):
         pages[f"sensitivity_{view['data']['dataset']}"] = env.get_template("study_page.html.j2").render(
-            title=f"Sensitivity on {view['data']['dataset']}", study=view, **common)
+            title=f"Sensitivity on {view['data']['dataset']}", study=view, **common
+        )
     return pages
 
 

@@ -3,6 +3,7 @@ and maps, and what several metrics share (the associated trajectories, the
 alignment of the common frame to the world), each computed once. No file
 is read here; the evaluate stage reads them (`datasets.run_record`,
 `datasets.mcap_io`)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -15,10 +16,10 @@ from . import trajectory_metrics as tm
 
 @dataclass
 class RunView:
-    info: dict                                   # run.json (`run_record.RUN_SCHEMA`), status "ok"
+    info: dict  # run.json (`run_record.RUN_SCHEMA`), status "ok"
     dataset: Dataset
-    estimate: dict[str, Poses]                   # robot -> estimated trajectory
-    grid: GridMap | None = None                  # the method's maps (`run_record.read_maps`)
+    estimate: dict[str, Poses]  # robot -> estimated trajectory
+    grid: GridMap | None = None  # the method's maps (`run_record.read_maps`)
     landmarks: LandmarkMap | None = None
     landmark_history: list = field(default_factory=list)
 

@@ -2,6 +2,7 @@
 (`pipelines/sensitivity.py` makes them): the claim's verdict at every point,
 and in which region of the varied quantities it is reproduced,
 inconclusive or contradicted."""
+
 from __future__ import annotations
 
 from .claims import VERDICTS, evaluate_on
@@ -14,12 +15,24 @@ def study(claim: dict, per_seed: dict, variants: dict[str, dict]) -> dict:
     for name, point in variants.items():
         if name not in per_seed:
             continue
-        points.append({"variant": name, "detector_noise": point["detector_noise"], "glimpse": point["glimpse"],
-                       "record": evaluate_on(claim, per_seed, name)})
+        points.append(
+            {
+                "variant": name,
+                "detector_noise": point["detector_noise"],
+                "glimpse": point["glimpse"],
+                "record": evaluate_on(claim, per_seed, name),
+            }
+        )
     base = next(iter(variants.values()))["of"] if variants else None
-    return {"claim": claim["id"], "quote": claim["source"]["quote"], "dataset": base,
-            "decision": claim["decision"], "paper_value": claim["paper_value"], "points": points,
-            "regions": regions(points)}
+    return {
+        "claim": claim["id"],
+        "quote": claim["source"]["quote"],
+        "dataset": base,
+        "decision": claim["decision"],
+        "paper_value": claim["paper_value"],
+        "points": points,
+        "regions": regions(points),
+    }
 
 
 def regions(points: list[dict]) -> list[str]:

@@ -1,5 +1,6 @@
 """Statistics over seeds: mean, sample standard deviation, Student-t 95%
 confidence interval of the mean, and paired comparisons between methods."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -17,8 +18,13 @@ class Summary:
     ci95_high: float
 
     def as_dict(self) -> dict[str, float | int]:
-        return {"n_seeds": self.n, "mean": self.mean, "std": self.std,
-                "ci95_low": self.ci95_low, "ci95_high": self.ci95_high}
+        return {
+            "n_seeds": self.n,
+            "mean": self.mean,
+            "std": self.std,
+            "ci95_low": self.ci95_low,
+            "ci95_high": self.ci95_high,
+        }
 
 
 def summarize(values) -> Summary | None:
@@ -49,7 +55,11 @@ class Paired:
 def paired(a, b) -> Paired | None:
     """Paired t-test on per-seed values of two methods (same seeds, same
     order); None with fewer than two pairs."""
-    pairs = [(x, y) for x, y in zip(a, b) if x is not None and y is not None and np.isfinite(x) and np.isfinite(y)]
+    pairs = [
+        (x, y)
+        for x, y in zip(a, b, strict=True)
+        if x is not None and y is not None and np.isfinite(x) and np.isfinite(y)
+    ]
     if len(pairs) < 2:
         return None
     x, y = np.array(pairs).T
@@ -88,8 +98,9 @@ def t_test_power(effect: float, std: float, n: int, alpha: float = 0.05) -> floa
     return float(stats.nct.sf(crit, n - 1, nc) + stats.nct.cdf(-crit, n - 1, nc))
 
 
-def seeds_needed(effect: float, std: float, power: float = 0.8, alpha: float = 0.05,
-                 n_max: int = 100_000) -> int | None:
+def seeds_needed(
+    effect: float, std: float, power: float = 0.8, alpha: float = 0.05, n_max: int = 100_000
+) -> int | None:
     """The fewest values n >= 2 for which `t_test_power` reaches `power`:
     how many paired seeds would show, at that power, an effect of the size
     measured to be on one side of the rule. None when there is no effect

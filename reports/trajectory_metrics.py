@@ -13,6 +13,7 @@ alignment, APE and RPE); this module only arranges the multi-robot cases.
 Alignments are SE(2): evo's Umeyama on the x, y coordinates, applied as a
 rotation about z (3-D Umeyama on planar data can flip the plane).
 """
+
 from __future__ import annotations
 
 import copy
@@ -123,8 +124,12 @@ def rpe(pair, delta: float, unit: str) -> float:
     return float(m.get_statistic(metrics.StatisticsType.rmse))
 
 
-def merge_error(true_start_first: np.ndarray, true_start_r: np.ndarray, est_start_in_common: np.ndarray,
-                est_first_start_in_common: np.ndarray) -> tuple[float, float]:
+def merge_error(
+    true_start_first: np.ndarray,
+    true_start_r: np.ndarray,
+    est_start_in_common: np.ndarray,
+    est_first_start_in_common: np.ndarray,
+) -> tuple[float, float]:
     """Translation and rotation error of the relative pose first robot ->
     robot r that a method estimated when it merged them (start frames)."""
     true_rel = between(true_start_first, true_start_r)
@@ -146,6 +151,5 @@ def merge_errors(merges, true_starts: dict, origin: str | None) -> dict[str, tup
         r = m["robot"]
         if m["via"] == "oracle" or r == origin or true_starts.get(r) is None:
             continue
-        out[r] = merge_error(true_starts[origin], true_starts[r], np.asarray(m["start_in_common"], float),
-                             np.zeros(3))
+        out[r] = merge_error(true_starts[origin], true_starts[r], np.asarray(m["start_in_common"], float), np.zeros(3))
     return out

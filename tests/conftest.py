@@ -1,5 +1,6 @@
 """Shared fixtures: where the real data sets are (`helpers.find_data_root`);
 the `slow` mark for the tests that need a fixture over 10 s."""
+
 from __future__ import annotations
 
 from pathlib import Path

@@ -1,5 +1,6 @@
 """Outputs appear whole or not at all (a file, a folder, a set of files in
 a folder), readable by the group and others."""
+
 from __future__ import annotations
 
 import os
@@ -95,7 +96,7 @@ def test_failed_rename_puts_back_the_files_already_replaced(tmp_path, monkeypatc
 
     def replace(src, dst):
         calls.append(dst)
-        if len(calls) == 3:     # a.bag and b.bag moved in, c.csv fails
+        if len(calls) == 3:  # a.bag and b.bag moved in, c.csv fails
             raise OSError("disk full")
         real_replace(src, dst)
 

@@ -1,4 +1,5 @@
 """CARMEN reader and writer: real RADISH logs, bad input, round trips."""
+
 from __future__ import annotations
 
 import gzip
@@ -16,8 +17,13 @@ from hypothesis.extra.numpy import arrays
 
 from mrslam.datasets import atomic, carmen
 from mrslam.datasets.carmen import (
-    DEFAULT_RANGE_MAX, CarmenLaser, CarmenOdometry, CarmenTruePos, flaser_geometry,
-    read_carmen, write_carmen,
+    DEFAULT_RANGE_MAX,
+    CarmenLaser,
+    CarmenOdometry,
+    CarmenTruePos,
+    flaser_geometry,
+    read_carmen,
+    write_carmen,
 )
 from mrslam.datasets.errors import FormatError, MissingFileError
 
@@ -70,8 +76,7 @@ def raises_at(path, line, *words, **kwargs):
 @pytest.fixture(scope="module")
 def radish(data_root):
     """Every RADISH log, read once with all its lines (time_order="keep")."""
-    return {name: read_carmen(data_root / "radish" / file, time_order="keep")
-            for name, (file, _, _) in RADISH.items()}
+    return {name: read_carmen(data_root / "radish" / file, time_order="keep") for name, (file, _, _) in RADISH.items()}
 
 
 @pytest.mark.parametrize("name", sorted(RADISH))
@@ -187,17 +192,23 @@ def test_flaser_geometry_needs_two_beams():
 
 
 def test_all_message_types_parse_into_their_records(tmp_path):
-    robotlaser = ("ROBOTLASER1 0 -1.5708 3.14159 0.0174533 81.9 0.01 0 3 1.0 2.0 3.0 "
-                  "2 10 20 0.1 0.2 0.3 1.1 1.2 1.3 0.5 0.1 0.2 0.3 0.4 {t} host {t}")
+    robotlaser = (
+        "ROBOTLASER1 0 -1.5708 3.14159 0.0174533 81.9 0.01 0 3 1.0 2.0 3.0 "
+        "2 10 20 0.1 0.2 0.3 1.1 1.2 1.3 0.5 0.1 0.2 0.3 0.4 {t} host {t}"
+    )
     lines = [
-        "# comment", "",
+        "# comment",
+        "",
         "PARAM robot_front_laser_max 50 123.0 host 0.1",
         odom(1.0, x=2.5),
         flaser(1.1),
         "RLASER 2 4.0 5.0 1 2 3 4 5 6 1.2 host 1.2",
-        robotlaser.format(t=1.3), robotlaser.format(t=1.4),
+        robotlaser.format(t=1.3),
+        robotlaser.format(t=1.4),
         "TRUEPOS 1 2 3 4 5 6 1.5 host 1.5",
-        "NEFF 10", "SYNC x 1.6 host 1.6", "NEFF 9",
+        "NEFF 10",
+        "SYNC x 1.6 host 1.6",
+        "NEFF 9",
     ]
     log = read_carmen(write_log(tmp_path, lines, name="all.clf"))
     assert log.params == {"robot_front_laser_max": "50"}
@@ -283,8 +294,9 @@ def test_beam_count_change_names_line_and_earlier_count(tmp_path):
     raises_at(path, 3, "2 beams", "have 3", "line 1")
 
 
-@pytest.mark.parametrize("value, word", [("nan", "not finite"), ("inf", "not finite"),
-                                         ("1e39", "not finite"), ("-0.5", "negative")])
+@pytest.mark.parametrize(
+    "value, word", [("nan", "not finite"), ("inf", "not finite"), ("1e39", "not finite"), ("-0.5", "negative")]
+)
 def test_invalid_range_names_line_and_beam_index(tmp_path, value, word):
     path = write_log(tmp_path, [flaser(1.0), flaser(2.0, ranges=[1.0, 2.0, value])])
     raises_at(path, 2, "beam 2", word)
@@ -320,8 +332,10 @@ def test_keep_time_order_keeps_records_and_lists_the_issues(tmp_path):
 
 def robotlaser(t, ranges=(1.0, 2.0), remissions=(), declared_remissions=None):
     k = len(remissions) if declared_remissions is None else declared_remissions
-    return (f"ROBOTLASER1 0 -1.57 3.14 0.01 81.9 0.01 0 {len(ranges)} {' '.join(map(str, ranges))} "
-            f"{k} {' '.join(map(str, remissions))} 1 2 3 4 5 6 0.1 0.2 0.3 0.4 0.5 {t} host {t}")
+    return (
+        f"ROBOTLASER1 0 -1.57 3.14 0.01 81.9 0.01 0 {len(ranges)} {' '.join(map(str, ranges))} "
+        f"{k} {' '.join(map(str, remissions))} 1 2 3 4 5 6 0.1 0.2 0.3 0.4 0.5 {t} host {t}"
+    )
 
 
 def test_robotlaser_with_fewer_remissions_than_declared_names_line(tmp_path):
@@ -345,8 +359,7 @@ def test_param_without_value_is_bad(tmp_path):
 
 
 def _gzip_log(tmp_path, n_lines=400):
-    text = "".join(f"ODOM {i * 0.01} {i * 0.02} 0.5 0 0 0 {i * 0.1 + 0.05} host {i}\n"
-                   for i in range(n_lines))
+    text = "".join(f"ODOM {i * 0.01} {i * 0.02} 0.5 0 0 0 {i * 0.1 + 0.05} host {i}\n" for i in range(n_lines))
     return gzip.compress(text.encode(), mtime=0)
 
 
@@ -411,11 +424,19 @@ def test_invalid_mode_names_are_rejected(tmp_path):
 
 
 def small_log():
-    odometry = CarmenOdometry(t=[0.5, 1.0, 2.0], pose=[[0, 0, 0], [0.1, 0.2, 0.3], [1 / 3, -2e-7, 3.1]],
-                              tv=[0.1, 0.2, 0.3], rv=[0, -0.1, 0.05], accel=[0, 0, 1])
-    scans = CarmenLaser(t=[0.75, 1.5], ranges=[[1.0, 2.123456, 81.83], [0, 0.05, 3.5]],
-                        laser_pose=[[0, 0, 0], [0.15, 0.25, 0.35]],
-                        odom_pose=[[0, 0, 0], [0.1, 0.2, 0.3]])
+    odometry = CarmenOdometry(
+        t=[0.5, 1.0, 2.0],
+        pose=[[0, 0, 0], [0.1, 0.2, 0.3], [1 / 3, -2e-7, 3.1]],
+        tv=[0.1, 0.2, 0.3],
+        rv=[0, -0.1, 0.05],
+        accel=[0, 0, 1],
+    )
+    scans = CarmenLaser(
+        t=[0.75, 1.5],
+        ranges=[[1.0, 2.123456, 81.83], [0, 0.05, 3.5]],
+        laser_pose=[[0, 0, 0], [0.15, 0.25, 0.35]],
+        odom_pose=[[0, 0, 0], [0.1, 0.2, 0.3]],
+    )
     truth = CarmenTruePos(t=[0.5, 1.0], true_pose=[[1, 2, 3], [4, 5, 6]], odom_pose=[[0, 0, 0], [1, 1, 1]])
     return odometry, scans, truth
 
@@ -430,8 +451,9 @@ def assert_same_records(a, b, fields, ranges_atol=1e-4):
 @pytest.mark.parametrize("name", ["out.log", "out.log.gz"])
 def test_round_trip_preserves_values(tmp_path, name):
     odometry, scans, truth = small_log()
-    path = write_carmen(tmp_path / name, params={"robot_front_laser_max": 50}, odom=odometry,
-                        flaser=scans, rlaser=scans, truepos=truth)
+    path = write_carmen(
+        tmp_path / name, params={"robot_front_laser_max": 50}, odom=odometry, flaser=scans, rlaser=scans, truepos=truth
+    )
     back = read_carmen(path)
     assert back.params == {"robot_front_laser_max": "50"}
     assert_same_records(odometry, back.odom, ["t", "pose", "tv", "rv", "accel"])
@@ -512,12 +534,20 @@ def test_successful_write_leaves_no_temp_file_and_keeps_the_mode(tmp_path):
     assert dest.stat().st_mode & 0o777 == 0o640
 
 
-@pytest.mark.parametrize("change, word", [
-    (lambda o, s: (CarmenOdometry(t=[1.0, 1.0], pose=np.zeros((2, 3))), s), "increase"),
-    (lambda o, s: (o, CarmenLaser(t=[1.0], ranges=[[np.inf]], laser_pose=np.zeros((1, 3)),
-                                  odom_pose=np.zeros((1, 3)))), "maximum range"),
-    (lambda o, s: (CarmenOdometry(t=[1.0], pose=[[np.nan, 0, 0]]), s), "finite"),
-])
+@pytest.mark.parametrize(
+    "change, word",
+    [
+        (lambda o, s: (CarmenOdometry(t=[1.0, 1.0], pose=np.zeros((2, 3))), s), "increase"),
+        (
+            lambda o, s: (
+                o,
+                CarmenLaser(t=[1.0], ranges=[[np.inf]], laser_pose=np.zeros((1, 3)), odom_pose=np.zeros((1, 3))),
+            ),
+            "maximum range",
+        ),
+        (lambda o, s: (CarmenOdometry(t=[1.0], pose=[[np.nan, 0, 0]]), s), "finite"),
+    ],
+)
 def test_writer_rejects_records_the_reader_would_reject(tmp_path, change, word):
     odometry, scans = change(*small_log()[:2])
     with pytest.raises(ValueError, match=word):
@@ -542,13 +572,17 @@ def random_logs(draw):
 
     n_odom, n_scans = draw(st.integers(0, 5)), draw(st.integers(0, 4))
     beams = draw(st.integers(1, 8))
-    odometry = CarmenOdometry(t=times(n_odom), pose=draw(arrays(np.float64, (n_odom, 3), elements=finite)),
-                              tv=draw(arrays(np.float64, n_odom, elements=finite)))
-    scans = CarmenLaser(t=times(n_scans),
-                        ranges=draw(arrays(np.float32, (n_scans, beams),
-                                           elements=st.floats(0, 100, width=32))),
-                        laser_pose=draw(arrays(np.float64, (n_scans, 3), elements=finite)),
-                        odom_pose=draw(arrays(np.float64, (n_scans, 3), elements=finite)))
+    odometry = CarmenOdometry(
+        t=times(n_odom),
+        pose=draw(arrays(np.float64, (n_odom, 3), elements=finite)),
+        tv=draw(arrays(np.float64, n_odom, elements=finite)),
+    )
+    scans = CarmenLaser(
+        t=times(n_scans),
+        ranges=draw(arrays(np.float32, (n_scans, beams), elements=st.floats(0, 100, width=32))),
+        laser_pose=draw(arrays(np.float64, (n_scans, 3), elements=finite)),
+        odom_pose=draw(arrays(np.float64, (n_scans, 3), elements=finite)),
+    )
     return odometry, scans
 
 

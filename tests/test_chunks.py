@@ -1,6 +1,7 @@
 """Chunks of seeds in one job (pipelines/chunk.py): the same per-seed
 outputs as one job per seed, a failing seed ends the chunk with one line,
 and the progress lines and end table of a run (pipelines/progress.py)."""
+
 from __future__ import annotations
 
 import io
@@ -44,15 +45,24 @@ def mcaps(tmp_path_factory):
     for k in (1, 2):
         raw, mcap = tmp / f"raw{k}", tmp / f"r{k}.mcap"
         assert cli.main(["simulate", "--dataset", "vicon_lab", "--realisation", str(k), "--out", str(raw)]) == 0
-        assert cli.main(["convert", "--dataset", "vicon_lab", "--realisation", str(k), "--raw", str(raw),
-                         "--out", str(mcap)]) == 0
+        assert (
+            cli.main(
+                ["convert", "--dataset", "vicon_lab", "--realisation", str(k), "--raw", str(raw), "--out", str(mcap)]
+            )
+            == 0
+        )
         out.append(mcap)
     return out
 
 
 def _cli(*argv: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "mrslam.pipelines.cli", *argv], capture_output=True, text=True,
-                          cwd=REPO, env=os.environ | {"NUMBA_NUM_THREADS": "1"})
+    return subprocess.run(
+        [sys.executable, "-m", "mrslam.pipelines.cli", *argv],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        env=os.environ | {"NUMBA_NUM_THREADS": "1"},
+    )
 
 
 def _same_run(a: Path, b: Path) -> None:
@@ -69,8 +79,21 @@ def _same_run(a: Path, b: Path) -> None:
 def test_a_chunk_writes_exactly_what_one_job_per_seed_writes(mcaps, tmp_path):
     seeds, dirs = ["1", "2"], [str(tmp_path / "chunk" / f"seed{s}") for s in (1, 2)]
     logs = [str(tmp_path / "logs" / f"seed{s}.log") for s in (1, 2)]
-    out = _cli("run", "--method", "rbpf", "--method-config", RBPF, "--seed", *seeds, "--mcap", *map(str, mcaps),
-               "--out-dir", *dirs, "--log", *logs)
+    out = _cli(
+        "run",
+        "--method",
+        "rbpf",
+        "--method-config",
+        RBPF,
+        "--seed",
+        *seeds,
+        "--mcap",
+        *map(str, mcaps),
+        "--out-dir",
+        *dirs,
+        "--log",
+        *logs,
+    )
     assert out.returncode == 0, out.stderr
     assert "rbpf seed 2: done in" in out.stderr and "chunk of 2:" in out.stderr
     assert "rbpf (seed 2)" in Path(logs[1]).read_text()
@@ -80,33 +103,84 @@ def test_a_chunk_writes_exactly_what_one_job_per_seed_writes(mcaps, tmp_path):
     assert out.returncode == 0, out.stderr
     for k, seed in enumerate(seeds):
         single = tmp_path / "single" / f"seed{seed}"
-        assert _cli("run", "--method", "rbpf", "--method-config", RBPF, "--seed", seed, "--mcap", str(mcaps[k]),
-                    "--out-dir", str(single)).returncode == 0
+        assert (
+            _cli(
+                "run",
+                "--method",
+                "rbpf",
+                "--method-config",
+                RBPF,
+                "--seed",
+                seed,
+                "--mcap",
+                str(mcaps[k]),
+                "--out-dir",
+                str(single),
+            ).returncode
+            == 0
+        )
         _same_run(Path(dirs[k]), single)
         ev = tmp_path / "single" / f"eval{seed}.json"
         assert _cli("evaluate", "--mcap", str(mcaps[k]), "--run-dir", str(single), "--out", str(ev)).returncode == 0
         a, b = (json.loads(Path(p).read_text()) for p in (evals[k], ev))
         assert a["realisation"] == k + 1
-        assert {m: v for m, v in a["metrics"].items() if not m.startswith(TIMING)} == \
-            {m: v for m, v in b["metrics"].items() if not m.startswith(TIMING)}
+        assert {m: v for m, v in a["metrics"].items() if not m.startswith(TIMING)} == {
+            m: v for m, v in b["metrics"].items() if not m.startswith(TIMING)
+        }
 
 
 def test_a_failing_seed_ends_the_chunk_with_one_line_naming_its_log(mcaps, tmp_path):
     dirs = [str(tmp_path / f"seed{s}") for s in (1, 2, 3)]
     logs = [str(tmp_path / f"seed{s}.log") for s in (1, 2, 3)]
     missing = str(tmp_path / "no.mcap")
-    out = _cli("run", "--method", "rbpf", "--method-config", RBPF, "--seed", "1", "2", "3",
-               "--mcap", str(mcaps[0]), missing, str(mcaps[1]), "--out-dir", *dirs, "--log", *logs)
+    out = _cli(
+        "run",
+        "--method",
+        "rbpf",
+        "--method-config",
+        RBPF,
+        "--seed",
+        "1",
+        "2",
+        "3",
+        "--mcap",
+        str(mcaps[0]),
+        missing,
+        str(mcaps[1]),
+        "--out-dir",
+        *dirs,
+        "--log",
+        *logs,
+    )
     assert out.returncode == 2
     errors = [ln for ln in out.stderr.splitlines() if ln.startswith("error:")]
     assert errors == [f"error: {logs[1]}: rbpf seed 2: error: {missing}: no such MCAP file"], out.stderr
     assert "Traceback" not in out.stderr + Path(logs[1]).read_text()
-    assert not Path(dirs[2]).exists()       # the seeds after it do not run
+    assert not Path(dirs[2]).exists()  # the seeds after it do not run
 
 
 def test_several_calls_need_one_log_each_and_lists_of_the_same_length(mcaps, tmp_path, capsys):
-    assert cli.main(["run", "--method", "rbpf", "--method-config", RBPF, "--seed", "1", "2", "--mcap",
-                     str(mcaps[0]), str(mcaps[1]), "--out-dir", str(tmp_path / "a"), str(tmp_path / "b")]) == 2
+    assert (
+        cli.main(
+            [
+                "run",
+                "--method",
+                "rbpf",
+                "--method-config",
+                RBPF,
+                "--seed",
+                "1",
+                "2",
+                "--mcap",
+                str(mcaps[0]),
+                str(mcaps[1]),
+                "--out-dir",
+                str(tmp_path / "a"),
+                str(tmp_path / "b"),
+            ]
+        )
+        == 2
+    )
     assert "error: --log: 0 logs for 2 calls" in capsys.readouterr().err
     assert cli.main(["evaluate", "--mcap", str(mcaps[0]), "--run-dir", "a", "b", "--out", "x"]) == 2
     assert "error: --run-dir: 2 values for 1 calls" in capsys.readouterr().err
@@ -117,8 +191,16 @@ def test_a_crashing_call_is_reported_with_its_traceback_in_its_log(tmp_path, cap
         raise RuntimeError("kernel exploded")
 
     log = tmp_path / "x.log"
-    assert run_each([("first", lambda: 0, tmp_path / "ok.log"), ("second", boom, log),
-                     ("third", lambda: 0, tmp_path / "never.log")]) == 1
+    assert (
+        run_each(
+            [
+                ("first", lambda: 0, tmp_path / "ok.log"),
+                ("second", boom, log),
+                ("third", lambda: 0, tmp_path / "never.log"),
+            ]
+        )
+        == 1
+    )
     # the library logs; the command formats (tests/test_cli_logging.py)
     errors = [r.getMessage() for r in caplog.records if r.levelno == logging.ERROR]
     assert errors == [f"error: {log}: second: RuntimeError: kernel exploded"]
@@ -149,8 +231,15 @@ def test_progress_lines_give_the_time_left_from_earlier_records_and_a_table_by_r
     left = [("run_seeds_1_5", paths[0]), ("run_seeds_6_10", paths[1]), ("all", None)]
     clock, stream = _Clock(), io.StringIO()
     p = Progress(str(tmp_path), 2, jobs_left=lambda: list(left), stream=stream, clock=clock)
-    p.emit(_record(event="job_info", jobid=1, rule_name="run_seeds_1_5", wildcards={"dataset": "d", "method": "m"},
-                   benchmark=paths[0]))
+    p.emit(
+        _record(
+            event="job_info",
+            jobid=1,
+            rule_name="run_seeds_1_5",
+            wildcards={"dataset": "d", "method": "m"},
+            benchmark=paths[0],
+        )
+    )
     clock.t = 30.0
     # 70 s of the first job and the 60 s of the second remain, over 2 cores
     assert p.expected_left() == (65.0, 0)

@@ -1,6 +1,7 @@
 """The verdict rule of reports/claims.py: three verdicts, log-scale ratios
 paired by seed, effect size and seeds needed, one row per (claim, dataset)
 and an overall line."""
+
 from __future__ import annotations
 
 import math
@@ -13,10 +14,14 @@ from mrslam.reports.claims import decide, evaluate_claim, verdict_keys
 from mrslam.reports.statistics import seeds_needed, t_test_power
 
 CLAIM = {
-    "id": "acc", "paper": "P", "source": {"file": "p.txt", "quote": "A is 3.5% better than B."},
+    "id": "acc",
+    "paper": "P",
+    "source": {"file": "p.txt", "quote": "A is 3.5% better than B."},
     "datasets": ["d1", "d2", "d3"],
     "measure": {"kind": "ratio", "numerator": "a.err", "denominator": "b.err"},
-    "paper_value": 0.965, "decision": {"below": 1.0}, "meaning": "error of A over B",
+    "paper_value": 0.965,
+    "decision": {"below": 1.0},
+    "meaning": "error of A over B",
 }
 
 
@@ -28,16 +33,21 @@ def _per_seed(pairs_by_dataset):
     """{dataset: [(a, b) per seed]} -> the evaluations structure."""
     out = {}
     for d, pairs in pairs_by_dataset.items():
-        out[d] = {"a": {s: _ev(a, s) for s, (a, _) in enumerate(pairs, 1)},
-                  "b": {s: _ev(b, s) for s, (_, b) in enumerate(pairs, 1)}}
+        out[d] = {
+            "a": {s: _ev(a, s) for s, (a, _) in enumerate(pairs, 1)},
+            "b": {s: _ev(b, s) for s, (_, b) in enumerate(pairs, 1)},
+        }
     return out
 
 
-@pytest.mark.parametrize("values, verdict", [
-    ([0.90, 0.92, 0.91, 0.93, 0.89], "reproduced"),
-    ([1.10, 1.12, 1.09, 1.11, 1.13], "contradicted"),
-    ([0.80, 1.20, 0.95, 1.05, 1.00], "inconclusive"),
-])
+@pytest.mark.parametrize(
+    "values, verdict",
+    [
+        ([0.90, 0.92, 0.91, 0.93, 0.89], "reproduced"),
+        ([1.10, 1.12, 1.09, 1.11, 1.13], "contradicted"),
+        ([0.80, 1.20, 0.95, 1.05, 1.00], "inconclusive"),
+    ],
+)
 def test_each_of_the_three_verdicts(values, verdict):
     rec = decide(values, "below", 1.0, log=True)
     assert rec["verdict"] == verdict
@@ -116,9 +126,13 @@ def test_one_row_per_dataset_and_an_overall_line():
     assert evaluate_claim(CLAIM, _per_seed({"d1": bad, "d2": bad}))["overall"]["verdict"] == "contradicted"
     assert evaluate_claim(CLAIM, {})["overall"]["verdict"] == "not evaluated"
     keys = verdict_keys([mixed])
-    assert keys == {"claims.acc.verdict": "inconclusive", "claims.acc.d1.verdict": "reproduced",
-                    "claims.acc.d2.verdict": "contradicted", "claims.acc.d3.verdict": "not evaluated",
-                    "claims.acc.machine_dependent": "no"}
+    assert keys == {
+        "claims.acc.verdict": "inconclusive",
+        "claims.acc.d1.verdict": "reproduced",
+        "claims.acc.d2.verdict": "contradicted",
+        "claims.acc.d3.verdict": "not evaluated",
+        "claims.acc.machine_dependent": "no",
+    }
 
 
 def test_the_report_shows_the_quote_every_row_and_the_overall_line(tmp_path):

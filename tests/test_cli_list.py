@@ -1,5 +1,6 @@
 """`mrslam list`: every entry, a broken one with its one-line error; the
 data root it looked in and why; checksum mismatches; a closed pipe."""
+
 from __future__ import annotations
 
 import hashlib
@@ -18,8 +19,15 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def _entry(name: str, path: str, sha256: str) -> dict:
-    return {"name": name, "format": "carmen", "description": f"{name} log", "citation": "Nobody, 2026.",
-            "robots": 2, "files": [{"path": path, "sha256": sha256}], "protocol": {"split": {"segments": 2}}}
+    return {
+        "name": name,
+        "format": "carmen",
+        "description": f"{name} log",
+        "citation": "Nobody, 2026.",
+        "robots": 2,
+        "files": [{"path": path, "sha256": sha256}],
+        "protocol": {"split": {"segments": 2}},
+    }
 
 
 @pytest.fixture
@@ -31,8 +39,11 @@ def reg(tmp_path, monkeypatch) -> tuple[Path, Path]:
     (root / "radish" / "good.log").write_text("a log\n")
     (root / "radish" / "changed.log").write_text("edited since\n")
     sha = hashlib.sha256(b"a log\n").hexdigest()
-    entries = {"good": _entry("good", "radish/good.log", sha), "changed": _entry("changed", "radish/changed.log", sha),
-               "gone": _entry("gone", "radish/gone.log", sha)}
+    entries = {
+        "good": _entry("good", "radish/good.log", sha),
+        "changed": _entry("changed", "radish/changed.log", sha),
+        "gone": _entry("gone", "radish/gone.log", sha),
+    }
     for name, data in entries.items():
         (folder / name).mkdir(parents=True)
         (folder / name / "dataset.yaml").write_text(yaml.safe_dump(data))
@@ -68,12 +79,14 @@ def test_every_entry_is_listed_and_a_broken_one_with_its_error(reg, capsys):
 def test_the_data_root_and_how_it_was_chosen(reg, capsys, monkeypatch):
     _, root = reg
     assert _list(capsys, "--data-root", str(root))[1][0] == f"data root: {root} (from --data-root)"
-    assert _list(capsys)[1][0] == (f"data root: {registry.REPO_DIR / 'data'} (the default, data/ in the "
-                                   "repository (MRSLAM_DATA_ROOT is not set))")
+    assert _list(capsys)[1][0] == (
+        f"data root: {registry.REPO_DIR / 'data'} (the default, data/ in the repository (MRSLAM_DATA_ROOT is not set))"
+    )
     monkeypatch.setenv(registry.ENV_DATA_ROOT, str(root))
     assert _list(capsys)[1][0] == f"data root: {root} (from the environment variable MRSLAM_DATA_ROOT)"
     assert _list(capsys, "--data-root", "elsewhere")[1][0] == (
-        f"data root: {root} (from the environment variable MRSLAM_DATA_ROOT, which overrides --data-root)")
+        f"data root: {root} (from the environment variable MRSLAM_DATA_ROOT, which overrides --data-root)"
+    )
 
 
 def test_the_shipped_registry_lists_cleanly(capsys):
@@ -84,10 +97,15 @@ def test_the_shipped_registry_lists_cleanly(capsys):
 
 def test_a_reader_that_goes_away_ends_the_listing_quietly():
     read, write = os.pipe()
-    os.close(read)   # as `mrslam list | head -1` once head has its line
+    os.close(read)  # as `mrslam list | head -1` once head has its line
     try:
-        out = subprocess.run([sys.executable, "-m", "mrslam.pipelines.cli", "list"], stdout=write,
-                             stderr=subprocess.PIPE, text=True, cwd=REPO)
+        out = subprocess.run(
+            [sys.executable, "-m", "mrslam.pipelines.cli", "list"],
+            stdout=write,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=REPO,
+        )
     finally:
         os.close(write)
     assert (out.returncode, out.stderr) == (0, "")

@@ -1,6 +1,7 @@
 """Logging: the `mrslam` loggers are configured once, by the entry points
 (`mrslam`, the workflow), with -v/-q or MRSLAM_LOG_LEVEL; the lines look
 as the hand-written ones did; library code only logs."""
+
 from __future__ import annotations
 
 import ast
@@ -52,11 +53,20 @@ def test_configuring_again_replaces_the_handler(configured, capsys):
     assert capsys.readouterr().err == "error: once\n"
 
 
-@pytest.mark.parametrize("verbose, quiet, env, level", [
-    (0, 0, None, logging.INFO), (1, 0, None, logging.DEBUG), (0, 1, None, logging.WARNING),
-    (0, 2, None, logging.ERROR), (0, 5, None, logging.ERROR), (0, 0, "warning", logging.WARNING),
-    (0, 0, " DEBUG ", logging.DEBUG), (1, 0, "error", logging.DEBUG), (0, 0, "", logging.INFO),
-])
+@pytest.mark.parametrize(
+    "verbose, quiet, env, level",
+    [
+        (0, 0, None, logging.INFO),
+        (1, 0, None, logging.DEBUG),
+        (0, 1, None, logging.WARNING),
+        (0, 2, None, logging.ERROR),
+        (0, 5, None, logging.ERROR),
+        (0, 0, "warning", logging.WARNING),
+        (0, 0, " DEBUG ", logging.DEBUG),
+        (1, 0, "error", logging.DEBUG),
+        (0, 0, "", logging.INFO),
+    ],
+)
 def test_flags_then_environment_then_info(verbose, quiet, env, level):
     assert cli.log_level(verbose, quiet, env) == level
 
@@ -68,8 +78,9 @@ def test_a_bad_level_names_the_variable():
 
 def _mrslam(*argv, env=None, **kw):
     env = {k: v for k, v in os.environ.items() if k != cli.ENV_LOG_LEVEL} | (env or {})
-    return subprocess.run([sys.executable, "-m", "mrslam.pipelines.cli", *argv], capture_output=True, text=True,
-                          cwd=REPO, env=env, **kw)
+    return subprocess.run(
+        [sys.executable, "-m", "mrslam.pipelines.cli", *argv], capture_output=True, text=True, cwd=REPO, env=env, **kw
+    )
 
 
 def test_the_command_and_the_environment_set_the_level(tmp_path):
@@ -81,8 +92,9 @@ def test_the_command_and_the_environment_set_the_level(tmp_path):
     quiet = _mrslam("-q", "simulate", "--dataset", "landmark_field", "--out", str(tmp_path / "b"))
     assert (quiet.returncode, quiet.stderr) == (0, "")
     # how the workflow's jobs get it: from the environment Snakemake passes on
-    env = _mrslam("simulate", "--dataset", "landmark_field", "--out", str(tmp_path / "c"),
-                  env={cli.ENV_LOG_LEVEL: "warning"})
+    env = _mrslam(
+        "simulate", "--dataset", "landmark_field", "--out", str(tmp_path / "c"), env={cli.ENV_LOG_LEVEL: "warning"}
+    )
     assert (env.returncode, env.stderr) == (0, "")
 
 
@@ -90,7 +102,8 @@ def test_a_bad_level_is_one_line_and_status_2():
     out = _mrslam("list", env={cli.ENV_LOG_LEVEL: "loud"})
     assert out.returncode == 2
     assert out.stderr.splitlines() == [
-        "error: MRSLAM_LOG_LEVEL: 'loud' is not a log level (use one of debug, info, warning, error)"]
+        "error: MRSLAM_LOG_LEVEL: 'loud' is not a log level (use one of debug, info, warning, error)"
+    ]
 
 
 def _calls(path: Path):
@@ -107,9 +120,13 @@ def _sources():
 def test_library_code_does_not_configure_logging():
     # the CLI configures; progress.py installs its handler on Snakemake's logger
     allowed = {REPO / "pipelines" / "cli.py", REPO / "pipelines" / "progress.py"}
-    found = [f"{p.relative_to(REPO)}:{line}: {name}" for p in _sources() if p not in allowed
-             for line, name, _ in _calls(p)
-             if name.endswith((".addHandler", ".setLevel", "basicConfig", "dictConfig", "fileConfig"))]
+    found = [
+        f"{p.relative_to(REPO)}:{line}: {name}"
+        for p in _sources()
+        if p not in allowed
+        for line, name, _ in _calls(p)
+        if name.endswith((".addHandler", ".setLevel", "basicConfig", "dictConfig", "fileConfig"))
+    ]
     assert not found, found
 
 
@@ -117,8 +134,9 @@ def test_messages_go_through_logging_not_prints_to_stderr():
     found = []
     for p in _sources():
         for line, name, node in _calls(p):
-            to_stderr = name == "print" and any(k.arg == "file" and "stderr" in ast.unparse(k.value)
-                                                for k in node.keywords)
+            to_stderr = name == "print" and any(
+                k.arg == "file" and "stderr" in ast.unparse(k.value) for k in node.keywords
+            )
             if to_stderr or name == "sys.stderr.write":
                 found.append(f"{p.relative_to(REPO)}:{line}: {ast.unparse(node)[:60]}")
     # the one place that writes log records to stderr: the CLI's handler

@@ -1,5 +1,6 @@
 """Stage digests: a job re-runs when the code of its stage changes, and only
 then; dataset digests: when its own dataset folder changes."""
+
 from __future__ import annotations
 
 import ast
@@ -12,9 +13,20 @@ from pathlib import Path
 
 import pytest
 
-from mrslam.pipelines.code_digest import (DATA_FILES, PACKAGE, PACKAGE_DIRS, STAGE_ENTRIES, ImportGraph,
-                                          _import_statements, dataset_digest, digest, imported_names,
-                                          stage_digests, stage_files, stage_modules)
+from mrslam.pipelines.code_digest import (
+    DATA_FILES,
+    PACKAGE,
+    PACKAGE_DIRS,
+    STAGE_ENTRIES,
+    ImportGraph,
+    _import_statements,
+    dataset_digest,
+    digest,
+    imported_names,
+    stage_digests,
+    stage_files,
+    stage_modules,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -111,38 +123,51 @@ def write(root: Path, files: dict[str, str]) -> None:
 
 
 def test_relative_and_function_level_imports_are_followed(tmp_path):
-    write(tmp_path, {
-        "pipelines/__init__.py": "",
-        "pipelines/entry.py": (
-            '"""Docs: we import things lazily."""\n'
-            "from . import sibling\n"
-            "from .pkg.inner import name\n"
-            "if TYPE_CHECKING: import mrslam.datasets.typing_only\n"
-            "def late():\n"
-            "    from ..algorithms import lazy, not_a_module\n"
-            "    import mrslam.reports.deep.leaf as leaf\n"
-        ),
-        "pipelines/sibling.py": "from mrslam.datasets.base import (\n    thing,\n)\n",
-        "pipelines/pkg/__init__.py": "",
-        "pipelines/pkg/inner.py": "name = 1\n",
-        "pipelines/unused.py": "",
-        "algorithms/__init__.py": "not_a_module = 1\n",
-        "algorithms/lazy.py": "import numpy\n",
-        "datasets/__init__.py": "",
-        "datasets/base.py": "thing = 1\n",
-        "datasets/typing_only.py": "",
-        "datasets/other.py": "",
-        "reports/__init__.py": "",
-        "reports/deep/__init__.py": "from .. import nearby\n",
-        "reports/deep/leaf.py": "",
-        "reports/nearby.py": "",
-    })
+    write(
+        tmp_path,
+        {
+            "pipelines/__init__.py": "",
+            "pipelines/entry.py": (
+                '"""Docs: we import things lazily."""\n'
+                "from . import sibling\n"
+                "from .pkg.inner import name\n"
+                "if TYPE_CHECKING: import mrslam.datasets.typing_only\n"
+                "def late():\n"
+                "    from ..algorithms import lazy, not_a_module\n"
+                "    import mrslam.reports.deep.leaf as leaf\n"
+            ),
+            "pipelines/sibling.py": "from mrslam.datasets.base import (\n    thing,\n)\n",
+            "pipelines/pkg/__init__.py": "",
+            "pipelines/pkg/inner.py": "name = 1\n",
+            "pipelines/unused.py": "",
+            "algorithms/__init__.py": "not_a_module = 1\n",
+            "algorithms/lazy.py": "import numpy\n",
+            "datasets/__init__.py": "",
+            "datasets/base.py": "thing = 1\n",
+            "datasets/typing_only.py": "",
+            "datasets/other.py": "",
+            "reports/__init__.py": "",
+            "reports/deep/__init__.py": "from .. import nearby\n",
+            "reports/deep/leaf.py": "",
+            "reports/nearby.py": "",
+        },
+    )
     modules = ImportGraph(tmp_path).closure(["mrslam.pipelines.entry"])
     assert modules == {
-        "mrslam.pipelines", "mrslam.pipelines.entry", "mrslam.pipelines.sibling", "mrslam.pipelines.pkg",
-        "mrslam.pipelines.pkg.inner", "mrslam.algorithms", "mrslam.algorithms.lazy", "mrslam.datasets",
-        "mrslam.datasets.base", "mrslam.datasets.typing_only", "mrslam.reports", "mrslam.reports.deep",
-        "mrslam.reports.deep.leaf", "mrslam.reports.nearby",
+        "mrslam.pipelines",
+        "mrslam.pipelines.entry",
+        "mrslam.pipelines.sibling",
+        "mrslam.pipelines.pkg",
+        "mrslam.pipelines.pkg.inner",
+        "mrslam.algorithms",
+        "mrslam.algorithms.lazy",
+        "mrslam.datasets",
+        "mrslam.datasets.base",
+        "mrslam.datasets.typing_only",
+        "mrslam.reports",
+        "mrslam.reports.deep",
+        "mrslam.reports.deep.leaf",
+        "mrslam.reports.nearby",
     }
 
 
@@ -163,8 +188,11 @@ WHOLE = [
 
 def test_fast_scan_finds_what_a_full_parse_finds():
     for source in QUICK:
-        assert imported_names(_import_statements(source.encode()), "mrslam.x") \
-            == imported_names(ast.parse(source), "mrslam.x") != set(), source
+        assert (
+            imported_names(_import_statements(source.encode()), "mrslam.x")
+            == imported_names(ast.parse(source), "mrslam.x")
+            != set()
+        ), source
     for source in WHOLE:
         assert _import_statements(source.encode()) is None, source
     for path in [p for d in PACKAGE_DIRS.values() for p in (REPO / d).rglob("*.py")]:
@@ -175,8 +203,13 @@ def test_fast_scan_finds_what_a_full_parse_finds():
 
 def test_new_method_module_is_in_the_run_digest(pkg):
     before = stage_digests(pkg)
-    write(pkg, {"algorithms/new_method.py": "from .new_helper import step\n",
-                "algorithms/new_helper.py": "def step():\n    pass\n"})
+    write(
+        pkg,
+        {
+            "algorithms/new_method.py": "from .new_helper import step\n",
+            "algorithms/new_helper.py": "def step():\n    pass\n",
+        },
+    )
     assert {"algorithms/new_method.py", "algorithms/new_helper.py"} <= rel(stage_files("run", pkg), pkg)
     assert changed(before, stage_digests(pkg)) == {"run"}
 
@@ -215,8 +248,10 @@ def test_stages_of_the_real_package_cover_their_data_and_no_dataset_folder():
 
 
 def test_stage_digests_import_nothing_of_the_package():
-    code = ("import sys; from mrslam.pipelines.code_digest import stage_digests; stage_digests(); "
-            "print(sorted(m for m in sys.modules if m.startswith('mrslam')))")
+    code = (
+        "import sys; from mrslam.pipelines.code_digest import stage_digests; stage_digests(); "
+        "print(sorted(m for m in sys.modules if m.startswith('mrslam')))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == str(["mrslam", "mrslam.pipelines", "mrslam.pipelines.code_digest"])
 
@@ -262,7 +297,10 @@ def test_every_rule_that_runs_package_code_passes_its_stage_digest():
 
 
 def test_rule_code_pattern_accepts_the_dataset_forms():
-    for text in ('code=CODE["convert"],', 'code=CODE["convert"] + dataset_digest(wildcards.dataset),',
-                 'code=lambda wc: CODE["run"] + dataset_digest(wc.dataset),'):
+    for text in (
+        'code=CODE["convert"],',
+        'code=CODE["convert"] + dataset_digest(wildcards.dataset),',
+        'code=lambda wc: CODE["run"] + dataset_digest(wc.dataset),',
+    ):
         assert RULE_CODE.search(text), text
     assert not RULE_CODE.search('code="fixed",')

@@ -1,4 +1,5 @@
 """Phase timings exclude numba compilation, whatever the cache holds."""
+
 import time
 
 import numba
@@ -37,7 +38,9 @@ def test_the_clock_does_not_import_numba(tmp_path):
     import subprocess
     import sys
 
-    code = ("import sys\nfrom mrslam.algorithms.interface import PhaseTimer\nt = PhaseTimer()\n"
-            "with t.phase('x'):\n    pass\nprint('numba' in sys.modules)")
+    code = (
+        "import sys\nfrom mrslam.algorithms.interface import PhaseTimer\nt = PhaseTimer()\n"
+        "with t.phase('x'):\n    pass\nprint('numba' in sys.modules)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

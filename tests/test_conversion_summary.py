@@ -1,17 +1,22 @@
 """The conversion summary (results/mcap/summary.md) shows every count of
 skipped lines the MCAP metadata records: CARMEN's per file and kind,
 MRCLAM's and the Vicon CSV's `skipped.<kind>` keys."""
+
 from __future__ import annotations
 
 import json
 
-from helpers import toy_dataset
-
 from mrslam.datasets import mcap_io
 from mrslam.reports.conversion_summary import skipped_counts, summary_table
 
-MRCLAM = {"skipped.unknown_barcode": "6", "skipped.unknown_barcode.values": "7", "skipped.duplicate_time": "23",
-          "skipped.bad_line": "0"}
+from helpers import toy_dataset
+
+MRCLAM = {
+    "skipped.unknown_barcode": "6",
+    "skipped.unknown_barcode.values": "7",
+    "skipped.duplicate_time": "23",
+    "skipped.bad_line": "0",
+}
 
 
 def _row(tmp_path, meta: dict) -> str:
@@ -37,8 +42,10 @@ def test_carmen_counts_per_kind_and_file(tmp_path):
 
 
 def test_vicon_frames_and_unknown_kinds_read_safely_in_markdown(tmp_path):
-    meta = {"skipped.vicon_occluded": json.dumps({"robot1": 70, "robot2": 2}),
-            "skipped": json.dumps({"a|b.log": {"<WEIRD>": 1}})}
+    meta = {
+        "skipped.vicon_occluded": json.dumps({"robot1": 70, "robot2": 2}),
+        "skipped": json.dumps({"a|b.log": {"<WEIRD>": 1}}),
+    }
     assert _row(tmp_path, meta) == "occluded Vicon frame 72; a\\|b.log: &lt;WEIRD&gt; 1"
 
 

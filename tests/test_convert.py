@@ -1,4 +1,5 @@
 """Real data sets -> canonical MCAP, checked with our reader and with evo."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -30,8 +31,9 @@ def converted(tmp_path_factory, data_root):
     return paths
 
 
-@pytest.mark.parametrize("name, robots, scans, beams", [("intel", 2, 910, 180), ("csail", 2, 406, 361),
-                                                        ("fr079", 2, 4791, 360)])
+@pytest.mark.parametrize(
+    "name, robots, scans, beams", [("intel", 2, 910, 180), ("csail", 2, 406, 361), ("fr079", 2, 4791, 360)]
+)
 def test_radish_split_has_two_robots_sharing_all_scans(converted, name, robots, scans, beams):
     ds = mcap_io.read_dataset(converted[name])
     assert ds.robot_names() == [f"robot{k}" for k in range(1, robots + 1)]
@@ -47,8 +49,7 @@ def test_radish_split_has_two_robots_sharing_all_scans(converted, name, robots, 
         assert 0 < np.median(drift) < 20.0
     meta = ds.metadata
     assert "simulated" in meta["protocol.odometry"]
-    assert json.loads(meta["inputs.sha256"]) == {
-        f.path: f.sha256 for f in registry.load_entry(name).files}
+    assert json.loads(meta["inputs.sha256"]) == {f.path: f.sha256 for f in registry.load_entry(name).files}
     assert json.loads(meta["skipped"])[f"{Path(registry.load_entry(name).files[0].path).name}"]["NEFF"] == scans
 
 
@@ -72,11 +73,23 @@ def test_loop5_has_one_robot_with_recorded_odometry(converted):
     assert np.allclose(np.diff(rs.scans.t), 0.2)
 
 
-@pytest.mark.parametrize("name, topic", [("intel", "/robot1/ground_truth"), ("mrclam6", "/robot3/ground_truth"),
-                                         ("fr079", "/robot2/odom"), ("loop5", "/robot1/odom")])
+@pytest.mark.parametrize(
+    "name, topic",
+    [
+        ("intel", "/robot1/ground_truth"),
+        ("mrclam6", "/robot3/ground_truth"),
+        ("fr079", "/robot2/odom"),
+        ("loop5", "/robot1/odom"),
+    ],
+)
 def test_evo_traj_reads_converted_files(converted, name, topic, tmp_path):
-    out = subprocess.run([str(BIN / "evo_traj"), "mcap", str(converted[name]), topic],
-                         capture_output=True, text=True, cwd=tmp_path, env=os.environ | {"HOME": str(tmp_path)})
+    out = subprocess.run(
+        [str(BIN / "evo_traj"), "mcap", str(converted[name]), topic],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env=os.environ | {"HOME": str(tmp_path)},
+    )
     assert out.returncode == 0, out.stderr
     assert "poses" in out.stdout
 
@@ -140,7 +153,7 @@ def test_the_maximum_range_comes_from_the_protocol_the_param_a_marker_or_the_def
     rng = np.random.default_rng(0)
     walls = rng.uniform(0.5, 20.0, size=(200, 181)).round(2)
     marked = walls.copy()
-    marked[:, ::10] = 50.0                  # a no-return marker in ~10 % of the readings, no PARAM line
+    marked[:, ::10] = 50.0  # a no-return marker in ~10 % of the readings, no PARAM line
     value, note = _carmen_range_max({}, {}, marked, 81.83)
     assert value == 50.0 and "no-return marker" in note and "protocol.laser.range_max" in note
     assert _carmen_range_max({"range_max": 40.0}, {}, marked, 81.83)[0] == 40.0

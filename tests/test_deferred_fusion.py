@@ -2,6 +2,7 @@
 (`pool_transfer.DeferredFills`) give the same maps, poses and weights as
 computing them all in the batch update, and tiles whose particles die
 first are never computed."""
+
 from __future__ import annotations
 
 import copy
@@ -13,6 +14,7 @@ from mrslam.algorithms.hybrid import HybridParams, HybridSLAM
 from mrslam.algorithms.interface import PhaseTimer
 from mrslam.algorithms.rbpf import RBPFParams
 from mrslam.algorithms.rbpf.pool_transfer import transfer
+
 from helpers.hybrid_room import MU, PARAMS, assert_pool_consistent, room_filter
 from helpers.rbpf_world import room_run
 
@@ -34,7 +36,7 @@ def test_deferred_transfer_reads_as_the_eager_one():
     assert deferred.open == n_lazy and deferred.filled == 0 and lazy.maps.has_pending()
     assert_pool_consistent(lazy.maps)
     for i in range(6):
-        a, b = eager.map_of(i), lazy.map_of(i)                  # reading a map fills its tiles
+        a, b = eager.map_of(i), lazy.map_of(i)  # reading a map fills its tiles
         assert a.origin == b.origin and np.array_equal(a.logodds, b.logodds) and np.array_equal(a.hits, b.hits)
     assert deferred.open == 0 and deferred.filled == n_lazy and not lazy.maps.holds.any()
     assert_pool_consistent(lazy.maps)
@@ -45,7 +47,7 @@ def test_tiles_whose_particles_die_are_never_computed():
     src = np.array([0, 1, 2, 3, 4, 5])
     n = transfer(lazy.maps, fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max, defer=True)
     transfer(eager.maps, fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max)
-    lazy.select(np.full(6, 2))                                 # resampling keeps particle 2 only
+    lazy.select(np.full(6, 2))  # resampling keeps particle 2 only
     deferred = lazy.maps.deferred
     assert deferred.dropped > 0 and deferred.filled == 0 and deferred.open == n - deferred.dropped
     assert_pool_consistent(lazy.maps)
@@ -67,8 +69,7 @@ def test_an_eager_transfer_after_a_deferred_one_reads_filled_tiles():
         transfer(lazy.maps, fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max, defer=True)
         second = np.array([0.3, 1.1, -0.7])
         transfer(eager.maps, fc.maps, np.arange(6), src[::-1], second, PARAMS.l_min, PARAMS.l_max)
-        transfer(lazy.maps, fc.maps, np.arange(6), src[::-1], second, PARAMS.l_min, PARAMS.l_max,
-                            defer=later == "lazy")
+        transfer(lazy.maps, fc.maps, np.arange(6), src[::-1], second, PARAMS.l_min, PARAMS.l_max, defer=later == "lazy")
         assert_pool_consistent(lazy.maps)
         runs[later] = [(eager.map_of(i), lazy.map_of(i)) for i in range(6)]
         assert_pool_consistent(lazy.maps)
@@ -104,13 +105,13 @@ def test_the_joint_filter_runs_the_same_with_lazy_and_eager_fusion(eager_run, la
     eager = eager_run
     lazy, timer = _joint_run("lazy", lazy_scans=lazy_scans)
     deferred = lazy.joint.maps.deferred
-    assert (lazy.lazy_left == 0) == (lazy_scans == 10)       # filled the rest, or never
+    assert (lazy.lazy_left == 0) == (lazy_scans == 10)  # filled the rest, or never
     assert deferred.dropped > 0
     for slot in range(2):
         assert np.array_equal(eager.joint.poses(slot), lazy.joint.poses(slot))
     assert np.array_equal(eager.joint.log_weights, lazy.joint.log_weights)
     assert deferred.filled > 0 and "deferred_fusion" in timer.totals and "deferred_fusion" in timer.cpu
-    assert timer.deferred == {"deferred_fusion": "integration"}     # the batch update's work, completed
+    assert timer.deferred == {"deferred_fusion": "integration"}  # the batch update's work, completed
     for i in range(lazy.joint.n):
         a, b = eager.joint.map_of(i), lazy.joint.map_of(i)
         assert a.origin == b.origin and np.array_equal(a.logodds, b.logodds)
@@ -136,6 +137,6 @@ def test_carved_phase_is_taken_out_of_the_phase_around_it(monkeypatch):
         now[0] += 2.0
         with timer.phase("inner", carve=True):
             now[0] += 5.0
-        with timer.phase("plain"):                 # an ordinary nested phase stays in the outer one
+        with timer.phase("plain"):  # an ordinary nested phase stays in the outer one
             now[0] += 1.0
     assert timer.totals == {"inner": 5.0, "plain": 1.0, "outer": 3.0}

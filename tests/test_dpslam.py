@@ -1,4 +1,5 @@
 """DP-SLAM raw log reader: the real loop5 log and bad input."""
+
 from __future__ import annotations
 
 import gzip
@@ -141,8 +142,7 @@ def test_non_numeric_token_names_line(tmp_path):
     raises_at(path, 2, "non-numeric", "'far'", "token 103")
 
 
-@pytest.mark.parametrize("value, word", [("nan", "not finite"), ("inf", "not finite"),
-                                         ("-1.0", "negative")])
+@pytest.mark.parametrize("value, word", [("nan", "not finite"), ("inf", "not finite"), ("-1.0", "negative")])
 def test_invalid_range_names_line_and_beam_index(tmp_path, value, word):
     values = [1.0] * N_BEAMS
     values[42] = value
@@ -191,12 +191,18 @@ def test_truncated_gzip_names_file(tmp_path):
 
 def test_skip_mode_drops_bad_pairs_keeps_time_slots_and_lists_lines(tmp_path):
     lines = [
-        odometry(0), laser(),                   # slot 0
-        odometry(1), laser([1.0] * 10),         # slot 1: short Laser -> pair dropped
-        odometry(2), odometry(3), laser(),      # line 5 unpaired; slot 2 pairs with line 6
-        laser(),                                # slot 3: no Odometry
-        "Odometry x 0 0", laser(),              # bad Odometry, slot 4 has no Odometry
-        odometry(5), laser(),                   # slot 5
+        odometry(0),
+        laser(),  # slot 0
+        odometry(1),
+        laser([1.0] * 10),  # slot 1: short Laser -> pair dropped
+        odometry(2),
+        odometry(3),
+        laser(),  # line 5 unpaired; slot 2 pairs with line 6
+        laser(),  # slot 3: no Odometry
+        "Odometry x 0 0",
+        laser(),  # bad Odometry, slot 4 has no Odometry
+        odometry(5),
+        laser(),  # slot 5
     ]
     log = read_dpslam(write_log(tmp_path, lines), on_error="skip")
     assert [line for line, _ in log.bad_lines] == [4, 5, 8, 9, 10]

@@ -7,6 +7,7 @@ change: test_code_digest.)
 The files: a small dataset MCAP (helpers.toy_dataset), one odometry run on
 it, and copies of each with bytes flipped inside a compressed chunk, in the
 summary or in a record header, cut short, emptied or replaced by garbage."""
+
 from __future__ import annotations
 
 import json
@@ -16,11 +17,12 @@ import sys
 from pathlib import Path
 
 import pytest
-from helpers import toy_dataset
 from mcap.reader import make_reader
 
 from mrslam.datasets.mcap_io import write_dataset
 from mrslam.pipelines import cli, run_stage
+
+from helpers import toy_dataset
 
 METHOD = {"module": "odometry_method", "params": {"init": "oracle"}}
 
@@ -54,7 +56,7 @@ def damaged(src: Path, dst: Path, how: str) -> Path:
     elif how == "record header":  # the chunk record's length field
         data[start + 4] ^= 0x10
     elif how.startswith("cut at "):
-        data = data[:int(len(data) * float(how.removeprefix("cut at ")))]
+        data = data[: int(len(data) * float(how.removeprefix("cut at ")))]
     elif how == "empty":
         data = bytearray()
     elif how == "garbage":
@@ -65,8 +67,18 @@ def damaged(src: Path, dst: Path, how: str) -> Path:
     return dst
 
 
-DAMAGE = ["chunk bytes", "summary byte", "record header", "cut at 0.01", "cut at 0.5", "cut at 0.97",
-          "cut at 0.9999", "empty", "garbage", "text"]
+DAMAGE = [
+    "chunk bytes",
+    "summary byte",
+    "record header",
+    "cut at 0.01",
+    "cut at 0.5",
+    "cut at 0.97",
+    "cut at 0.9999",
+    "empty",
+    "garbage",
+    "text",
+]
 
 
 def run_cli(capsys, *argv) -> tuple[int, list[str]]:
@@ -97,8 +109,20 @@ def test_run_refuses_a_damaged_dataset_and_writes_nothing(good, tmp_path, capsys
     mcap, _ = good
     bad = damaged(mcap, tmp_path / "toy.mcap", how)
     out_dir = tmp_path / "run"
-    code, lines = run_cli(capsys, "run", "--method", "odometry", "--method-config", json.dumps(METHOD),
-                          "--seed", 1, "--mcap", bad, "--out-dir", out_dir)
+    code, lines = run_cli(
+        capsys,
+        "run",
+        "--method",
+        "odometry",
+        "--method-config",
+        json.dumps(METHOD),
+        "--seed",
+        1,
+        "--mcap",
+        bad,
+        "--out-dir",
+        out_dir,
+    )
     assert_one_error_line(code, lines, bad)
     assert not out_dir.exists()
 
@@ -141,14 +165,20 @@ def _run_copy(run_dir: Path, dst: Path) -> Path:
     return dst
 
 
-@pytest.mark.parametrize("name, cut, reason", [("run.json", 0.5, "not valid JSON"), ("run.json", 0.0, "empty file"),
-                                               ("maps.npz", 0.5, "not an .npz archive"),
-                                               ("maps.npz", 0.0, "not an .npz archive")])
+@pytest.mark.parametrize(
+    "name, cut, reason",
+    [
+        ("run.json", 0.5, "not valid JSON"),
+        ("run.json", 0.0, "empty file"),
+        ("maps.npz", 0.5, "not an .npz archive"),
+        ("maps.npz", 0.0, "not an .npz archive"),
+    ],
+)
 def test_evaluate_refuses_a_cut_run_record(good, tmp_path, capsys, name, cut, reason):
     mcap, run_dir = good
     copy = _run_copy(run_dir, tmp_path / "run")
     data = (copy / name).read_bytes()
-    (copy / name).write_bytes(data[:int(len(data) * cut)])
+    (copy / name).write_bytes(data[: int(len(data) * cut)])
     out = tmp_path / "seed1.json"
     code, lines = run_cli(capsys, "evaluate", "--mcap", mcap, "--run-dir", copy, "--out", out)
     assert code == 2 and len(lines) == 1, lines
@@ -166,25 +196,59 @@ def test_evaluate_refuses_a_run_of_another_dataset(good, tmp_path, capsys):
     assert_one_error_line(code, lines, copy / "run.json", "'intel'")
 
 
-@pytest.mark.parametrize("config, reason", [('{"module": "odometry_method"', "not valid JSON"),
-                                            ('["odometry_method"]', "expected a JSON object"),
-                                            ('{"module": "odometry_method", "params": [1]}', "key 'params'")])
+@pytest.mark.parametrize(
+    "config, reason",
+    [
+        ('{"module": "odometry_method"', "not valid JSON"),
+        ('["odometry_method"]', "expected a JSON object"),
+        ('{"module": "odometry_method", "params": [1]}', "key 'params'"),
+    ],
+)
 def test_run_refuses_a_bad_method_config(good, tmp_path, capsys, config, reason):
     mcap, _ = good
-    code, lines = run_cli(capsys, "run", "--method", "odometry", "--method-config", config, "--seed", 1,
-                          "--mcap", mcap, "--out-dir", tmp_path / "run")
+    code, lines = run_cli(
+        capsys,
+        "run",
+        "--method",
+        "odometry",
+        "--method-config",
+        config,
+        "--seed",
+        1,
+        "--mcap",
+        mcap,
+        "--out-dir",
+        tmp_path / "run",
+    )
     assert code == 2 and lines == [lines[0]] and lines[0].startswith("error: --method-config: " + reason), lines
     assert not (tmp_path / "run").exists()
 
 
-@pytest.mark.parametrize("params, reason", [({"init": "oracel"}, "must be one of"),
-                                            ({"init": 1}, "must be a string"),
-                                            ({"int": "oracle"}, "unknown parameter")])
+@pytest.mark.parametrize(
+    "params, reason",
+    [
+        ({"init": "oracel"}, "must be one of"),
+        ({"init": 1}, "must be a string"),
+        ({"int": "oracle"}, "unknown parameter"),
+    ],
+)
 def test_run_refuses_bad_method_params_before_writing_anything(good, tmp_path, capsys, params, reason):
     mcap, _ = good
     config = json.dumps(METHOD | {"params": params})
-    code, lines = run_cli(capsys, "run", "--method", "odometry", "--method-config", config, "--seed", 1,
-                          "--mcap", mcap, "--out-dir", tmp_path / "run")
+    code, lines = run_cli(
+        capsys,
+        "run",
+        "--method",
+        "odometry",
+        "--method-config",
+        config,
+        "--seed",
+        1,
+        "--mcap",
+        mcap,
+        "--out-dir",
+        tmp_path / "run",
+    )
     assert code == 2 and lines == [lines[0]], lines
     assert lines[0].startswith("error: --method-config: key 'methods.odometry.params.") and reason in lines[0]
     assert not (tmp_path / "run").exists()
@@ -227,8 +291,22 @@ def test_the_command_line_itself_prints_one_line(good, tmp_path):
     mcap, run_dir = good
     bad = damaged(mcap, tmp_path / "toy.mcap", "chunk bytes")
     out = tmp_path / "seed1.json"
-    proc = subprocess.run([sys.executable, "-m", "mrslam.pipelines.cli", "evaluate", "--mcap", str(bad),
-                           "--run-dir", str(run_dir), "--out", str(out)], capture_output=True, text=True)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mrslam.pipelines.cli",
+            "evaluate",
+            "--mcap",
+            str(bad),
+            "--run-dir",
+            str(run_dir),
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"error: {bad}: data section CRC mismatch (recorded "), lines

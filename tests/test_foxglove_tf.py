@@ -2,6 +2,7 @@
 every frame a message names is placed by /tf and /tf_static, every type is
 a ROS 2 standard one (or the project's own) that rosbags and mcap_ros2
 decode, and the viewer topics agree with the streams they show."""
+
 from __future__ import annotations
 
 import json
@@ -13,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from helpers import toy_dataset
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
@@ -28,19 +28,25 @@ from mrslam.datasets.run_record import read_evaluation, read_maps
 from mrslam.datasets.simulator import generate
 from mrslam.pipelines import evaluate_stage, run_stage
 
+from helpers import toy_dataset
+
 REPO = Path(__file__).resolve().parents[1]
 SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
 
 # a 6 x 4 m room, two laser robots that see each other and two landmarks
 WORLD = {
     "bounds": [-0.5, -0.5, 6.5, 4.5],
-    "walls": [{"points": [[0, 0], [6, 0], [6, 4], [0, 4], [0, 0]], "thickness": 0.1},
-              {"points": [[3, 2.4], [3, 3.4]], "thickness": 0.1}],
+    "walls": [
+        {"points": [[0, 0], [6, 0], [6, 4], [0, 4], [0, 0]], "thickness": 0.1},
+        {"points": [[3, 2.4], [3, 3.4]], "thickness": 0.1},
+    ],
     "circles": [{"center": [1.5, 3.3], "radius": 0.05, "landmark": 7}],
     "landmarks": [{"id": 8, "xy": [4.5, 0.7]}],
 }
 SCENARIO = {
-    "name": "tiny", "world": "world.yaml", "duration": 12.0,
+    "name": "tiny",
+    "world": "world.yaml",
+    "duration": 12.0,
     "defaults": {
         "radius": 0.2,
         "motion": {"v_max": 0.5, "w_max_deg": 90, "a_max": 0.5, "alpha_max_deg": 180},
@@ -70,9 +76,16 @@ def tiny(tmp_path_factory):
     folder.mkdir()
     (folder / "world.yaml").write_text(yaml.safe_dump(WORLD))
     (folder / "scenario.yaml").write_text(yaml.safe_dump(SCENARIO))
-    desc = {"name": "tiny", "format": "rosbag_vicon", "description": "tiny", "citation": "tiny test scenario",
-            "robots": 2, "simulate": "scenario.yaml", "seed": 3,
-            "files": [{"path": p} for p in ("robot1.bag", "robot2.bag", "vicon.csv")]}
+    desc = {
+        "name": "tiny",
+        "format": "rosbag_vicon",
+        "description": "tiny",
+        "citation": "tiny test scenario",
+        "robots": 2,
+        "simulate": "scenario.yaml",
+        "seed": 3,
+        "files": [{"path": p} for p in ("robot1.bag", "robot2.bag", "vicon.csv")],
+    }
     (folder / "dataset.yaml").write_text(yaml.safe_dump(desc))
     generate(folder, tmp / "raw")
     return convert(registry.parse_entry(folder / "dataset.yaml"), None, tmp / "tiny.mcap", raw_dir=tmp / "raw")
@@ -112,8 +125,7 @@ def decoded(*paths: Path) -> list[tuple[str, str, object]]:
     out = []
     for path in paths:
         with open(path, "rb") as f:
-            for schema, channel, _, msg in make_reader(f, decoder_factories=[DecoderFactory()]) \
-                    .iter_decoded_messages():
+            for schema, channel, _, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
                 out.append((channel.topic, schema.name, msg))
     return out
 
@@ -125,8 +137,9 @@ def tf_parents(messages) -> dict[str, str]:
     for topic, _, msg in messages:
         if topic in ("/tf", "/tf_static"):
             for tr in msg.transforms:
-                assert parents.setdefault(tr.child_frame_id, tr.header.frame_id) == tr.header.frame_id, \
+                assert parents.setdefault(tr.child_frame_id, tr.header.frame_id) == tr.header.frame_id, (
                     f"{tr.child_frame_id} has two parents"
+                )
     return parents
 
 
@@ -185,8 +198,12 @@ def assert_poses(actual: np.ndarray, expected: np.ndarray, atol: float = 1e-9) -
 
 def transforms(msgs, parent: str, child: str) -> tuple[np.ndarray, np.ndarray]:
     """(times, planar poses) of `child` in `parent` over /tf messages."""
-    found = [(stamp(tr.header), planar(tr.transform)) for m in msgs for tr in m.transforms
-             if (tr.header.frame_id, tr.child_frame_id) == (parent, child)]
+    found = [
+        (stamp(tr.header), planar(tr.transform))
+        for m in msgs
+        for tr in m.transforms
+        if (tr.header.frame_id, tr.child_frame_id) == (parent, child)
+    ]
     return np.array([t for t, _ in found]), np.array([p for _, p in found]).reshape(-1, 3)
 
 
@@ -232,7 +249,7 @@ def test_each_robots_own_frame_is_aligned_where_the_robots_were_never_merged(tmp
 
 def test_a_run_that_could_not_run_gets_an_alignment_file_saying_why(tmp_path):
     ds = toy_dataset()
-    ds.robots["robot2"].ground_truth = None       # no true start pose for the oracle initialisation
+    ds.robots["robot2"].ground_truth = None  # no true start pose for the oracle initialisation
     mcap = mcap_io.write_dataset(tmp_path / "toy.mcap", ds)
     run_stage.run(mcap, "odometry", {"module": "odometry_method", "params": {"init": "oracle"}}, 1, tmp_path / "r")
     evaluate_stage.write(evaluate_stage.evaluate(mcap, tmp_path / "r"), tmp_path / "seed1.json")
@@ -257,10 +274,10 @@ def _check_types_and_decoding(path: Path) -> set[str]:
         assert schema.name in PLAIN_ROS2.types, schema.name
         assert schema.data.decode() == PLAIN_ROS2.generate_msgdef(schema.name, ros_version=2)[0], schema.name
     n = 0
-    with AnyReader([path]) as reader:   # rosbags, from the file's own schema texts
+    with AnyReader([path]) as reader:  # rosbags, from the file's own schema texts
         for conn, _, raw in reader.messages():
             reader.deserialize(raw, conn.msgtype)
-            custom.deserialize_cdr(raw, conn.msgtype)   # and with the ROS 2 store
+            custom.deserialize_cdr(raw, conn.msgtype)  # and with the ROS 2 store
             n += 1
     assert n == len(decoded(path)) == sum(mcap_io.topic_counts(path).values())
     return names
@@ -290,7 +307,7 @@ def test_the_dataset_transforms_and_paths_are_the_streams(tiny):
     for r in ds.robot_names():
         rs = ds.robots[r]
         keep = mcap_io.thinned(rs.odom.t)
-        assert 0.5 * len(rs.odom) <= len(keep) < len(rs.odom)      # 20 Hz odometry, /tf at 10 Hz
+        assert 0.5 * len(rs.odom) <= len(keep) < len(rs.odom)  # 20 Hz odometry, /tf at 10 Hz
         t, poses = transforms(topics["/tf"], f"{r}/odom", f"{r}/base_link")
         np.testing.assert_allclose(t, rs.odom.t[keep], atol=1e-9)
         assert_poses(poses, rs.odom.pose[keep])
@@ -300,8 +317,10 @@ def test_the_dataset_transforms_and_paths_are_the_streams(tiny):
         np.testing.assert_allclose([stamp(p.header) for p in path.poses], rs.ground_truth.t[keep], atol=1e-9)
         assert_poses(np.array([planar(p.pose) for p in path.poses]), rs.ground_truth.pose[keep])
     (static,) = topics["/tf_static"]
-    assert {(tr.header.frame_id, tr.child_frame_id) for tr in static.transforms} == \
-        {("robot1/base_link", "robot1/laser"), ("robot2/base_link", "robot2/laser")}
+    assert {(tr.header.frame_id, tr.child_frame_id) for tr in static.transforms} == {
+        ("robot1/base_link", "robot1/laser"),
+        ("robot2/base_link", "robot2/laser"),
+    }
     assert all(np.allclose(planar(tr.transform), 0.0) for tr in static.transforms)
 
 
@@ -349,12 +368,12 @@ def test_the_alignment_puts_the_estimate_on_the_ground_truth(posegraph_run):
     frames, meta = mcap_io.read_alignment(evaluate_stage.tf_path(evaluation))
     assert list(frames) == ["map"] and meta == {"dataset": "tiny", "method": "posegraph", "seed": "1"}
     ev = read_evaluation(evaluation)
-    assert evaluate_stage.WORLD_FRAMES not in ev      # the JSON is what it was
+    assert evaluate_stage.WORLD_FRAMES not in ev  # the JSON is what it was
     sq = []
     for r, traj in est.items():
         gt, inside = interpolate_poses(ds.robots[r].ground_truth, traj.t)
         d = compose(frames["map"], traj.pose)[inside, :2] - gt[inside, :2]
-        sq.append((d ** 2).sum(axis=1))
+        sq.append((d**2).sum(axis=1))
     rmse = float(np.sqrt(np.concatenate(sq).mean()))
     assert rmse == pytest.approx(ev["metrics"]["team_ape_rmse"], abs=0.01)
     # without the alignment the common frame (robot1's start) is far from the world's
@@ -383,12 +402,25 @@ def test_read_dataset_returns_what_it_did_before_the_viewer_topics(tiny, tmp_pat
 
 def test_the_evaluate_rule_declares_the_alignment_files(tmp_path):
     cfg = tmp_path / "config.yaml"
-    cfg.write_text(yaml.safe_dump({"data_root": None, "datasets": ["landmark_field"], "seeds": [1, 2],
-                                   "methods": {"odometry": {"module": "odometry_method",
-                                                            "params": {"init": "oracle"}}},
-                                   "comparisons": [], "results": str(tmp_path / "r")}))
-    out = subprocess.run([SNAKEMAKE, "-n", "-p", "--configfile", str(cfg), "--replace-workflow-config"], cwd=REPO,
-                         capture_output=True, text=True, env=os.environ | {"HOME": str(tmp_path)})
+    cfg.write_text(
+        yaml.safe_dump(
+            {
+                "data_root": None,
+                "datasets": ["landmark_field"],
+                "seeds": [1, 2],
+                "methods": {"odometry": {"module": "odometry_method", "params": {"init": "oracle"}}},
+                "comparisons": [],
+                "results": str(tmp_path / "r"),
+            }
+        )
+    )
+    out = subprocess.run(
+        [SNAKEMAKE, "-n", "-p", "--configfile", str(cfg), "--replace-workflow-config"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        env=os.environ | {"HOME": str(tmp_path)},
+    )
     assert out.returncode == 0, out.stderr[-3000:]
     jobs = out.stdout + out.stderr
     assert "eval/landmark_field/odometry/seed1.tf.mcap" in jobs and "seed2.tf.mcap" in jobs
@@ -406,6 +438,7 @@ def test_the_layout_follows_world_and_shows_the_viewer_topics(posegraph_run):
     assert set(layout) >= {"configById", "globalVariables", "userNodes", "playbackConfig", "layout"}
     carried = set(mcap_io.topic_counts(mcap)) | set(mcap_io.topic_counts(run_dir / "estimate.mcap"))
     wanted = {"/world/map", "/estimate/map", "/estimate/landmarks"} | {
-        f"/{r}/{kind}" for r in ("robot1", "robot2") for kind in ("scan", "ground_truth_path", "estimate_path")}
+        f"/{r}/{kind}" for r in ("robot1", "robot2") for kind in ("scan", "ground_truth_path", "estimate_path")
+    }
     assert wanted <= carried
     assert all(config["topics"][t]["visible"] for t in wanted)

@@ -1,4 +1,5 @@
 """g2o reader: records, bad input with file and line, the benchmark graphs."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -32,21 +33,24 @@ def test_edges_may_come_before_their_vertices():
     assert parse_g2o(lines).n_edges == 1
 
 
-@pytest.mark.parametrize("line, problem", [
-    ("VERTEX_SE3:QUAT 2 0 0 0 0 0 0 1", "unsupported record 'VERTEX_SE3:QUAT'"),
-    ("VERTEX_SE2 2 0 0", "expected 4 fields, got 3"),
-    ("VERTEX_SE2 2 0 zero 0", "VERTEX_SE2: token 4 is 'zero', not a number"),
-    ("VERTEX_SE2 2 0 nan 0", "VERTEX_SE2: token 4 is 'nan', not a finite number"),
-    ("VERTEX_SE2 x 0 0 0", r"vertex id 'x' \(token 2\) is not an integer"),
-    ("EDGE_SE2 0 1 1 0 0 1 0 0 1 0 inf", "EDGE_SE2: token 12 is 'inf', not a finite number"),
-    ("VERTEX_SE2 1 0 0 0", "vertex 1 defined twice"),
-    ("EDGE_SE2 0 1 1 0 0 1 0 0 1 0", "expected 11 fields, got 10"),
-    ("EDGE_SE2 0 1 1 0 0 1 0 0 -1 0 1", "not positive definite"),
-    ("EDGE_SE2 0 1 1 0 0 1 2 0 1 0 1", "not positive definite"),
-    ("EDGE_SE2 1 1 1 0 0 1 0 0 1 0 1", "edge from vertex 1 to itself"),
-    ("EDGE_SE2 0 7 1 0 0 1 0 0 1 0 1", "vertex 7 is not defined"),
-    ("FIX 9", "FIX: vertex 9 is not defined"),
-])
+@pytest.mark.parametrize(
+    "line, problem",
+    [
+        ("VERTEX_SE3:QUAT 2 0 0 0 0 0 0 1", "unsupported record 'VERTEX_SE3:QUAT'"),
+        ("VERTEX_SE2 2 0 0", "expected 4 fields, got 3"),
+        ("VERTEX_SE2 2 0 zero 0", "VERTEX_SE2: token 4 is 'zero', not a number"),
+        ("VERTEX_SE2 2 0 nan 0", "VERTEX_SE2: token 4 is 'nan', not a finite number"),
+        ("VERTEX_SE2 x 0 0 0", r"vertex id 'x' \(token 2\) is not an integer"),
+        ("EDGE_SE2 0 1 1 0 0 1 0 0 1 0 inf", "EDGE_SE2: token 12 is 'inf', not a finite number"),
+        ("VERTEX_SE2 1 0 0 0", "vertex 1 defined twice"),
+        ("EDGE_SE2 0 1 1 0 0 1 0 0 1 0", "expected 11 fields, got 10"),
+        ("EDGE_SE2 0 1 1 0 0 1 0 0 -1 0 1", "not positive definite"),
+        ("EDGE_SE2 0 1 1 0 0 1 2 0 1 0 1", "not positive definite"),
+        ("EDGE_SE2 1 1 1 0 0 1 0 0 1 0 1", "edge from vertex 1 to itself"),
+        ("EDGE_SE2 0 7 1 0 0 1 0 0 1 0 1", "vertex 7 is not defined"),
+        ("FIX 9", "FIX: vertex 9 is not defined"),
+    ],
+)
 def test_bad_lines_raise_format_errors_with_file_and_line(line, problem):
     lines = GOOD.splitlines()[:3] + [line]
     with pytest.raises(FormatError, match=problem) as exc:

@@ -1,24 +1,29 @@
 """The true start pose every merge error and oracle input is measured from."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from mrslam.datasets.ground_truth import true_start_pose
 from mrslam.core.streams import Odometry, Poses, RobotStreams
+from mrslam.datasets.ground_truth import true_start_pose
 
 
 def robot(odom_t0: float, gt: Poses | None) -> RobotStreams:
     t = odom_t0 + np.arange(5) * 0.05
-    return RobotStreams(name="robot2", odom=Odometry(t=t, pose=np.zeros((5, 3)), twist=np.full((5, 2), np.nan)),
-                        ground_truth=gt)
+    return RobotStreams(
+        name="robot2", odom=Odometry(t=t, pose=np.zeros((5, 3)), twist=np.full((5, 2), np.nan)), ground_truth=gt
+    )
 
 
 # motion capture at 100 Hz, the robot driving along x at 1 m/s and turning
 # through +-pi (the unwrapped heading must be interpolated, not the wrapped one)
-GT = Poses(t=np.arange(0.0, 1.0, 0.01),
-           pose=np.column_stack([np.arange(0.0, 1.0, 0.01), np.zeros(100),
-                                 np.angle(np.exp(1j * (np.pi - 0.02 + np.arange(100) * 0.01)))]))
+GT = Poses(
+    t=np.arange(0.0, 1.0, 0.01),
+    pose=np.column_stack(
+        [np.arange(0.0, 1.0, 0.01), np.zeros(100), np.angle(np.exp(1j * (np.pi - 0.02 + np.arange(100) * 0.01)))]
+    ),
+)
 
 
 def test_interpolates_the_ground_truth_at_the_first_odometry_stamp():

@@ -1,5 +1,6 @@
 """Method `howard` on the simulated VICON lab, shortened to its first 40 s
 (robot 2 glimpses robot 1 at ~24 s), with 10 particles."""
+
 from __future__ import annotations
 
 from dataclasses import replace
@@ -9,10 +10,10 @@ import pytest
 
 from mrslam.algorithms import howard_method
 from mrslam.algorithms.interface import without_ground_truth
+from mrslam.core.streams import Dataset, Odometry, Poses, RobotDetections, Scans
 from mrslam.datasets import registry
 from mrslam.datasets.convert import build
 from mrslam.datasets.simulator import generate
-from mrslam.core.streams import Dataset, Odometry, Poses, RobotDetections, Scans
 from mrslam.pipelines.run_stage import oracle_inputs
 from mrslam.reports.trajectory_metrics import ape_team, associate, merge_error
 
@@ -36,9 +37,13 @@ def _cut(ds: Dataset, t_end: float) -> Dataset:
 
     robots = {}
     for name, rs in ds.robots.items():
-        robots[name] = replace(rs, odom=keep(rs.odom, Odometry), scans=keep(rs.scans, Scans),
-                               ground_truth=keep(rs.ground_truth, Poses),
-                               detections=keep(rs.detections, RobotDetections))
+        robots[name] = replace(
+            rs,
+            odom=keep(rs.odom, Odometry),
+            scans=keep(rs.scans, Scans),
+            ground_truth=keep(rs.ground_truth, Poses),
+            detections=keep(rs.detections, RobotDetections),
+        )
     return Dataset(name=ds.name, robots=robots, metadata=dict(ds.metadata))
 
 
@@ -70,6 +75,6 @@ def test_unknown_initial_poses_merge_at_the_glimpse(vicon):
     start = {r: rs.ground_truth.pose[0] for r, rs in vicon.robots.items()}
     trans, rot = merge_error(start["robot1"], start["robot2"], m.start_in_common, np.zeros(3))
     assert trans < 0.3 and rot < 0.1
-    assert res.trajectories["robot2"].t[0] < 3.0                 # replayed back to near its start
+    assert res.trajectories["robot2"].t[0] < 3.0  # replayed back to near its start
     assert res.phases["integration"] > 0
     assert _team_ape(vicon, res) < ENCOUNTER_BOUND

@@ -1,5 +1,6 @@
 """Batch update (Algorithm 2): pairing, joint weights, and the fused maps
 (log-odds sum after alignment) written into the joint filter's tile pool."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -9,6 +10,7 @@ from mrslam.algorithms.hybrid import batch_update, joint_weights, pair, regenera
 from mrslam.algorithms.rbpf import DenseGrid, fuse_grids, normalized_weights, transform_grid
 from mrslam.algorithms.rbpf.pool_add import add_grids
 from mrslam.algorithms.rbpf.pool_transfer import transfer
+
 from helpers.hybrid_room import MU, PARAMS, assert_pool_consistent, room_filter
 
 SIGMA = np.diag([0.01, 0.01, 0.001])
@@ -47,16 +49,15 @@ def test_every_particle_holds_both_poses(merged):
     assert len(fa.robots) == 2 and out.slot == 1
     assert np.array_equal(fa.poses(1), regen.poses[out.pairs_b])
     assert np.array_equal(fa.robots[1].last_odom, fb.robots[0].last_odom)
-    assert sorted(out.pairs_a) == list(range(fa.n))          # each of a's particles once
-    assert out.tiles_computed > 0                             # b's maps were fused tile by tile
+    assert sorted(out.pairs_a) == list(range(fa.n))  # each of a's particles once
+    assert out.tiles_computed > 0  # b's maps were fused tile by tile
 
 
 def test_fused_map_is_the_aligned_log_odds_sum(merged):
     fa, _, a_maps, b_maps, _, regen, out = merged
     for i in range(fa.n):
         parent = regen.parents[out.pairs_b[i]]
-        expected = fuse_grids(a_maps[out.pairs_a[i]], transform_grid(b_maps[parent], MU),
-                              PARAMS.l_min, PARAMS.l_max)
+        expected = fuse_grids(a_maps[out.pairs_a[i]], transform_grid(b_maps[parent], MU), PARAMS.l_min, PARAMS.l_max)
         got, want = _same_lattice(fa.map_of(i), expected)
         assert np.allclose(got, want, atol=1e-5)
 
@@ -100,7 +101,7 @@ def test_pairing_options():
     w = normalized_weights(rng.normal(size=8))
     ia, ib = pair(w, 10, 8, rng)
     assert sorted(ia) == list(range(8)) and len(set(ib)) == 8 and ib.max() < 10
-    ia, ib = pair(w[:5], 10, 8, rng)                         # populate: 5 particles to 8
+    ia, ib = pair(w[:5], 10, 8, rng)  # populate: 5 particles to 8
     assert len(ia) == 8 and set(range(5)) <= set(ia)
     ia, ib = pair(w, 3, 8, rng, "independent")
     assert len(ia) == len(ib) == 8 and ib.max() < 3
@@ -114,7 +115,7 @@ def test_transfer_shares_equal_fused_tiles_and_keeps_copy_on_write():
     counts stay exact, and a later write into one particle's map leaves its
     siblings' maps as they were."""
     fa, fb = room_filter(6, 25), room_filter(7, 25)
-    src = np.array([0, 0, 1, 1, 2, 2])                        # pairs read identical maps
+    src = np.array([0, 0, 1, 1, 2, 2])  # pairs read identical maps
     moved = [transform_grid(fb.map_of(int(j)), MU) for j in src]
     expected = [fuse_grids(fa.map_of(i), moved[i], PARAMS.l_min, PARAMS.l_max) for i in range(6)]
     held_b = int(np.count_nonzero(fb.maps.tables[src] >= 0))

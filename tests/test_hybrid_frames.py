@@ -1,6 +1,7 @@
 """How the hybrid method reports frames and merges when the joint filter
 did not start with robot1: the result is re-expressed in robot1's start
 frame (`frame_origin`), which the evaluator measures merges against."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -10,6 +11,7 @@ from mrslam.algorithms.hybrid import HybridParams, HybridSLAM
 from mrslam.algorithms.interface import PhaseTimer
 from mrslam.algorithms.rbpf import RBPFParams
 from mrslam.core.se2 import compose, inverse
+
 from helpers.rbpf_world import room_run
 
 COV = np.diag([1e-6, 1e-6, 1e-8])
@@ -27,8 +29,8 @@ def _team(n_robots: int = 3):
 
 def test_a_joint_filter_started_by_robot2_is_reported_in_robot1s_frame():
     slam, _ = _team()
-    t23 = np.array([1.0, 2.0, 0.5])        # robot3's start in robot2's frame
-    t21 = np.array([-3.0, 0.5, -1.0])      # robot1's start in robot2's frame
+    t23 = np.array([1.0, 2.0, 0.5])  # robot3's start in robot2's frame
+    t21 = np.array([-3.0, 0.5, -1.0])  # robot1's start in robot2's frame
     slam.merge("robot3", t23, COV, 5.0, into="robot2")
     slam.merge("robot1", t21, COV, 9.0)
     res = hybrid_method._result(slam, PhaseTimer(), slam.params)
@@ -66,8 +68,8 @@ def test_the_pre_merge_path_is_carried_by_the_regeneration_transform():
     mu = np.array([2.0, -1.0, 0.7])
     slam.merge("robot2", mu, COV, 1.2, into="robot1")
     t, pose = slam.trajectory("robot2")
-    assert np.array_equal(t[:len(t_pre)], t_pre)
+    assert np.array_equal(t[: len(t_pre)], t_pre)
     # With a tight covariance each joint particle's path is its parent's, moved by mu.
     best_parent = int(slam.joint.carried["robot2.parent"][slam.best()])
     parent_path = slam.robots["robot2"].lineage.path(best_parent, 0)[1]
-    assert np.allclose(pose[:len(t_pre)], compose(mu, parent_path))
+    assert np.allclose(pose[: len(t_pre)], compose(mu, parent_path))

@@ -1,6 +1,7 @@
 """The `hybrid` method end to end: on a shortened vicon_lab it merges the
 two robots by map merging and tracks both in one frame; robots whose maps
 never overlap stay in their own frames."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -10,11 +11,12 @@ from mrslam.algorithms import hybrid_method
 from mrslam.algorithms.interface import MethodResult, without_ground_truth
 from mrslam.algorithms.params import ParamError
 from mrslam.core.se2 import between
+from mrslam.core.streams import Dataset, Odometry, RobotStreams, Scans
 from mrslam.datasets import registry
 from mrslam.datasets.convert import build
 from mrslam.datasets.simulator import generate
-from mrslam.core.streams import Dataset, Odometry, RobotStreams, Scans
 from mrslam.reports import trajectory_metrics as tm
+
 from helpers.rbpf_world import CORRIDOR, corridor_run, room_dataset
 
 PARAMS = {"particles": 10}
@@ -31,10 +33,18 @@ def _head(ds: Dataset, seconds: float) -> Dataset:
         s, o = rs.scans, rs.odom
         m, mo = s.t <= seconds, o.t <= seconds + 1.0
         robots[name] = RobotStreams(
-            name=name, ground_truth=rs.ground_truth,
+            name=name,
+            ground_truth=rs.ground_truth,
             odom=Odometry(t=o.t[mo], pose=o.pose[mo], twist=o.twist[mo]),
-            scans=Scans(t=s.t[m], ranges=s.ranges[m], angle_min=s.angle_min, angle_increment=s.angle_increment,
-                        range_min=s.range_min, range_max=s.range_max))
+            scans=Scans(
+                t=s.t[m],
+                ranges=s.ranges[m],
+                angle_min=s.angle_min,
+                angle_increment=s.angle_increment,
+                range_min=s.range_min,
+                range_max=s.range_max,
+            ),
+        )
     return Dataset(name=ds.name, robots=robots, grid_map=ds.grid_map, metadata=ds.metadata)
 
 
@@ -90,10 +100,17 @@ def test_robots_that_never_overlap_stay_in_their_own_frames():
     run = corridor_run(length=12.0, step=0.3, seed=4)
     t = np.arange(len(run.truth)) * 0.1
     corridor = RobotStreams(
-        name="robot2", odom=Odometry(t=t, pose=run.odom, twist=np.full((len(t), 2), np.nan)),
-        scans=Scans(t=t, ranges=run.ranges, angle_min=float(run.laser.angles[0]),
-                    angle_increment=float(run.laser.angles[1] - run.laser.angles[0]), range_min=0.0,
-                    range_max=float(run.laser.range_max)))
+        name="robot2",
+        odom=Odometry(t=t, pose=run.odom, twist=np.full((len(t), 2), np.nan)),
+        scans=Scans(
+            t=t,
+            ranges=run.ranges,
+            angle_min=float(run.laser.angles[0]),
+            angle_increment=float(run.laser.angles[1] - run.laser.angles[0]),
+            range_min=0.0,
+            range_max=float(run.laser.range_max),
+        ),
+    )
     assert CORRIDOR.size
     ds = Dataset(name="apart", robots={"robot1": room, "robot2": corridor})
     res = hybrid_method.run(without_ground_truth(ds), {"particles": 4, "merge_interval_s": 1.0}, seed=0)
@@ -134,23 +151,30 @@ def test_a_wrong_first_success_is_never_committed_by_the_default(monkeypatch):
     from mrslam.algorithms.map_merging import Hypothesis, MergeResult
     from mrslam.algorithms.map_merging.alignment import Agreement
 
-    cov = np.diag([0.02 ** 2, 0.02 ** 2, np.radians(0.5) ** 2])
+    cov = np.diag([0.02**2, 0.02**2, np.radians(0.5) ** 2])
     script = [np.array([25.0, 3.0, 0.0]), np.array([0.5, 0.2, 0.0]), np.array([0.51, 0.2, 0.0])]
 
     def scripted(_a, _b, _p):
         transform = script[min(scripted.calls, len(script) - 1)]
         scripted.calls += 1
         walls = Agreement(0.95, 950, 50, 200 + 50 * scripted.calls, walls_confirmed=180, walls_contradicted=20)
-        return MergeResult(transform=transform, covariance=cov, success=True, acceptance=0.95, reason="scripted",
-                           hypotheses=[Hypothesis(transform=transform, score=walls)])
+        return MergeResult(
+            transform=transform,
+            covariance=cov,
+            success=True,
+            acceptance=0.95,
+            reason="scripted",
+            hypotheses=[Hypothesis(transform=transform, score=walls)],
+        )
 
     ds = room_dataset(robots=2, step=0.3)
     committed = {}
     for conf in (0, 1):
         scripted.calls = 0
         monkeypatch.setattr(joint_filter, "relative_pose", scripted)
-        res = hybrid_method.run(without_ground_truth(ds), {"particles": 4, "merge_interval_s": 1.0,
-                                                           "merge_confirmations": conf}, seed=0)
+        res = hybrid_method.run(
+            without_ground_truth(ds), {"particles": 4, "merge_interval_s": 1.0, "merge_confirmations": conf}, seed=0
+        )
         committed[conf] = res.merges[0].start_in_common
     np.testing.assert_allclose(committed[0], script[0])
     np.testing.assert_allclose(committed[1], script[2])

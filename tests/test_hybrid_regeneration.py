@@ -1,5 +1,6 @@
 """Particle regeneration (Algorithm 1): count, the distribution of the
 regenerated poses, and how the maps follow."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -11,9 +12,7 @@ from mrslam.algorithms.rbpf import DenseGrid, transform_grid
 from mrslam.core.se2 import compose, wrap
 
 MU = np.array([2.0, -1.0, 0.7])
-SIGMA = np.array([[0.04, 0.01, 0.002],
-                  [0.01, 0.09, -0.003],
-                  [0.002, -0.003, 0.0025]])
+SIGMA = np.array([[0.04, 0.01, 0.002], [0.01, 0.09, -0.003], [0.002, -0.003, 0.0025]])
 
 
 def _poses(n, rng):
@@ -67,7 +66,7 @@ def test_sample_mean_and_covariance_match_f_sigma_f_transposed():
     cov = d.T @ d / k
     # Sampling error of a covariance estimate: entry (i, j) has sd
     # sqrt((S_ii S_jj + S_ij^2) / k); allow 4 of them.
-    sd = np.sqrt((np.outer(np.diag(expected), np.diag(expected)) + expected ** 2) / k)
+    sd = np.sqrt((np.outer(np.diag(expected), np.diag(expected)) + expected**2) / k)
     assert np.all(np.abs(cov - expected) < 4 * sd), (cov, expected)
     assert np.all(np.abs(d.mean(axis=0)) < 4 * np.sqrt(np.diag(expected) / k))
 

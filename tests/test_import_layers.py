@@ -2,6 +2,7 @@
 (README, "Layout"). Every import statement counts, also those inside
 functions or under `if TYPE_CHECKING:`, since an import moved into a
 function hides a circle without removing it."""
+
 from __future__ import annotations
 
 import ast
@@ -42,7 +43,7 @@ def imports_of(name: str, path: Path, known: set[str]) -> set[str]:
             targets = [a.name for a in node.names]
         elif isinstance(node, ast.ImportFrom):
             if node.level:
-                base = package.split(".")[:len(package.split(".")) - node.level + 1]
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
                 source = ".".join(base + ([node.module] if node.module else []))
             else:
                 source = node.module or ""
@@ -119,8 +120,13 @@ def test_no_module_imports_itself_through_others():
 
 @pytest.mark.parametrize("package", PACKAGES)
 def test_packages_import_only_the_layers_below(package):
-    wrong = sorted(f"{a} -> {b}" for a, targets in import_graph().items() if package_of(a) == package
-                   for b in targets if package_of(b) not in MAY_IMPORT[package] | {package})
+    wrong = sorted(
+        f"{a} -> {b}"
+        for a, targets in import_graph().items()
+        if package_of(a) == package
+        for b in targets
+        if package_of(b) not in MAY_IMPORT[package] | {package}
+    )
     assert wrong == []
 
 

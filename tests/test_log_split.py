@@ -1,4 +1,5 @@
 """The multi-robot protocol for single-robot logs, and the odometry model."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -6,10 +7,10 @@ import pytest
 
 from mrslam.core import motion_model as mm
 from mrslam.core.se2 import between, compose, wrap
+from mrslam.core.streams import Poses, Scans
 from mrslam.datasets.detections import DetectionSensor, synthesize
 from mrslam.datasets.errors import ConfigError
 from mrslam.datasets.log_split import segment_bounds, split_log
-from mrslam.core.streams import Poses, Scans
 
 
 def corridor_log(n=400, beams=181, free=20.0):
@@ -21,13 +22,22 @@ def corridor_log(n=400, beams=181, free=20.0):
     y = np.select([side == 0, side == 1, side == 2, side == 3], [0 * u, u, 10 + 0 * u, 10 - u])
     th = wrap(side * np.pi / 2)
     t = np.arange(n) * 0.5 + 100.0
-    scans = Scans(t=t, ranges=np.full((n, beams), free, np.float32), angle_min=-np.pi / 2,
-                  angle_increment=np.pi / (beams - 1), range_min=0.0, range_max=30.0)
+    scans = Scans(
+        t=t,
+        ranges=np.full((n, beams), free, np.float32),
+        angle_min=-np.pi / 2,
+        angle_increment=np.pi / (beams - 1),
+        range_min=0.0,
+        range_max=30.0,
+    )
     return t, np.column_stack([x, y, th]), scans
 
 
-PROTOCOL = {"split": {"segments": 2}, "odometry": {"source": "simulated"},
-            "detections": {"max_range": 6.0, "range_sigma": 0.0, "bearing_sigma": 0.0, "heading_sigma": 0.0}}
+PROTOCOL = {
+    "split": {"segments": 2},
+    "odometry": {"source": "simulated"},
+    "detections": {"max_range": 6.0, "range_sigma": 0.0, "bearing_sigma": 0.0, "heading_sigma": 0.0},
+}
 
 
 def test_segments_start_in_their_own_frame_at_time_zero():
@@ -80,9 +90,18 @@ def test_bad_boundaries_are_config_errors():
 def test_detections_only_within_range_and_with_line_of_sight():
     t = np.arange(5.0)
     beams = 181
-    scan = lambda r: Scans(t=t, ranges=np.full((5, beams), r, np.float32), angle_min=-np.pi / 2,
-                           angle_increment=np.pi / (beams - 1), range_min=0, range_max=30)
-    still = lambda x, y, th: Poses(t=t, pose=np.tile([x, y, th], (5, 1)))
+
+    def scan(r):
+        return Scans(
+            t=t,
+            ranges=np.full((5, beams), r, np.float32),
+            angle_min=-np.pi / 2,
+            angle_increment=np.pi / (beams - 1),
+            range_min=0,
+            range_max=30,
+        )
+
+    still = lambda x, y, th: Poses(t=t, pose=np.tile([x, y, th], (5, 1)))  # noqa: E731
     sensor = DetectionSensor(max_range=6.0, range_sigma=0, bearing_sigma=0, heading_sigma=0, clearance=0.3)
     rng = np.random.default_rng(0)
     # robot 2 four metres ahead of robot 1, facing it

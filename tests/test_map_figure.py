@@ -1,5 +1,6 @@
 """The report's map figure: the estimate against the true map where there
 is one, aligned as the evaluate stage aligns it."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -21,10 +22,9 @@ def test_agreement_flags_the_cells_behind_precision_and_recall():
     occ = room()
     truth = GridMap(occupancy=occ, origin=(0.0, 0.0), resolution=0.05)
     est = occ.copy()
-    est[40, 10:70] = 1            # a wall that is not there
-    est[:, 75:] = 0               # the east wall seen as free space: missed
-    a = mm.map_agreement(GridMap(occupancy=est, origin=(0.0, 0.0), resolution=0.05), truth,
-                         Alignment(0.0, np.zeros(2)))
+    est[40, 10:70] = 1  # a wall that is not there
+    est[:, 75:] = 0  # the east wall seen as free space: missed
+    a = mm.map_agreement(GridMap(occupancy=est, origin=(0.0, 0.0), resolution=0.05), truth, Alignment(0.0, np.zeros(2)))
     spurious = a.walls[~a.wall_true]
     assert len(spurious) and np.allclose(spurious[:, 1], 40.5 * 0.05)
     missed = a.surface[~a.surface_found]
@@ -32,15 +32,17 @@ def test_agreement_flags_the_cells_behind_precision_and_recall():
     # last three cells of the north and south walls, > 0.1 m from any wall left
     assert len(missed) == 78 + 2 * 3 and (missed[:, 0] > 3.8).all()
     assert (a.precision, a.recall) == mm.occupancy_precision_recall(
-        GridMap(occupancy=est, origin=(0.0, 0.0), resolution=0.05), truth, Alignment(0.0, np.zeros(2)))
+        GridMap(occupancy=est, origin=(0.0, 0.0), resolution=0.05), truth, Alignment(0.0, np.zeros(2))
+    )
 
 
 def _dataset(truth: GridMap) -> Dataset:
     t = np.linspace(0.0, 10.0, 50)
     gt = Poses(t=t, pose=np.column_stack([1 + 0.2 * t, 2 + 0.1 * t, np.zeros_like(t)]))
     odom = Odometry(t=t, pose=np.zeros((50, 3)), twist=np.full((50, 2), np.nan))
-    return Dataset(name="room", robots={"robot1": RobotStreams(name="robot1", odom=odom, ground_truth=gt)},
-                   grid_map=truth)
+    return Dataset(
+        name="room", robots={"robot1": RobotStreams(name="robot1", odom=odom, ground_truth=gt)}, grid_map=truth
+    )
 
 
 @pytest.mark.parametrize("frame, against_truth", [("common", True), ("own", False)])
@@ -48,8 +50,11 @@ def test_map_figure_is_drawn_against_the_truth_only_in_a_common_frame(tmp_path, 
     truth = GridMap(occupancy=room(), origin=(0.0, 0.0), resolution=0.05)
     ds = _dataset(truth)
     # the estimate in a frame shifted by (-1, -2): the run's trajectory says so
-    est_traj = {"robot1": Poses(t=ds.robots["robot1"].ground_truth.t,
-                                pose=ds.robots["robot1"].ground_truth.pose - [1.0, 2.0, 0.0])}
+    est_traj = {
+        "robot1": Poses(
+            t=ds.robots["robot1"].ground_truth.t, pose=ds.robots["robot1"].ground_truth.pose - [1.0, 2.0, 0.0]
+        )
+    }
     maps = tmp_path / "maps.npz"
     np.savez(maps, grid=truth.occupancy, grid_origin=np.array([-1.0, -2.0]), grid_resolution=np.array(0.05))
     drawn = {}

@@ -1,6 +1,7 @@
 """Map merging (relativePose): Hough spectra, rotation and translation
 recovery on synthetic maps with a known transform, and refusal on maps
 that do not overlap."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -24,19 +25,49 @@ def _box(cx, cy, w, h):
 # An office floor with no symmetry: outer walls with a notch, rooms of
 # different sizes, a diagonal wall and some furniture.
 OFFICE = np.array(
-    [(0, 0, 16, 0), (16, 0, 16, 9), (16, 9, 11, 9), (11, 9, 11, 12), (11, 12, 0, 12), (0, 12, 0, 0),
-     (4, 0, 4, 3.5), (4, 5, 4, 8), (0, 8, 2.5, 8), (3.5, 8, 7, 8), (7, 8, 7, 12), (9, 0, 9, 2.5),
-     (9, 3.8, 9, 6), (9, 6, 13, 6), (14.2, 6, 16, 6), (11, 9, 13.5, 7.3), (5.5, 3.5, 7.5, 5.5)]
-    + _box(12.5, 2.5, 1.2, 0.8) + _box(2, 10.5, 0.6, 1.4) + _box(6.3, 1.2, 0.5, 0.5) + _box(14.5, 8, 0.8, 0.5),
-    dtype=float)
+    [
+        (0, 0, 16, 0),
+        (16, 0, 16, 9),
+        (16, 9, 11, 9),
+        (11, 9, 11, 12),
+        (11, 12, 0, 12),
+        (0, 12, 0, 0),
+        (4, 0, 4, 3.5),
+        (4, 5, 4, 8),
+        (0, 8, 2.5, 8),
+        (3.5, 8, 7, 8),
+        (7, 8, 7, 12),
+        (9, 0, 9, 2.5),
+        (9, 3.8, 9, 6),
+        (9, 6, 13, 6),
+        (14.2, 6, 16, 6),
+        (11, 9, 13.5, 7.3),
+        (5.5, 3.5, 7.5, 5.5),
+    ]
+    + _box(12.5, 2.5, 1.2, 0.8)
+    + _box(2, 10.5, 0.6, 1.4)
+    + _box(6.3, 1.2, 0.5, 0.5)
+    + _box(14.5, 8, 0.8, 0.5),
+    dtype=float,
+)
 # A different building: a long hall with bays on one side.
-HALL = np.array([(0, 0, 24, 0), (24, 0, 24, 5), (24, 5, 0, 5), (0, 5, 0, 0)]
-                + [seg for k in range(5) for seg in [(3 + 4.5 * k, 5, 3 + 4.5 * k, 3.2)]]
-                + _box(20, 1.5, 1.0, 1.0), dtype=float)
+HALL = np.array(
+    [(0, 0, 24, 0), (24, 0, 24, 5), (24, 5, 0, 5), (0, 5, 0, 0)]
+    + [seg for k in range(5) for seg in [(3 + 4.5 * k, 5, 3 + 4.5 * k, 3.2)]]
+    + _box(20, 1.5, 1.0, 1.0),
+    dtype=float,
+)
 
 
-def synthetic_map(walls: np.ndarray, frame, centre, radius: float, rng: np.random.Generator,
-                  noise: float = 0.01, extent=(-2.0, -2.0, 26.0, 14.0)) -> DenseGrid:
+def synthetic_map(
+    walls: np.ndarray,
+    frame,
+    centre,
+    radius: float,
+    rng: np.random.Generator,
+    noise: float = 0.01,
+    extent=(-2.0, -2.0, 26.0, 14.0),
+) -> DenseGrid:
     """Log-odds grid, in the frame whose pose in the world is `frame`, of
     what a robot sees within `radius` of `centre` (world): wall cells
     occupied, the other cells inside the building free, plus `noise` (a
@@ -86,7 +117,7 @@ def test_recovers_a_known_transform_over_the_full_circle(map_a, theta):
     frame_b = np.array([rng.uniform(3, 12), rng.uniform(2, 9), theta])
     # b sees the east part of the floor, a the west: they share about half.
     map_b = synthetic_map(OFFICE, frame_b, centre=(11.0, 6.0), radius=7.0, rng=rng)
-    truth = frame_b                                   # b's frame in a's (a's frame is the world)
+    truth = frame_b  # b's frame in a's (a's frame is the world)
     res = relative_pose(map_a, map_b)
     trans, rot = transform_error(res.transform, truth)
     assert res.success, res.reason
@@ -130,14 +161,18 @@ def test_acceptance_index_is_one_for_a_map_against_itself(map_a):
 
 def test_hough_spectrum_ignores_translation_and_shifts_with_rotation():
     rng = np.random.default_rng(3)
-    pts = np.vstack([np.column_stack([np.linspace(0, 5, 200), np.full(200, 1.0)]),
-                     np.column_stack([np.full(150, 4.0), np.linspace(-2, 2, 150)]),
-                     rng.uniform(-3, 3, (40, 2))])
+    pts = np.vstack(
+        [
+            np.column_stack([np.linspace(0, 5, 200), np.full(200, 1.0)]),
+            np.column_stack([np.full(150, 4.0), np.linspace(-2, 2, 150)]),
+            rng.uniform(-3, 3, (40, 2)),
+        ]
+    )
     n = 180
     hs = hough_transform(pts, n, 0.05, 12.0).spectrum
     moved = hough_transform(pts + np.array([2.3, -1.7]), n, 0.05, 12.0).spectrum
     assert np.corrcoef(hs, moved)[0, 1] > 0.99
-    k = 40                                                # 40 degrees
+    k = 40  # 40 degrees
     phi = k * np.pi / n
     c, s = np.cos(phi), np.sin(phi)
     ht = hough_transform(pts, n, 0.05, 12.0)

@@ -1,4 +1,5 @@
 """Map and landmark error against ground truth, in the aligned frame."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -37,8 +38,8 @@ def test_spurious_walls_lower_precision_and_unseen_walls_do_not_lower_recall():
     truth = room()
     est = room()
     occ = est.occupancy.copy()
-    occ[40, 10:70] = 1            # a wall that is not there
-    occ[:, 60:] = -1              # the east part was never seen
+    occ[40, 10:70] = 1  # a wall that is not there
+    occ[:, 60:] = -1  # the east part was never seen
     est = GridMap(occupancy=occ, origin=est.origin, resolution=est.resolution)
     p, r = mm.occupancy_precision_recall(est, truth, IDENTITY)
     assert p < 0.9
@@ -48,10 +49,10 @@ def test_spurious_walls_lower_precision_and_unseen_walls_do_not_lower_recall():
 def test_inside_of_a_solid_obstacle_is_not_counted_as_missed():
     truth = room()
     occ = truth.occupancy.copy()
-    occ[30:50, 30:50] = 1          # a solid 1 m box in the room
+    occ[30:50, 30:50] = 1  # a solid 1 m box in the room
     truth = GridMap(occupancy=occ, origin=truth.origin, resolution=truth.resolution)
     seen = occ.copy()
-    seen[31:49, 31:49] = -1        # a range sensor sees only its faces
+    seen[31:49, 31:49] = -1  # a range sensor sees only its faces
     est = GridMap(occupancy=seen, origin=truth.origin, resolution=truth.resolution)
     # the room's walls but its four outer corners (no free neighbour), the box's faces
     room_faces, box_faces = 4 * 80 - 8, 4 * 20 - 4
@@ -85,8 +86,9 @@ def test_distance_is_measured_in_the_plane_not_on_the_true_lattice(rows_off, agr
 
 
 def test_landmark_rmse_matches_ids_and_applies_the_alignment():
-    truth = LandmarkMap(landmark_id=np.array([1, 2, 3]), xy=np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 2.0]]),
-                        sd=np.zeros((3, 2)))
+    truth = LandmarkMap(
+        landmark_id=np.array([1, 2, 3]), xy=np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 2.0]]), sd=np.zeros((3, 2))
+    )
     # estimate in a frame rotated by 90 degrees, one landmark 0.3 m off, one extra id
     rot = np.array([[0.0, 1.0], [-1.0, 0.0]])  # world -> estimate frame
     xy = truth.xy @ rot.T
@@ -94,4 +96,4 @@ def test_landmark_rmse_matches_ids_and_applies_the_alignment():
     est = LandmarkMap(landmark_id=np.array([1, 2, 3, 9]), xy=np.vstack([xy, [[5.0, 5.0]]]), sd=np.zeros((4, 2)))
     rmse, n = mm.landmark_rmse(est, truth, Alignment(rotation=np.pi / 2, translation=np.zeros(2)))
     assert n == 3
-    assert rmse == pytest.approx(np.sqrt(0.3 ** 2 / 3))
+    assert rmse == pytest.approx(np.sqrt(0.3**2 / 3))

@@ -1,4 +1,5 @@
 """The canonical MCAP file: round trips, third-party readers, atomic writes."""
+
 from __future__ import annotations
 
 import io
@@ -9,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import toy_dataset
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from mcap.reader import make_reader
@@ -17,6 +17,8 @@ from mcap_ros2.decoder import DecoderFactory
 
 from mrslam.datasets import mcap_io
 from mrslam.datasets.errors import FormatError, MissingFileError
+
+from helpers import toy_dataset
 
 BIN = Path(sys.executable).parent
 
@@ -56,8 +58,9 @@ def test_same_dataset_gives_identical_bytes(tmp_path):
 
 
 @settings(max_examples=25, deadline=None)
-@given(st.lists(st.floats(0, 2e6, allow_nan=False), min_size=1, max_size=20, unique=True),
-       st.floats(-np.pi, np.pi - 1e-9))
+@given(
+    st.lists(st.floats(0, 2e6, allow_nan=False), min_size=1, max_size=20, unique=True), st.floats(-np.pi, np.pi - 1e-9)
+)
 def test_stamps_and_headings_survive_the_round_trip(times, theta):
     t = np.sort(np.array(times))
     for x in t:
@@ -76,13 +79,26 @@ def test_file_uses_ros2_profile_cdr_and_full_type_names(tmp_path):
         summary = reader.get_summary()
     schemas = {s.name: s.encoding for s in summary.schemas.values()}
     assert set(schemas.values()) == {"ros2msg"}
-    assert {"nav_msgs/msg/Odometry", "sensor_msgs/msg/LaserScan", "geometry_msgs/msg/PoseStamped",
-            "mrslam_msgs/msg/LandmarkObservation", "mrslam_msgs/msg/RobotDetection",
-            "mrslam_msgs/msg/LandmarkArray", "nav_msgs/msg/OccupancyGrid"} <= set(schemas)
+    assert {
+        "nav_msgs/msg/Odometry",
+        "sensor_msgs/msg/LaserScan",
+        "geometry_msgs/msg/PoseStamped",
+        "mrslam_msgs/msg/LandmarkObservation",
+        "mrslam_msgs/msg/RobotDetection",
+        "mrslam_msgs/msg/LandmarkArray",
+        "nav_msgs/msg/OccupancyGrid",
+    } <= set(schemas)
     assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
     topics = {c.topic for c in summary.channels.values()}
-    assert {"/robot1/odom", "/robot1/scan", "/robot1/ground_truth", "/robot1/landmarks",
-            "/robot1/robot_detections", "/world/landmarks", "/world/map"} <= topics
+    assert {
+        "/robot1/odom",
+        "/robot1/scan",
+        "/robot1/ground_truth",
+        "/robot1/landmarks",
+        "/robot1/robot_detections",
+        "/world/landmarks",
+        "/world/map",
+    } <= topics
 
 
 def test_mcap_ros2_decoder_reads_every_message(tmp_path):
@@ -102,8 +118,11 @@ def test_mcap_ros2_decoder_reads_every_message(tmp_path):
     assert ("/robot1/odom", "robot1/odom") in frames
     assert ("/robot2/scan", "robot2/laser") in frames
     assert ("/robot1/ground_truth", "world") in frames
-    assert {("/tf", "robot1/odom"), ("/tf_static", "robot2/base_link"), ("/robot1/ground_truth_path", "world")} \
-        <= frames
+    assert {
+        ("/tf", "robot1/odom"),
+        ("/tf_static", "robot2/base_link"),
+        ("/robot1/ground_truth_path", "world"),
+    } <= frames
 
 
 def test_rosbags_reader_iterates_every_topic(tmp_path):
@@ -122,8 +141,13 @@ def test_rosbags_reader_iterates_every_topic(tmp_path):
 
 def test_evo_traj_reads_ground_truth_and_odometry(tmp_path):
     path = mcap_io.write_dataset(tmp_path / "toy.mcap", toy_dataset())
-    out = subprocess.run([str(BIN / "evo_traj"), "mcap", str(path), "/robot1/ground_truth", "/robot2/odom"],
-                         capture_output=True, text=True, cwd=tmp_path, env=os.environ | {"HOME": str(tmp_path)})
+    out = subprocess.run(
+        [str(BIN / "evo_traj"), "mcap", str(path), "/robot1/ground_truth", "/robot2/odom"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env=os.environ | {"HOME": str(tmp_path)},
+    )
     assert out.returncode == 0, out.stderr
     assert "/robot1/ground_truth" in out.stdout and "50 poses" in out.stdout
 
@@ -173,8 +197,13 @@ def test_columnar_fast_path_agrees_with_per_message_decoding(tmp_path):
     with open(path, "rb") as f:
         for schema, channel, message in make_reader(f).iter_messages():
             by_topic.setdefault(channel.topic, (schema.name, []))[1].append(message.data)
-    kinds = {"/robot1/odom": "odom", "/robot1/scan": "scan", "/robot2/ground_truth": "ground_truth",
-             "/robot1/landmarks": "landmarks", "/robot2/robot_detections": "robot_detections"}
+    kinds = {
+        "/robot1/odom": "odom",
+        "/robot1/scan": "scan",
+        "/robot2/ground_truth": "ground_truth",
+        "/robot1/landmarks": "landmarks",
+        "/robot2/robot_detections": "robot_detections",
+    }
     for topic, kind in kinds.items():
         msgtype, raws = by_topic[topic]
         fast = decode_columns(store, msgtype, raws)
@@ -189,12 +218,18 @@ def test_columnar_decoding_declines_messages_of_different_layouts():
 
     store = mcap_io.typestore()
     T = store.types
-    header = lambda frame: T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=1, nanosec=2),
-                                                    frame_id=frame)
-    pose = T["geometry_msgs/msg/Pose"](position=T["geometry_msgs/msg/Point"](x=1.0, y=2.0, z=0.0),
-                                       orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0))
-    raws = [store.serialize_cdr(T[mcap_io.POSE_STAMPED](header=header(f), pose=pose), mcap_io.POSE_STAMPED)
-            for f in ("ab", "cd")]
+
+    def header(frame):
+        return T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=1, nanosec=2), frame_id=frame)
+
+    pose = T["geometry_msgs/msg/Pose"](
+        position=T["geometry_msgs/msg/Point"](x=1.0, y=2.0, z=0.0),
+        orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+    )
+    raws = [
+        store.serialize_cdr(T[mcap_io.POSE_STAMPED](header=header(f), pose=pose), mcap_io.POSE_STAMPED)
+        for f in ("ab", "cd")
+    ]
     assert decode_columns(store, mcap_io.POSE_STAMPED, raws) is None  # same length, other string
     assert decode_columns(store, mcap_io.POSE_STAMPED, raws[:1])["pose.position.y"][0] == 2.0
 
@@ -234,9 +269,12 @@ def test_a_flipped_byte_anywhere_is_a_format_error(tmp_path, where):
     path = mcap_io.write_dataset(tmp_path / "toy.mcap", toy_dataset())
     data = path.read_bytes()
     start, length = _chunk_span(path)
-    at = {"chunk": [start + length // 2], "record length": [start + 6],
-          "summary": [int.from_bytes(data[-28:-20], "little") + 40],
-          "metadata": [data.rfind(b"a test", 0, len(data) - 200)]}[where]
+    at = {
+        "chunk": [start + length // 2],
+        "record length": [start + 6],
+        "summary": [int.from_bytes(data[-28:-20], "little") + 40],
+        "metadata": [data.rfind(b"a test", 0, len(data) - 200)],
+    }[where]
     bad = _flipped(path, tmp_path / "bad.mcap", at)
     for read in (mcap_io.read_dataset, mcap_io.read_metadata, mcap_io.topic_counts):
         with pytest.raises(FormatError, match="bad.mcap") as info:
@@ -257,8 +295,14 @@ def test_chunk_crcs_are_checked_in_files_without_a_data_section_crc(tmp_path, mo
         mcap_io.topic_counts(bad)
 
 
-@pytest.mark.parametrize("content, reason", [(b"", "empty file"), (b"not an mcap file at all\n", "not an MCAP file"),
-                                             (mcap_io.MAGIC + bytes(300) + mcap_io.MAGIC, "Footer")])
+@pytest.mark.parametrize(
+    "content, reason",
+    [
+        (b"", "empty file"),
+        (b"not an mcap file at all\n", "not an MCAP file"),
+        (mcap_io.MAGIC + bytes(300) + mcap_io.MAGIC, "Footer"),
+    ],
+)
 def test_what_is_not_mcap_is_named_so(tmp_path, content, reason):
     path = tmp_path / "x.mcap"
     path.write_bytes(content)
@@ -325,8 +369,7 @@ def test_an_estimate_needs_its_metadata(tmp_path):
 def test_an_estimate_with_its_viewer_topics_reads_back_the_same(tmp_path):
     ds = toy_dataset()
     traj = {r: ds.robots[r].ground_truth for r in ds.robot_names()}
-    scene = mcap_io.EstimateScene(odom_frames=traj, grid_map=ds.grid_map, landmarks=ds.landmark_map,
-                                  map_frame="map")
+    scene = mcap_io.EstimateScene(odom_frames=traj, grid_map=ds.grid_map, landmarks=ds.landmark_map, map_frame="map")
     est = mcap_io.write_trajectories(tmp_path / "est.mcap", traj, {r: "map" for r in traj}, {"method": "m"}, scene)
     assert {"/tf", "/estimate/map", "/estimate/landmarks", "/robot1/estimate_path"} <= set(mcap_io.topic_counts(est))
     back, meta = mcap_io.read_trajectories(est)

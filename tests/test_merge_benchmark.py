@@ -3,6 +3,7 @@ decisions: on vicon_lab (maps that merge cleanly) every accepted attempt
 is a correct merge, the pair is merged by both policies, and the table
 prints every part (decision matrix, ROC over the acceptance threshold,
 both policies, the whole method)."""
+
 from __future__ import annotations
 
 import json
@@ -18,8 +19,12 @@ BENCH = Path(__file__).resolve().parent / "benchmarks" / "bench_merge_decisions.
 @pytest.mark.slow
 def test_the_benchmark_classes_vicon_lab_decisions(tmp_path):
     out = tmp_path / "md.jsonl"
-    run = subprocess.run([sys.executable, str(BENCH), "run", "--sources", "vicon_lab", "--seeds", "1", "--jobs", "1",
-                          "--out", str(out)], capture_output=True, text=True, timeout=600)
+    run = subprocess.run(
+        [sys.executable, str(BENCH), "run", "--sources", "vicon_lab", "--seeds", "1", "--jobs", "1", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert run.returncode == 0, run.stderr[-2000:]
     recs = [json.loads(line) for line in out.read_text().splitlines()]
     attempts = [r for r in recs if r["kind"] == "attempt"]
@@ -31,11 +36,20 @@ def test_the_benchmark_classes_vicon_lab_decisions(tmp_path):
         assert [m["robot"] for m in hybrid[policy]["merges"]] == ["robot2"]
         assert hybrid[policy]["merges"][0]["class"] == "correct"
     assert hybrid["default"]["merges"][0]["t"] > hybrid["literal"]["merges"][0]["t"]
-    table = subprocess.run([sys.executable, str(BENCH), "table", str(out), "--figure", str(tmp_path / "roc.png")],
-                           capture_output=True, text=True, timeout=120)
+    table = subprocess.run(
+        [sys.executable, str(BENCH), "table", str(out), "--figure", str(tmp_path / "roc.png")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert table.returncode == 0, table.stderr[-2000:]
     text = table.stdout
-    for part in ("Single attempts, default verdict", "| threshold |", "paper-literal (first acceptance)",
-                 "default (confirmed by a later agreeing attempt", "The whole method"):
+    for part in (
+        "Single attempts, default verdict",
+        "| threshold |",
+        "paper-literal (first acceptance)",
+        "default (confirmed by a later agreeing attempt",
+        "The whole method",
+    ):
         assert part in text, part
     assert (tmp_path / "roc.png").stat().st_size > 1000

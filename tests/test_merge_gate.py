@@ -1,4 +1,5 @@
 """The merge safeguard: a success merges only once a later attempt agrees."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -8,7 +9,7 @@ from mrslam.algorithms.hybrid_method import parse_params
 from mrslam.algorithms.map_merging.confirmation import CHI2_3_999, MergeGate, mahalanobis2
 from mrslam.algorithms.params import ParamError
 
-COV = np.diag([0.05 ** 2, 0.05 ** 2, np.radians(1.0) ** 2])
+COV = np.diag([0.05**2, 0.05**2, np.radians(1.0) ** 2])
 T = np.array([3.0, -1.0, 0.5])
 
 
@@ -21,14 +22,14 @@ def test_paper_literal_commits_the_first_success():
 def test_a_success_waits_for_an_agreeing_one():
     gate = MergeGate(confirmations=1)
     assert not gate.offer("b", True, T, COV, 10.0)
-    assert not gate.offer("b", False, T, COV, 20.0)          # a refusal leaves the candidate standing
+    assert not gate.offer("b", False, T, COV, 20.0)  # a refusal leaves the candidate standing
     assert gate.offer("b", True, T + [0.05, 0.0, 0.01], COV, 30.0)
     assert gate.pending("b") is None
 
 
 def test_a_disagreeing_success_replaces_the_candidate():
     gate = MergeGate(confirmations=1)
-    wrong = np.array([25.0, 3.0, 0.5])                      # rotation right, translation far off
+    wrong = np.array([25.0, 3.0, 0.5])  # rotation right, translation far off
     assert not gate.offer("b", True, wrong, COV, 10.0)
     assert not gate.offer("b", True, T, COV, 20.0)
     assert gate.rejected == 1
@@ -59,7 +60,7 @@ def test_the_gate_is_the_mahalanobis_distance_under_both_covariances():
 
 
 def test_a_floor_widens_the_gate_for_maps_that_change_between_attempts():
-    moved = T + [0.4, 0.2, np.radians(2.0)]       # 0.45 m: the drift of filter maps between two attempts
+    moved = T + [0.4, 0.2, np.radians(2.0)]  # 0.45 m: the drift of filter maps between two attempts
     tight = MergeGate(confirmations=1)
     tight.offer("b", True, T, COV, 10.0)
     assert not tight.offer("b", True, moved, COV, 20.0)
@@ -68,24 +69,24 @@ def test_a_floor_widens_the_gate_for_maps_that_change_between_attempts():
     assert loose.offer("b", True, moved, COV, 20.0)
     far = MergeGate(confirmations=1, floor_sd=(0.3, np.radians(3.0)))
     far.offer("b", True, T, COV, 10.0)
-    assert not far.offer("b", True, T + [2.5, 0.0, 0.0], COV, 20.0)   # a street further: no agreement
+    assert not far.offer("b", True, T + [2.5, 0.0, 0.0], COV, 20.0)  # a street further: no agreement
 
 
 def test_a_candidate_and_its_confirmation_need_their_walls_confirmed():
     gate = MergeGate(confirmations=1, min_wall_agreement=0.6)
     assert not gate.offer("b", True, T, COV, 10.0, wall_agreement=0.5)
-    assert gate.pending("b") is None                 # too few walls confirmed: not even a candidate
+    assert gate.pending("b") is None  # too few walls confirmed: not even a candidate
     assert not gate.offer("b", True, T, COV, 20.0, wall_agreement=0.8)
     assert not gate.offer("b", True, T, COV, 30.0, wall_agreement=0.55)
     assert gate.offer("b", True, T, COV, 40.0, wall_agreement=0.9)
     literal = MergeGate(confirmations=0, min_wall_agreement=0.6)
-    assert literal.offer("b", True, T, COV, 10.0, wall_agreement=0.5)   # the paper-literal rule has no gate
+    assert literal.offer("b", True, T, COV, 10.0, wall_agreement=0.5)  # the paper-literal rule has no gate
 
 
 def test_a_confirmation_needs_new_evidence_in_the_overlap():
     gate = MergeGate(confirmations=1, min_growth=0.1)
     assert not gate.offer("b", True, T, COV, 10.0, agreeing=380)
-    assert not gate.offer("b", True, T, COV, 20.0, agreeing=383)     # same maps, same answer: no confirmation
+    assert not gate.offer("b", True, T, COV, 20.0, agreeing=383)  # same maps, same answer: no confirmation
     assert gate.pending("b").agreeing == 380
     assert gate.offer("b", True, T, COV, 30.0, agreeing=420)
 

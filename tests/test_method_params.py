@@ -1,5 +1,6 @@
 """Every method's parameters: one strict loader, checked when the workflow
 starts, errors naming the configuration key."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -46,24 +47,27 @@ def test_loader_takes_defaults_ints_as_floats_lists_as_tuples_and_nested_mapping
     p = load(Outer, {"count": 5, "sigma": [1, 2], "limit": None, "inner": {"gain": 2}, "mode": "y"})
     assert p == Outer(count=5, sigma=(1.0, 2.0), inner=Inner(gain=2.0), mode="y")
     assert isinstance(p.inner.gain, float) and isinstance(p.sigma, tuple)
-    assert load(Outer, {"initial_poses": {"robot1": [0, 0, 0]}}) == Outer()     # the runner's input
+    assert load(Outer, {"initial_poses": {"robot1": [0, 0, 0]}}) == Outer()  # the runner's input
 
 
-@pytest.mark.parametrize("params, key, problem", [
-    ({"cont": 1}, "cont", "unknown parameter"),
-    ({"count": "3"}, "count", "must be an integer, got the string '3'"),
-    ({"count": 2.5}, "count", "must be an integer, got 2.5"),
-    ({"count": True}, "count", "must be an integer"),
-    ({"count": 0}, "count", "must be >= 1, got 0"),
-    ({"flag": 1}, "flag", "must be true or false"),
-    ({"name": 3}, "name", "must be a string"),
-    ({"mode": "z"}, "mode", "must be one of 'x', 'y'"),
-    ({"sigma": [1]}, "sigma", "must be a list of 2 values"),
-    ({"sigma": [1, "b"]}, "sigma[1]", "must be a number"),
-    ({"limit": 1.5}, "limit", "must be an integer"),
-    ({"inner": {"gian": 1}}, "inner.gian", "unknown parameter"),
-    ({"inner": 3}, "inner", "must be a mapping"),
-])
+@pytest.mark.parametrize(
+    "params, key, problem",
+    [
+        ({"cont": 1}, "cont", "unknown parameter"),
+        ({"count": "3"}, "count", "must be an integer, got the string '3'"),
+        ({"count": 2.5}, "count", "must be an integer, got 2.5"),
+        ({"count": True}, "count", "must be an integer"),
+        ({"count": 0}, "count", "must be >= 1, got 0"),
+        ({"flag": 1}, "flag", "must be true or false"),
+        ({"name": 3}, "name", "must be a string"),
+        ({"mode": "z"}, "mode", "must be one of 'x', 'y'"),
+        ({"sigma": [1]}, "sigma", "must be a list of 2 values"),
+        ({"sigma": [1, "b"]}, "sigma[1]", "must be a number"),
+        ({"limit": 1.5}, "limit", "must be an integer"),
+        ({"inner": {"gian": 1}}, "inner.gian", "unknown parameter"),
+        ({"inner": 3}, "inner", "must be a mapping"),
+    ],
+)
 def test_loader_names_the_key_and_the_problem(params, key, problem):
     with pytest.raises(ParamError) as err:
         load(Outer, params)
@@ -73,7 +77,7 @@ def test_loader_names_the_key_and_the_problem(params, key, problem):
 def test_numbers_yaml_reads_as_strings_are_numbers_only_where_a_float_is_declared():
     assert coerce(float, "1e-4", "k") == 1e-4
     with pytest.raises(ParamError):
-        coerce(float, "0.5", "k")       # quoted on purpose: a string
+        coerce(float, "0.5", "k")  # quoted on purpose: a string
     with pytest.raises(ParamError):
         coerce(int, "1e3", "k")
 
@@ -102,7 +106,7 @@ def test_every_method_module_declares_its_params():
     for path in sorted((REPO / "algorithms").glob("*_method.py")):
         module = importlib.import_module(f"mrslam.algorithms.{path.stem}")
         assert callable(getattr(module, "parse_params", None)), f"{path.name} declares no parse_params"
-        module.parse_params({})        # the defaults are valid
+        module.parse_params({})  # the defaults are valid
 
 
 @pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.name)
@@ -120,23 +124,38 @@ def test_missing_init_means_what_the_method_declares():
 UKF = {"module": "ukf_method", "params": {"range_sd": 0.1, "per_dataset": {"landmark_field": {"range_sd": 0.2}}}}
 
 
-@pytest.mark.parametrize("name, entry, key", [
-    ("hybrid", {"module": "hybrid_method", "params": {"particles": 0}}, "methods.hybrid.params.particles"),
-    ("hybrid", {"module": "hybrid_method", "params": {"particles": -5}}, "methods.hybrid.params.particles"),
-    ("hybrid", {"module": "hybrid_method", "params": {"particles": "30"}}, "methods.hybrid.params.particles"),
-    ("hybrid", {"module": "hybrid_method", "params": {"particles": 2.5}}, "methods.hybrid.params.particles"),
-    ("rbpf", {"module": "rbpf_method", "params": {"particls": 30}}, "methods.rbpf.params.particls"),
-    ("howard", {"module": "howard_method", "params": {"init": "known"}}, "methods.howard.params.init"),
-    ("hybrid", {"module": "hybrid_method", "params": {"merge": {"rival_ratio": 0.5}}},
-     "methods.hybrid.params.merge.rival_ratio"),
-    ("posegraph", {"module": "posegraph_method", "params": {"odom_noise": [1, 2]}},
-     "methods.posegraph.params.odom_noise"),
-    ("ukf", {"module": "ukf_method", "params": {"per_dataset": {"landmark_field": {"range_sd": -1.0}}}},
-     "methods.ukf.params.per_dataset.landmark_field.range_sd"),
-    ("ukf", {"module": "ukf_method", "params": {"per_dataset": {"landmark_feild": {}}}},
-     "methods.ukf.params.per_dataset.landmark_feild"),
-    ("ukf", {"module": "ukf_method", "parms": {}}, "methods.ukf.parms"),
-])
+@pytest.mark.parametrize(
+    "name, entry, key",
+    [
+        ("hybrid", {"module": "hybrid_method", "params": {"particles": 0}}, "methods.hybrid.params.particles"),
+        ("hybrid", {"module": "hybrid_method", "params": {"particles": -5}}, "methods.hybrid.params.particles"),
+        ("hybrid", {"module": "hybrid_method", "params": {"particles": "30"}}, "methods.hybrid.params.particles"),
+        ("hybrid", {"module": "hybrid_method", "params": {"particles": 2.5}}, "methods.hybrid.params.particles"),
+        ("rbpf", {"module": "rbpf_method", "params": {"particls": 30}}, "methods.rbpf.params.particls"),
+        ("howard", {"module": "howard_method", "params": {"init": "known"}}, "methods.howard.params.init"),
+        (
+            "hybrid",
+            {"module": "hybrid_method", "params": {"merge": {"rival_ratio": 0.5}}},
+            "methods.hybrid.params.merge.rival_ratio",
+        ),
+        (
+            "posegraph",
+            {"module": "posegraph_method", "params": {"odom_noise": [1, 2]}},
+            "methods.posegraph.params.odom_noise",
+        ),
+        (
+            "ukf",
+            {"module": "ukf_method", "params": {"per_dataset": {"landmark_field": {"range_sd": -1.0}}}},
+            "methods.ukf.params.per_dataset.landmark_field.range_sd",
+        ),
+        (
+            "ukf",
+            {"module": "ukf_method", "params": {"per_dataset": {"landmark_feild": {}}}},
+            "methods.ukf.params.per_dataset.landmark_feild",
+        ),
+        ("ukf", {"module": "ukf_method", "parms": {}}, "methods.ukf.parms"),
+    ],
+)
 def test_bad_method_params_name_the_configuration_key(name, entry, key):
     with pytest.raises(ConfigError, match=f"key '{key}'"):
         methods.validate({name: entry}, registry.list_datasets())
@@ -149,15 +168,30 @@ def test_the_runner_resolves_per_dataset_overrides_for_every_method():
 
 
 def test_workflow_refuses_bad_params_before_any_job_in_one_line(tmp_path):
-    cfg = {"results": str(tmp_path / "r"), "datasets": ["vicon_lab"], "seeds": [1],
-           "methods": {"hybrid": {"module": "hybrid_method", "params": {"particles": "30"}}}}
+    cfg = {
+        "results": str(tmp_path / "r"),
+        "datasets": ["vicon_lab"],
+        "seeds": [1],
+        "methods": {"hybrid": {"module": "hybrid_method", "params": {"particles": "30"}}},
+    }
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(cfg))
-    out = subprocess.run([str(Path(sys.executable).parent / "snakemake"), "-n", "--cores", "1", "--configfile",
-                          str(path), "--replace-workflow-config"], cwd=REPO, capture_output=True, text=True)
+    out = subprocess.run(
+        [
+            str(Path(sys.executable).parent / "snakemake"),
+            "-n",
+            "--cores",
+            "1",
+            "--configfile",
+            str(path),
+            "--replace-workflow-config",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+    )
     assert out.returncode == 2
     errors = [line for line in out.stderr.splitlines() if line.startswith("error:")]
-    assert errors == [f"error: {path}: key 'methods.hybrid.params.particles': must be an integer, "
-                      "got the string '30'"]
-    assert "Traceback" not in out.stderr and "File \"" not in out.stderr
+    assert errors == [f"error: {path}: key 'methods.hybrid.params.particles': must be an integer, got the string '30'"]
+    assert "Traceback" not in out.stderr and 'File "' not in out.stderr
     assert not (tmp_path / "r").exists()

@@ -1,6 +1,7 @@
 """The metric registry: every metric declared once, and the evaluation, the
 report's tables and the diff's tolerances reading it (README,
 "Evaluation: adding a metric")."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -11,13 +12,26 @@ import numpy as np
 import pytest
 
 from mrslam.core.streams import Poses
-from mrslam.reports import diff, metric_registry as reg, render
+from mrslam.reports import diff, render
+from mrslam.reports import metric_registry as reg
 from mrslam.reports.run_view import RunView
+
 from helpers import toy_dataset
 
 BASELINE = Path(__file__).resolve().parents[1] / "reports" / "baseline" / "metrics.json"
-STATISTICS = {"mean", "std", "ci95_low", "ci95_high", "n_seeds", "unavailable",
-              "mean_difference", "ratio_of_means", "t_statistic", "p_value", "n_pairs"}
+STATISTICS = {
+    "mean",
+    "std",
+    "ci95_low",
+    "ci95_high",
+    "n_seeds",
+    "unavailable",
+    "mean_difference",
+    "ratio_of_means",
+    "t_statistic",
+    "p_value",
+    "n_pairs",
+}
 NOT_METRICS = {"status", "labels", "robots", "robots_left_out"}
 
 
@@ -32,9 +46,13 @@ def view(ground_truth: bool = True, frame: str = "common", merges=(), **info) ->
     est = {r: shifted(rs.ground_truth, 0.1) for r, rs in ds.robots.items()}
     if not ground_truth:
         ds.robots = {r: dataclasses.replace(rs, ground_truth=None) for r, rs in ds.robots.items()}
-    record = {"frame": frame, "merges": list(merges), "timing": {"total_s": 2.0, "jit_compile_s": 0.5,
-                                                                  "integration_s": 0.25, "update_s": 1.0},
-              "cpu_timing": {"total_s": 3.0, "integration_s": 0.5}, "memory": {"peak_rss_mb": 100.0}} | info
+    record = {
+        "frame": frame,
+        "merges": list(merges),
+        "timing": {"total_s": 2.0, "jit_compile_s": 0.5, "integration_s": 0.25, "update_s": 1.0},
+        "cpu_timing": {"total_s": 3.0, "integration_s": 0.5},
+        "memory": {"peak_rss_mb": 100.0},
+    } | info
     return RunView(info=record, dataset=ds, estimate=est)
 
 
@@ -72,7 +90,7 @@ def test_a_run_without_ground_truth_says_why_and_leaves_out_what_does_not_apply(
 
 def test_trajectory_metrics_and_the_team_in_one_frame():
     metrics, unavailable = reg.evaluate(view())
-    assert metrics["ape_rmse.robot1"] == pytest.approx(0.0, abs=1e-9)      # a shift is aligned away
+    assert metrics["ape_rmse.robot1"] == pytest.approx(0.0, abs=1e-9)  # a shift is aligned away
     assert metrics["team_ape_rmse"] == pytest.approx(0.0, abs=1e-9)
     assert set(metrics) >= {"team_ape_rmse.robot1", "team_ape_rmse.robot2", "rpe_10f"}
     assert unavailable["cpu_time.integration_whole_per_merge_s"].startswith("the run made no merge")
@@ -81,20 +99,30 @@ def test_trajectory_metrics_and_the_team_in_one_frame():
 
 
 def test_each_timed_phase_once_and_per_merge_over_estimated_merges():
-    merge = {"robot": "robot2", "into": "robot1", "t": 1.0, "via": "map_merge",
-             "transform": [0.0, 0.0, 0.0]}
-    metrics, _ = reg.evaluate(view(merges=[merge, merge | {"via": "oracle"}], deferred={"fusion": "integration"},
-                                   timing={"total_s": 2.0, "jit_compile_s": 0.5, "integration_s": 0.25,
-                                           "fusion_s": 0.5}))
+    merge = {"robot": "robot2", "into": "robot1", "t": 1.0, "via": "map_merge", "transform": [0.0, 0.0, 0.0]}
+    metrics, _ = reg.evaluate(
+        view(
+            merges=[merge, merge | {"via": "oracle"}],
+            deferred={"fusion": "integration"},
+            timing={"total_s": 2.0, "jit_compile_s": 0.5, "integration_s": 0.25, "fusion_s": 0.5},
+        )
+    )
     assert metrics["time.integration_whole_s"] == 0.75
-    assert metrics["time.integration_whole_per_merge_s"] == 0.75          # the oracle merge is not counted
+    assert metrics["time.integration_whole_per_merge_s"] == 0.75  # the oracle merge is not counted
     timing = [k for k in metrics if k.startswith("time.")]
     assert len(timing) == len(set(timing)) and "time.fusion_s" in timing
 
 
 def test_adding_a_metric_is_one_declaration(monkeypatch):
-    slip = reg.Metric("wheel_slip", "trajectory", "m", "how far the wheels slipped",
-                      lambda v: 0.125, needs=(reg.GROUND_TRUTH,), tolerance=reg.Tolerance(abs=0.1, rel=0.0))
+    slip = reg.Metric(
+        "wheel_slip",
+        "trajectory",
+        "m",
+        "how far the wheels slipped",
+        lambda v: 0.125,
+        needs=(reg.GROUND_TRUTH,),
+        tolerance=reg.Tolerance(abs=0.1, rel=0.0),
+    )
     monkeypatch.setattr(reg, "METRICS", reg.METRICS + (slip,))
     assert reg.evaluate(view())[0]["wheel_slip"] == 0.125
     assert reg.evaluate(view(ground_truth=False))[1]["wheel_slip"] == "toy has no ground truth"
@@ -107,8 +135,13 @@ def test_adding_a_metric_is_one_declaration(monkeypatch):
 def test_the_report_table_and_the_flags_come_from_the_registry():
     assert [h for _, h in render.TABLE_METRICS][:2] == ["team APE [m]", "APE per robot [m]"]
     assert {name for name, _ in render.TABLE_METRICS} == {m.name for m in reg.METRICS if m.label}
-    flat = {"d.m.ape_rmse.mean": 0.5, "d.m.ape_rmse.n_seeds": 1, "d.m.robots": "2/3",
-            "d.m.time.total_s.mean": 1.0, "d.m.time.total_s.n_seeds": 1}
+    flat = {
+        "d.m.ape_rmse.mean": 0.5,
+        "d.m.ape_rmse.n_seeds": 1,
+        "d.m.robots": "2/3",
+        "d.m.time.total_s.mean": 1.0,
+        "d.m.time.total_s.n_seeds": 1,
+    }
     assert render.cell(flat, "d.m", "ape_rmse").endswith("(robots 2/3)")
     assert "robots" not in render.cell(flat, "d.m", "time.total_s")
 
@@ -126,7 +159,7 @@ def test_volatile_metrics_are_the_timing_and_memory_ones():
 def test_claims_name_declared_metrics_only(tmp_path):
     from mrslam.reports import claims
 
-    assert claims.load_claims()                                      # the committed ones do
+    assert claims.load_claims()  # the committed ones do
     text = claims.CLAIMS_PATH.read_text().replace("howard.team_ape_rmse", "howard.team_ape_rsme", 1)
     broken = tmp_path / "claims.yaml"
     broken.write_text(text)

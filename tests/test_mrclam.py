@@ -1,5 +1,6 @@
 """MRCLAM reader and writer: the real Dataset6, bad input, round trips and
 the odometry integration."""
+
 from __future__ import annotations
 
 import os
@@ -9,9 +10,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mrslam.datasets import mrclam
-from mrslam.datasets.errors import ConfigError, FormatError, MissingFileError
-from mrslam.datasets.mrclam import integrate_odometry, read_barcodes, read_mrclam, write_mrclam
 from mrslam.core.streams import (
     Dataset,
     LandmarkMap,
@@ -21,6 +19,9 @@ from mrslam.core.streams import (
     RobotDetections,
     RobotStreams,
 )
+from mrslam.datasets import mrclam
+from mrslam.datasets.errors import ConfigError, FormatError, MissingFileError
+from mrslam.datasets.mrclam import integrate_odometry, read_barcodes, read_mrclam, write_mrclam
 
 # --------------------------------------------------------------------------
 # Helpers
@@ -34,21 +35,24 @@ def angle_diff(a, b):
 def pose_at(poses: Poses, t: np.ndarray) -> np.ndarray:
     """Ground truth linearly interpolated at t (heading unwrapped first)."""
     heading = np.unwrap(poses.pose[:, 2])
-    return np.column_stack([np.interp(t, poses.t, poses.pose[:, 0]),
-                            np.interp(t, poses.t, poses.pose[:, 1]),
-                            np.interp(t, poses.t, heading)])
+    return np.column_stack(
+        [
+            np.interp(t, poses.t, poses.pose[:, 0]),
+            np.interp(t, poses.t, poses.pose[:, 1]),
+            np.interp(t, poses.t, heading),
+        ]
+    )
 
 
 def compose(base: np.ndarray, rel: np.ndarray) -> np.ndarray:
     c, s = np.cos(base[2]), np.sin(base[2])
-    return np.column_stack([base[0] + c * rel[:, 0] - s * rel[:, 1],
-                            base[1] + s * rel[:, 0] + c * rel[:, 1],
-                            base[2] + rel[:, 2]])
+    return np.column_stack(
+        [base[0] + c * rel[:, 0] - s * rel[:, 1], base[1] + s * rel[:, 0] + c * rel[:, 1], base[2] + rel[:, 2]]
+    )
 
 
 def data_lines(path: Path) -> int:
-    return sum(1 for line in path.read_text().splitlines()
-               if line.strip() and not line.lstrip().startswith("#"))
+    return sum(1 for line in path.read_text().splitlines() if line.strip() and not line.lstrip().startswith("#"))
 
 
 # --------------------------------------------------------------------------
@@ -95,8 +99,7 @@ def test_real_detections_name_other_robots_and_have_no_heading(real):
 
 def test_real_time_origin_is_the_earliest_robot_stamp(real):
     assert real.metadata["time_origin_unix"] == "1248444175.103"
-    firsts = [s.t[0] for r in real.robots.values()
-              for s in (r.odom, r.ground_truth, r.landmarks, r.detections)]
+    firsts = [s.t[0] for r in real.robots.values() for s in (r.odom, r.ground_truth, r.landmarks, r.detections)]
     assert min(firsts) == 0.0
 
 
@@ -134,13 +137,11 @@ def test_real_detection_ranges_and_bearings_match_ground_truth(real):
         d = r.detections
         for other in np.unique(d.robot):
             gt_a, gt_b = r.ground_truth, real.robots[f"robot{other}"].ground_truth
-            sel = ((d.robot == other) & (d.t >= max(gt_a.t[0], gt_b.t[0]))
-                   & (d.t <= min(gt_a.t[-1], gt_b.t[-1])))
+            sel = (d.robot == other) & (d.t >= max(gt_a.t[0], gt_b.t[0])) & (d.t <= min(gt_a.t[-1], gt_b.t[-1]))
             a, b = pose_at(gt_a, d.t[sel]), pose_at(gt_b, d.t[sel])
             delta = b[:, :2] - a[:, :2]
             errors.append(d.range[sel] - np.hypot(*delta.T))
-            bearing_errors.append(angle_diff(d.bearing[sel],
-                                             np.arctan2(delta[:, 1], delta[:, 0]) - a[:, 2]))
+            bearing_errors.append(angle_diff(d.bearing[sel], np.arctan2(delta[:, 1], delta[:, 0]) - a[:, 2]))
     errors, bearing_errors = np.concatenate(errors), np.concatenate(bearing_errors)
     assert len(errors) > 3000
     assert np.median(np.abs(errors)) < 0.3
@@ -157,8 +158,7 @@ def test_real_landmark_ranges_and_bearings_match_true_positions(real):
         where = lmap.xy[np.searchsorted(lmap.landmark_id, lm.landmark_id[sel])]
         delta = where - me[:, :2]
         errors.append(lm.range[sel] - np.hypot(*delta.T))
-        bearing_errors.append(angle_diff(lm.bearing[sel],
-                                         np.arctan2(delta[:, 1], delta[:, 0]) - me[:, 2]))
+        bearing_errors.append(angle_diff(lm.bearing[sel], np.arctan2(delta[:, 1], delta[:, 0]) - me[:, 2]))
     errors, bearing_errors = np.concatenate(errors), np.concatenate(bearing_errors)
     assert len(errors) > 10000
     assert np.median(np.abs(errors)) < 0.3
@@ -180,8 +180,7 @@ def test_real_dataset_loads_quickly(real_folder):
 
 def test_real_dataset_survives_a_write_read_round_trip(real, real_folder, tmp_path):
     origin = float(real.metadata["time_origin_unix"])
-    out = write_mrclam(tmp_path / "copy", real, time_origin_unix=origin,
-                       barcodes=read_barcodes(real_folder))
+    out = write_mrclam(tmp_path / "copy", real, time_origin_unix=origin, barcodes=read_barcodes(real_folder))
     back = read_mrclam(out)
     assert back.metadata["time_origin_unix"] == real.metadata["time_origin_unix"]
     assert back.metadata["skipped.unknown_barcode"] == "0"
@@ -257,8 +256,7 @@ BAD_LINES = [
     ("Robot1_Odometry.dat", 6, "100.5\t0.1\tnan", "non-finite value nan in column 'omega'"),
     ("Robot1_Groundtruth.dat", 6, "100.5\tinf\t0.0\t0.0", "non-finite value inf in column 'x'"),
     ("Robot1_Measurement.dat", 7, "100.7\t81\t-2.0\t1.5", "negative range -2.0"),
-    ("Robot1_Measurement.dat", 7, "100.7\t81\t2.0\t-inf",
-     "non-finite value -inf in column 'bearing'"),
+    ("Robot1_Measurement.dat", 7, "100.7\t81\t2.0\t-inf", "non-finite value -inf in column 'bearing'"),
     ("Robot1_Measurement.dat", 7, "100.7\t8.5\t2.0\t1.5", "barcode must be an integer"),
     ("Robot1_Measurement.dat", 7, "100.1\t81\t2.0\t1.5", "time goes backwards"),
     ("Robot1_Measurement.dat", 7, "100.7\t5\t2.0\t1.5", "robot 1 observes its own barcode 5"),
@@ -295,8 +293,10 @@ def test_skip_mode_drops_and_counts_the_bad_line(tiny, name, line, text, problem
     set_line(tiny / name, line, text)
     ds = read_mrclam(tiny, on_error="skip")
     assert ds.metadata["skipped.bad_line"] == "1"
-    sizes = lambda d: [len(s) for r in d.robots.values()  # noqa: E731
-                       for s in (r.odom, r.ground_truth, r.landmarks, r.detections)]
+
+    def sizes(d):
+        return [len(s) for r in d.robots.values() for s in (r.odom, r.ground_truth, r.landmarks, r.detections)]
+
     if name.startswith("Robot"):
         assert sum(sizes(ds)) == sum(sizes(good)) - 1
 
@@ -411,18 +411,27 @@ def synthetic_dataset(seed: int = 0) -> Dataset:
         robots[f"robot{k}"] = RobotStreams(
             name=f"robot{k}",
             odom=Odometry(t=t, pose=integrate_odometry(t, twist), twist=twist),
-            ground_truth=Poses(t=t, pose=np.round(np.column_stack(
-                [rng.normal(size=300), rng.normal(size=300), rng.uniform(-np.pi, np.pi, 300)]), 8)),
-            landmarks=LandmarkObservations(t=t_lm, landmark_id=rng.choice([10, 11, 12, 13], 40),
-                                           range=np.round(rng.uniform(0.5, 5, 40), 6),
-                                           bearing=np.round(rng.uniform(-3, 3, 40), 6)),
-            detections=RobotDetections(t=t_det, robot=rng.choice(others, 10),
-                                       range=np.round(rng.uniform(0.5, 5, 10), 6),
-                                       bearing=np.round(rng.uniform(-3, 3, 10), 6),
-                                       heading=np.full(10, np.nan)),
+            ground_truth=Poses(
+                t=t,
+                pose=np.round(
+                    np.column_stack([rng.normal(size=300), rng.normal(size=300), rng.uniform(-np.pi, np.pi, 300)]), 8
+                ),
+            ),
+            landmarks=LandmarkObservations(
+                t=t_lm,
+                landmark_id=rng.choice([10, 11, 12, 13], 40),
+                range=np.round(rng.uniform(0.5, 5, 40), 6),
+                bearing=np.round(rng.uniform(-3, 3, 40), 6),
+            ),
+            detections=RobotDetections(
+                t=t_det,
+                robot=rng.choice(others, 10),
+                range=np.round(rng.uniform(0.5, 5, 10), 6),
+                bearing=np.round(rng.uniform(-3, 3, 10), 6),
+                heading=np.full(10, np.nan),
+            ),
         )
-    lmap = LandmarkMap(landmark_id=[10, 11, 12, 13], xy=np.round(rng.normal(size=(4, 2)), 8),
-                       sd=np.full((4, 2), 0.001))
+    lmap = LandmarkMap(landmark_id=[10, 11, 12, 13], xy=np.round(rng.normal(size=(4, 2)), 8), sd=np.full((4, 2), 0.001))
     return Dataset(name="sim", robots=robots, landmark_map=lmap)
 
 
@@ -432,8 +441,7 @@ def test_writer_round_trip_preserves_values(tmp_path):
     codes = {1: 5, 2: 14, 3: 41, 10: 63, 11: 81, 12: 7, 13: 70, 99: 1}
     write_mrclam(tmp_path / "out", ds, time_origin_unix=1.25e9, barcodes=codes)
     back = read_mrclam(tmp_path / "out")
-    t0 = min(s.t.min() for r in ds.robots.values()
-             for s in (r.odom, r.ground_truth, r.landmarks, r.detections))
+    t0 = min(s.t.min() for r in ds.robots.values() for s in (r.odom, r.ground_truth, r.landmarks, r.detections))
     assert float(back.metadata["time_origin_unix"]) == pytest.approx(1.25e9 + t0, abs=1e-6)
     assert back.robot_names() == ds.robot_names()
     np.testing.assert_array_equal(back.landmark_map.landmark_id, ds.landmark_map.landmark_id)
@@ -457,9 +465,10 @@ def test_writer_round_trip_preserves_values(tmp_path):
 def test_writer_files_look_like_the_originals(tmp_path):
     write_mrclam(tmp_path / "out", synthetic_dataset())
     names = sorted(os.listdir(tmp_path / "out"))
-    assert names == sorted(["Barcodes.dat", "Landmark_Groundtruth.dat"]
-                           + [f"Robot{k}_{kind}.dat" for k in (1, 2, 3)
-                              for kind in ("Groundtruth", "Measurement", "Odometry")])
+    assert names == sorted(
+        ["Barcodes.dat", "Landmark_Groundtruth.dat"]
+        + [f"Robot{k}_{kind}.dat" for k in (1, 2, 3) for kind in ("Groundtruth", "Measurement", "Odometry")]
+    )
     lines = (tmp_path / "out" / "Robot1_Odometry.dat").read_text().splitlines()
     assert lines[0].startswith("# UTIAS Multi-Robot Cooperative Localization")
     assert lines[3].startswith("# Time [s]")

@@ -1,15 +1,17 @@
 """Robots left out of a result are never hidden: the evaluation names the
 robots it covers, metrics.json flags a partial team, the report shows it."""
+
 from __future__ import annotations
 
 import pytest
-from helpers import toy_dataset
 
 from mrslam.datasets.mcap_io import read_trajectories, write_dataset, write_trajectories
 from mrslam.datasets.run_record import read_evaluation
 from mrslam.pipelines import evaluate_stage, run_stage
 from mrslam.reports.aggregate import flat_metrics
 from mrslam.reports.render import markdown
+
+from helpers import toy_dataset
 
 METHOD = {"module": "odometry_method", "params": {"init": "oracle"}}
 
@@ -36,8 +38,12 @@ def _keep(run_dir, robots, tmp_path):
 def test_a_whole_team_is_named_and_not_flagged(team_run, tmp_path):
     mcap, run_dir = team_run
     out = evaluate_stage.evaluate(mcap, run_dir)
-    assert out["robots"] == {"dataset": ["robot1", "robot2", "robot3"], "in_result": ["robot1", "robot2", "robot3"],
-                             "left_out": [], "frame": "common"}
+    assert out["robots"] == {
+        "dataset": ["robot1", "robot2", "robot3"],
+        "in_result": ["robot1", "robot2", "robot3"],
+        "left_out": [],
+        "frame": "common",
+    }
     assert out["metrics"]["robots.in_result"] == out["metrics"]["robots.dataset"] == 3
     flat = flat_metrics({"toy": {"odometry": {1: out}}})
     assert "toy.odometry.robots" not in flat and flat["toy.odometry.robots.in_result.mean"] == 3
@@ -48,7 +54,7 @@ def test_two_of_three_robots_are_flagged_in_metrics_and_report(team_run, tmp_pat
     full = evaluate_stage.evaluate(mcap, run_dir)
     part = evaluate_stage.evaluate(mcap, _keep(run_dir, ["robot1", "robot2"], tmp_path))
     assert part["robots"]["left_out"] == ["robot3"] and part["metrics"]["robots.evaluated"] == 2
-    assert part["metrics"]["team_ape_rmse"] is not None            # over the two it has
+    assert part["metrics"]["team_ape_rmse"] is not None  # over the two it has
     evaluate_stage.write(part, tmp_path / "eval.json")
     assert read_evaluation(tmp_path / "eval.json")["robots"]["left_out"] == ["robot3"]
     flat = flat_metrics({"toy": {"odometry": {1: part, 2: full}}})

@@ -1,17 +1,19 @@
 """Phases timed in process CPU time beside wall time, carved phases that
 complete another's work, and the whole of that work in the evaluation."""
+
 from __future__ import annotations
 
 import json
 import time
 
 import pytest
-from helpers import toy_dataset
 
 from mrslam.algorithms.interface import PhaseTimer
 from mrslam.datasets.mcap_io import write_dataset
 from mrslam.datasets.run_record import read_evaluation, read_run_info, write_run_info
 from mrslam.pipelines import evaluate_stage, run_stage
+
+from helpers import toy_dataset
 
 METHOD = {"module": "odometry_method", "params": {"init": "oracle"}}
 
@@ -53,7 +55,7 @@ def test_carved_phases_come_out_of_the_phases_around_them_in_wall_and_cpu(monkey
         work(2.0, 6.0)
         with timer.phase("deferred_fusion", carve=True, completes="integration"):
             work(5.0, 20.0)
-        with timer.phase("plain"):                 # an ordinary nested phase stays in the outer one
+        with timer.phase("plain"):  # an ordinary nested phase stays in the outer one
             work(1.0, 1.5)
     assert timer.totals == {"deferred_fusion": 5.0, "plain": 1.0, "outer": 3.0}
     assert timer.cpu == {"deferred_fusion": 20.0, "plain": 1.5, "outer": 7.5}
@@ -125,7 +127,8 @@ def _timed(info, via):
         timing=info["timing"] | {"integration_s": 0.5, "deferred_fusion_s": 0.25, "map_export_s": 4.0},
         cpu_timing=info["cpu_timing"] | {"integration_s": 1.5, "deferred_fusion_s": 0.5, "map_export_s": 8.0},
         deferred={"deferred_fusion": "integration"},
-        merges=[m | {"via": via} for m in info["merges"]])
+        merges=[m | {"via": via} for m in info["merges"]],
+    )
 
 
 def test_the_whole_integration_adds_the_phases_that_complete_it_and_is_shared_by_the_merges(toy_run, tmp_path):
@@ -162,7 +165,7 @@ def test_an_integration_without_deferred_work_is_its_own_whole(toy_run, tmp_path
 
 def test_a_run_that_could_not_run_keeps_the_realisation_and_defaults_to_1(tmp_path):
     ds = toy_dataset()
-    ds.robots["robot2"].ground_truth = None       # no true start pose for the oracle initialisation
+    ds.robots["robot2"].ground_truth = None  # no true start pose for the oracle initialisation
     mcap = write_dataset(tmp_path / "toy.mcap", ds)
     info = run_stage.run(mcap, "odometry", METHOD, 1, tmp_path / "run")
     assert info["status"] == "not_applicable" and info["realisation"] == 1

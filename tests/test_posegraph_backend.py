@@ -2,6 +2,7 @@
 (M3500) with its true node poses, and the Intel pose graph's error drop;
 iSAM2 replaying a graph incrementally lands where batch LM does; a false
 loop closure under a robust kernel leaves the solution intact."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -11,8 +12,16 @@ import numpy as np
 import pytest
 
 from mrslam.algorithms.posegraph.backend import (
-    Smoother, chi2, diagonal, gaussian, graph_from_g2o, optimize_batch, pose2, poses_of,
-    replay_incrementally, robust,
+    Smoother,
+    chi2,
+    diagonal,
+    gaussian,
+    graph_from_g2o,
+    optimize_batch,
+    pose2,
+    poses_of,
+    replay_incrementally,
+    robust,
 )
 from mrslam.algorithms.posegraph.keys import decode, landmark_key, pose_key
 from mrslam.algorithms.posegraph.registration import ate_rmse, fit_se2
@@ -94,8 +103,14 @@ def _with_false_loops(pg, kernel, n):
     graph, initial, keys = graph_from_g2o(pg)
     rng = np.random.default_rng(0)
     for a, b in [(100, 3000)] + [tuple(rng.choice(3500, 2, replace=False)) for _ in range(n - 1)]:
-        graph.add(gtsam.BetweenFactorPose2(keys[a], keys[b], gtsam.Pose2(1.0, 0.0, 0.0),
-                                           robust(gaussian(information=pg.edge_information[0]), kernel, 3.0)))
+        graph.add(
+            gtsam.BetweenFactorPose2(
+                keys[a],
+                keys[b],
+                gtsam.Pose2(1.0, 0.0, 0.0),
+                robust(gaussian(information=pg.edge_information[0]), kernel, 3.0),
+            )
+        )
     return graph, initial, keys
 
 
@@ -103,10 +118,10 @@ def test_false_loop_closures_are_harmless_under_a_cauchy_kernel(m3500):
     pg, truth = m3500
     graph, initial, keys = _with_false_loops(pg, None, 1)
     plain, _ = optimize_batch(graph, initial)
-    assert ate_rmse(poses_of(plain, keys), truth) > 10.0          # measured 15.4 m (30.7 with ten)
+    assert ate_rmse(poses_of(plain, keys), truth) > 10.0  # measured 15.4 m (30.7 with ten)
     graph, initial, keys = _with_false_loops(pg, "cauchy", 10)
     kept, _ = optimize_batch(graph, initial)
-    assert ate_rmse(poses_of(kept, keys), truth) < 1.1            # measured 1.02 m (0.79 without them)
+    assert ate_rmse(poses_of(kept, keys), truth) < 1.1  # measured 1.02 m (0.79 without them)
 
 
 def test_smoother_modes_agree_on_a_small_landmark_graph():
@@ -120,14 +135,23 @@ def test_smoother_modes_agree_on_a_small_landmark_graph():
         sm.insert(pose_key(1, 0), pose2(truth[0]))
         sm.insert(landmark_key(4), lm + 0.5)
         for k in range(1, 6):
-            sm.add_factor(gtsam.BetweenFactorPose2(pose_key(1, k - 1), pose_key(1, k),
-                                                   gtsam.Pose2(1.0, 0.0, 0.0), diagonal([0.1, 0.1, 0.05])))
+            sm.add_factor(
+                gtsam.BetweenFactorPose2(
+                    pose_key(1, k - 1), pose_key(1, k), gtsam.Pose2(1.0, 0.0, 0.0), diagonal([0.1, 0.1, 0.05])
+                )
+            )
             sm.insert(pose_key(1, k), pose2(truth[k] + rng.normal(scale=0.2, size=3)))
         for k in range(6):
             d = lm - truth[k][:2]
-            sm.add_factor(gtsam.BearingRangeFactor2D(pose_key(1, k), landmark_key(4),
-                                                     gtsam.Rot2(np.arctan2(d[1], d[0])), float(np.hypot(*d)),
-                                                     diagonal([0.01, 0.02])))
+            sm.add_factor(
+                gtsam.BearingRangeFactor2D(
+                    pose_key(1, k),
+                    landmark_key(4),
+                    gtsam.Rot2(np.arctan2(d[1], d[0])),
+                    float(np.hypot(*d)),
+                    diagonal([0.01, 0.02]),
+                )
+            )
         sm.optimize(final=True)
         out[mode] = poses_of(sm.estimate(), [pose_key(1, k) for k in range(6)])
         np.testing.assert_allclose(sm.point(landmark_key(4)), lm, atol=1e-3)

@@ -1,16 +1,17 @@
 """Pieces of the graph builders: node timelines, the odometry covariance,
 detection factors and the relative pose of two clusters."""
+
 from __future__ import annotations
 
 import gtsam
 import numpy as np
 import pytest
 
-from mrslam.core.motion_model import OdometryNoise, corrupt_steps, decompose, recompose
 from mrslam.algorithms.posegraph.backend import pose2
 from mrslam.algorithms.posegraph.encounters import EncounterNoise, MergeRule, encounter, relative_pose
 from mrslam.algorithms.posegraph.keys import pose_key
 from mrslam.algorithms.posegraph.timeline import node_times, odometry_covariance
+from mrslam.core.motion_model import OdometryNoise, corrupt_steps, decompose, recompose
 from mrslam.core.se2 import between, compose, inverse, wrap
 
 
@@ -72,8 +73,9 @@ def test_relative_pose_of_two_frames_from_range_bearing_detections():
             rel = between(po, pt)
             r = np.hypot(rel[0], rel[1]) + rng.normal(scale=0.02)
             b = np.arctan2(rel[1], rel[0]) + rng.normal(scale=0.01)
-            pending.append(encounter(float(k), obs, k, tgt, k, np.zeros(3), np.zeros(3), r, b, np.nan,
-                                     EncounterNoise()))
+            pending.append(
+                encounter(float(k), obs, k, tgt, k, np.zeros(3), np.zeros(3), r, b, np.nan, EncounterNoise())
+            )
     pending.append(encounter(29.0, 1, 29, 2, 29, np.zeros(3), np.zeros(3), 1.0, 0.0, np.nan, EncounterNoise()))
     own = {1: path1, 2: path2}
     T = relative_pose(pending, {1}, lambda r, i: own[r][i], MergeRule(), np.random.default_rng(0))
@@ -86,8 +88,19 @@ def test_one_detection_with_heading_fixes_the_relative_pose():
     b_in_a = np.array([-1.0, 3.0, 2.0])
     po, pt_b = np.array([0.5, 0.5, 0.4]), np.array([2.0, -1.0, -0.3])
     rel = between(po, compose(b_in_a, pt_b))
-    e = encounter(5.0, 1, 0, 2, 0, np.zeros(3), np.zeros(3), np.hypot(rel[0], rel[1]),
-                  np.arctan2(rel[1], rel[0]), rel[2], EncounterNoise())
+    e = encounter(
+        5.0,
+        1,
+        0,
+        2,
+        0,
+        np.zeros(3),
+        np.zeros(3),
+        np.hypot(rel[0], rel[1]),
+        np.arctan2(rel[1], rel[0]),
+        rel[2],
+        EncounterNoise(),
+    )
     own = {1: po, 2: pt_b}
     T = relative_pose([e], {1}, lambda r, i: own[r], MergeRule(), np.random.default_rng(0))
     np.testing.assert_allclose(T, b_in_a, atol=1e-9)

@@ -1,6 +1,7 @@
 """Method `posegraph` end to end on the simulated data sets (landmarks:
 landmark_field; laser: vicon_lab cut to 40 s, in which robot 2 glimpses
 robot 1 once), in both solvers; its parameters and their sensor defaults."""
+
 from __future__ import annotations
 
 import math
@@ -19,11 +20,11 @@ from mrslam.algorithms.params import ParamError
 from mrslam.algorithms.posegraph.params import SENSOR_DEFAULTS, PosegraphParams
 from mrslam.algorithms.posegraph.registration import fit_se2, residuals
 from mrslam.core.se2 import between
+from mrslam.core.streams import Dataset
 from mrslam.datasets import registry
 from mrslam.datasets.convert import build
 from mrslam.datasets.detections import interpolate_poses
 from mrslam.datasets.simulator import generate
-from mrslam.core.streams import Dataset
 
 
 def _simulated(name: str, root: Path, duration: float | None = None) -> Dataset:
@@ -47,19 +48,32 @@ def _crop(ds: Dataset, t_end: float) -> Dataset:
             return None
         keep = stream.t <= t_end
         fields = {f: getattr(stream, f) for f in stream.__dataclass_fields__}
-        return replace(stream, **{f: (v[keep] if isinstance(v, np.ndarray) and len(v) == len(keep) else v)
-                                  for f, v in fields.items()})
-    robots = {r: replace(rs, odom=cut(rs.odom), scans=cut(rs.scans), ground_truth=cut(rs.ground_truth),
-                         landmarks=cut(rs.landmarks), detections=cut(rs.detections))
-              for r, rs in ds.robots.items()}
+        return replace(
+            stream,
+            **{f: (v[keep] if isinstance(v, np.ndarray) and len(v) == len(keep) else v) for f, v in fields.items()},
+        )
+
+    robots = {
+        r: replace(
+            rs,
+            odom=cut(rs.odom),
+            scans=cut(rs.scans),
+            ground_truth=cut(rs.ground_truth),
+            landmarks=cut(rs.landmarks),
+            detections=cut(rs.detections),
+        )
+        for r, rs in ds.robots.items()
+    }
     return Dataset(name=ds.name, robots=robots, landmark_map=ds.landmark_map, metadata=ds.metadata)
 
 
 @pytest.fixture(scope="module")
 def sims(tmp_path_factory):
     root = tmp_path_factory.mktemp("posegraph_sims")
-    return {"landmark_field": _simulated("landmark_field", root),
-            "vicon_lab": _simulated("vicon_lab", root, duration=40.0)}
+    return {
+        "landmark_field": _simulated("landmark_field", root),
+        "vicon_lab": _simulated("vicon_lab", root, duration=40.0),
+    }
 
 
 def _start(ds: Dataset, robot: str) -> np.ndarray:
@@ -94,20 +108,20 @@ def test_landmark_data_set(sims, solver):
         np.testing.assert_array_equal(traj.t, ds.robots[r].odom.t)
     # robot 1's trajectory starts at the origin of the common frame
     np.testing.assert_allclose(result.trajectories["robot1"].pose[0], 0.0, atol=1e-3)
-    _check_merge(ds, result, 0.1, 0.03)                   # measured 0.03 m, 0.007 rad
+    _check_merge(ds, result, 0.1, 0.03)  # measured 0.03 m, 0.007 rad
     ate, T = _team_ate(ds, result)
-    assert ate < 0.05                                     # measured 0.020 m
+    assert ate < 0.05  # measured 0.020 m
     lm, truth = result.landmarks, ds.landmark_map
     idx = [list(truth.landmark_id).index(i) for i in lm.landmark_id]
     assert len(idx) >= 20
-    assert np.sqrt(np.mean(residuals(T, lm.xy, truth.xy[idx]) ** 2)) < 0.05   # measured 0.024 m
+    assert np.sqrt(np.mean(residuals(T, lm.xy, truth.xy[idx]) ** 2)) < 0.05  # measured 0.024 m
     assert set(result.landmark_origin.values()) <= {"robot1", "robot2"}
-    assert len(result.landmark_history) == 2              # at the merge and at the end
+    assert len(result.landmark_history) == 2  # at the merge and at the end
     assert {"build", "optimize", "merge"} <= set(result.phases)
 
 
 def test_a_robot_that_never_meets_robot1_is_left_out(sims):
-    ds = _crop(sims["landmark_field"], 90.0)              # they meet at ~102 s
+    ds = _crop(sims["landmark_field"], 90.0)  # they meet at ~102 s
     result = posegraph_method.run(without_ground_truth(ds), {}, seed=1)
     assert set(result.trajectories) == {"robot1"} and result.merges == []
     assert any("robot2 never joined robot1's frame" in n for n in result.notes)
@@ -118,9 +132,9 @@ def test_laser_data_set(sims, solver):
     ds = sims["vicon_lab"]
     result = posegraph_method.run(without_ground_truth(ds), {"solver": solver}, seed=1)
     assert set(result.trajectories) == {"robot1", "robot2"}
-    _check_merge(ds, result, 0.2, 0.05)                   # measured 0.08 m, 0.02 rad
+    _check_merge(ds, result, 0.2, 0.05)  # measured 0.08 m, 0.02 rad
     ate, _ = _team_ate(ds, result)
-    assert ate < 0.05                                     # measured ~0.01 m
+    assert ate < 0.05  # measured ~0.01 m
     assert {"build", "optimize", "scan_matching", "mapping"} <= set(result.phases)
     assert any(n.startswith("scan matching: sequential") for n in result.notes)
     grid = result.grid_map
@@ -135,16 +149,19 @@ def test_parameters_are_checked():
         posegraph_method.run(ds, {"solver": "lm"}, seed=1)
 
 
-@pytest.mark.parametrize("params, key, problem", [
-    ({"loop_evry": 2}, "loop_evry", "unknown parameter"),
-    ({"relinearize_skip": 2.5}, "relinearize_skip", "must be an integer"),
-    ({"grid": "yes"}, "grid", "must be true or false"),
-    ({"detection_sigma": [0.1, 0.02]}, "detection_sigma", "must be a list of 3 values"),
-    ({"loop_radius": -1}, "loop_radius", "must be >= 0, got -1.0"),
-    ({"detection_sigma": [0.1, -0.2, 0.1]}, "detection_sigma", "must be >= 0, got [0.1, -0.2, 0.1]"),
-    ({"max_iterations": 0}, "max_iterations", "must be >= 1, got 0"),
-    ({"loop_kernel": "tukey"}, "loop_kernel", "must be one of 'none', 'huber', 'cauchy', got 'tukey'"),
-])
+@pytest.mark.parametrize(
+    "params, key, problem",
+    [
+        ({"loop_evry": 2}, "loop_evry", "unknown parameter"),
+        ({"relinearize_skip": 2.5}, "relinearize_skip", "must be an integer"),
+        ({"grid": "yes"}, "grid", "must be true or false"),
+        ({"detection_sigma": [0.1, 0.02]}, "detection_sigma", "must be a list of 3 values"),
+        ({"loop_radius": -1}, "loop_radius", "must be >= 0, got -1.0"),
+        ({"detection_sigma": [0.1, -0.2, 0.1]}, "detection_sigma", "must be >= 0, got [0.1, -0.2, 0.1]"),
+        ({"max_iterations": 0}, "max_iterations", "must be >= 1, got 0"),
+        ({"loop_kernel": "tukey"}, "loop_kernel", "must be one of 'none', 'huber', 'cauchy', got 'tukey'"),
+    ],
+)
 def test_bad_params_name_the_key(params, key, problem):
     with pytest.raises(ParamError) as err:
         posegraph_method.parse_params(params)
@@ -161,7 +178,7 @@ def test_fields_left_unset_take_the_sensors_defaults():
     assert (laser.sensor, landmarks.sensor) == ("laser", "landmarks")
     assert laser.keyframe_period == math.inf and landmarks.keyframe_period == 5.0
     assert (laser.relinearize_skip, landmarks.relinearize_skip) == (5, 10)
-    assert laser.merge_dt == landmarks.merge_dt == 0.2          # given: the same on either sensor
+    assert laser.merge_dt == landmarks.merge_dt == 0.2  # given: the same on either sensor
     forced = posegraph_method.parse_params({"sensor": "landmarks"}).resolved(_data(scans=True))
     assert forced.sensor == "landmarks" and forced.merge_dt == 0.5
 

@@ -1,4 +1,5 @@
 """Scan matching for graph constraints, on scans ray-cast in small worlds."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -13,17 +14,17 @@ SETTINGS = ScanMatchParams()
 
 
 def _segments(polylines):
-    segs = [(a[0], a[1], b[0], b[1]) for line in polylines for a, b in zip(line[:-1], line[1:])]
+    segs = [(a[0], a[1], b[0], b[1]) for line in polylines for a, b in zip(line[:-1], line[1:], strict=True)]
     return np.ascontiguousarray(segs, dtype=np.float64)
 
 
-ROOM = _segments([[(0, 0), (8, 0), (8, 5), (0, 5), (0, 0)], [(3, 2), (4.5, 2), (4.5, 3)],
-                  [(6, 4), (7, 3.5)]])
+ROOM = _segments([[(0, 0), (8, 0), (8, 5), (0, 5), (0, 0)], [(3, 2), (4.5, 2), (4.5, 3)], [(6, 4), (7, 3.5)]])
 CIRCLES = np.array([[2.0, 4.0, 0.15], [6.5, 1.0, 0.2]])
+NO_CIRCLES = np.zeros((0, 3))
 CORRIDOR = _segments([[(-50, 0), (50, 0)], [(-50, 2), (50, 2)]])
 
 
-def _points(pose, segs, circles=np.zeros((0, 3)), noise=0.0, seed=0):
+def _points(pose, segs, circles=NO_CIRCLES, noise=0.0, seed=0):
     r = cast_scans(np.array([pose], dtype=float), ANGLES, 10.0, segs, circles, np.zeros((1, 0, 3)))[0]
     r = r + np.random.default_rng(seed).normal(scale=noise, size=r.shape)
     return scan_points(r, ANGLES, 0.0, 10.0, SETTINGS.usable_range)

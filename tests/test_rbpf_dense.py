@@ -1,5 +1,6 @@
 """The hooks the multi-robot methods use: dense maps, moving a map into
 another frame, and fusing maps."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -7,6 +8,7 @@ import pytest
 
 from mrslam.algorithms.rbpf import DenseGrid, ParticleFilter, RBPFParams, fuse_grids, transform_grid
 from mrslam.core.se2 import inverse
+
 from helpers.rbpf_world import room_run
 
 RES = 0.05
@@ -26,13 +28,13 @@ def value_at(grid: DenseGrid, x: float, y: float) -> float:
 
 
 def test_transform_moves_a_cell_where_the_transform_says():
-    g = grid_with({(3, 1): 2.0})                      # centre (0.175, 0.075)
-    t = (1.0, 2.0, np.pi / 2)                         # rotate +90 deg, then shift
+    g = grid_with({(3, 1): 2.0})  # centre (0.175, 0.075)
+    t = (1.0, 2.0, np.pi / 2)  # rotate +90 deg, then shift
     moved = transform_grid(g, t)
     # (0.175, 0.075) -> (1 - 0.075, 2 + 0.175)
     assert value_at(moved, 0.925, 2.175) == pytest.approx(2.0)
     assert np.count_nonzero(moved.logodds) == 1
-    assert moved.cell_offset(RES) is not None           # lies on the lattice of the new frame
+    assert moved.cell_offset(RES) is not None  # lies on the lattice of the new frame
 
 
 def test_transform_and_back_is_the_identity_for_quarter_turns():
@@ -46,7 +48,7 @@ def test_transform_and_back_is_the_identity_for_quarter_turns():
 
 def test_fusion_adds_log_odds_over_the_union_of_the_extents():
     a = grid_with({(1, 1): 0.9, (2, 2): -0.4}, origin=(0.0, 0.0), shape=(4, 4))
-    b = grid_with({(0, 0): 0.9, (3, 3): 1.0}, origin=(0.05, 0.05), shape=(4, 4))   # b's (0,0) = a's (1,1)
+    b = grid_with({(0, 0): 0.9, (3, 3): 1.0}, origin=(0.05, 0.05), shape=(4, 4))  # b's (0,0) = a's (1,1)
     f = fuse_grids(a, b)
     assert f.shape == (5, 5) and f.origin == pytest.approx((0.0, 0.0))
     assert f.logodds[1, 1] == pytest.approx(1.8)
@@ -99,7 +101,7 @@ def crop_like(g: DenseGrid, like: DenseGrid) -> np.ndarray:
     ox, oy = g.cell_offset(RES)
     lx, ly = like.cell_offset(RES)
     h, w = like.shape
-    return g.logodds[ly - oy:ly - oy + h, lx - ox:lx - ox + w]
+    return g.logodds[ly - oy : ly - oy + h, lx - ox : lx - ox + w]
 
 
 def test_a_region_of_the_map_equals_the_same_cells_of_the_whole_map():

@@ -1,10 +1,12 @@
 """Same seed, same result; whatever the thread count."""
+
 from __future__ import annotations
 
 import numba
 import numpy as np
 
 from mrslam.algorithms.rbpf import ParticleFilter, RBPFParams
+
 from helpers.rbpf_world import room_run
 
 RUN = room_run(seed=5)

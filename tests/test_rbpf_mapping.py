@@ -1,17 +1,19 @@
 """End to end on the synthetic room: with small odometry noise (a1..a4 =
 0.02, 0.2 m of odometry ATE after one lap) and 1 cm range noise, the filter
 must recover the drive around the block and the walls."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 from mrslam.algorithms.rbpf import ParticleFilter, RBPFParams
+
 from helpers.rbpf_world import aligned_ate, precision_recall, room_run, seen_wall_cells
 
-ATE_BOUND = 0.04          # m; measured 0.008 to 0.022 over seeds 0-9
-PR_TOLERANCE = 2          # cells (10 cm)
-PR_BOUND = 0.95           # measured precision 0.99, recall 1.0
+ATE_BOUND = 0.04  # m; measured 0.008 to 0.022 over seeds 0-9
+PR_TOLERANCE = 2  # cells (10 cm)
+PR_BOUND = 0.95  # measured precision 0.99, recall 1.0
 
 
 @pytest.fixture(scope="module", params=[0, 1])
@@ -28,7 +30,7 @@ def test_trajectory_of_the_best_particle_is_close_to_the_truth(mapped):
     t, poses = pf.trajectory()
     truth = run.truth[t.astype(int)]
     assert len(t) > 40
-    assert aligned_ate(run.odom, run.truth) > 3 * ATE_BOUND    # the odometry alone is far off
+    assert aligned_ate(run.odom, run.truth) > 3 * ATE_BOUND  # the odometry alone is far off
     assert aligned_ate(poses, truth) < ATE_BOUND
     # the estimate stays in the odometry start frame: close even without alignment
     assert np.max(np.hypot(*(poses[:, :2] - truth[:, :2]).T)) < 0.15

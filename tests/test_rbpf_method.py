@@ -1,4 +1,5 @@
 """The `rbpf` method: each robot alone, in its own frame."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -8,6 +9,7 @@ from mrslam.algorithms import rbpf_method
 from mrslam.algorithms.interface import MethodResult, without_ground_truth
 from mrslam.algorithms.rbpf import RBPFParams
 from mrslam.core.streams import Odometry
+
 from helpers.rbpf_world import aligned_ate, room_dataset
 
 PARAMS = {"particles": 6, "linear_update": 0.3, "angular_update": 0.3}
@@ -32,9 +34,9 @@ def test_result_has_a_trajectory_and_a_map_per_robot_in_its_own_frame(dataset, r
         assert np.all(np.diff(traj.t) > 0) and set(traj.t) <= set(gt.t)
         truth = gt.pose[np.searchsorted(gt.t, traj.t)]
         assert aligned_ate(traj.pose, truth) < 0.1
-        assert np.allclose(traj.pose[0], 0.0)                # starts in its own odom frame
+        assert np.allclose(traj.pose[0], 0.0)  # starts in its own odom frame
         assert set(np.unique(result.robot_maps[name].occupancy)) == {-1, 0, 1}
-    assert result.grid_map is None                           # one slot, two robots: see robot_maps
+    assert result.grid_map is None  # one slot, two robots: see robot_maps
 
 
 def test_phases_are_timed(result):
@@ -62,10 +64,11 @@ def test_unknown_parameters_are_rejected(dataset):
 
 
 def test_odometry_is_interpolated_at_scan_times():
-    odom = Odometry(t=np.array([0.0, 1.0, 2.0]), pose=np.array([[0, 0, 3.0], [1, 0, -3.0], [2, 2, -3.0]]),
-                    twist=np.zeros((3, 2)))
+    odom = Odometry(
+        t=np.array([0.0, 1.0, 2.0]), pose=np.array([[0, 0, 3.0], [1, 0, -3.0], [2, 2, -3.0]]), twist=np.zeros((3, 2))
+    )
     at = rbpf_method.odometry_at(odom, np.array([0.5, 1.5, 5.0]))
     assert np.allclose(at[0, :2], [0.5, 0.0])
-    assert abs(abs(at[0, 2]) - np.pi) < 0.15                  # through +-pi, not through 0
+    assert abs(abs(at[0, 2]) - np.pi) < 0.15  # through +-pi, not through 0
     assert np.allclose(at[1, :2], [1.5, 1.0])
-    assert np.allclose(at[2], [2, 2, -3.0])                    # held after the end
+    assert np.allclose(at[2], [2, 2, -3.0])  # held after the end

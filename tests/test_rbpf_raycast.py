@@ -1,4 +1,5 @@
 """Map update: what one scan does to an empty map."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -14,8 +15,7 @@ def one_scan_map(ranges, angles, pose=(0.025, 0.025, 0.0), **params):
     """Dense map after inserting one scan from `pose` (the centre of cell
     (0, 0)) into an empty map, with one particle."""
     p = RBPFParams(particles=1, resolution=RES, usable_range=2.0, l_free=L_FREE, l_occ=L_OCC, **params)
-    pf = ParticleFilter(p, LaserGeometry(np.asarray(angles, float), range_min=0.0, range_max=10.0),
-                        initial_pose=pose)
+    pf = ParticleFilter(p, LaserGeometry(np.asarray(angles, float), range_min=0.0, range_max=10.0), initial_pose=pose)
     assert pf.step((0.0, 0.0, 0.0), np.asarray(ranges, float))
     return pf.map_of(0, crop=False)
 
@@ -29,11 +29,11 @@ def cell(grid, ix, iy):
 def touched(grid):
     ox, oy = grid.cell_offset(RES)
     rows, cols = np.nonzero(grid.logodds)
-    return {(int(c + ox), int(r + oy)) for r, c in zip(rows, cols)}
+    return {(int(c + ox), int(r + oy)) for r, c in zip(rows, cols, strict=True)}
 
 
 def test_a_beam_frees_the_cells_it_crosses_and_marks_its_end_cell_occupied():
-    g = one_scan_map([1.0], [0.0])           # ends at x = 1.025: cell 20
+    g = one_scan_map([1.0], [0.0])  # ends at x = 1.025: cell 20
     assert touched(g) == {(ix, 0) for ix in range(21)}
     for ix in range(20):
         assert cell(g, ix, 0) == (pytest.approx(L_FREE), 0)
@@ -44,13 +44,13 @@ def test_a_beam_frees_the_cells_it_crosses_and_marks_its_end_cell_occupied():
 
 
 def test_a_diagonal_beam_traces_the_diagonal_cells():
-    g = one_scan_map([np.hypot(0.5, 0.5)], [np.pi / 4])   # ends at (0.525, 0.525): cell (10, 10)
+    g = one_scan_map([np.hypot(0.5, 0.5)], [np.pi / 4])  # ends at (0.525, 0.525): cell (10, 10)
     assert touched(g) == {(k, k) for k in range(11)}
     assert cell(g, 10, 10)[0] == pytest.approx(L_OCC)
 
 
 def test_a_beam_with_no_return_clears_up_to_the_usable_range_and_marks_no_wall():
-    g = one_scan_map([np.inf], [0.0])        # usable range 2 m: up to x = 2.025, cell 40
+    g = one_scan_map([np.inf], [0.0])  # usable range 2 m: up to x = 2.025, cell 40
     assert touched(g) == {(ix, 0) for ix in range(40)}
     assert all(cell(g, ix, 0)[0] == pytest.approx(L_FREE) for ix in range(40))
 
@@ -63,7 +63,7 @@ def test_a_no_return_clears_no_further_than_the_lasers_reach():
     pf = ParticleFilter(p, laser, initial_pose=(0.025, 0.025, 0.0))
     assert pf.step((0.0, 0.0, 0.0), np.array([np.inf]))
     g = pf.map_of(0, crop=False)
-    assert touched(g) == {(ix, 0) for ix in range(20)}     # up to x = 1.025, cell 20 excluded
+    assert touched(g) == {(ix, 0) for ix in range(20)}  # up to x = 1.025, cell 20 excluded
 
 
 def test_a_beam_longer_than_the_usable_range_is_cut_and_marks_no_wall():
@@ -90,7 +90,7 @@ def test_repeated_evidence_is_clamped():
 
 def test_a_scan_far_from_the_origin_grows_the_map():
     g = one_scan_map([1.0], [np.pi], pose=(-40.025, 30.025, 0.0))
-    assert cell(g, -821, 600)[0] == pytest.approx(L_OCC)   # x = -41.025, y = 30.025
+    assert cell(g, -821, 600)[0] == pytest.approx(L_OCC)  # x = -41.025, y = 30.025
 
 
 def _bresenham(x0, y0, x1, y1):

@@ -1,4 +1,5 @@
 """Weights, Neff and low-variance resampling."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -6,8 +7,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mrslam.algorithms.rbpf import (LaserGeometry, ParticleFilter, RBPFParams, low_variance_indices,
-                                    neff, normalized_weights)
+from mrslam.algorithms.rbpf import (
+    LaserGeometry,
+    ParticleFilter,
+    RBPFParams,
+    low_variance_indices,
+    neff,
+    normalized_weights,
+)
 
 
 def test_low_variance_resampling_of_known_weights_gives_the_expected_counts():
@@ -17,8 +24,9 @@ def test_low_variance_resampling_of_known_weights_gives_the_expected_counts():
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.lists(st.floats(0.0, 1.0), min_size=1, max_size=40).filter(lambda w: sum(w) > 1e-6),
-       st.integers(0, 2**32 - 1))
+@given(
+    st.lists(st.floats(0.0, 1.0), min_size=1, max_size=40).filter(lambda w: sum(w) > 1e-6), st.integers(0, 2**32 - 1)
+)
 def test_each_particle_is_drawn_floor_or_ceil_of_n_times_its_weight(weights, seed):
     w = np.array(weights) / np.sum(weights)
     n = len(w)
@@ -39,21 +47,23 @@ def test_normalised_weights_sum_to_one_even_for_huge_log_weights():
 
 
 def filter_with_weights(log_weights):
-    pf = ParticleFilter(RBPFParams(particles=len(log_weights), obs_gain=1.0 / len(log_weights)),
-                        LaserGeometry(np.array([0.0]), range_max=10.0))
+    pf = ParticleFilter(
+        RBPFParams(particles=len(log_weights), obs_gain=1.0 / len(log_weights)),
+        LaserGeometry(np.array([0.0]), range_max=10.0),
+    )
     pf.step((0, 0, 0), np.array([1.0]))
     pf.log_weights = np.array(log_weights, float)
     pf.cumulative = np.array(log_weights, float)
     for k, slot_pose in enumerate(pf.robots[0].poses):
-        slot_pose[0] = k              # tell the particles apart by x
+        slot_pose[0] = k  # tell the particles apart by x
     return pf
 
 
 def test_resampling_keeps_the_particle_count_and_resets_to_equal_weights():
     pf = filter_with_weights([0.0, -50.0, -50.0, -50.0, -50.0, -50.0])
-    assert pf.resample()              # Neff ~ 1 < 0.5 * 6
+    assert pf.resample()  # Neff ~ 1 < 0.5 * 6
     assert pf.n == 6 and len(pf.poses()) == 6 and pf.maps.n == 6
-    assert np.all(pf.poses()[:, 0] == 0)          # all drawn from the heavy particle
+    assert np.all(pf.poses()[:, 0] == 0)  # all drawn from the heavy particle
     assert pf.weights() == pytest.approx(np.full(6, 1 / 6))
     assert pf.weights().sum() == pytest.approx(1.0)
 

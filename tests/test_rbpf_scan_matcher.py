@@ -1,4 +1,5 @@
 """Scan matching against a particle's own map."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -6,6 +7,7 @@ import pytest
 
 from mrslam.algorithms.rbpf import ParticleFilter, RBPFParams
 from mrslam.algorithms.rbpf.scan_matcher import match_scan, scan_likelihood
+
 from helpers.rbpf_world import cast, room_run
 
 POSE = np.array([1.0, 0.5, 0.2])
@@ -33,8 +35,7 @@ def test_matching_recovers_a_perturbed_pose():
     assert np.abs(m.poses[:, 2] - truth[2]).max() < 0.005
     assert np.all(m.rounds >= pf.params.refinements)
     # the likelihood is higher at the truth than at the perturbed starts
-    _, at_start = scan_likelihood(pf.maps, start, scan[beams], run.laser.cos[beams], run.laser.sin[beams],
-                                  pf.params)
+    _, at_start = scan_likelihood(pf.maps, start, scan[beams], run.laser.cos[beams], run.laser.sin[beams], pf.params)
     assert np.all(m.log_likelihood >= at_start)
     assert m.log_likelihood[2] > at_start[0]
 
@@ -53,7 +54,7 @@ def test_matching_fails_over_an_unknown_map_and_keeps_the_motion_sample():
 
 def test_a_particle_whose_pose_does_not_fit_its_map_gains_the_least_weight():
     run = room_run(seed=2)
-    params = RBPFParams(particles=6, linear_update=0.3, resample_threshold=0.0)   # never resample
+    params = RBPFParams(particles=6, linear_update=0.3, resample_threshold=0.0)  # never resample
     pf = ParticleFilter(params, run.laser, seed=4)
     for k in range(60):
         pf.step(run.odom[k], run.ranges[k], t=float(k))
@@ -70,6 +71,7 @@ def _plain_match(maps, particle, pose, r, cos_a, sin_a, params):
     scored on its own against the particle's map (`scan_likelihood`: no
     memo of neighbourhoods, no candidate given up early): what `match_scan`
     must return bit for bit."""
+
     def score(x, y, th):
         s, lik = scan_likelihood(maps, np.tile([x, y, th], (particle + 1, 1)), r, cos_a, sin_a, params)
         return float(s[particle]), float(lik[particle])
@@ -86,8 +88,9 @@ def _plain_match(maps, particle, pose, r, cos_a, sin_a, params):
             if move == undo:
                 continue
             step = [(ld, 0, 0), (-ld, 0, 0), (0, -ld, 0), (0, ld, 0), (0, 0, ad), (0, 0, -ad)][move]
-            cx, cy, cth = (x + step[0], y, th) if move < 2 else (x, y + step[1], th) if move < 4 else \
-                (x, y, th + step[2])
+            cx, cy, cth = (
+                (x + step[0], y, th) if move < 2 else (x, y + step[1], th) if move < 4 else (x, y, th + step[2])
+            )
             sc = score(cx, cy, cth)[0]
             if sc > current:
                 current, bx, by, bth, taken = sc, cx, cy, cth, move

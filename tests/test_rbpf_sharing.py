@@ -1,9 +1,11 @@
 """Map storage is shared between particles until one of them writes."""
+
 from __future__ import annotations
 
 import numpy as np
 
 from mrslam.algorithms.rbpf import ParticleFilter, RBPFParams
+
 from helpers.rbpf_world import corridor_run, room_run
 
 N = 16
@@ -27,7 +29,7 @@ def test_particles_share_one_map_after_the_first_scan():
 
 def test_writing_one_particle_map_after_resampling_leaves_its_siblings_unchanged():
     pf, run = mapped_filter()
-    pf.select(np.zeros(N, dtype=int))                      # all copies of particle 0
+    pf.select(np.zeros(N, dtype=int))  # all copies of particle 0
     before = [pf.map_of(i, crop=False).logodds.copy() for i in range(N)]
     slots_before = pf.particle(1).map.slots().copy()
     assert np.array_equal(pf.particle(0).map.slots(), slots_before)
@@ -45,11 +47,11 @@ def test_writing_one_particle_map_after_resampling_leaves_its_siblings_unchanged
 def test_resampling_copies_no_tiles_and_memory_grows_far_less_than_n_grids():
     run = corridor_run(seed=2)
     pf = ParticleFilter(RBPFParams(particles=N, linear_update=0.3, usable_range=8.0), run.laser, seed=1)
-    for k in range(200):                                   # 20 m down the corridor
+    for k in range(200):  # 20 m down the corridor
         pf.step(run.odom[k], run.ranges[k], t=k)
     pf.select(np.zeros(N, dtype=int))
     grid = pf.maps.unique_bytes()
-    assert grid == len(pf.particle(0).map.slots()) * pf.maps.tile_bytes   # resampling copies nothing
+    assert grid == len(pf.particle(0).map.slots()) * pf.maps.tile_bytes  # resampling copies nothing
     for k in range(200, 230):
         pf.step(run.odom[k], run.ranges[k], t=k)
     held = pf.maps.unique_bytes()
@@ -65,7 +67,7 @@ def test_tiles_no_longer_referenced_are_recycled():
     for _ in range(3):
         pf.select(np.zeros(N, dtype=int))
         pf.insert_scan(run.ranges[60], poses=np.tile(run.truth[60], (N, 1)))
-    assert len(pf.maps.free_slots()) > 0                          # free slots are kept for reuse
+    assert len(pf.maps.free_slots()) > 0  # free slots are kept for reuse
     assert pf.maps.slots_used - used < 3 * N * len(pf.particle(0).map.slots())
     live = pf.maps.tables[pf.maps.tables >= 0]
     counts = np.bincount(live, minlength=pf.maps.capacity)

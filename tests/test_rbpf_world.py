@@ -1,4 +1,5 @@
 """The synthetic room of `helpers.rbpf_world` itself: its walls, scans and path."""
+
 from __future__ import annotations
 
 import numpy as np

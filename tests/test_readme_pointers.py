@@ -1,6 +1,7 @@
 """Docstrings explain what the code does and point to the README for the
 why (`README, "Section"`); a pointer to a section that was renamed or
 removed sends the reader nowhere."""
+
 from __future__ import annotations
 
 import re
@@ -46,7 +47,8 @@ def pointers() -> list[tuple[str, str]]:
 
 
 def test_the_pattern_finds_wrapped_pointers():
-    assert POINTER.findall('see (README,\n    "Evaluation:\n    adding a metric")') == ["Evaluation:\n    adding a metric"]
+    wrapped = 'see (README,\n    "Evaluation:\n    adding a metric")'
+    assert POINTER.findall(wrapped) == ["Evaluation:\n    adding a metric"]
     heads = sections("# A\ntext\nParagraph: x\n```\n# not a heading\n```\nMore: y\n# B: long\n")
     assert set(heads) == {"A", "B: long"}
     assert resolves("A: more", heads) and resolves("B", heads)

@@ -1,4 +1,5 @@
 """The dataset registry: validation, data root, checksums, download."""
+
 from __future__ import annotations
 
 import hashlib
@@ -45,15 +46,18 @@ def test_real_files_match_their_recorded_checksums(data_root):
         assert len(sums) == len(entry.files)
 
 
-@pytest.mark.parametrize("mutate, key", [
-    (lambda d: d.pop("citation"), "citation"),
-    (lambda d: d.update(robots="two"), "robots"),
-    (lambda d: d.update(format="bagz"), "format"),
-    (lambda d: d["protocol"]["split"].update(segments=1), "protocol.split.segments"),
-    (lambda d: d["protocol"].update(splitt={}), "protocol.splitt"),
-    (lambda d: d["files"][0].pop("sha256"), "files.0.sha256"),
-    (lambda d: d.update(name="Mini"), "name"),
-])
+@pytest.mark.parametrize(
+    "mutate, key",
+    [
+        (lambda d: d.pop("citation"), "citation"),
+        (lambda d: d.update(robots="two"), "robots"),
+        (lambda d: d.update(format="bagz"), "format"),
+        (lambda d: d["protocol"]["split"].update(segments=1), "protocol.split.segments"),
+        (lambda d: d["protocol"].update(splitt={}), "protocol.splitt"),
+        (lambda d: d["files"][0].pop("sha256"), "files.0.sha256"),
+        (lambda d: d.update(name="Mini"), "name"),
+    ],
+)
 def test_bad_dataset_yaml_names_the_key(tmp_path, mutate, key):
     data = yaml.safe_load(yaml.safe_dump(GOOD))
     mutate(data)
@@ -93,15 +97,15 @@ def test_data_root_prefers_environment_then_config_then_repo(tmp_path, monkeypat
     assert registry.resolve_data_root(tmp_path / "cfg") == (tmp_path / "env").resolve()
 
 
-
 def test_the_data_root_holding_a_mirror_folder_is_explicit_then_environment(tmp_path, monkeypatch):
     (tmp_path / "env" / "radish").mkdir(parents=True)
     (tmp_path / "arg" / "mrclam").mkdir(parents=True)
     monkeypatch.setenv(registry.ENV_DATA_ROOT, str(tmp_path / "env"))
     assert registry.data_root_holding("radish") == (tmp_path / "env").resolve()
-    assert registry.data_root_holding("mrclam") is None          # not in the environment's root
+    assert registry.data_root_holding("mrclam") is None  # not in the environment's root
     assert registry.data_root_holding("mrclam", tmp_path / "arg") == (tmp_path / "arg").resolve()
     assert registry.data_root_holding("radish", tmp_path / "arg") is None
+
 
 def _entry_for(tmp_path, content: bytes, recorded: str | None = None):
     data = yaml.safe_load(yaml.safe_dump(GOOD))

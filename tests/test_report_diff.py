@@ -1,4 +1,5 @@
 """The CI report diff: a deliberate regression fails it, a rerun passes."""
+
 from __future__ import annotations
 
 import copy
@@ -77,8 +78,9 @@ def test_compile_time_is_not_compared_and_tiny_phases_are_noise():
 
 
 def test_only_failures_are_listed_unless_verbose_and_the_summary_closes_the_table():
-    changes, new = diff.compare({"d.m.ape_rmse.mean": 1.0, "d.m.rpe_1m.mean": 0.1},
-                                {"d.m.ape_rmse.mean": 2.0, "d.m.rpe_1m.mean": 0.1001})
+    changes, new = diff.compare(
+        {"d.m.ape_rmse.mean": 1.0, "d.m.rpe_1m.mean": 0.1}, {"d.m.ape_rmse.mean": 2.0, "d.m.rpe_1m.mean": 0.1001}
+    )
     short = diff.markdown(changes, new)
     assert "d.m.ape_rmse.mean" in short and "d.m.rpe_1m.mean" not in short
     assert short.rstrip().splitlines()[-1].startswith("Report diff: 1 beyond tolerance, 1 within")
@@ -115,8 +117,12 @@ def test_cli_exits_non_zero_on_regression(tmp_path):
 
 
 def test_a_changed_claim_verdict_fails_the_diff_with_its_own_line(tmp_path):
-    base = {"claims.c1.verdict": "reproduced", "claims.c1.d1.verdict": "reproduced",
-            "claims.c2.verdict": "not evaluated", "d.m.ape_rmse.mean": 0.1}
+    base = {
+        "claims.c1.verdict": "reproduced",
+        "claims.c1.d1.verdict": "reproduced",
+        "claims.c2.verdict": "not evaluated",
+        "d.m.ape_rmse.mean": 0.1,
+    }
     fresh = base | {"claims.c1.verdict": "inconclusive", "claims.c1.d1.verdict": "contradicted"}
     (tmp_path / "b.json").write_text(json.dumps(base))
     (tmp_path / "f.json").write_text(json.dumps(fresh))
@@ -130,11 +136,18 @@ def test_a_changed_claim_verdict_fails_the_diff_with_its_own_line(tmp_path):
 
 
 def test_the_diff_says_which_methods_and_verdicts_it_guards():
-    base = {"claims.c1.verdict": "reproduced", "d1.hybrid.ape_rmse.mean": 0.1, "d1.howard.ape_rmse.mean": 0.2,
-            "d1.compare.hybrid_vs_howard.ape_rmse.p_value": 0.5, "d2.ukf.ape_rmse.mean": 0.3,
-            "claims.c1.d1.verdict": "reproduced"}
-    assert diff.coverage(base) == ("Compared 6 baseline keys; methods per dataset: d1: howard, hybrid; d2: ukf; "
-                                   "2 claim verdicts (overall and per dataset)")
+    base = {
+        "claims.c1.verdict": "reproduced",
+        "d1.hybrid.ape_rmse.mean": 0.1,
+        "d1.howard.ape_rmse.mean": 0.2,
+        "d1.compare.hybrid_vs_howard.ape_rmse.p_value": 0.5,
+        "d2.ukf.ape_rmse.mean": 0.3,
+        "claims.c1.d1.verdict": "reproduced",
+    }
+    assert diff.coverage(base) == (
+        "Compared 6 baseline keys; methods per dataset: d1: howard, hybrid; d2: ukf; "
+        "2 claim verdicts (overall and per dataset)"
+    )
 
 
 def test_a_timing_verdict_may_move_to_inconclusive_but_never_flip():
@@ -144,18 +157,30 @@ def test_a_timing_verdict_may_move_to_inconclusive_but_never_flip():
     contradicted fails, and deterministic claims fail on any change."""
     from mrslam.reports.claims import verdict_keys
 
-    records = [{"id": "fast", "machine_dependent": True, "overall": {"verdict": "reproduced"},
-                "datasets": [{"dataset": "d1", "verdict": "reproduced"}]},
-               {"id": "exact", "machine_dependent": False, "overall": {"verdict": "reproduced"},
-                "datasets": [{"dataset": "d1", "verdict": "reproduced"}]}]
+    records = [
+        {
+            "id": "fast",
+            "machine_dependent": True,
+            "overall": {"verdict": "reproduced"},
+            "datasets": [{"dataset": "d1", "verdict": "reproduced"}],
+        },
+        {
+            "id": "exact",
+            "machine_dependent": False,
+            "overall": {"verdict": "reproduced"},
+            "datasets": [{"dataset": "d1", "verdict": "reproduced"}],
+        },
+    ]
     keys = verdict_keys(records)
     assert keys["claims.fast.machine_dependent"] == "yes" and keys["claims.exact.machine_dependent"] == "no"
     moved = keys | {"claims.fast.d1.verdict": "inconclusive", "claims.fast.verdict": "inconclusive"}
     changes, _ = diff.compare(keys, moved)
     assert len(changes) == 2 and all(c.ok for c in changes)
     table = diff.markdown(changes, [])
-    assert ("Timing verdict moved (machine-dependent, not failing): claim fast on d1: reproduced -> inconclusive"
-            in table.splitlines())
+    assert (
+        "Timing verdict moved (machine-dependent, not failing): claim fast on d1: reproduced -> inconclusive"
+        in table.splitlines()
+    )
     flipped = keys | {"claims.fast.d1.verdict": "contradicted"}
     assert [c.key for c in diff.compare(keys, flipped)[0] if not c.ok] == ["claims.fast.d1.verdict"]
     exact = keys | {"claims.exact.d1.verdict": "inconclusive"}

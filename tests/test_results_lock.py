@@ -1,6 +1,7 @@
 """The results-folder lock: one workflow run per results folder, whatever
 other Snakemake runs do to .snakemake/locks; dry runs, queries, --unlock
 and Snakemake's own job processes do not take it."""
+
 from __future__ import annotations
 
 import os
@@ -126,8 +127,9 @@ def test_check_command(tmp_path, child):
     free = tmp_path / "free"
 
     def check(*dirs):
-        return subprocess.run([PYTHON, "-m", "mrslam.pipelines.results_lock", "check", *map(str, dirs)],
-                              capture_output=True, text=True)
+        return subprocess.run(
+            [PYTHON, "-m", "mrslam.pipelines.results_lock", "check", *map(str, dirs)], capture_output=True, text=True
+        )
 
     out = check(res, free)
     assert out.returncode == 2
@@ -147,8 +149,9 @@ def test_configured_results_are_the_default_folders():
 
 
 def _workflow(mode: str = "default", dryrun: bool = False, check_envvars: bool = True):
-    return SimpleNamespace(is_main_process=mode == "default", output_settings=SimpleNamespace(dryrun=dryrun),
-                           check_envvars=check_envvars)
+    return SimpleNamespace(
+        is_main_process=mode == "default", output_settings=SimpleNamespace(dryrun=dryrun), check_envvars=check_envvars
+    )
 
 
 def _should_lock_from_cli(workflow, **flags):
@@ -189,8 +192,14 @@ def test_snakemake_runs_on_one_results_folder(tmp_path):
     env = os.environ | {"HOME": str(tmp_path)}
 
     def start(*args, cmd=(SNAKEMAKE,)):
-        return subprocess.Popen([*cmd, "--cores", "1", *args], cwd=tmp_path, env=env, text=True,
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        return subprocess.Popen(
+            [*cmd, "--cores", "1", *args],
+            cwd=tmp_path,
+            env=env,
+            text=True,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+        )
 
     def smk(*args, cmd=(SNAKEMAKE,)):
         proc = start(*args, cmd=cmd)
@@ -211,7 +220,8 @@ def test_snakemake_runs_on_one_results_folder(tmp_path):
         assert second.returncode == 2, logs[second]
         refusal = [line for line in logs[second].splitlines() if line.startswith("error: ")]
         assert len(refusal) == 1 and refusal[0].startswith(
-            f"error: res/: in use by another workflow run (pid {first.pid} on "), logs[second]
+            f"error: res/: in use by another workflow run (pid {first.pid} on "
+        ), logs[second]
         assert dry.returncode == 0, logs[dry]
         assert job.returncode == 0, logs[job]
         assert (res / "quick").read_text() == "quick\n"
@@ -221,8 +231,9 @@ def test_snakemake_runs_on_one_results_folder(tmp_path):
         assert rc == 0, log
         assert not any((tmp_path / ".snakemake" / "locks").glob("*"))
         assert results_lock.holder(res)["pid"] == first.pid
-        check = subprocess.run([PYTHON, "-m", "mrslam.pipelines.results_lock", "check", str(res)],
-                               capture_output=True, text=True)
+        check = subprocess.run(
+            [PYTHON, "-m", "mrslam.pipelines.results_lock", "check", str(res)], capture_output=True, text=True
+        )
         assert check.returncode == 2
 
         (tmp_path / "gate").write_text("")

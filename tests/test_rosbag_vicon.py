@@ -1,4 +1,5 @@
 """The ROS bag + Vicon CSV adapter: round trip and bad input."""
+
 from __future__ import annotations
 
 import json
@@ -8,15 +9,6 @@ import numpy as np
 import pytest
 from rosbags.rosbag1 import Writer
 
-from mrslam.datasets.errors import FormatError, MissingFileError
-from mrslam.datasets.rosbag_vicon import (
-    ODOMETRY,
-    read_rosbag_vicon,
-    read_vicon_csv,
-    ros1_typestore,
-    write_rosbag_vicon,
-    write_vicon_csv,
-)
 from mrslam.core.streams import (
     Dataset,
     GridMap,
@@ -28,6 +20,15 @@ from mrslam.core.streams import (
     RobotStreams,
     Scans,
 )
+from mrslam.datasets.errors import FormatError, MissingFileError
+from mrslam.datasets.rosbag_vicon import (
+    ODOMETRY,
+    read_rosbag_vicon,
+    read_vicon_csv,
+    ros1_typestore,
+    write_rosbag_vicon,
+    write_vicon_csv,
+)
 
 EPOCH = 1_500_000_000.0
 
@@ -35,8 +36,9 @@ EPOCH = 1_500_000_000.0
 def robot(k: int, rng: np.random.Generator, gap: slice = slice(0, 0)) -> RobotStreams:
     n = 40
     t = np.arange(n) * 0.05
-    pose = np.column_stack([np.cumsum(rng.normal(0, 0.01, n)), np.cumsum(rng.normal(0, 0.01, n)),
-                            np.linspace(-3.0, 3.1, n)])
+    pose = np.column_stack(
+        [np.cumsum(rng.normal(0, 0.01, n)), np.cumsum(rng.normal(0, 0.01, n)), np.linspace(-3.0, 3.1, n)]
+    )
     ranges = rng.uniform(0.1, 5.0, (20, 11)).astype(np.float32)
     ranges[3, 4] = np.inf
     gt_t = np.arange(200) * 0.01
@@ -46,14 +48,22 @@ def robot(k: int, rng: np.random.Generator, gap: slice = slice(0, 0)) -> RobotSt
     return RobotStreams(
         name=f"robot{k}",
         odom=Odometry(t=t, pose=pose, twist=rng.normal(size=(n, 2))),
-        scans=Scans(t=np.arange(20) * 0.1, ranges=ranges, angle_min=-math.pi / 2,
-                    angle_increment=math.pi / 10, range_min=0.02, range_max=5.6),
+        scans=Scans(
+            t=np.arange(20) * 0.1,
+            ranges=ranges,
+            angle_min=-math.pi / 2,
+            angle_increment=math.pi / 10,
+            range_min=0.02,
+            range_max=5.6,
+        ),
         ground_truth=Poses(t=gt_t[keep], pose=gt_pose),
         # Two observations share a stamp: one camera frame, two landmarks.
-        landmarks=LandmarkObservations(t=[0.2, 0.2, 0.6], landmark_id=[3, 5, 3],
-                                       range=[1.0, 2.0, 1.5], bearing=[0.1, -0.2, 0.3]),
-        detections=RobotDetections(t=[0.4, 0.8], robot=[3 - k, 3 - k], range=[2.0, 2.5],
-                                   bearing=[0.5, -0.5], heading=[1.0, np.nan]),
+        landmarks=LandmarkObservations(
+            t=[0.2, 0.2, 0.6], landmark_id=[3, 5, 3], range=[1.0, 2.0, 1.5], bearing=[0.1, -0.2, 0.3]
+        ),
+        detections=RobotDetections(
+            t=[0.4, 0.8], robot=[3 - k, 3 - k], range=[2.0, 2.5], bearing=[0.5, -0.5], heading=[1.0, np.nan]
+        ),
     )
 
 
@@ -95,8 +105,11 @@ def test_round_trip_keeps_every_stream(written):
         np.testing.assert_allclose(b.odom.pose, a.odom.pose, atol=1e-12)
         np.testing.assert_allclose(b.odom.twist, a.odom.twist, atol=1e-12)
         np.testing.assert_array_equal(b.scans.ranges, a.scans.ranges)
-        assert (b.scans.angle_min, b.scans.angle_increment, b.scans.range_max) == \
-            (a.scans.angle_min, a.scans.angle_increment, a.scans.range_max)
+        assert (b.scans.angle_min, b.scans.angle_increment, b.scans.range_max) == (
+            a.scans.angle_min,
+            a.scans.angle_increment,
+            a.scans.range_max,
+        )
         np.testing.assert_allclose(b.scans.t, a.scans.t, atol=1e-9)
         np.testing.assert_allclose(b.ground_truth.t, a.ground_truth.t, atol=1e-9)
         np.testing.assert_allclose(b.ground_truth.pose, a.ground_truth.pose, atol=1e-6)
@@ -156,13 +169,16 @@ def test_vicon_csv_has_the_tracker_header_layout(written):
 
 def test_reader_accepts_degrees_metres_segments_and_euler_angles(tmp_path):
     path = tmp_path / "v.csv"
-    path.write_text("Segments\n200\n,,robot1:robot1,,,,,\nFrame,Sub Frame,RX,RY,RZ,TX,TY,TZ\n"
-                    ",,deg,deg,deg,m,m,m\n1,0,0,0,90,1.5,2.5,0.3\n2,0,0,0,-45,1.6,2.5,0.3\n")
+    path.write_text(
+        "Segments\n200\n,,robot1:robot1,,,,,\nFrame,Sub Frame,RX,RY,RZ,TX,TY,TZ\n"
+        ",,deg,deg,deg,m,m,m\n1,0,0,0,90,1.5,2.5,0.3\n2,0,0,0,-45,1.6,2.5,0.3\n"
+    )
     for rotation in ("helical", "euler_xyz"):
         v = read_vicon_csv(path, rotation=rotation)
         assert v.rate == 200.0
-        np.testing.assert_allclose(v.tracks["robot1"].pose, [[1.5, 2.5, math.pi / 2], [1.6, 2.5, -math.pi / 4]],
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            v.tracks["robot1"].pose, [[1.5, 2.5, math.pi / 2], [1.6, 2.5, -math.pi / 4]], atol=1e-12
+        )
 
 
 def test_yaw_is_the_floor_heading_of_a_slightly_tilted_object(tmp_path):
@@ -171,8 +187,10 @@ def test_yaw_is_the_floor_heading_of_a_slightly_tilted_object(tmp_path):
     rot = Rotation.from_euler("z", 2.0) * Rotation.from_euler("x", 0.02)
     rx, ry, rz = rot.as_rotvec()
     path = tmp_path / "v.csv"
-    path.write_text("Objects\n100\n,,Global Angle r:r,,,,,\nFrame,Sub Frame,RX,RY,RZ,TX,TY,TZ\n"
-                    f",,rad,rad,rad,mm,mm,mm\n1,0,{rx},{ry},{rz},0,0,0\n")
+    path.write_text(
+        "Objects\n100\n,,Global Angle r:r,,,,,\nFrame,Sub Frame,RX,RY,RZ,TX,TY,TZ\n"
+        f",,rad,rad,rad,mm,mm,mm\n1,0,{rx},{ry},{rz},0,0,0\n"
+    )
     assert read_vicon_csv(path).tracks["r"].pose[0, 2] == pytest.approx(2.0, abs=1e-9)
 
 
@@ -187,16 +205,19 @@ def corrupt(folder, line_no: int, text: str) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-@pytest.mark.parametrize("line_no, text, problem", [
-    (9, "4,0,0,0,abc,1.0,2.0,250,0,0,0,1,2,250", "non-numeric"),
-    (9, "4,0,0,0,0.1,,2.0,250,0,0,0,1,2,250", "some of RX..TZ are empty"),
-    (9, "4,0,0,0,0.1,1,2.0,250,0,0,0,1,2,250,7", "columns"),
-    (9, "x4,0,0,0,0.1,1,2.0,250,0,0,0,1,2,250", "not an integer"),
-    (9, "2,0,0,0,0.1,1,2.0,250,0,0,0,1,2,250", "time going backwards"),
-    (1, "Trajectories", "Objects"),
-    (2, "fast", "frame rate"),
-    (5, ",,rad,rad,rad,mm,mm,inch,rad,rad,rad,mm,mm,mm", "unit 'inch'"),
-])
+@pytest.mark.parametrize(
+    "line_no, text, problem",
+    [
+        (9, "4,0,0,0,abc,1.0,2.0,250,0,0,0,1,2,250", "non-numeric"),
+        (9, "4,0,0,0,0.1,,2.0,250,0,0,0,1,2,250", "some of RX..TZ are empty"),
+        (9, "4,0,0,0,0.1,1,2.0,250,0,0,0,1,2,250,7", "columns"),
+        (9, "x4,0,0,0,0.1,1,2.0,250,0,0,0,1,2,250", "not an integer"),
+        (9, "2,0,0,0,0.1,1,2.0,250,0,0,0,1,2,250", "time going backwards"),
+        (1, "Trajectories", "Objects"),
+        (2, "fast", "frame rate"),
+        (5, ",,rad,rad,rad,mm,mm,inch,rad,rad,rad,mm,mm,mm", "unit 'inch'"),
+    ],
+)
 def test_malformed_csv_lines_raise_format_errors_naming_the_line(written, line_no, text, problem):
     _, folder = written
     corrupt(folder, line_no, text)
@@ -229,16 +250,24 @@ def odom_msg(store, stamp_ns: int, x: float = 0.0):
     T = store.types
     v3 = T["geometry_msgs/msg/Vector3"]
     return T[ODOMETRY](
-        header=T["std_msgs/msg/Header"](seq=0, stamp=T["builtin_interfaces/msg/Time"](
-            sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9), frame_id="odom"),
+        header=T["std_msgs/msg/Header"](
+            seq=0,
+            stamp=T["builtin_interfaces/msg/Time"](sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9),
+            frame_id="odom",
+        ),
         child_frame_id="base_link",
         pose=T["geometry_msgs/msg/PoseWithCovariance"](
-            pose=T["geometry_msgs/msg/Pose"](position=T["geometry_msgs/msg/Point"](x=x, y=0.0, z=0.0),
-                                             orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)),
-            covariance=np.zeros(36)),
+            pose=T["geometry_msgs/msg/Pose"](
+                position=T["geometry_msgs/msg/Point"](x=x, y=0.0, z=0.0),
+                orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+            ),
+            covariance=np.zeros(36),
+        ),
         twist=T["geometry_msgs/msg/TwistWithCovariance"](
             twist=T["geometry_msgs/msg/Twist"](linear=v3(x=0.0, y=0.0, z=0.0), angular=v3(x=0.0, y=0.0, z=0.0)),
-            covariance=np.zeros(36)))
+            covariance=np.zeros(36),
+        ),
+    )
 
 
 def write_odom_bag(path, stamps_ns, topic="/odom"):

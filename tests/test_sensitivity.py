@@ -1,6 +1,7 @@
 """Sensitivity variants: generated from parameters, differing from the base
 scenario only in what they vary; the study's verdict per point, regions and
 figure."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -14,16 +15,32 @@ from mrslam.reports import figures, render
 from mrslam.reports.claims import load_claims
 from mrslam.reports.sensitivity import study
 
-SPEC = {"claim": "hybrid_trajectory_error_vs_howard", "dataset": "vicon_lab", "detector_noise": [0, 0.5, 2],
-        "glimpse": [True, False], "meeting_s": 45}
+SPEC = {
+    "claim": "hybrid_trajectory_error_vs_howard",
+    "dataset": "vicon_lab",
+    "detector_noise": [0, 0.5, 2],
+    "glimpse": [True, False],
+    "meeting_s": 45,
+}
 
 
 def test_variants_are_named_and_parameterised_from_the_spec():
     v = variants(SPEC)
-    assert list(v) == ["vicon_lab_det0", "vicon_lab_det0p5", "vicon_lab_det2", "vicon_lab_det0_noglimpse",
-                       "vicon_lab_det0p5_noglimpse", "vicon_lab_det2_noglimpse"]
-    assert v["vicon_lab_det2_noglimpse"] == {"of": "vicon_lab", "claim": SPEC["claim"], "detector_noise": 2.0,
-                                             "detector_off_before_s": 45.0, "glimpse": False}
+    assert list(v) == [
+        "vicon_lab_det0",
+        "vicon_lab_det0p5",
+        "vicon_lab_det2",
+        "vicon_lab_det0_noglimpse",
+        "vicon_lab_det0p5_noglimpse",
+        "vicon_lab_det2_noglimpse",
+    ]
+    assert v["vicon_lab_det2_noglimpse"] == {
+        "of": "vicon_lab",
+        "claim": SPEC["claim"],
+        "detector_noise": 2.0,
+        "detector_off_before_s": 45.0,
+        "glimpse": False,
+    }
     assert v["vicon_lab_det0p5"]["detector_off_before_s"] == 0.0
     assert all(registry.NAME_RE.match(n) for n in v) and variant_name("x", 1, True) == "x_det1"
 
@@ -86,7 +103,9 @@ def test_the_study_gives_a_verdict_per_point_regions_and_a_figure(tmp_path):
         hyb, how = {}, {}
         for s in range(1, 11):
             b = 0.1 + 0.01 * s
-            ratio = centre * np.exp(0.01 * rng.standard_normal()) if centre != 1.0 else np.exp(0.2 * rng.standard_normal())
+            ratio = (
+                centre * np.exp(0.01 * rng.standard_normal()) if centre != 1.0 else np.exp(0.2 * rng.standard_normal())
+            )
             hyb[s] = {"status": "ok", "metrics": {"team_ape_rmse": ratio * b}, "realisation": s}
             how[s] = {"status": "ok", "metrics": {"team_ape_rmse": b}, "realisation": s}
         per_seed[name] = {"hybrid_literal": hyb, "howard": how}

@@ -1,4 +1,5 @@
 """World geometry, ray casting, line of sight and the ground-truth grid."""
+
 from __future__ import annotations
 
 import math
@@ -52,8 +53,7 @@ def test_beam_from_inside_a_circle_ignores_that_circle():
 
 def test_box_rotated_by_yaw_is_hit_on_its_corner():
     # A unit square turned by 45 degrees shows its corner at 3 - sqrt(0.5).
-    w = build_world({"bounds": [-1, -3, 6, 3],
-                     "boxes": [{"center": [3.0, 0.0], "size": [1.0, 1.0], "yaw_deg": 45}]})
+    w = build_world({"bounds": [-1, -3, 6, 3], "boxes": [{"center": [3.0, 0.0], "size": [1.0, 1.0], "yaw_deg": 45}]})
     assert cast_ray(0.0, 0.0, 0.0, 10.0, w.segments, w.circles) == pytest.approx(3 - math.sqrt(0.5), abs=1e-9)
 
 
@@ -71,10 +71,14 @@ def test_scan_of_moving_circles_sees_the_other_robot_only_in_its_own_scan():
 def test_line_of_sight_is_blocked_by_a_wall_and_not_by_the_target_pole():
     w = wall_world(circles=[{"center": [3.0, 2.0], "radius": 0.1}, {"center": [2.0, -1.0], "radius": 0.3}])
     a = np.zeros((4, 2))
-    b = np.array([[6.0, 0.0],      # behind the wall
-                  [3.0, 2.0],      # the centre of a pole: the pole itself does not hide it
-                  [4.0, -2.0],     # behind the 0.3 m pole at (2, -1)
-                  [4.0, 0.5]])     # clear
+    b = np.array(
+        [
+            [6.0, 0.0],  # behind the wall
+            [3.0, 2.0],  # the centre of a pole: the pole itself does not hide it
+            [4.0, -2.0],  # behind the 0.3 m pole at (2, -1)
+            [4.0, 0.5],
+        ]
+    )  # clear
     assert lines_clear(a, b, w.segments, w.circles).tolist() == [False, True, False, True]
 
 
@@ -106,21 +110,28 @@ def test_occupied_grows_solids_by_the_robot_radius():
 
 
 def test_landmarks_come_from_points_and_id_carrying_poles_sorted_by_id():
-    w = build_world({"bounds": [0, 0, 5, 5],
-                     "circles": [{"center": [1, 1], "radius": 0.05, "landmark": 9}, {"center": [2, 2], "radius": 0.1}],
-                     "landmarks": [{"id": 3, "xy": [4, 4]}]})
+    w = build_world(
+        {
+            "bounds": [0, 0, 5, 5],
+            "circles": [{"center": [1, 1], "radius": 0.05, "landmark": 9}, {"center": [2, 2], "radius": 0.1}],
+            "landmarks": [{"id": 3, "xy": [4, 4]}],
+        }
+    )
     assert w.landmark_ids.tolist() == [3, 9]
     assert w.landmark_xy.tolist() == [[4.0, 4.0], [1.0, 1.0]]
     assert len(w.circles) == 2
 
 
-@pytest.mark.parametrize("spec, key", [
-    ({"walls": []}, "bounds"),
-    ({"bounds": [0, 0, 1, 1], "walls": [{"points": [[0, 0]]}]}, "walls[0].points"),
-    ({"bounds": [0, 0, 1, 1], "boxes": [{"center": [0, 0], "size": [0, 1]}]}, "boxes[0].size"),
-    ({"bounds": [0, 0, 1, 1], "landmarks": [{"id": 1, "xy": [0, 0]}, {"id": 1, "xy": [1, 1]}]}, "duplicate"),
-    ({"bounds": [0, 0, 1, 1], "poles": []}, "unknown keys"),
-])
+@pytest.mark.parametrize(
+    "spec, key",
+    [
+        ({"walls": []}, "bounds"),
+        ({"bounds": [0, 0, 1, 1], "walls": [{"points": [[0, 0]]}]}, "walls[0].points"),
+        ({"bounds": [0, 0, 1, 1], "boxes": [{"center": [0, 0], "size": [0, 1]}]}, "boxes[0].size"),
+        ({"bounds": [0, 0, 1, 1], "landmarks": [{"id": 1, "xy": [0, 0]}, {"id": 1, "xy": [1, 1]}]}, "duplicate"),
+        ({"bounds": [0, 0, 1, 1], "poles": []}, "unknown keys"),
+    ],
+)
 def test_bad_world_descriptions_name_the_key(spec, key):
     with pytest.raises(WorldError, match=key.replace("[", r"\[").replace("]", r"\]")):
         build_world(spec)

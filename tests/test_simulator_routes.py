@@ -1,4 +1,5 @@
 """Waypoint driving: arrival, speed and acceleration limits, turning in place."""
+
 from __future__ import annotations
 
 import math
@@ -8,13 +9,13 @@ import pytest
 
 from mrslam.datasets.simulator.routes import MotionLimits, Route, Waypoint, drive, wrap
 
-LIMITS = MotionLimits(v_max=0.5, w_max=1.0, a_max=0.4, alpha_max=2.0,
-                      sharp_turn=math.radians(35), tolerance=0.1)
+LIMITS = MotionLimits(v_max=0.5, w_max=1.0, a_max=0.4, alpha_max=2.0, sharp_turn=math.radians(35), tolerance=0.1)
 
 
 def square_route(wait: float = 0.0) -> Route:
-    return Route(start=(0.0, 0.0, 0.0),
-                 waypoints=(Waypoint(4, 0), Waypoint(4, 4, wait=wait), Waypoint(0, 4), Waypoint(0, 0)))
+    return Route(
+        start=(0.0, 0.0, 0.0), waypoints=(Waypoint(4, 0), Waypoint(4, 4, wait=wait), Waypoint(0, 4), Waypoint(0, 0))
+    )
 
 
 def test_robot_visits_every_waypoint_and_stops_at_the_last():

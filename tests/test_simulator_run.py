@@ -1,5 +1,6 @@
 """Scenario files, the simulation run, seeding and the raw exporters on a
 tiny scenario."""
+
 from __future__ import annotations
 
 import copy
@@ -18,8 +19,10 @@ from mrslam.datasets.simulator import export as export_mod
 
 WORLD = {
     "bounds": [-0.5, -0.5, 6.5, 4.5],
-    "walls": [{"points": [[0, 0], [6, 0], [6, 4], [0, 4], [0, 0]], "thickness": 0.1},
-              {"points": [[3, 2.4], [3, 3.4]], "thickness": 0.1}],
+    "walls": [
+        {"points": [[0, 0], [6, 0], [6, 4], [0, 4], [0, 0]], "thickness": 0.1},
+        {"points": [[3, 2.4], [3, 3.4]], "thickness": 0.1},
+    ],
     "circles": [{"center": [1.5, 3.3], "radius": 0.05, "landmark": 7}],
     "landmarks": [{"id": 8, "xy": [4.5, 0.7]}],
 }
@@ -62,9 +65,16 @@ def dataset_folder(tmp_path, fmt, scenario=None, seed=3):
     folder.mkdir()
     (folder / "world.yaml").write_text(yaml.safe_dump(WORLD))
     (folder / "scenario.yaml").write_text(yaml.safe_dump(scenario or SCENARIO))
-    desc = {"name": "tiny", "format": fmt, "description": "tiny", "citation": "tiny test scenario",
-            "robots": 2, "simulate": "scenario.yaml", "seed": seed,
-            "files": [{"path": p} for p in FILES[fmt]]}
+    desc = {
+        "name": "tiny",
+        "format": fmt,
+        "description": "tiny",
+        "citation": "tiny test scenario",
+        "robots": 2,
+        "simulate": "scenario.yaml",
+        "seed": seed,
+        "files": [{"path": p} for p in FILES[fmt]],
+    }
     (folder / "dataset.yaml").write_text(yaml.safe_dump(desc))
     return folder
 
@@ -90,17 +100,20 @@ def test_defaults_merge_under_robot_settings_and_null_removes_a_sensor():
     assert r1.route.waypoints[1].wait == 1.0
 
 
-@pytest.mark.parametrize("edit, key", [
-    (lambda s: s["defaults"]["sensors"]["laser"].update(fov_dg=10), "sensors.laser.fov_dg"),
-    (lambda s: s["defaults"]["sensors"].update(sonar={}), "sensors.sonar"),
-    (lambda s: s["defaults"]["sensors"]["laser"].update(beams=1.5), "sensors.laser.beams"),
-    (lambda s: s["defaults"]["sensors"]["landmarks"].update(p_miss=1.5), "p_miss"),
-    (lambda s: s["robots"]["robot1"].pop("start"), "robots.robot1.start"),
-    (lambda s: s["robots"]["robot1"].update(route=[[1, 2, 3]]), r"robots.robot1.route\[0\]"),
-    (lambda s: s["robots"].update(robot4=s["robots"]["robot1"]), "robots"),
-    (lambda s: s.update(duration=-1), "duration"),
-    (lambda s: s.update(speed=2), "speed"),
-])
+@pytest.mark.parametrize(
+    "edit, key",
+    [
+        (lambda s: s["defaults"]["sensors"]["laser"].update(fov_dg=10), "sensors.laser.fov_dg"),
+        (lambda s: s["defaults"]["sensors"].update(sonar={}), "sensors.sonar"),
+        (lambda s: s["defaults"]["sensors"]["laser"].update(beams=1.5), "sensors.laser.beams"),
+        (lambda s: s["defaults"]["sensors"]["landmarks"].update(p_miss=1.5), "p_miss"),
+        (lambda s: s["robots"]["robot1"].pop("start"), "robots.robot1.start"),
+        (lambda s: s["robots"]["robot1"].update(route=[[1, 2, 3]]), r"robots.robot1.route\[0\]"),
+        (lambda s: s["robots"].update(robot4=s["robots"]["robot1"]), "robots"),
+        (lambda s: s.update(duration=-1), "duration"),
+        (lambda s: s.update(speed=2), "speed"),
+    ],
+)
 def test_bad_scenario_settings_raise_config_errors_naming_the_key(edit, key):
     spec = copy.deepcopy(SCENARIO)
     edit(spec)
@@ -187,15 +200,22 @@ def test_tiny_raw_files_read_back_with_the_simulated_counts(tmp_path):
     out = {fmt: tmp_path / fmt for fmt in FILES}
     for fmt, folder in out.items():
         generate(dataset_folder(tmp_path, fmt), folder)
-    bag = read_rosbag_vicon({r: out["rosbag_vicon"] / f"{r}.bag" for r in ("robot1", "robot2")},
-                            out["rosbag_vicon"] / "vicon.csv", name="tiny")
+    bag = read_rosbag_vicon(
+        {r: out["rosbag_vicon"] / f"{r}.bag" for r in ("robot1", "robot2")},
+        out["rosbag_vicon"] / "vicon.csv",
+        name="tiny",
+    )
     mr = read_mrclam(out["mrclam"])
     for r, run in res.robots.items():
         log = read_carmen(out["carmen"] / f"{r}.log")
         assert len(log.odom) == len(bag.robots[r].odom) == len(mr.robots[r].odom) == len(run.odom)
         assert len(log.flaser) == len(bag.robots[r].scans) == len(run.scans)
-        assert len(log.truepos) == len(bag.robots[r].ground_truth) == len(mr.robots[r].ground_truth) \
+        assert (
+            len(log.truepos)
+            == len(bag.robots[r].ground_truth)
+            == len(mr.robots[r].ground_truth)
             == len(run.ground_truth)
+        )
         assert len(bag.robots[r].landmarks) == len(mr.robots[r].landmarks) == len(run.landmarks)
         assert len(bag.robots[r].detections) == len(mr.robots[r].detections) == len(run.detections)
 

@@ -1,5 +1,6 @@
 """The shipped scenarios: they generate, their raw files read back, and
 they have the properties the paper comparisons need."""
+
 from __future__ import annotations
 
 import itertools
@@ -121,8 +122,13 @@ def observed_cells(run, grid, cell=0.1) -> set:
     ok = np.isfinite(sc.ranges)
     x = (pose[:, 0:1] + sc.ranges * np.cos(a))[ok]
     y = (pose[:, 1:2] + sc.ranges * np.sin(a))[ok]
-    return set(zip(((y - grid.origin[1]) // cell).astype(int).tolist(),
-                   ((x - grid.origin[0]) // cell).astype(int).tolist()))
+    return set(
+        zip(
+            ((y - grid.origin[1]) // cell).astype(int).tolist(),
+            ((x - grid.origin[0]) // cell).astype(int).tolist(),
+            strict=True,
+        )
+    )
 
 
 def first_encounters(result) -> dict[tuple[str, str], float]:

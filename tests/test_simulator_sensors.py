@@ -5,6 +5,7 @@ deviation within 10 % of the configured one (for N = 2000 its own
 standard error is about 1.6 %, so a correct model fails with odds far
 below one in a million); means must lie within 5 standard errors of 0.
 """
+
 from __future__ import annotations
 
 import math
@@ -12,6 +13,8 @@ import math
 import numpy as np
 import pytest
 
+from mrslam.core.motion_model import decompose, recompose, step_sigmas
+from mrslam.core.se2 import integrate
 from mrslam.datasets.simulator.routes import wrap
 from mrslam.datasets.simulator.sensors import (
     DetectorConfig,
@@ -27,12 +30,11 @@ from mrslam.datasets.simulator.sensors import (
     sample_times,
 )
 from mrslam.datasets.simulator.world import build_world
-from mrslam.core.motion_model import decompose, recompose, step_sigmas
-from mrslam.core.se2 import integrate
 
 
 def odometry_increments(poses, min_trans):
     return np.stack(decompose(poses[:-1], poses[1:], min_trans), axis=1)
+
 
 STD_TOL = 0.10
 
@@ -50,8 +52,10 @@ def rng(seed=0):
 
 def room(**extra):
     """A 10 x 10 m room centred on the origin, 0.1 m walls (faces at +-4.95)."""
-    spec = {"bounds": [-6, -6, 6, 6],
-            "walls": [{"points": [[-5, -5], [5, -5], [5, 5], [-5, 5], [-5, -5]], "thickness": 0.1}]}
+    spec = {
+        "bounds": [-6, -6, 6, 6],
+        "walls": [{"points": [[-5, -5], [5, -5], [5, 5], [-5, 5], [-5, -5]], "thickness": 0.1}],
+    }
     spec.update(extra)
     return build_world(spec)
 
@@ -121,9 +125,9 @@ def test_laser_ranges_match_the_walls_within_noise_and_respect_the_limits():
     t = np.array([0.0])
     scans, true = laser(t, np.array([[1.0, 0.0, 0.0]]), cfg, w, rng())
     r = scans.ranges[0]
-    assert r[90] == pytest.approx(3.95, abs=1e-5)           # straight ahead
+    assert r[90] == pytest.approx(3.95, abs=1e-5)  # straight ahead
     assert r[70] == pytest.approx(3.95 / math.cos(math.radians(20)), abs=1e-5)
-    assert np.isinf(r[0]) and np.isinf(r[180])             # side walls at 4.95 m: beyond range_max
+    assert np.isinf(r[0]) and np.isinf(r[180])  # side walls at 4.95 m: beyond range_max
     assert scans.angle_min == pytest.approx(-math.pi / 2) and scans.n_beams == 181
     assert scans.range_max == pytest.approx(4.5)
 
@@ -146,9 +150,13 @@ def test_laser_range_noise_and_dropouts_match_the_configuration():
 
 
 def test_landmark_behind_a_wall_is_not_seen_and_one_in_front_is():
-    w = build_world({"bounds": [-1, -3, 8, 3],
-                     "walls": [{"points": [[3, -1], [3, 1]], "thickness": 0.1}],
-                     "landmarks": [{"id": 1, "xy": [5.0, 0.0]}, {"id": 2, "xy": [2.0, 1.5]}]})
+    w = build_world(
+        {
+            "bounds": [-1, -3, 8, 3],
+            "walls": [{"points": [[3, -1], [3, 1]], "thickness": 0.1}],
+            "landmarks": [{"id": 1, "xy": [5.0, 0.0]}, {"id": 2, "xy": [2.0, 1.5]}],
+        }
+    )
     cfg = LandmarkSensorConfig(range_max=6.0, p_miss=0.0)
     t = sample_times(5, 2.0)
     obs = landmark_sensor(t, np.zeros((len(t), 3)), cfg, w, rng())
@@ -163,9 +171,17 @@ def test_pole_landmark_is_seen_although_it_is_a_solid_obstacle():
 
 
 def test_landmarks_outside_the_field_of_view_or_range_are_not_seen():
-    w = build_world({"bounds": [-9, -9, 9, 9],
-                     "landmarks": [{"id": 1, "xy": [0.0, 2.0]}, {"id": 2, "xy": [-2.0, 0.0]},
-                                   {"id": 3, "xy": [7.0, 0.0]}, {"id": 4, "xy": [2.0, -1.0]}]})
+    w = build_world(
+        {
+            "bounds": [-9, -9, 9, 9],
+            "landmarks": [
+                {"id": 1, "xy": [0.0, 2.0]},
+                {"id": 2, "xy": [-2.0, 0.0]},
+                {"id": 3, "xy": [7.0, 0.0]},
+                {"id": 4, "xy": [2.0, -1.0]},
+            ],
+        }
+    )
     cfg = LandmarkSensorConfig(fov=math.radians(120), range_max=5.0, p_miss=0.0)
     obs = landmark_sensor(np.array([0.0]), np.zeros((1, 3)), cfg, w, rng())
     assert obs.landmark_id.tolist() == [4]
@@ -181,8 +197,7 @@ def test_landmark_noise_and_missed_detections_match_the_configuration():
     assert abs(1 - len(obs) / n_possible - 0.2) < 5 * math.sqrt(0.2 * 0.8 / n_possible)
     lm = np.asarray(xy)[obs.landmark_id - 1]
     assert_standard_normal((obs.range - np.hypot(lm[:, 0], lm[:, 1])) / 0.04, "landmark range")
-    assert_standard_normal(wrap(obs.bearing - np.arctan2(lm[:, 1], lm[:, 0])) / math.radians(1.5),
-                           "landmark bearing")
+    assert_standard_normal(wrap(obs.bearing - np.arctan2(lm[:, 1], lm[:, 0])) / math.radians(1.5), "landmark bearing")
 
 
 # ---------------------------------------------------------------------------

@@ -1,4 +1,5 @@
 """Statistics over seeds, checked against scipy on known samples."""
+
 from __future__ import annotations
 
 import numpy as np

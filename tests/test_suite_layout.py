@@ -1,5 +1,6 @@
 """The test suite's own layout: shared helpers live in `tests/helpers/`,
 and no test module imports another (a test module is not a library)."""
+
 from __future__ import annotations
 
 import ast
@@ -20,15 +21,20 @@ def _imports(path: Path):
 
 
 def test_no_test_module_imports_another():
-    found = [f"{p.relative_to(TESTS)}:{line}: imports {module}"
-             for p in sorted(TESTS.rglob("*.py"))
-             for line, module in _imports(p)
-             if module.split(".")[0].startswith(("test_", "conftest"))]
+    found = [
+        f"{p.relative_to(TESTS)}:{line}: imports {module}"
+        for p in sorted(TESTS.rglob("*.py"))
+        for line, module in _imports(p)
+        if module.split(".")[0].startswith(("test_", "conftest"))
+    ]
     assert not found, "move what they share into tests/helpers/:\n" + "\n".join(found)
 
 
-
 def test_the_fixtures_that_make_a_test_slow_exist():
-    defined = {node.name for p in TESTS.rglob("test_*.py") for node in ast.walk(ast.parse(p.read_text()))
-               if isinstance(node, ast.FunctionDef)}
+    defined = {
+        node.name
+        for p in TESTS.rglob("test_*.py")
+        for node in ast.walk(ast.parse(p.read_text()))
+        if isinstance(node, ast.FunctionDef)
+    }
     assert SLOW_FIXTURES <= defined, f"no such fixture: {sorted(SLOW_FIXTURES - defined)}"

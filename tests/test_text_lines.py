@@ -1,5 +1,6 @@
 """The shared line machinery of the text readers: numbered lines of plain
 and gzip files, bad lines under the on_error policy, token checks."""
+
 from __future__ import annotations
 
 import gzip
@@ -23,7 +24,6 @@ from mrslam.datasets.text_lines import (
     range_tokens,
     too_few_or_many,
 )
-
 
 # ---------------------------------------------------------------- lines
 
@@ -116,15 +116,19 @@ def test_token_counts():
     assert too_few_or_many(3, 5) == "2 too few" and too_few_or_many(6, 5) == "1 too many"
     assert too_few_or_many(5, 5) == ""
     need_tokens("A 1 2".split(), 3, "A has 2 fields")
-    assert problem(need_tokens, "A 1".split(), 3, "A has 2 fields") == \
-        "A has 2 fields, so the line needs 3 tokens but has 2 (1 too few)"
+    assert (
+        problem(need_tokens, "A 1".split(), 3, "A has 2 fields")
+        == "A has 2 fields, so the line needs 3 tokens but has 2 (1 too few)"
+    )
 
 
 def test_integer_and_count_tokens():
     tok = "FLASER 3 x -2".split()
     assert integer_token(tok, 1, "beam count") == 3 and integer_token(tok, 3, "offset") == -2
     assert problem(integer_token, tok, 2, "beam count") == "FLASER: beam count 'x' (token 3) is not an integer"
-    assert problem(integer_token, tok, 4, "beam count") == "FLASER: the line ends before the beam count (truncated line)"
+    assert (
+        problem(integer_token, tok, 4, "beam count") == "FLASER: the line ends before the beam count (truncated line)"
+    )
     assert count_token(tok, 1, "beam count") == 3
     assert problem(count_token, tok, 3, "beam count") == "FLASER: beam count is negative (-2)"
 
@@ -134,13 +138,17 @@ def test_number_tokens_name_the_token_that_is_not_a_number():
     np.testing.assert_array_equal(number_tokens(tok, 1, 3), [1.0, np.nan])
     assert problem(number_tokens, tok, 1, 4) == "ODOM: token 4 is 'far', not a number (non-numeric)"
     assert problem(finite_number_tokens, tok, 1, 3) == "ODOM: token 3 is 'nan', not a finite number"
-    assert problem(finite_number_tokens, "1 2 inf".split(), 0, 3, record="node pose") == \
-        "node pose: token 3 is 'inf', not a finite number"
+    assert (
+        problem(finite_number_tokens, "1 2 inf".split(), 0, 3, record="node pose")
+        == "node pose: token 3 is 'inf', not a finite number"
+    )
 
 
 @pytest.mark.parametrize("value, kind", [("nan", "not finite"), ("1e39", "not finite"), ("-0.5", "negative")])
 def test_range_tokens_are_float32_finite_and_non_negative(value, kind):
     ranges = range_tokens("L 2 1.5 81.83 7".split(), 2, 2)
     assert ranges.dtype == np.float32 and ranges.tolist() == [1.5, np.float32(81.83)]
-    assert problem(range_tokens, f"L 3 1 2 {value}".split(), 2, 3) == \
-        f"L: range of beam 2 (0-based) is {value!r}, {kind}; ranges must be finite and >= 0"
+    assert (
+        problem(range_tokens, f"L 3 1 2 {value}".split(), 2, 3)
+        == f"L: range of beam 2 (0-based) is {value!r}, {kind}; ranges must be finite and >= 0"
+    )

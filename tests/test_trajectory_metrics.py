@@ -1,4 +1,5 @@
 """Trajectory metrics: per-robot against shared (team) alignment."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -20,9 +21,12 @@ def loop(n=300, radius=5.0, centre=(0.0, 0.0), phase=0.0):
 def test_team_with_robot2_rotated_by_90_degrees_scores_badly_on_team_ape_only():
     gt = {"robot1": loop(), "robot2": loop(centre=(12.0, 0.0), radius=3.0)}
     rot = np.array([0.0, 0.0, np.pi / 2])
-    est = {"robot1": gt["robot1"],
-           "robot2": Poses(t=gt["robot2"].t, pose=compose(np.broadcast_to(rot, gt["robot2"].pose.shape),
-                                                           gt["robot2"].pose))}
+    est = {
+        "robot1": gt["robot1"],
+        "robot2": Poses(
+            t=gt["robot2"].t, pose=compose(np.broadcast_to(rot, gt["robot2"].pose.shape), gt["robot2"].pose)
+        ),
+    }
     pairs = {r: tm.associate(gt[r], est[r]) for r in gt}
     per_robot = [tm.ape_per_robot(pairs[r]) for r in gt]
     team, team_per, _ = tm.ape_team(pairs)
@@ -66,6 +70,7 @@ def test_long_trajectories_are_thinned_evenly():
 def test_merge_error_compares_relative_start_poses():
     s1, s2 = np.array([1.0, 2.0, 0.3]), np.array([4.0, -1.0, 2.0])
     from mrslam.core.se2 import between
+
     true_rel = between(s1, s2)
     trans, rot = tm.merge_error(s1, s2, true_rel, np.zeros(3))
     assert trans < 1e-12 and rot < 1e-12
@@ -75,13 +80,22 @@ def test_merge_error_compares_relative_start_poses():
 
 def test_merge_errors_are_relative_to_the_robot_whose_frame_is_the_common_one():
     from mrslam.core.se2 import between
-    s = {"robot1": np.array([0.0, 0.0, 0.0]), "robot2": np.array([5.0, 1.0, 1.0]),
-         "robot3": np.array([-2.0, 3.0, -0.5])}
+
+    s = {
+        "robot1": np.array([0.0, 0.0, 0.0]),
+        "robot2": np.array([5.0, 1.0, 1.0]),
+        "robot3": np.array([-2.0, 3.0, -0.5]),
+    }
     # a method whose common frame is robot2's start, exactly right about robot3
-    merges = [{"robot": "robot3", "start_in_common": between(s["robot2"], s["robot3"]), "via": "map_merging"},
-              {"robot": "robot1", "start_in_common": between(s["robot2"], s["robot1"]) + [0.3, 0.4, 0.0],
-               "via": "map_merging"},
-              {"robot": "robot4", "start_in_common": np.zeros(3), "via": "oracle"}]
+    merges = [
+        {"robot": "robot3", "start_in_common": between(s["robot2"], s["robot3"]), "via": "map_merging"},
+        {
+            "robot": "robot1",
+            "start_in_common": between(s["robot2"], s["robot1"]) + [0.3, 0.4, 0.0],
+            "via": "map_merging",
+        },
+        {"robot": "robot4", "start_in_common": np.zeros(3), "via": "oracle"},
+    ]
     errors = tm.merge_errors(merges, s, "robot2")
     assert set(errors) == {"robot1", "robot3"}
     assert errors["robot3"][0] < 1e-12 and errors["robot3"][1] < 1e-12

@@ -1,6 +1,7 @@
 """The filters' steps: UKF and EKF against each other where the problem is
 linear-Gaussian, the shared models' Jacobians, and the covariance staying
 positive definite (or failing loudly) over a long noisy run."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -71,8 +72,15 @@ def test_ukf_and_ekf_agree_on_a_linear_gaussian_step():
 def _toy_run(kind, sd):
     """One robot on a circle seeing three landmarks, exact data, filter
     noise of size `sd`."""
-    p = SlamParams(range_sd=sd, bearing_sd=sd, trans_var_rate=sd ** 2, trans_var_dist=sd ** 2,
-                   rot_var_rate=sd ** 2, rot_var_dist=sd ** 2, rot_var_turn=sd ** 2)
+    p = SlamParams(
+        range_sd=sd,
+        bearing_sd=sd,
+        trans_var_rate=sd**2,
+        trans_var_dist=sd**2,
+        rot_var_rate=sd**2,
+        rot_var_dist=sd**2,
+        rot_var_turn=sd**2,
+    )
     f = SlamFilter(kind, p)
     t = np.arange(0.0, 20.0, 0.05)
     twist = np.tile([0.5, 0.2], (len(t), 1))
@@ -101,8 +109,17 @@ def test_covariance_stays_positive_definite_over_a_long_noisy_run(kind):
     from helpers.landmark_world import two_robots
 
     ds = two_robots(duration=600.0, noise=(0.05, 0.02, 0.02), seed=3)
-    p = load(SlamParams, {"init": "encounter", "range_sd": 0.05, "bearing_sd": 0.02, "trans_var_rate": 1e-3,
-                          "rot_var_rate": 1e-3, "psd_check_every": 1})
+    p = load(
+        SlamParams,
+        {
+            "init": "encounter",
+            "range_sd": 0.05,
+            "bearing_sd": 0.02,
+            "trans_var_rate": 1e-3,
+            "rot_var_rate": 1e-3,
+            "psd_check_every": 1,
+        },
+    )
     run = run_slam(without_ground_truth(ds), p, kind)
     # checked after every update: never indefinite, never repaired, and the
     # recorded pose covariances are positive definite after the start
@@ -115,8 +132,9 @@ def test_covariance_stays_positive_definite_over_a_long_noisy_run(kind):
 def test_an_indefinite_covariance_is_a_clear_error_not_nan():
     f = SlamFilter("ukf", SlamParams())
     t = np.arange(0.0, 1.0, 0.1)
-    f.add_robot(RobotTrack("robot1", t, np.tile([0.5, 0.1], (len(t), 1)), stride=1),
-                np.zeros(3), np.diag([0.01, 0.01, 0.01]))
+    f.add_robot(
+        RobotTrack("robot1", t, np.tile([0.5, 0.1], (len(t), 1)), stride=1), np.zeros(3), np.diag([0.01, 0.01, 0.01])
+    )
     f.state.P[0, 0] = -1.0
     with pytest.raises(FilterError, match="prediction of robot1 at t=0.000 s"):
         f.predict_to("robot1", 0.5)
@@ -126,14 +144,14 @@ def _full_ut(f, mean, cov, alpha, beta, angles):
     """The textbook scaled unscented transform over every dimension (no
     reduction), with the Cholesky factor of `cov` as it is ordered."""
     n = len(mean)
-    lam = alpha ** 2 * n - n
+    lam = alpha**2 * n - n
     L = np.linalg.cholesky(cov)
     g = np.sqrt(n + lam)
     pts = np.vstack([mean, mean + g * L.T, mean - g * L.T])
     wm = np.full(2 * n + 1, 0.5 / (n + lam))
     wc = wm.copy()
     wm[0] = lam / (n + lam)
-    wc[0] = wm[0] + 1 - alpha ** 2 + beta
+    wc[0] = wm[0] + 1 - alpha**2 + beta
     Y = np.array([f(p) for p in pts])
     dev0 = Y - Y[0]
     dev0[:, angles] = (dev0[:, angles] + np.pi) % (2 * np.pi) - np.pi
@@ -159,7 +177,7 @@ def test_reduced_steps_equal_the_full_augmented_ukf():
     tr.t = np.append(tr.t, tr.t[-1] + 0.1)
     tr.twist = np.vstack([tr.twist[:-1], [0.4, 0.3], [0.0, 0.0]])
     var_s, var_p = motion_noise(0.4, 0.3, 0.1, f.motion_q)
-    order = np.r_[0:3, n:n + 2, 3:n]  # pose, motion noise, landmarks
+    order = np.r_[0:3, n : n + 2, 3:n]  # pose, motion noise, landmarks
     aug = np.zeros((n + 2, n + 2))
     aug[:n, :n] = P0
     aug[n, n], aug[n + 1, n + 1] = var_s, var_p
@@ -172,7 +190,7 @@ def test_reduced_steps_equal_the_full_augmented_ukf():
 
     na = 5
     alpha_f = np.sqrt(na / (n + 2))
-    y, da, dy, wc = _full_ut(step, mean, cov, alpha_f, 2.0 - 1.0 + alpha_f ** 2, [2])
+    y, da, dy, wc = _full_ut(step, mean, cov, alpha_f, 2.0 - 1.0 + alpha_f**2, [2])
     P_full = (wc[:, None] * dy).T @ dy
     f.predict_to("robot1", float(tr.t[-1]))
     assert np.allclose(s.mean(), y, atol=1e-12)
@@ -181,10 +199,10 @@ def test_reduced_steps_equal_the_full_augmented_ukf():
     # (2) an update of landmark 7 (state 5:7)
     x1, P1 = s.mean().copy(), s.cov().copy()
     im = f.landmarks[7]
-    r, b = np.array(observe(*x1[0:3], *x1[im:im + 2])) + [0.03, -0.02]
+    r, b = np.array(observe(*x1[0:3], *x1[im : im + 2])) + [0.03, -0.02]
     var_r, var_b = f.params.range_var(r), f.bearing_var
     rest = [i for i in range(n) if i not in (0, 1, 2, im, im + 1)]
-    order = np.r_[0:3, im:im + 2, n:n + 2, rest]
+    order = np.r_[0:3, im : im + 2, n : n + 2, rest]
     aug = np.zeros((n + 2, n + 2))
     aug[:n, :n] = P1
     aug[n, n], aug[n + 1, n + 1] = var_r, var_b
@@ -195,7 +213,7 @@ def test_reduced_steps_equal_the_full_augmented_ukf():
         return np.array(observe(a[0], a[1], a[2], a[3], a[4])) + a[5:7]
 
     alpha_f = np.sqrt(7 / (n + 2))
-    zhat, da, dz, wc = _full_ut(meas, mean, cov, alpha_f, 2.0 - 1.0 + alpha_f ** 2, [1])
+    zhat, da, dz, wc = _full_ut(meas, mean, cov, alpha_f, 2.0 - 1.0 + alpha_f**2, [1])
     S = (wc[:, None] * dz).T @ dz
     back = np.argsort(order)
     Pxz = ((wc[:, None] * da).T @ dz)[back][:n]

@@ -1,6 +1,7 @@
 """Multi-robot UKF / EKF SLAM end to end: noise-free recovery, merges at
 encounters (synthetic and the simulated landmark_field), the method
 contract, and the inputs it refuses."""
+
 from __future__ import annotations
 
 import json
@@ -11,11 +12,12 @@ import pytest
 from mrslam.algorithms import ekf_method, ukf_method
 from mrslam.algorithms.interface import without_ground_truth
 from mrslam.algorithms.params import for_dataset, load
-from mrslam.core.se2 import between
 from mrslam.algorithms.ukf.events import InputError
 from mrslam.algorithms.ukf.multi_robot import run_slam
 from mrslam.algorithms.ukf.params import SlamParams
+from mrslam.core.se2 import between
 from mrslam.core.streams import Dataset, LandmarkObservations, Odometry
+
 from helpers.landmark_world import LANDMARKS, QUIET, synthetic, two_robots
 
 
@@ -27,9 +29,9 @@ def oracle_params(ds: Dataset, **extra) -> dict:
 def landmark_errors(result, ds: Dataset) -> np.ndarray:
     """Errors of the estimated landmarks in robot 1's true start frame."""
     s1 = ds.robots["robot1"].ground_truth.pose[0]
-    truth = dict(zip(ds.landmark_map.landmark_id.tolist(), ds.landmark_map.xy))
+    truth = dict(zip(ds.landmark_map.landmark_id.tolist(), ds.landmark_map.xy, strict=True))
     errs = []
-    for i, xy in zip(result.landmarks.landmark_id, result.landmarks.xy):
+    for i, xy in zip(result.landmarks.landmark_id, result.landmarks.xy, strict=True):
         local = between(s1, np.array([*truth[int(i)], 0.0]))[:2]
         errs.append(np.hypot(*(xy - local)))
     return np.array(errs)
@@ -47,8 +49,9 @@ def test_noise_free_known_initial_poses_recover_the_true_landmarks(method):
     assert {m.robot for m in res.merges} == {"robot2"} and res.merges[0].via == "oracle"
 
 
-@pytest.mark.parametrize("method,heading", [(ukf_method, "bearings"), (ekf_method, "bearings"),
-                                            (ukf_method, "measured")])
+@pytest.mark.parametrize(
+    "method,heading", [(ukf_method, "bearings"), (ekf_method, "bearings"), (ukf_method, "measured")]
+)
 def test_noise_free_encounter_merges_the_robots_at_their_true_relative_pose(method, heading):
     ds = two_robots(with_heading=True)
     params = {"init": "encounter", "encounter_heading": heading, "detection_heading_sd": 0.0005, **QUIET}
@@ -80,8 +83,9 @@ def test_trajectories_are_in_the_common_frame_at_odometry_stamps():
 
 def test_robots_join_one_by_one_through_any_merged_robot():
     # robot 3 never comes near robot 1, only near robot 2
-    ds = synthetic([(0.0, -2.0, 0.0), (6.0, 2.0, np.pi), (12.0, -2.0, 0.0)],
-                   [(0.3, 0.15), (0.3, 0.15), (0.3, 0.15)], duration=60.0)
+    ds = synthetic(
+        [(0.0, -2.0, 0.0), (6.0, 2.0, np.pi), (12.0, -2.0, 0.0)], [(0.3, 0.15), (0.3, 0.15), (0.3, 0.15)], duration=60.0
+    )
     res = ukf_method.run(without_ground_truth(ds), {"init": "encounter", **QUIET}, seed=0)
     assert [m.robot for m in res.merges][:1] == ["robot2"]
     assert {m.robot for m in res.merges} == {"robot2", "robot3"}
@@ -123,8 +127,9 @@ def test_nan_in_the_input_is_a_clear_error():
     lm = ds.robots["robot2"].landmarks
     bad = lm.range.copy()
     bad[3] = np.nan
-    ds.robots["robot2"].landmarks = LandmarkObservations(t=lm.t, landmark_id=lm.landmark_id, range=bad,
-                                                         bearing=lm.bearing)
+    ds.robots["robot2"].landmarks = LandmarkObservations(
+        t=lm.t, landmark_id=lm.landmark_id, range=bad, bearing=lm.bearing
+    )
     with pytest.raises(InputError, match=r"robot2: landmarks.range is not finite at row 3"):
         ukf_method.run(without_ground_truth(ds), oracle_params(ds), seed=0)
 
@@ -172,8 +177,15 @@ def landmark_field(tmp_path_factory):
     return build(entry, None, raw_dir=raw)
 
 
-LANDMARK_FIELD = {"trans_var_rate": 1e-6, "trans_var_dist": 1e-4, "rot_var_rate": 1e-6, "rot_var_dist": 1e-4,
-                  "rot_var_turn": 1e-4, "range_sd": 0.05, "bearing_sd": 0.035}
+LANDMARK_FIELD = {
+    "trans_var_rate": 1e-6,
+    "trans_var_dist": 1e-4,
+    "rot_var_rate": 1e-6,
+    "rot_var_dist": 1e-4,
+    "rot_var_turn": 1e-4,
+    "range_sd": 0.05,
+    "bearing_sd": 0.035,
+}
 
 
 @pytest.mark.parametrize("kind", ["ukf", "ekf"])

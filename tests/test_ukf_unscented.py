@@ -1,6 +1,7 @@
 """The unscented transform: against Monte Carlo on the merge's relative
 pose (eq. 4-6), exactness on linear functions, and the factorisation of
 singular covariances."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -20,7 +21,7 @@ from mrslam.algorithms.ukf.unscented import (
 # from its start, heading sd ~3-6 deg on both sides, bearing sd 2 deg
 POSE_I, P_I = np.array([9.6, 9.1, 0.1]), np.diag([0.03, 0.02, 0.05]) ** 2
 POSE_J, P_J = np.array([10.5, -3.0, -0.2]), np.diag([0.05, 0.08, 0.1]) ** 2
-Z = np.array([2.5, 0.05, -0.1])           # rho, bearing i->j, bearing j->i
+Z = np.array([2.5, 0.05, -0.1])  # rho, bearing i->j, bearing j->i
 R = np.diag([0.05 / np.sqrt(2), np.radians(2.0), np.radians(2.0)]) ** 2
 
 
@@ -54,8 +55,9 @@ def test_start_frame_jacobian_matches_finite_differences():
     a = np.concatenate([POSE_I, POSE_J, Z])
     J = start_frame_jacobian(a)
     h = 1e-6
-    num = np.column_stack([(start_frame((a + h * e)[None])[0] - start_frame((a - h * e)[None])[0]) / (2 * h)
-                           for e in np.eye(9)])
+    num = np.column_stack(
+        [(start_frame((a + h * e)[None])[0] - start_frame((a - h * e)[None])[0]) / (2 * h) for e in np.eye(9)]
+    )
     assert np.allclose(J, num, atol=1e-7)
 
 

@@ -1,6 +1,7 @@
 """Inputs that would give a dataset no method can run on are rejected at
 conversion: through the CLI, with exit code 2, one `error: <file>: <problem>`
 line naming the offending file, and no MCAP written."""
+
 from __future__ import annotations
 
 import hashlib
@@ -11,12 +12,6 @@ import numpy as np
 import pytest
 import yaml
 
-from mrslam.datasets import registry
-from mrslam.datasets.carmen import CarmenLaser, CarmenOdometry, CarmenTruePos, write_carmen
-from mrslam.datasets.convert import Sources, build, check_usable
-from mrslam.datasets.errors import ConfigError, DataError, FormatError
-from mrslam.datasets.mrclam import write_mrclam
-from mrslam.datasets.rosbag_vicon import write_rosbag_vicon
 from mrslam.core.streams import (
     Dataset,
     LandmarkMap,
@@ -27,6 +22,12 @@ from mrslam.core.streams import (
     RobotStreams,
     Scans,
 )
+from mrslam.datasets import registry
+from mrslam.datasets.carmen import CarmenLaser, CarmenOdometry, CarmenTruePos, write_carmen
+from mrslam.datasets.convert import Sources, build, check_usable
+from mrslam.datasets.errors import ConfigError, DataError, FormatError
+from mrslam.datasets.mrclam import write_mrclam
+from mrslam.datasets.rosbag_vicon import write_rosbag_vicon
 from mrslam.pipelines import cli
 
 from helpers import toy_dataset
@@ -57,13 +58,18 @@ def root(tmp_path) -> Path:
     return folder
 
 
-def add_entry(reg: Path, root: Path, name: str, fmt: str, robots: int, files: list[str],
-              protocol: dict | None = None) -> Path:
+def add_entry(
+    reg: Path, root: Path, name: str, fmt: str, robots: int, files: list[str], protocol: dict | None = None
+) -> Path:
     """Write `reg/<name>/dataset.yaml` for `files` (relative to `root`, which
     must hold them: their checksums are recorded)."""
     data = {
-        "name": name, "format": fmt, "description": f"test dataset {name}",
-        "citation": "Nobody, a test dataset, 2026.", "robots": robots, "seed": 1,
+        "name": name,
+        "format": fmt,
+        "description": f"test dataset {name}",
+        "citation": "Nobody, a test dataset, 2026.",
+        "robots": robots,
+        "seed": 1,
         "files": [{"path": f, "sha256": hashlib.sha256((root / f).read_bytes()).hexdigest()} for f in files],
     }
     if protocol:
@@ -109,10 +115,10 @@ def mrclam_dataset(n_robots: int = 2) -> Dataset:
             name=f"robot{k}",
             odom=Odometry(t=t, pose=np.zeros((30, 3)), twist=twist),
             ground_truth=Poses(t=t, pose=np.column_stack([t, 0.5 * t, np.zeros(30)])),
-            landmarks=LandmarkObservations(t=t[::5], landmark_id=np.full(6, 10 + k % 2), range=np.full(6, 2.0),
-                                           bearing=np.full(6, 0.1)),
-            detections=RobotDetections(t=t[:1], robot=[k % n_robots + 1], range=[1.0], bearing=[0.0],
-                                       heading=[np.nan]),
+            landmarks=LandmarkObservations(
+                t=t[::5], landmark_id=np.full(6, 10 + k % 2), range=np.full(6, 2.0), bearing=np.full(6, 0.1)
+            ),
+            detections=RobotDetections(t=t[:1], robot=[k % n_robots + 1], range=[1.0], bearing=[0.0], heading=[np.nan]),
         )
     lmap = LandmarkMap(landmark_id=[10, 11], xy=[[1.0, 2.0], [3.0, -1.0]], sd=np.full((2, 2), 0.001))
     return Dataset(name="tiny", robots=robots, landmark_map=lmap)
@@ -120,8 +126,11 @@ def mrclam_dataset(n_robots: int = 2) -> Dataset:
 
 def mrclam_files(folder: str, n_robots: int = 2) -> list[str]:
     files = [f"{folder}/Barcodes.dat", f"{folder}/Landmark_Groundtruth.dat"]
-    return files + [f"{folder}/Robot{k}_{kind}.dat" for k in range(1, n_robots + 1)
-                    for kind in ("Odometry", "Measurement", "Groundtruth")]
+    return files + [
+        f"{folder}/Robot{k}_{kind}.dat"
+        for k in range(1, n_robots + 1)
+        for kind in ("Odometry", "Measurement", "Groundtruth")
+    ]
 
 
 @pytest.fixture
@@ -137,8 +146,11 @@ def test_a_good_mrclam_folder_converts(reg, mrclam_root, tmp_path, capsys):
     assert out.is_file()
 
 
-@pytest.mark.parametrize("text", ["", MRCLAM_HEADER, MRCLAM_HEADER + "1200000000.5 \t 0.1 \t 0.0\n"],
-                         ids=["empty", "header only", "one record"])
+@pytest.mark.parametrize(
+    "text",
+    ["", MRCLAM_HEADER, MRCLAM_HEADER + "1200000000.5 \t 0.1 \t 0.0\n"],
+    ids=["empty", "header only", "one record"],
+)
 def test_empty_odometry_file_is_named(reg, mrclam_root, tmp_path, capsys, text):
     (mrclam_root / "mrclam" / "tiny" / "Robot1_Odometry.dat").write_text(text)
     add_entry(reg, mrclam_root, "tiny", "mrclam", 2, mrclam_files("mrclam/tiny"))
@@ -227,18 +239,27 @@ def test_robot_count_must_match_the_split(reg, root, tmp_path, capsys):
     assert yaml_path.read_text().splitlines()[number - 1].startswith("robots:")
 
 
-@pytest.mark.parametrize("n, boundaries, segment, got", [
-    (3, None, 2, 1),                     # too short a log for two segments
-    (40, [0.0, 0.01, 1.0], 1, 0),        # no FLASER lines in the first segment
-    (40, [0.0, 0.5, 0.99, 1.0], 3, 0),   # nor in the last
-])
+@pytest.mark.parametrize(
+    "n, boundaries, segment, got",
+    [
+        (3, None, 2, 1),  # too short a log for two segments
+        (40, [0.0, 0.01, 1.0], 1, 0),  # no FLASER lines in the first segment
+        (40, [0.0, 0.5, 0.99, 1.0], 3, 0),  # nor in the last
+    ],
+)
 def test_a_segment_without_enough_scans_names_the_log(reg, root, tmp_path, capsys, n, boundaries, segment, got):
     write_carmen(root / "radish" / "mini.log", flaser=carmen_laser(n))
     k = 2 if boundaries is None else len(boundaries) - 1
     split = {"segments": k} | ({"boundaries": boundaries} if boundaries else {})
     add_entry(reg, root, "mini", "carmen", k, ["radish/mini.log"], SPLIT | {"split": split})
-    assert_rejected(capsys, "mini", root, tmp_path, "radish/mini.log: ",
-                    f"segment {segment} of {k} (robot{segment}) gets {got} of the log's {n} scans")
+    assert_rejected(
+        capsys,
+        "mini",
+        root,
+        tmp_path,
+        "radish/mini.log: ",
+        f"segment {segment} of {k} (robot{segment}) gets {got} of the log's {n} scans",
+    )
 
 
 def test_a_split_log_without_flaser_lines_is_named(reg, root, tmp_path, capsys):
@@ -262,12 +283,16 @@ def test_good_per_robot_logs_convert(reg, root, tmp_path, capsys):
     assert convert_cli(capsys, "mini", root, tmp_path / "mini.mcap") == (0, "")
 
 
-@pytest.mark.parametrize("override, words", [
-    ({"flaser": None}, ["no FLASER scans"]),
-    ({"odom": carmen_odom(1)}, ["1 ODOM line", "at least 2"]),
-    ({"truepos": None}, ["no TRUEPOS lines, but robot1.log has them"]),
-    ({"flaser": carmen_laser(30, beams=1)}, ["FLASER scans have 1 beams"]),
-], ids=["no FLASER", "one ODOM", "no TRUEPOS", "one beam"])
+@pytest.mark.parametrize(
+    "override, words",
+    [
+        ({"flaser": None}, ["no FLASER scans"]),
+        ({"odom": carmen_odom(1)}, ["1 ODOM line", "at least 2"]),
+        ({"truepos": None}, ["no TRUEPOS lines, but robot1.log has them"]),
+        ({"flaser": carmen_laser(30, beams=1)}, ["FLASER scans have 1 beams"]),
+    ],
+    ids=["no FLASER", "one ODOM", "no TRUEPOS", "one beam"],
+)
 def test_a_per_robot_log_without_what_the_robot_needs_is_named(reg, root, tmp_path, capsys, override, words):
     add_entry(reg, root, "mini", "carmen", 2, per_robot_logs(root, robot2=override))
     assert_rejected(capsys, "mini", root, tmp_path, "logs/robot2.log:", *words)
@@ -314,8 +339,14 @@ def vicon_dataset() -> Dataset:
         robots[f"robot{k}"] = RobotStreams(
             name=f"robot{k}",
             odom=Odometry(t=t, pose=pose, twist=np.zeros((20, 2))),
-            scans=Scans(t=t, ranges=np.full((20, 11), 2.0, np.float32), angle_min=-math.pi / 2,
-                        angle_increment=math.pi / 10, range_min=0.02, range_max=5.6),
+            scans=Scans(
+                t=t,
+                ranges=np.full((20, 11), 2.0, np.float32),
+                angle_min=-math.pi / 2,
+                angle_increment=math.pi / 10,
+                range_min=0.02,
+                range_max=5.6,
+            ),
             ground_truth=Poses(t=gt_t, pose=np.column_stack([gt_t, np.zeros(200), np.zeros(200)])),
         )
     return Dataset(name="lab", robots=robots)
@@ -335,8 +366,14 @@ def test_bags_must_match_the_robot_count(reg, root, tmp_path, capsys):
 
 def test_a_bag_without_scans_is_named(reg, root, tmp_path, capsys):
     ds = vicon_dataset()
-    ds.robots["robot2"].scans = Scans(t=np.zeros(0), ranges=np.zeros((0, 11), np.float32), angle_min=-1.0,
-                                      angle_increment=0.2, range_min=0.0, range_max=5.0)
+    ds.robots["robot2"].scans = Scans(
+        t=np.zeros(0),
+        ranges=np.zeros((0, 11), np.float32),
+        angle_min=-1.0,
+        angle_increment=0.2,
+        range_min=0.0,
+        range_max=5.0,
+    )
     write_rosbag_vicon(root / "lab", ds)
     add_entry(reg, root, "lab", "rosbag_vicon", 2, ["lab/robot1.bag", "lab/robot2.bag", "lab/vicon.csv"])
     assert_rejected(capsys, "lab", root, tmp_path, "lab/robot2.bag: ", "robot2 has a laser but no scans")
@@ -358,24 +395,42 @@ def test_a_subject_never_seen_by_the_motion_capture_is_named(reg, root, tmp_path
 
 
 def entry_for(tmp_path: Path, robots: int) -> registry.DatasetEntry:
-    return registry.DatasetEntry(name="toy", folder=tmp_path, format="carmen", description="toy",
-                                 citation="Nobody, a toy, 2026.", robots=robots, files=())
+    return registry.DatasetEntry(
+        name="toy",
+        folder=tmp_path,
+        format="carmen",
+        description="toy",
+        citation="Nobody, a toy, 2026.",
+        robots=robots,
+        files=(),
+    )
 
 
 def toy() -> Dataset:
     ds = toy_dataset(2)
     for rs in ds.robots.values():
-        rs.detections = RobotDetections(t=rs.odom.t[:2], robot=[3 - rs.index] * 2, range=[1.0, 2.0],
-                                        bearing=[0.0, 0.1], heading=[np.nan, 0.0])
+        rs.detections = RobotDetections(
+            t=rs.odom.t[:2], robot=[3 - rs.index] * 2, range=[1.0, 2.0], bearing=[0.0, 0.1], heading=[np.nan, 0.0]
+        )
         order = np.argsort(rs.landmarks.t)
-        rs.landmarks = LandmarkObservations(t=rs.landmarks.t[order], landmark_id=rs.landmarks.landmark_id,
-                                            range=rs.landmarks.range, bearing=rs.landmarks.bearing)
+        rs.landmarks = LandmarkObservations(
+            t=rs.landmarks.t[order],
+            landmark_id=rs.landmarks.landmark_id,
+            range=rs.landmarks.range,
+            bearing=rs.landmarks.bearing,
+        )
     return ds
 
 
 def scans_like(scans: Scans, **change) -> Scans:
-    fields = dict(t=scans.t, ranges=scans.ranges, angle_min=scans.angle_min, angle_increment=scans.angle_increment,
-                  range_min=scans.range_min, range_max=scans.range_max)
+    fields = dict(
+        t=scans.t,
+        ranges=scans.ranges,
+        angle_min=scans.angle_min,
+        angle_increment=scans.angle_increment,
+        range_min=scans.range_min,
+        range_max=scans.range_max,
+    )
     return Scans(**(fields | change))
 
 
@@ -408,21 +463,38 @@ def _rename(ds):
 
 BROKEN = [
     ("robot names", _rename, "robot1, robot3; they must be robot1..robot2"),
-    ("one odometry record", lambda ds: setattr(_robot2(ds), "odom", Odometry(
-        t=[0.0], pose=[[0.0, 0.0, 0.0]], twist=[[0.0, 0.0]])), "robot2 has 1 odometry record"),
+    (
+        "one odometry record",
+        lambda ds: setattr(_robot2(ds), "odom", Odometry(t=[0.0], pose=[[0.0, 0.0, 0.0]], twist=[[0.0, 0.0]])),
+        "robot2 has 1 odometry record",
+    ),
     ("odometry back in time", _odom_back_in_time, "robot2: odometry record 6"),
     ("odometry before the time origin", _odom_before_the_origin, "before the dataset's time origin"),
     ("non-finite pose", lambda ds: _robot2(ds).odom.pose.__setitem__((4, 0), np.inf), "odometry poses of record 5"),
-    ("no scans", lambda ds: setattr(_robot2(ds), "scans", scans_like(
-        _robot2(ds).scans, t=np.zeros(0), ranges=np.zeros((0, 37), np.float32))), "robot2 has a laser but no scans"),
+    (
+        "no scans",
+        lambda ds: setattr(
+            _robot2(ds), "scans", scans_like(_robot2(ds).scans, t=np.zeros(0), ranges=np.zeros((0, 37), np.float32))
+        ),
+        "robot2 has a laser but no scans",
+    ),
     ("scans on one robot only", lambda ds: setattr(_robot2(ds), "scans", None), "robot2 has no laser scans"),
-    ("range_max below range_min", lambda ds: setattr(_robot2(ds), "scans", scans_like(
-        _robot2(ds).scans, range_min=3.0, range_max=2.0)), "0 <= range_min < range_max"),
-    ("one beam", lambda ds: setattr(_robot2(ds), "scans", scans_like(
-        _robot2(ds).scans, ranges=_robot2(ds).scans.ranges[:, :1])), "1 beams"),
+    (
+        "range_max below range_min",
+        lambda ds: setattr(_robot2(ds), "scans", scans_like(_robot2(ds).scans, range_min=3.0, range_max=2.0)),
+        "0 <= range_min < range_max",
+    ),
+    (
+        "one beam",
+        lambda ds: setattr(_robot2(ds), "scans", scans_like(_robot2(ds).scans, ranges=_robot2(ds).scans.ranges[:, :1])),
+        "1 beams",
+    ),
     ("NaN range", _nan_range, "scan 4, beam 4: range nan"),
-    ("empty ground truth", lambda ds: setattr(_robot2(ds), "ground_truth", Poses(
-        t=np.zeros(0), pose=np.zeros((0, 3)))), "ground-truth stream without records"),
+    (
+        "empty ground truth",
+        lambda ds: setattr(_robot2(ds), "ground_truth", Poses(t=np.zeros(0), pose=np.zeros((0, 3)))),
+        "ground-truth stream without records",
+    ),
     ("detection of itself", lambda ds: _robot2(ds).detections.robot.__setitem__(0, 2), "detects robot 2"),
     ("detection of no robot", lambda ds: _robot2(ds).detections.robot.__setitem__(0, 7), "detects robot 7"),
     ("negative landmark range", lambda ds: _robot2(ds).landmarks.range.__setitem__(0, -1.0), "must be finite"),
@@ -437,8 +509,10 @@ def test_the_toy_dataset_passes(tmp_path):
 def test_an_unusable_dataset_is_rejected_naming_the_source(tmp_path, what, breaks, words):
     ds = toy()
     breaks(ds)
-    sources = Sources(tmp_path / "all", {("robot2", s): tmp_path / "robot2.log" for s in
-                                         ("odom", "scans", "ground_truth", "landmarks", "detections")})
+    sources = Sources(
+        tmp_path / "all",
+        {("robot2", s): tmp_path / "robot2.log" for s in ("odom", "scans", "ground_truth", "landmarks", "detections")},
+    )
     with pytest.raises(FormatError) as err:
         check_usable(ds, entry_for(tmp_path, 2), sources)
     assert words in str(err.value)

@@ -1,5 +1,6 @@
 """The Snakemake workflow end to end on a small matrix: outputs, stable
 keys, determinism, resuming after an interruption, bad configuration."""
+
 from __future__ import annotations
 
 import json
@@ -16,6 +17,7 @@ import yaml
 
 from mrslam.reports.aggregate import is_volatile
 from mrslam.reports.claims import load_claims
+
 from helpers import find_data_root
 
 REPO = Path(__file__).resolve().parents[1]
@@ -24,8 +26,10 @@ SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
 SMALL = {
     "data_root": None,
     "datasets": ["landmark_field", "csail"],
-    "methods": {"odometry": {"module": "odometry_method", "params": {"init": "oracle"}},
-                "odometry_local": {"module": "odometry_method", "params": {"init": "none"}}},
+    "methods": {
+        "odometry": {"module": "odometry_method", "params": {"init": "oracle"}},
+        "odometry_local": {"module": "odometry_method", "params": {"init": "none"}},
+    },
     "seeds": [1, 2],
     "comparisons": [["odometry", "odometry_local"]],
 }
@@ -40,8 +44,17 @@ def config_file(tmp_path: Path, results: Path, **changes) -> Path:
 
 
 def snakemake(cfg: Path, *extra: str, check: bool = True) -> subprocess.CompletedProcess:
-    cmd = [SNAKEMAKE, "--cores", "2", "--configfile", str(cfg), "--replace-workflow-config",
-           "--rerun-incomplete", "-q", *extra]
+    cmd = [
+        SNAKEMAKE,
+        "--cores",
+        "2",
+        "--configfile",
+        str(cfg),
+        "--replace-workflow-config",
+        "--rerun-incomplete",
+        "-q",
+        *extra,
+    ]
     out = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, env=os.environ | {"HOME": str(cfg.parent)})
     if check:
         assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
@@ -94,12 +107,22 @@ def test_every_claim_is_present_with_a_reason(first_run):
     _, results = first_run
     claims = json.loads((results / "report" / "claims.json").read_text())
     assert [c["id"] for c in claims] == [c["id"] for c in load_claims()]
-    for c, claim in zip(claims, load_claims()):
+    for c, claim in zip(claims, load_claims(), strict=True):
         assert [r["dataset"] for r in c["datasets"]] == claim["datasets"]
         assert c["overall"]["verdict"] == "not evaluated" and c["overall"]["reason"]
         for r in c["datasets"]:
-            assert set(r) >= {"paper_value", "measured", "ci95_low", "ci95_high", "verdict", "reason",
-                              "effect", "half_width", "seeds_needed", "n_realisations"}
+            assert set(r) >= {
+                "paper_value",
+                "measured",
+                "ci95_low",
+                "ci95_high",
+                "verdict",
+                "reason",
+                "effect",
+                "half_width",
+                "seeds_needed",
+                "n_realisations",
+            }
             assert r["verdict"] == "not evaluated" and r["measured"] is None and r["reason"]
 
 
@@ -117,10 +140,14 @@ def test_seed_k_runs_on_data_realisation_k(first_run):
 def test_claim_runs_get_the_claim_seeds_and_the_others_the_seeds(tmp_path):
     hybrid = {"module": "hybrid_method", "params": {"particles": 5}}
     methods = SMALL["methods"] | {"hybrid": hybrid, "hybrid_literal": hybrid}
-    cfg = config_file(tmp_path, tmp_path / "r", datasets=["vicon_lab"], methods=methods, seeds=[1],
-                      claim_seeds=[1, 2])
-    out = subprocess.run([SNAKEMAKE, "-n", "-p", "--configfile", str(cfg), "--replace-workflow-config"], cwd=REPO,
-                         capture_output=True, text=True, env=os.environ | {"HOME": str(tmp_path)})
+    cfg = config_file(tmp_path, tmp_path / "r", datasets=["vicon_lab"], methods=methods, seeds=[1], claim_seeds=[1, 2])
+    out = subprocess.run(
+        [SNAKEMAKE, "-n", "-p", "--configfile", str(cfg), "--replace-workflow-config"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        env=os.environ | {"HOME": str(tmp_path)},
+    )
     assert out.returncode == 0, out.stderr[-3000:]
     jobs = out.stdout + out.stderr
     # the claims measure hybrid_literal; the default hybrid is only shown beside
@@ -151,11 +178,17 @@ def test_a_changed_method_reruns_only_its_own_chunks(first_run):
     tmp, results = first_run
     methods = SMALL["methods"] | {"odometry_local": {"module": "odometry_method", "params": {"init": "oracle"}}}
     cfg = config_file(tmp, results, methods=methods)
-    out = subprocess.run([SNAKEMAKE, "-n", "--configfile", str(cfg), "--replace-workflow-config"], cwd=REPO,
-                         capture_output=True, text=True, env=os.environ | {"HOME": str(tmp)})
+    out = subprocess.run(
+        [SNAKEMAKE, "-n", "--configfile", str(cfg), "--replace-workflow-config"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        env=os.environ | {"HOME": str(tmp)},
+    )
     assert out.returncode == 0, out.stderr[-3000:]
-    planned = [ln.split(":", 1)[1].strip() for ln in (out.stdout + out.stderr).splitlines()
-               if ln.strip().startswith("output:")]
+    planned = [
+        ln.split(":", 1)[1].strip() for ln in (out.stdout + out.stderr).splitlines() if ln.strip().startswith("output:")
+    ]
     assert planned and all("odometry_local" in p or p.endswith("/report") for p in planned), planned
 
 
@@ -164,8 +197,7 @@ def test_interrupted_run_resumes_to_the_same_metrics(first_run):
     resumed = tmp / "results_c"
     cfg = config_file(tmp, resumed)
     cmd = [SNAKEMAKE, "--cores", "1", "--configfile", str(cfg), "--replace-workflow-config", "-q"]
-    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     deadline = time.time() + 120
     while time.time() < deadline and not list((resumed / "runs").glob("*/*/*/run.json")):
         time.sleep(0.2)
@@ -180,18 +212,41 @@ def test_interrupted_run_resumes_to_the_same_metrics(first_run):
     assert stable(a) == stable(c)
 
 
-@pytest.mark.parametrize("changes, message", [
-    ({"datasets": ["nosuch"]}, "unknown dataset 'nosuch'"),
-    ({"seeds": ["one"]}, "seeds"),
-    ({"methods": {"odometry": {"params": {}}}}, "module"),
-    ({"methods": {"odometry": {"module": "no_such_module"}}}, "methods.odometry.module"),
-    ({"datasets": ["../etc"]}, "datasets"),
-    ({"seeds": [0]}, "seeds"),
-    ({"sensitivity": {"claim": "nosuch", "dataset": "vicon_lab", "detector_noise": [1], "glimpse": [True],
-                      "meeting_s": 45}}, "sensitivity.claim"),
-    ({"sensitivity": {"claim": "hybrid_trajectory_error_vs_howard", "dataset": "csail", "detector_noise": [1],
-                      "glimpse": [True], "meeting_s": 45}}, "csail is not simulated"),
-])
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"datasets": ["nosuch"]}, "unknown dataset 'nosuch'"),
+        ({"seeds": ["one"]}, "seeds"),
+        ({"methods": {"odometry": {"params": {}}}}, "module"),
+        ({"methods": {"odometry": {"module": "no_such_module"}}}, "methods.odometry.module"),
+        ({"datasets": ["../etc"]}, "datasets"),
+        ({"seeds": [0]}, "seeds"),
+        (
+            {
+                "sensitivity": {
+                    "claim": "nosuch",
+                    "dataset": "vicon_lab",
+                    "detector_noise": [1],
+                    "glimpse": [True],
+                    "meeting_s": 45,
+                }
+            },
+            "sensitivity.claim",
+        ),
+        (
+            {
+                "sensitivity": {
+                    "claim": "hybrid_trajectory_error_vs_howard",
+                    "dataset": "csail",
+                    "detector_noise": [1],
+                    "glimpse": [True],
+                    "meeting_s": 45,
+                }
+            },
+            "csail is not simulated",
+        ),
+    ],
+)
 def test_bad_configuration_fails_at_start_naming_the_key(tmp_path, changes, message):
     out = snakemake(config_file(tmp_path, tmp_path / "r", **changes), "-n", check=False)
     assert out.returncode != 0
@@ -205,18 +260,26 @@ def planned_runs(tmp_path, *config, cfg: Path | None = None) -> tuple[set[str], 
     """The runs (dataset/method/seed) a dry run plans with `--config
     *config`, on `cfg` or else the default configuration, and its output."""
     files = ["--configfile", str(cfg), "--replace-workflow-config"] if cfg else []
-    out = subprocess.run([SNAKEMAKE, "-n", "-p", *files, "--config", *config], cwd=REPO, capture_output=True,
-                         text=True, env=os.environ | {"HOME": str(tmp_path)})
+    out = subprocess.run(
+        [SNAKEMAKE, "-n", "-p", *files, "--config", *config],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        env=os.environ | {"HOME": str(tmp_path)},
+    )
     text = out.stdout + out.stderr
     assert out.returncode == 0, text[-3000:]
     found = re.findall(r"runs/([a-z_]+)/([a-z_]+)/seed(\d+)/run\.json", text)
     return {f"{d}/{m}/{s}" for d, m, s in found}, text
 
 
-@pytest.mark.parametrize("config", [
-    ("datasets=vicon_lab", "methods=hybrid_literal,howard", "seeds=1,2"),
-    ("datasets=[vicon_lab]", "methods=[hybrid_literal, howard]", "seeds=[1,2]"),
-])
+@pytest.mark.parametrize(
+    "config",
+    [
+        ("datasets=vicon_lab", "methods=hybrid_literal,howard", "seeds=1,2"),
+        ("datasets=[vicon_lab]", "methods=[hybrid_literal, howard]", "seeds=[1,2]"),
+    ],
+)
 def test_config_narrows_the_default_matrix(tmp_path, config):
     """Only the datasets, methods and seeds named, the claim runs too, with
     each method's params from the configuration file."""
@@ -227,19 +290,28 @@ def test_config_narrows_the_default_matrix(tmp_path, config):
 
 def test_claim_seeds_follow_the_seeds_unless_given(tmp_path):
     hybrid = {"module": "hybrid_method", "params": {"particles": 5, "merge_confirmations": 0}}
-    cfg = config_file(tmp_path, tmp_path / "r", datasets=["vicon_lab"], seeds=[1, 2], claim_seeds=[1, 2, 3],
-                      methods=SMALL["methods"] | {"hybrid_literal": hybrid})
+    cfg = config_file(
+        tmp_path,
+        tmp_path / "r",
+        datasets=["vicon_lab"],
+        seeds=[1, 2],
+        claim_seeds=[1, 2, 3],
+        methods=SMALL["methods"] | {"hybrid_literal": hybrid},
+    )
     runs, _ = planned_runs(tmp_path, "methods=odometry,hybrid_literal", "seeds=1", cfg=cfg)
     assert runs == {"vicon_lab/odometry/1", "vicon_lab/hybrid_literal/1"}
     runs, _ = planned_runs(tmp_path, "methods=odometry,hybrid_literal", "seeds=1", "claim_seeds=2,3", cfg=cfg)
     assert runs == {"vicon_lab/odometry/1"} | {f"vicon_lab/hybrid_literal/{s}" for s in (1, 2, 3)}
 
 
-@pytest.mark.parametrize("config, message", [
-    (("methods=odometry,nosuch",), "error: --config: key 'methods': 'nosuch' is not configured in "),
-    (("seeds=[1,0]",), "error: --config: key 'seeds': '0' is not a seed >= 1"),
-    (("datasets=nosuch",), "--config: unknown dataset 'nosuch'"),
-])
+@pytest.mark.parametrize(
+    "config, message",
+    [
+        (("methods=odometry,nosuch",), "error: --config: key 'methods': 'nosuch' is not configured in "),
+        (("seeds=[1,0]",), "error: --config: key 'seeds': '0' is not a seed >= 1"),
+        (("datasets=nosuch",), "--config: unknown dataset 'nosuch'"),
+    ],
+)
 def test_a_bad_narrowing_is_one_line_naming_the_key(tmp_path, config, message):
     cfg = config_file(tmp_path, tmp_path / "r")
     out = snakemake(cfg, "-n", "--config", *config, check=False)
@@ -250,10 +322,16 @@ def test_a_bad_narrowing_is_one_line_naming_the_key(tmp_path, config, message):
 def test_runs_and_evaluations_are_chunked_by_seed(tmp_path):
     """A job per chunk of `chunk_seeds` seeds (the claim seeds beyond the
     seeds in chunks of their own), a job per seed with chunk_seeds 1."""
+
     def stats(**changes):
         cfg = config_file(tmp_path, tmp_path / "r", **changes)
-        out = subprocess.run([SNAKEMAKE, "-n", "--configfile", str(cfg), "--replace-workflow-config"], cwd=REPO,
-                             capture_output=True, text=True, env=os.environ | {"HOME": str(tmp_path)})
+        out = subprocess.run(
+            [SNAKEMAKE, "-n", "--configfile", str(cfg), "--replace-workflow-config"],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+            env=os.environ | {"HOME": str(tmp_path)},
+        )
         assert out.returncode == 0, out.stderr[-3000:]
         table = (out.stdout + out.stderr).split("Job stats:")[1].split("total")[0]
         rows = [ln.split() for ln in table.splitlines()]

@@ -1,5 +1,6 @@
 """Generated worlds: valid, reproducible, drivable, and usable from a
 scenario file; plus their errors."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -63,19 +64,22 @@ def test_a_tour_follows_roadmap_edges_and_explores():
     path = tour(g.roadmap, 150.0, seed=5)
     ids = [nodes.index(p) for p in path]
     edges = set(g.roadmap.edges)
-    assert all((min(a, b), max(a, b)) in edges for a, b in zip(ids[:-1], ids[1:]))
-    assert sum(np.hypot(*(np.array(q) - np.array(p))) for p, q in zip(path[:-1], path[1:])) >= 150.0
-    assert len(set(ids)) > len(ids) // 2            # explores rather than pacing back and forth
+    assert all((min(a, b), max(a, b)) in edges for a, b in zip(ids[:-1], ids[1:], strict=True))
+    assert sum(np.hypot(*(np.array(q) - np.array(p))) for p, q in zip(path[:-1], path[1:], strict=True)) >= 150.0
+    assert len(set(ids)) > len(ids) // 2  # explores rather than pacing back and forth
     assert tour(g.roadmap, 150.0, seed=5) == path
 
 
-@pytest.mark.parametrize("params, key", [
-    ({"size": [5.0, 5.0]}, "office.size"),
-    ({"rooms": 3}, "unknown parameters"),
-    ({"corridors": 0}, "office.corridors"),
-    ({"room_width": [6.0, 3.0]}, "office.room_width"),
-    ({"desks": 2.0}, "office.desks"),
-])
+@pytest.mark.parametrize(
+    "params, key",
+    [
+        ({"size": [5.0, 5.0]}, "office.size"),
+        ({"rooms": 3}, "unknown parameters"),
+        ({"corridors": 0}, "office.corridors"),
+        ({"room_width": [6.0, 3.0]}, "office.room_width"),
+        ({"desks": 2.0}, "office.desks"),
+    ],
+)
 def test_bad_parameters_name_the_key(params, key):
     with pytest.raises(WorldGenError, match=key):
         generate_world("office", 1, **params)
@@ -119,18 +123,21 @@ def test_a_scenario_file_names_a_generated_world_and_its_robots_tour_it(tmp_path
     ds = result.to_dataset()
     for name in ("robot1", "robot2"):
         gt = ds.robots[name].ground_truth.pose
-        assert not occupied(sc.world, gt[:, :2], inflate=0.2).any()      # no collision
-        assert np.sum(np.hypot(*np.diff(gt[:, :2], axis=0).T)) > 10.0       # it drove
+        assert not occupied(sc.world, gt[:, :2], inflate=0.2).any()  # no collision
+        assert np.sum(np.hypot(*np.diff(gt[:, :2], axis=0).T)) > 10.0  # it drove
         assert len(ds.robots[name].scans.t) == 301
 
 
-@pytest.mark.parametrize("world, robot1, match", [
-    ("{generate: office}", "{route: {tour: 40}}", "world.seed: missing"),
-    ("{generate: office, seed: 1, size: [3, 3]}", "{route: {tour: 40}}", "office.size"),
-    ("{generate: office, seed: 1}", "{start: [1, 1, 0], route: {tour: 40}}", "robots.robot1.start"),
-    ("{generate: office, seed: 1}", "{route: {tour: 40, speed: 2}}", "robots.robot1.route: unknown keys"),
-    ("{generate: office, seed: 1}", "{route: {tour: -5}}", "robots.robot1.route.tour"),
-])
+@pytest.mark.parametrize(
+    "world, robot1, match",
+    [
+        ("{generate: office}", "{route: {tour: 40}}", "world.seed: missing"),
+        ("{generate: office, seed: 1, size: [3, 3]}", "{route: {tour: 40}}", "office.size"),
+        ("{generate: office, seed: 1}", "{start: [1, 1, 0], route: {tour: 40}}", "robots.robot1.start"),
+        ("{generate: office, seed: 1}", "{route: {tour: 40, speed: 2}}", "robots.robot1.route: unknown keys"),
+        ("{generate: office, seed: 1}", "{route: {tour: -5}}", "robots.robot1.route.tour"),
+    ],
+)
 def test_generated_world_errors_name_file_and_key(tmp_path, world, robot1, match):
     with pytest.raises(ConfigError, match=match) as err:
         load_scenario(_scenario(tmp_path, world, robot1))

@@ -2,13 +2,34 @@
 the hybrid paper, on the grid RBPF engine `rbpf`: known initial poses, or
 robots joining at their first encounter with causal and acausal (backward
 replayed) queues."""
-from .encounter import (DEFAULT_SIGMA, Detection, DetectionLog, collect_detections, mutual_heading,
-                        protocol_sigma, relative_pose, sample_relative_poses)
+
+from .encounter import (
+    DEFAULT_SIGMA,
+    Detection,
+    DetectionLog,
+    collect_detections,
+    mutual_heading,
+    protocol_sigma,
+    relative_pose,
+    sample_relative_poses,
+)
 from .filter import INTERLEAVE, HowardFilter, HowardFilterParams, Member
 from .queues import AcausalQueue, CausalQueue, RobotLog
 
 __all__ = [
-    "DEFAULT_SIGMA", "INTERLEAVE", "AcausalQueue", "CausalQueue", "Detection", "DetectionLog", "HowardFilter",
-    "HowardFilterParams", "Member", "RobotLog", "collect_detections", "mutual_heading", "protocol_sigma",
-    "relative_pose", "sample_relative_poses",
+    "DEFAULT_SIGMA",
+    "INTERLEAVE",
+    "AcausalQueue",
+    "CausalQueue",
+    "Detection",
+    "DetectionLog",
+    "HowardFilter",
+    "HowardFilterParams",
+    "Member",
+    "RobotLog",
+    "collect_detections",
+    "mutual_heading",
+    "protocol_sigma",
+    "relative_pose",
+    "sample_relative_poses",
 ]

@@ -7,6 +7,7 @@ then (r cos b, r sin b, h). Howard (IJRR 2006) treats that relative pose as
 exact; `sample_relative_poses` draws one per particle from the measurement
 noise instead (the option `encounter_noise`).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -18,7 +19,7 @@ from mrslam.core.streams import Dataset
 
 # Detection noise assumed when the data set's protocol does not state it:
 # the synthesised detections' defaults (datasets/detections.py).
-DEFAULT_SIGMA = (0.05, 0.02, 0.05)        # range [m], bearing [rad], heading [rad]
+DEFAULT_SIGMA = (0.05, 0.02, 0.05)  # range [m], bearing [rad], heading [rad]
 
 
 def relative_pose(distance, bearing, heading) -> np.ndarray:
@@ -85,7 +86,7 @@ class DetectionLog:
         return [d for d in self.detections if d.involves(robot)]
 
 
-MUTUAL_WINDOW = 0.25   # s: how close in time two opposite sightings must be to count as mutual
+MUTUAL_WINDOW = 0.25  # s: how close in time two opposite sightings must be to count as mutual
 
 
 def collect_detections(dataset: Dataset) -> DetectionLog:
@@ -101,7 +102,7 @@ def collect_detections(dataset: Dataset) -> DetectionLog:
         det = dataset.robots[name].detections
         if det is None:
             continue
-        for t, j, r, b, h in zip(det.t, det.robot, det.range, det.bearing, det.heading):
+        for t, j, r, b, h in zip(det.t, det.robot, det.range, det.bearing, det.heading, strict=True):
             target = names.get(int(j))
             if target is None:
                 rejected["unknown robot"] += 1
@@ -116,8 +117,7 @@ def collect_detections(dataset: Dataset) -> DetectionLog:
         if np.isfinite(d.heading):
             out.append(d)
             continue
-        back = [e for e in raw if e.observer == d.target and e.target == d.observer
-                and abs(e.t - d.t) <= MUTUAL_WINDOW]
+        back = [e for e in raw if e.observer == d.target and e.target == d.observer and abs(e.t - d.t) <= MUTUAL_WINDOW]
         if back:
             e = min(back, key=lambda e: abs(e.t - d.t))
             out.append(Detection(d.t, d.observer, d.target, d.range, d.bearing, mutual_heading(d.bearing, e.bearing)))

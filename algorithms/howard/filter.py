@@ -40,6 +40,7 @@ on the acausal queues (backward replays, and the backlogs of robots brought
 in by them), with the engine's timer off meanwhile; "encounter" for placing
 the newcomers.
 """
+
 from __future__ import annotations
 
 import time
@@ -63,15 +64,16 @@ class HowardFilterParams:
     """The filter's own parameters, beside the engine's RBPFParams."""
 
     encounter_noise: bool = False
-    encounter_sigma: tuple[float, float, float] = DEFAULT_SIGMA   # range [m], bearing, heading [rad]
+    encounter_sigma: tuple[float, float, float] = DEFAULT_SIGMA  # range [m], bearing, heading [rad]
     interleave: str = "causal_first"
     acausal_per_step: int | None = None
 
     def __post_init__(self):
         if self.interleave not in INTERLEAVE:
             raise ValueError(f"interleave must be one of {INTERLEAVE}, got {self.interleave!r}")
-        if self.acausal_per_step is not None and (int(self.acausal_per_step) != self.acausal_per_step
-                                                  or self.acausal_per_step < 1):
+        if self.acausal_per_step is not None and (
+            int(self.acausal_per_step) != self.acausal_per_step or self.acausal_per_step < 1
+        ):
             raise ValueError(f"acausal_per_step must be a positive integer or null, got {self.acausal_per_step!r}")
         s = tuple(float(v) for v in self.encounter_sigma)
         if len(s) != 3 or not all(np.isfinite(v) and v >= 0 for v in s):
@@ -84,14 +86,14 @@ class Member:
     """A robot in the filter."""
 
     name: str
-    t: float                              # when it joined
-    via: str                              # "root", "oracle" or "encounter"
+    t: float  # when it joined
+    via: str  # "root", "oracle" or "encounter"
     forward: CausalQueue
     backward: AcausalQueue | None = None
-    detection: Detection | None = None    # the detection it joined by
-    anchor: str | None = None             # the robot it was placed from
-    acausal: bool = False                 # joined through a virtual robot's detection
-    backward_s: float = 0.0               # wall time of its backward replay and backlog
+    detection: Detection | None = None  # the detection it joined by
+    anchor: str | None = None  # the robot it was placed from
+    acausal: bool = False  # joined through a virtual robot's detection
+    backward_s: float = 0.0  # wall time of its backward replay and backlog
 
 
 @dataclass
@@ -102,8 +104,14 @@ class _Join:
 
 
 class HowardFilter:
-    def __init__(self, logs: dict[str, RobotLog], params: RBPFParams | None = None,
-                 filter_params: HowardFilterParams | None = None, seed=0, timer: PhaseTimer | None = None):
+    def __init__(
+        self,
+        logs: dict[str, RobotLog],
+        params: RBPFParams | None = None,
+        filter_params: HowardFilterParams | None = None,
+        seed=0,
+        timer: PhaseTimer | None = None,
+    ):
         self.logs = logs
         self.params = params or RBPFParams()
         self.filter_params = filter_params or HowardFilterParams()
@@ -114,7 +122,7 @@ class HowardFilter:
         self.timer = timer
         self.members: dict[str, Member] = {}
         self.detections: DetectionLog = DetectionLog([], {})
-        self.unused_detections: set = set()   # between robots already in the filter
+        self.unused_detections: set = set()  # between robots already in the filter
         self.now = -np.inf
 
     # ------------------------------------------------------------ set-up
@@ -151,7 +159,7 @@ class HowardFilter:
             self.now = t
             m = self.members.get(name)
             if m is None:
-                continue                     # not in the filter yet: its data wait
+                continue  # not in the filter yet: its data wait
             joins: list[_Join] = []
             while m.forward.pending(self.now):
                 joins += self._sweep(m.forward, name)
@@ -165,7 +173,7 @@ class HowardFilter:
             if not late:
                 return
             for m in late:
-                joins: list[_Join] = []
+                joins = []
                 while m.forward.pending(self.now):
                     joins += self._sweep(m.forward, m.name)
                 self._handle(joins)
@@ -191,9 +199,9 @@ class HowardFilter:
         swept that could bring a robot outside the filter in."""
         lo, hi = queue.advance()
         times, dets = self._by_robot[name]
-        if queue.direction > 0:                  # (lo, hi]
+        if queue.direction > 0:  # (lo, hi]
             a, b = np.searchsorted(times, lo, "right"), np.searchsorted(times, hi, "right")
-        else:                                    # [lo, hi)
+        else:  # [lo, hi)
             a, b = np.searchsorted(times, lo, "left"), np.searchsorted(times, hi, "left")
         out = []
         own = self.members[name].detection
@@ -232,10 +240,16 @@ class HowardFilter:
             delta = d.delta(anchor)
         poses = compose(at, delta)
         log = self.logs[newcomer]
-        m = Member(name=newcomer, t=d.t, via="encounter",
-                   forward=CausalQueue(self.pf, log, poses, d.t),
-                   backward=AcausalQueue(self.pf, log, poses, d.t),
-                   detection=d, anchor=anchor, acausal=j.queue.direction < 0)
+        m = Member(
+            name=newcomer,
+            t=d.t,
+            via="encounter",
+            forward=CausalQueue(self.pf, log, poses, d.t),
+            backward=AcausalQueue(self.pf, log, poses, d.t),
+            detection=d,
+            anchor=anchor,
+            acausal=j.queue.direction < 0,
+        )
         self.members[newcomer] = m
         return m
 
@@ -289,4 +303,3 @@ class HowardFilter:
         """Scans processed (causal, acausal) of `name`."""
         m = self.members[name]
         return m.forward.processed, (m.backward.processed if m.backward is not None else 0)
-

@@ -15,6 +15,7 @@ After robot j joins at time t0 (its pose then known in every particle):
 Each queue owns one robot slot of the filter. A reading is a scan with the
 odometry pose at its time (interpolated exactly as the `rbpf` method does).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -32,17 +33,24 @@ class RobotLog:
     """One robot's readings: scans and the odometry pose at each scan time."""
 
     name: str
-    t: np.ndarray                # (K,)
-    odom: np.ndarray             # (K, 3) odometry pose at each scan
-    ranges: np.ndarray           # (K, B)
+    t: np.ndarray  # (K,)
+    odom: np.ndarray  # (K, 3) odometry pose at each scan
+    ranges: np.ndarray  # (K, B)
     laser: LaserGeometry
-    odometry: Odometry           # the full stream, for poses between scans
+    odometry: Odometry  # the full stream, for poses between scans
 
     @classmethod
-    def from_streams(cls, rs: RobotStreams) -> "RobotLog":
+    def from_streams(cls, rs: RobotStreams) -> RobotLog:
         s = rs.scans
-        return cls(name=rs.name, t=s.t, odom=odometry_at(rs.odom, s.t), ranges=s.ranges,
-                   laser=LaserGeometry.from_scans(s), odometry=rs.odom)
+        assert s is not None, f"{rs.name} has no scans"  # REQUIRES: scans
+        return cls(
+            name=rs.name,
+            t=s.t,
+            odom=odometry_at(rs.odom, s.t),
+            ranges=s.ranges,
+            laser=LaserGeometry.from_scans(s),
+            odometry=rs.odom,
+        )
 
     def __len__(self) -> int:
         return len(self.t)

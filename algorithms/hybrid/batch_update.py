@@ -25,6 +25,7 @@ maps are added particle by particle into a's tile pool (the engine's
 `pool_transfer.transfer` straight from b's pool, or `pool_add.add_grids`
 for maps already moved).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -44,11 +45,11 @@ FUSION_OPTIONS = ("lazy", "eager")
 
 @dataclass
 class BatchResult:
-    pairs_a: np.ndarray        # (n,) particle of S^a in joint particle i
-    pairs_b: np.ndarray        # (n,) sample of S^b in joint particle i
-    weights: np.ndarray        # (n,) normalised joint weights
-    slot: int                  # b's robot slot in the joint filter
-    tiles_computed: int        # distinct fused tiles (lup "mean"; deferred: to be computed on first read), else 0
+    pairs_a: np.ndarray  # (n,) particle of S^a in joint particle i
+    pairs_b: np.ndarray  # (n,) sample of S^b in joint particle i
+    weights: np.ndarray  # (n,) normalised joint weights
+    slot: int  # b's robot slot in the joint filter
+    tiles_computed: int  # distinct fused tiles (lup "mean"; deferred: to be computed on first read), else 0
 
 
 def populate(weights: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -63,8 +64,9 @@ def populate(weights: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarra
     return rng.permutation(np.concatenate([order, extra]))
 
 
-def pair(weights_a: np.ndarray, m_b: int, n: int, rng: np.random.Generator,
-         pairing: str = "permutation") -> tuple[np.ndarray, np.ndarray]:
+def pair(
+    weights_a: np.ndarray, m_b: int, n: int, rng: np.random.Generator, pairing: str = "permutation"
+) -> tuple[np.ndarray, np.ndarray]:
     """(indices into S^a, indices into S^b) of the n joint particles."""
     if pairing == "permutation":
         ia = populate(weights_a, n, rng)
@@ -83,9 +85,16 @@ def joint_weights(log_weights_a: np.ndarray, log_weights_b: np.ndarray, gain: fl
     return normalized_weights(np.asarray(log_weights_a) + np.asarray(log_weights_b), gain)
 
 
-def batch_update(joint: TrackedFilter, regen: RegeneratedParticles, laser_b: LaserGeometry, name_b: str,
-                 rng: np.random.Generator, pairing: str = "permutation",
-                 last_odom_b: np.ndarray | None = None, defer: bool = False) -> BatchResult:
+def batch_update(
+    joint: TrackedFilter,
+    regen: RegeneratedParticles,
+    laser_b: LaserGeometry,
+    name_b: str,
+    rng: np.random.Generator,
+    pairing: str = "permutation",
+    last_odom_b: np.ndarray | None = None,
+    defer: bool = False,
+) -> BatchResult:
     """Algorithm 2 in place on `joint` (a's filter, or the joint filter a
     third robot joins). Afterwards every particle holds b's pose, the fused
     map and the product weight; `joint.carried` records, per particle, b's
@@ -101,8 +110,9 @@ def batch_update(joint: TrackedFilter, regen: RegeneratedParticles, laser_b: Las
     p = joint.params
     computed = 0
     if regen.pool is not None:
-        computed = transfer(joint.maps, regen.pool, np.arange(n), regen.parents[ib], regen.pool_transform,
-                            p.l_min, p.l_max, defer=defer)
+        computed = transfer(
+            joint.maps, regen.pool, np.arange(n), regen.parents[ib], regen.pool_transform, p.l_min, p.l_max, defer=defer
+        )
     elif regen.maps:
         add_grids(joint.maps, regen.maps, regen.map_index[ib], p.l_min, p.l_max)
     joint.carried[f"{name_b}.parent"] = regen.parents[ib].copy()

@@ -6,6 +6,7 @@ a meshgrid and two compositions per cell, which for a RADISH-sized map
 times 30 particles is most of a second, whereas `cv2.warpAffine` does it in
 about a millisecond per map.
 """
+
 from __future__ import annotations
 
 import cv2
@@ -29,8 +30,9 @@ def warp_grid(grid: DenseGrid, transform, resolution: float | None = None) -> De
     if h == 0 or w == 0:
         return DenseGrid(np.zeros((0, 0), np.float32), (0.0, 0.0), res)
     x0, y0 = grid.origin
-    corners = np.array([[x0, y0, 0.0], [x0 + w * res, y0, 0.0], [x0, y0 + h * res, 0.0],
-                        [x0 + w * res, y0 + h * res, 0.0]])
+    corners = np.array(
+        [[x0, y0, 0.0], [x0 + w * res, y0, 0.0], [x0, y0 + h * res, 0.0], [x0 + w * res, y0 + h * res, 0.0]]
+    )
     moved = compose(np.asarray(transform, float), corners)[:, :2]
     lo = np.floor(moved.min(axis=0) / res).astype(np.int64)
     hi = np.ceil(moved.max(axis=0) / res).astype(np.int64)
@@ -38,12 +40,14 @@ def warp_grid(grid: DenseGrid, transform, resolution: float | None = None) -> De
     origin = (float(lo[0] * res), float(lo[1] * res))
     m = pixel_affine(transform, origin, grid.origin, res)
     size = (nw, nh)
-    lo_out = cv2.warpAffine(grid.logodds, m, size, flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT,
-                            borderValue=0.0)
+    lo_out = cv2.warpAffine(
+        grid.logodds, m, size, flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=0.0
+    )
     hits = mean = None
     if grid.hits is not None:
-        hits = cv2.warpAffine(grid.hits.astype(np.int32), m, size, flags=cv2.INTER_NEAREST,
-                              borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        hits = cv2.warpAffine(
+            grid.hits.astype(np.int32), m, size, flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=0
+        )
         mean = np.full((nh, nw, 2), 0.5, np.float32)
     return DenseGrid(lo_out, origin, res, hits=hits, mean=mean)
 

@@ -24,11 +24,13 @@ same joint filter in the same way, with the joint filter as S^a.
 The frame of the first robot of the first successful pair (the lower
 index) is the common frame.
 """
+
 from __future__ import annotations
 
 from contextlib import nullcontext
 from dataclasses import dataclass, field
 from itertools import combinations
+
 import numpy as np
 
 from mrslam.algorithms.interface import PhaseTimer
@@ -49,18 +51,18 @@ class HybridParams:
     """The hybrid method's parameters, built from its flat `params` by
     `hybrid_method.parse_params` (which also reads `acceptance_threshold`)."""
 
-    merge_interval_s: float = 10.0     # data time between relativePose attempts
-    min_scans: int = 5                 # processed scans a robot needs before it is tried
-    lup: str = "mean"                  # how a particle's map follows the uncertain transform
-    pairing: str = "permutation"       # how batchUpdate draws pairs
-    fusion: str = "lazy"               # fused tiles written in the batch update, or on first use
-    lazy_scans: int = 10               # lazy: joint-filter scans after a join before the rest is filled
-    merge_confirmations: int = 1       # later agreeing successes a merge waits for (0: Algorithm 3 as printed)
+    merge_interval_s: float = 10.0  # data time between relativePose attempts
+    min_scans: int = 5  # processed scans a robot needs before it is tried
+    lup: str = "mean"  # how a particle's map follows the uncertain transform
+    pairing: str = "permutation"  # how batchUpdate draws pairs
+    fusion: str = "lazy"  # fused tiles written in the batch update, or on first use
+    lazy_scans: int = 10  # lazy: joint-filter scans after a join before the rest is filled
+    merge_confirmations: int = 1  # later agreeing successes a merge waits for (0: Algorithm 3 as printed)
     merge_gate_chi2: float = CHI2_3_999  # their agreement gate (squared Mahalanobis distance) ...
-    merge_gate_floor_m: float = 0.3    # ... with these sd added to each attempt's (maps change between attempts)
+    merge_gate_floor_m: float = 0.3  # ... with these sd added to each attempt's (maps change between attempts)
     merge_gate_floor_deg: float = 3.0
-    merge_gate_wall: float = 0.6       # wall agreement each of them needs (relativePose's own check: 0.45)
-    merge_gate_growth: float = 0.1     # a confirmation needs this many more agreeing walls than the candidate
+    merge_gate_wall: float = 0.6  # wall agreement each of them needs (relativePose's own check: 0.45)
+    merge_gate_growth: float = 0.1  # a confirmation needs this many more agreeing walls than the candidate
     rbpf: RBPFParams = field(default_factory=RBPFParams)
     merge: MergeParams = field(default_factory=MergeParams)
 
@@ -91,31 +93,32 @@ class HybridParams:
 class Robot:
     name: str
     laser: LaserGeometry
-    filter: TrackedFilter | None            # its own filter while alone
-    slot: int | None = None                 # its slot in the joint filter once merged
-    lineage: Lineage | None = None          # its own filter's lineage, kept after it joined
+    filter: TrackedFilter | None  # its own filter while alone
+    slot: int | None = None  # its slot in the joint filter once merged
+    lineage: Lineage | None = None  # its own filter's lineage, kept after it joined
 
 
 @dataclass
 class MergeEvent:
     robot: str
-    into: str                               # the robot whose frame it joined (the common one)
+    into: str  # the robot whose frame it joined (the common one)
     t: float
-    transform: np.ndarray                   # mu: robot's start frame in the common frame
+    transform: np.ndarray  # mu: robot's start frame in the common frame
     covariance: np.ndarray
     acceptance: float
-    integration_s: float                    # wall
-    integration_cpu_s: float                # this process's CPU (the machine may be shared)
+    integration_s: float  # wall
+    integration_cpu_s: float  # this process's CPU (the machine may be shared)
     attempts: int
-    tiles_computed: int = 0                 # distinct fused tiles the batch update wrote
+    tiles_computed: int = 0  # distinct fused tiles the batch update wrote
 
 
 class HybridSLAM:
     """State of the hybrid method over a run: feed readings with `step`,
     call `try_merges` when merging is due, read the results at the end."""
 
-    def __init__(self, lasers: dict[str, LaserGeometry], params: HybridParams, seed: int,
-                 timer: PhaseTimer | None = None):
+    def __init__(
+        self, lasers: dict[str, LaserGeometry], params: HybridParams, seed: int, timer: PhaseTimer | None = None
+    ):
         self.params = params
         self.timer = timer
         self.rng = np.random.default_rng(np.random.SeedSequence([seed, 0, 7]))
@@ -128,12 +131,16 @@ class HybridSLAM:
         self.anchor: str | None = None
         self.events: list[MergeEvent] = []
         self.attempts = 0
-        self.failures: dict[str, int] = {}      # attempts of a robot that did not merge it
-        self.gate = MergeGate(params.merge_confirmations, params.merge_gate_chi2,
-                              (params.merge_gate_floor_m, np.radians(params.merge_gate_floor_deg)),
-                              params.merge_gate_wall, params.merge_gate_growth)
+        self.failures: dict[str, int] = {}  # attempts of a robot that did not merge it
+        self.gate = MergeGate(
+            params.merge_confirmations,
+            params.merge_gate_chi2,
+            (params.merge_gate_floor_m, np.radians(params.merge_gate_floor_deg)),
+            params.merge_gate_wall,
+            params.merge_gate_growth,
+        )
         self.tried: dict[tuple[str, str], tuple[int, int]] = {}
-        self.lazy_left = 0                  # joint scans until the pending fused tiles are all filled
+        self.lazy_left = 0  # joint scans until the pending fused tiles are all filled
         warm_up()
 
     # ------------------------------------------------------------ feeding
@@ -144,7 +151,9 @@ class HybridSLAM:
     def step(self, name: str, t: float, odom_pose, ranges) -> bool:
         r = self.robots[name]
         if r.slot is None:
+            assert r.filter is not None  # alone: its own filter
             return r.filter.step(odom_pose, ranges, t=t)
+        assert self.joint is not None  # merged: a joint filter
         processed = self.joint.step(odom_pose, ranges, t=t, robot=r.slot)
         if processed and self.lazy_left > 0:
             self.lazy_left -= 1
@@ -162,7 +171,11 @@ class HybridSLAM:
         return [n for n, r in self.robots.items() if r.slot is None]
 
     def _processed(self, r: Robot) -> int:
-        return (self.joint.robots[r.slot] if r.slot is not None else r.filter.robots[0]).processed
+        if r.slot is not None:
+            assert self.joint is not None
+            return self.joint.robots[r.slot].processed
+        assert r.filter is not None
+        return r.filter.robots[0].processed
 
     # ------------------------------------------------------------ merging
 
@@ -176,16 +189,19 @@ class HybridSLAM:
             for a, b in combinations(ready, 2):
                 if not self._due((a.name, b.name), (self._processed(a), self._processed(b))):
                     continue
+                assert a.filter is not None and b.filter is not None  # ready: alone
                 result = self._relative_pose(a.filter, b.filter, b.name)
                 if self._commit(f"{a.name}+{b.name}", result, t, b.name):
-                    self.merge(b.name, result.transform, result.covariance, t, into=a.name,
-                               acceptance=result.acceptance)
+                    self.merge(
+                        b.name, result.transform, result.covariance, t, into=a.name, acceptance=result.acceptance
+                    )
                     break
             if self.joint is None:
                 return
         for b in ready:
             if b.slot is not None or not self._due(("joint", b.name), (self._joint_processed(), self._processed(b))):
                 continue
+            assert b.filter is not None
             result = self._relative_pose(self.joint, b.filter, b.name)
             if self._commit(b.name, result, t, b.name):
                 self.merge(b.name, result.transform, result.covariance, t, acceptance=result.acceptance)
@@ -197,6 +213,7 @@ class HybridSLAM:
         return True
 
     def _joint_processed(self) -> int:
+        assert self.joint is not None
         return sum(s.processed for s in self.joint.robots)
 
     def _relative_pose(self, fa: TrackedFilter, fb: TrackedFilter, name_b: str) -> MergeResult:
@@ -214,41 +231,70 @@ class HybridSLAM:
         self.failures[name_b] = self.failures.get(name_b, 0) + 1
         return False
 
-    def merge(self, name: str, transform, covariance, t: float, into: str | None = None,
-              acceptance: float = float("nan")) -> MergeEvent:
+    def merge(
+        self, name: str, transform, covariance, t: float, into: str | None = None, acceptance: float = float("nan")
+    ) -> MergeEvent:
         """Algorithms 1 and 2: robot `name`'s particles into the joint
         filter, through the uncertain transform N(transform, covariance) of
         its start frame in the joint filter's frame (robot `into`'s, which
         starts the joint filter if there is none yet). The method calls it
         with relativePose's result; the benchmark also with a known one."""
         if self.joint is None:
+            assert into is not None, "the first merge names the robot whose frame it joins"
             a = self.robots[into]
             self.joint, self.anchor = a.filter, a.name
             a.slot, a.lineage, a.filter = 0, None, None
+        assert self.joint is not None and self.anchor is not None
         b = self.robots[name]
         fb = b.filter
+        assert fb is not None, f"{name} has merged already"
         clock = PhaseTimer()
         with self._phase("integration"), clock.phase("integration"):
-            regen = regenerate(fb.poses(0), fb.log_weights, fb.cumulative, self.joint.n, transform,
-                               covariance, self.rng, lup=self.params.lup, pool=fb.maps,
-                               map_groups=None if self.params.lup == "mean" else _map_groups(fb))
-            out = batch_update(self.joint, regen, b.laser, b.name, self.rng, self.params.pairing,
-                               defer=self.params.fusion == "lazy",
-                               last_odom_b=fb.robots[0].last_odom)
+            regen = regenerate(
+                fb.poses(0),
+                fb.log_weights,
+                fb.cumulative,
+                self.joint.n,
+                transform,
+                covariance,
+                self.rng,
+                lup=self.params.lup,
+                pool=fb.maps,
+                map_groups=None if self.params.lup == "mean" else _map_groups(fb),
+            )
+            out = batch_update(
+                self.joint,
+                regen,
+                b.laser,
+                b.name,
+                self.rng,
+                self.params.pairing,
+                defer=self.params.fusion == "lazy",
+                last_odom_b=fb.robots[0].last_odom,
+            )
         if self.joint.maps.deferred is not None:
             self.joint.maps.deferred.timer = self.timer
             self.lazy_left = self.params.lazy_scans
         b.slot, b.lineage, b.filter = out.slot, fb.lineage, None
-        event = MergeEvent(robot=name, into=self.anchor, t=float(t), transform=np.array(transform, float),
-                           covariance=np.array(covariance, float), acceptance=float(acceptance),
-                           integration_s=clock.totals["integration"], integration_cpu_s=clock.cpu["integration"],
-                           attempts=self.failures.get(name, 0) + 1, tiles_computed=out.tiles_computed)
+        event = MergeEvent(
+            robot=name,
+            into=self.anchor,
+            t=float(t),
+            transform=np.array(transform, float),
+            covariance=np.array(covariance, float),
+            acceptance=float(acceptance),
+            integration_s=clock.totals["integration"],
+            integration_cpu_s=clock.cpu["integration"],
+            attempts=self.failures.get(name, 0) + 1,
+            tiles_computed=out.tiles_computed,
+        )
         self.events.append(event)
         return event
 
     # ------------------------------------------------------------ results
 
     def best(self) -> int:
+        assert self.joint is not None
         return self.joint.best_particle()
 
     def trajectory(self, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -258,7 +304,9 @@ class HybridSLAM:
         regenerated with."""
         r = self.robots[name]
         if r.slot is None:
+            assert r.filter is not None
             return r.filter.trajectory(0)
+        assert self.joint is not None
         best = self.best()
         t_post, post = self.joint.trajectory(r.slot, best)
         if r.lineage is None:

@@ -25,10 +25,11 @@ named option:
   implies, delta_j = x_j (+) x_i^-1, so that pose and map agree exactly; one
   map per sample, i.e. n warps instead of n_b.
 """
+
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -46,13 +47,13 @@ class RegeneratedParticles:
     parents[k] of b; its map is maps[map_index[k]]; deltas[k] is the
     transform its pose and map were carried by (mu unless lup="sample")."""
 
-    poses: np.ndarray            # (m, 3)
-    parents: np.ndarray          # (m,)
-    deltas: np.ndarray           # (m, 3)
-    log_weights: np.ndarray      # (m,)
-    cumulative: np.ndarray       # (m,)
+    poses: np.ndarray  # (m, 3)
+    parents: np.ndarray  # (m,)
+    deltas: np.ndarray  # (m, 3)
+    log_weights: np.ndarray  # (m,)
+    cumulative: np.ndarray  # (m,)
     maps: list[DenseGrid]
-    map_index: np.ndarray        # (m,)
+    map_index: np.ndarray  # (m,)
     # lup "mean" with b's tile pool: parent k's map is pool's particle
     # parents[k], to be moved by `pool_transform` when fused.
     pool: TiledMaps | None = None
@@ -86,7 +87,7 @@ def sample_poses(poses: np.ndarray, mu, sigma, per_particle: int, rng: np.random
     draw is mu (+) x + F L z."""
     mu = np.asarray(mu, dtype=float)
     mean = compose(mu, poses)
-    root = transform_jacobian(mu, poses) @ _sqrt_psd(np.asarray(sigma, dtype=float))    # (N, 3, 3)
+    root = transform_jacobian(mu, poses) @ _sqrt_psd(np.asarray(sigma, dtype=float))  # (N, 3, 3)
     parents = np.repeat(np.arange(len(poses)), per_particle)
     z = rng.standard_normal((len(parents), 3))
     out = mean[parents] + np.einsum("kij,kj->ki", root[parents], z)
@@ -107,10 +108,19 @@ def displacement_sd(sigma: np.ndarray, grid: DenseGrid) -> float:
     return float(np.sqrt(max(0.5 * (sigma[0, 0] + sigma[1, 1]) + sigma[2, 2] * r2, 0.0)))
 
 
-def regenerate(poses: np.ndarray, log_weights: np.ndarray, cumulative: np.ndarray, n: int, mu, sigma,
-               rng: np.random.Generator, map_of: Callable[[int], DenseGrid] | None = None,
-               map_groups: np.ndarray | None = None, lup: str = "mean",
-               pool: TiledMaps | None = None) -> RegeneratedParticles:
+def regenerate(
+    poses: np.ndarray,
+    log_weights: np.ndarray,
+    cumulative: np.ndarray,
+    n: int,
+    mu,
+    sigma,
+    rng: np.random.Generator,
+    map_of: Callable[[int], DenseGrid] | None = None,
+    map_groups: np.ndarray | None = None,
+    lup: str = "mean",
+    pool: TiledMaps | None = None,
+) -> RegeneratedParticles:
     """Algorithm 1 on b's particles (poses in b's frame, their log-weights
     and lineage log-likelihoods) for a target of n particles. Maps: from
     `pool` (b's tile pool, particle i's map is its particle i) with lup
@@ -128,10 +138,15 @@ def regenerate(poses: np.ndarray, log_weights: np.ndarray, cumulative: np.ndarra
         deltas = compose(samples, inverse(poses[parents]))
     else:
         deltas = np.broadcast_to(mu, samples.shape).copy()
-    out = RegeneratedParticles(poses=samples, parents=parents, deltas=deltas,
-                               log_weights=np.asarray(log_weights, float)[parents],
-                               cumulative=np.asarray(cumulative, float)[parents],
-                               maps=[], map_index=np.zeros(len(samples), np.int64))
+    out = RegeneratedParticles(
+        poses=samples,
+        parents=parents,
+        deltas=deltas,
+        log_weights=np.asarray(log_weights, float)[parents],
+        cumulative=np.asarray(cumulative, float)[parents],
+        maps=[],
+        map_index=np.zeros(len(samples), np.int64),
+    )
     if lup == "mean" and pool is not None:
         out.pool, out.pool_transform = pool, mu.copy()
         return out

@@ -3,6 +3,7 @@ resampling: what the joint filter needs to remember, for each robot that
 joined it, which of that robot's old particles each joint particle came
 from and by which transform (to read back its trajectory before the
 merge)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -15,7 +16,7 @@ class TrackedFilter(ParticleFilter):
     particle, permuted along with the particles by every `select`
     (resampling included)."""
 
-    def __init__(self, *args, **kwargs):
+    def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self.carried: dict[str, np.ndarray] = {}
 

@@ -5,6 +5,7 @@ map's walls, and the information matrix that refinement ends with.
 Transforms are (x, y, theta) with p_a = T (+) p_b: a point of b's frame
 lands at T (+) p_b in a's frame.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -31,12 +32,12 @@ def pixel_affine(transform, origin_a, origin_b, resolution: float) -> np.ndarray
 
 @dataclass
 class Agreement:
-    acceptance: float        # omega = agree / (agree + disagree)
+    acceptance: float  # omega = agree / (agree + disagree)
     agree: int
     disagree: int
-    agreeing_occupied: int   # occupied in both
-    walls_confirmed: int = 0       # b's occupied cells within a cell of an occupied cell of a
-    walls_contradicted: int = 0    # occupied cells on the other map's free cells, no wall near
+    agreeing_occupied: int  # occupied in both
+    walls_confirmed: int = 0  # b's occupied cells within a cell of an occupied cell of a
+    walls_contradicted: int = 0  # occupied cells on the other map's free cells, no wall near
 
     @property
     def wall_agreement(self) -> float:
@@ -65,8 +66,9 @@ class AcceptanceIndex:
     def warp_b(self, transform) -> np.ndarray:
         m = pixel_affine(transform, self.a.origin, self.b.origin, self.a.resolution)
         h, w = self.a.shape
-        return cv2.warpAffine(self.b.state, m, (w, h), flags=cv2.INTER_NEAREST,
-                              borderMode=cv2.BORDER_CONSTANT, borderValue=UNKNOWN)
+        return cv2.warpAffine(
+            self.b.state, m, (w, h), flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=UNKNOWN
+        )
 
     def __call__(self, transform) -> Agreement:
         wb = self.warp_b(transform)
@@ -78,8 +80,9 @@ class AcceptanceIndex:
         occ_b = wb == OCCUPIED
         near_b = cv2.dilate(occ_b.astype(np.uint8), _CROSS).astype(bool)
         confirmed = int(np.count_nonzero(occ_b & self.near_a & self.known_a))
-        contradicted = int(np.count_nonzero(occ_b & self.free_a & ~self.near_a)
-                           + np.count_nonzero(self.occ_a & (wb == FREE) & ~near_b))
+        contradicted = int(
+            np.count_nonzero(occ_b & self.free_a & ~self.near_a) + np.count_nonzero(self.occ_a & (wb == FREE) & ~near_b)
+        )
         return Agreement(agree / total if total else 0.0, agree, total - agree, occ, confirmed, contradicted)
 
 
@@ -105,7 +108,7 @@ def wall_normals(img: OccupancyImage, scale: float = 1.5) -> np.ndarray:
 class Fit:
     transform: np.ndarray
     information: np.ndarray  # (3, 3) sum J'J / sigma^2 at the end, x, y, theta
-    sigma2: float            # residual variance [m^2]
+    sigma2: float  # residual variance [m^2]
     matched: int
     converged: bool
 
@@ -131,7 +134,7 @@ class WallTarget:
         if self.tree is None or len(points_b) < 3:
             return Fit(t, info, sigma2, 0, False)
         for it in range(iterations):
-            radius = max(radius_cells * 0.75 ** it, 1.0) * res
+            radius = max(radius_cells * 0.75**it, 1.0) * res
             jac, r = self._linearise(points_b, t, radius)
             matched = len(r)
             if matched < 3:
@@ -146,13 +149,14 @@ class WallTarget:
         matched = len(r)
         if matched >= 3:
             # A cell-quantised residual is never below a uniform cell's spread.
-            sigma2 = max(float(np.mean(r ** 2)), res ** 2 / 12.0)
+            sigma2 = max(float(np.mean(r**2)), res**2 / 12.0)
             info = jac.T @ jac / sigma2
         t[2] = (t[2] + np.pi) % (2 * np.pi) - np.pi
         return Fit(t, info, sigma2, matched, converged)
 
-    def jackknife(self, points_b: np.ndarray, transform, folds: int = 8, block: float = 2.0,
-                  iterations: int = 4) -> np.ndarray:
+    def jackknife(
+        self, points_b: np.ndarray, transform, folds: int = 8, block: float = 2.0, iterations: int = 4
+    ) -> np.ndarray:
         """Block-jackknife covariance (3, 3) of `transform`: b's matched
         cells are cut into square blocks of `block` metres, dealt into
         `folds` folds, and the fit is repeated without each fold in turn.
@@ -186,10 +190,11 @@ class WallTarget:
         c, s = np.cos(t[2]), np.sin(t[2])
         rp = points_b @ np.array([[c, s], [-s, c]])
         q = rp + t[:2]
+        assert self.tree is not None  # callers return early for an empty map
         dist, idx = self.tree.query(q, distance_upper_bound=radius)
         m = np.isfinite(dist)
         n = self.normals[idx[m]]
         r = np.sum(n * (q[m] - self.points[idx[m]]), axis=1)
-        dq = np.column_stack([-rp[m, 1], rp[m, 0]])      # d(R p)/dtheta
+        dq = np.column_stack([-rp[m, 1], rp[m, 0]])  # d(R p)/dtheta
         jac = np.column_stack([n, np.sum(n * dq, axis=1)])
         return (jac, r, m) if with_mask else (jac, r)

@@ -21,6 +21,7 @@ largest maps).
 
 Pure bookkeeping: the caller runs relativePose and owns the schedule.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -29,7 +30,7 @@ import numpy as np
 
 from mrslam.core.se2 import wrap
 
-CHI2_3_999 = 16.266236196238129         # chi-squared quantile, 3 dof, 0.999
+CHI2_3_999 = 16.266236196238129  # chi-squared quantile, 3 dof, 0.999
 
 
 @dataclass
@@ -37,8 +38,8 @@ class Candidate:
     transform: np.ndarray
     covariance: np.ndarray
     t: float
-    agreed: int = 0                      # later successes that agreed with it
-    agreeing: int = 0                    # occupied cells agreeing at the last of them
+    agreed: int = 0  # later successes that agreed with it
+    agreeing: int = 0  # occupied cells agreeing at the last of them
 
 
 def mahalanobis2(a: np.ndarray, cov_a: np.ndarray, b: np.ndarray, cov_b: np.ndarray) -> float:
@@ -59,11 +60,11 @@ def mahalanobis2(a: np.ndarray, cov_a: np.ndarray, b: np.ndarray, cov_b: np.ndar
 class MergeGate:
     confirmations: int = 1
     gate_chi2: float = CHI2_3_999
-    floor_sd: tuple[float, float] = (0.0, 0.0)   # [m], [rad] added to each attempt's sd (below)
-    min_wall_agreement: float = 0.0              # of the best hypothesis, for a candidate and each confirmation
-    min_growth: float = 0.0                      # a confirmation's agreeing walls over the candidate's, minus 1
+    floor_sd: tuple[float, float] = (0.0, 0.0)  # [m], [rad] added to each attempt's sd (below)
+    min_wall_agreement: float = 0.0  # of the best hypothesis, for a candidate and each confirmation
+    min_growth: float = 0.0  # a confirmation's agreeing walls over the candidate's, minus 1
     candidates: dict[str, Candidate] = field(default_factory=dict)
-    rejected: int = 0                    # candidates replaced by a disagreeing success
+    rejected: int = 0  # candidates replaced by a disagreeing success
 
     def __post_init__(self):
         if self.confirmations < 0:
@@ -79,8 +80,9 @@ class MergeGate:
         t, r = self.floor_sd
         self._floor = np.diag([t * t, t * t, r * r])
 
-    def offer(self, key: str, success: bool, transform, covariance, t: float,
-              wall_agreement: float = 1.0, agreeing: int = 0) -> bool:
+    def offer(
+        self, key: str, success: bool, transform, covariance, t: float, wall_agreement: float = 1.0, agreeing: int = 0
+    ) -> bool:
         """One relativePose outcome for `key` (the pair, or the robot joining
         the joint filter); True when the merge is to be committed now, with
         this outcome's transform."""
@@ -93,10 +95,9 @@ class MergeGate:
         transform = np.asarray(transform, float)
         covariance = np.asarray(covariance, float) + self._floor
         cand = self.candidates.get(key)
-        if cand is not None and mahalanobis2(cand.transform, cand.covariance, transform,
-                                             covariance) <= self.gate_chi2:
+        if cand is not None and mahalanobis2(cand.transform, cand.covariance, transform, covariance) <= self.gate_chi2:
             if agreeing < (1.0 + self.min_growth) * cand.agreeing:
-                return False                     # agrees, but on maps with no new evidence yet
+                return False  # agrees, but on maps with no new evidence yet
             cand.agreed += 1
             cand.agreeing = agreeing
             if cand.agreed >= self.confirmations:

@@ -11,6 +11,7 @@ line seen over the full circle would appear twice, at (theta, rho) and
 which is what makes it translation invariant, and the rotation candidates
 come in pairs phi, phi + pi that the merger tells apart by verification.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -40,12 +41,12 @@ class OccupancyImage:
     def occupied_points(self) -> np.ndarray:
         """Centres (K, 2) of the occupied cells, in the map frame."""
         rows, cols = np.nonzero(self.state == OCCUPIED)
-        return np.column_stack([self.origin[0] + (cols + 0.5) * self.resolution,
-                                self.origin[1] + (rows + 0.5) * self.resolution])
+        return np.column_stack(
+            [self.origin[0] + (cols + 0.5) * self.resolution, self.origin[1] + (rows + 0.5) * self.resolution]
+        )
 
 
-def occupancy_image(grid: DenseGrid, resolution: float, occupied: float = 0.0,
-                    free: float = -0.15) -> OccupancyImage:
+def occupancy_image(grid: DenseGrid, resolution: float, occupied: float = 0.0, free: float = -0.15) -> OccupancyImage:
     """Three-state image of `grid` on a lattice of `resolution` (an integer
     multiple of the grid's, anchored at the frame origin so that images of
     the same frame line up). A coarse cell is occupied if any fine cell is,
@@ -64,7 +65,7 @@ def occupancy_image(grid: DenseGrid, resolution: float, occupied: float = 0.0,
     H = -(-(h + py) // factor) * factor
     W = -(-(w + px) // factor) * factor
     lo = np.zeros((H, W), np.float32)
-    lo[py:py + h, px:px + w] = grid.logodds
+    lo[py : py + h, px : px + w] = grid.logodds
     blocks = lo.reshape(H // factor, factor, W // factor, factor)
     occ = (blocks > occupied).any(axis=(1, 3))
     fre = (blocks < free).any(axis=(1, 3))
@@ -103,7 +104,7 @@ class HoughTransform:
         p = self.accumulator[:, theta_index]
         return ndimage.gaussian_filter1d(p, smooth) if smooth > 0 else p.copy()
 
-    def rotated(self, k: int) -> "HoughTransform":
+    def rotated(self, k: int) -> HoughTransform:
         """The transform of the same points rotated by k * pi / n_theta
         (k may exceed n_theta: a half turn flips the sign of every rho). A
         line with normal angle theta moves to theta + phi; past pi it
@@ -112,8 +113,8 @@ class HoughTransform:
         m = k % n
         half_turns = (k // n) % 2
         acc = np.empty_like(self.accumulator)
-        acc[:, m:] = self.accumulator[:, :n - m]
-        acc[:, :m] = self.accumulator[::-1, n - m:]
+        acc[:, m:] = self.accumulator[:, : n - m]
+        acc[:, :m] = self.accumulator[::-1, n - m :]
         if half_turns:
             acc = acc[::-1]
         return HoughTransform(np.ascontiguousarray(acc), self.rho_step)

@@ -60,6 +60,7 @@ the seed names the uncertain transform but not how it is obtained):
   not how well a peak is located, so this one is far too wide (see the
   benchmark).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
@@ -71,8 +72,17 @@ from mrslam.algorithms.rbpf import DenseGrid
 from mrslam.core.se2 import between, wrap
 
 from .alignment import AcceptanceIndex, Agreement, Fit, WallTarget
-from .hough import (FREE, OCCUPIED, HoughTransform, OccupancyImage, circular_cross_correlation, circular_peaks,
-                    hough_transform, occupancy_image, parabolic_offset)
+from .hough import (
+    FREE,
+    OCCUPIED,
+    HoughTransform,
+    OccupancyImage,
+    circular_cross_correlation,
+    circular_peaks,
+    hough_transform,
+    occupancy_image,
+    parabolic_offset,
+)
 
 TRANSLATION_METHODS = ("hough_peaks", "projections")
 COVARIANCE_METHODS = ("jackknife", "alignment", "hough")
@@ -80,34 +90,34 @@ COVARIANCE_METHODS = ("jackknife", "alignment", "hough")
 
 @dataclass(frozen=True)
 class MergeParams:
-    resolution: float = 0.1              # merge lattice [m], a multiple of the maps'
-    occupied_threshold: float = 0.0      # log-odds above: occupied
-    free_threshold: float = -0.15        # log-odds below: free (see hough.occupancy_image)
-    n_theta: int = 360                   # Hough bins over [0, pi)
-    rotation_candidates: int = 4         # spectrum-correlation peaks tried (x2 for phi + pi)
-    translation: str = "hough_peaks"     # or "projections" (X/Y projections)
-    directions: int = 6                  # Hough directions used for the translation
-    offset_candidates: int = 24          # rho-correlation peaks kept per direction
-    translation_candidates: int = 12     # per rotation, scored by the acceptance index
-    profile_smoothing: float = 1.0       # Gaussian sd [bins] of the rho profiles
-    refine_best: int = 3                 # distinct hypotheses refined before the verdict
-    fine_refinement: bool = True         # on success, refine again on the maps' lattice
+    resolution: float = 0.1  # merge lattice [m], a multiple of the maps'
+    occupied_threshold: float = 0.0  # log-odds above: occupied
+    free_threshold: float = -0.15  # log-odds below: free (see hough.occupancy_image)
+    n_theta: int = 360  # Hough bins over [0, pi)
+    rotation_candidates: int = 4  # spectrum-correlation peaks tried (x2 for phi + pi)
+    translation: str = "hough_peaks"  # or "projections" (X/Y projections)
+    directions: int = 6  # Hough directions used for the translation
+    offset_candidates: int = 24  # rho-correlation peaks kept per direction
+    translation_candidates: int = 12  # per rotation, scored by the acceptance index
+    profile_smoothing: float = 1.0  # Gaussian sd [bins] of the rho profiles
+    refine_best: int = 3  # distinct hypotheses refined before the verdict
+    fine_refinement: bool = True  # on success, refine again on the maps' lattice
     # Verdict.
     acceptance_threshold: float = 0.9
-    min_agreeing_occupied: int = 100     # occupied cells of b on occupied cells of a (10 m of wall)
-    min_overlap_fraction: float = 0.15   # ... and this share of the smaller map's occupied cells
-    min_wall_agreement: float = 0.45     # share of the overlap's walls the other map confirms
-    rival_ratio: float = 2.0             # a distinct rival must disagree this many times more
-    distinct_translation: float = 0.5    # [m]: hypotheses further apart are rivals
-    distinct_rotation: float = 0.17      # [rad]
-    max_sd_translation: float = 0.5      # [m]: a transform this uncertain is no merge
-    max_sd_rotation: float = 0.09        # [rad] (5 degrees)
+    min_agreeing_occupied: int = 100  # occupied cells of b on occupied cells of a (10 m of wall)
+    min_overlap_fraction: float = 0.15  # ... and this share of the smaller map's occupied cells
+    min_wall_agreement: float = 0.45  # share of the overlap's walls the other map confirms
+    rival_ratio: float = 2.0  # a distinct rival must disagree this many times more
+    distinct_translation: float = 0.5  # [m]: hypotheses further apart are rivals
+    distinct_rotation: float = 0.17  # [rad]
+    max_sd_translation: float = 0.5  # [m]: a transform this uncertain is no merge
+    max_sd_rotation: float = 0.09  # [rad] (5 degrees)
     # Uncertainty.
-    covariance: str = "jackknife"        # or "alignment", "hough" (see the module docstring)
+    covariance: str = "jackknife"  # or "alignment", "hough" (see the module docstring)
     jackknife_folds: int = 8
-    jackknife_block: float = 2.0         # [m]
-    correlation_cells: float = 10.0      # "alignment" (and the floor of "jackknife"): variance inflation
-    min_sd: float = 0.25                 # "hough": floor of each sd [merge cells]
+    jackknife_block: float = 2.0  # [m]
+    correlation_cells: float = 10.0  # "alignment" (and the floor of "jackknife"): variance inflation
+    min_sd: float = 0.25  # "hough": floor of each sd [merge cells]
 
     def __post_init__(self):
         if self.translation not in TRANSLATION_METHODS:
@@ -116,8 +126,11 @@ class MergeParams:
             raise ValueError(f"covariance must be one of {COVARIANCE_METHODS}, got {self.covariance!r}")
         if not 0.0 < self.acceptance_threshold <= 1.0:
             raise ValueError(f"acceptance_threshold must be in (0, 1], got {self.acceptance_threshold}")
-        if self.n_theta < 8 or self.directions < 2 or min(self.rotation_candidates, self.offset_candidates,
-                                                            self.translation_candidates) < 1:
+        if (
+            self.n_theta < 8
+            or self.directions < 2
+            or min(self.rotation_candidates, self.offset_candidates, self.translation_candidates) < 1
+        ):
             raise ValueError("need n_theta >= 8, directions >= 2 and at least one candidate of each kind")
         if self.rival_ratio < 1.0:
             raise ValueError(f"rival_ratio must be >= 1, got {self.rival_ratio}")
@@ -125,12 +138,12 @@ class MergeParams:
 
 @dataclass
 class Hypothesis:
-    transform: np.ndarray                # (x, y, theta) of b's frame in a's frame
+    transform: np.ndarray  # (x, y, theta) of b's frame in a's frame
     score: Agreement | None = None
-    rotation_sd: float = np.inf          # width of the spectrum-correlation peak [rad]
-    offset_sd: np.ndarray = field(default_factory=lambda: np.zeros(0))   # rho-peak widths [m]
+    rotation_sd: float = np.inf  # width of the spectrum-correlation peak [rad]
+    offset_sd: np.ndarray = field(default_factory=lambda: np.zeros(0))  # rho-peak widths [m]
     normals: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
-    fit: Fit | None = None               # the wall fit that refined it, if any
+    fit: Fit | None = None  # the wall fit that refined it, if any
 
     @property
     def acceptance(self) -> float:
@@ -143,14 +156,14 @@ class Hypothesis:
 
 @dataclass
 class MergeResult:
-    transform: np.ndarray                # (x, y, theta): p_a = transform (+) p_b
-    covariance: np.ndarray               # (3, 3), order x, y, theta
+    transform: np.ndarray  # (x, y, theta): p_a = transform (+) p_b
+    covariance: np.ndarray  # (3, 3), order x, y, theta
     success: bool
     acceptance: float
     reason: str
-    hypotheses: list[Hypothesis]         # scored, best first
-    covariances: dict[str, np.ndarray] = field(default_factory=dict)   # every method's, for comparison
-    verdict_acceptance: float = 0.0      # the best's omega when judged (before the fine polish)
+    hypotheses: list[Hypothesis]  # scored, best first
+    covariances: dict[str, np.ndarray] = field(default_factory=dict)  # every method's, for comparison
+    verdict_acceptance: float = 0.0  # the best's omega when judged (before the fine polish)
 
     @property
     def best(self) -> Hypothesis | None:
@@ -177,7 +190,7 @@ def relative_pose(map_a: DenseGrid, map_b: DenseGrid, params: MergeParams | None
         h.score = score(h.transform)
     hyps = _dedupe(_rank(hyps, need), p)
     walls = WallTarget(img_a)
-    for k, h in enumerate(hyps[:p.refine_best]):
+    for k, h in enumerate(hyps[: p.refine_best]):
         fit = walls.fit(pts_b, h.transform)
         if fit.matched >= 3 and _close(fit.transform, h.transform, 5 * p.resolution, 0.1):
             refined = replace(h, transform=fit.transform, score=score(fit.transform), fit=fit)
@@ -196,16 +209,23 @@ def relative_pose(map_a: DenseGrid, map_b: DenseGrid, params: MergeParams | None
     fit = best.fit or walls.fit(pts_b, best.transform, iterations=1, radius_cells=1.0)
     floor = _lattice_floor(map_a.resolution, pts_b)
     covs = {"hough": _hough_covariance(best, pts_b, p), "alignment": _alignment_covariance(fit, p) + floor}
-    covs["jackknife"] = covs["alignment"] + walls.jackknife(pts_b, best.transform, p.jackknife_folds,
-                                                            p.jackknife_block)
+    covs["jackknife"] = covs["alignment"] + walls.jackknife(pts_b, best.transform, p.jackknife_folds, p.jackknife_block)
     cov = covs[p.covariance]
     sd = np.sqrt(np.diag(cov))
-    if success and not (np.all(np.isfinite(sd)) and max(sd[0], sd[1]) <= p.max_sd_translation
-                        and sd[2] <= p.max_sd_rotation):
+    if success and not (
+        np.all(np.isfinite(sd)) and max(sd[0], sd[1]) <= p.max_sd_translation and sd[2] <= p.max_sd_rotation
+    ):
         success, reason = False, f"too uncertain: sd {np.round(sd, 3).tolist()}"
-    return MergeResult(transform=best.transform.copy(), covariance=cov, success=success,
-                       acceptance=best.acceptance, reason=reason, hypotheses=hyps, covariances=covs,
-                       verdict_acceptance=judged)
+    return MergeResult(
+        transform=best.transform.copy(),
+        covariance=cov,
+        success=success,
+        acceptance=best.acceptance,
+        reason=reason,
+        hypotheses=hyps,
+        covariances=covs,
+        verdict_acceptance=judged,
+    )
 
 
 @dataclass(frozen=True)
@@ -213,6 +233,7 @@ class Evidence:
     """What the maps say about one transform: its scores and whether they
     would pass the verdict's evidence checks (acceptance index, agreeing
     walls, their share), rivals aside."""
+
     transform: np.ndarray
     acceptance: float
     agreeing_occupied: int
@@ -240,6 +261,7 @@ def evidence_at(map_a: DenseGrid, map_b: DenseGrid, transform, params: MergePara
         candidates.append(Hypothesis(transform=fit.transform, score=score(fit.transform)))
     best = _rank(candidates, need)[0]
     ok = _sufficient(best, need, p)[0]
+    assert best.score is not None  # every candidate was scored
     return Evidence(best.transform, best.acceptance, best.agreeing_occupied, best.score.wall_agreement, need, ok)
 
 
@@ -255,8 +277,14 @@ def _hypotheses(img_a: OccupancyImage, pts_a: np.ndarray, pts_b: np.ndarray, p: 
 
 
 def _failure(reason: str) -> MergeResult:
-    return MergeResult(transform=np.zeros(3), covariance=np.diag([np.inf] * 3), success=False,
-                       acceptance=0.0, reason=reason, hypotheses=[])
+    return MergeResult(
+        transform=np.zeros(3),
+        covariance=np.diag([np.inf] * 3),
+        success=False,
+        acceptance=0.0,
+        reason=reason,
+        hypotheses=[],
+    )
 
 
 def _close(t, u, dist: float, angle: float) -> bool:
@@ -299,7 +327,7 @@ class _Offsets:
     height: np.ndarray
     width: np.ndarray
     curve: np.ndarray
-    lag0: int                            # curve index of offset 0
+    lag0: int  # curve index of offset 0
     step: float
 
     def support(self, offsets: np.ndarray) -> np.ndarray:
@@ -330,7 +358,7 @@ def _offsets(ht_a: HoughTransform, ht_rb: HoughTransform, j: int, p: MergeParams
     c = signal.correlate(a, b, mode="full", method="fft") / norm
     lag0 = len(b) - 1
     peaks, props = signal.find_peaks(c, distance=max(int(round(0.3 / p.resolution)), 1), height=0.0)
-    order = np.argsort(-props["peak_heights"])[:p.offset_candidates]
+    order = np.argsort(-props["peak_heights"])[: p.offset_candidates]
     d, h, w = [], [], []
     for k in peaks[order]:
         y = c[[max(k - 1, 0), k, min(k + 1, len(c) - 1)]]
@@ -341,8 +369,9 @@ def _offsets(ht_a: HoughTransform, ht_rb: HoughTransform, j: int, p: MergeParams
     return _Offsets(normal, np.array(d), np.array(h), np.array(w), c, lag0, p.resolution)
 
 
-def _translation_hypotheses(ht_a: HoughTransform, ht_rb: HoughTransform, phi: float, rot_sd: float,
-                            overlap: "OccupiedOverlap", p: MergeParams) -> list[Hypothesis]:
+def _translation_hypotheses(
+    ht_a: HoughTransform, ht_rb: HoughTransform, phi: float, rot_sd: float, overlap: OccupiedOverlap, p: MergeParams
+) -> list[Hypothesis]:
     dirs = [_offsets(ht_a, ht_rb, j, p) for j in _directions(ht_a, ht_rb, p)]
     dirs = [o for o in dirs if len(o.d)]
     if len(dirs) < 2:
@@ -350,35 +379,37 @@ def _translation_hypotheses(ht_a: HoughTransform, ht_rb: HoughTransform, phi: fl
     # t is pinned by the strongest direction and the next one at least 30
     # degrees from parallel to it.
     first = dirs[0]
-    second = next((o for o in dirs[1:] if abs(first.normal[0] * o.normal[1] - first.normal[1] * o.normal[0]) > 0.5),
-                  None)
+    second = next(
+        (o for o in dirs[1:] if abs(first.normal[0] * o.normal[1] - first.normal[1] * o.normal[0]) > 0.5), None
+    )
     if second is None:
         return []
     pair = np.array([first.normal, second.normal])
     d1, d2 = np.meshgrid(first.d, second.d, indexing="ij")
-    ts = np.linalg.solve(pair, np.stack([d1.ravel(), d2.ravel()])).T          # (M^2, 2)
+    ts = np.linalg.solve(pair, np.stack([d1.ravel(), d2.ravel()])).T  # (M^2, 2)
     # With partial overlap of repetitive buildings the right offset is often
     # not the highest correlation peak of a direction: every pair is
     # screened by where b's walls land in a, and the best go on.
-    keep = np.argsort(-overlap(phi, ts), kind="stable")[:p.translation_candidates]
+    keep = np.argsort(-overlap(phi, ts), kind="stable")[: p.translation_candidates]
     out = []
     for t in ts[keep]:
-        rows, rhs, sds = [], [], []
+        row_list, rhs_list, sd_list = [], [], []
         for o in dirs:
             pred = o.normal @ t
             i = int(np.argmin(np.abs(o.d - pred)))
             if abs(o.d[i] - pred) <= 2.0 * p.resolution:
-                rows.append(o.normal)
-                rhs.append(o.d[i])
-                sds.append(o.width[i])
-        rows, rhs, sds = np.array(rows), np.array(rhs), np.array(sds)
+                row_list.append(o.normal)
+                rhs_list.append(o.d[i])
+                sd_list.append(o.width[i])
+        rows, rhs, sds = np.array(row_list), np.array(rhs_list), np.array(sd_list)
         if len(rows) >= 2:
             wts = 1.0 / np.maximum(sds, 1e-6) ** 2
             info = (rows * wts[:, None]).T @ rows
             if np.linalg.cond(info) < 1e6:
                 t = np.linalg.solve(info, (rows * (wts * rhs)[:, None]).sum(axis=0))
-        out.append(Hypothesis(transform=np.array([t[0], t[1], wrap(phi)]), rotation_sd=rot_sd,
-                              offset_sd=sds, normals=rows))
+        out.append(
+            Hypothesis(transform=np.array([t[0], t[1], wrap(phi)]), rotation_sd=rot_sd, offset_sd=sds, normals=rows)
+        )
     return out
 
 
@@ -394,7 +425,7 @@ class OccupiedOverlap:
         self.value = np.where(ndimage.binary_dilation(occ), 1, np.where(img_a.state == FREE, -1, 0)).astype(np.int8)
         self.img = img_a
         # An even subsample ranks translations as well as all cells do.
-        self.pts_b = pts_b[::max(len(pts_b) // max_points, 1)]
+        self.pts_b = pts_b[:: max(len(pts_b) // max_points, 1)]
 
     def __call__(self, phi: float, ts: np.ndarray) -> np.ndarray:
         c, s = np.cos(phi), np.sin(phi)
@@ -418,7 +449,7 @@ def _need(pts_a: np.ndarray, pts_b: np.ndarray, p: MergeParams) -> int:
     return max(p.min_agreeing_occupied, int(np.ceil(p.min_overlap_fraction * min(len(pts_a), len(pts_b)))))
 
 
-DISAGREEMENT_FLOOR = 0.005               # a perfect best would make any rival ratio vacuous
+DISAGREEMENT_FLOOR = 0.005  # a perfect best would make any rival ratio vacuous
 
 
 def rivals(best_acceptance: float, other_acceptance: float, ratio: float) -> bool:
@@ -430,8 +461,12 @@ def rivals(best_acceptance: float, other_acceptance: float, ratio: float) -> boo
 def distinct(hyps: list[Hypothesis], transform, need: int, p: MergeParams) -> list[Hypothesis]:
     """The hypotheses with enough agreeing walls that are not `transform`
     (beyond `distinct_translation` or `distinct_rotation` of it)."""
-    return [h for h in hyps if h.agreeing_occupied >= need
-            and not _close(h.transform, transform, p.distinct_translation, p.distinct_rotation)]
+    return [
+        h
+        for h in hyps
+        if h.agreeing_occupied >= need
+        and not _close(h.transform, transform, p.distinct_translation, p.distinct_rotation)
+    ]
 
 
 def _rank(hyps: list[Hypothesis], need: int) -> list[Hypothesis]:
@@ -455,9 +490,11 @@ def _sufficient(best: Hypothesis, need: int, p: MergeParams) -> tuple[bool, str]
         return False, f"acceptance index {best.acceptance:.3f} below {p.acceptance_threshold}"
     if best.agreeing_occupied < need:
         return False, f"{best.agreeing_occupied} agreeing occupied cells, need {need}"
+    assert best.score is not None  # else its acceptance would be 0
     if best.score.wall_agreement < p.min_wall_agreement:
-        return False, (f"only {best.score.wall_agreement:.2f} of the walls in the overlap agree "
-                       f"(need {p.min_wall_agreement})")
+        return False, (
+            f"only {best.score.wall_agreement:.2f} of the walls in the overlap agree (need {p.min_wall_agreement})"
+        )
     return True, ""
 
 
@@ -467,8 +504,7 @@ def _verdict(best: Hypothesis, hyps: list[Hypothesis], need: int, p: MergeParams
         return False, reason
     rival = next(iter(distinct(hyps[1:], best.transform, need, p)), None)
     if rival is not None and rivals(best.acceptance, rival.acceptance, p.rival_ratio):
-        return False, (f"ambiguous: a distinct hypothesis scores {rival.acceptance:.3f} "
-                       f"against {best.acceptance:.3f}")
+        return False, (f"ambiguous: a distinct hypothesis scores {rival.acceptance:.3f} against {best.acceptance:.3f}")
     return True, f"acceptance index {best.acceptance:.3f}"
 
 
@@ -518,7 +554,7 @@ def _hough_covariance(h: Hypothesis, pts_b: np.ndarray, p: MergeParams) -> np.nd
     g[:2, 2] = [centroid[1], -centroid[0]]
     inner = np.zeros((3, 3))
     inner[:2, :2] = cov_t
-    inner[2, 2] = sd_rot ** 2
+    inner[2, 2] = sd_rot**2
     return g @ inner @ g.T
 
 

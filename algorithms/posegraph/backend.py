@@ -10,6 +10,7 @@ the expensive choice, so they call it rarely.
 GTSAM's `error()` is half the sum of squared whitened residuals; `chi2`
 below is twice that, the figure g2o prints.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -79,8 +80,9 @@ def chi2(graph: gtsam.NonlinearFactorGraph, values: gtsam.Values) -> float:
     return 2.0 * graph.error(values)
 
 
-def graph_from_g2o(pg: PoseGraph2D, robot: int = 1, kernel: str | None = None, k: float = 1.345,
-                   prior_sigma: float = 1e-6) -> tuple[gtsam.NonlinearFactorGraph, gtsam.Values, list[int]]:
+def graph_from_g2o(
+    pg: PoseGraph2D, robot: int = 1, kernel: str | None = None, k: float = 1.345, prior_sigma: float = 1e-6
+) -> tuple[gtsam.NonlinearFactorGraph, gtsam.Values, list[int]]:
     """Factor graph, initial values and keys (in vertex order) of a g2o
     graph; the FIX vertices, or else the first vertex, get a tight prior
     at their initial pose to fix the gauge."""
@@ -88,14 +90,17 @@ def graph_from_g2o(pg: PoseGraph2D, robot: int = 1, kernel: str | None = None, k
     keys = [pose_key(robot, i) for i in range(pg.n_vertices)]
     graph = gtsam.NonlinearFactorGraph()
     values = gtsam.Values()
-    for key, p in zip(keys, pg.vertex_pose):
+    for key, p in zip(keys, pg.vertex_pose, strict=True):
         values.insert(key, pose2(p))
     anchors = [index[int(v)] for v in pg.fixed] or [0]
     for i in anchors:
         graph.add(gtsam.PriorFactorPose2(keys[i], pose2(pg.vertex_pose[i]), diagonal([prior_sigma] * 3)))
-    for a, b, z, info in zip(pg.edge_from, pg.edge_to, pg.edge_measurement, pg.edge_information):
-        graph.add(gtsam.BetweenFactorPose2(keys[index[int(a)]], keys[index[int(b)]], pose2(z),
-                                           robust(gaussian(information=info), kernel, k)))
+    for a, b, z, info in zip(pg.edge_from, pg.edge_to, pg.edge_measurement, pg.edge_information, strict=True):
+        graph.add(
+            gtsam.BetweenFactorPose2(
+                keys[index[int(a)]], keys[index[int(b)]], pose2(z), robust(gaussian(information=info), kernel, k)
+            )
+        )
     return graph, values, keys
 
 
@@ -106,8 +111,9 @@ class BatchReport:
     error_final: float
 
 
-def optimize_batch(graph: gtsam.NonlinearFactorGraph, initial: gtsam.Values,
-                   settings: SolverParams = SolverParams()) -> tuple[gtsam.Values, BatchReport]:
+def optimize_batch(
+    graph: gtsam.NonlinearFactorGraph, initial: gtsam.Values, settings: SolverParams = SolverParams()
+) -> tuple[gtsam.Values, BatchReport]:
     params = gtsam.LevenbergMarquardtParams()
     params.setMaxIterations(settings.max_iterations)
     params.setRelativeErrorTol(settings.relative_error_tol)
@@ -138,7 +144,7 @@ class Smoother:
         self.graph = gtsam.NonlinearFactorGraph()
         self._new_factors = gtsam.NonlinearFactorGraph()
         self._new_values = gtsam.Values()
-        self._values = gtsam.Values()          # batch: the estimate
+        self._values = gtsam.Values()  # batch: the estimate
         self._isam = isam2(settings) if mode == "isam2" else None
         self._cache: gtsam.Values | None = None
         self._memo: dict[int, gtsam.Pose2] = {}
@@ -192,6 +198,7 @@ class Smoother:
         if self._isam is not None and self._cache is None:
             self._cache = self._isam.calculateEstimate()
         solved = self._cache if self._isam is not None else self._values
+        assert solved is not None
         out = np.empty((len(keys), 3))
         for n, k in enumerate(keys):
             p = self._new_values.atPose2(k) if self._new_values.exists(k) else solved.atPose2(k)
@@ -255,8 +262,9 @@ class Smoother:
         return gtsam.Marginals(self.graph, self._values).marginalCovariance(key)
 
 
-def replay_incrementally(graph: gtsam.NonlinearFactorGraph, initial: gtsam.Values, keys: list[int],
-                         settings: SolverParams = SolverParams()) -> Smoother:
+def replay_incrementally(
+    graph: gtsam.NonlinearFactorGraph, initial: gtsam.Values, keys: list[int], settings: SolverParams = SolverParams()
+) -> Smoother:
     """Solve a pose graph the way a robot would build it: with iSAM2, one
     pose (in `keys` order) at a time together with the factors to earlier
     poses, each new pose placed by chaining its odometry factor (the one

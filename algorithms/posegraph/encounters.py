@@ -16,6 +16,7 @@ measurement in i's frame, from j's estimate in j's), and two or more such
 points that are far enough apart fix it by rigid registration; RANSAC over
 pairs of points keeps an odd wrong detection from deciding it.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -42,9 +43,9 @@ class EncounterNoise:
 @dataclass(frozen=True)
 class MergeRule:
     min_points: int = 3
-    min_spread: float = 1.0       # m: the points must span this much
-    inlier: float = 0.3           # m: registration residual of an inlier
-    window: float = 60.0          # s: older pending detections are not used
+    min_spread: float = 1.0  # m: the points must span this much
+    inlier: float = 0.3  # m: registration residual of an inlier
+    window: float = 60.0  # s: older pending detections are not used
     ransac_trials: int = 200
 
 
@@ -55,7 +56,7 @@ class Encounter:
     observer_node: int
     target: int
     target_node: int
-    rel: np.ndarray               # target node in the observer node's frame (x, y, h or NaN)
+    rel: np.ndarray  # target node in the observer node's frame (x, y, h or NaN)
     factor: object
 
     @property
@@ -66,21 +67,33 @@ class Encounter:
 def polar_covariance(r: float, b: float, noise: EncounterNoise) -> np.ndarray:
     c, s = np.cos(b), np.sin(b)
     J = np.array([[c, -r * s], [s, r * c]])
-    return J @ np.diag([noise.range ** 2, noise.bearing ** 2]) @ J.T
+    return J @ np.diag([noise.range**2, noise.bearing**2]) @ J.T
 
 
-def encounter(t: float, observer: int, observer_node: int, target: int, target_node: int,
-              delta_observer, delta_target, r: float, b: float, h: float, noise: EncounterNoise) -> Encounter:
+def encounter(
+    t: float,
+    observer: int,
+    observer_node: int,
+    target: int,
+    target_node: int,
+    delta_observer,
+    delta_target,
+    r: float,
+    b: float,
+    h: float,
+    noise: EncounterNoise,
+) -> Encounter:
     """The factor of one detection. delta_* are each robot's pose at the
     detection time in the frame of its node (odometry)."""
     meas = np.array([r * np.cos(b), r * np.sin(b), h if np.isfinite(h) else 0.0])
     ko, kt = pose_key(observer, observer_node), pose_key(target, target_node)
     cov_xy = polar_covariance(r, b, noise)
+    factor: gtsam.NonlinearFactor
     if np.isfinite(h):
         rel = compose(compose(delta_observer, meas), inverse(delta_target))
         cov = np.zeros((3, 3))
         cov[:2, :2] = cov_xy
-        cov[2, 2] = noise.heading ** 2
+        cov[2, 2] = noise.heading**2
         # BetweenFactorPose2 errors live in the frame of the measured pose
         c, s = np.cos(h), np.sin(h)
         R = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -99,8 +112,15 @@ def encounter(t: float, observer: int, observer_node: int, target: int, target_n
         sigmas = [np.hypot(noise.bearing, off / max(rng, 1e-3)), np.hypot(noise.range, off)]
         model = robust(diagonal(sigmas), noise.kernel, noise.k)
         factor = gtsam.BearingRangeFactorPose2(ko, kt, gtsam.Rot2(float(np.arctan2(p[1], p[0]))), rng, model)
-    return Encounter(t=t, observer=observer, observer_node=observer_node, target=target,
-                     target_node=target_node, rel=rel, factor=factor)
+    return Encounter(
+        t=t,
+        observer=observer,
+        observer_node=observer_node,
+        target=target,
+        target_node=target_node,
+        rel=rel,
+        factor=factor,
+    )
 
 
 def _points(e: Encounter, pose_a, pose_b, observer_in_a: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -110,8 +130,9 @@ def _points(e: Encounter, pose_a, pose_b, observer_in_a: bool) -> tuple[np.ndarr
     return (seen, tgt[:2]) if observer_in_a else (tgt[:2], seen)
 
 
-def relative_pose(pending: list[Encounter], in_a: set[int], pose_of, rule: MergeRule,
-                  rng: np.random.Generator) -> np.ndarray | None:
+def relative_pose(
+    pending: list[Encounter], in_a: set[int], pose_of, rule: MergeRule, rng: np.random.Generator
+) -> np.ndarray | None:
     """Pose of cluster B's frame in cluster A's from the pending detections
     between them (`in_a`: robots of A; `pose_of(robot, node)` gives the
     current estimate in the robot's cluster frame), or None while they do

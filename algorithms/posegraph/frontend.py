@@ -6,6 +6,7 @@ a measurement is handled once the nodes it attaches to exist. Subclasses
 add their sensor: `landmark_graph` the landmark observations, `laser_graph`
 scan matching and loop closures.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -87,7 +88,9 @@ class FrontEnd:
 
     def initial_guess(self, robot: int, i: int) -> np.ndarray:
         """Pose of node i in the frame of node i - 1, before any matching."""
-        return self.tracks[robot].steps[i - 1]
+        steps = self.tracks[robot].steps
+        assert steps is not None  # build_tracks gave every track its steps
+        return steps[i - 1]
 
     def after_node(self, robot: int, i: int, guess: np.ndarray) -> np.ndarray:
         """Add the sensor's factors for a new node; returns the (possibly
@@ -120,8 +123,9 @@ class FrontEnd:
             ok = np.isin(d.robot, self.robots) & (d.robot != i)
             self.counters.drop("detections of robots not in the data set", int(np.sum(~ok)))
             for k in np.flatnonzero(ok):
-                out.append((float(d.t[k]), i, int(d.robot[k]), float(d.range[k]), float(d.bearing[k]),
-                            float(d.heading[k])))
+                out.append(
+                    (float(d.t[k]), i, int(d.robot[k]), float(d.range[k]), float(d.bearing[k]), float(d.heading[k]))
+                )
         return out
 
     def build_tracks(self) -> None:
@@ -130,9 +134,9 @@ class FrontEnd:
             odom = self.streams[r].odom
             ev = [self.own_event_times(r)]
             ev.append(np.array([d[0] for d in self.detections if r in (d[1], d[2])]))
-            self.tracks[r] = build_track(r, odom, self.key_times(r), np.concatenate(ev),
-                                         self.p.keyframe.merge_dt, self.scan_times(r)
-                                         ).with_steps(self.p.odom_noise, self.p.odom_floor)
+            self.tracks[r] = build_track(
+                r, odom, self.key_times(r), np.concatenate(ev), self.p.keyframe.merge_dt, self.scan_times(r)
+            ).with_steps(self.p.odom_noise, self.p.odom_floor)
 
     def scan_times(self, robot: int):
         return None
@@ -140,17 +144,19 @@ class FrontEnd:
     # ------------------------------------------------------------ loop
 
     def events(self) -> list[tuple]:
-        ev = []
+        ev: list[tuple] = []
         for r, tr in self.tracks.items():
             ev += [(float(t), NODE, r, i) for i, t in enumerate(tr.t)]
         if self.detections:
             t = np.array([d[0] for d in self.detections])
             ends = np.array([(d[1], d[2]) for d in self.detections])
-            at = {}
+            at: dict[tuple[int, int], tuple[bool, int, np.ndarray]] = {}
             for r, tr in self.tracks.items():
                 rows = np.flatnonzero((ends[:, 0] == r) | (ends[:, 1] == r))
                 inside, node, delta = tr.attach(t[rows])
-                at |= {(int(k), r): (bool(a), int(n), dl) for k, a, n, dl in zip(rows, inside, node, delta)}
+                at |= {
+                    (int(k), r): (bool(a), int(n), dl) for k, a, n, dl in zip(rows, inside, node, delta, strict=True)
+                }
             for k, d in enumerate(self.detections):
                 a, b = at[(k, d[1])], at[(k, d[2])]
                 if not (a[0] and b[0]):
@@ -200,10 +206,17 @@ class FrontEnd:
             self.after_node(robot, 0, np.zeros(3))
             self.after_insert(robot, 0)
             return
+        assert tr.steps is not None and tr.step_cov is not None  # build_tracks set them
         with self.timer.phase("build"):
-            self.graph.add_factor(gtsam.BetweenFactorPose2(pose_key(robot, i - 1), pose_key(robot, i),
-                                                           pose2(tr.steps[i - 1]),
-                                                           gaussian(covariance=tr.step_cov[i - 1])), robot)
+            self.graph.add_factor(
+                gtsam.BetweenFactorPose2(
+                    pose_key(robot, i - 1),
+                    pose_key(robot, i),
+                    pose2(tr.steps[i - 1]),
+                    gaussian(covariance=tr.step_cov[i - 1]),
+                ),
+                robot,
+            )
         rel = self.after_node(robot, i, self.initial_guess(robot, i))
         prev = self.graph.pose_array(robot, i - 1)
         j = self.graph.add_node(robot, pose2(compose(prev, rel)))
@@ -223,12 +236,16 @@ class FrontEnd:
 
     def try_merge(self, i: int, j: int, t: float, force: bool = False) -> None:
         ci, cj = self.graph.cluster_of[i], self.graph.cluster_of[j]
-        pair = tuple(sorted((ci.lead, cj.lead)))
+        lo, hi = sorted((ci.lead, cj.lead))
+        pair = (lo, hi)
         if not force and t - self._last_try.get(pair, -np.inf) < self.p.merge_retry:
             return
         self._last_try[pair] = t
-        between_them = [e for e in self.pending
-                        if {self.graph.cluster_of[e.observer].lead, self.graph.cluster_of[e.target].lead} == set(pair)]
+        between_them = [
+            e
+            for e in self.pending
+            if {self.graph.cluster_of[e.observer].lead, self.graph.cluster_of[e.target].lead} == set(pair)
+        ]
         if not between_them:
             return
         # the clusters' estimates as they stand: the registration needs

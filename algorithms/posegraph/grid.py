@@ -5,6 +5,7 @@ maps of posegraph and of the filters are made alike and compare fairly.
 A scan is inserted once the robot moved `spacing` (m, rad) since the last
 one inserted: a robot standing still would otherwise pile up evidence in
 the few cells it sees."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -19,12 +20,17 @@ from .timeline import KeyframeRule, keyframes
 
 def _at(traj: Poses, t: np.ndarray) -> np.ndarray:
     th = np.unwrap(traj.pose[:, 2])
-    return np.column_stack([np.interp(t, traj.t, traj.pose[:, 0]), np.interp(t, traj.t, traj.pose[:, 1]),
-                            wrap(np.interp(t, traj.t, th))])
+    return np.column_stack(
+        [np.interp(t, traj.t, traj.pose[:, 0]), np.interp(t, traj.t, traj.pose[:, 1]), wrap(np.interp(t, traj.t, th))]
+    )
 
 
-def grid_map(trajectories: dict[str, Poses], scans: dict[str, Scans], params: RBPFParams = RBPFParams(),
-             spacing: tuple[float, float] = (0.1, 0.1)) -> GridMap:
+def grid_map(
+    trajectories: dict[str, Poses],
+    scans: dict[str, Scans],
+    params: RBPFParams = RBPFParams(),  # noqa: B008 -- a frozen dataclass
+    spacing: tuple[float, float] = (0.1, 0.1),
+) -> GridMap:
     maps = TiledMaps(1, params.resolution, params.tile_size)
     rule = KeyframeRule(distance=spacing[0], angle=spacing[1])
     for r, traj in trajectories.items():
@@ -36,9 +42,20 @@ def grid_map(trajectories: dict[str, Poses], scans: dict[str, Scans], params: RB
         # a beam with no return clears space up to the sensor's range, not
         # up to the filters' usable range
         usable = min(params.usable_range, laser.range_max)
-        for pose, ranges in zip(poses[chosen], sc.ranges[inside[chosen]]):
-            integrate_scan(maps, pose[None], laser.check(ranges), laser.cos, laser.sin,
-                           usable_range=usable, range_min=laser.range_min,
-                           range_max=laser.range_max, clear_no_return=params.clear_no_return,
-                           l_free=params.l_free, l_occ=params.l_occ, l_min=params.l_min, l_max=params.l_max)
+        for pose, ranges in zip(poses[chosen], sc.ranges[inside[chosen]], strict=True):
+            integrate_scan(
+                maps,
+                pose[None],
+                laser.check(ranges),
+                laser.cos,
+                laser.sin,
+                usable_range=usable,
+                range_min=laser.range_min,
+                range_max=laser.range_max,
+                clear_no_return=params.clear_no_return,
+                l_free=params.l_free,
+                l_occ=params.l_occ,
+                l_min=params.l_min,
+                l_max=params.l_max,
+            )
     return maps.dense(0).to_grid_map(params.occupied_threshold)

@@ -9,6 +9,7 @@ variable it is, graphs of different robots can be merged without renaming,
 and `gtsam.DefaultKeyFormatter` prints keys readably (a12, c3, l7). A
 single-robot graph (g2o benchmarks) uses robot 1's letter.
 """
+
 from __future__ import annotations
 
 import gtsam

@@ -9,6 +9,7 @@ re-expressed from its node by odometry. A landmark enters a cluster's
 graph at its first observation there, at the position that observation
 gives.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -61,8 +62,14 @@ class LandmarkGraph(FrontEnd):
             b, rng = obs.bearing[inside], obs.range[inside]
             seen = compose(delta, np.column_stack([rng * np.cos(b), rng * np.sin(b), np.zeros(len(t))]))
             for k in range(len(t)):
-                out.append((tr.t[node[k]], r, self.on_landmark,
-                            (r, int(node[k]), int(obs.landmark_id[inside][k]), seen[k, :2])))
+                out.append(
+                    (
+                        tr.t[node[k]],
+                        r,
+                        self.on_landmark,
+                        (r, int(node[k]), int(obs.landmark_id[inside][k]), seen[k, :2]),
+                    )
+                )
         return out
 
     def on_landmark(self, robot: int, node: int, landmark_id: int, xy) -> None:
@@ -70,16 +77,20 @@ class LandmarkGraph(FrontEnd):
             pose = self.graph.pose_array(robot, node)
             self.graph.add_landmark(robot, landmark_id, compose(pose, np.array([xy[0], xy[1], 0.0]))[:2])
         bearing = float(np.arctan2(xy[1], xy[0]))
-        self.graph.add_factor(gtsam.BearingRangeFactor2D(pose_key(robot, node), landmark_key(landmark_id),
-                                                         gtsam.Rot2(bearing), float(np.hypot(*xy)), self._noise),
-                              robot)
+        self.graph.add_factor(
+            gtsam.BearingRangeFactor2D(
+                pose_key(robot, node), landmark_key(landmark_id), gtsam.Rot2(bearing), float(np.hypot(*xy)), self._noise
+            ),
+            robot,
+        )
 
     def landmark_map(self, robot: int = 1) -> tuple[LandmarkMap, dict[int, int]]:
         """Landmarks of `robot`'s cluster (its frame) and who placed each."""
         c = self.graph.cluster_of[robot]
         ids = np.array(sorted(c.landmark_origin), dtype=np.int64)
         xy = np.array([c.smoother.point(landmark_key(i)) for i in ids]).reshape(-1, 2)
-        return LandmarkMap(landmark_id=ids, xy=xy, sd=np.zeros_like(xy)), {int(i): c.landmark_origin[int(i)] for i in ids}
+        origins = {int(i): c.landmark_origin[int(i)] for i in ids}
+        return LandmarkMap(landmark_id=ids, xy=xy, sd=np.zeros_like(xy)), origins
 
     def after_merge(self, t: float, joined: list[int], into: int) -> None:
         super().after_merge(t, joined, into)

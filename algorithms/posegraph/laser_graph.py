@@ -22,14 +22,17 @@ detections; landmark observations too where the robots have them.
   one frame, the two scans taken nearest the detection are matched from
   the pose it implies.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TypeGuard
 
 import gtsam
 import numpy as np
 
 from mrslam.core.se2 import between, compose
+from mrslam.core.streams import Scans
 
 from .backend import gaussian, pose2, robust
 from .keys import pose_key
@@ -40,15 +43,15 @@ from .timeline import keyframes, odom_at
 
 @dataclass(frozen=True)
 class LoopParams:
-    every: int = 2                 # keyframes between loop-closure searches
-    radius: float = 4.0            # m
-    min_path: float = 5.0          # m of own travel before revisiting counts as a loop
-    candidates: int = 2            # matched per search
-    window_xy: float = 1.0         # m: correlative search window around the estimate
-    window_theta: float = 0.35     # rad
+    every: int = 2  # keyframes between loop-closure searches
+    radius: float = 4.0  # m
+    min_path: float = 5.0  # m of own travel before revisiting counts as a loop
+    candidates: int = 2  # matched per search
+    window_xy: float = 1.0  # m: correlative search window around the estimate
+    window_theta: float = 0.35  # rad
     min_inliers: float = 0.6
-    max_sigma: float = 0.1         # m: reject a match this poorly constrained in some direction
-    max_ambiguity: float = 0.85    # reject a search whose runner-up (0.4 m away) scores this close
+    max_sigma: float = 0.1  # m: reject a match this poorly constrained in some direction
+    max_ambiguity: float = 0.85  # reject a search whose runner-up (0.4 m away) scores this close
     # ICP from the estimate alone is trusted only as a confirmation: when
     # it moves the estimate less than this (m, rad)
     confirm: tuple[float, float] = (0.1, 0.03)
@@ -63,17 +66,25 @@ class LoopParams:
 
 @dataclass(frozen=True)
 class SequentialParams:
-    local_map: int = 5             # previous keyframes in the local map
-    window_xy: float = 0.3         # m: correlative fallback window
-    window_theta: float = 0.2      # rad
+    local_map: int = 5  # previous keyframes in the local map
+    window_xy: float = 0.3  # m: correlative fallback window
+    window_theta: float = 0.2  # rad
     min_inliers: float = 0.4
     kernel: str | None = "huber"
     k: float = 1.345
 
 
 class LaserGraph(LandmarkGraph):
-    def __init__(self, dataset, params, landmark, timer, matcher: ScanMatchParams = ScanMatchParams(),
-                 sequential: SequentialParams = SequentialParams(), loop: LoopParams = LoopParams()):
+    def __init__(
+        self,
+        dataset,
+        params,
+        landmark,
+        timer,
+        matcher: ScanMatchParams = ScanMatchParams(),  # noqa: B008 -- a frozen dataclass
+        sequential: SequentialParams = SequentialParams(),
+        loop: LoopParams = LoopParams(),
+    ):
         super().__init__(dataset, params, landmark, timer)
         self.ms, self.seq, self.loop = matcher, sequential, loop
         self._points: dict[tuple[int, int], np.ndarray] = {}
@@ -81,16 +92,27 @@ class LaserGraph(LandmarkGraph):
         self._since_loop: dict[int, int] = {}
         self._last_key: dict[int, int] = {}
         self._last_seeded: dict[tuple[int, int], float] = {}
-        self.stats = {"sequential": 0, "sequential_failed": 0, "loop_tried": 0, "loop_accepted": 0,
-                      "seeded_tried": 0, "seeded_accepted": 0}
+        self.stats = {
+            "sequential": 0,
+            "sequential_failed": 0,
+            "loop_tried": 0,
+            "loop_accepted": 0,
+            "seeded_tried": 0,
+            "seeded_accepted": 0,
+        }
 
     # ------------------------------------------------------------ set-up
 
+    def _scans(self, robot: int) -> Scans:
+        sc = self.streams[robot].scans
+        assert sc is not None  # a laser graph's robots all have scans
+        return sc
+
     def scan_times(self, robot: int):
-        return self.streams[robot].scans.t
+        return self._scans(robot).t
 
     def key_times(self, robot: int) -> np.ndarray:
-        sc, odom = self.streams[robot].scans, self.streams[robot].odom
+        sc, odom = self._scans(robot), self.streams[robot].odom
         inside = (sc.t >= odom.t[0]) & (sc.t <= odom.t[-1])
         t = sc.t[inside]
         if len(t) == 0:
@@ -107,10 +129,9 @@ class LaserGraph(LandmarkGraph):
         """Sensor-frame endpoints of node's scan (cached)."""
         key = (robot, node)
         if key not in self._points:
-            sc = self.streams[robot].scans
+            sc = self._scans(robot)
             row = self.tracks[robot].scan_row[node]
-            self._points[key] = scan_points(sc.ranges[row], sc.angles, sc.range_min, sc.range_max,
-                                            self.ms.usable_range)
+            self._points[key] = scan_points(sc.ranges[row], sc.angles, sc.range_min, sc.range_max, self.ms.usable_range)
         return self._points[key]
 
     def scan_nodes(self, robot: int, upto: int | None = None) -> np.ndarray:
@@ -123,9 +144,9 @@ class LaserGraph(LandmarkGraph):
         earlier, `after` later, among those that exist), in centre's frame."""
         nodes = self.scan_nodes(robot, self.graph.nodes[robot] - 1)
         k = int(np.searchsorted(nodes, centre))
-        chosen = nodes[max(k - before, 0):k + after + 1]
+        chosen = nodes[max(k - before, 0) : k + after + 1]
         rel = between(self.graph.pose_array(robot, centre), self.graph.pose_arrays(robot, chosen))
-        pts = [transform(self.points(robot, n), p) for n, p in zip(chosen, rel)]
+        pts = [transform(self.points(robot, n), p) for n, p in zip(chosen, rel, strict=True)]
         return Reference(np.vstack(pts) if pts else np.zeros((0, 2)), self.ms)
 
     # ------------------------------------------------------------ hooks
@@ -218,7 +239,7 @@ class LaserGraph(LandmarkGraph):
     def _small(delta, limits) -> bool:
         return bool(np.hypot(delta[0], delta[1]) <= limits[0] and abs(delta[2]) <= limits[1])
 
-    def _good(self, m: Match | None) -> bool:
+    def _good(self, m: Match | None) -> TypeGuard[Match]:
         return m is not None and m.inlier_ratio >= self.loop.min_inliers and m.worst_sigma() <= self.loop.max_sigma
 
     def _add_match(self, ra: int, a: int, rb: int, b: int, m: Match, kernel, k) -> None:

@@ -12,6 +12,7 @@ robot 1's is not in the common frame at the end.
 Each cluster has its own `Smoother`; a merge rebuilds one from the union of
 the factors (for iSAM2 this is a batch step, a handful of times per run).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -42,13 +43,17 @@ class Cluster:
 @dataclass
 class MergeEvent:
     t: float
-    joined: list[int]            # robots that joined the cluster of `into`
-    into: int                    # lowest robot index of the receiving cluster
+    joined: list[int]  # robots that joined the cluster of `into`
+    into: int  # lowest robot index of the receiving cluster
 
 
 class MultiRobotGraph:
-    def __init__(self, solver: str = "batch", settings: SolverParams = SolverParams(),
-                 prior_sigmas=(1e-4, 1e-4, 1e-4)):
+    def __init__(
+        self,
+        solver: str = "batch",
+        settings: SolverParams = SolverParams(),  # noqa: B008 -- a frozen dataclass
+        prior_sigmas=(1e-4, 1e-4, 1e-4),
+    ):
         self.solver = solver
         self.settings = settings
         self.prior_sigmas = prior_sigmas
@@ -110,7 +115,7 @@ class MultiRobotGraph:
         return self.cluster_of[robot].smoother.poses([pose_key(robot, int(i)) for i in nodes])
 
     def optimize(self, robot: int | None = None, final: bool = False) -> None:
-        for c in ([self.cluster_of[robot]] if robot is not None else self.clusters()):
+        for c in [self.cluster_of[robot]] if robot is not None else self.clusters():
             c.smoother.optimize(final=final)
             c.solved = c.smoother.size
 
@@ -142,9 +147,12 @@ class MultiRobotGraph:
                 # the same landmark id seen by both is one landmark: the
                 # receiving cluster's estimate stands
                 values.insert(key, T.transformFrom(moved.atPoint2(key)))
-        merged = Cluster(robots=ca.robots | cb.robots, smoother=Smoother(self.solver, self.settings),
-                         anchor=ca.anchor,
-                         landmark_origin=cb.landmark_origin | ca.landmark_origin)
+        merged = Cluster(
+            robots=ca.robots | cb.robots,
+            smoother=Smoother(self.solver, self.settings),
+            anchor=ca.anchor,
+            landmark_origin=cb.landmark_origin | ca.landmark_origin,
+        )
         merged.factors.push_back(ca.factors)
         merged.factors.push_back(cb.factors)
         for f in links:

@@ -5,6 +5,7 @@ correction C = X (+) odom^-1 the graph found at each node, blended
 linearly (in x, y and angle) from one node to the next, so the result
 meets every node exactly and never jumps.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -20,6 +21,7 @@ def trajectory(track: Track, node_poses: np.ndarray, odom: Odometry) -> Poses:
     corr = compose(node_poses, inverse(track.odom))
     th = np.unwrap(corr[:, 2])
     t = odom.t
-    c = np.column_stack([np.interp(t, track.t, corr[:, 0]), np.interp(t, track.t, corr[:, 1]),
-                         wrap(np.interp(t, track.t, th))])
+    c = np.column_stack(
+        [np.interp(t, track.t, corr[:, 0]), np.interp(t, track.t, corr[:, 1]), wrap(np.interp(t, track.t, th))]
+    )
     return Poses(t=t, pose=compose(c, odom.pose))

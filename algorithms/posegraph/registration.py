@@ -1,4 +1,5 @@
 """Closed-form rigid registration of planar point sets."""
+
 from __future__ import annotations
 
 import numpy as np

@@ -19,6 +19,7 @@ accept or reject a loop closure. Hence:
    reference point, and the worst-constrained direction of the covariance
    (a corridor constrains nothing along itself).
 """
+
 from __future__ import annotations
 
 import math
@@ -35,19 +36,19 @@ from mrslam.core.se2 import compose, wrap
 @dataclass(frozen=True)
 class ScanMatchParams:
     usable_range: float = 20.0
-    voxel: float = 0.05                 # m: point clouds thinned to one point per cell
+    voxel: float = 0.05  # m: point clouds thinned to one point per cell
     # the correlative search only has to land in ICP's basin (~0.15 m,
     # ~0.05 rad), so it runs on a coarse field
-    search_resolution: float = 0.1      # m: likelihood field cell and translation step
-    search_sigma: float = 0.15          # m
-    angle_step: float = 0.02            # rad
-    ambiguity_radius: float = 0.4       # m: rivals of the best search pose are this far from it
-    max_search_points: int = 250        # query points used by the correlative search
+    search_resolution: float = 0.1  # m: likelihood field cell and translation step
+    search_sigma: float = 0.15  # m
+    angle_step: float = 0.02  # rad
+    ambiguity_radius: float = 0.4  # m: rivals of the best search pose are this far from it
+    max_search_points: int = 250  # query points used by the correlative search
     icp_iterations: int = 30
-    icp_max_distance: float = 0.3       # m: correspondences farther away are ignored
-    inlier_distance: float = 0.1        # m
+    icp_max_distance: float = 0.3  # m: correspondences farther away are ignored
+    inlier_distance: float = 0.1  # m
     normal_neighbours: int = 6
-    point_sigma: float = 0.03           # m: per-point residual, sizes the covariance
+    point_sigma: float = 0.03  # m: per-point residual, sizes the covariance
     # independent floor on the factor's standard deviations (x, y, theta):
     # ICP's own covariance ignores that neighbouring residuals are correlated
     sigma_floor: tuple[float, float, float] = (0.02, 0.02, 0.005)
@@ -56,8 +57,8 @@ class ScanMatchParams:
 
 @dataclass
 class Match:
-    pose: np.ndarray                    # query frame in the reference frame
-    covariance: np.ndarray              # (3, 3), GTSAM tangent convention
+    pose: np.ndarray  # query frame in the reference frame
+    covariance: np.ndarray  # (3, 3), GTSAM tangent convention
     inlier_ratio: float
     n_points: int
     rmse: float
@@ -78,8 +79,9 @@ def scan_points(ranges, angles, range_min: float, range_max: float, usable_range
 
 def transform(points: np.ndarray, pose) -> np.ndarray:
     c, s = np.cos(pose[2]), np.sin(pose[2])
-    return np.column_stack([pose[0] + c * points[:, 0] - s * points[:, 1],
-                            pose[1] + s * points[:, 0] + c * points[:, 1]])
+    return np.column_stack(
+        [pose[0] + c * points[:, 0] - s * points[:, 1], pose[1] + s * points[:, 0] + c * points[:, 1]]
+    )
 
 
 def thin(points: np.ndarray, cell: float) -> np.ndarray:
@@ -108,6 +110,7 @@ class Reference:
         k = min(self.s.normal_neighbours, len(self.points))
         if k < 3:
             return np.zeros((len(self.points), 2))
+        assert self.tree is not None  # there are points
         _, idx = self.tree.query(self.points, k=k)
         nb = self.points[idx] - self.points[idx].mean(axis=1, keepdims=True)
         sxx, syy = np.sum(nb[..., 0] ** 2, axis=1), np.sum(nb[..., 1] ** 2, axis=1)
@@ -134,8 +137,9 @@ class Reference:
         return self._field
 
 
-def correlative(ref: Reference, query: np.ndarray, guess, window_xy: float, window_theta: float,
-                settings: ScanMatchParams) -> tuple[np.ndarray, float, float]:
+def correlative(
+    ref: Reference, query: np.ndarray, guess, window_xy: float, window_theta: float, settings: ScanMatchParams
+) -> tuple[np.ndarray, float, float]:
     """Best pose of the query in the reference frame within +-window_xy
     (m) and +-window_theta (rad) of `guess`, its score (mean field value
     of the query points, 1 = every point on a reference point), and the
@@ -149,8 +153,16 @@ def correlative(ref: Reference, query: np.ndarray, guess, window_xy: float, wind
     offs = np.arange(-k, k + 1)
     n_th = max(int(np.ceil(window_theta / settings.angle_step)), 0)
     thetas = guess[2] + settings.angle_step * np.arange(-n_th, n_th + 1)
-    scores = _score_volume(grid, np.ascontiguousarray(q[:, 0]), np.ascontiguousarray(q[:, 1]), thetas,
-                           float(guess[0] - lo[0]), float(guess[1] - lo[1]), float(res), k)
+    scores = _score_volume(
+        grid,
+        np.ascontiguousarray(q[:, 0]),
+        np.ascontiguousarray(q[:, 1]),
+        thetas,
+        float(guess[0] - lo[0]),
+        float(guess[1] - lo[1]),
+        float(res),
+        k,
+    )
     a = np.unravel_index(np.argmax(scores), scores.shape)
     best = float(scores[a])
     dy, dx = offs[a[1]] * res, offs[a[2]] * res
@@ -189,6 +201,7 @@ def _score_volume(grid, qx, qy, thetas, x0, y0, res, k):
 def icp(ref: Reference, query: np.ndarray, guess, settings: ScanMatchParams) -> Match | None:
     """Point-to-line ICP of `query` (sensor-frame points) onto `ref` from
     `guess`; None when too few correspondences remain."""
+    assert ref.tree is not None, "matching against an empty reference"
     T = np.asarray(guess, dtype=float).copy()
     q = query
     for _ in range(settings.icp_iterations):
@@ -213,10 +226,14 @@ def icp(ref: Reference, query: np.ndarray, guess, settings: ScanMatchParams) -> 
     A, r = _linearise(T, q[inl], p[inl], ref.points[idx[inl]], ref.normals[idx[inl]])
     # not a pseudo-inverse: a direction the points do not constrain (along
     # a corridor) must come out with a huge variance, not none
-    cov = (settings.point_sigma ** 2 * np.linalg.inv(A.T @ A + 1e-6 * np.eye(3))
-           + np.diag(np.square(settings.sigma_floor)))
-    return Match(pose=T, covariance=cov, inlier_ratio=float(inl.mean()), n_points=len(q),
-                 rmse=float(np.sqrt(np.mean(d[inl] ** 2))))
+    cov = settings.point_sigma**2 * np.linalg.inv(A.T @ A + 1e-6 * np.eye(3)) + np.diag(np.square(settings.sigma_floor))
+    return Match(
+        pose=T,
+        covariance=cov,
+        inlier_ratio=float(inl.mean()),
+        n_points=len(q),
+        rmse=float(np.sqrt(np.mean(d[inl] ** 2))),
+    )
 
 
 def _linearise(T, q, p, m, n):
@@ -231,8 +248,14 @@ def _linearise(T, q, p, m, n):
     return A, r
 
 
-def match(ref: Reference, query: np.ndarray, guess, settings: ScanMatchParams,
-          window_xy: float = 0.0, window_theta: float = 0.0) -> Match | None:
+def match(
+    ref: Reference,
+    query: np.ndarray,
+    guess,
+    settings: ScanMatchParams,
+    window_xy: float = 0.0,
+    window_theta: float = 0.0,
+) -> Match | None:
     """Correlative search over the window (if any), then ICP."""
     if len(ref) < settings.min_points or len(query) < settings.min_points:
         return None

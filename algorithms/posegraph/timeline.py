@@ -9,6 +9,7 @@ a measurement is then attached to its nearest node and re-expressed in that
 node's frame through the odometry between the two instants, which over
 `merge_dt` is far more accurate than the measurement itself.
 """
+
 from __future__ import annotations
 
 import math
@@ -35,8 +36,9 @@ def odom_at(odom: Odometry, t, unwrapped: np.ndarray | None = None) -> np.ndarra
     already unwrapped, for callers that interpolate often."""
     t = np.atleast_1d(np.asarray(t, dtype=float))
     th = np.unwrap(odom.pose[:, 2]) if unwrapped is None else unwrapped
-    return np.column_stack([np.interp(t, odom.t, odom.pose[:, 0]), np.interp(t, odom.t, odom.pose[:, 1]),
-                            wrap(np.interp(t, odom.t, th))])
+    return np.column_stack(
+        [np.interp(t, odom.t, odom.pose[:, 0]), np.interp(t, odom.t, odom.pose[:, 1]), wrap(np.interp(t, odom.t, th))]
+    )
 
 
 def keyframes(t: np.ndarray, pose: np.ndarray, rule: KeyframeRule) -> np.ndarray:
@@ -46,8 +48,11 @@ def keyframes(t: np.ndarray, pose: np.ndarray, rule: KeyframeRule) -> np.ndarray
     x, y, th, tt = (a.tolist() for a in (pose[:, 0], pose[:, 1], np.unwrap(pose[:, 2]), t))
     last = 0
     for i in range(1, len(tt)):
-        if (math.hypot(x[i] - x[last], y[i] - y[last]) >= rule.distance
-                or abs(th[i] - th[last]) >= rule.angle or tt[i] - tt[last] >= rule.period):
+        if (
+            math.hypot(x[i] - x[last], y[i] - y[last]) >= rule.distance
+            or abs(th[i] - th[last]) >= rule.angle
+            or tt[i] - tt[last] >= rule.period
+        ):
             keep.append(i)
             last = i
     return np.asarray(keep, dtype=np.int64)
@@ -61,8 +66,9 @@ def node_times(key_times: np.ndarray, event_times: np.ndarray, merge_dt: float) 
     kept_events: list[float] = []
     for e in np.unique(np.asarray(event_times, dtype=float)):
         j = np.searchsorted(key_times, e)
-        near = min(abs(e - key_times[j - 1]) if j > 0 else np.inf,
-                   abs(key_times[j] - e) if j < len(key_times) else np.inf)
+        near = min(
+            abs(e - key_times[j - 1]) if j > 0 else np.inf, abs(key_times[j] - e) if j < len(key_times) else np.inf
+        )
         if near > merge_dt and (not kept_events or e - kept_events[-1] > merge_dt):
             kept_events.append(e)
     times = np.concatenate([key_times, kept_events])
@@ -90,12 +96,16 @@ def odometry_covariance(delta, noise: OdometryNoise, floor=(1e-3, 1e-3, 1e-3)) -
     delta = np.asarray(delta, dtype=float)
     rot1, trans, rot2 = (v[0] for v in decompose(np.zeros((1, 3)), delta[None], noise.min_trans))
     fold = lambda r: min(abs(r), np.pi - abs(r))  # noqa: E731 -- as the motion model sizes noise
-    sd = np.array([noise.a1 * fold(rot1) + noise.a2 * trans,
-                   noise.a3 * trans + noise.a4 * (fold(rot1) + fold(rot2)),
-                   noise.a1 * fold(rot2) + noise.a2 * trans])
+    sd = np.array(
+        [
+            noise.a1 * fold(rot1) + noise.a2 * trans,
+            noise.a3 * trans + noise.a4 * (fold(rot1) + fold(rot2)),
+            noise.a1 * fold(rot2) + noise.a2 * trans,
+        ]
+    )
     c, s = np.cos(rot1), np.sin(rot1)
     J = np.array([[-trans * s, c, 0.0], [trans * c, s, 0.0], [1.0, 0.0, 1.0]])
-    cov = J @ np.diag(sd ** 2) @ J.T
+    cov = J @ np.diag(sd**2) @ J.T
     ce, se = np.cos(delta[2]), np.sin(delta[2])
     to_end = np.array([[ce, se, 0.0], [-se, ce, 0.0], [0.0, 0.0, 1.0]])
     return to_end @ cov @ to_end.T + np.diag(np.asarray(floor, dtype=float) ** 2)
@@ -128,14 +138,20 @@ class Track:
         node = nearest(self.t, t)
         return inside, node, between(self.odom[node], odom_at(self.source, t, self.unwrapped))
 
-    def with_steps(self, noise: OdometryNoise, floor) -> "Track":
+    def with_steps(self, noise: OdometryNoise, floor) -> Track:
         self.steps = between(self.odom[:-1], self.odom[1:])
         self.step_cov = np.array([odometry_covariance(d, noise, floor) for d in self.steps]).reshape(-1, 3, 3)
         return self
 
 
-def build_track(robot: int, odom: Odometry, key_times: np.ndarray, event_times: np.ndarray,
-                merge_dt: float, scan_times: np.ndarray | None = None) -> Track:
+def build_track(
+    robot: int,
+    odom: Odometry,
+    key_times: np.ndarray,
+    event_times: np.ndarray,
+    merge_dt: float,
+    scan_times: np.ndarray | None = None,
+) -> Track:
     inside = (event_times >= odom.t[0]) & (event_times <= odom.t[-1])
     t, is_key = node_times(key_times, np.asarray(event_times)[inside], merge_dt)
     scan_row = np.full(len(t), -1, dtype=np.int64)
@@ -143,5 +159,12 @@ def build_track(robot: int, odom: Odometry, key_times: np.ndarray, event_times: 
         rows = np.searchsorted(scan_times, t[is_key])
         scan_row[is_key] = rows
     unwrapped = np.unwrap(odom.pose[:, 2])
-    return Track(robot=robot, t=t, odom=odom_at(odom, t, unwrapped), is_key=is_key, scan_row=scan_row,
-                 source=odom, unwrapped=unwrapped)
+    return Track(
+        robot=robot,
+        t=t,
+        odom=odom_at(odom, t, unwrapped),
+        is_key=is_key,
+        scan_row=scan_row,
+        source=odom,
+        unwrapped=unwrapped,
+    )

@@ -22,6 +22,7 @@ resampling), `dense` (dense grids and the hooks), `pool_add` /
 `pool_transfer` (per-particle additions and moved maps, the multi-robot
 fusion: `add_grids` / `transfer`), `filter` (ParticleFilter).
 """
+
 from .dense import DenseGrid, fuse_grids, transform_grid
 from .filter import MapHandle, Particle, ParticleFilter, RobotSlot
 from .grid import TiledMaps
@@ -31,7 +32,18 @@ from .resampling import low_variance_indices, neff, normalized_weights
 from .scan_matcher import MatchResult
 
 __all__ = [
-    "DenseGrid", "LaserGeometry", "MapHandle", "MatchResult", "Particle", "ParticleFilter", "RBPFParams",
-    "RobotSlot", "TiledMaps", "fuse_grids", "low_variance_indices", "neff", "normalized_weights",
+    "DenseGrid",
+    "LaserGeometry",
+    "MapHandle",
+    "MatchResult",
+    "Particle",
+    "ParticleFilter",
+    "RBPFParams",
+    "RobotSlot",
+    "TiledMaps",
+    "fuse_grids",
+    "low_variance_indices",
+    "neff",
+    "normalized_weights",
     "transform_grid",
 ]

@@ -4,6 +4,7 @@ multi-robot methods need to move a map into another frame and fuse two maps.
 A `DenseGrid` follows the `GridMap` layout: cell [row, col] has its
 lower-left corner at origin + (col, row) * resolution, rows grow along +y.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -58,8 +59,7 @@ class DenseGrid:
         return occ
 
     def to_grid_map(self, occupied: float = 0.0, free: float = 0.0) -> GridMap:
-        return GridMap(occupancy=self.occupancy(occupied, free), origin=self.origin,
-                       resolution=self.resolution)
+        return GridMap(occupancy=self.occupancy(occupied, free), origin=self.origin, resolution=self.resolution)
 
     def cell_centres(self) -> tuple[np.ndarray, np.ndarray]:
         h, w = self.shape
@@ -81,13 +81,18 @@ def transform_grid(grid: DenseGrid, transform, resolution: float | None = None) 
     if h == 0 or w == 0:
         return DenseGrid(np.zeros((0, 0), np.float32), (0.0, 0.0), res)
     x0, y0 = grid.origin
-    corners = np.array([[x0, y0, 0.0], [x0 + w * grid.resolution, y0, 0.0],
-                        [x0, y0 + h * grid.resolution, 0.0],
-                        [x0 + w * grid.resolution, y0 + h * grid.resolution, 0.0]])
+    corners = np.array(
+        [
+            [x0, y0, 0.0],
+            [x0 + w * grid.resolution, y0, 0.0],
+            [x0, y0 + h * grid.resolution, 0.0],
+            [x0 + w * grid.resolution, y0 + h * grid.resolution, 0.0],
+        ]
+    )
     moved = compose(t, corners)[:, :2]
     lo_i = np.floor(moved.min(axis=0) / res).astype(int)
     hi_i = np.ceil(moved.max(axis=0) / res).astype(int)
-    nw, nh = (hi_i - lo_i)
+    nw, nh = hi_i - lo_i
     xs = (lo_i[0] + np.arange(nw) + 0.5) * res
     ys = (lo_i[1] + np.arange(nh) + 0.5) * res
     qx, qy = np.meshgrid(xs, ys)
@@ -101,8 +106,13 @@ def transform_grid(grid: DenseGrid, transform, resolution: float | None = None) 
     if grid.hits is not None:
         hits = np.zeros((nh, nw), np.int32)
         hits[inside] = grid.hits[row[inside], col[inside]]
-    return DenseGrid(logodds, (lo_i[0] * res, lo_i[1] * res), res, hits=hits,
-                     mean=None if hits is None else np.full((nh, nw, 2), 0.5, np.float32))
+    return DenseGrid(
+        logodds,
+        (lo_i[0] * res, lo_i[1] * res),
+        res,
+        hits=hits,
+        mean=None if hits is None else np.full((nh, nw, 2), 0.5, np.float32),
+    )
 
 
 def fuse_grids(a: DenseGrid, b: DenseGrid, l_min: float = -20.0, l_max: float = 20.0) -> DenseGrid:
@@ -117,13 +127,13 @@ def fuse_grids(a: DenseGrid, b: DenseGrid, l_min: float = -20.0, l_max: float = 
     offs = [g.cell_offset(res) for g in grids]
     ix0 = min(o[0] for o in offs)
     iy0 = min(o[1] for o in offs)
-    ix1 = max(o[0] + g.shape[1] for o, g in zip(offs, grids))
-    iy1 = max(o[1] + g.shape[0] for o, g in zip(offs, grids))
+    ix1 = max(o[0] + g.shape[1] for o, g in zip(offs, grids, strict=True))
+    iy1 = max(o[1] + g.shape[0] for o, g in zip(offs, grids, strict=True))
     shape = (iy1 - iy0, ix1 - ix0)
     logodds = np.zeros(shape, np.float64)
     hits = np.zeros(shape, np.int64)
     msum = np.zeros(shape + (2,), np.float64)
-    for (ox, oy), g in zip(offs, grids):
+    for (ox, oy), g in zip(offs, grids, strict=True):
         sl = (slice(oy - iy0, oy - iy0 + g.shape[0]), slice(ox - ix0, ox - ix0 + g.shape[1]))
         logodds[sl] += g.logodds
         if g.hits is not None:
@@ -132,5 +142,10 @@ def fuse_grids(a: DenseGrid, b: DenseGrid, l_min: float = -20.0, l_max: float = 
             msum[sl] += g.hits[..., None] * mean
     with np.errstate(invalid="ignore", divide="ignore"):
         mean = np.where(hits[..., None] > 0, msum / hits[..., None], 0.5)
-    return DenseGrid(np.clip(logodds, l_min, l_max).astype(np.float32), (ix0 * res, iy0 * res), res,
-                     hits=hits.astype(np.int32), mean=mean.astype(np.float32))
+    return DenseGrid(
+        np.clip(logodds, l_min, l_max).astype(np.float32),
+        (ix0 * res, iy0 * res),
+        res,
+        hits=hits.astype(np.int32),
+        mean=mean.astype(np.float32),
+    )

@@ -17,6 +17,7 @@ scan (GMapping's linear/angular update), the scan is processed:
 4. the scan is ray cast into each particle's map.
 The first scan into an empty map is only inserted.
 """
+
 from __future__ import annotations
 
 from contextlib import nullcontext
@@ -45,7 +46,7 @@ class RobotSlot:
     and its odometry bookkeeping."""
 
     laser: LaserGeometry
-    poses: np.ndarray                # (N, 3)
+    poses: np.ndarray  # (N, 3)
     last_odom: np.ndarray | None = None
     moved_linear: float = 0.0
     moved_angular: float = 0.0
@@ -71,9 +72,9 @@ class MapHandle:
 @dataclass
 class Particle:
     index: int
-    poses: np.ndarray                # (R, 3): one pose per robot slot
-    log_weight: float                # since the last resampling
-    cumulative: float                # log-likelihood of the whole lineage
+    poses: np.ndarray  # (R, 3): one pose per robot slot
+    log_weight: float  # since the last resampling
+    cumulative: float  # log-likelihood of the whole lineage
     map: MapHandle
 
     @property
@@ -82,9 +83,14 @@ class Particle:
 
 
 class ParticleFilter:
-    def __init__(self, params: RBPFParams | None = None, laser: LaserGeometry | None = None,
-                 seed: int | np.random.SeedSequence | np.random.Generator = 0,
-                 initial_pose=(0.0, 0.0, 0.0), timer: PhaseTimer | None = None):
+    def __init__(
+        self,
+        params: RBPFParams | None = None,
+        laser: LaserGeometry | None = None,
+        seed: int | np.random.SeedSequence | np.random.Generator = 0,
+        initial_pose=(0.0, 0.0, 0.0),
+        timer: PhaseTimer | None = None,
+    ):
         self.params = params or RBPFParams()
         self.rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
         self.timer = timer
@@ -114,9 +120,13 @@ class ParticleFilter:
         return normalized_weights(self.log_weights, 1.0 / (self.params.obs_gain * self.n))
 
     def particle(self, i: int) -> Particle:
-        return Particle(index=i, poses=np.array([r.poses[i] for r in self.robots]),
-                        log_weight=float(self.log_weights[i]), cumulative=float(self.cumulative[i]),
-                        map=MapHandle(self.maps, i))
+        return Particle(
+            index=i,
+            poses=np.array([r.poses[i] for r in self.robots]),
+            log_weight=float(self.log_weights[i]),
+            cumulative=float(self.cumulative[i]),
+            map=MapHandle(self.maps, i),
+        )
 
     def best_particle(self) -> int:
         score = self.cumulative if self.params.best_by == "cumulative" else self.log_weights
@@ -127,12 +137,12 @@ class ParticleFilter:
         ancestry of `particle` (default: the best one)."""
         return self.lineage.path(self.best_particle() if particle is None else particle, robot)
 
-    def map_of(self, particle: int | None = None, crop: bool = True, region=None,
-               endpoints: bool = True) -> DenseGrid:
+    def map_of(self, particle: int | None = None, crop: bool = True, region=None, endpoints: bool = True) -> DenseGrid:
         """A particle's map (default: the best one's) as a dense grid; see
         `TiledMaps.dense`."""
-        return self.maps.dense(self.best_particle() if particle is None else particle, crop=crop,
-                               region=region, endpoints=endpoints)
+        return self.maps.dense(
+            self.best_particle() if particle is None else particle, crop=crop, region=region, endpoints=endpoints
+        )
 
     def grid_map(self, particle: int | None = None) -> GridMap:
         p = self.params
@@ -183,7 +193,7 @@ class ParticleFilter:
         """Process a scan of `robot` now: match, weight, resample, insert."""
         slot = self.robots[robot]
         r = slot.laser.check(ranges)
-        if self.maps.slots_used == 0:        # nothing was ever mapped: nothing to match against
+        if self.maps.slots_used == 0:  # nothing was ever mapped: nothing to match against
             self.lineage.record(robot, t, slot.poses)
             with self._phase("map_update"):
                 self._insert_into_empty(r, slot)
@@ -193,8 +203,7 @@ class ParticleFilter:
         beams = slot.laser.matching_beams(r, p.usable_range, p.beam_skip)
         with self._phase("scan_matching"):
             if len(beams):
-                m = match_scan(self.maps, slot.poses, r[beams], slot.laser.cos[beams],
-                               slot.laser.sin[beams], p)
+                m = match_scan(self.maps, slot.poses, r[beams], slot.laser.cos[beams], slot.laser.sin[beams], p)
                 slot.poses = m.poses
                 self.log_weights += m.log_likelihood
                 self.cumulative += m.log_likelihood
@@ -243,11 +252,22 @@ class ParticleFilter:
 
     def _insert(self, r: np.ndarray, slot: RobotSlot, poses: np.ndarray, particles=None) -> None:
         p = self.params
-        integrate_scan(self.maps, poses, r, slot.laser.cos, slot.laser.sin,
-                       usable_range=p.usable_range, range_min=slot.laser.range_min,
-                       range_max=slot.laser.range_max, clear_no_return=p.clear_no_return,
-                       l_free=p.l_free, l_occ=p.l_occ, l_min=p.l_min, l_max=p.l_max,
-                       particles=particles)
+        integrate_scan(
+            self.maps,
+            poses,
+            r,
+            slot.laser.cos,
+            slot.laser.sin,
+            usable_range=p.usable_range,
+            range_min=slot.laser.range_min,
+            range_max=slot.laser.range_max,
+            clear_no_return=p.clear_no_return,
+            l_free=p.l_free,
+            l_occ=p.l_occ,
+            l_min=p.l_min,
+            l_max=p.l_max,
+            particles=particles,
+        )
 
     def _insert_into_empty(self, r: np.ndarray, slot: RobotSlot) -> None:
         if np.all(slot.poses == slot.poses[0]):

@@ -27,7 +27,10 @@ interface (`take_slot`, `release`, `alloc_slot` in kernels, the `USED` and
 (`pool_add.add_grids`) and another filter's maps moved by a transform
 (`pool_transfer.transfer`). They import this module, never the reverse.
 """
+
 from __future__ import annotations
+
+from typing import Any, Protocol
 
 import numba as nb
 import numpy as np
@@ -39,12 +42,12 @@ LO_SCALE = 1000.0
 CH_LO, CH_HITS = 0, 1
 CHANNELS = 2
 MEAN_BITS = 6
-MEAN_STEPS = 1 << MEAN_BITS           # positions per cell side
+MEAN_STEPS = 1 << MEAN_BITS  # positions per cell side
 MEAN_MASK = MEAN_STEPS - 1
 HITS_SHIFT = 2 * MEAN_BITS
-HITS_MAX = 7                          # beyond it the mean becomes a moving average
+HITS_MAX = 7  # beyond it the mean becomes a moving average
 # The pool's two counters (`TiledMaps.counters`, passed to the kernels):
-USED, FREE_TOP = 0, 1                 # slots ever used, height of the free stack
+USED, FREE_TOP = 0, 1  # slots ever used, height of the free stack
 
 
 @nb.njit(cache=True, inline="always")
@@ -71,7 +74,7 @@ def copy_tile(cells, dst, src):
     slice loops over every index and costs several times as much."""
     flat = cells.reshape(cells.size)
     n = cells.size // cells.shape[0]
-    flat[dst * n:(dst + 1) * n] = flat[src * n:(src + 1) * n]
+    flat[dst * n : (dst + 1) * n] = flat[src * n : (src + 1) * n]
 
 
 @nb.njit(cache=True, inline="always")
@@ -79,7 +82,7 @@ def clear_tile(cells, dst):
     """cells[dst] = 0, as one flat fill (see `copy_tile`)."""
     flat = cells.reshape(cells.size)
     n = cells.size // cells.shape[0]
-    flat[dst * n:(dst + 1) * n] = 0
+    flat[dst * n : (dst + 1) * n] = 0
 
 
 @nb.njit(cache=True, inline="always")
@@ -105,6 +108,25 @@ def slot_at(tables, p, tx0, ty0, shift, ix, iy):
     return tables[p, jy, jx]
 
 
+class DeferredFillsLike(Protocol):
+    """What a pool and its readers use of `pool_transfer.DeferredFills`
+    (a module that imports this one, so not imported here)."""
+
+    open: int  # fills still pending
+    filled: int
+    dropped: int
+    seconds: float
+    timer: Any  # interface.PhaseTimer or None
+
+    def add(self, fill: Any, released: np.ndarray) -> None: ...  # fill: a pool_transfer._Fill
+
+    def fill(self, slots: np.ndarray) -> None: ...
+
+    def fill_all(self) -> None: ...
+
+    def drop(self, slots: np.ndarray) -> None: ...
+
+
 class TiledMaps:
     """Grids of `n` particles sharing one pool of tiles."""
 
@@ -126,7 +148,7 @@ class TiledMaps:
         self.pending = np.full(capacity, -1, np.int32)
         self.pending_job = np.full(capacity, -1, np.int32)
         self.holds = np.zeros(capacity, np.int32)
-        self.deferred = None
+        self.deferred: DeferredFillsLike | None = None
         self.counters = np.zeros(2, np.int64)  # [USED, FREE_TOP]
         self.tables = np.full((n, 0, 0), -1, np.int32)
         self.tile_origin = np.zeros(2, np.int64)  # global (tile x, tile y) of tables[:, 0, 0]
@@ -157,7 +179,7 @@ class TiledMaps:
 
     def free_slots(self) -> np.ndarray:
         """The slots on the free stack, bottom first."""
-        return self.free[:int(self.counters[FREE_TOP])]
+        return self.free[: int(self.counters[FREE_TOP])]
 
     def available(self) -> int:
         return int(self.counters[FREE_TOP] + self.capacity - self.counters[USED])
@@ -173,7 +195,7 @@ class TiledMaps:
     def release(self, slots: np.ndarray) -> None:
         """Push `slots` (no longer referenced) on the free stack."""
         top = int(self.counters[FREE_TOP])
-        self.free[top:top + len(slots)] = slots
+        self.free[top : top + len(slots)] = slots
         self.counters[FREE_TOP] = top + len(slots)
 
     def reserve(self, k: int, commit: bool = True) -> None:
@@ -190,7 +212,7 @@ class TiledMaps:
         for name, fill in (("refcount", 0), ("free", 0), ("pending", -1), ("pending_job", -1), ("holds", 0)):
             a = getattr(self, name)
             grown = np.full(new_cap, fill, a.dtype)
-            grown[:len(a)] = a
+            grown[: len(a)] = a
             setattr(self, name, grown)
 
     def cover(self, lo_xy, hi_xy, margin: int = 2) -> None:
@@ -212,7 +234,7 @@ class TiledMaps:
         tables = np.full((self.n, int(size[1]), int(size[0])), -1, np.int32)
         if ty:
             ox, oy = (self.tile_origin - new_lo).astype(int)
-            tables[:, oy:oy + ty, ox:ox + tx] = self.tables
+            tables[:, oy : oy + ty, ox : ox + tx] = self.tables
         self.tables = tables
         self.tile_origin = new_lo.astype(np.int64)
 
@@ -224,7 +246,7 @@ class TiledMaps:
         self.refcount[:used] = counts
         self.release(released)
         if self.deferred is not None:
-            self.deferred.drop(released)       # fills nobody will read any more
+            self.deferred.drop(released)  # fills nobody will read any more
 
     # ------------------------------------------------------------ deferred fusion
 
@@ -234,10 +256,12 @@ class TiledMaps:
     def materialise(self, slots) -> None:
         """Fill the deferred tiles among `slots` (and those they read)."""
         if self.has_pending():
+            assert self.deferred is not None
             self.deferred.fill(np.asarray(slots, dtype=np.int64).ravel())
 
     def materialise_all(self) -> None:
         if self.has_pending():
+            assert self.deferred is not None
             self.deferred.fill_all()
 
     def select(self, indices) -> None:
@@ -302,13 +326,17 @@ class TiledMaps:
             if len(rows) == 0:
                 cells = cells[:0, :0]
             else:
-                cells = cells[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
+                cells = cells[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1]
                 ix0 += int(cols[0])
                 iy0 += int(rows[0])
         hits, mean = unpack_hits(cells[..., CH_HITS]) if endpoints else (None, None)
-        return DenseGrid(logodds=cells[..., CH_LO].astype(np.float32) / LO_SCALE,
-                         origin=(ix0 * self.resolution, iy0 * self.resolution),
-                         resolution=self.resolution, hits=hits, mean=mean)
+        return DenseGrid(
+            logodds=cells[..., CH_LO].astype(np.float32) / LO_SCALE,
+            origin=(ix0 * self.resolution, iy0 * self.resolution),
+            resolution=self.resolution,
+            hits=hits,
+            mean=mean,
+        )
 
     def add(self, grid: DenseGrid, l_min: float, l_max: float) -> None:
         """Add the log-odds (and endpoint statistics) of `grid`, given in this

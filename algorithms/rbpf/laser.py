@@ -1,7 +1,8 @@
 """Beam geometry of a planar laser, and which beams a step may use."""
+
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -17,6 +18,9 @@ class LaserGeometry:
     angles: np.ndarray
     range_min: float = 0.0
     range_max: float = np.inf
+    # of the angles, set by __post_init__
+    cos: np.ndarray = field(init=False, repr=False, compare=False)
+    sin: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         a = np.ascontiguousarray(self.angles, dtype=np.float64)
@@ -31,7 +35,7 @@ class LaserGeometry:
         return len(self.angles)
 
     @classmethod
-    def from_scans(cls, scans: Scans) -> "LaserGeometry":
+    def from_scans(cls, scans: Scans) -> LaserGeometry:
         return cls(angles=scans.angles, range_min=scans.range_min, range_max=scans.range_max)
 
     def check(self, ranges) -> np.ndarray:

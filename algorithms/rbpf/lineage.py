@@ -2,13 +2,14 @@
 scan, and the resampling choices in between, so that the trajectory of any
 final particle can be read back through its ancestors (GMapping keeps a
 tree of nodes for the same purpose)."""
+
 from __future__ import annotations
 
 import numpy as np
 
 
 class Lineage:
-    def __init__(self):
+    def __init__(self) -> None:
         # ("poses", robot, t, (N, 3)) or ("select", None, None, indices (N,))
         self._events: list[tuple[str, int | None, float | None, np.ndarray]] = []
 

@@ -1,6 +1,7 @@
 """GMapping's odometry proposal: the odometry increment, corrupted with
 zero-mean Gaussian noise whose spread grows with the motion, applied to
 each particle in its own frame."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -22,10 +23,12 @@ def sample_motion(poses: np.ndarray, increment, params: RBPFParams, rng: np.rand
     dx, dy, dth = (float(v) for v in increment)
     p = params
     sxy = p.sideways_ratio * p.trans_per_trans
-    sd = np.array([
-        p.trans_per_trans * abs(dx) + p.trans_per_rot * abs(dth) + sxy * abs(dy),
-        p.trans_per_trans * abs(dy) + p.trans_per_rot * abs(dth) + sxy * abs(dx),
-        p.rot_per_rot * abs(dth) + p.rot_per_trans * np.hypot(dx, dy),
-    ])
+    sd = np.array(
+        [
+            p.trans_per_trans * abs(dx) + p.trans_per_rot * abs(dth) + sxy * abs(dy),
+            p.trans_per_trans * abs(dy) + p.trans_per_rot * abs(dth) + sxy * abs(dx),
+            p.rot_per_rot * abs(dth) + p.rot_per_trans * np.hypot(dx, dy),
+        ]
+    )
     noisy = np.array([dx, dy, dth]) + sd * rng.standard_normal((len(poses), 3))
     return compose(poses, noisy)

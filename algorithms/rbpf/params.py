@@ -3,6 +3,7 @@
 GMapping names are kept in the comments (``-srr``, ``-lstep`` ...) so that a
 run of the original can be configured to match.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -11,44 +12,45 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class RBPFParams:
     # Particles and resampling.
-    particles: int = 30                  # -particles
-    resample_threshold: float = 0.5      # -resampleThreshold: resample when Neff < this * N
+    particles: int = 30  # -particles
+    resample_threshold: float = 0.5  # -resampleThreshold: resample when Neff < this * N
     # Weights are tempered by 1 / (obs_gain * N) before normalising (GMapping's
     # -ogain): the beam likelihoods are far from independent, and untempered
     # weights collapse the particle set onto one hypothesis within a few scans.
     obs_gain: float = 3.0
 
     # When to process a scan: accumulated odometry motion since the last one.
-    linear_update: float = 1.0           # -linearUpdate [m]
-    angular_update: float = 0.5          # -angularUpdate [rad]
+    linear_update: float = 1.0  # -linearUpdate [m]
+    angular_update: float = 0.5  # -angularUpdate [rad]
 
     # Proposal: odometry motion model, standard deviations per unit motion.
-    trans_per_trans: float = 0.1         # -srr [m/m]
-    trans_per_rot: float = 0.1           # -srt [m/rad]
-    rot_per_trans: float = 0.1           # -str [rad/m]
-    rot_per_rot: float = 0.1             # -stt [rad/rad]
-    sideways_ratio: float = 0.3          # cross-track error as a fraction of -srr (GMapping's sxy)
+    trans_per_trans: float = 0.1  # -srr [m/m]
+    trans_per_rot: float = 0.1  # -srt [m/rad]
+    rot_per_trans: float = 0.1  # -str [rad/m]
+    rot_per_rot: float = 0.1  # -stt [rad/rad]
+    sideways_ratio: float = 0.3  # cross-track error as a fraction of -srr (GMapping's sxy)
 
     # Scan matching (hill climbing, step halved after each round without gain).
-    linear_step: float = 0.05            # -lstep [m]
-    angular_step: float = 0.05           # -astep [rad]
-    refinements: int = 5                 # -iterations: halvings before stopping
-    max_rounds: int = 200                # hard stop for pathological maps
-    kernel: int = 1                      # -kernelSize: cells searched around each endpoint
-    score_sigma: float = 0.05            # -sigma: score exp(-d^2 / score_sigma)
-    likelihood_sigma: float = 0.075      # -lsigma: log-likelihood -d^2 / likelihood_sigma
-    null_likelihood: float = -0.5        # beam with no nearby occupied cell
-    min_score: float = 0.0               # -minimumScore: below it, keep the motion sample
-    beam_skip: int = 0                   # -lskip: use every (beam_skip + 1)-th beam to match
-    free_check: bool = True              # a cell counts only if the one before it (towards the sensor) is not occupied...
-    same_surface: float = 0.0            # ...or holds endpoints within this distance [m] (one wall over two cells)
-    use_cell_mean: bool = True           # distance to the mean of the hits in a cell, not its centre
+    linear_step: float = 0.05  # -lstep [m]
+    angular_step: float = 0.05  # -astep [rad]
+    refinements: int = 5  # -iterations: halvings before stopping
+    max_rounds: int = 200  # hard stop for pathological maps
+    kernel: int = 1  # -kernelSize: cells searched around each endpoint
+    score_sigma: float = 0.05  # -sigma: score exp(-d^2 / score_sigma)
+    likelihood_sigma: float = 0.075  # -lsigma: log-likelihood -d^2 / likelihood_sigma
+    null_likelihood: float = -0.5  # beam with no nearby occupied cell
+    min_score: float = 0.0  # -minimumScore: below it, keep the motion sample
+    beam_skip: int = 0  # -lskip: use every (beam_skip + 1)-th beam to match
+    free_check: bool = True  # a cell counts only if the one before it (towards the sensor) is not
+    # occupied...
+    same_surface: float = 0.0  # ...or holds endpoints within this distance [m] (one wall over two cells)
+    use_cell_mean: bool = True  # distance to the mean of the hits in a cell, not its centre
 
     # Map.
-    resolution: float = 0.05             # -delta [m]
-    tile_size: int = 32                  # cells per tile side (a power of 2)
-    usable_range: float = 30.0           # -maxUrange [m]: longer beams are cut, and mark no wall
-    clear_no_return: bool = True         # a beam with no return clears free space up to usable_range
+    resolution: float = 0.05  # -delta [m]
+    tile_size: int = 32  # cells per tile side (a power of 2)
+    usable_range: float = 30.0  # -maxUrange [m]: longer beams are cut, and mark no wall
+    clear_no_return: bool = True  # a beam with no return clears free space up to usable_range
     # Log-odds increments. l_occ = 9 |l_free| makes "log-odds > 0" the same
     # test as GMapping's hits / visits > 0.1 (its -occ_thresh default), until
     # the clamp makes old evidence fade.
@@ -56,7 +58,7 @@ class RBPFParams:
     l_free: float = -0.1
     l_min: float = -20.0
     l_max: float = 20.0
-    occupied_threshold: float = 0.0      # log-odds above which a cell is a wall
+    occupied_threshold: float = 0.0  # log-odds above which a cell is a wall
 
     # Best particle: highest accumulated log-likelihood of its lineage
     # (GMapping's weightSum), or highest current weight.

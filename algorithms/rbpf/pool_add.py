@@ -11,14 +11,27 @@ private copy between them (copy on write), and the evidence is merged into
 it once. Particles of one group that shared a tile still share it
 afterwards.
 """
+
 from __future__ import annotations
 
 import numba as nb
 import numpy as np
 
 from .dense import DenseGrid
-from .grid import (CH_HITS, CH_LO, HITS_MAX, HITS_SHIFT, LO_SCALE, MEAN_BITS, MEAN_MASK, MEAN_STEPS, TiledMaps,
-                   alloc_slot, clear_tile, copy_tile)
+from .grid import (
+    CH_HITS,
+    CH_LO,
+    HITS_MAX,
+    HITS_SHIFT,
+    LO_SCALE,
+    MEAN_BITS,
+    MEAN_MASK,
+    MEAN_STEPS,
+    TiledMaps,
+    alloc_slot,
+    clear_tile,
+    copy_tile,
+)
 
 
 @nb.njit(cache=True, inline="always")
@@ -55,13 +68,15 @@ def _merge(cells, slot, q_lo, hits, mean, gy0, gy1, gx0, gx1, ix0, iy0, oy, ox, 
             cells[slot, ly, lx, CH_LO] = min(max(v, lo_min), lo_max)
             n1 = hits[r, c]
             if n1 > 0:
-                cells[slot, ly, lx, CH_HITS] = merge_hits(cells[slot, ly, lx, CH_HITS], n1,
-                                                          mean[r, c, 0] * MEAN_STEPS, mean[r, c, 1] * MEAN_STEPS)
+                cells[slot, ly, lx, CH_HITS] = merge_hits(
+                    cells[slot, ly, lx, CH_HITS], n1, mean[r, c, 0] * MEAN_STEPS, mean[r, c, 1] * MEAN_STEPS
+                )
 
 
 @nb.njit(cache=True)
-def _add_group(cells, refcount, free, counters, tables, tx0, ty0, shift, members, q_lo, hits, mean,
-               ix0, iy0, lo_min, lo_max):
+def _add_group(
+    cells, refcount, free, counters, tables, tx0, ty0, shift, members, q_lo, hits, mean, ix0, iy0, lo_min, lo_max
+):
     size = 1 << shift
     h, w = q_lo.shape
     m = members.shape[0]
@@ -111,8 +126,9 @@ def _add_group(cells, refcount, free, counters, tables, tx0, ty0, shift, members
                     refcount[slot] -= count
                 else:
                     target = slot
-                _merge(cells, target, q_lo, hits, mean, gy0, gy1, gx0, gx1, ix0, iy0,
-                       ty * size, tx * size, lo_min, lo_max)
+                _merge(
+                    cells, target, q_lo, hits, mean, gy0, gy1, gx0, gx1, ix0, iy0, ty * size, tx * size, lo_min, lo_max
+                )
                 old[done] = slot
                 new[done] = target
                 done += 1
@@ -147,11 +163,29 @@ def add_grids(maps: TiledMaps, grids: list[DenseGrid], owner, l_min: float, l_ma
         ix0, iy0 = grid.cell_offset(res)
         maps.cover((ix0 * res, iy0 * res), ((ix0 + w - 1) * res, (iy0 + h - 1) * res), margin=0)
         tx0, ty0 = (int(v) for v in maps.tile_origin)
-        box = (((iy0 >> maps.shift) - ty0, ((iy0 + h - 1) >> maps.shift) - ty0 + 1),
-               ((ix0 >> maps.shift) - tx0, ((ix0 + w - 1) >> maps.shift) - tx0 + 1))
+        box = (
+            ((iy0 >> maps.shift) - ty0, ((iy0 + h - 1) >> maps.shift) - ty0 + 1),
+            ((ix0 >> maps.shift) - tx0, ((ix0 + w - 1) >> maps.shift) - tx0 + 1),
+        )
         maps.reserve(_fresh_tiles_bound(maps, members, box))
         q_lo = np.round(grid.logodds.astype(np.float64) * LO_SCALE).astype(np.int32)
         hits = (grid.hits if grid.hits is not None else np.zeros((h, w))).astype(np.int32)
         mean = (grid.mean if grid.mean is not None else np.full((h, w, 2), 0.5)).astype(np.float32)
-        _add_group(maps.cells, maps.refcount, maps.free, maps.counters, maps.tables, tx0, ty0, maps.shift,
-                   members, q_lo, hits, mean, ix0, iy0, lim[0], lim[1])
+        _add_group(
+            maps.cells,
+            maps.refcount,
+            maps.free,
+            maps.counters,
+            maps.tables,
+            tx0,
+            ty0,
+            maps.shift,
+            members,
+            q_lo,
+            hits,
+            mean,
+            ix0,
+            iy0,
+            lim[0],
+            lim[1],
+        )

@@ -31,6 +31,7 @@ reference counts are set as above, and each fused tile's cells are
 computed when the tile is first read (`DeferredFills`); the tiles of
 particles that die before anything reads them are never computed.
 """
+
 from __future__ import annotations
 
 import math
@@ -45,7 +46,7 @@ from mrslam.core.se2 import compose, inverse
 
 from .dense import DenseGrid
 from .grid import CH_HITS, CH_LO, CHANNELS, HITS_SHIFT, LO_SCALE, TiledMaps, alloc_slot
-from .pool_add import merge_hits_at_centre, add_grids
+from .pool_add import add_grids, merge_hits_at_centre
 
 # The fill reads a cell's two int16 channels as one 32-bit word, log-odds in
 # the low half.
@@ -146,8 +147,9 @@ def _signatures(src_tables, stx0, sty0, shift, res, src_p, inv, box, rep):
                 same = True
                 for sty in range(y0, y1):
                     for stx in range(x0, x1):
-                        if _src_slot(src_tables, q, sty - sty0, stx - stx0) != \
-                                _src_slot(src_tables, q2, sty - sty0, stx - stx0):
+                        if _src_slot(src_tables, q, sty - sty0, stx - stx0) != _src_slot(
+                            src_tables, q2, sty - sty0, stx - stx0
+                        ):
                             same = False
                 if same:
                     r = k2
@@ -262,8 +264,25 @@ def _lo(word):
 
 
 @nb.njit(cache=True, parallel=True)
-def _fill(cells, words, src_words, src_tables, stx0, sty0, shift, res, src_p, inv, box, jobs, groups, tiles,
-          order, lo_min, lo_max):
+def _fill(
+    cells,
+    words,
+    src_words,
+    src_tables,
+    stx0,
+    sty0,
+    shift,
+    res,
+    src_p,
+    inv,
+    box,
+    jobs,
+    groups,
+    tiles,
+    order,
+    lo_min,
+    lo_max,
+):
     """Every job's slot: the old slot's content (or nothing) plus the moved
     source tile. `words` and `src_words` are the pools with each tile's
     cells in one row of 32-bit words, log-odds in the low half and the
@@ -293,7 +312,7 @@ def _fill(cells, words, src_words, src_tables, stx0, sty0, shift, res, src_p, in
         at = np.empty(cells_n, np.int32)
         _lookup(kidx, at, shift, u0, v0, c, s, one, step_u, step_v, ty, tx, y0, x0, fw)
         for k in range(cells_n):
-            at[k] += kidx[k] * cells_n              # index into the footprint buffer
+            at[k] += kidx[k] * cells_n  # index into the footprint buffer
         footprint = np.empty((y1 - y0) * fw * cells_n, np.int32)
         moved = np.empty(cells_n, np.int32)
         hit_cells = np.empty(cells_n, np.int32)
@@ -305,9 +324,9 @@ def _fill(cells, words, src_words, src_tables, stx0, sty0, shift, res, src_p, in
                     u = ((sty - y0) * fw + stx - x0) * cells_n
                     sl = _src_slot(src_tables, q, sty - sty0, stx - stx0)
                     if sl < 0:
-                        footprint[u:u + cells_n] = 0
+                        footprint[u : u + cells_n] = 0
                     else:
-                        footprint[u:u + cells_n] = src_words[sl]
+                        footprint[u : u + cells_n] = src_words[sl]
             nh = 0
             for k in range(cells_n):
                 moved[k] = footprint[at[k]]
@@ -337,8 +356,16 @@ _fill_serial = nb.njit(cache=True)(_fill.py_func)
 _PARALLEL_TILES = 16
 
 
-def transfer(dst: TiledMaps, src: TiledMaps, dst_particles, src_particles, transform,
-             l_min: float, l_max: float, defer: bool = False) -> int:
+def transfer(
+    dst: TiledMaps,
+    src: TiledMaps,
+    dst_particles,
+    src_particles,
+    transform,
+    l_min: float,
+    l_max: float,
+    defer: bool = False,
+) -> int:
     """Add to the map of dst particle dst_particles[k] the map of src
     particle src_particles[k], moved by `transform` (the pose of src's
     frame in dst's): the same result as adding
@@ -362,7 +389,7 @@ def transfer(dst: TiledMaps, src: TiledMaps, dst_particles, src_particles, trans
     if not len(dst_p) or not (rows >= 0).any():
         return 0
     res, size = src.resolution, src.tile_size
-    present = np.argwhere((rows >= 0).any(axis=0))                 # (jy, jx) of the union
+    present = np.argwhere((rows >= 0).any(axis=0))  # (jy, jx) of the union
     (jy0, jx0), (jy1, jx1) = present.min(axis=0), present.max(axis=0) + 1
     stx0, sty0 = (int(v) for v in src.tile_origin)
     lo = np.array([(stx0 + jx0) * size, (sty0 + jy0) * size], float) * res
@@ -378,16 +405,30 @@ def transfer(dst: TiledMaps, src: TiledMaps, dst_particles, src_particles, trans
     rep = np.empty((len(src_p), box[1] - box[0], box[3] - box[2]), np.int32)
     _signatures(src.tables, stx0, sty0, src.shift, res, src_p, inv, box, rep)
     none = np.empty((0, _JOB_FIELDS), np.int64)
-    count, fresh, _ = _plan(dst.refcount, dst.pending, dst.free, dst.counters, dst.tables, tx0, ty0, dst_p, box,
-                            rep, False, none, np.empty(0, np.int32))
+    count, fresh, _ = _plan(
+        dst.refcount,
+        dst.pending,
+        dst.free,
+        dst.counters,
+        dst.tables,
+        tx0,
+        ty0,
+        dst_p,
+        box,
+        rep,
+        False,
+        none,
+        np.empty(0, np.int32),
+    )
     # Deferred, the fresh tiles' memory is committed when first written: by
     # their fills, or, for tiles whose particles die first, by whatever tile
     # takes the slot next.
     dst.reserve(fresh, commit=not defer)
     jobs = np.empty((count, _JOB_FIELDS), np.int64)
     released = np.empty(int(np.count_nonzero(rep >= 0)), np.int32)
-    n_jobs, _, n_rel = _plan(dst.refcount, dst.pending, dst.free, dst.counters, dst.tables, tx0, ty0, dst_p, box,
-                             rep, True, jobs, released)
+    n_jobs, _, n_rel = _plan(
+        dst.refcount, dst.pending, dst.free, dst.counters, dst.tables, tx0, ty0, dst_p, box, rep, True, jobs, released
+    )
     jobs = jobs[:n_jobs][np.lexsort((jobs[:n_jobs, 2], jobs[:n_jobs, 4], jobs[:n_jobs, 3]))]
     lim = (int(round(l_min * LO_SCALE)), int(round(l_max * LO_SCALE)))
     fill = _Fill(src, stx0, sty0, res, src_p, inv, box, jobs, lim)
@@ -430,8 +471,25 @@ class _Fill:
         src = self.src
         # A few tiles (a deferred fill on first read) cost less than waking the threads.
         kernel = _fill if len(tiles) > _PARALLEL_TILES else _fill_serial
-        kernel(cells_flat, _words(dst), _words(src), src.tables, self.stx0, self.sty0, src.shift, self.res,
-               self.src_p, self.inv, self.box, jobs, groups, tiles, order, self.lim[0], self.lim[1])
+        kernel(
+            cells_flat,
+            _words(dst),
+            _words(src),
+            src.tables,
+            self.stx0,
+            self.sty0,
+            src.shift,
+            self.res,
+            self.src_p,
+            self.inv,
+            self.box,
+            jobs,
+            groups,
+            tiles,
+            order,
+            self.lim[0],
+            self.lim[1],
+        )
 
 
 class DeferredFills:
@@ -454,7 +512,7 @@ class DeferredFills:
     def __init__(self, maps: TiledMaps):
         self.maps = maps
         self.fills: list[_Fill | None] = []
-        self.left: list[int] = []          # jobs of each transfer still pending
+        self.left: list[int] = []  # jobs of each transfer still pending
         self.open = 0
         self.seconds = 0.0
         self.filled = 0
@@ -489,8 +547,11 @@ class DeferredFills:
         want = np.unique(slots[pending[slots] >= 0])
         if not len(want):
             return
-        phase = (self.timer.phase("deferred_fusion", carve=True, completes="integration")
-                 if self.timer is not None else nullcontext())
+        phase = (
+            self.timer.phase("deferred_fusion", carve=True, completes="integration")
+            if self.timer is not None
+            else nullcontext()
+        )
         with phase:
             self._fill_now(want)
 
@@ -511,7 +572,7 @@ class DeferredFills:
             frontier = np.setdiff1d(olds, want)
             want = np.union1d(want, frontier)
         which = pending[want]
-        for k in np.unique(which):            # oldest transfer first
+        for k in np.unique(which):  # oldest transfer first
             rows = np.sort(maps.pending_job[want[which == k]])
             self.fills[k].run(maps, rows)
             self._finish(k, rows)
@@ -521,14 +582,16 @@ class DeferredFills:
     def _finish(self, k: int, rows: np.ndarray) -> None:
         """Jobs `rows` of transfer k are done (filled or dropped)."""
         maps = self.maps
-        jobs = self.fills[k].jobs[rows]
+        fill = self.fills[k]
+        assert fill is not None  # a transfer's jobs finish once
+        jobs = fill.jobs[rows]
         targets, olds = jobs[:, 0], jobs[:, 1]
         maps.pending[targets] = -1
         maps.pending_job[targets] = -1
         self.open -= len(targets)
         self.left[k] -= len(targets)
         if self.left[k] == 0:
-            self.fills[k] = None           # lets go of the source pool
+            self.fills[k] = None  # lets go of the source pool
         self._release(olds[(olds >= 0) & (olds != targets)])
 
     def _release(self, olds: np.ndarray) -> None:
@@ -567,8 +630,13 @@ def warm_up() -> None:
     """Compile (or load from numba's cache) the kernels on a toy pool, so
     that the first merge's timing is the merge's."""
     a, b = TiledMaps(1, 0.05, 4, capacity=4), TiledMaps(1, 0.05, 4, capacity=4)
-    grid = DenseGrid(np.full((2, 2), 0.5, np.float32), (0.0, 0.0), 0.05, hits=np.ones((2, 2), np.int32),
-                     mean=np.full((2, 2, 2), 0.5, np.float32))
+    grid = DenseGrid(
+        np.full((2, 2), 0.5, np.float32),
+        (0.0, 0.0),
+        0.05,
+        hits=np.ones((2, 2), np.int32),
+        mean=np.full((2, 2, 2), 0.5, np.float32),
+    )
     b.add(grid, -20.0, 20.0)
     transfer(a, b, [0], [0], (0.1, 0.0, 0.3), -20.0, 20.0)
     add_grids(a, [grid], [0], -20.0, 20.0)

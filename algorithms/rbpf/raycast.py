@@ -1,6 +1,7 @@
 """Map update: every beam of a scan, ray cast into each particle's grid
 (cells along the beam become freer, the end cell more occupied), writing
 through copy on write into the shared tile pool of `grid.TiledMaps`."""
+
 from __future__ import annotations
 
 import math
@@ -8,8 +9,23 @@ import math
 import numba as nb
 import numpy as np
 
-from .grid import (CH_HITS, CH_LO, HITS_MAX, HITS_SHIFT, LO_SCALE, MEAN_BITS, MEAN_MASK, MEAN_STEPS,
-                   FREE_TOP, USED, TiledMaps, alloc_slot, clear_tile, copy_tile, pack_hits)
+from .grid import (
+    CH_HITS,
+    CH_LO,
+    FREE_TOP,
+    HITS_MAX,
+    HITS_SHIFT,
+    LO_SCALE,
+    MEAN_BITS,
+    MEAN_MASK,
+    MEAN_STEPS,
+    USED,
+    TiledMaps,
+    alloc_slot,
+    clear_tile,
+    copy_tile,
+    pack_hits,
+)
 
 
 @nb.njit(cache=True, inline="always")
@@ -46,8 +62,24 @@ def _beam(r, usable, range_min, range_max, clear_no_return):
 
 
 @nb.njit(cache=True, parallel=True)
-def _pending_under(tables, pending, wanted, tx0, ty0, shift, res, particles, poses, ranges, cos_a, sin_a,
-                   usable, range_min, range_max, clear_no_return):
+def _pending_under(
+    tables,
+    pending,
+    wanted,
+    tx0,
+    ty0,
+    shift,
+    res,
+    particles,
+    poses,
+    ranges,
+    cos_a,
+    sin_a,
+    usable,
+    range_min,
+    range_max,
+    clear_no_return,
+):
     """Mark in `wanted` every tile awaiting a deferred fill that the rays of
     `_integrate` could write. The line between two points half a tile apart
     lies in their bounding box, and a ray's cells lie within one cell of its
@@ -92,9 +124,31 @@ def _pending_under(tables, pending, wanted, tx0, ty0, shift, res, particles, pos
 
 
 @nb.njit(cache=True)
-def _integrate(cells, refcount, free, counters, tables, tx0, ty0, shift, res,
-               particles, poses, ranges, cos_a, sin_a, usable, range_min, range_max, clear_no_return,
-               l_free, l_occ, l_min, l_max, start):
+def _integrate(
+    cells,
+    refcount,
+    free,
+    counters,
+    tables,
+    tx0,
+    ty0,
+    shift,
+    res,
+    particles,
+    poses,
+    ranges,
+    cos_a,
+    sin_a,
+    usable,
+    range_min,
+    range_max,
+    clear_no_return,
+    l_free,
+    l_occ,
+    l_min,
+    l_max,
+    start,
+):
     """Ray cast particles[start:]; returns where it stopped (the pool is
     short of free tiles)."""
     n_beams = ranges.shape[0]
@@ -104,7 +158,7 @@ def _integrate(cells, refcount, free, counters, tables, tx0, ty0, shift, res,
     tx_n = tables.shape[2]
     inv = 1.0 / res
     ends = np.empty((n_beams, 2), np.float64)
-    kind = np.zeros(n_beams, np.int8)   # 0 skip, 1 hit, 2 free only
+    kind = np.zeros(n_beams, np.int8)  # 0 skip, 1 hit, 2 free only
     for k in range(start, particles.shape[0]):
         p = particles[k]
         x = poses[k, 0]
@@ -204,8 +258,9 @@ def _integrate(cells, refcount, free, counters, tables, tx0, ty0, shift, res,
     return particles.shape[0]
 
 
-def scan_bounds(poses: np.ndarray, ranges: np.ndarray, cos_a: np.ndarray, sin_a: np.ndarray,
-                usable: float) -> tuple[np.ndarray, np.ndarray]:
+def scan_bounds(
+    poses: np.ndarray, ranges: np.ndarray, cos_a: np.ndarray, sin_a: np.ndarray, usable: float
+) -> tuple[np.ndarray, np.ndarray]:
     """(lo_xy, hi_xy) of all rays of a scan from every pose in `poses`."""
     r = np.minimum(np.where(np.isfinite(ranges), ranges, usable), usable)
     lx, ly = r * cos_a, r * sin_a
@@ -217,10 +272,23 @@ def scan_bounds(poses: np.ndarray, ranges: np.ndarray, cos_a: np.ndarray, sin_a:
     return lo, hi
 
 
-def integrate_scan(maps: TiledMaps, poses: np.ndarray, ranges: np.ndarray, cos_a: np.ndarray,
-                   sin_a: np.ndarray, *, usable_range: float, range_min: float, range_max: float,
-                   clear_no_return: bool, l_free: float, l_occ: float, l_min: float, l_max: float,
-                   particles=None) -> None:
+def integrate_scan(
+    maps: TiledMaps,
+    poses: np.ndarray,
+    ranges: np.ndarray,
+    cos_a: np.ndarray,
+    sin_a: np.ndarray,
+    *,
+    usable_range: float,
+    range_min: float,
+    range_max: float,
+    clear_no_return: bool,
+    l_free: float,
+    l_occ: float,
+    l_min: float,
+    l_max: float,
+    particles=None,
+) -> None:
     """Insert one scan into the maps of `particles` (default 0 .. len(poses) - 1),
     particle particles[k] seen from poses[k]. Beams at or beyond `usable_range` (and beams with
     no return, if `clear_no_return`: up to range_max at most) clear free space up to it and mark no
@@ -230,8 +298,11 @@ def integrate_scan(maps: TiledMaps, poses: np.ndarray, ranges: np.ndarray, cos_a
     if particles is None:
         particles = np.arange(len(poses))
     particles = np.ascontiguousarray(particles, dtype=np.int64)
-    if particles.shape != (len(poses),) or len(particles) and not (
-            0 <= particles.min() and particles.max() < maps.n and len(np.unique(particles)) == len(particles)):
+    if (
+        particles.shape != (len(poses),)
+        or len(particles)
+        and not (0 <= particles.min() and particles.max() < maps.n and len(np.unique(particles)) == len(particles))
+    ):
         raise ValueError("particles: need one distinct particle index per pose")
     lo, hi = scan_bounds(poses, ranges, cos_a, sin_a, min(usable_range, range_max))
     maps.cover(lo, hi)
@@ -240,17 +311,52 @@ def integrate_scan(maps: TiledMaps, poses: np.ndarray, ranges: np.ndarray, cos_a
     if maps.has_pending():
         # The tiles the rays will write must hold their deferred fills first.
         wanted = np.zeros(maps.capacity, np.uint8)
-        _pending_under(maps.tables, maps.pending, wanted, int(maps.tile_origin[0]), int(maps.tile_origin[1]),
-                       maps.shift, maps.resolution, particles, poses, ranges, cos_a, sin_a, float(usable_range),
-                       float(range_min), float(range_max), bool(clear_no_return))
+        _pending_under(
+            maps.tables,
+            maps.pending,
+            wanted,
+            int(maps.tile_origin[0]),
+            int(maps.tile_origin[1]),
+            maps.shift,
+            maps.resolution,
+            particles,
+            poses,
+            ranges,
+            cos_a,
+            sin_a,
+            float(usable_range),
+            float(range_min),
+            float(range_max),
+            bool(clear_no_return),
+        )
         maps.materialise(np.flatnonzero(wanted))
     start = 0
     while start < len(poses):
-        start = _integrate(maps.cells, maps.refcount, maps.free, maps.counters, maps.tables,
-                           int(maps.tile_origin[0]), int(maps.tile_origin[1]), maps.shift,
-                           maps.resolution, particles, poses, ranges, cos_a, sin_a, float(usable_range),
-                           float(range_min), float(range_max), bool(clear_no_return),
-                           q(l_free), q(l_occ), q(l_min), q(l_max), start)
+        start = _integrate(
+            maps.cells,
+            maps.refcount,
+            maps.free,
+            maps.counters,
+            maps.tables,
+            int(maps.tile_origin[0]),
+            int(maps.tile_origin[1]),
+            maps.shift,
+            maps.resolution,
+            particles,
+            poses,
+            ranges,
+            cos_a,
+            sin_a,
+            float(usable_range),
+            float(range_min),
+            float(range_max),
+            bool(clear_no_return),
+            q(l_free),
+            q(l_occ),
+            q(l_min),
+            q(l_max),
+            start,
+        )
         if start < len(poses):
             # The kernel stopped before a particle whose rays might need more
             # fresh tiles than the pool has; room for a few particles' worth.

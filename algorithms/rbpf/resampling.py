@@ -1,5 +1,6 @@
 """Weights from log-weights, the effective sample size, and low-variance
 (systematic) resampling."""
+
 from __future__ import annotations
 
 import numpy as np

@@ -26,6 +26,7 @@ the climb's steps are mostly smaller than a cell, so an endpoint landing
 in a remembered cell reads no map. Measured in tests/benchmarks/RESULTS.md
 ("Engine").
 """
+
 from __future__ import annotations
 
 import math
@@ -36,11 +37,11 @@ import numpy as np
 
 from .grid import CH_HITS, CH_LO, HITS_SHIFT, LO_SCALE, MEAN_BITS, MEAN_MASK, MEAN_STEPS, TiledMaps, slot_at
 
-_SECTOR = math.sin(math.pi / 8)   # beam direction components below it round to 0
+_SECTOR = math.sin(math.pi / 8)  # beam direction components below it round to 0
 # A candidate whose score provably stays below the best by more than this
 # is given up early (far above the rounding of a sum of a few hundred terms).
 _SLACK = 1e-6
-_WAYS = 3      # neighbourhoods remembered per beam: the headings of a round
+_WAYS = 3  # neighbourhoods remembered per beam: the headings of a round
 
 
 @nb.njit(cache=True, inline="always")
@@ -83,9 +84,31 @@ def _new_memo(n_beams, kernel):
 
 
 @nb.njit(cache=True)
-def _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, beams,
-              occ, kernel, free_check, same_surface2, use_mean, score_sigma, likelihood_sigma,
-              null_likelihood, pending, wanted, missed, memo, beat=-np.inf):
+def _evaluate(
+    cells,
+    tables,
+    p,
+    tx0,
+    ty0,
+    shift,
+    res,
+    x,
+    y,
+    beams,
+    occ,
+    kernel,
+    free_check,
+    same_surface2,
+    use_mean,
+    score_sigma,
+    likelihood_sigma,
+    null_likelihood,
+    pending,
+    wanted,
+    missed,
+    memo,
+    beat=-np.inf,
+):
     """(score, log-likelihood) of particle p's map for the scan `beams`
     (from `_rotate`) seen from (x, y). A tile whose deferred fill is still
     pending (pending[slot] >= 0) is not read correctly: it is marked in
@@ -105,7 +128,7 @@ def _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, beams,
     no_hit = null_likelihood / likelihood_sigma
     n = beams.shape[1]
     for b in range(n):
-        if score + (n - b) < beat:      # each beam adds at most 1
+        if score + (n - b) < beat:  # each beam adds at most 1
             return -1.0, lik
         hx = x + beams[0, b]
         hy = y + beams[1, b]
@@ -128,14 +151,37 @@ def _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, beams,
             keys[b, way, 0] = ix
             keys[b, way, 1] = iy
             keys[b, way, 2] = step
-            count[b, way] = _explaining(cells, tables, p, tx0, ty0, shift, res, ix, iy, fx, fy, occ, kernel,
-                                        margin, size, mask, free_check, same_surface2, use_mean, pending, wanted,
-                                        missed, points[b, way])
+            count[b, way] = _explaining(
+                cells,
+                tables,
+                p,
+                tx0,
+                ty0,
+                shift,
+                res,
+                ix,
+                iy,
+                fx,
+                fy,
+                occ,
+                kernel,
+                margin,
+                size,
+                mask,
+                free_check,
+                same_surface2,
+                use_mean,
+                pending,
+                wanted,
+                missed,
+                points[b, way],
+            )
         used[b, way] = clock[0]
         best = np.inf
         for j in range(count[b, way]):
-            d2 = (hx - points[b, way, j, 0]) * (hx - points[b, way, j, 0]) + \
-                 (hy - points[b, way, j, 1]) * (hy - points[b, way, j, 1])
+            d2 = (hx - points[b, way, j, 0]) * (hx - points[b, way, j, 0]) + (hy - points[b, way, j, 1]) * (
+                hy - points[b, way, j, 1]
+            )
             if d2 < best:
                 best = d2
         if best < np.inf:
@@ -147,8 +193,31 @@ def _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, beams,
 
 
 @nb.njit(cache=True, inline="always")
-def _explaining(cells, tables, p, tx0, ty0, shift, res, ix, iy, fx, fy, occ, kernel, margin, size, mask,
-                free_check, same_surface2, use_mean, pending, wanted, missed, points):
+def _explaining(
+    cells,
+    tables,
+    p,
+    tx0,
+    ty0,
+    shift,
+    res,
+    ix,
+    iy,
+    fx,
+    fy,
+    occ,
+    kernel,
+    margin,
+    size,
+    mask,
+    free_check,
+    same_surface2,
+    use_mean,
+    pending,
+    wanted,
+    missed,
+    points,
+):
     """Write into `points` the points that can explain an endpoint in cell
     (ix, iy) of particle p's map, whose step back towards the sensor is
     (fx, fy): the occupied cells within `kernel`, at the mean of their
@@ -170,7 +239,7 @@ def _explaining(cells, tables, p, tx0, ty0, shift, res, ix, iy, fx, fy, occ, ker
             slot = tile if one_tile else slot_at(tables, p, tx0, ty0, shift, cx, cy)
             if slot < 0:
                 continue
-            if not one_tile and _awaits(pending, slot):    # one tile: tested above
+            if not one_tile and _awaits(pending, slot):  # one tile: tested above
                 wanted[slot] = 1
                 missed[p] = 1
             lx = cx & mask
@@ -216,9 +285,37 @@ def _wrap(a):
 
 
 @nb.njit(cache=True)
-def _climb(cells, tables, p, tx0, ty0, shift, res, x0, y0, th0, r, cos_a, sin_a, occ, kernel,
-           free_check, same_surface2, use_mean, score_sigma, likelihood_sigma, null_likelihood,
-           linear_step, angular_step, refinements, max_rounds, pending, wanted, missed, memo):
+def _climb(
+    cells,
+    tables,
+    p,
+    tx0,
+    ty0,
+    shift,
+    res,
+    x0,
+    y0,
+    th0,
+    r,
+    cos_a,
+    sin_a,
+    occ,
+    kernel,
+    free_check,
+    same_surface2,
+    use_mean,
+    score_sigma,
+    likelihood_sigma,
+    null_likelihood,
+    linear_step,
+    angular_step,
+    refinements,
+    max_rounds,
+    pending,
+    wanted,
+    missed,
+    memo,
+):
     """GMapping's ScanMatcher::optimize: best pose and its score (given up
     once the particle has read a pending tile: it is matched again)."""
     x, y, th = x0, y0, th0
@@ -226,9 +323,30 @@ def _climb(cells, tables, p, tx0, ty0, shift, res, x0, y0, th0, r, cos_a, sin_a,
     here = np.empty((4, r.shape[0]))
     turned = np.empty((4, r.shape[0]))
     _rotate(th, r, cos_a, sin_a, here)
-    current, _ = _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, here,
-                           occ, kernel, free_check, same_surface2, use_mean, score_sigma, likelihood_sigma,
-                           null_likelihood, pending, wanted, missed, memo)
+    current, _ = _evaluate(
+        cells,
+        tables,
+        p,
+        tx0,
+        ty0,
+        shift,
+        res,
+        x,
+        y,
+        here,
+        occ,
+        kernel,
+        free_check,
+        same_surface2,
+        use_mean,
+        score_sigma,
+        likelihood_sigma,
+        null_likelihood,
+        pending,
+        wanted,
+        missed,
+        memo,
+    )
     best = -1.0
     ld = linear_step
     ad = angular_step
@@ -266,9 +384,31 @@ def _climb(cells, tables, p, tx0, ty0, shift, res, x0, y0, th0, r, cos_a, sin_a,
             if move >= 4:
                 _rotate(cth, r, cos_a, sin_a, turned)
                 beams = turned
-            sc, _ = _evaluate(cells, tables, p, tx0, ty0, shift, res, cx, cy, beams,
-                              occ, kernel, free_check, same_surface2, use_mean, score_sigma, likelihood_sigma,
-                              null_likelihood, pending, wanted, missed, memo, current - _SLACK)
+            sc, _ = _evaluate(
+                cells,
+                tables,
+                p,
+                tx0,
+                ty0,
+                shift,
+                res,
+                cx,
+                cy,
+                beams,
+                occ,
+                kernel,
+                free_check,
+                same_surface2,
+                use_mean,
+                score_sigma,
+                likelihood_sigma,
+                null_likelihood,
+                pending,
+                wanted,
+                missed,
+                memo,
+                current - _SLACK,
+            )
             if sc > current:
                 current = sc
                 bx, by, bth = cx, cy, cth
@@ -284,24 +424,99 @@ def _climb(cells, tables, p, tx0, ty0, shift, res, x0, y0, th0, r, cos_a, sin_a,
 
 
 @nb.njit(cache=True, parallel=True)
-def _match_all(cells, tables, tx0, ty0, shift, res, poses, r, cos_a, sin_a, occ, kernel, free_check,
-               same_surface2, use_mean, score_sigma, likelihood_sigma, null_likelihood, linear_step, angular_step,
-               refinements, max_rounds, min_score, out, which, pending, wanted, missed):
+def _match_all(
+    cells,
+    tables,
+    tx0,
+    ty0,
+    shift,
+    res,
+    poses,
+    r,
+    cos_a,
+    sin_a,
+    occ,
+    kernel,
+    free_check,
+    same_surface2,
+    use_mean,
+    score_sigma,
+    likelihood_sigma,
+    null_likelihood,
+    linear_step,
+    angular_step,
+    refinements,
+    max_rounds,
+    min_score,
+    out,
+    which,
+    pending,
+    wanted,
+    missed,
+):
     for i in nb.prange(which.shape[0]):
         p = which[i]
         memo = _new_memo(r.shape[0], kernel)
-        x, y, th, sc, rounds = _climb(cells, tables, p, tx0, ty0, shift, res, poses[p, 0], poses[p, 1],
-                              poses[p, 2], r, cos_a, sin_a, occ, kernel, free_check, same_surface2, use_mean,
-                              score_sigma, likelihood_sigma, null_likelihood, linear_step,
-                              angular_step, refinements, max_rounds, pending, wanted, missed, memo)
+        x, y, th, sc, rounds = _climb(
+            cells,
+            tables,
+            p,
+            tx0,
+            ty0,
+            shift,
+            res,
+            poses[p, 0],
+            poses[p, 1],
+            poses[p, 2],
+            r,
+            cos_a,
+            sin_a,
+            occ,
+            kernel,
+            free_check,
+            same_surface2,
+            use_mean,
+            score_sigma,
+            likelihood_sigma,
+            null_likelihood,
+            linear_step,
+            angular_step,
+            refinements,
+            max_rounds,
+            pending,
+            wanted,
+            missed,
+            memo,
+        )
         matched = sc > min_score
         if not matched:
             x, y, th = poses[p, 0], poses[p, 1], poses[p, 2]
         beams = np.empty((4, r.shape[0]))
         _rotate(th, r, cos_a, sin_a, beams)
-        _, lik = _evaluate(cells, tables, p, tx0, ty0, shift, res, x, y, beams, occ,
-                           kernel, free_check, same_surface2, use_mean, score_sigma, likelihood_sigma,
-                           null_likelihood, pending, wanted, missed, memo)
+        _, lik = _evaluate(
+            cells,
+            tables,
+            p,
+            tx0,
+            ty0,
+            shift,
+            res,
+            x,
+            y,
+            beams,
+            occ,
+            kernel,
+            free_check,
+            same_surface2,
+            use_mean,
+            score_sigma,
+            likelihood_sigma,
+            null_likelihood,
+            pending,
+            wanted,
+            missed,
+            memo,
+        )
         out[p, 0] = x
         out[p, 1] = y
         out[p, 2] = th
@@ -328,8 +543,9 @@ class MatchResult:
     rounds: np.ndarray
 
 
-def match_scan(maps: TiledMaps, poses: np.ndarray, ranges: np.ndarray, cos_a: np.ndarray,
-               sin_a: np.ndarray, params) -> MatchResult:
+def match_scan(
+    maps: TiledMaps, poses: np.ndarray, ranges: np.ndarray, cos_a: np.ndarray, sin_a: np.ndarray, params
+) -> MatchResult:
     """Refine poses[p] (N, 3) of every particle against its own map with the
     beams (ranges, cos, sin of their angles) that end on something.
     Particles that read tiles still awaiting a deferred fill are matched
@@ -343,23 +559,51 @@ def match_scan(maps: TiledMaps, poses: np.ndarray, ranges: np.ndarray, cos_a: np
     while len(which):
         wanted = np.zeros(maps.capacity if len(pending) else 0, np.uint8)
         missed = np.zeros(len(poses), np.uint8)
-        _match_all(maps.cells, maps.tables, int(maps.tile_origin[0]), int(maps.tile_origin[1]),
-                   maps.shift, maps.resolution, poses,
-                   np.ascontiguousarray(ranges, dtype=np.float64), np.ascontiguousarray(cos_a),
-                   np.ascontiguousarray(sin_a), occ, int(params.kernel), bool(params.free_check),
-                   float(params.same_surface) ** 2, bool(params.use_cell_mean), float(params.score_sigma),
-                   float(params.likelihood_sigma), float(params.null_likelihood), float(params.linear_step),
-                   float(params.angular_step), int(params.refinements), int(params.max_rounds),
-                   float(params.min_score), out, which, pending, wanted, missed)
+        _match_all(
+            maps.cells,
+            maps.tables,
+            int(maps.tile_origin[0]),
+            int(maps.tile_origin[1]),
+            maps.shift,
+            maps.resolution,
+            poses,
+            np.ascontiguousarray(ranges, dtype=np.float64),
+            np.ascontiguousarray(cos_a),
+            np.ascontiguousarray(sin_a),
+            occ,
+            int(params.kernel),
+            bool(params.free_check),
+            float(params.same_surface) ** 2,
+            bool(params.use_cell_mean),
+            float(params.score_sigma),
+            float(params.likelihood_sigma),
+            float(params.null_likelihood),
+            float(params.linear_step),
+            float(params.angular_step),
+            int(params.refinements),
+            int(params.max_rounds),
+            float(params.min_score),
+            out,
+            which,
+            pending,
+            wanted,
+            missed,
+        )
         which = np.flatnonzero(missed)
         if len(which):
             maps.materialise(np.flatnonzero(wanted))
-    return MatchResult(poses=out[:, :3].copy(), score=out[:, 3].copy(), log_likelihood=out[:, 4].copy(),
-                       matched=out[:, 5] > 0.5, rounds=out[:, 6].astype(np.int64))
+    return MatchResult(
+        poses=out[:, :3].copy(),
+        score=out[:, 3].copy(),
+        log_likelihood=out[:, 4].copy(),
+        matched=out[:, 5] > 0.5,
+        rounds=out[:, 6].astype(np.int64),
+    )
 
 
-def scan_likelihood(maps: TiledMaps, poses: np.ndarray, ranges: np.ndarray, cos_a: np.ndarray,
-                    sin_a: np.ndarray, params) -> tuple[np.ndarray, np.ndarray]:
+def scan_likelihood(
+    maps: TiledMaps, poses: np.ndarray, ranges: np.ndarray, cos_a: np.ndarray, sin_a: np.ndarray, params
+) -> tuple[np.ndarray, np.ndarray]:
     """(score, log-likelihood) of the scan at fixed poses, without matching."""
     out = np.empty((len(poses), 2))
     occ = int(round(params.occupied_threshold * LO_SCALE))
@@ -370,10 +614,28 @@ def scan_likelihood(maps: TiledMaps, poses: np.ndarray, ranges: np.ndarray, cos_
     beams = np.empty((4, len(r)))
     for p, (x, y, th) in enumerate(np.asarray(poses, dtype=np.float64)):
         _rotate(float(th), r, cos_a, sin_a, beams)
-        out[p] = _evaluate(maps.cells, maps.tables, p, int(maps.tile_origin[0]),
-                           int(maps.tile_origin[1]), maps.shift, maps.resolution, x, y, beams, occ,
-                           int(params.kernel), bool(params.free_check), float(params.same_surface) ** 2,
-                           bool(params.use_cell_mean), float(params.score_sigma), float(params.likelihood_sigma),
-                           float(params.null_likelihood), _NOTHING_PENDING,
-                           wanted, missed, _new_memo(len(r), int(params.kernel)))
+        out[p] = _evaluate(
+            maps.cells,
+            maps.tables,
+            p,
+            int(maps.tile_origin[0]),
+            int(maps.tile_origin[1]),
+            maps.shift,
+            maps.resolution,
+            x,
+            y,
+            beams,
+            occ,
+            int(params.kernel),
+            bool(params.free_check),
+            float(params.same_surface) ** 2,
+            bool(params.use_cell_mean),
+            float(params.score_sigma),
+            float(params.likelihood_sigma),
+            float(params.null_likelihood),
+            _NOTHING_PENDING,
+            wanted,
+            missed,
+            _new_memo(len(r), int(params.kernel)),
+        )
     return out[:, 0], out[:, 1]

@@ -14,15 +14,16 @@ Fallbacks: where address space cannot be reserved (strict overcommit, an
 address-space limit), a numpy array grown by resize; on kernels before
 5.14 (no populate call), the pages fault in on first write.
 """
+
 from __future__ import annotations
 
 import mmap
 
 import numpy as np
 
-_MAP_NORESERVE = 0x4000               # Linux; absent from Python's mmap module before 3.13
-_MADV_POPULATE_WRITE = 23             # Linux 5.14+
-RESERVED_BYTES = 1 << 36              # 64 GiB of address space per pool, not memory
+_MAP_NORESERVE = 0x4000  # Linux; absent from Python's mmap module before 3.13
+_MADV_POPULATE_WRITE = 23  # Linux 5.14+
+RESERVED_BYTES = 1 << 36  # 64 GiB of address space per pool, not memory
 # False: every pool is a numpy array grown by resize (the benchmark's side
 # by side comparison sets it).
 MAPPED = True
@@ -39,7 +40,7 @@ class GrowingRows:
         self.dtype = np.dtype(dtype)
         self.row_bytes = int(np.prod(self.row_shape)) * self.dtype.itemsize
         self._map: mmap.mmap | None = None
-        self._committed = 0                       # bytes grown into (populated, or left to fault in)
+        self._committed = 0  # bytes grown into (populated, or left to fault in)
         rows = max(int(rows), 0)
         if MAPPED:
             size = max(int(reserved_bytes), _page_ceil(rows * self.row_bytes))
@@ -49,7 +50,7 @@ class GrowingRows:
                 self._map = None
             if self._map is not None:
                 try:
-                    self._map.madvise(mmap.MADV_HUGEPAGE)     # fewer, larger pages to commit
+                    self._map.madvise(mmap.MADV_HUGEPAGE)  # fewer, larger pages to commit
                 except (OSError, AttributeError):
                     pass
         if self._map is None:
@@ -63,6 +64,7 @@ class GrowingRows:
         return self._map is not None
 
     def _view(self, rows: int) -> np.ndarray:
+        assert self._map is not None
         flat = np.frombuffer(self._map, self.dtype, count=rows * self.row_bytes // self.dtype.itemsize)
         return flat.reshape((rows,) + self.row_shape)
 
@@ -86,7 +88,7 @@ class GrowingRows:
                 try:
                     self._map.madvise(_MADV_POPULATE_WRITE, start, end - start)
                 except OSError:
-                    pass                    # older kernel: the pages fault in on first write
+                    pass  # older kernel: the pages fault in on first write
             self._committed = end
         self.array = self._view(rows)
         return self.array
@@ -94,7 +96,7 @@ class GrowingRows:
     def _move_to_larger(self, rows: int) -> np.ndarray:
         old = self.array
         bigger = GrowingRows(rows, self.row_shape, self.dtype, reserved_bytes=2 * rows * self.row_bytes)
-        bigger.array[:len(old)] = old
+        bigger.array[: len(old)] = old
         self.__dict__.update(bigger.__dict__)
         return self.array
 

@@ -8,6 +8,7 @@ starts a new landmark when every landmark is beyond `new_landmark_gate`;
 in between it is ambiguous and dropped (a landmark initialised from a
 measurement that belongs to a known one would duplicate it).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -22,8 +23,18 @@ def nearest_landmark(filt, robot_slot: int, z: np.ndarray) -> tuple[int | None, 
     keys = list(filt.landmarks)
     slots = np.array([filt.landmarks[k] for k in keys], dtype=np.int64)
     s = filt.state
-    d2 = innovation_distances(filt.code, s.x, s.P, robot_slot, slots, float(z[0]), float(z[1]),
-                              filt.params.range_var(float(z[0])), filt.bearing_var, filt.ut_array)
+    d2 = innovation_distances(
+        filt.code,
+        s.x,
+        s.P,
+        robot_slot,
+        slots,
+        float(z[0]),
+        float(z[1]),
+        filt.params.range_var(float(z[0])),
+        filt.bearing_var,
+        filt.ut_array,
+    )
     j = int(np.argmin(d2))
     p = filt.params
     if d2[j] <= p.association_gate:
@@ -35,7 +46,7 @@ def nearest_landmark(filt, robot_slot: int, z: np.ndarray) -> tuple[int | None, 
 
 def match_duplicates(d2: np.ndarray, gate: float) -> list[tuple[int, int]]:
     """Greedy one-to-one pairs (i, j) of smallest d2[i, j] within `gate`."""
-    pairs = []
+    pairs: list[tuple[int, int]] = []
     if d2.size == 0:
         return pairs
     d2 = d2.copy()

@@ -2,6 +2,7 @@
 block structure as `ukf_slam`, linearised with the analytic Jacobians of
 `models` at the mean instead of sigma points. Same signatures, so the
 filter swaps one for the other and nothing else changes."""
+
 from __future__ import annotations
 
 import math
@@ -29,7 +30,7 @@ def _finite(a):
 
 
 @nb.njit(cache=True)
-def motion_step(pose, P, v, w, dt, q, ut, mean, A, cov):  # noqa: ARG001 (ut: same signature as the UKF)
+def motion_step(pose, P, v, w, dt, q, ut, mean, A, cov):  # ut unused: the same signature as the UKF
     var_s, var_phi = motion_noise(v, w, dt, q)
     mean[0], mean[1], mean[2] = motion(pose[0], pose[1], pose[2], v * dt, w * dt)
     G = np.empty((3, 2))
@@ -45,7 +46,7 @@ def motion_step(pose, P, v, w, dt, q, ut, mean, A, cov):  # noqa: ARG001 (ut: sa
 
 
 @nb.njit(cache=True)
-def landmark_init(pose, P, r, b, var_r, var_b, ut, mean, A, cov):  # noqa: ARG001
+def landmark_init(pose, P, r, b, var_r, var_b, ut, mean, A, cov):
     mean[0], mean[1] = inverse_observe(pose[0], pose[1], pose[2], r, b)
     Gz = np.empty((2, 2))
     inverse_observe_jacobians(pose[2], r, b, A, Gz)
@@ -60,7 +61,7 @@ def landmark_init(pose, P, r, b, var_r, var_b, ut, mean, A, cov):  # noqa: ARG00
 
 
 @nb.njit(cache=True)
-def observation(a, P, var_r, var_b, ut, zhat, H, S):  # noqa: ARG001
+def observation(a, P, var_r, var_b, ut, zhat, H, S):
     zhat[0], zhat[1] = observe(a[0], a[1], a[2], a[3], a[4])
     observe_jacobian(a[0], a[1], a[2], a[3], a[4], H)
     for u in range(2):

@@ -10,6 +10,7 @@ MRCLAM's slow robots (~0.1 m/s) a 0.5 s window moves them by a few cm.
 A pair whose two ranges disagree by more than `range_agreement` standard
 deviations of their difference is a misdetection and is skipped.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -22,14 +23,14 @@ from mrslam.core.streams import Dataset, RobotDetections, robot_name
 @dataclass(frozen=True)
 class Encounter:
     t: float
-    robot: str        # i, already in the common frame
-    newcomer: str     # j
-    r_ij: float       # i's measurement of j
+    robot: str  # i, already in the common frame
+    newcomer: str  # j
+    r_ij: float  # i's measurement of j
     b_ij: float
-    r_ji: float       # j's measurement of i
+    r_ji: float  # j's measurement of i
     b_ji: float
-    h_ij: float       # heading of j relative to i, NaN where not measured
-    gap: float        # seconds between the two detections
+    h_ij: float  # heading of j relative to i, NaN where not measured
+    gap: float  # seconds between the two detections
 
 
 class EncounterFinder:
@@ -50,8 +51,13 @@ class EncounterFinder:
                 if target in ds.robots and target != name:
                     self._rows[(name, target)] = np.flatnonzero(de.robot == idx)
 
+    def _detections(self, name: str) -> RobotDetections:
+        de = self.ds.robots[name].detections
+        assert de is not None, f"{name} has no detections"  # callers hold a row of them
+        return de
+
     def target(self, observer: str, row: int) -> str | None:
-        de = self.ds.robots[observer].detections
+        de = self._detections(observer)
         name = robot_name(de.robot[row])
         return name if name in self.ds.robots and name != observer else None
 
@@ -64,8 +70,7 @@ class EncounterFinder:
         back = self._rows.get((target, observer))
         if back is None or len(back) == 0:
             return None
-        de_o = self.ds.robots[observer].detections
-        de_t = self.ds.robots[target].detections
+        de_o, de_t = self._detections(observer), self._detections(target)
         t = float(de_o.t[row])
         times = de_t.t[back]
         ok = (times <= t) & (times >= t - self.window)
@@ -81,10 +86,18 @@ class EncounterFinder:
             i, j, ri, rj = observer, target, row, other
         else:
             i, j, ri, rj = target, observer, other, row
-        di, dj = self.ds.robots[i].detections, self.ds.robots[j].detections
-        return Encounter(t=t, robot=i, newcomer=j, r_ij=float(di.range[ri]), b_ij=float(di.bearing[ri]),
-                         r_ji=float(dj.range[rj]), b_ji=float(dj.bearing[rj]),
-                         h_ij=_heading(di, ri, dj, rj), gap=abs(float(de_o.t[row] - de_t.t[other])))
+        di, dj = self._detections(i), self._detections(j)
+        return Encounter(
+            t=t,
+            robot=i,
+            newcomer=j,
+            r_ij=float(di.range[ri]),
+            b_ij=float(di.bearing[ri]),
+            r_ji=float(dj.range[rj]),
+            b_ji=float(dj.bearing[rj]),
+            h_ij=_heading(di, ri, dj, rj),
+            gap=abs(float(de_o.t[row] - de_t.t[other])),
+        )
 
 
 def _heading(di: RobotDetections, ri: int, dj: RobotDetections, rj: int) -> float:

@@ -6,6 +6,7 @@ detections, each in robot order; so a landmark that several robots see at
 once updates the map robot by robot (the paper's sequential update), each
 update drawing its sigma points from the covariance the previous one left.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -79,8 +80,11 @@ def check_inputs(ds: Dataset) -> None:
                 raise InputError(f"{name}: landmarks.range <= 0 at row {k} (t={lm.t[k]:.6f} s)")
         if rs.detections is not None:
             de = rs.detections
-            for what, arr in (("detections.t", de.t), ("detections.range", de.range),
-                              ("detections.bearing", de.bearing)):
+            for what, arr in (
+                ("detections.t", de.t),
+                ("detections.range", de.range),
+                ("detections.bearing", de.bearing),
+            ):
                 _finite(name, what, arr, de.t)
 
 

@@ -6,6 +6,7 @@ function's own file, not the files of the jitted functions it calls: after
 editing `models`, `unscented`, `ukf_slam`, `ekf_slam` or `joint_gaussian`,
 delete `algorithms/ukf/__pycache__` or the loops here keep the old code.
 """
+
 from __future__ import annotations
 
 import numba as nb

@@ -21,6 +21,7 @@ paper); `fuse` first applies the constraint "both copies are one point" as
 a noise-free linear measurement, then drops the copy, so the common
 landmark gains what the newcomer knew about it.
 """
+
 from __future__ import annotations
 
 from collections import Counter
@@ -29,7 +30,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mrslam.algorithms.ukf.association import match_duplicates
-from mrslam.core.se2 import wrap
 from mrslam.algorithms.ukf.linearize import linearize
 from mrslam.algorithms.ukf.models import (
     compose_jacobians,
@@ -39,11 +39,12 @@ from mrslam.algorithms.ukf.models import (
 )
 from mrslam.algorithms.ukf.relative_pose import RelativePose
 from mrslam.algorithms.ukf.slam_filter import SlamFilter
+from mrslam.core.se2 import wrap
 
 
 @dataclass
 class IntegrationResult:
-    transformed: list[int] = field(default_factory=list)      # newcomer keys now in the common map
+    transformed: list[int] = field(default_factory=list)  # newcomer keys now in the common map
     duplicates: list[tuple[int, int]] = field(default_factory=list)  # (newcomer key, common key)
 
 
@@ -65,8 +66,9 @@ def _point_block_jac(a):
     return np.hstack([JT, Jm])
 
 
-def integrate(common: SlamFilter, local: SlamFilter, robot: str, newcomer: str, rel: RelativePose,
-              duplicates: str) -> IntegrationResult:
+def integrate(
+    common: SlamFilter, local: SlamFilter, robot: str, newcomer: str, rel: RelativePose, duplicates: str
+) -> IntegrationResult:
     kind, ut = common.kind, common.params.ut
     nc, nl = common.state.n, local.state.n
     xc, Pc = common.state.mean().copy(), common.state.cov().copy()
@@ -77,18 +79,18 @@ def integrate(common: SlamFilter, local: SlamFilter, robot: str, newcomer: str, 
     N = nc + 3 + nl
     S = np.zeros((N, N))
     S[:nc, :nc] = Pc
-    S[nc:nc + 3, nc:nc + 3] = rel.cov
-    S[nc + 3:, nc + 3:] = Pl
-    C_cT = Pc[:, si:si + 3] @ rel.A[:, 0:3].T
-    C_Tl = rel.A[:, 3:6] @ Pl[sj:sj + 3, :]
-    S[:nc, nc:nc + 3], S[nc:nc + 3, :nc] = C_cT, C_cT.T
-    S[nc:nc + 3, nc + 3:], S[nc + 3:, nc:nc + 3] = C_Tl, C_Tl.T
+    S[nc : nc + 3, nc : nc + 3] = rel.cov
+    S[nc + 3 :, nc + 3 :] = Pl
+    C_cT = Pc[:, si : si + 3] @ rel.A[:, 0:3].T
+    C_Tl = rel.A[:, 3:6] @ Pl[sj : sj + 3, :]
+    S[:nc, nc : nc + 3], S[nc : nc + 3, :nc] = C_cT, C_cT.T
+    S[nc : nc + 3, nc + 3 :], S[nc + 3 :, nc : nc + 3] = C_Tl, C_Tl.T
 
     blocks = [(None, sj, 3)] + [(key, local.landmarks[key], 2) for key in sorted(local.landmarks)]
     means, As, Qs = [], [], []
     for key, l0, d in blocks:
-        sl = np.r_[nc:nc + 3, nc + 3 + l0:nc + 3 + l0 + d]
-        mean = np.concatenate([rel.T, xl[l0:l0 + d]])
+        sl = np.r_[nc : nc + 3, nc + 3 + l0 : nc + 3 + l0 + d]
+        mean = np.concatenate([rel.T, xl[l0 : l0 + d]])
         if key is None:
             y, A, Q = linearize(kind, _pose_block, _pose_block_jac, mean, S[np.ix_(sl, sl)], ut, angles_out=(2,))
         else:
@@ -103,9 +105,9 @@ def integrate(common: SlamFilter, local: SlamFilter, robot: str, newcomer: str, 
     x_new = np.concatenate([xc] + means)
     resid = np.zeros((rows, rows))
     r0 = nc
-    for (sl, A), Q, (_, _, d) in zip(As, Qs, blocks):
-        M[r0:r0 + d, sl] = A
-        resid[r0:r0 + d, r0:r0 + d] = Q
+    for (sl, A), Q, (_, _, d) in zip(As, Qs, blocks, strict=True):
+        M[r0 : r0 + d, sl] = A
+        resid[r0 : r0 + d, r0 : r0 + d] = Q
         r0 += d
     P_new = M @ S @ M.T + resid
     P_new = 0.5 * (P_new + P_new.T)
@@ -114,6 +116,7 @@ def integrate(common: SlamFilter, local: SlamFilter, robot: str, newcomer: str, 
     new_slots = {}
     r0 = nc + 3
     for key, _, d in blocks[1:]:
+        assert key is not None  # blocks[0] is the newcomer's pose, the rest landmarks
         new_slots[key] = r0
         r0 += d
     x_new[nc + 2] = wrap(x_new[nc + 2])
@@ -129,7 +132,7 @@ def integrate(common: SlamFilter, local: SlamFilter, robot: str, newcomer: str, 
         result.duplicates.append((new_key, common_key))
     keep = np.ones(len(x_new), dtype=bool)
     for i in drop:
-        keep[i:i + 2] = False
+        keep[i : i + 2] = False
     index_after = np.cumsum(keep) - 1
     x_new, P_new = x_new[keep], P_new[np.ix_(keep, keep)]
 
@@ -152,8 +155,9 @@ def integrate(common: SlamFilter, local: SlamFilter, robot: str, newcomer: str, 
     return result
 
 
-def _duplicates(common: SlamFilter, local: SlamFilter, new_slots: dict, x: np.ndarray,
-                P: np.ndarray) -> list[tuple[int, int]]:
+def _duplicates(
+    common: SlamFilter, local: SlamFilter, new_slots: dict, x: np.ndarray, P: np.ndarray
+) -> list[tuple[int, int]]:
     if common.params.association == "known":
         return [(k, k) for k in sorted(new_slots) if k in common.landmarks]
     new_keys, old_keys = sorted(new_slots), sorted(common.landmarks)
@@ -162,8 +166,8 @@ def _duplicates(common: SlamFilter, local: SlamFilter, new_slots: dict, x: np.nd
         i = new_slots[nk]
         for b, ok in enumerate(old_keys):
             j = common.landmarks[ok]
-            delta = x[i:i + 2] - x[j:j + 2]
-            C = P[i:i + 2, i:i + 2] + P[j:j + 2, j:j + 2] - P[i:i + 2, j:j + 2] - P[j:j + 2, i:i + 2]
+            delta = x[i : i + 2] - x[j : j + 2]
+            C = P[i : i + 2, i : i + 2] + P[j : j + 2, j : j + 2] - P[i : i + 2, j : j + 2] - P[j : j + 2, i : i + 2]
             try:
                 d2[a, b] = float(delta @ np.linalg.solve(C, delta))
             except np.linalg.LinAlgError:
@@ -175,8 +179,8 @@ def _fuse(x: np.ndarray, P: np.ndarray, i: int, j: int) -> tuple[np.ndarray, np.
     """Condition on x[i:i+2] == x[j:j+2] (a noise-free linear measurement)."""
     n = len(x)
     H = np.zeros((2, n))
-    H[:, i:i + 2] = np.eye(2)
-    H[:, j:j + 2] = -np.eye(2)
+    H[:, i : i + 2] = np.eye(2)
+    H[:, j : j + 2] = -np.eye(2)
     PHt = P @ H.T
     S = H @ PHt
     K = np.linalg.solve(S, PHt.T).T

@@ -14,6 +14,7 @@ sigma points over the whole state, and give the same result (see
 `unscented`). Storage grows by doubling, so appending a landmark does not
 copy the matrix each time.
 """
+
 from __future__ import annotations
 
 import numba as nb
@@ -43,8 +44,8 @@ class JointState:
             cap *= 2
         x = np.zeros(cap)
         P = np.zeros((cap, cap))
-        x[:self.n] = self.x[:self.n]
-        P[:self.n, :self.n] = self.P[:self.n, :self.n]
+        x[: self.n] = self.x[: self.n]
+        P[: self.n, : self.n] = self.P[: self.n, : self.n]
         self.x, self.P = x, P
 
     def add_block(self, mean: np.ndarray, cov: np.ndarray, heading: int | None = None) -> int:
@@ -52,10 +53,10 @@ class JointState:
         d = len(mean)
         self.reserve(d)
         i = self.n
-        self.x[i:i + d] = mean
-        self.P[i:i + d, :] = 0.0
-        self.P[:, i:i + d] = 0.0
-        self.P[i:i + d, i:i + d] = cov
+        self.x[i : i + d] = mean
+        self.P[i : i + d, :] = 0.0
+        self.P[:, i : i + d] = 0.0
+        self.P[i : i + d, i : i + d] = cov
         self.n += d
         if heading is not None:
             self.heading_index = np.append(self.heading_index, i + heading)
@@ -72,10 +73,10 @@ class JointState:
         self.heading_index = np.asarray(headings, dtype=np.int64)
 
     def mean(self) -> np.ndarray:
-        return self.x[:self.n]
+        return self.x[: self.n]
 
     def cov(self) -> np.ndarray:
-        return self.P[:self.n, :self.n]
+        return self.P[: self.n, : self.n]
 
     def check_psd(self) -> int:
         """Symmetrise; clip round-off negative eigenvalues (returns 1 when it
@@ -97,8 +98,9 @@ class JointState:
         if w[0] >= 0.0:
             return 0
         if w[0] < -REPAIR_TOL * scale:
-            raise CovarianceError(f"joint covariance is indefinite: eigenvalue {w[0]:.3g} "
-                                  f"against largest variance {scale:.3g}")
+            raise CovarianceError(
+                f"joint covariance is indefinite: eigenvalue {w[0]:.3g} against largest variance {scale:.3g}"
+            )
         P[:] = (V * np.maximum(w, 0.0)) @ V.T
         P[:] = 0.5 * (P + P.T)
         return 1

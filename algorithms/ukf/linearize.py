@@ -3,6 +3,7 @@ the unscented filter by sigma points (`unscented.statistical_linearization`),
 the EKF by the analytic Jacobian at the mean. Both return (mean of y, A, Q)
 with Cov(y) = A Cov(a) A^T + Q and Cov(y, z) = A Cov(a, z); the EKF's Q is 0.
 Used by the merge, whose functions are evaluated once per encounter."""
+
 from __future__ import annotations
 
 import numpy as np

@@ -28,6 +28,7 @@ deviation may grow with the range (range_sd + range_sd_per_m * range, set
 from the measured range): MRCLAM's camera ranges are ~5 cm good at 1 m and
 ~25 cm at 5 m.
 """
+
 from __future__ import annotations
 
 import math
@@ -157,17 +158,15 @@ def inverse_observe_jacobians(th, r, b, Gx, Gz):
 def compose_rows(a, b):
     """a (+) b for (N, 3) rows."""
     c, s = np.cos(a[:, 2]), np.sin(a[:, 2])
-    return np.column_stack([a[:, 0] + c * b[:, 0] - s * b[:, 1],
-                            a[:, 1] + s * b[:, 0] + c * b[:, 1],
-                            wrap(a[:, 2] + b[:, 2])])
+    return np.column_stack(
+        [a[:, 0] + c * b[:, 0] - s * b[:, 1], a[:, 1] + s * b[:, 0] + c * b[:, 1], wrap(a[:, 2] + b[:, 2])]
+    )
 
 
 def compose_jacobians(a, b):
     """d (a (+) b) / d a and / d b at single poses a, b (each 3x3)."""
     c, s = np.cos(a[2]), np.sin(a[2])
-    Ja = np.array([[1.0, 0.0, -s * b[0] - c * b[1]],
-                   [0.0, 1.0, c * b[0] - s * b[1]],
-                   [0.0, 0.0, 1.0]])
+    Ja = np.array([[1.0, 0.0, -s * b[0] - c * b[1]], [0.0, 1.0, c * b[0] - s * b[1]], [0.0, 0.0, 1.0]])
     Jb = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     return Ja, Jb
 
@@ -179,9 +178,7 @@ def inverse_rows(a):
 
 def inverse_jacobian(a):
     c, s = np.cos(a[2]), np.sin(a[2])
-    return np.array([[-c, -s, s * a[0] - c * a[1]],
-                     [s, -c, c * a[0] + s * a[1]],
-                     [0.0, 0.0, -1.0]])
+    return np.array([[-c, -s, s * a[0] - c * a[1]], [s, -c, c * a[0] + s * a[1]], [0.0, 0.0, -1.0]])
 
 
 def transform_points_rows(T, m):

@@ -17,6 +17,7 @@ robot already merged. A robot that never meets one stays out.
 All data are processed in time order (`events`); each robot's odometry
 predicts it up to the next event (`slam_filter`).
 """
+
 from __future__ import annotations
 
 import itertools
@@ -26,7 +27,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mrslam.algorithms.interface import PhaseTimer
-from mrslam.core.se2 import between, compose
 from mrslam.algorithms.ukf.encounters import Encounter, EncounterFinder
 from mrslam.algorithms.ukf.events import DETECTION, LANDMARK, build_events, check_inputs, twist_of
 from mrslam.algorithms.ukf.integration import integrate
@@ -34,6 +34,7 @@ from mrslam.algorithms.ukf.models import compose_jacobians
 from mrslam.algorithms.ukf.params import SlamParams
 from mrslam.algorithms.ukf.relative_pose import combine_ranges, relative_pose
 from mrslam.algorithms.ukf.slam_filter import RobotTrack, SlamFilter
+from mrslam.core.se2 import between, compose
 from mrslam.core.streams import Dataset
 
 # labels of landmarks whose data-set id is taken by another (nearest association)
@@ -84,8 +85,8 @@ class SlamRun:
     origin: dict[int, str]
     unmerged: list[str]
     counts: Counter
-    phases: dict[str, float]                # wall seconds
-    phases_cpu: dict[str, float]            # CPU seconds
+    phases: dict[str, float]  # wall seconds
+    phases_cpu: dict[str, float]  # CPU seconds
     predict_steps: int
     starts: dict[str, np.ndarray] = field(default_factory=dict)  # known initial poses, in the common frame
     skipped_encounters: dict[str, int] = field(default_factory=dict)
@@ -108,16 +109,23 @@ def run_slam(ds: Dataset, params: SlamParams, kind: str, initial_poses: dict | N
     with timer.phase("setup"):
         check_inputs(ds)
         events = build_events(ds, with_detections=encounter)
-        tracks = {r: RobotTrack(r, ds.robots[r].odom.t, twist_of(r, ds.robots[r].odom),
-                                output_stride(ds.robots[r].odom.t, params.output_rate)) for r in names}
+        tracks = {
+            r: RobotTrack(
+                r,
+                ds.robots[r].odom.t,
+                twist_of(r, ds.robots[r].odom),
+                output_stride(ds.robots[r].odom.t, params.output_rate),
+            )
+            for r in names
+        }
     common, filter_of, merged, starts = _start_filters(names, tracks, params, kind, initial_poses)
-    retired = Counter()
+    retired: Counter[str] = Counter()
     finder = None
     if encounter:
         finder = EncounterFinder(ds, params.pair_window, params.detection_range_var, params.range_agreement)
     merges: list[MergeRecord] = []
     snapshots: list[LandmarkSnapshot] = []
-    counts = Counter()
+    counts: Counter[str] = Counter()
 
     for ev in events:
         if ev.kind == LANDMARK:
@@ -127,11 +135,13 @@ def run_slam(ds: Dataset, params: SlamParams, kind: str, initial_poses: dict | N
                 continue
             f = filter_of[ev.robot]
             lm = ds.robots[ev.robot].landmarks
+            assert lm is not None  # a landmark event is a row of them
             with timer.phase("predict"):
                 f.predict_all(ev.t)
             with timer.phase("update"):
-                f.observe(ev.robot, int(lm.landmark_id[ev.row]), float(lm.range[ev.row]),
-                          float(lm.bearing[ev.row]), ev.t)
+                f.observe(
+                    ev.robot, int(lm.landmark_id[ev.row]), float(lm.range[ev.row]), float(lm.bearing[ev.row]), ev.t
+                )
         elif ev.kind == DETECTION and finder is not None:
             enc = finder.pair(ev.robot, ev.row, merged)
             if enc is None:
@@ -164,10 +174,21 @@ def run_slam(ds: Dataset, params: SlamParams, kind: str, initial_poses: dict | N
     unmerged = [r for r in names if r not in merged]
     trajectories = {r: _trajectory(tracks[r], params) for r in names if r in merged}
     skipped = {"range_disagreement": finder.rejected_ranges} if finder is not None else {}
-    return SlamRun(kind=kind, params=params, trajectories=trajectories, merges=merges, snapshots=snapshots,
-                   origin=_origin(common), unmerged=unmerged, counts=counts, phases=dict(timer.totals),
-                   phases_cpu=dict(timer.cpu), predict_steps=sum(tr.k for tr in tracks.values()), starts=starts,
-                   skipped_encounters=skipped)
+    return SlamRun(
+        kind=kind,
+        params=params,
+        trajectories=trajectories,
+        merges=merges,
+        snapshots=snapshots,
+        origin=_origin(common),
+        unmerged=unmerged,
+        counts=counts,
+        phases=dict(timer.totals),
+        phases_cpu=dict(timer.cpu),
+        predict_steps=sum(tr.k for tr in tracks.values()),
+        starts=starts,
+        skipped_encounters=skipped,
+    )
 
 
 def _start_filters(names, tracks, params: SlamParams, kind: str, initial_poses):
@@ -176,7 +197,8 @@ def _start_filters(names, tracks, params: SlamParams, kind: str, initial_poses):
     keys = itertools.count(1_000_000)  # landmark keys, unique across filters
     common = SlamFilter(kind, params, keys)
     first = names[0]
-    filter_of, starts = {}, {}
+    filter_of: dict[str, SlamFilter] = {}
+    starts: dict[str, np.ndarray] = {}
     if params.init == "encounter":
         for r in names:
             f = common if r == first else SlamFilter(kind, params, keys)
@@ -195,10 +217,11 @@ def _start_filters(names, tracks, params: SlamParams, kind: str, initial_poses):
 
 def _merge(common: SlamFilter, local: SlamFilter, enc: Encounter, params: SlamParams) -> MergeRecord:
     var_b = params.detection_bearing_var
-    rho, var_rho = combine_ranges(enc.r_ij, enc.r_ji, params.detection_range_var(enc.r_ij),
-                                  params.detection_range_var(enc.r_ji))
+    rho, var_rho = combine_ranges(
+        enc.r_ij, enc.r_ji, params.detection_range_var(enc.r_ij), params.detection_range_var(enc.r_ji)
+    )
     measured = params.encounter_heading == "measured" and np.isfinite(enc.h_ij)
-    third, var_third = (enc.h_ij, params.detection_heading_sd ** 2) if measured else (enc.b_ji, var_b)
+    third, var_third = (enc.h_ij, params.detection_heading_sd**2) if measured else (enc.b_ji, var_b)
     Z = np.array([rho, enc.b_ij, third])
     R = np.diag([var_rho, var_b, var_third])
     pose_i, P_i = common.pose(enc.robot)
@@ -206,9 +229,17 @@ def _merge(common: SlamFilter, local: SlamFilter, enc: Encounter, params: SlamPa
     rel = relative_pose(common.kind, pose_i, P_i, pose_j, P_j, Z, R, params.ut, measured_heading=measured)
     result = integrate(common, local, enc.robot, enc.newcomer, rel, params.duplicates)
     common.check(enc.t)
-    return MergeRecord(robot=enc.newcomer, partner=enc.robot, t=enc.t, start_in_common=rel.T, cov=rel.cov,
-                       gap=enc.gap, transformed=result.transformed, duplicates=[k for k, _ in result.duplicates],
-                       heading="measured" if measured else "bearings")
+    return MergeRecord(
+        robot=enc.newcomer,
+        partner=enc.robot,
+        t=enc.t,
+        start_in_common=rel.T,
+        cov=rel.cov,
+        gap=enc.gap,
+        transformed=result.transformed,
+        duplicates=[k for k, _ in result.duplicates],
+        heading="measured" if measured else "bearings",
+    )
 
 
 def _trajectory(tr: RobotTrack, params: SlamParams) -> Trajectory:
@@ -235,8 +266,10 @@ def landmark_labels(f: SlamFilter) -> dict[int, int]:
     spare label when another landmark already has that id."""
     if f.params.association == "known":
         return {k: k for k in f.landmarks}
-    votes = sorted(((c.most_common(1)[0][1], k, c.most_common(1)[0][0]) for k, c in f.seen_ids.items()
-                    if k in f.landmarks and c), reverse=True)
+    votes = sorted(
+        ((c.most_common(1)[0][1], k, c.most_common(1)[0][0]) for k, c in f.seen_ids.items() if k in f.landmarks and c),
+        reverse=True,
+    )
     labels, taken = {}, set()
     spare = itertools.count(SPARE_LABELS)
     for _, key, label in votes:

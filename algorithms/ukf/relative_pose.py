@@ -25,13 +25,13 @@ Option `encounter_heading: measured` uses, where the data set has it, the
 relative heading h_ij that i measured instead of the second bearing:
 th_j = th_i + h_ij, Z = (rho_m, b_ij, h_ij).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from mrslam.core.se2 import wrap
 from mrslam.algorithms.ukf.linearize import linearize
 from mrslam.algorithms.ukf.models import (
     compose_jacobians,
@@ -40,6 +40,7 @@ from mrslam.algorithms.ukf.models import (
     inverse_rows,
 )
 from mrslam.algorithms.ukf.unscented import UTParams
+from mrslam.core.se2 import wrap
 
 
 @dataclass(frozen=True)
@@ -93,15 +94,23 @@ def combine_ranges(r_ij: float, r_ji: float, var_ij: float, var_ji: float) -> tu
     return w * r_ij + (1.0 - w) * r_ji, var_ij * var_ji / (var_ij + var_ji)
 
 
-def relative_pose(kind: str, pose_i, P_i, pose_j, P_j, Z, R, ut: UTParams,
-                  measured_heading: bool = False) -> RelativePose:
+def relative_pose(
+    kind: str, pose_i, P_i, pose_j, P_j, Z, R, ut: UTParams, measured_heading: bool = False
+) -> RelativePose:
     """Eq. 6: T and its covariance from the compound Gaussian."""
     mean = np.concatenate([pose_i, pose_j, Z])
     cov = np.zeros((9, 9))
     cov[0:3, 0:3] = P_i
     cov[3:6, 3:6] = P_j
     cov[6:9, 6:9] = R
-    T, A, Q = linearize(kind, lambda a: start_frame(a, measured_heading),
-                        lambda a: start_frame_jacobian(a, measured_heading), mean, cov, ut, angles_out=(2,))
+    T, A, Q = linearize(
+        kind,
+        lambda a: start_frame(a, measured_heading),
+        lambda a: start_frame_jacobian(a, measured_heading),
+        mean,
+        cov,
+        ut,
+        angles_out=(2,),
+    )
     full = A @ cov @ A.T + Q
     return RelativePose(T=T, cov=0.5 * (full + full.T), A=A, Q=Q, Z=np.asarray(Z, float), R=np.asarray(R, float))

@@ -16,6 +16,7 @@ the data in time order; predictions of different robots commute exactly
 linearisation), so doing each robot's pending intervals in one call
 changes nothing.
 """
+
 from __future__ import annotations
 
 import itertools
@@ -51,9 +52,10 @@ class RobotTrack:
     k: int = 0
     t_cur: float = 0.0
     slot: int = -1
-    rec_t: np.ndarray = field(default=None, repr=False)
-    rec_pose: np.ndarray = field(default=None, repr=False)
-    rec_cov: np.ndarray = field(default=None, repr=False)
+    # the records, allocated by __post_init__
+    rec_t: np.ndarray = field(init=False, repr=False)
+    rec_pose: np.ndarray = field(init=False, repr=False)
+    rec_cov: np.ndarray = field(init=False, repr=False)
     count: int = 0
     # records [0, local_until) were made in the robot's own frame, before
     # its merge; start_in_common maps them to the common frame
@@ -77,14 +79,14 @@ class SlamFilter:
         self.params = params
         self.state = JointState()
         self.robots: dict[str, RobotTrack] = {}
-        self.landmarks: dict[int, int] = {}        # key -> start index in the state
-        self.origin: dict[int, str] = {}           # key -> robot that initialised it
-        self.seen_ids: dict[int, Counter] = {}     # key -> data-set ids of its observations
+        self.landmarks: dict[int, int] = {}  # key -> start index in the state
+        self.origin: dict[int, str] = {}  # key -> robot that initialised it
+        self.seen_ids: dict[int, Counter] = {}  # key -> data-set ids of its observations
         self.counts: Counter = Counter()
         self.keys = keys if keys is not None else itertools.count(1_000_000)
         self.motion_q = params.motion_q
         self.ut_array = params.ut.as_array()
-        self.bearing_var = params.bearing_sd ** 2
+        self.bearing_var = params.bearing_sd**2
         self._since_check = 0
 
     # -- robots ---------------------------------------------------------------
@@ -100,13 +102,31 @@ class SlamFilter:
         if t <= tr.t_cur or tr.k + 1 >= len(tr.t):
             return
         s = self.state
-        k, t_cur, count, ok = predict_run(self.code, s.x, s.P, s.n, tr.slot, tr.t, tr.twist, tr.k, tr.t_cur,
-                                          float(t), self.motion_q, self.ut_array, tr.stride, tr.rec_t, tr.rec_pose,
-                                          tr.rec_cov, tr.count)
+        k, t_cur, count, ok = predict_run(
+            self.code,
+            s.x,
+            s.P,
+            s.n,
+            tr.slot,
+            tr.t,
+            tr.twist,
+            tr.k,
+            tr.t_cur,
+            float(t),
+            self.motion_q,
+            self.ut_array,
+            tr.stride,
+            tr.rec_t,
+            tr.rec_pose,
+            tr.rec_cov,
+            tr.count,
+        )
         tr.k, tr.t_cur, tr.count = int(k), float(t_cur), int(count)
         if not ok:
-            raise FilterError(f"{self.kind}: prediction of {name} at t={tr.t_cur:.3f} s: its pose covariance "
-                              f"is not positive semi-definite or the result is not finite")
+            raise FilterError(
+                f"{self.kind}: prediction of {name} at t={tr.t_cur:.3f} s: its pose covariance "
+                f"is not positive semi-definite or the result is not finite"
+            )
 
     def predict_all(self, t: float) -> None:
         for name in self.robots:
@@ -119,7 +139,7 @@ class SlamFilter:
 
     def pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         i = self.robots[name].slot
-        return self.state.x[i:i + 3].copy(), self.state.P[i:i + 3, i:i + 3].copy()
+        return self.state.x[i : i + 3].copy(), self.state.P[i : i + 3, i : i + 3].copy()
 
     # -- landmarks ------------------------------------------------------------
 
@@ -128,6 +148,7 @@ class SlamFilter:
         tr = self.robots[name]
         z = np.array([r, b])
         p = self.params
+        key: int | None
         if p.association == "known":
             key = int(landmark_id)
             if key not in self.landmarks:
@@ -144,16 +165,33 @@ class SlamFilter:
             if verdict == "ambiguous":
                 self.counts["ambiguous"] += 1
                 return "ambiguous"
+            assert key is not None  # verdict "match"
         s = self.state
         gate = p.outlier_gate if (p.association == "known" and p.outlier_gate is not None) else np.inf
-        outcome, d2 = measurement_update(self.code, s.x, s.P, s.n, tr.slot, self.landmarks[key], r, b,
-                                         p.range_var(r), self.bearing_var, self.ut_array, gate, s.heading_index)
+        outcome, d2 = measurement_update(
+            self.code,
+            s.x,
+            s.P,
+            s.n,
+            tr.slot,
+            self.landmarks[key],
+            r,
+            b,
+            p.range_var(r),
+            self.bearing_var,
+            self.ut_array,
+            gate,
+            s.heading_index,
+        )
         if outcome == REJECTED:
             self.counts["rejected"] += 1
             return "rejected"
         if outcome != UPDATED:
-            why = ("the pose-landmark covariance is not positive semi-definite or not finite"
-                   if outcome == BAD_TERMS else "the innovation covariance is not positive definite")
+            why = (
+                "the pose-landmark covariance is not positive semi-definite or not finite"
+                if outcome == BAD_TERMS
+                else "the innovation covariance is not positive definite"
+            )
             raise FilterError(f"{self.kind}: update of {name} with landmark {landmark_id} at t={t:.3f} s: {why}")
         self.counts["updates"] += 1
         self.counts["nis_sum"] += d2
@@ -166,12 +204,14 @@ class SlamFilter:
         s.reserve(2)
         i = tr.slot
         mean, A, cov = np.empty(2), np.empty((2, 3)), np.empty((2, 2))
-        pose = s.x[i:i + 3].copy()
-        P = np.ascontiguousarray(s.P[i:i + 3, i:i + 3])
+        pose = s.x[i : i + 3].copy()
+        P = np.ascontiguousarray(s.P[i : i + 3, i : i + 3])
         step = ukf_slam.landmark_init if self.code == 0 else ekf_slam.landmark_init
         if not step(pose, P, z[0], z[1], self.params.range_var(z[0]), self.bearing_var, self.ut_array, mean, A, cov):
-            raise FilterError(f"{self.kind}: new landmark {key} from {tr.name} at t={t:.3f} s: pose covariance "
-                              f"not positive semi-definite or result not finite")
+            raise FilterError(
+                f"{self.kind}: new landmark {key} from {tr.name} at t={t:.3f} s: pose covariance "
+                f"not positive semi-definite or result not finite"
+            )
         self.landmarks[key] = s.n
         s.n = append_block(s.x, s.P, s.n, i, mean, A, cov)
         self.origin[key] = tr.name
@@ -205,6 +245,6 @@ class SlamFilter:
 def _record(tr: RobotTrack, state: JointState) -> None:
     i = tr.slot
     tr.rec_t[tr.count] = tr.t[tr.k]
-    tr.rec_pose[tr.count] = state.x[i:i + 3]
-    tr.rec_cov[tr.count] = state.P[i:i + 3, i:i + 3]
+    tr.rec_pose[tr.count] = state.x[i : i + 3]
+    tr.rec_cov[tr.count] = state.P[i : i + 3, i : i + 3]
     tr.count += 1

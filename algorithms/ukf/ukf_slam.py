@@ -13,6 +13,7 @@ covariance. Dimensions of the sigma-point sets:
 Returned flags are False when a covariance block is indefinite or a result
 is not finite; the caller turns that into an error that says where.
 """
+
 from __future__ import annotations
 
 import math

@@ -29,6 +29,7 @@ Covariances may be singular (a start pose known exactly): `sd_cholesky`
 factors positive semi-definite matrices, giving a zero column for every
 direction without variance, and `lower_pinv` inverts the factor on its range.
 """
+
 from __future__ import annotations
 
 import math
@@ -76,8 +77,10 @@ def check_ut_params(ut: UTParams, dims=(3, 5, 7, 9, 10)) -> None:
             raise ValueError(f"unscented transform: need alpha > 0 and n + kappa > 0 (n={n}, {ut})")
         _, _, wc0, _ = ut_weights(n, arr)
         if wc0 < 0:
-            raise ValueError(f"unscented transform: central covariance weight {wc0:.3g} < 0 for n={n} "
-                             f"({ut}); it can make the covariance indefinite; raise beta or kappa")
+            raise ValueError(
+                f"unscented transform: central covariance weight {wc0:.3g} < 0 for n={n} "
+                f"({ut}); it can make the covariance indefinite; raise beta or kappa"
+            )
 
 
 @nb.njit(cache=True)
@@ -131,8 +134,10 @@ def sigma_points(mean: np.ndarray, cov: np.ndarray, ut: UTParams):
     n = len(mean)
     L = np.zeros((n, n))
     if not sd_cholesky(np.ascontiguousarray(cov, dtype=float), L):
-        raise CovarianceError(f"sigma points: covariance is not positive semi-definite "
-                              f"(min eigenvalue {np.linalg.eigvalsh(cov).min():.3g})")
+        raise CovarianceError(
+            f"sigma points: covariance is not positive semi-definite "
+            f"(min eigenvalue {np.linalg.eigvalsh(cov).min():.3g})"
+        )
     gamma, wm0, wc0, wi = ut_weights(n, ut.as_array())
     pts = np.empty((2 * n + 1, n))
     pts[0] = mean

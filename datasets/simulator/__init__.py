@@ -10,6 +10,7 @@ routes (waypoint driving), sensors (noise models), scenario (files),
 simulation (the run), variation (sensitivity variants), export (raw
 formats).
 """
+
 from .export import generate, write_raw
 from .scenario import Scenario, build_scenario, dataset_scenario, load_scenario, load_world
 from .simulation import RobotRun, SimulationResult, simulate, stream_rng
@@ -26,7 +27,21 @@ def scenario_grid(dataset_dir, resolution: float | None = None):
 
 
 __all__ = [
-    "RobotRun", "Scenario", "SimulationResult", "World", "build_scenario", "build_world",
-    "dataset_scenario", "generate", "ground_truth_grid", "load_scenario", "load_world",
-    "Variation", "scenario_grid", "simulate", "stream_rng", "vary", "write_raw",
+    "RobotRun",
+    "Scenario",
+    "SimulationResult",
+    "World",
+    "build_scenario",
+    "build_world",
+    "dataset_scenario",
+    "generate",
+    "ground_truth_grid",
+    "load_scenario",
+    "load_world",
+    "Variation",
+    "scenario_grid",
+    "simulate",
+    "stream_rng",
+    "vary",
+    "write_raw",
 ]

@@ -9,6 +9,7 @@ A ray that starts inside a circle ignores that circle: this is how a laser
 mounted inside its own robot's body, or a line of sight ending on a pole
 landmark, is kept from hitting itself.
 """
+
 from __future__ import annotations
 
 import math
@@ -119,7 +120,7 @@ def lines_clear(a, b, segs, circles):
                 r2 = circles[k, 2] * circles[k, 2]
                 if (b[i, 0] - cx) ** 2 + (b[i, 1] - cy) ** 2 <= r2:
                     continue
-                if _ray_circles(ox, oy, dx, dy, dist, circles[k:k + 1]) < dist:
+                if _ray_circles(ox, oy, dx, dy, dist, circles[k : k + 1]) < dist:
                     hit = True
                     break
         out[i] = not hit

@@ -10,6 +10,7 @@ corner, the end) the speed is capped by what lets it brake in time.
 The true trajectory is integrated with exact constant-twist arcs at a
 fixed step, so that the poses are the ground truth every sensor samples.
 """
+
 from __future__ import annotations
 
 import math
@@ -26,15 +27,15 @@ def _wrap(a: float) -> float:
 
 @dataclass(frozen=True)
 class MotionLimits:
-    v_max: float = 0.3          # m/s
-    w_max: float = 1.0          # rad/s
-    a_max: float = 0.5          # m/s^2
-    alpha_max: float = 2.0      # rad/s^2
+    v_max: float = 0.3  # m/s
+    w_max: float = 1.0  # rad/s
+    a_max: float = 0.5  # m/s^2
+    alpha_max: float = 2.0  # rad/s^2
     sharp_turn: float = math.radians(35.0)
-    tolerance: float = 0.1      # m, a waypoint counts as reached within this
+    tolerance: float = 0.1  # m, a waypoint counts as reached within this
     # A turn in place lasts until the heading error is below a fifth of
     # `sharp_turn`; the rest is corrected while driving.
-    heading_gain: float = 2.5   # 1/s, steering gain while driving
+    heading_gain: float = 2.5  # 1/s, steering gain while driving
 
 
 @dataclass(frozen=True)
@@ -42,14 +43,14 @@ class Waypoint:
     x: float
     y: float
     speed: float | None = None  # cruise speed on the leg toward it (else v_max)
-    wait: float = 0.0           # seconds to stand still once reached
+    wait: float = 0.0  # seconds to stand still once reached
 
 
 @dataclass(frozen=True)
 class Route:
     start: tuple[float, float, float]
     waypoints: tuple[Waypoint, ...]
-    start_time: float = 0.0     # stands still before
+    start_time: float = 0.0  # stands still before
 
 
 @dataclass(frozen=True)
@@ -110,7 +111,7 @@ def drive(route: Route, limits: MotionLimits, duration: float, dt: float = 0.01)
     wps = route.waypoints
     stops = [_must_stop_at(route, i, limits) for i in range(len(wps))]
     target = 0
-    pending_wait = 0.0        # a wait that starts once the robot stands still
+    pending_wait = 0.0  # a wait that starts once the robot stands still
     spinning = False
     wait_until = -math.inf
     dv, dw = limits.a_max * dt, limits.alpha_max * dt

@@ -41,6 +41,7 @@ Any angle can be given in radians under its own name or in degrees under
 `<name>_deg`. Every problem is reported as a ConfigError naming the file
 and the key.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -48,11 +49,13 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NoReturn
 
 import yaml
 
-from ..errors import ConfigError, MissingFileError
 from mrslam.core.streams import robot_names, robot_number
+
+from ..errors import ConfigError, MissingFileError
 from .routes import MotionLimits, Route, Waypoint
 from .sensors import (
     DetectorConfig,
@@ -124,7 +127,7 @@ class _Reader:
     def __init__(self, source: str):
         self.source = source
 
-    def fail(self, key: str, problem: str):
+    def fail(self, key: str, problem: str) -> NoReturn:
         raise ConfigError(self.source, f"{key}: {problem}")
 
     def number(self, mapping: Mapping, key: str, path: str, default=None, positive=False, unit=1.0):
@@ -142,8 +145,11 @@ class _Reader:
         return value
 
     def point(self, value, key: str, n: int = 2) -> tuple[float, ...]:
-        if not isinstance(value, (list, tuple)) or len(value) != n or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        if (
+            not isinstance(value, (list, tuple))
+            or len(value) != n
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+        ):
             self.fail(key, f"expected a list of {n} numbers, got {value!r}")
         return tuple(float(v) for v in value)
 
@@ -169,9 +175,13 @@ class _Reader:
                     self.fail(f"{path}.{key}", f"expected true or false, got {raw!r}")
                 values[name] = raw
             else:
-                values[name] = self.number(mapping, key, path, unit=unit,
-                                           positive=name in ("rate", "range_max", "v_max", "w_max",
-                                                             "a_max", "alpha_max", "tolerance"))
+                values[name] = self.number(
+                    mapping,
+                    key,
+                    path,
+                    unit=unit,
+                    positive=name in ("rate", "range_max", "v_max", "w_max", "a_max", "alpha_max", "tolerance"),
+                )
         for name in ("p_miss", "dropout"):
             if values.get(name, 0.0) > 1.0:
                 self.fail(f"{path}.{name}", "a probability must be <= 1")
@@ -227,19 +237,32 @@ def _tour(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None) -> Rout
         r.fail(key, str(err))
     (x, y), (nx, ny) = nodes[0], nodes[1]
     wps = tuple(Waypoint(px, py) for px, py in nodes[1:])
-    return Route(start=(x, y, math.atan2(ny - y, nx - x)), waypoints=wps,
-                 start_time=r.number(spec, "start_time", path, default=0.0))
+    return Route(
+        start=(x, y, math.atan2(ny - y, nx - x)),
+        waypoints=wps,
+        start_time=r.number(spec, "start_time", path, default=0.0),
+    )
 
 
-def build_scenario(spec: Mapping, world: World, *, source: str = "scenario.yaml",
-                   roadmap: Roadmap | None = None) -> Scenario:
+def build_scenario(
+    spec: Mapping, world: World, *, source: str = "scenario.yaml", roadmap: Roadmap | None = None
+) -> Scenario:
     """A `Scenario` from its parsed mapping and its world (and the roadmap
     of a generated world, which tours follow)."""
     r = _Reader(source)
     if not isinstance(spec, Mapping):
         r.fail("scenario", "expected a mapping at the top level")
-    known = {"name", "world", "duration", "step", "grid_resolution", "laser_sees_robots",
-             "defaults", "robots", "description"}
+    known = {
+        "name",
+        "world",
+        "duration",
+        "step",
+        "grid_resolution",
+        "laser_sees_robots",
+        "defaults",
+        "robots",
+        "description",
+    }
     for key in spec:
         if key not in known:
             r.fail(key, f"unknown key (known: {', '.join(sorted(known))})")
@@ -277,18 +300,24 @@ def build_scenario(spec: Mapping, world: World, *, source: str = "scenario.yaml"
         if "odometry" not in sensors:
             r.fail(f"{path}.sensors.odometry", "every robot needs odometry")
         cfgs = {k: r.config(SENSOR_TYPES[k], v, f"{path}.sensors.{k}") for k, v in sensors.items()}
-        robots.append(RobotSpec(
-            name=n,
-            radius=r.number(merged, "radius", path, default=0.2, positive=True),
-            route=_route(r, merged, path, roadmap),
-            limits=r.config(MotionLimits, merged.get("motion") or {}, f"{path}.motion"),
-            **cfgs,
-        ))
+        robots.append(
+            RobotSpec(
+                name=n,
+                radius=r.number(merged, "radius", path, default=0.2, positive=True),
+                route=_route(r, merged, path, roadmap),
+                limits=r.config(MotionLimits, merged.get("motion") or {}, f"{path}.motion"),
+                **cfgs,
+            )
+        )
     laser_sees = spec.get("laser_sees_robots", True)
     if not isinstance(laser_sees, bool):
         r.fail("laser_sees_robots", "expected true or false")
     return Scenario(
-        name=name, world=world, duration=duration, step=step, robots=tuple(robots),
+        name=name,
+        world=world,
+        duration=duration,
+        step=step,
+        robots=tuple(robots),
         grid_resolution=r.number(spec, "grid_resolution", "", default=0.05, positive=True),
         laser_sees_robots=laser_sees,
     )
@@ -305,8 +334,9 @@ def read_yaml(path: Path):
         return yaml.safe_load(path.read_text())
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
-        raise ConfigError(path, f"not valid YAML: {getattr(err, 'problem', err)}",
-                          line=None if mark is None else mark.line + 1) from None
+        raise ConfigError(
+            path, f"not valid YAML: {getattr(err, 'problem', err)}", line=None if mark is None else mark.line + 1
+        ) from None
 
 
 def load_world(path: str | Path) -> World:
@@ -331,8 +361,9 @@ def load_scenario(path: str | Path) -> Scenario:
             raise ConfigError(path, f"world: {err}") from None
         return build_scenario(spec, world, source=str(path), roadmap=generated.roadmap)
     if not isinstance(world_spec, str):
-        raise ConfigError(path, "world: missing (the world file, relative to the scenario, "
-                                "or {generate: KIND, seed: S})")
+        raise ConfigError(
+            path, "world: missing (the world file, relative to the scenario, or {generate: KIND, seed: S})"
+        )
     world = load_world(path.parent / world_spec)
     return build_scenario(spec, world, source=str(path))
 

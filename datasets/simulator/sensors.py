@@ -8,6 +8,7 @@ All sensors sit at the robot's centre, aligned with its heading.
 Angles are radians, bearings counter-clockwise from the robot's x axis,
 wrapped to [-pi, pi).
 """
+
 from __future__ import annotations
 
 import math
@@ -17,8 +18,8 @@ import numpy as np
 
 from mrslam.core.motion_model import OdometryNoise, corrupt_steps, decompose, recompose
 from mrslam.core.se2 import integrate
-
 from mrslam.core.streams import LandmarkObservations, Odometry, Poses, RobotDetections, Scans
+
 from .raycast import cast_scans, lines_clear
 from .routes import wrap
 from .world import World
@@ -51,7 +52,7 @@ class LaserConfig:
     range_min: float = 0.02
     range_max: float = 5.6
     range_sd: float = 0.01
-    dropout: float = 0.0        # probability that a beam returns nothing
+    dropout: float = 0.0  # probability that a beam returns nothing
 
     @property
     def angles(self) -> np.ndarray:
@@ -84,7 +85,7 @@ class DetectorConfig:
     heading_sd: float = math.radians(5.0)
     measures_heading: bool = True
     p_miss: float = 0.1
-    off_before: float = 0.0     # s: no detection before (the detector is off)
+    off_before: float = 0.0  # s: no detection before (the detector is off)
 
 
 @dataclass(frozen=True)
@@ -92,8 +93,8 @@ class MocapConfig:
     rate: float = 100.0
     xy_sd: float = 0.001
     yaw_sd: float = math.radians(0.1)
-    dropout: float = 0.0        # fraction of frames lost to marker occlusion
-    dropout_frames: int = 5     # frames per occlusion burst
+    dropout: float = 0.0  # fraction of frames lost to marker occlusion
+    dropout_frames: int = 5  # frames per occlusion burst
 
 
 def sample_times(rate: float, duration: float, phase: float = 0.0) -> np.ndarray:
@@ -106,8 +107,7 @@ def sample_times(rate: float, duration: float, phase: float = 0.0) -> np.ndarray
 # odometry
 
 
-def odometry(t: np.ndarray, true_poses: np.ndarray, cfg: OdometryConfig,
-             rng: np.random.Generator) -> Odometry:
+def odometry(t: np.ndarray, true_poses: np.ndarray, cfg: OdometryConfig, rng: np.random.Generator) -> Odometry:
     """Noisy integrated odometry starting at (0, 0, 0) in the odom frame.
     The twist at sample k is the mean velocity over (t_{k-1}, t_k] implied
     by the noisy increment, as a wheel-encoder driver reports it (0 at the
@@ -129,23 +129,40 @@ def odometry(t: np.ndarray, true_poses: np.ndarray, cfg: OdometryConfig,
 # laser
 
 
-def laser(t: np.ndarray, true_poses: np.ndarray, cfg: LaserConfig, world: World,
-          rng: np.random.Generator, moving: np.ndarray | None = None) -> tuple[Scans, np.ndarray]:
+def laser(
+    t: np.ndarray,
+    true_poses: np.ndarray,
+    cfg: LaserConfig,
+    world: World,
+    rng: np.random.Generator,
+    moving: np.ndarray | None = None,
+) -> tuple[Scans, np.ndarray]:
     """Noisy scans and the true ranges they came from. `moving` (K, R, 3)
     are circles present at each scan only (other robots)."""
     if moving is None:
         moving = np.zeros((len(t), 0, 3))
-    true = cast_scans(np.ascontiguousarray(true_poses), cfg.angles, cfg.range_max,
-                      world.segments, world.circles, np.ascontiguousarray(moving, dtype=np.float64))
+    true = cast_scans(
+        np.ascontiguousarray(true_poses),
+        cfg.angles,
+        cfg.range_max,
+        world.segments,
+        world.circles,
+        np.ascontiguousarray(moving, dtype=np.float64),
+    )
     noise = rng.standard_normal(true.shape) * cfg.range_sd
     lost = rng.random(true.shape) < cfg.dropout
     ranges = true + noise
     ranges[lost | (ranges >= cfg.range_max) | ~np.isfinite(true)] = np.inf
     # Noise must not push a close return below what the device can report.
     ranges = np.maximum(ranges, cfg.range_min)
-    scans = Scans(t=t, ranges=ranges.astype(np.float32), angle_min=float(-cfg.fov / 2.0),
-                  angle_increment=float(cfg.angle_increment), range_min=cfg.range_min,
-                  range_max=cfg.range_max)
+    scans = Scans(
+        t=t,
+        ranges=ranges.astype(np.float32),
+        angle_min=float(-cfg.fov / 2.0),
+        angle_increment=float(cfg.angle_increment),
+        range_min=cfg.range_min,
+        range_max=cfg.range_max,
+    )
     return scans, true
 
 
@@ -165,8 +182,9 @@ def relative(observer: np.ndarray, target_xy: np.ndarray) -> tuple[np.ndarray, n
     return np.hypot(dx, dy), wrap(np.arctan2(dy, dx) - observer[..., 2])
 
 
-def landmark_sensor(t: np.ndarray, true_poses: np.ndarray, cfg: LandmarkSensorConfig,
-                    world: World, rng: np.random.Generator) -> LandmarkObservations:
+def landmark_sensor(
+    t: np.ndarray, true_poses: np.ndarray, cfg: LandmarkSensorConfig, world: World, rng: np.random.Generator
+) -> LandmarkObservations:
     """Range-bearing observations of every landmark in range, in the field of
     view and in line of sight, each missed with probability `p_miss`."""
     n_t, n_l = len(t), len(world.landmark_ids)
@@ -175,19 +193,29 @@ def landmark_sensor(t: np.ndarray, true_poses: np.ndarray, cfg: LandmarkSensorCo
     rng_, brg = relative(true_poses[:, None, :], world.landmark_xy[None, :, :])
     cand = _in_view(rng_, brg, cfg.fov, cfg.range_min, cfg.range_max) & ~missed
     ti, li = np.nonzero(cand)
-    clear = lines_clear(np.ascontiguousarray(true_poses[ti, :2]),
-                        np.ascontiguousarray(world.landmark_xy[li]),
-                        world.segments, world.circles)
+    clear = lines_clear(
+        np.ascontiguousarray(true_poses[ti, :2]),
+        np.ascontiguousarray(world.landmark_xy[li]),
+        world.segments,
+        world.circles,
+    )
     ti, li = ti[clear], li[clear]
     return LandmarkObservations(
-        t=t[ti], landmark_id=world.landmark_ids[li],
+        t=t[ti],
+        landmark_id=world.landmark_ids[li],
         range=rng_[ti, li] + cfg.range_sd * noise[ti, li, 0],
         bearing=wrap(brg[ti, li] + cfg.bearing_sd * noise[ti, li, 1]),
     )
 
 
-def robot_detector(t: np.ndarray, true_poses: np.ndarray, others: dict[int, np.ndarray],
-                   cfg: DetectorConfig, world: World, rng: np.random.Generator) -> RobotDetections:
+def robot_detector(
+    t: np.ndarray,
+    true_poses: np.ndarray,
+    others: dict[int, np.ndarray],
+    cfg: DetectorConfig,
+    world: World,
+    rng: np.random.Generator,
+) -> RobotDetections:
     """Range, bearing and relative heading of each other robot (index ->
     its true poses at the same times) in range, in view and in line of
     sight of the walls and obstacles; robots do not hide one another."""
@@ -202,14 +230,19 @@ def robot_detector(t: np.ndarray, true_poses: np.ndarray, others: dict[int, np.n
     # without changing the noise of the others
     cand = _in_view(rng_, brg, cfg.fov, cfg.range_min, cfg.range_max) & ~missed & (t >= cfg.off_before)[:, None]
     ti, ri = np.nonzero(cand)
-    clear = lines_clear(np.ascontiguousarray(true_poses[ti, :2]),
-                        np.ascontiguousarray(target[ti, ri, :2]),
-                        world.segments, world.circles)
+    clear = lines_clear(
+        np.ascontiguousarray(true_poses[ti, :2]),
+        np.ascontiguousarray(target[ti, ri, :2]),
+        world.segments,
+        world.circles,
+    )
     ti, ri = ti[clear], ri[clear]
-    heading = (wrap(hdg[ti, ri] + cfg.heading_sd * noise[ti, ri, 2]) if cfg.measures_heading
-               else np.full(len(ti), np.nan))
+    heading = (
+        wrap(hdg[ti, ri] + cfg.heading_sd * noise[ti, ri, 2]) if cfg.measures_heading else np.full(len(ti), np.nan)
+    )
     return RobotDetections(
-        t=t[ti], robot=idx[ri],
+        t=t[ti],
+        robot=idx[ri],
         range=rng_[ti, ri] + cfg.range_sd * noise[ti, ri, 0],
         bearing=wrap(brg[ti, ri] + cfg.bearing_sd * noise[ti, ri, 1]),
         heading=heading,
@@ -220,15 +253,14 @@ def robot_detector(t: np.ndarray, true_poses: np.ndarray, others: dict[int, np.n
 # motion capture
 
 
-def motion_capture(t: np.ndarray, true_poses: np.ndarray, cfg: MocapConfig,
-                   rng: np.random.Generator) -> Poses:
+def motion_capture(t: np.ndarray, true_poses: np.ndarray, cfg: MocapConfig, rng: np.random.Generator) -> Poses:
     """Ground truth as a motion-capture system records it: millimetre noise
     and, optionally, bursts of frames lost to occluded markers."""
     noise = rng.standard_normal((len(t), 3)) * (cfg.xy_sd, cfg.xy_sd, cfg.yaw_sd)
     starts = rng.random(len(t)) < cfg.dropout / max(cfg.dropout_frames, 1)
     lost = np.zeros(len(t), dtype=bool)
     for k in np.nonzero(starts)[0]:
-        lost[k:k + cfg.dropout_frames] = True
+        lost[k : k + cfg.dropout_frames] = True
     pose = true_poses + noise
     pose[:, 2] = wrap(pose[:, 2])
     return Poses(t=t[~lost], pose=pose[~lost])

@@ -6,10 +6,12 @@ same mechanism as `SeedSequence.spawn`, but keyed by name instead of by
 order, so that adding or removing a sensor or a robot leaves every other
 stream's noise exactly as it was. The true motion itself is noise-free.
 """
+
 from __future__ import annotations
 
 import zlib
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -26,6 +28,7 @@ from mrslam.core.streams import (
     robot_name,
     robot_number,
 )
+
 from .routes import Trajectory, drive
 from .scenario import Scenario
 from .sensors import (
@@ -85,28 +88,40 @@ class SimulationResult:
         """The recorded streams as a `Dataset` (ground truth as the motion
         capture recorded it), with the world grid and landmark map."""
         robots = {
-            r: RobotStreams(name=r, odom=run.odom, scans=run.scans, ground_truth=run.ground_truth,
-                            landmarks=run.landmarks, detections=run.detections)
+            r: RobotStreams(
+                name=r,
+                odom=run.odom,
+                scans=run.scans,
+                ground_truth=run.ground_truth,
+                landmarks=run.landmarks,
+                detections=run.detections,
+            )
             for r, run in self.robots.items()
         }
         lm = self.landmark_map if len(self.landmark_map) else None
-        return Dataset(name=name or self.scenario.name, robots=robots, landmark_map=lm,
-                       grid_map=self.grid, metadata=dict(self.metadata))
+        return Dataset(
+            name=name or self.scenario.name,
+            robots=robots,
+            landmark_map=lm,
+            grid_map=self.grid,
+            metadata=dict(self.metadata),
+        )
 
     def encounters(self) -> list[tuple[float, str, str]]:
         """(time, observer, observed) of every robot detection, in time order."""
         out = []
         for r, run in self.robots.items():
             if run.detections is not None:
-                out += [(float(t), r, robot_name(k)) for t, k in zip(run.detections.t, run.detections.robot)]
+                out += [
+                    (float(t), r, robot_name(k)) for t, k in zip(run.detections.t, run.detections.robot, strict=True)
+                ]
         return sorted(out)
 
 
 def simulate(scenario: Scenario, seed: int) -> SimulationResult:
     """Simulate every robot of `scenario` with the noise drawn from `seed`."""
     world = scenario.world
-    trajs = {spec.name: drive(spec.route, spec.limits, scenario.duration, scenario.step)
-             for spec in scenario.robots}
+    trajs = {spec.name: drive(spec.route, spec.limits, scenario.duration, scenario.step) for spec in scenario.robots}
     radius = {spec.name: spec.radius for spec in scenario.robots}
     runs = {}
     for spec in scenario.robots:
@@ -114,21 +129,22 @@ def simulate(scenario: Scenario, seed: int) -> SimulationResult:
         others = [o for o in scenario.robots if o.name != spec.name]
 
         def rng(stream: str) -> np.random.Generator:
-            return stream_rng(seed, spec.index, stream)
+            return stream_rng(seed, spec.index, stream)  # noqa: B023 -- called within this iteration only
 
         def timed(cfg):
             t = sample_times(cfg.rate, scenario.duration)
-            return t, traj.at(t)
+            return t, traj.at(t)  # noqa: B023 -- called within this iteration only
 
         t, p = timed(spec.odometry)
-        streams: dict[str, object] = {"odom": odometry(t, p, spec.odometry, rng("odometry"))}
+        streams: dict[str, Any] = {"odom": odometry(t, p, spec.odometry, rng("odometry"))}
         if spec.laser is not None:
             t, p = timed(spec.laser)
             moving = np.zeros((len(t), 0, 3))
             if scenario.laser_sees_robots and others:
-                moving = np.stack([np.column_stack([trajs[o.name].at(t)[:, :2],
-                                                    np.full(len(t), radius[o.name])])
-                                   for o in others], axis=1)
+                moving = np.stack(
+                    [np.column_stack([trajs[o.name].at(t)[:, :2], np.full(len(t), radius[o.name])]) for o in others],
+                    axis=1,
+                )
             streams["scans"], streams["true_ranges"] = laser(t, p, spec.laser, world, rng("laser"), moving)
         if spec.landmarks is not None and len(world.landmark_ids):
             t, p = timed(spec.landmarks)
@@ -142,9 +158,15 @@ def simulate(scenario: Scenario, seed: int) -> SimulationResult:
             streams["ground_truth"] = motion_capture(t, p, spec.ground_truth, rng("ground_truth"))
         runs[spec.name] = RobotRun(name=spec.name, trajectory=traj, **streams)
     return SimulationResult(
-        scenario=scenario, seed=int(seed), robots=runs,
+        scenario=scenario,
+        seed=int(seed),
+        robots=runs,
         grid=ground_truth_grid(world, scenario.grid_resolution),
         landmark_map=world.landmark_map,
-        metadata={"simulated": "true", "scenario": scenario.name, "seed": str(int(seed)),
-                  "time_origin": "simulation start (t = 0 s)"},
+        metadata={
+            "simulated": "true",
+            "scenario": scenario.name,
+            "seed": str(int(seed)),
+            "time_origin": "simulation start (t = 0 s)",
+        },
     )

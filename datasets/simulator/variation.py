@@ -12,6 +12,7 @@ drawn exactly as without the variation (`sensors.robot_detector` draws for
 every sample before it drops any), so two variants of one seed differ only
 in what the variation changes.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -28,7 +29,7 @@ class Variation:
     detector_off_before_s: float = 0.0
 
     @classmethod
-    def from_dict(cls, data: dict, where: str = "variation") -> "Variation":
+    def from_dict(cls, data: dict, where: str = "variation") -> Variation:
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
@@ -49,8 +50,11 @@ def vary(scenario: Scenario, variation: Variation) -> Scenario:
     for spec in scenario.robots:
         det = spec.detector
         if det is not None:
-            det = dataclasses.replace(det, range_sd=det.range_sd * variation.detector_noise,
-                                      heading_sd=det.heading_sd * variation.detector_noise,
-                                      off_before=max(det.off_before, variation.detector_off_before_s))
+            det = dataclasses.replace(
+                det,
+                range_sd=det.range_sd * variation.detector_noise,
+                heading_sd=det.heading_sd * variation.detector_noise,
+                off_before=max(det.off_before, variation.detector_off_before_s),
+            )
         robots.append(dataclasses.replace(spec, detector=det))
     return dataclasses.replace(scenario, robots=tuple(robots))

@@ -19,6 +19,7 @@ one rectangle per polyline segment, lengthened by half the thickness at
 both ends so that consecutive pieces overlap at the corners instead of
 leaving a notch a beam could slip through.
 """
+
 from __future__ import annotations
 
 import math
@@ -37,16 +38,15 @@ class WorldError(ValueError):
 @dataclass(frozen=True)
 class World:
     bounds: tuple[float, float, float, float]
-    polygons: tuple[np.ndarray, ...]   # convex, counter-clockwise, (K, 2) each
-    segments: np.ndarray               # (M, 4) all polygon edges
-    circles: np.ndarray                # (C, 3) cx, cy, r
-    landmark_ids: np.ndarray           # (L,) int64
-    landmark_xy: np.ndarray            # (L, 2)
+    polygons: tuple[np.ndarray, ...]  # convex, counter-clockwise, (K, 2) each
+    segments: np.ndarray  # (M, 4) all polygon edges
+    circles: np.ndarray  # (C, 3) cx, cy, r
+    landmark_ids: np.ndarray  # (L,) int64
+    landmark_xy: np.ndarray  # (L, 2)
 
     @property
     def landmark_map(self) -> LandmarkMap:
-        return LandmarkMap(landmark_id=self.landmark_ids, xy=self.landmark_xy,
-                           sd=np.zeros_like(self.landmark_xy))
+        return LandmarkMap(landmark_id=self.landmark_ids, xy=self.landmark_xy, sd=np.zeros_like(self.landmark_xy))
 
 
 def _xy(value, key: str) -> tuple[float, float]:
@@ -76,12 +76,13 @@ def _rectangle(cx: float, cy: float, length: float, width: float, yaw: float) ->
 
 def _wall_pieces(points: list[tuple[float, float]], thickness: float) -> list[np.ndarray]:
     pieces = []
-    for (x1, y1), (x2, y2) in zip(points[:-1], points[1:]):
+    for (x1, y1), (x2, y2) in zip(points[:-1], points[1:], strict=True):
         length = math.hypot(x2 - x1, y2 - y1)
         if length == 0.0:
             continue
-        pieces.append(_rectangle((x1 + x2) / 2, (y1 + y2) / 2, length + thickness,
-                                 thickness, math.atan2(y2 - y1, x2 - x1)))
+        pieces.append(
+            _rectangle((x1 + x2) / 2, (y1 + y2) / 2, length + thickness, thickness, math.atan2(y2 - y1, x2 - x1))
+        )
     return pieces
 
 
@@ -117,9 +118,15 @@ def build_world(spec: Mapping) -> World:
         key = f"boxes[{i}]"
         cx, cy = _xy(box.get("center"), f"{key}.center")
         length, width = _xy(box.get("size"), f"{key}.size")
-        polygons.append(_rectangle(cx, cy, _positive(length, f"{key}.size"),
-                                   _positive(width, f"{key}.size"),
-                                   math.radians(float(box.get("yaw_deg", 0.0)))))
+        polygons.append(
+            _rectangle(
+                cx,
+                cy,
+                _positive(length, f"{key}.size"),
+                _positive(width, f"{key}.size"),
+                math.radians(float(box.get("yaw_deg", 0.0))),
+            )
+        )
 
     circles, ids, xys = [], [], []
     for i, circ in enumerate(spec.get("circles") or []):
@@ -189,8 +196,9 @@ def ground_truth_grid(world: World, resolution: float = 0.05) -> GridMap:
         c1, r1 = np.minimum(np.ceil((hi - (xmin, ymin)) / resolution).astype(int), (cols, rows))
         if c1 <= c0 or r1 <= r0:
             continue
-        gx, gy = np.meshgrid(xmin + (np.arange(c0, c1) + 0.5) * resolution,
-                             ymin + (np.arange(r0, r1) + 0.5) * resolution)
+        gx, gy = np.meshgrid(
+            xmin + (np.arange(c0, c1) + 0.5) * resolution, ymin + (np.arange(r0, r1) + 0.5) * resolution
+        )
         pts = np.stack([gx.ravel(), gy.ravel()], axis=1)
         occ[r0:r1, c0:c1] |= _inside(solid, pts).reshape(r1 - r0, c1 - c0)
     for poly in world.polygons:
@@ -202,15 +210,14 @@ def ground_truth_grid(world: World, resolution: float = 0.05) -> GridMap:
     for x0, y0, r in world.circles:
         if 2 * r < resolution:
             a = np.linspace(0.0, 2 * math.pi, 16, endpoint=False)
-            _mark(occ, np.append(x0 + r * np.cos(a), x0), np.append(y0 + r * np.sin(a), y0),
-                  xmin, ymin, resolution)
+            _mark(occ, np.append(x0 + r * np.cos(a), x0), np.append(y0 + r * np.sin(a), y0), xmin, ymin, resolution)
     return GridMap(occupancy=occ.astype(np.int8), origin=(xmin, ymin), resolution=float(resolution))
 
 
 def _width(poly: np.ndarray) -> float:
     """Smallest extent of a convex polygon across any of its edges."""
     best = math.inf
-    for (x1, y1, x2, y2) in _edges(poly):
+    for x1, y1, x2, y2 in _edges(poly):
         ex, ey = x2 - x1, y2 - y1
         norm = math.hypot(ex, ey)
         if norm > 0:

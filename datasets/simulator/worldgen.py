@@ -17,16 +17,18 @@ route that explores it.
 
 Same kind, seed and parameters give the same world.
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import numpy as np
 
 KINDS = ("office", "warehouse", "outdoor")
-WALL = 0.15                      # wall thickness [m]
+WALL = 0.15  # wall thickness [m]
 
 
 class WorldGenError(ValueError):
@@ -35,7 +37,7 @@ class WorldGenError(ValueError):
 
 @dataclass(frozen=True)
 class Roadmap:
-    nodes: np.ndarray                          # (N, 2)
+    nodes: np.ndarray  # (N, 2)
     edges: tuple[tuple[int, int], ...]
 
     def neighbours(self, i: int) -> list[int]:
@@ -46,12 +48,12 @@ class Roadmap:
 class GeneratedWorld:
     kind: str
     seed: int
-    spec: dict                                  # a world.yaml mapping
+    spec: dict  # a world.yaml mapping
     roadmap: Roadmap
 
 
 class _Builder:
-    def __init__(self):
+    def __init__(self) -> None:
         self.walls: list[dict] = []
         self.boxes: list[dict] = []
         self.circles: list[dict] = []
@@ -59,8 +61,9 @@ class _Builder:
         self.edges: set[tuple[int, int]] = set()
 
     def wall(self, points, thickness: float = WALL):
-        self.walls.append({"points": [[round(float(x), 3), round(float(y), 3)] for x, y in points],
-                           "thickness": thickness})
+        self.walls.append(
+            {"points": [[round(float(x), 3), round(float(y), 3)] for x, y in points], "thickness": thickness}
+        )
 
     def gapped(self, a, b, gaps: list[tuple[float, float]]):
         """A straight wall from a to b, open over the `gaps` (distances along it)."""
@@ -76,9 +79,13 @@ class _Builder:
             self.wall([a + u * start, b])
 
     def box(self, cx, cy, length, width, yaw_deg: float = 0.0):
-        self.boxes.append({"center": [round(float(cx), 3), round(float(cy), 3)],
-                           "size": [round(float(length), 3), round(float(width), 3)],
-                           "yaw_deg": round(float(yaw_deg), 2)})
+        self.boxes.append(
+            {
+                "center": [round(float(cx), 3), round(float(cy), 3)],
+                "size": [round(float(length), 3), round(float(width), 3)],
+                "yaw_deg": round(float(yaw_deg), 2),
+            }
+        )
 
     def circle(self, cx, cy, radius):
         self.circles.append({"center": [round(float(cx), 3), round(float(cy), 3)], "radius": float(radius)})
@@ -92,7 +99,7 @@ class _Builder:
 
     def path(self, points) -> list[int]:
         ids = [self.node(x, y) for x, y in points]
-        for a, b in zip(ids[:-1], ids[1:]):
+        for a, b in zip(ids[:-1], ids[1:], strict=True):
             if a != b:
                 self.edges.add((min(a, b), max(a, b)))
         return ids
@@ -104,8 +111,7 @@ class _Builder:
 
     def finish(self, bounds) -> tuple[dict, Roadmap]:
         """The world mapping (name and description aside) and the roadmap."""
-        spec = {"bounds": [float(v) for v in bounds], "walls": self.walls, "boxes": self.boxes,
-                "circles": self.circles}
+        spec = {"bounds": [float(v) for v in bounds], "walls": self.walls, "boxes": self.boxes, "circles": self.circles}
         return spec, Roadmap(np.array(self.nodes, float).reshape(-1, 2), tuple(sorted(self.edges)))
 
 
@@ -132,16 +138,22 @@ class _Params:
 
     def span(self, key: str, low: float) -> tuple[float, float]:
         v = self.values[key]
-        if (not isinstance(v, (list, tuple)) or len(v) != 2
-                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
-                or not low <= v[0] <= v[1]):
+        if (
+            not isinstance(v, (list, tuple))
+            or len(v) != 2
+            or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
+            or not low <= v[0] <= v[1]
+        ):
             raise WorldGenError(f"{self.kind}.{key}: expected [min, max] with {low} <= min <= max, got {v!r}")
         return float(v[0]), float(v[1])
 
     def pair(self, key: str, low: float) -> tuple[float, float]:
         v = self.values[key]
-        if (not isinstance(v, (list, tuple)) or len(v) != 2
-                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and x >= low for x in v)):
+        if (
+            not isinstance(v, (list, tuple))
+            or len(v) != 2
+            or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and x >= low for x in v)
+        ):
             raise WorldGenError(f"{self.kind}.{key}: expected [width, height], each >= {low}, got {v!r}")
         return float(v[0]), float(v[1])
 
@@ -168,8 +180,14 @@ def _split(rng, total: float, span: tuple[float, float]) -> list[float]:
 
 # ---------------------------------------------------------------- office
 
-OFFICE = {"size": [40.0, 26.0], "corridors": 2, "corridor_width": 2.0, "room_width": [3.0, 6.0],
-          "door_width": 1.0, "desks": 0.6}
+OFFICE = {
+    "size": [40.0, 26.0],
+    "corridors": 2,
+    "corridor_width": 2.0,
+    "room_width": [3.0, 6.0],
+    "door_width": 1.0,
+    "desks": 0.6,
+}
 
 
 def _office(rng, p: _Params) -> tuple[dict, Roadmap]:
@@ -178,8 +196,10 @@ def _office(rng, p: _Params) -> tuple[dict, Roadmap]:
     cw, door = p.number("corridor_width", 1.0), p.number("door_width", 0.7)
     room_w, desk_p = p.span("room_width", door + 0.6), p.probability("desks")
     if height < n_corr * (cw + 4.0) or width < 2 * cw + 2 * room_w[1]:
-        raise WorldGenError(f"office.size: {width:g} x {height:g} m is too small for {n_corr} corridors "
-                            f"of {cw:g} m with rooms of {room_w[1]:g} m")
+        raise WorldGenError(
+            f"office.size: {width:g} x {height:g} m is too small for {n_corr} corridors "
+            f"of {cw:g} m with rooms of {room_w[1]:g} m"
+        )
     b = _Builder()
     b.wall([(0, 0), (width, 0), (width, height), (0, height), (0, 0)])
     # Horizontal corridors at evenly spaced heights, vertical ones at both
@@ -188,7 +208,7 @@ def _office(rng, p: _Params) -> tuple[dict, Roadmap]:
     ys = [height * (k + 1) / (n_corr + 1) for k in range(n_corr)]
     x0, x1 = cw, width - cw
     cuts = [0.0] + [e for y in ys for e in (y - cw / 2, y + cw / 2)] + [height]
-    halves = []                                  # (y0, y1, corridor, side of it)
+    halves = []  # (y0, y1, corridor, side of it)
     for k in range(n_corr + 1):
         y0, y1 = cuts[2 * k], cuts[2 * k + 1]
         b.wall([(x0, y0), (x0, y1)])
@@ -203,8 +223,8 @@ def _office(rng, p: _Params) -> tuple[dict, Roadmap]:
     stops: dict[int, list[float]] = {}
     for h0, h1, corr, side in halves:
         xs = np.cumsum([x0] + _split(rng, x1 - x0, room_w))
-        face = h0 if side == 1 else h1           # the corridor wall its doors are in
-        for xa, xb in zip(xs[:-1], xs[1:]):
+        face = h0 if side == 1 else h1  # the corridor wall its doors are in
+        for xa, xb in zip(xs[:-1], xs[1:], strict=True):
             if xb < x1 - 1e-6:
                 b.wall([(xb, h0), (xb, h1)])
             dx = float(rng.uniform(xa + 0.3 + door / 2, xb - 0.3 - door / 2))
@@ -226,8 +246,14 @@ def _office(rng, p: _Params) -> tuple[dict, Roadmap]:
 
 # ---------------------------------------------------------------- warehouse
 
-WAREHOUSE = {"size": [36.0, 28.0], "aisle_width": 2.4, "shelf_depth": 1.0, "cross_aisle": 3.0,
-             "gap": 0.15, "pallets": 6}
+WAREHOUSE = {
+    "size": [36.0, 28.0],
+    "aisle_width": 2.4,
+    "shelf_depth": 1.0,
+    "cross_aisle": 3.0,
+    "gap": 0.15,
+    "pallets": 6,
+}
 
 
 def _warehouse(rng, p: _Params) -> tuple[dict, Roadmap]:
@@ -237,13 +263,15 @@ def _warehouse(rng, p: _Params) -> tuple[dict, Roadmap]:
     pitch = aisle + depth
     n_shelves = int((width - 2 * cross) // pitch)
     if n_shelves < 2 or height < 3 * cross + 4.0:
-        raise WorldGenError(f"warehouse.size: {width:g} x {height:g} m is too small for two shelf rows "
-                            f"with aisles of {aisle:g} m and cross aisles of {cross:g} m")
+        raise WorldGenError(
+            f"warehouse.size: {width:g} x {height:g} m is too small for two shelf rows "
+            f"with aisles of {aisle:g} m and cross aisles of {cross:g} m"
+        )
     b = _Builder()
     door = float(rng.uniform(cross, width - cross - 3.0))
-    b.gapped((0, 0), (width, 0), [(door, door + 3.0)])      # loading door
+    b.gapped((0, 0), (width, 0), [(door, door + 3.0)])  # loading door
     b.wall([(width, 0), (width, height), (0, height), (0, 0)])
-    left = (width - n_shelves * pitch + aisle) / 2            # centres the rows
+    left = (width - n_shelves * pitch + aisle) / 2  # centres the rows
     mid = height / 2
     runs = [(cross, mid - cross / 2), (mid + cross / 2, height - cross)]
     aisle_xs = [left - aisle / 2] + [left + k * pitch + depth + aisle / 2 for k in range(n_shelves)]
@@ -279,24 +307,34 @@ OUTDOOR = {"blocks": [4, 3], "block_size": [9.0, 14.0], "street_width": 5.0, "pa
 
 def _outdoor(rng, p: _Params) -> tuple[dict, Roadmap]:
     nb = p.values["blocks"]
-    if (not isinstance(nb, (list, tuple)) or len(nb) != 2
-            or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 1 for v in nb) or nb[0] * nb[1] < 2):
-        raise WorldGenError(f"outdoor.blocks: expected [columns, rows] of integers >= 1, two blocks at least, got {nb!r}")
+    if (
+        not isinstance(nb, (list, tuple))
+        or len(nb) != 2
+        or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 1 for v in nb)
+        or nb[0] * nb[1] < 2
+    ):
+        raise WorldGenError(
+            f"outdoor.blocks: expected [columns, rows] of integers >= 1, two blocks at least, got {nb!r}"
+        )
     size, street = p.span("block_size", 3.0), p.number("street_width", 2.0)
     park_p, trees = p.probability("park"), p.integer("trees", 0)
     widths = [float(rng.uniform(*size)) for _ in range(nb[0])]
     heights = [float(rng.uniform(*size)) for _ in range(nb[1])]
-    xs = np.cumsum([street] + [w + street for w in widths])       # street centres between blocks
+    xs = np.cumsum([street] + [w + street for w in widths])  # street centres between blocks
     ys = np.cumsum([street] + [h + street for h in heights])
     width, height = float(xs[-1]), float(ys[-1])
     b = _Builder()
     # Fence around, with a gap on each side.
-    for a, c in (((0, 0), (width, 0)), ((width, 0), (width, height)), ((width, height), (0, height)),
-                 ((0, height), (0, 0))):
+    for a, c in (
+        ((0, 0), (width, 0)),
+        ((width, 0), (width, height)),
+        ((width, height), (0, height)),
+        ((0, height), (0, 0)),
+    ):
         length = math.hypot(c[0] - a[0], c[1] - a[1])
         g = float(rng.uniform(0.2, 0.7)) * length
         b.gapped(a, c, [(g, g + 3.0)])
-    sx = [xs[0] / 2] + [x - street / 2 for x in xs[1:]]               # street centre lines
+    sx = [xs[0] / 2] + [x - street / 2 for x in xs[1:]]  # street centre lines
     sy = [ys[0] / 2] + [y - street / 2 for y in ys[1:]]
     for i in range(nb[0]):
         for j in range(nb[1]):
@@ -304,8 +342,11 @@ def _outdoor(rng, p: _Params) -> tuple[dict, Roadmap]:
             bw, bh = widths[i], heights[j]
             if rng.random() < park_p:
                 for _ in range(max(trees // 2, 2)):
-                    b.circle(float(rng.uniform(bx0 + 1, bx0 + bw - 1)), float(rng.uniform(by0 + 1, by0 + bh - 1)),
-                             float(rng.uniform(0.2, 0.5)))
+                    b.circle(
+                        float(rng.uniform(bx0 + 1, bx0 + bw - 1)),
+                        float(rng.uniform(by0 + 1, by0 + bh - 1)),
+                        float(rng.uniform(0.2, 0.5)),
+                    )
                 continue
             fw, fh = float(rng.uniform(0.5, 0.85)) * bw, float(rng.uniform(0.5, 0.85)) * bh
             cx = bx0 + float(rng.uniform(fw / 2, bw - fw / 2))
@@ -335,7 +376,10 @@ def _outdoor(rng, p: _Params) -> tuple[dict, Roadmap]:
 
 
 GENERATORS: dict[str, tuple[Callable, dict]] = {
-    "office": (_office, OFFICE), "warehouse": (_warehouse, WAREHOUSE), "outdoor": (_outdoor, OUTDOOR)}
+    "office": (_office, OFFICE),
+    "warehouse": (_warehouse, WAREHOUSE),
+    "outdoor": (_outdoor, OUTDOOR),
+}
 
 
 def generate_world(kind: str, seed: int, **params) -> GeneratedWorld:
@@ -348,9 +392,10 @@ def generate_world(kind: str, seed: int, **params) -> GeneratedWorld:
     build, defaults = GENERATORS[kind]
     rng = np.random.default_rng(np.random.SeedSequence([seed, KINDS.index(kind), 4242]))
     spec, roadmap = build(rng, _Params(kind, params, defaults))
-    spec = {"name": f"{kind}_{seed}",
-            "description": f"generated: {kind}, seed {seed}" + "".join(f", {k} {v}" for k, v in sorted(params.items()))
-            } | spec
+    spec = {
+        "name": f"{kind}_{seed}",
+        "description": f"generated: {kind}, seed {seed}" + "".join(f", {k} {v}" for k, v in sorted(params.items())),
+    } | spec
     return GeneratedWorld(kind, seed, spec, roadmap)
 
 
@@ -382,7 +427,7 @@ def tour(roadmap: Roadmap, length: float, seed: int, start: int | None = None) -
             nxt = int(rng.choice(fresh))
         else:
             hop = _towards_fresh(here, nbrs, driven)
-            if hop is None:                           # everything driven: wander on
+            if hop is None:  # everything driven: wander on
                 driven.clear()
                 choices = [j for j in nbrs[here] if j != prev] or nbrs[here]
                 nxt = int(rng.choice(choices))
@@ -397,7 +442,8 @@ def tour(roadmap: Roadmap, length: float, seed: int, start: int | None = None) -
 
 def _towards_fresh(here: int, nbrs: dict[int, list[int]], driven: set) -> int | None:
     """First hop of a shortest (in hops) path to a node with an undriven edge."""
-    seen, frontier = {here: None}, [here]
+    seen: dict[int, int] = {here: here}  # the node each was reached from
+    frontier = [here]
     while frontier:
         nxt_frontier = []
         for i in frontier:

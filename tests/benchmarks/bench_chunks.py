@@ -12,6 +12,7 @@ waited children), then the ratios. The per-seed outputs of both runs are
 compared byte for byte (estimate MCAP, maps) and on every non-timing
 metric, so that the speed-up is known to change nothing.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -34,16 +35,27 @@ def run(cfg: dict, results: Path, chunk: int) -> dict:
     path.write_text(yaml.safe_dump(cfg | {"results": str(results), "chunk_seeds": chunk}))
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    out = subprocess.run([str(Path(sys.executable).parent / "snakemake"), "--cores", "2", "--quiet", "rules",
-                          "--configfile", str(path), "--replace-workflow-config"], cwd=REPO,
-                         capture_output=True, text=True)
+    out = subprocess.run(
+        [
+            str(Path(sys.executable).parent / "snakemake"),
+            "--cores",
+            "2",
+            "--quiet",
+            "rules",
+            "--configfile",
+            str(path),
+            "--replace-workflow-config",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+    )
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if out.returncode:
         sys.exit(f"error: the run with chunk_seeds {chunk} failed:\n{out.stderr[-3000:]}")
     jobs = len(list((results / "benchmarks").rglob("*.tsv")))
-    return {"jobs": jobs, "wall": wall,
-            "cpu": after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime}
+    return {"jobs": jobs, "wall": wall, "cpu": after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime}
 
 
 def same_outputs(a: Path, b: Path) -> int:
@@ -72,8 +84,13 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     cfg = yaml.safe_load((REPO / "pipelines" / "config.yaml").read_text())
     seeds = list(range(1, args.seeds + 1))
-    cfg |= {"datasets": args.datasets, "seeds": seeds, "claim_seeds": seeds, "data_root": None,
-            "sensitivity_results": str(args.out / "none")}
+    cfg |= {
+        "datasets": args.datasets,
+        "seeds": seeds,
+        "claim_seeds": seeds,
+        "data_root": None,
+        "sensitivity_results": str(args.out / "none"),
+    }
     args.out.mkdir(parents=True, exist_ok=True)
     rows = {}
     for chunk in (1, args.chunk):
@@ -81,12 +98,17 @@ def main(argv=None) -> int:
         if results.exists():
             sys.exit(f"error: {results} exists; remove it or choose --out")
         rows[chunk] = run(cfg, results, chunk)
-        print(f"chunk_seeds {chunk}: {rows[chunk]['jobs']} jobs, {rows[chunk]['wall']:.1f} s wall, "
-              f"{rows[chunk]['cpu']:.1f} s CPU", flush=True)
+        print(
+            f"chunk_seeds {chunk}: {rows[chunk]['jobs']} jobs, {rows[chunk]['wall']:.1f} s wall, "
+            f"{rows[chunk]['cpu']:.1f} s CPU",
+            flush=True,
+        )
     n = same_outputs(args.out / "chunk1", args.out / f"chunk{args.chunk}")
     one, many = rows[1], rows[args.chunk]
-    print(f"ratio (a job per seed / chunks of {args.chunk}): wall {one['wall'] / many['wall']:.2f}, "
-          f"CPU {one['cpu'] / many['cpu']:.2f}; {n} runs identical (estimates, maps, non-timing metrics)")
+    print(
+        f"ratio (a job per seed / chunks of {args.chunk}): wall {one['wall'] / many['wall']:.2f}, "
+        f"CPU {one['cpu'] / many['cpu']:.2f}; {n} runs identical (estimates, maps, non-timing metrics)"
+    )
     return 0
 
 

@@ -18,6 +18,7 @@ but the timing, memory and machine records must be identical; so must the
 notes, after replacing their measured durations and the count of lazily
 fused tiles read (a candidate pose given up early reads fewer of them).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -48,9 +49,23 @@ def prepare(dataset: str, seeds: list[int], out: Path) -> dict[int, Path]:
     cfg |= {"results": str(results), "datasets": [dataset], "seeds": seeds, "claim_seeds": seeds}
     path = out / "config.yaml"
     path.write_text(yaml.safe_dump(cfg))
-    done = subprocess.run([str(BIN / "snakemake"), "--cores", "2", "--quiet", "rules", "--configfile", str(path),
-                           "--replace-workflow-config", "--", *map(str, mcaps.values())], cwd=REPO,
-                          capture_output=True, text=True)
+    done = subprocess.run(
+        [
+            str(BIN / "snakemake"),
+            "--cores",
+            "2",
+            "--quiet",
+            "rules",
+            "--configfile",
+            str(path),
+            "--replace-workflow-config",
+            "--",
+            *map(str, mcaps.values()),
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+    )
     if done.returncode:
         sys.exit(f"error: converting {dataset} failed:\n{done.stderr[-3000:]}")
     return mcaps
@@ -82,17 +97,38 @@ def run(version: str, path: Path | None, method: str, seed: int, mcap: Path, out
         env["PYTHONPATH"] = str(path)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    done = subprocess.run([sys.executable, "-m", "mrslam.pipelines.cli", "run", "--method", method,
-                           "--method-config", json.dumps(method_config(method)), "--seed", str(seed),
-                           "--mcap", str(mcap), "--out-dir", str(out_dir)], cwd="/", env=env,
-                          capture_output=True, text=True)
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mrslam.pipelines.cli",
+            "run",
+            "--method",
+            method,
+            "--method-config",
+            json.dumps(method_config(method)),
+            "--seed",
+            str(seed),
+            "--mcap",
+            str(mcap),
+            "--out-dir",
+            str(out_dir),
+        ],
+        cwd="/",
+        env=env,
+        capture_output=True,
+        text=True,
+    )
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode:
         sys.exit(f"error: {version} {method} seed {seed} failed:\n{done.stderr[-3000:]}")
     record = json.loads((out_dir / "run.json").read_text())
-    return {"wall": wall, "cpu": after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime,
-            "own": record["cpu_timing"]["total_s"]}
+    return {
+        "wall": wall,
+        "cpu": after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime,
+        "own": record["cpu_timing"]["total_s"],
+    }
 
 
 def _notes(record: dict) -> list[str]:
@@ -127,7 +163,7 @@ def main(argv=None) -> int:
     mcaps = prepare(args.dataset, args.seeds, args.out)
     versions = {"base": unpack(args.base, args.out), "this": None}
     print(f"{args.dataset}, base {args.base} against this tree; one numba thread a run", flush=True)
-    for version, path in versions.items():          # fill each version's numba cache
+    for version, path in versions.items():  # fill each version's numba cache
         run(version, path, args.methods[0], args.seeds[0], mcaps[args.seeds[0]], args.out / "warm" / version)
     rows: dict[str, dict[str, list[dict]]] = {m: {"base": [], "this": []} for m in args.methods}
     for method in args.methods:
@@ -137,17 +173,22 @@ def main(argv=None) -> int:
                 dirs[version] = args.out / version / method / f"seed_{seed}"
                 r = run(version, path, method, seed, mcaps[seed], dirs[version])
                 rows[method][version].append(r)
-                print(f"  {method} seed {seed} {version}: own {r['own']:.2f} s CPU, process {r['cpu']:.2f} s CPU, "
-                      f"{r['wall']:.2f} s wall", flush=True)
+                print(
+                    f"  {method} seed {seed} {version}: own {r['own']:.2f} s CPU, process {r['cpu']:.2f} s CPU, "
+                    f"{r['wall']:.2f} s wall",
+                    flush=True,
+                )
             differs = same(dirs["base"], dirs["this"])
             if differs:
                 sys.exit(f"error: {method} seed {seed}: {differs} differs between the versions")
     print("per method, base / this tree (sums over the seeds; outputs identical):")
     for method, by in rows.items():
         tot = {v: {k: sum(r[k] for r in rs) for k in ("own", "cpu", "wall")} for v, rs in by.items()}
-        print(f"  {method}: own CPU {tot['base']['own']:.1f} / {tot['this']['own']:.1f} s = "
-              f"{tot['base']['own'] / tot['this']['own']:.2f}x; process CPU {tot['base']['cpu']:.1f} / "
-              f"{tot['this']['cpu']:.1f} s = {tot['base']['cpu'] / tot['this']['cpu']:.2f}x")
+        print(
+            f"  {method}: own CPU {tot['base']['own']:.1f} / {tot['this']['own']:.1f} s = "
+            f"{tot['base']['own'] / tot['this']['own']:.2f}x; process CPU {tot['base']['cpu']:.1f} / "
+            f"{tot['this']['cpu']:.1f} s = {tot['base']['cpu'] / tot['this']['cpu']:.2f}x"
+        )
     return 0
 
 

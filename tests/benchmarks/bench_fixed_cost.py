@@ -18,6 +18,7 @@ runs, each seed's `run.json`. Work and fixed cost:
 
 Prints jobs, CPU in all, fixed CPU and its share of the stage's CPU.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -28,6 +29,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from mrslam.pipelines.chunk import read_summary
+
 
 def chunk_logs(results: Path):
     """(stage, log path, calls, total CPU, parent CPU) of every chunk log."""
@@ -74,8 +76,10 @@ def main(argv=None) -> int:
     for stage in ("simulate", "convert", "run", "evaluate"):
         if stage in rows:
             jobs, calls, total, fixed = rows[stage]
-            print(f"{stage:<10} {jobs:>5} {calls:>6} {total:>9.1f} {fixed:>9.1f} {100 * fixed / total:>7.1f}% "
-                  f"{fixed / jobs:>12.2f}")
+            print(
+                f"{stage:<10} {jobs:>5} {calls:>6} {total:>9.1f} {fixed:>9.1f} {100 * fixed / total:>7.1f}% "
+                f"{fixed / jobs:>12.2f}"
+            )
     return 0
 
 

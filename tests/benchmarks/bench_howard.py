@@ -38,6 +38,7 @@ Protocol:
 The machine's load average is recorded: on a shared 2-CPU machine it moves
 the wall-clock figures more than anything else.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -126,16 +127,34 @@ def run_one(mcap: Path, variant: str, seed: int) -> dict:
     pairs = {r: associate(ds.robots[r].ground_truth, p) for r, p in res.trajectories.items()}
     team = ape_team(pairs)[0] if res.frame == "common" and len(pairs) > 1 else None
     start = {r: true_start_pose(rs) for r, rs in ds.robots.items()}
-    errors = merge_errors([{"robot": m.robot, "start_in_common": m.start_in_common, "via": m.via} for m in res.merges],
-                          start, res.frame_origin)
-    merges = {m.robot: dict(zip(("trans_m", "rot_rad"), errors[m.robot]), t=m.t)
-              for m in res.merges if m.robot in errors}
-    return {"dataset": ds.name, "variant": variant, "seed": seed, "frame": res.frame,
-            "robots": sorted(res.trajectories), "total_s": wall, "cpu_s": cpu,
-            "integration_s": res.phases.get("integration", 0.0),
-            "deferred_fusion_s": res.phases.get("deferred_fusion", 0.0), "phases_s": res.phases,
-            "team_ape_m": team, "ape_m": {r: ape_per_robot(p) for r, p in pairs.items()},
-            "merges": merges, "notes": res.notes, "load_start": load0, "load_end": os.getloadavg()[0]}
+    errors = merge_errors(
+        [{"robot": m.robot, "start_in_common": m.start_in_common, "via": m.via} for m in res.merges],
+        start,
+        res.frame_origin,
+    )
+    merges = {
+        m.robot: dict(zip(("trans_m", "rot_rad"), errors[m.robot], strict=True), t=m.t)
+        for m in res.merges
+        if m.robot in errors
+    }
+    return {
+        "dataset": ds.name,
+        "variant": variant,
+        "seed": seed,
+        "frame": res.frame,
+        "robots": sorted(res.trajectories),
+        "total_s": wall,
+        "cpu_s": cpu,
+        "integration_s": res.phases.get("integration", 0.0),
+        "deferred_fusion_s": res.phases.get("deferred_fusion", 0.0),
+        "phases_s": res.phases,
+        "team_ape_m": team,
+        "ape_m": {r: ape_per_robot(p) for r, p in pairs.items()},
+        "merges": merges,
+        "notes": res.notes,
+        "load_start": load0,
+        "load_end": os.getloadavg()[0],
+    }
 
 
 # ---------------------------------------------------------------- the table (parent process)
@@ -148,8 +167,12 @@ def child(mcap: Path, variant: str, seed: int) -> dict:
         sys.exit(f"run {mcap.stem} {variant} seed={seed} failed:\n{out.stderr}")
     row = json.loads(out.stdout.strip().splitlines()[-1])
     team = "n/a" if row["team_ape_m"] is None else f"{row['team_ape_m']:.3f} m"
-    print(f"  {row['dataset']:9s} {variant:12s} seed={seed}: integration {row['integration_s']:.2f} s, "
-          f"total {row['total_s']:.1f} s, team APE {team}, load {row['load_start']:.1f}", file=sys.stderr, flush=True)
+    print(
+        f"  {row['dataset']:9s} {variant:12s} seed={seed}: integration {row['integration_s']:.2f} s, "
+        f"total {row['total_s']:.1f} s, team APE {team}, load {row['load_start']:.1f}",
+        file=sys.stderr,
+        flush=True,
+    )
     return row
 
 
@@ -161,15 +184,17 @@ def _med_range(vals, fmt):
 
 
 def markdown(groups: list[list[dict]]) -> str:
-    lines = ["| data set | variant | seeds | integration s | total s | CPU s | team APE m | merge error m / rad "
-             "| robots in result | load |",
-             "|---|---|---|--:|--:|--:|--:|--:|---|--:|"]
+    lines = [
+        "| data set | variant | seeds | integration s | total s | CPU s | team APE m | merge error m / rad "
+        "| robots in result | load |",
+        "|---|---|---|--:|--:|--:|--:|--:|---|--:|",
+    ]
     for rows in groups:
         r0 = rows[0]
         merged = sorted({k for r in rows for k in r["merges"]})
 
         def med(k, key):
-            return statistics.median(r["merges"][k][key] for r in rows if k in r["merges"])
+            return statistics.median(r["merges"][k][key] for r in rows if k in r["merges"])  # noqa: B023 -- called within this iteration only
 
         merr = "; ".join(f"{k}: {med(k, 'trans_m'):.2f} / {med(k, 'rot_rad'):.3f}" for k in merged) or "-"
         lines.append(
@@ -178,7 +203,8 @@ def markdown(groups: list[list[dict]]) -> str:
             f"| {_med_range([r['total_s'] for r in rows], '{:.1f}')} "
             f"| {statistics.median(r['cpu_s'] for r in rows):.1f} "
             f"| {_med_range([r['team_ape_m'] for r in rows], '{:.3f}')} | {merr} "
-            f"| {', '.join(r0['robots'])} ({r0['frame']}) | {statistics.median(r['load_start'] for r in rows):.1f} |")
+            f"| {', '.join(r0['robots'])} ({r0['frame']}) | {statistics.median(r['load_start'] for r in rows):.1f} |"
+        )
     return "\n".join(lines)
 
 
@@ -193,8 +219,15 @@ def ratio_table(rows: list[dict]) -> str:
     added; the eager-fusion hybrid beside them when it ran."""
     by = {(r["dataset"], r["seed"], r["variant"]): r for r in rows}
     eager = any(r["variant"] == "hybrid_eager" for r in rows)
-    head = ["data set", "seed", "hybrid integration s", "deferred fusion s", "Howard integration s",
-            "Howard / hybrid", "Howard / (hybrid + deferred)"]
+    head = [
+        "data set",
+        "seed",
+        "hybrid integration s",
+        "deferred fusion s",
+        "Howard integration s",
+        "Howard / hybrid",
+        "Howard / (hybrid + deferred)",
+    ]
     if eager:
         head += ["eager hybrid integration s", "Howard / eager", "total s lazy / eager"]
     head += ["hybrid team APE m", "Howard team APE m", "load"]
@@ -210,20 +243,37 @@ def ratio_table(rows: list[dict]) -> str:
         ratio2 = w["integration_s"] / both if both > 0 else float("nan")
         ratios.setdefault(name, []).append(ratio)
         with_deferred.setdefault(name, []).append(ratio2)
-        cells = [name, str(seed), f"{h['integration_s']:.3f}", f"{h['deferred_fusion_s']:.3f}",
-                 f"{w['integration_s']:.2f}", f"{ratio:.0f}", f"{ratio2:.0f}"]
+        cells = [
+            name,
+            str(seed),
+            f"{h['integration_s']:.3f}",
+            f"{h['deferred_fusion_s']:.3f}",
+            f"{w['integration_s']:.2f}",
+            f"{ratio:.0f}",
+            f"{ratio2:.0f}",
+        ]
         if eager:
             e = by.get((name, seed, "hybrid_eager"))
-            cells += ["n/a"] * 3 if e is None else [
-                f"{e['integration_s']:.3f}", f"{w['integration_s'] / e['integration_s']:.0f}",
-                f"{h['total_s']:.1f} / {e['total_s']:.1f}"]
+            cells += (
+                ["n/a"] * 3
+                if e is None
+                else [
+                    f"{e['integration_s']:.3f}",
+                    f"{w['integration_s'] / e['integration_s']:.0f}",
+                    f"{h['total_s']:.1f} / {e['total_s']:.1f}",
+                ]
+            )
         cells += [_team_ape(h), _team_ape(w), f"{max(h['load_start'], w['load_start']):.1f}"]
         lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
-    lines.append("Median Howard / hybrid per data set: " + ", ".join(
-        f"{k} {statistics.median(v):.0f}" for k, v in ratios.items()))
-    lines.append("... with the deferred fusion added to the hybrid's integration: " + ", ".join(
-        f"{k} {statistics.median(v):.0f}" for k, v in with_deferred.items()))
+    lines.append(
+        "Median Howard / hybrid per data set: "
+        + ", ".join(f"{k} {statistics.median(v):.0f}" for k, v in ratios.items())
+    )
+    lines.append(
+        "... with the deferred fusion added to the hybrid's integration: "
+        + ", ".join(f"{k} {statistics.median(v):.0f}" for k, v in with_deferred.items())
+    )
     return "\n".join(lines)
 
 
@@ -243,9 +293,11 @@ def main(argv=None) -> None:
         return
     import numba
 
-    print(f"machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, "
-          f"numpy {np.__version__}, numba {numba.__version__} ({numba.config.NUMBA_NUM_THREADS} threads)",
-          file=sys.stderr)
+    print(
+        f"machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, "
+        f"numpy {np.__version__}, numba {numba.__version__} ({numba.config.NUMBA_NUM_THREADS} threads)",
+        file=sys.stderr,
+    )
     variants = args.variants.split(",")
     unknown = sorted(set(variants) - set(VARIANTS))
     if unknown:

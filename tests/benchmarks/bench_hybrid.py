@@ -38,6 +38,7 @@ run: the method as the pipeline runs it (config defaults, 30 particles);
 team APE (one shared alignment), per-robot APE, merge times and errors,
 map precision/recall, integration seconds, relativePose attempts.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -103,7 +104,7 @@ def true_map_snapshots(rs, times, frame, usable_range: float, every: int = 2):
     for t_snap in times:
         while k < len(sel) and rs.scans.t[sel[k]] <= t_snap:
             if inside[k]:
-                pf.insert_scan(rs.scans.ranges[sel[k]], poses=poses[k:k + 1])
+                pf.insert_scan(rs.scans.ranges[sel[k]], poses=poses[k : k + 1])
             k += 1
         out.append(pf.map_of(0))
     return out
@@ -124,8 +125,11 @@ def _merge_record(res, truth, **info) -> dict:
         rec["agreeing_occupied"] = res.best.score.agreeing_occupied
     if truth is not None:
         trans, rot = transform_error(res.transform, truth)
-        rec.update(trans_err=trans, rot_err=rot,
-                   m2={k: _mahalanobis2(res.transform, truth, c) for k, c in res.covariances.items()})
+        rec.update(
+            trans_err=trans,
+            rot_err=rot,
+            m2={k: _mahalanobis2(res.transform, truth, c) for k, c in res.covariances.items()},
+        )
     return rec
 
 
@@ -147,26 +151,36 @@ def bench_merge(datasets, times, out, seed: int = 0):
             for r in names:
                 maps[r, "own"] = true_map_snapshots(ds.robots[r], snap_t, frames[r], reach)
             for i, a in enumerate(names):
-                for b in names[i + 1:]:
+                for b in names[i + 1 :]:
                     frame = np.array([rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(-np.pi, np.pi)])
                     mb = true_map_snapshots(ds.robots[b], snap_t, frame, reach)
                     truth = compose(truth_between(ds, a, b), inverse(frame))
                     for k, t in enumerate(snap_t):
                         c0 = time.process_time()
                         res = relative_pose(maps[a, "own"][k], mb[k])
-                        rec = _merge_record(res, truth, kind="overlap", dataset=name, a=a, b=b, t=t,
-                                            fraction=times[k], cpu_s=time.process_time() - c0)
+                        rec = _merge_record(
+                            res,
+                            truth,
+                            kind="overlap",
+                            dataset=name,
+                            a=a,
+                            b=b,
+                            t=t,
+                            fraction=times[k],
+                            cpu_s=time.process_time() - c0,
+                        )
                         print(json.dumps(rec), file=out, flush=True)
             finals[name] = {r: maps[r, "own"][-1] for r in names}
     keys = sorted(finals)
     for i, x in enumerate(keys):
-        for y in keys[i + 1:]:
+        for y in keys[i + 1 :]:
             for ra in sorted(finals[x])[:2]:
                 for rb in sorted(finals[y])[:2]:
                     c0 = time.process_time()
                     res = relative_pose(finals[x][ra], finals[y][rb])
-                    rec = _merge_record(res, None, kind="disjoint", dataset=f"{x}/{y}", a=ra, b=rb,
-                                        cpu_s=time.process_time() - c0)
+                    rec = _merge_record(
+                        res, None, kind="disjoint", dataset=f"{x}/{y}", a=ra, b=rb, cpu_s=time.process_time() - c0
+                    )
                     print(json.dumps(rec), file=out, flush=True)
 
 
@@ -179,7 +193,7 @@ def _hide(ds):
     return without_ground_truth(ds)
 
 
-JOIN_COV = np.diag([0.05 ** 2, 0.05 ** 2, np.radians(1.0) ** 2])   # of the known transform a join is given
+JOIN_COV = np.diag([0.05**2, 0.05**2, np.radians(1.0) ** 2])  # of the known transform a join is given
 
 
 def _state_at(ds, particles: int, seed: int, at: float):
@@ -205,8 +219,9 @@ def _state_at(ds, particles: int, seed: int, at: float):
     return slam, t_last
 
 
-def bench_integration(datasets, particles: int, at: float, out, seed: int = 1, pools=("mapped",),
-                      repeats: int = 1, fusions=("lazy",)):
+def bench_integration(
+    datasets, particles: int, at: float, out, seed: int = 1, pools=("mapped",), repeats: int = 1, fusions=("lazy",)
+):
     """The filter runs once to `at`; then, `repeats` times and alternating
     over the pool kinds `pools` and the fusion options `fusions`, a copy of
     that state (its tile pools rebuilt as that kind) joins the other
@@ -234,18 +249,28 @@ def bench_integration(datasets, particles: int, at: float, out, seed: int = 1, p
                         dst = slam.robots[names[0]].filter.maps if slam.joint is None else slam.joint.maps
                         tiles_before = dst.slots_used
                         src = slam.robots[b].filter.maps
-                        src_refs = int(np.count_nonzero(src.tables >= 0))        # b's tile references
+                        src_refs = int(np.count_nonzero(src.tables >= 0))  # b's tile references
                         src_distinct = len(src.unique_slots())
                         ev = slam.merge(b, truth_between(ds, names[0], b), JOIN_COV, t_last, into=names[0])
                         walls.setdefault((b, pool, fusion), []).append(ev.integration_s)
                         tiles_b = int(np.count_nonzero(slam.joint.maps.tables >= 0))
-                        rec = dict(dataset=name, robot=b, t=t_last, particles=particles, pool=pool, fusion=fusion,
-                                   repeat=rep,
-                                   wall_s=ev.integration_s, cpu_s=ev.integration_cpu_s, tiles_held=tiles_b,
-                                   source_refs=src_refs, source_distinct=src_distinct,
-                                   tiles_computed=ev.tiles_computed,
-                                   pool_slots_used=slam.joint.maps.slots_used - tiles_before,
-                                   load=os.getloadavg()[0])
+                        rec = dict(
+                            dataset=name,
+                            robot=b,
+                            t=t_last,
+                            particles=particles,
+                            pool=pool,
+                            fusion=fusion,
+                            repeat=rep,
+                            wall_s=ev.integration_s,
+                            cpu_s=ev.integration_cpu_s,
+                            tiles_held=tiles_b,
+                            source_refs=src_refs,
+                            source_distinct=src_distinct,
+                            tiles_computed=ev.tiles_computed,
+                            pool_slots_used=slam.joint.maps.slots_used - tiles_before,
+                            load=os.getloadavg()[0],
+                        )
                         print(json.dumps(rec), file=out, flush=True)
                     del slam
             tile_memory.MAPPED = True
@@ -254,8 +279,10 @@ def bench_integration(datasets, particles: int, at: float, out, seed: int = 1, p
                 line = f"# {name} {b}: median wall " + ", ".join(f"{k} {v:.3f} s" for k, v in summary.items())
                 if len(variants) == 2:
                     ratio = np.array(walls[(b,) + variants[1]]) / np.array(walls[(b,) + variants[0]])
-                    line += f"; {'/'.join(variants[1])} over {'/'.join(variants[0])} paired median " \
-                            f"{np.median(ratio):.2f} (range {ratio.min():.2f}-{ratio.max():.2f}, {repeats} repeats)"
+                    line += (
+                        f"; {'/'.join(variants[1])} over {'/'.join(variants[0])} paired median "
+                        f"{np.median(ratio):.2f} (range {ratio.min():.2f}-{ratio.max():.2f}, {repeats} repeats)"
+                    )
                 print(line, file=sys.stderr, flush=True)
 
 
@@ -275,7 +302,7 @@ class FusedUse:
 
     def __init__(self, margin: float = 0.25):
         self.margin = margin
-        self.state: dict[int, str] = {}        # slot -> "pending", "used" or "died"
+        self.state: dict[int, str] = {}  # slot -> "pending", "used" or "died"
 
     def hook_fill(self, fill):
         def hooked(*args):
@@ -286,6 +313,7 @@ class FusedUse:
             fill(*args)
             for s in jobs[:, 0]:
                 self.state[int(s)] = "pending"
+
         return hooked
 
     def watch(self, joint) -> None:
@@ -369,7 +397,7 @@ def bench_fused_use(datasets, particles: int, at: float, out, seed: int = 1):
             pending = list(marks)
 
             def record(after):
-                rec = dict(dataset=name, t_join=t_last, after_s=after, fused_tiles=fused, **use.shares())
+                rec = dict(dataset=name, t_join=t_last, after_s=after, fused_tiles=fused, **use.shares())  # noqa: B023 -- called within this iteration only
                 print(json.dumps(rec), file=out, flush=True)
 
             t = t_last
@@ -395,9 +423,17 @@ def bench_runs(datasets, seeds, particles: int, out, extra: dict | None = None):
                 c0, w0 = time.process_time(), time.perf_counter()
                 params = {"particles": particles} | dict(extra or {})
                 res = hybrid_method.run(_hide(ds), params, seed)
-                rec = dict(dataset=name, seed=seed, params=params, frame=res.frame,
-                           wall_s=time.perf_counter() - w0, cpu_s=time.process_time() - c0,
-                           phases=res.phases, notes=res.notes, load=os.getloadavg()[0])
+                rec = dict(
+                    dataset=name,
+                    seed=seed,
+                    params=params,
+                    frame=res.frame,
+                    wall_s=time.perf_counter() - w0,
+                    cpu_s=time.process_time() - c0,
+                    phases=res.phases,
+                    notes=res.notes,
+                    load=os.getloadavg()[0],
+                )
                 refs = {r: rs.ground_truth for r, rs in ds.robots.items()}
                 pairs = {r: tm.associate(refs[r], res.trajectories[r]) for r in res.trajectories}
                 rec["ape"] = {r: tm.ape_per_robot(p) for r, p in pairs.items()}
@@ -406,13 +442,20 @@ def bench_runs(datasets, seeds, particles: int, out, extra: dict | None = None):
                     rec["team_ape"] = team
                     if res.grid_map is not None and ds.grid_map is not None:
                         rec["map_precision"], rec["map_recall"] = mm.occupancy_precision_recall(
-                            res.grid_map, ds.grid_map, al)
+                            res.grid_map, ds.grid_map, al
+                        )
                 # as the evaluate stage: relative to the run's frame origin
                 starts = {r: true_start_pose(rs) for r, rs in ds.robots.items()}
-                errors = tm.merge_errors([{"robot": m.robot, "start_in_common": m.start_in_common, "via": m.via}
-                                          for m in res.merges], starts, res.frame_origin)
-                rec["merges"] = [dict(robot=m.robot, t=m.t, trans_err=errors[m.robot][0], rot_err=errors[m.robot][1])
-                                 for m in res.merges if m.robot in errors]
+                errors = tm.merge_errors(
+                    [{"robot": m.robot, "start_in_common": m.start_in_common, "via": m.via} for m in res.merges],
+                    starts,
+                    res.frame_origin,
+                )
+                rec["merges"] = [
+                    dict(robot=m.robot, t=m.t, trans_err=errors[m.robot][0], rot_err=errors[m.robot][1])
+                    for m in res.merges
+                    if m.robot in errors
+                ]
                 print(json.dumps(rec), file=out, flush=True)
 
 
@@ -434,58 +477,81 @@ def table(paths) -> str:
     lines = []
     merge = [r for r in recs if "kind" in r]
     if merge:
-        lines += ["| dataset | pairs | success | rot err median / 95% [deg] | trans err median / 95% [m] "
-                  "| false success | consistent (jackknife / alignment / hough) | mean d^2 (jackknife) |",
-                  "|---|---:|---:|---:|---:|---:|---:|---:|"]
+        lines += [
+            "| dataset | pairs | success | rot err median / 95% [deg] | trans err median / 95% [m] "
+            "| false success | consistent (jackknife / alignment / hough) | mean d^2 (jackknife) |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|",
+        ]
         for name in sorted({r["dataset"] for r in merge if r["kind"] == "overlap"}):
             rs = [r for r in merge if r["dataset"] == name]
             ok = [r for r in rs if r["success"]]
             correct = [r for r in ok if r["trans_err"] < CORRECT_TRANS and r["rot_err"] < CORRECT_ROT]
             rot = np.degrees([r["rot_err"] for r in correct])
             tr = [r["trans_err"] for r in correct]
-            cons = {k: np.mean([r["m2"][k] < CHI2_3_95 for r in ok]) if ok else float("nan")
-                    for k in ("jackknife", "alignment", "hough")}
+            cons = {
+                k: np.mean([r["m2"][k] < CHI2_3_95 for r in ok]) if ok else float("nan")
+                for k in ("jackknife", "alignment", "hough")
+            }
             d2 = [r["m2"]["jackknife"] for r in ok]
-            lines.append(f"| {name} | {len(rs)} | {len(ok)} | {_q(rot, .5):.2f} / {_q(rot, .95):.2f} | "
-                         f"{_q(tr, .5):.3f} / {_q(tr, .95):.3f} | {len(ok) - len(correct)} | "
-                         f"{cons['jackknife']:.2f} / {cons['alignment']:.2f} / {cons['hough']:.2f} | "
-                         f"{np.mean(np.minimum(d2, 1e6)) if d2 else float('nan'):.1f} |")
+            lines.append(
+                f"| {name} | {len(rs)} | {len(ok)} | {_q(rot, 0.5):.2f} / {_q(rot, 0.95):.2f} | "
+                f"{_q(tr, 0.5):.3f} / {_q(tr, 0.95):.3f} | {len(ok) - len(correct)} | "
+                f"{cons['jackknife']:.2f} / {cons['alignment']:.2f} / {cons['hough']:.2f} | "
+                f"{np.mean(np.minimum(d2, 1e6)) if d2 else float('nan'):.1f} |"
+            )
         dis = [r for r in merge if r["kind"] == "disjoint"]
         if dis:
-            lines.append(f"| different datasets (no overlap) | {len(dis)} | {sum(r['success'] for r in dis)} "
-                         f"| | | {sum(r['success'] for r in dis)} | | |")
+            lines.append(
+                f"| different datasets (no overlap) | {len(dis)} | {sum(r['success'] for r in dis)} "
+                f"| | | {sum(r['success'] for r in dis)} | | |"
+            )
         lines.append("")
     integ = [r for r in recs if "tiles_held" in r]
     if integ:
-        lines += ["| dataset | robot joined | at t [s] | particles | pool | joins | integration wall [s] "
-                  "(median, range) | CPU [s] | b's tile refs / distinct | fused tiles computed | new pool tiles "
-                  "| load avg |",
-                  "|---|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
+        lines += [
+            "| dataset | robot joined | at t [s] | particles | pool | joins | integration wall [s] "
+            "(median, range) | CPU [s] | b's tile refs / distinct | fused tiles computed | new pool tiles "
+            "| load avg |",
+            "|---|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|",
+        ]
         keys = list(dict.fromkeys((r["dataset"], r["robot"], r.get("pool", "numpy")) for r in integ))
         for key in keys:
             rs = [r for r in integ if (r["dataset"], r["robot"], r.get("pool", "numpy")) == key]
             r, walls = rs[0], [x["wall_s"] for x in rs]
             refs = f"{r['source_refs']} / {r['source_distinct']}" if "source_refs" in r else "-"
-            lines.append(f"| {r['dataset']} | {r['robot']} | {r['t']:.0f} | {r['particles']} | {key[2]} | {len(rs)} "
-                         f"| {np.median(walls):.3f} ({min(walls):.3f}-{max(walls):.3f}) "
-                         f"| {np.median([x['cpu_s'] for x in rs]):.3f} | {refs} | {r.get('tiles_computed', '-')} "
-                         f"| {r['pool_slots_used']} | {max(x['load'] for x in rs):.1f} |")
+            lines.append(
+                f"| {r['dataset']} | {r['robot']} | {r['t']:.0f} | {r['particles']} | {key[2]} | {len(rs)} "
+                f"| {np.median(walls):.3f} ({min(walls):.3f}-{max(walls):.3f}) "
+                f"| {np.median([x['cpu_s'] for x in rs]):.3f} | {refs} | {r.get('tiles_computed', '-')} "
+                f"| {r['pool_slots_used']} | {max(x['load'] for x in rs):.1f} |"
+            )
         lines.append("")
     runs = [r for r in recs if "seed" in r and "frame" in r]
     if runs:
-        lines += ["| dataset | params | seed | frame | team APE [m] | APE per robot [m] | merges (t [s], error m / deg) "
-                  "| map P / R | integration wall / CPU [s] | run wall / CPU [s] |", "|---|---|---:|---|---:|---|---|---|---:|---:|"]
+        lines += [
+            "| dataset | params | seed | frame | team APE [m] | APE per robot [m] "
+            "| merges (t [s], error m / deg) | map P / R | integration wall / CPU [s] | run wall / CPU [s] |",
+            "|---|---|---:|---|---:|---|---|---|---:|---:|",
+        ]
         for r in runs:
             ape = ", ".join(f"{v:.3f}" for _, v in sorted(r["ape"].items()))
-            merges = "; ".join(f"{m['robot']} {m['t']:.0f} ({m['trans_err']:.2f} / {np.degrees(m['rot_err']):.1f})"
-                               for m in r["merges"]) or "none"
+            merges = (
+                "; ".join(
+                    f"{m['robot']} {m['t']:.0f} ({m['trans_err']:.2f} / {np.degrees(m['rot_err']):.1f})"
+                    for m in r["merges"]
+                )
+                or "none"
+            )
             pr = f"{r['map_precision']:.2f} / {r['map_recall']:.2f}" if "map_precision" in r else "-"
             team = f"{r['team_ape']:.3f}" if "team_ape" in r else "-"
             extra = {k: v for k, v in r.get("params", {}).items() if k != "particles"}
             cpu = sum(_cpu_of(n) for n in r["notes"])
-            lines.append(f"| {r['dataset']} | {json.dumps(extra) if extra else 'defaults'} | {r['seed']} | {r['frame']} "
-                         f"| {team} | {ape} | {merges} | {pr} | {r['phases'].get('integration', 0.0):.3f} / {cpu:.3f} "
-                         f"| {r['wall_s']:.0f} / {r['cpu_s']:.0f} |")
+            shown = json.dumps(extra) if extra else "defaults"
+            lines.append(
+                f"| {r['dataset']} | {shown} | {r['seed']} | {r['frame']} "
+                f"| {team} | {ape} | {merges} | {pr} | {r['phases'].get('integration', 0.0):.3f} / {cpu:.3f} "
+                f"| {r['wall_s']:.0f} / {r['cpu_s']:.0f} |"
+            )
     return "\n".join(lines)
 
 
@@ -500,11 +566,13 @@ def main():
     ap.add_argument("--seeds", default="1")
     ap.add_argument("--params", default="{}", help="run: extra method params, JSON")
     ap.add_argument("--out", default=None)
-    ap.add_argument("--pools", default="mapped",
-                    help="integration: tile pool kinds to compare side by side (mapped, numpy)")
+    ap.add_argument(
+        "--pools", default="mapped", help="integration: tile pool kinds to compare side by side (mapped, numpy)"
+    )
     ap.add_argument("--repeats", type=int, default=1, help="integration: joins per pool kind")
-    ap.add_argument("--fusion", default="lazy", help="integration: fusion options to compare side by side "
-                                                     "(lazy, eager)")
+    ap.add_argument(
+        "--fusion", default="lazy", help="integration: fusion options to compare side by side (lazy, eager)"
+    )
     args = ap.parse_args()
     if args.part == "table":
         print(table(args.files))
@@ -520,8 +588,7 @@ def main():
         fusions = tuple(args.fusion.split(","))
         if not set(fusions) <= {"lazy", "eager"}:
             sys.exit(f"--fusion: lazy and/or eager, got {args.fusion}")
-        bench_integration(datasets, args.particles, args.at, out, pools=pools, repeats=args.repeats,
-                          fusions=fusions)
+        bench_integration(datasets, args.particles, args.at, out, pools=pools, repeats=args.repeats, fusions=fusions)
     elif args.part == "fused-use":
         bench_fused_use(datasets, args.particles, args.at, out)
     else:

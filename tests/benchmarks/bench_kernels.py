@@ -11,6 +11,7 @@ each kernel on each input, best of 5, one numba thread, and prints the
 sums and the ratios. The matcher's output and a digest of every
 particle's map after ray casting must be identical between the versions.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -27,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_engine import method_config, prepare, unpack  # noqa: E402
+from bench_engine import method_config, prepare, unpack
 
 SCANS = (60, 150, 250)
 
@@ -50,18 +51,43 @@ def capture(mcap: Path, out: Path) -> None:
     match, integrate = F.match_scan, F.integrate_scan
 
     def match_and_save(maps, poses, ranges, cos_a, sin_a, params):
-        snap("match", maps, {"poses": poses.copy(), "ranges": ranges.copy(), "cos_a": cos_a.copy(),
-                             "sin_a": sin_a.copy(), "params": params})
+        snap(
+            "match",
+            maps,
+            {
+                "poses": poses.copy(),
+                "ranges": ranges.copy(),
+                "cos_a": cos_a.copy(),
+                "sin_a": sin_a.copy(),
+                "params": params,
+            },
+        )
         return match(maps, poses, ranges, cos_a, sin_a, params)
 
     def integrate_and_save(maps, poses, ranges, cos_a, sin_a, **kw):
-        snap("integrate", maps, {"poses": np.array(poses), "ranges": ranges.copy(), "cos_a": cos_a.copy(),
-                                 "sin_a": sin_a.copy(), "kw": kw})
+        snap(
+            "integrate",
+            maps,
+            {"poses": np.array(poses), "ranges": ranges.copy(), "cos_a": cos_a.copy(), "sin_a": sin_a.copy(), "kw": kw},
+        )
         return integrate(maps, poses, ranges, cos_a, sin_a, **kw)
 
     F.match_scan, F.integrate_scan = match_and_save, integrate_and_save
-    main(["run", "--method", "howard", "--method-config", json.dumps(method_config("howard")), "--seed", "1",
-          "--mcap", str(mcap), "--out-dir", str(out / "run")])
+    main(
+        [
+            "run",
+            "--method",
+            "howard",
+            "--method-config",
+            json.dumps(method_config("howard")),
+            "--seed",
+            "1",
+            "--mcap",
+            str(mcap),
+            "--out-dir",
+            str(out / "run"),
+        ]
+    )
 
 
 def replay(folder: Path) -> dict:
@@ -79,13 +105,35 @@ def replay(folder: Path) -> dict:
             out = np.empty((n, 7))
             t = time.perf_counter()
             scan_matcher._match_all(
-                d["cells"], d["tables"], int(d["tile_origin"][0]), int(d["tile_origin"][1]), d["shift"],
-                d["resolution"], np.ascontiguousarray(d["poses"]), np.ascontiguousarray(d["ranges"], dtype=float),
-                np.ascontiguousarray(d["cos_a"]), np.ascontiguousarray(d["sin_a"]), q(p.occupied_threshold),
-                int(p.kernel), bool(p.free_check), float(p.same_surface) ** 2, bool(p.use_cell_mean),
-                float(p.score_sigma), float(p.likelihood_sigma), float(p.null_likelihood), float(p.linear_step),
-                float(p.angular_step), int(p.refinements), int(p.max_rounds), float(p.min_score), out, np.arange(n),
-                np.empty(0, np.int32), np.zeros(0, np.uint8), np.zeros(n, np.uint8))
+                d["cells"],
+                d["tables"],
+                int(d["tile_origin"][0]),
+                int(d["tile_origin"][1]),
+                d["shift"],
+                d["resolution"],
+                np.ascontiguousarray(d["poses"]),
+                np.ascontiguousarray(d["ranges"], dtype=float),
+                np.ascontiguousarray(d["cos_a"]),
+                np.ascontiguousarray(d["sin_a"]),
+                q(p.occupied_threshold),
+                int(p.kernel),
+                bool(p.free_check),
+                float(p.same_surface) ** 2,
+                bool(p.use_cell_mean),
+                float(p.score_sigma),
+                float(p.likelihood_sigma),
+                float(p.null_likelihood),
+                float(p.linear_step),
+                float(p.angular_step),
+                int(p.refinements),
+                int(p.max_rounds),
+                float(p.min_score),
+                out,
+                np.arange(n),
+                np.empty(0, np.int32),
+                np.zeros(0, np.uint8),
+                np.zeros(n, np.uint8),
+            )
             best = min(best, time.perf_counter() - t)
         times[Path(path).stem] = best
         digest.update(out.tobytes())
@@ -97,14 +145,33 @@ def replay(folder: Path) -> dict:
             pool = {k: d[k].copy() for k in ("cells", "refcount", "free", "counters", "tables")}
             t = time.perf_counter()
             raycast._integrate(
-                pool["cells"], pool["refcount"], pool["free"], pool["counters"], pool["tables"],
-                int(d["tile_origin"][0]), int(d["tile_origin"][1]), d["shift"], d["resolution"],
-                np.arange(len(poses)), poses, np.ascontiguousarray(d["ranges"], dtype=float), d["cos_a"],
-                d["sin_a"], float(kw["usable_range"]), float(kw["range_min"]), float(kw["range_max"]),
-                bool(kw["clear_no_return"]), q(kw["l_free"]), q(kw["l_occ"]), q(kw["l_min"]), q(kw["l_max"]), 0)
+                pool["cells"],
+                pool["refcount"],
+                pool["free"],
+                pool["counters"],
+                pool["tables"],
+                int(d["tile_origin"][0]),
+                int(d["tile_origin"][1]),
+                d["shift"],
+                d["resolution"],
+                np.arange(len(poses)),
+                poses,
+                np.ascontiguousarray(d["ranges"], dtype=float),
+                d["cos_a"],
+                d["sin_a"],
+                float(kw["usable_range"]),
+                float(kw["range_min"]),
+                float(kw["range_max"]),
+                bool(kw["clear_no_return"]),
+                q(kw["l_free"]),
+                q(kw["l_occ"]),
+                q(kw["l_min"]),
+                q(kw["l_max"]),
+                0,
+            )
             best = min(best, time.perf_counter() - t)
         times[Path(path).stem] = best
-        for row in pool["tables"]:       # each particle's tiles, whatever slots they landed in
+        for row in pool["tables"]:  # each particle's tiles, whatever slots they landed in
             digest.update((row >= 0).tobytes())
             digest.update(pool["cells"][row[row >= 0]].tobytes())
     return {"times": times, "digest": digest.hexdigest()}
@@ -147,8 +214,10 @@ def main(argv=None) -> int:
         sys.exit("error: the kernels' outputs differ between the versions")
     for kernel in ("match", "integrate"):
         sums = {v: sum(s for k, s in g["times"].items() if k.startswith(kernel)) * 1e3 for v, g in got.items()}
-        print(f"{kernel}: base {sums['base']:.1f} ms, this tree {sums['this']:.1f} ms, "
-              f"{sums['base'] / sums['this']:.2f}x (three scans, best of 5 each; outputs identical)")
+        print(
+            f"{kernel}: base {sums['base']:.1f} ms, this tree {sums['this']:.1f} ms, "
+            f"{sums['base'] / sums['this']:.2f}x (three scans, best of 5 each; outputs identical)"
+        )
     return 0
 
 

@@ -14,6 +14,7 @@ every odometry time); "cpu s" is the process CPU time, the better figure
 on a shared machine. Simulated data sets are generated into a temporary
 folder first.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -46,7 +47,8 @@ def data_root(arg: str | None) -> Path:
     from mrslam.datasets import registry
 
     return registry.data_root_holding("posegraph", arg) or sys.exit(
-        "no data root with posegraph/: set MRSLAM_DATA_ROOT or pass --data-root")
+        "no data root with posegraph/: set MRSLAM_DATA_ROOT or pass --data-root"
+    )
 
 
 def bench_g2o(root: Path, repeat: int) -> None:
@@ -65,9 +67,11 @@ def bench_g2o(root: Path, repeat: int) -> None:
         ate = "-"
         if truth_file:
             ate = f"{ate_rmse(poses_of(result, keys), read_node_poses(root / 'posegraph' / truth_file)):.3f}"
-        print(f"{name[:10]:10s} {pg.n_vertices:5d} {pg.n_edges:5d} {chi2(graph, initial):13.1f} "
-              f"{chi2(graph, result):11.2f} {report.iterations:7d} {min(times):12.3f} {t_inc:8.2f} "
-              f"{chi2(graph, inc.estimate()):11.2f}  {ate}")
+        print(
+            f"{name[:10]:10s} {pg.n_vertices:5d} {pg.n_edges:5d} {chi2(graph, initial):13.1f} "
+            f"{chi2(graph, result):11.2f} {report.iterations:7d} {min(times):12.3f} {t_inc:8.2f} "
+            f"{chi2(graph, inc.estimate()):11.2f}  {ate}"
+        )
 
 
 def load(name: str, root: Path, tmp: Path):
@@ -95,8 +99,10 @@ def warm_up() -> None:
 
 def bench_datasets(root: Path, names: list[str], solvers: list[str]) -> None:
     warm_up()
-    print("dataset         solver robots joined  poses factors   wall s    cpu s  build s  optimize s  "
-          "scan_matching s  mapping s  team ATE m")
+    print(
+        "dataset         solver robots joined  poses factors   wall s    cpu s  build s  optimize s  "
+        "scan_matching s  mapping s  team ATE m"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:
             ds = load(name, root, Path(tmp))
@@ -108,10 +114,13 @@ def bench_datasets(root: Path, names: list[str], solvers: list[str]) -> None:
                 info = [n for n in res.notes if n.startswith("solver ")][0].split(", ")
                 factors, poses = info[1].split()[0], info[2].split()[0]
                 ph = res.phases
-                print(f"{name:15s} {solver:6s} {len(ds.robots):6d} {len(res.trajectories):6d} {poses:>6s} "
-                      f"{factors:>7s} {wall:8.2f} {cpu:8.2f} {ph.get('build', 0):8.2f} "
-                      f"{ph.get('optimize', 0):11.2f} {ph.get('scan_matching', 0):16.2f} "
-                      f"{ph.get('mapping', 0):10.2f} {team_ate(ds, res):11.3f}", flush=True)
+                print(
+                    f"{name:15s} {solver:6s} {len(ds.robots):6d} {len(res.trajectories):6d} {poses:>6s} "
+                    f"{factors:>7s} {wall:8.2f} {cpu:8.2f} {ph.get('build', 0):8.2f} "
+                    f"{ph.get('optimize', 0):11.2f} {ph.get('scan_matching', 0):16.2f} "
+                    f"{ph.get('mapping', 0):10.2f} {team_ate(ds, res):11.3f}",
+                    flush=True,
+                )
 
 
 def main() -> None:
@@ -122,9 +131,11 @@ def main() -> None:
     ap.add_argument("--solvers", nargs="*", default=["batch", "isam2"])
     args = ap.parse_args()
     root = data_root(args.data_root)
-    print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
-          f"gtsam {getattr(gtsam, '__version__', '4.3')}, numpy {np.__version__}, "
-          f"load average {os.getloadavg()[0]:.1f}")
+    print(
+        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
+        f"gtsam {getattr(gtsam, '__version__', '4.3')}, numpy {np.__version__}, "
+        f"load average {os.getloadavg()[0]:.1f}"
+    )
     bench_g2o(root, args.repeat)
     if args.datasets:
         bench_datasets(root, args.datasets, args.solvers)

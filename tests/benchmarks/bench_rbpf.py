@@ -43,6 +43,7 @@ CARMEN log (FLASER with the noisy odometry in both pose fields, plus ODOM
 lines; times made strictly increasing where the original repeats them), for
 running another implementation on the same data.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -59,15 +60,15 @@ from pathlib import Path
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[2]
-LOGS = {"intel": "intel-corrected.log.gz", "fr079": "freiburg-079-corrected.log.gz",
-        "csail": "csail-corrected.log.gz"}
+LOGS = {"intel": "intel-corrected.log.gz", "fr079": "freiburg-079-corrected.log.gz", "csail": "csail-corrected.log.gz"}
 
 
 def data_root(arg: str | None) -> Path:
     from mrslam.datasets import registry
 
     return registry.data_root_holding("radish", arg) or sys.exit(
-        "no data root with radish/: set MRSLAM_DATA_ROOT or pass --data-root")
+        "no data root with radish/: set MRSLAM_DATA_ROOT or pass --data-root"
+    )
 
 
 def peak_rss_mb() -> float:
@@ -101,8 +102,9 @@ def ate(est: np.ndarray, ref: np.ndarray) -> float:
     def traj(p):
         xyz = np.column_stack([p[:, 0], p[:, 1], np.zeros(len(p))])
         quat = np.column_stack([np.cos(p[:, 2] / 2), np.zeros(len(p)), np.zeros(len(p)), np.sin(p[:, 2] / 2)])
-        return PoseTrajectory3D(positions_xyz=xyz, orientations_quat_wxyz=quat,
-                                timestamps=np.arange(len(p), dtype=float))
+        return PoseTrajectory3D(
+            positions_xyz=xyz, orientations_quat_wxyz=quat, timestamps=np.arange(len(p), dtype=float)
+        )
 
     e, r = traj(est), traj(ref)
     e.align(r, correct_scale=False)
@@ -124,19 +126,32 @@ def write_noisy_log(path: Path, fl, odom: np.ndarray, params: dict, source: str,
     from mrslam.datasets.carmen import CarmenLaser, CarmenOdometry, write_carmen
 
     t = np.array(fl.t, dtype=float)
-    for k in range(1, len(t)):          # CARMEN wants strictly increasing times
+    for k in range(1, len(t)):  # CARMEN wants strictly increasing times
         t[k] = max(t[k], t[k - 1] + 1e-3)
     # The original PARAM lines (laser range and the like) come along.
     params = {k: v for k, v in params.items() if v and not any(c.isspace() for c in k + v)}
-    write_carmen(path, params=params, odom=CarmenOdometry(t=t, pose=odom),
-                 flaser=CarmenLaser(t=t, ranges=fl.ranges, laser_pose=odom, odom_pose=odom),
-                 comments=[f"{source} with simulated odometry: motion_model.simulate_odometry, "
-                           f"OdometryNoise() defaults, np.random.default_rng({seed})",
-                           "times made strictly increasing (+1 ms where the original repeats)"])
+    write_carmen(
+        path,
+        params=params,
+        odom=CarmenOdometry(t=t, pose=odom),
+        flaser=CarmenLaser(t=t, ranges=fl.ranges, laser_pose=odom, odom_pose=odom),
+        comments=[
+            f"{source} with simulated odometry: motion_model.simulate_odometry, "
+            f"OdometryNoise() defaults, np.random.default_rng({seed})",
+            "times made strictly increasing (+1 ms where the original repeats)",
+        ],
+    )
 
 
-def run_one(name: str, particles: int, seed: int, root: Path, write_log: Path | None,
-            extra: dict | None = None, pool: str = "mapped") -> dict:
+def run_one(
+    name: str,
+    particles: int,
+    seed: int,
+    root: Path,
+    write_log: Path | None,
+    extra: dict | None = None,
+    pool: str = "mapped",
+) -> dict:
     import numba
 
     from mrslam.algorithms.interface import PhaseTimer
@@ -165,15 +180,26 @@ def run_one(name: str, particles: int, seed: int, root: Path, write_log: Path | 
     # every particle's ATE: equal values mean the set descends from one ancestor
     per_particle = [ate(e, reference[tt.astype(int)]) for tt, e in (pf.trajectory(0, i) for i in range(pf.n))]
     return {
-        "log": name, "particles": particles, "seed": seed,
-        "scans": len(reference), "processed": len(rows),
-        "wall_s": wall, "cpu_s": cpu, "scans_per_s": len(rows) / wall,
-        "peak_rss_mb": peak_rss_mb(), "rss_ready_mb": rss_ready,
-        "map_tiles_mb": pf.maps.unique_bytes() / 1e6, "map_unshared_mb": pf.maps.unshared_bytes() / 1e6,
-        "ate_m": ate(est, reference[rows]), "odom_ate_m": ate(odom, reference),
-        "resamplings": pf.resamplings, "phases_s": timer.totals,
+        "log": name,
+        "particles": particles,
+        "seed": seed,
+        "scans": len(reference),
+        "processed": len(rows),
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "scans_per_s": len(rows) / wall,
+        "peak_rss_mb": peak_rss_mb(),
+        "rss_ready_mb": rss_ready,
+        "map_tiles_mb": pf.maps.unique_bytes() / 1e6,
+        "map_unshared_mb": pf.maps.unshared_bytes() / 1e6,
+        "ate_m": ate(est, reference[rows]),
+        "odom_ate_m": ate(odom, reference),
+        "resamplings": pf.resamplings,
+        "phases_s": timer.totals,
         "ate_particles_m": [min(per_particle), max(per_particle)],
-        "load_start": load0, "load_end": os.getloadavg()[0], "threads": numba.get_num_threads(),
+        "load_start": load0,
+        "load_end": os.getloadavg()[0],
+        "threads": numba.get_num_threads(),
         "pool": pool,
     }
 
@@ -182,8 +208,18 @@ def run_one(name: str, particles: int, seed: int, root: Path, write_log: Path | 
 
 
 def child(name: str, particles: int, seed: int, args, pool: str = "mapped") -> dict:
-    cmd = [sys.executable, __file__, "--one", name, str(particles), str(seed), "--data-root", str(args.root),
-           "--pools", pool]
+    cmd = [
+        sys.executable,
+        __file__,
+        "--one",
+        name,
+        str(particles),
+        str(seed),
+        "--data-root",
+        str(args.root),
+        "--pools",
+        pool,
+    ]
     if args.write_log:
         cmd += ["--write-log", str(args.write_log)]
     if args.params:
@@ -192,10 +228,13 @@ def child(name: str, particles: int, seed: int, args, pool: str = "mapped") -> d
     if out.returncode:
         sys.exit(f"run {name} N={particles} seed={seed} failed:\n{out.stderr}")
     row = json.loads(out.stdout.strip().splitlines()[-1])
-    print(f"  {name:6s} N={particles:3d} seed={seed}: {row['processed']} scans, {row['scans_per_s']:.1f} scans/s, "
-          f"ATE {row['ate_m']:.3f} m, peak RSS {row['peak_rss_mb']:.0f} MB, load {row['load_start']:.1f}, "
-          f"pool {pool}",
-          file=sys.stderr, flush=True)
+    print(
+        f"  {name:6s} N={particles:3d} seed={seed}: {row['processed']} scans, {row['scans_per_s']:.1f} scans/s, "
+        f"ATE {row['ate_m']:.3f} m, peak RSS {row['peak_rss_mb']:.0f} MB, load {row['load_start']:.1f}, "
+        f"pool {pool}",
+        file=sys.stderr,
+        flush=True,
+    )
     return row
 
 
@@ -214,20 +253,33 @@ def summarise(rows: list[dict]) -> dict:
     def rng(key):
         return min(r[key] for r in rows), max(r[key] for r in rows)
 
-    return {"log": rows[0]["log"], "particles": rows[0]["particles"], "seeds": [r["seed"] for r in rows],
-            "processed": med("processed"), "scans_per_s": med("scans_per_s"), "sps_range": rng("scans_per_s"),
-            "cpu_per_scan_ms": statistics.median(1e3 * r["cpu_s"] / r["processed"] for r in rows),
-            "peak_rss_mb": max(r["peak_rss_mb"] for r in rows), "rss_ready_mb": med("rss_ready_mb"),
-            "map_tiles_mb": med("map_tiles_mb"), "map_unshared_mb": med("map_unshared_mb"),
-            "ate_m": med("ate_m"), "ate_range": rng("ate_m"), "ate_median_ci": median_ci([r["ate_m"] for r in rows]),
-            "odom_ate_m": med("odom_ate_m"),
-            "load": med("load_start")}
+    return {
+        "log": rows[0]["log"],
+        "particles": rows[0]["particles"],
+        "seeds": [r["seed"] for r in rows],
+        "processed": med("processed"),
+        "scans_per_s": med("scans_per_s"),
+        "sps_range": rng("scans_per_s"),
+        "cpu_per_scan_ms": statistics.median(1e3 * r["cpu_s"] / r["processed"] for r in rows),
+        "peak_rss_mb": max(r["peak_rss_mb"] for r in rows),
+        "rss_ready_mb": med("rss_ready_mb"),
+        "map_tiles_mb": med("map_tiles_mb"),
+        "map_unshared_mb": med("map_unshared_mb"),
+        "ate_m": med("ate_m"),
+        "ate_range": rng("ate_m"),
+        "ate_median_ci": median_ci([r["ate_m"] for r in rows]),
+        "odom_ate_m": med("odom_ate_m"),
+        "load": med("load_start"),
+    }
 
 
 def markdown(summaries: list[dict]) -> str:
-    lines = ["| log | particles | seeds | scans processed | scans/s (median, range) | CPU ms/scan "
-             "| peak RSS MB (ready) | map tiles MB (unshared) | ATE m median (range) | median 95% CI | odometry ATE m | load |",
-             "|---|--:|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|"]
+    lines = [
+        "| log | particles | seeds | scans processed | scans/s (median, range) | CPU ms/scan "
+        "| peak RSS MB (ready) | map tiles MB (unshared) | ATE m median (range) | median 95% CI "
+        "| odometry ATE m | load |",
+        "|---|--:|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|",
+    ]
     for s in summaries:
         lines.append(
             f"| {s['log']} | {s['particles']} | {','.join(map(str, s['seeds']))} | {s['processed']:.0f} "
@@ -236,15 +288,18 @@ def markdown(summaries: list[dict]) -> str:
             f"| {s['map_tiles_mb']:.1f} ({s['map_unshared_mb']:.0f}) "
             f"| {s['ate_m']:.3f} ({s['ate_range'][0]:.3f}-{s['ate_range'][1]:.3f}) "
             f"| {s['ate_median_ci'][0]:.3f}-{s['ate_median_ci'][1]:.3f} "
-            f"| {s['odom_ate_m']:.2f} | {s['load']:.1f} |")
+            f"| {s['odom_ate_m']:.2f} | {s['load']:.1f} |"
+        )
     return "\n".join(lines)
 
 
 def compare_pools(plan, pools, args) -> None:
     """Each (log, particles, seed) once per pool kind, alternating; paired
     ratios (second kind over first) of scans/s and peak RSS."""
-    print(f"| log | particles | seed | scans/s {pools[0]} | scans/s {pools[1]} | {pools[1]} / {pools[0]} "
-          f"| peak RSS MB {pools[0]} / {pools[1]} | ATE m {pools[0]} / {pools[1]} | load |")
+    print(
+        f"| log | particles | seed | scans/s {pools[0]} | scans/s {pools[1]} | {pools[1]} / {pools[0]} "
+        f"| peak RSS MB {pools[0]} / {pools[1]} | ATE m {pools[0]} / {pools[1]} | load |"
+    )
     print("|---|--:|--:|--:|--:|--:|--:|--:|--:|")
     speed, rss = [], []
     for name, n, seeds in plan:
@@ -252,24 +307,37 @@ def compare_pools(plan, pools, args) -> None:
             a, b = (child(name, n, seed, args, pool) for pool in pools)
             speed.append(b["scans_per_s"] / a["scans_per_s"])
             rss.append(b["peak_rss_mb"] / a["peak_rss_mb"])
-            print(f"| {name} | {n} | {seed} | {a['scans_per_s']:.1f} | {b['scans_per_s']:.1f} | {speed[-1]:.2f} "
-                  f"| {a['peak_rss_mb']:.0f} / {b['peak_rss_mb']:.0f} | {a['ate_m']:.3f} / {b['ate_m']:.3f} "
-                  f"| {a['load_start']:.1f} |", flush=True)
-    print(f"\nscans/s {pools[1]} / {pools[0]}: median {np.median(speed):.2f} (range {min(speed):.2f}-{max(speed):.2f}); "
-          f"peak RSS {pools[1]} / {pools[0]}: median {np.median(rss):.2f} (range {min(rss):.2f}-{max(rss):.2f})")
+            print(
+                f"| {name} | {n} | {seed} | {a['scans_per_s']:.1f} | {b['scans_per_s']:.1f} | {speed[-1]:.2f} "
+                f"| {a['peak_rss_mb']:.0f} / {b['peak_rss_mb']:.0f} | {a['ate_m']:.3f} / {b['ate_m']:.3f} "
+                f"| {a['load_start']:.1f} |",
+                flush=True,
+            )
+    print(
+        f"\nscans/s {pools[1]} / {pools[0]}: median {np.median(speed):.2f} "
+        f"(range {min(speed):.2f}-{max(speed):.2f}); "
+        f"peak RSS {pools[1]} / {pools[0]}: median {np.median(rss):.2f} (range {min(rss):.2f}-{max(rss):.2f})"
+    )
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--seeds-30", default=",".join(map(str, range(10, 30))), help="seeds of the 30-particle Intel runs (default 10-29)")
+    ap.add_argument(
+        "--seeds-30",
+        default=",".join(map(str, range(10, 30))),
+        help="seeds of the 30-particle Intel runs (default 10-29)",
+    )
     ap.add_argument("--seeds-other", default="10,11,12", help="seeds of every other configuration")
     ap.add_argument("--only", choices=sorted(LOGS), help="one log only")
     ap.add_argument("--particles", type=int, choices=(10, 30, 100), help="one particle count only")
     ap.add_argument("--write-log", type=Path, help="write each noisy input as a CARMEN log into this folder")
     ap.add_argument("--data-root", help="folder holding radish/ (default: MRSLAM_DATA_ROOT, else data/)")
     ap.add_argument("--params", help="RBPFParams other than the defaults, as JSON (e.g. for a sweep)")
-    ap.add_argument("--pools", default="mapped",
-                    help="tile pool memory: mapped or numpy; both (mapped,numpy) to compare them side by side")
+    ap.add_argument(
+        "--pools",
+        default="mapped",
+        help="tile pool memory: mapped or numpy; both (mapped,numpy) to compare them side by side",
+    )
     ap.add_argument("--one", nargs=3, metavar=("LOG", "PARTICLES", "SEED"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     args.root = data_root(args.data_root)
@@ -278,18 +346,37 @@ def main(argv=None) -> None:
         sys.exit(f"--pools: mapped, numpy or both, got {args.pools!r}")
     if args.one:
         name, n, seed = args.one
-        print(json.dumps(run_one(name, int(n), int(seed), args.root, args.write_log,
-                                 json.loads(args.params) if args.params else None, pools[0])))
+        print(
+            json.dumps(
+                run_one(
+                    name,
+                    int(n),
+                    int(seed),
+                    args.root,
+                    args.write_log,
+                    json.loads(args.params) if args.params else None,
+                    pools[0],
+                )
+            )
+        )
         return
     seeds30 = [int(s) for s in args.seeds_30.split(",")]
     other = [int(s) for s in args.seeds_other.split(",")]
-    plan = [("intel", 30, seeds30), ("intel", 10, other), ("intel", 100, other),
-            ("fr079", 30, other), ("csail", 30, other)]
+    plan = [
+        ("intel", 30, seeds30),
+        ("intel", 10, other),
+        ("intel", 100, other),
+        ("fr079", 30, other),
+        ("csail", 30, other),
+    ]
     plan = [p for p in plan if args.only in (None, p[0]) and args.particles in (None, p[1])]
     import numba
-    print(f"machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, "
-          f"numpy {np.__version__}, numba {numba.__version__} ({numba.config.NUMBA_NUM_THREADS} threads)",
-          file=sys.stderr)
+
+    print(
+        f"machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, "
+        f"numpy {np.__version__}, numba {numba.__version__} ({numba.config.NUMBA_NUM_THREADS} threads)",
+        file=sys.stderr,
+    )
     if len(pools) == 2:
         compare_pools(plan, pools, args)
         return
@@ -300,13 +387,17 @@ def main(argv=None) -> None:
         summaries.append(summarise(runs))
     print(markdown(summaries))
     print("\nper run:\n")
-    print("| log | particles | seed | processed | scans/s | ATE m | ATE of all particles m | peak RSS MB "
-          "| resamplings | load |")
+    print(
+        "| log | particles | seed | processed | scans/s | ATE m | ATE of all particles m | peak RSS MB "
+        "| resamplings | load |"
+    )
     print("|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|")
     for r in rows:
-        print(f"| {r['log']} | {r['particles']} | {r['seed']} | {r['processed']} | {r['scans_per_s']:.1f} "
-              f"| {r['ate_m']:.3f} | {r['ate_particles_m'][0]:.3f}-{r['ate_particles_m'][1]:.3f} "
-              f"| {r['peak_rss_mb']:.0f} | {r['resamplings']} | {r['load_start']:.1f} |")
+        print(
+            f"| {r['log']} | {r['particles']} | {r['seed']} | {r['processed']} | {r['scans_per_s']:.1f} "
+            f"| {r['ate_m']:.3f} | {r['ate_particles_m'][0]:.3f}-{r['ate_particles_m'][1]:.3f} "
+            f"| {r['peak_rss_mb']:.0f} | {r['resamplings']} | {r['load_start']:.1f} |"
+        )
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ and ray casts per second of the numba kernel.
 Each figure is the best of N runs after one warm-up run (JIT compilation
 and caches are excluded).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -39,8 +40,9 @@ def best_of(repeat: int, fn) -> float:
 def ray_rate(world, bounds, n_scans: int, beams: int, max_range: float, repeat: int) -> float:
     rng = np.random.default_rng(0)
     x0, y0, x1, y1 = bounds
-    poses = np.column_stack([rng.uniform(x0, x1, n_scans), rng.uniform(y0, y1, n_scans),
-                             rng.uniform(-np.pi, np.pi, n_scans)])
+    poses = np.column_stack(
+        [rng.uniform(x0, x1, n_scans), rng.uniform(y0, y1, n_scans), rng.uniform(-np.pi, np.pi, n_scans)]
+    )
     angles = np.linspace(-np.pi / 2, np.pi / 2, beams)
     moving = np.zeros((n_scans, 2, 3))
     wall = best_of(repeat, lambda: cast_scans(poses, angles, max_range, world.segments, world.circles, moving))
@@ -52,23 +54,31 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     warm_up()
-    print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
-          f"numba {numba.__version__} ({numba.get_num_threads()} threads), numpy {np.__version__}")
-    print(f"{'scenario':16s} {'robots':>6s} {'sim s':>6s} {'simulate s':>10s} {'sim s/wall s':>12s} "
-          f"{'generate s':>10s} {'sim s/wall s':>12s}")
+    print(
+        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
+        f"numba {numba.__version__} ({numba.get_num_threads()} threads), numpy {np.__version__}"
+    )
+    print(
+        f"{'scenario':16s} {'robots':>6s} {'sim s':>6s} {'simulate s':>10s} {'sim s/wall s':>12s} "
+        f"{'generate s':>10s} {'sim s/wall s':>12s}"
+    )
     for name in SCENARIOS:
         desc, sc = dataset_scenario(DATASETS / name)
-        t_sim = best_of(args.repeat, lambda: simulate(sc, desc["seed"]))
+        t_sim = best_of(args.repeat, lambda: simulate(sc, desc["seed"]))  # noqa: B023 -- called within this iteration only
         with tempfile.TemporaryDirectory() as tmp:
-            t_gen = best_of(args.repeat, lambda: generate(DATASETS / name, Path(tmp) / "raw"))
-        print(f"{name:16s} {len(sc.robots):6d} {sc.duration:6.0f} {t_sim:10.3f} {sc.duration / t_sim:12.1f} "
-              f"{t_gen:10.3f} {sc.duration / t_gen:12.1f}")
+            t_gen = best_of(args.repeat, lambda: generate(DATASETS / name, Path(tmp) / "raw"))  # noqa: B023 -- called within this iteration only
+        print(
+            f"{name:16s} {len(sc.robots):6d} {sc.duration:6.0f} {t_sim:10.3f} {sc.duration / t_sim:12.1f} "
+            f"{t_gen:10.3f} {sc.duration / t_gen:12.1f}"
+        )
     print()
     for name, beams, rmax in (("vicon_lab", 361, 5.6), ("ap_hill", 181, 30.0)):
         _, sc = dataset_scenario(DATASETS / name)
         rate = ray_rate(sc.world, sc.world.bounds, 4000, beams, rmax, args.repeat)
-        print(f"ray casts/s {name:12s} {rate:12.3e}  ({len(sc.world.segments)} segments, "
-              f"{len(sc.world.circles)} circles + 2 moving, {beams} beams, {rmax} m)")
+        print(
+            f"ray casts/s {name:12s} {rate:12.3e}  ({len(sc.world.segments)} segments, "
+            f"{len(sc.world.circles)} circles + 2 moving, {beams} beams, {rmax} m)"
+        )
     numba.set_num_threads(1)
     _, sc = dataset_scenario(DATASETS / "vicon_lab")
     rate = ray_rate(sc.world, sc.world.bounds, 1000, 361, 5.6, args.repeat)

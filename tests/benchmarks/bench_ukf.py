@@ -21,6 +21,7 @@ The ground truth's own error (motion capture, ~1 mm and ~0.1 deg; the
 simulator adds 1 mm and 0.1 deg) is added to P as REFERENCE_SD: without it
 the first poses after a start known exactly score NEES in the thousands.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -37,10 +38,10 @@ import numpy as np
 
 from mrslam.algorithms.interface import without_ground_truth
 from mrslam.algorithms.params import for_dataset, load
-from mrslam.core.se2 import between, wrap
 from mrslam.algorithms.ukf.method_result import to_method_result
 from mrslam.algorithms.ukf.multi_robot import run_slam
 from mrslam.algorithms.ukf.params import SlamParams
+from mrslam.core.se2 import between, wrap
 from mrslam.datasets import registry
 from mrslam.datasets.convert import build
 from mrslam.datasets.detections import interpolate_poses
@@ -57,11 +58,25 @@ CONFIG = {
     "association": "known",
     "duplicates": "ignore",
     "per_dataset": {
-        "mrclam6": {"trans_var_rate": 1e-4, "trans_var_dist": 5e-3, "rot_var_rate": 1.5e-3,
-                    "rot_var_dist": 1e-3, "rot_var_turn": 1e-3, "range_sd": 0.05, "range_sd_per_m": 0.05,
-                    "bearing_sd": 0.02},
-        "landmark_field": {"trans_var_rate": 1e-6, "trans_var_dist": 1e-4, "rot_var_rate": 1e-6,
-                           "rot_var_dist": 1e-4, "rot_var_turn": 1e-4, "range_sd": 0.05, "bearing_sd": 0.035},
+        "mrclam6": {
+            "trans_var_rate": 1e-4,
+            "trans_var_dist": 5e-3,
+            "rot_var_rate": 1.5e-3,
+            "rot_var_dist": 1e-3,
+            "rot_var_turn": 1e-3,
+            "range_sd": 0.05,
+            "range_sd_per_m": 0.05,
+            "bearing_sd": 0.02,
+        },
+        "landmark_field": {
+            "trans_var_rate": 1e-6,
+            "trans_var_dist": 1e-4,
+            "rot_var_rate": 1e-6,
+            "rot_var_dist": 1e-4,
+            "rot_var_turn": 1e-4,
+            "range_sd": 0.05,
+            "bearing_sd": 0.035,
+        },
     },
 }
 
@@ -72,7 +87,7 @@ def data_root() -> Path:
     return registry.data_root_holding("mrclam") or sys.exit("no data root with mrclam/: set MRSLAM_DATA_ROOT")
 
 
-def load(name: str, tmp: Path):
+def load_dataset(name: str, tmp: Path):
     entry = registry.load_entry(name)
     if entry.simulated:
         from mrslam.datasets.simulator import generate
@@ -96,7 +111,7 @@ def nees(run, ds, starts) -> tuple[float, dict]:
         truth = between(np.broadcast_to(starts[first], truth.shape), truth)
         e = tr.pose[keep] - truth
         e[:, 2] = wrap(e[:, 2])
-        P = tr.cov[keep] + np.diag(REFERENCE_SD ** 2)
+        P = tr.cov[keep] + np.diag(REFERENCE_SD**2)
         ok = np.linalg.det(P) > 0
         vals = np.einsum("ni,ni->n", e[ok], np.linalg.solve(P[ok], e[ok][:, :, None])[:, :, 0])
         per[r] = float(np.mean(vals)) if len(vals) else float("nan")
@@ -123,8 +138,12 @@ def transformed_landmark_claims(res, ds, alignment) -> dict:
         return mm.landmark_rmse(sub, ds.landmark_map, alignment)[0]
 
     at_merge_new, at_merge_first = rmse(snap, mine), rmse(snap, first)
-    return {"merge_ratio": at_merge_new / at_merge_first, "final_over_merge": rmse(final, mine) / at_merge_new,
-            "transformed_at_merge": at_merge_new, "first_at_merge": at_merge_first}
+    return {
+        "merge_ratio": at_merge_new / at_merge_first,
+        "final_over_merge": rmse(final, mine) / at_merge_new,
+        "transformed_at_merge": at_merge_new,
+        "first_at_merge": at_merge_first,
+    }
 
 
 def evaluate(kind: str, ds, init: str, overrides: dict, repeat: int) -> dict:
@@ -153,17 +172,36 @@ def evaluate(kind: str, ds, init: str, overrides: dict, repeat: int) -> dict:
         al = tm.se2_alignment(e.positions_xyz[:, :2], r.positions_xyz[:, :2])
     lm_rmse, n_lm = mm.landmark_rmse(res.landmarks, ds.landmark_map, al)
     nees_all, nees_per = nees(run, ds, starts)
-    merge_err = tm.merge_errors([{"robot": m.robot, "start_in_common": m.start_in_common, "via": m.via}
-                                 for m in res.merges if m.via == "encounter"], starts, res.frame_origin)
+    merge_err = tm.merge_errors(
+        [
+            {"robot": m.robot, "start_in_common": m.start_in_common, "via": m.via}
+            for m in res.merges
+            if m.via == "encounter"
+        ],
+        starts,
+        res.frame_origin,
+    )
     upd = max(run.counts["updates"], 1)
     return {
-        "dataset": ds.name, "method": kind, "init": init, "robots": len(res.trajectories),
-        "team_ape": team, "landmark_rmse": lm_rmse, "landmarks": n_lm, "nees": nees_all, "nees_per": nees_per,
-        "merge_err": merge_err, "claims": transformed_landmark_claims(res, ds, al),
-        "wall": min(walls), "predict_us": 1e6 * run.phases.get("predict", 0.0) / max(run.predict_steps, 1),
-        "update_us": 1e6 * run.phases.get("update", 0.0) / upd, "steps": run.predict_steps,
-        "updates": int(run.counts["updates"]), "integration_s": run.phases.get("integration", 0.0),
-        "rejected": int(run.counts["rejected"]), "unmerged": run.unmerged,
+        "dataset": ds.name,
+        "method": kind,
+        "init": init,
+        "robots": len(res.trajectories),
+        "team_ape": team,
+        "landmark_rmse": lm_rmse,
+        "landmarks": n_lm,
+        "nees": nees_all,
+        "nees_per": nees_per,
+        "merge_err": merge_err,
+        "claims": transformed_landmark_claims(res, ds, al),
+        "wall": min(walls),
+        "predict_us": 1e6 * run.phases.get("predict", 0.0) / max(run.predict_steps, 1),
+        "update_us": 1e6 * run.phases.get("update", 0.0) / upd,
+        "steps": run.predict_steps,
+        "updates": int(run.counts["updates"]),
+        "integration_s": run.phases.get("integration", 0.0),
+        "rejected": int(run.counts["rejected"]),
+        "unmerged": run.unmerged,
     }
 
 
@@ -178,20 +216,25 @@ def main() -> None:
     args = ap.parse_args()
     overrides = json.loads(args.set)
     print(f"# {platform.machine()}, {os.cpu_count()} CPUs, numba {numba.__version__}, numpy {np.__version__}")
-    print("| dataset | method | init | robots | team APE m | landmark RMSE m | NEES (3) | merge err m / deg "
-          "| wall s | predict us/step | update us | integration s |")
+    print(
+        "| dataset | method | init | robots | team APE m | landmark RMSE m | NEES (3) | merge err m / deg "
+        "| wall s | predict us/step | update us | integration s |"
+    )
     print("|---|---|---|---:|---:|---:|---:|---|---:|---:|---:|---:|")
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.datasets:
-            ds = load(name, Path(tmp))
+            ds = load_dataset(name, Path(tmp))
             for kind in args.methods:
                 for init in args.inits:
                     r = evaluate(kind, ds, init, overrides, args.repeat)
                     merges = ", ".join(f"{k[5:]}: {t:.2f}/{np.degrees(a):.1f}" for k, (t, a) in r["merge_err"].items())
-                    print(f"| {name} | {kind} | {init} | {r['robots']} | {r['team_ape']:.3f} | "
-                          f"{r['landmark_rmse']:.3f} ({r['landmarks']}) | {r['nees']:.1f} | {merges or '-'} | "
-                          f"{r['wall']:.2f} | {r['predict_us']:.2f} | {r['update_us']:.1f} | "
-                          f"{r['integration_s']:.3f} |", flush=True)
+                    print(
+                        f"| {name} | {kind} | {init} | {r['robots']} | {r['team_ape']:.3f} | "
+                        f"{r['landmark_rmse']:.3f} ({r['landmarks']}) | {r['nees']:.1f} | {merges or '-'} | "
+                        f"{r['wall']:.2f} | {r['predict_us']:.2f} | {r['update_us']:.1f} | "
+                        f"{r['integration_s']:.3f} |",
+                        flush=True,
+                    )
                     if args.json:
                         print(json.dumps(r, default=float))
 

@@ -16,6 +16,7 @@ protocol Chromium's own tools and WebDriver are built on; the client
 below needs nothing beyond the standard library, and no driver binary
 whose version must match the browser's.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -62,12 +63,25 @@ class ChromiumPipe:
             os.dup2(keep[0], 3)
             os.dup2(keep[1], 4)
 
-        args = [binary, "--headless", "--remote-debugging-pipe", "--no-sandbox", "--disable-gpu",
-                "--disable-dev-shm-usage", "--no-first-run", "--no-default-browser-check", "--hide-scrollbars",
-                "--disable-extensions", f"--user-data-dir={profile}", f"--window-size={WIDTH},1000", "about:blank"]
+        args = [
+            binary,
+            "--headless",
+            "--remote-debugging-pipe",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-dev-shm-usage",
+            "--no-first-run",
+            "--no-default-browser-check",
+            "--hide-scrollbars",
+            "--disable-extensions",
+            f"--user-data-dir={profile}",
+            f"--window-size={WIDTH},1000",
+            "about:blank",
+        ]
         with open(log, "wb") as err:
-            self.proc = subprocess.Popen(args, stdin=subprocess.DEVNULL, stdout=err, stderr=err,
-                                         preexec_fn=wire, close_fds=False)
+            self.proc = subprocess.Popen(
+                args, stdin=subprocess.DEVNULL, stdout=err, stderr=err, preexec_fn=wire, close_fds=False
+            )
         for fd in (to_browser_r, from_browser_w) + keep:
             os.close(fd)
         self._buffer = b""
@@ -102,8 +116,7 @@ class ChromiumPipe:
         message, self._buffer = self._buffer.split(b"\0", 1)
         return json.loads(message)
 
-    def call(self, method: str, params: dict | None = None, timeout: float = TIMEOUT_S,
-             browser: bool = False) -> dict:
+    def call(self, method: str, params: dict | None = None, timeout: float = TIMEOUT_S, browser: bool = False) -> dict:
         """Send one command (to the page's session unless `browser`) and
         return its result; events that arrive meanwhile are kept."""
         self._next_id += 1
@@ -135,8 +148,9 @@ class ChromiumPipe:
     def open_page(self) -> None:
         """A new page with the Page, Runtime and Log domains on."""
         target = self.call("Target.createTarget", {"url": "about:blank"}, browser=True)["targetId"]
-        self.session = self.call("Target.attachToTarget", {"targetId": target, "flatten": True},
-                                 browser=True)["sessionId"]
+        self.session = self.call("Target.attachToTarget", {"targetId": target, "flatten": True}, browser=True)[
+            "sessionId"
+        ]
         for domain in ("Page", "Runtime", "Log"):
             self.call(f"{domain}.enable")
 
@@ -166,8 +180,12 @@ def console_errors(events: list[dict]) -> list[str]:
     for e in events:
         method, p = e.get("method"), e.get("params", {})
         if method == "Runtime.consoleAPICalled" and p.get("type") in ("error", "assert"):
-            out.append("console." + p["type"] + ": " + " ".join(str(a.get("value", a.get("description", "")))
-                                                                 for a in p.get("args", [])))
+            out.append(
+                "console."
+                + p["type"]
+                + ": "
+                + " ".join(str(a.get("value", a.get("description", ""))) for a in p.get("args", []))
+            )
         elif method == "Runtime.exceptionThrown":
             d = p.get("exceptionDetails", {})
             out.append("uncaught: " + (d.get("exception", {}).get("description") or d.get("text", "")))
@@ -180,9 +198,11 @@ def expected(report: Path) -> dict:
     """What the page must show, from the files beside it."""
     metrics = json.loads((report.parent / "metrics.json").read_text())
     claims = json.loads((report.parent / "claims.json").read_text())
-    return {"claims": [c["id"] for c in claims],
-            "datasets": sorted({k.split(".")[0] for k in metrics} - {"claims"}),
-            "figures": sorted(p.name for p in (report.parent / "figures").glob("*.png"))}
+    return {
+        "claims": [c["id"] for c in claims],
+        "datasets": sorted({k.split(".")[0] for k in metrics} - {"claims"}),
+        "figures": sorted(p.name for p in (report.parent / "figures").glob("*.png")),
+    }
 
 
 def problems(facts: dict, want: dict, errors: list[str]) -> list[str]:
@@ -208,8 +228,10 @@ def problems(facts: dict, want: dict, errors: list[str]) -> list[str]:
 
 def screenshot(browser: ChromiumPipe, height: int, path: Path) -> None:
     """The whole page, WIDTH pixels wide, as a PNG."""
-    browser.call("Emulation.setDeviceMetricsOverride",
-                 {"width": WIDTH, "height": max(height, 600), "deviceScaleFactor": 1, "mobile": False})
+    browser.call(
+        "Emulation.setDeviceMetricsOverride",
+        {"width": WIDTH, "height": max(height, 600), "deviceScaleFactor": 1, "mobile": False},
+    )
     shot = browser.call("Page.captureScreenshot", {"format": "png", "captureBeyondViewport": True})
     path.write_bytes(base64.b64decode(shot["data"]))
 
@@ -251,8 +273,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     for p in found:
         print(f"FAIL {p}")
-    print(f"{'browser check failed' if found else 'browser check passed'}: {args.report} "
-          f"({len(found)} problems); screenshot {shot}")
+    print(
+        f"{'browser check failed' if found else 'browser check passed'}: {args.report} "
+        f"({len(found)} problems); screenshot {shot}"
+    )
     return 1 if found else 0
 
 

@@ -14,6 +14,7 @@ median wall time `s`, the maximum `max_rss` (MB) and the maximum
 to other load on the machine) and the maximum `cpu_time / s` (the cores a
 job kept busy on average).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -62,14 +63,19 @@ def main(argv=None) -> int:
             return 2
         for rule, dataset, row in read(root):
             groups[(rule, dataset if args.by_dataset else "")].append(row)
-    print(f"{'rule':<20} {'dataset':<15} {'jobs':>5} {'max s':>8} {'median s':>9} {'max_rss MB':>11} {'max cpu s':>9} {'max cpu/s':>9}")
+    print(
+        f"{'rule':<20} {'dataset':<15} {'jobs':>5} {'max s':>8} {'median s':>9} {'max_rss MB':>11} "
+        f"{'max cpu s':>9} {'max cpu/s':>9}"
+    )
     for (rule, dataset), rows in sorted(groups.items()):
         s = [r["s"] for r in rows]
         rss = max(r.get("max_rss", float("nan")) for r in rows)
         cpu = max(r.get("cpu_time", float("nan")) for r in rows)
         load = max((r.get("cpu_time", 0.0) / r["s"]) if r["s"] > 0 else 0.0 for r in rows)
-        print(f"{rule:<20} {dataset or '-':<15} {len(rows):>5} {max(s):>8.2f} {statistics.median(s):>9.2f} "
-              f"{rss:>11.1f} {cpu:>9.2f} {load:>9.2f}")
+        print(
+            f"{rule:<20} {dataset or '-':<15} {len(rows):>5} {max(s):>8.2f} {statistics.median(s):>9.2f} "
+            f"{rss:>11.1f} {cpu:>9.2f} {load:>9.2f}"
+        )
     return 0
 
 

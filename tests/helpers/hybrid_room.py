@@ -1,15 +1,17 @@
 """Two robots' filters in the synthetic room, for the hybrid's batch update
 and lazy fusion tests, and the tile pool's bookkeeping check."""
+
 from __future__ import annotations
 
 import numpy as np
 
-from helpers.rbpf_world import room_run
 from mrslam.algorithms.hybrid import TrackedFilter
 from mrslam.algorithms.rbpf import RBPFParams
 
+from helpers.rbpf_world import room_run
+
 PARAMS = RBPFParams(particles=6, linear_update=0.3, angular_update=0.3)
-MU = np.array([0.8, -0.4, 2.4])          # robot b's start frame in robot a's
+MU = np.array([0.8, -0.4, 2.4])  # robot b's start frame in robot a's
 
 
 def room_filter(seed: int, steps: int = 40) -> TrackedFilter:

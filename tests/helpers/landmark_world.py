@@ -1,12 +1,12 @@
 """Robots on constant-twist arcs among point landmarks, with exact or noisy
 range-bearing observations and robot detections: the synthetic world of
 the UKF / EKF tests."""
+
 from __future__ import annotations
 
 import numpy as np
 
 from mrslam.core.se2 import compose, wrap
-from mrslam.datasets.mrclam import integrate_odometry
 from mrslam.core.streams import (
     Dataset,
     LandmarkMap,
@@ -16,17 +16,48 @@ from mrslam.core.streams import (
     RobotDetections,
     RobotStreams,
 )
+from mrslam.datasets.mrclam import integrate_odometry
 
-LANDMARKS = np.array([[0.0, 3.5], [3.0, 1.0], [-3.0, -1.0], [0.5, -3.2], [-2.5, 2.5],
-                      [5.0, 3.0], [7.5, 1.0], [9.0, -2.0], [6.0, -3.0], [8.5, 3.5]])
+LANDMARKS = np.array(
+    [
+        [0.0, 3.5],
+        [3.0, 1.0],
+        [-3.0, -1.0],
+        [0.5, -3.2],
+        [-2.5, 2.5],
+        [5.0, 3.0],
+        [7.5, 1.0],
+        [9.0, -2.0],
+        [6.0, -3.0],
+        [8.5, 3.5],
+    ]
+)
 # exact data: the filter's noise only has to be small, not zero (the prior
 # of a landmark comes from its first measurement's noise)
-QUIET = {"trans_var_rate": 1e-8, "trans_var_dist": 1e-7, "rot_var_rate": 1e-8, "rot_var_dist": 1e-7,
-         "rot_var_turn": 1e-7, "range_sd": 0.002, "bearing_sd": 0.0005}
+QUIET = {
+    "trans_var_rate": 1e-8,
+    "trans_var_dist": 1e-7,
+    "rot_var_rate": 1e-8,
+    "rot_var_dist": 1e-7,
+    "rot_var_turn": 1e-7,
+    "range_sd": 0.002,
+    "bearing_sd": 0.0005,
+}
 
 
-def synthetic(starts, twists, duration=60.0, rate=20.0, obs_every=4, max_range=6.0, detect_range=3.0,
-              landmarks=LANDMARKS, noise=None, seed=0, with_heading=False) -> Dataset:
+def synthetic(
+    starts,
+    twists,
+    duration=60.0,
+    rate=20.0,
+    obs_every=4,
+    max_range=6.0,
+    detect_range=3.0,
+    landmarks=LANDMARKS,
+    noise=None,
+    seed=0,
+    with_heading=False,
+) -> Dataset:
     """Robots on constant-twist arcs from `starts` (world poses), exact
     odometry, range-bearing observations of every landmark within range in
     the front half-plane, omnidirectional robot detections (with the
@@ -36,7 +67,7 @@ def synthetic(starts, twists, duration=60.0, rate=20.0, obs_every=4, max_range=6
     t = np.arange(0.0, duration, 1.0 / rate)
     ids = np.arange(6, 6 + len(landmarks))
     truth, robots = {}, {}
-    for k, (start, (v, w)) in enumerate(zip(starts, twists), 1):
+    for k, (start, (v, w)) in enumerate(zip(starts, twists, strict=True), 1):
         twist = np.tile([v, w], (len(t), 1)).astype(float)
         truth[k] = compose(np.broadcast_to(np.asarray(start, float), (len(t), 3)), integrate_odometry(t, twist))
         if noise is not None:
@@ -58,8 +89,7 @@ def synthetic(starts, twists, duration=60.0, rate=20.0, obs_every=4, max_range=6
                 q = truth[o][i]
                 dist = np.hypot(*(q[:2] - p[:2]))
                 if dist < detect_range:
-                    dets.append((t[i], o, dist, wrap(np.arctan2(q[1] - p[1], q[0] - p[0]) - p[2]),
-                                 wrap(q[2] - p[2])))
+                    dets.append((t[i], o, dist, wrap(np.arctan2(q[1] - p[1], q[0] - p[0]) - p[2]), wrap(q[2] - p[2])))
         rows, dets = np.array(rows).reshape(-1, 4), np.array(dets).reshape(-1, 5)
         if noise is not None:
             rows[:, 2] += noise[0] * rng.standard_normal(len(rows))
@@ -69,12 +99,23 @@ def synthetic(starts, twists, duration=60.0, rate=20.0, obs_every=4, max_range=6
         twist, pose = robots[k]
         name = f"robot{k}"
         out[name] = RobotStreams(
-            name=name, odom=Odometry(t=t, pose=pose, twist=twist), ground_truth=Poses(t=t, pose=truth[k]),
+            name=name,
+            odom=Odometry(t=t, pose=pose, twist=twist),
+            ground_truth=Poses(t=t, pose=truth[k]),
             landmarks=LandmarkObservations(t=rows[:, 0], landmark_id=rows[:, 1], range=rows[:, 2], bearing=rows[:, 3]),
-            detections=RobotDetections(t=dets[:, 0], robot=dets[:, 1], range=dets[:, 2], bearing=dets[:, 3],
-                                       heading=dets[:, 4] if with_heading else np.full(len(dets), np.nan)))
-    return Dataset(name="synthetic", robots=out,
-                   landmark_map=LandmarkMap(landmark_id=ids, xy=landmarks, sd=np.zeros_like(landmarks)))
+            detections=RobotDetections(
+                t=dets[:, 0],
+                robot=dets[:, 1],
+                range=dets[:, 2],
+                bearing=dets[:, 3],
+                heading=dets[:, 4] if with_heading else np.full(len(dets), np.nan),
+            ),
+        )
+    return Dataset(
+        name="synthetic",
+        robots=out,
+        landmark_map=LandmarkMap(landmark_id=ids, xy=landmarks, sd=np.zeros_like(landmarks)),
+    )
 
 
 def two_robots(**kw) -> Dataset:

@@ -2,6 +2,7 @@
 central block, exact ray-cast scans and noisy odometry, and the checks the
 tests make of maps and trajectories in it (`tests/test_rbpf_world.py`
 checks the room itself)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -9,8 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from mrslam.core.motion_model import OdometryNoise, simulate_odometry
 from mrslam.algorithms.rbpf import LaserGeometry
+from mrslam.core.motion_model import OdometryNoise, simulate_odometry
 from mrslam.core.se2 import wrap
 from mrslam.core.streams import Dataset, Odometry, Poses, RobotStreams, Scans
 
@@ -25,8 +26,11 @@ def _box(cx, cy, w, h):
 SEGMENTS = np.array(
     _box(3.0, 2.0, 9.0, 7.0)
     + _box(3.0, 2.0, 2.0, 1.5)
-    + _box(1.5, -1.3, 0.4, 0.4) + _box(7.3, 2.5, 0.4, 0.8) + _box(4.0, 5.3, 0.6, 0.4)
-    + _box(-1.3, 4.0, 0.4, 1.0) + [(5.0, 5.5, 6.0, 4.8)],
+    + _box(1.5, -1.3, 0.4, 0.4)
+    + _box(7.3, 2.5, 0.4, 0.8)
+    + _box(4.0, 5.3, 0.6, 0.4)
+    + _box(-1.3, 4.0, 0.4, 1.0)
+    + [(5.0, 5.5, 6.0, 4.8)],
     dtype=float,
 )
 # A 40 m corridor with a door niche every 4 m: scans see a small part of it.
@@ -39,8 +43,9 @@ ANGLES = np.radians(np.linspace(-90.0, 90.0, 181))
 RANGE_MAX = 8.0
 
 
-def cast(poses: np.ndarray, angles: np.ndarray = ANGLES, segments: np.ndarray = SEGMENTS,
-         range_max: float = RANGE_MAX) -> np.ndarray:
+def cast(
+    poses: np.ndarray, angles: np.ndarray = ANGLES, segments: np.ndarray = SEGMENTS, range_max: float = RANGE_MAX
+) -> np.ndarray:
     """Exact ranges (K, B) from poses (K, 3); +inf where nothing is within range."""
     a = poses[:, 2:3] + angles[None, :]
     dx, dy = np.cos(a)[..., None], np.sin(a)[..., None]
@@ -62,8 +67,7 @@ def loop_path(step: float = 0.1, laps: float = 1.0) -> np.ndarray:
     heading +x: a 6 x 4 m rectangle with rounded corners, counter-clockwise."""
     pts = []
     corner_r = 0.6
-    legs = [((0.0, 0.0), (6.0, 0.0)), ((6.0, 0.0), (6.0, 4.0)), ((6.0, 4.0), (0.0, 4.0)),
-            ((0.0, 4.0), (0.0, 0.0))]
+    legs = [((0.0, 0.0), (6.0, 0.0)), ((6.0, 0.0), (6.0, 4.0)), ((6.0, 4.0), (0.0, 4.0)), ((0.0, 4.0), (0.0, 0.0))]
     for (ax, ay), (bx, by) in legs:
         n = max(int(np.hypot(bx - ax, by - ay) / 0.01), 1)
         s = np.linspace(0, 1, n, endpoint=False)
@@ -87,28 +91,38 @@ def loop_path(step: float = 0.1, laps: float = 1.0) -> np.ndarray:
 
 @dataclass
 class RoomRun:
-    truth: np.ndarray          # (K, 3)
-    odom: np.ndarray           # (K, 3)
-    ranges: np.ndarray         # (K, B)
+    truth: np.ndarray  # (K, 3)
+    odom: np.ndarray  # (K, 3)
+    ranges: np.ndarray  # (K, B)
     laser: LaserGeometry
 
 
-def room_run(step: float = 0.1, laps: float = 1.0, noise: float = 0.05, range_sigma: float = 0.01,
-             seed: int = 0, truth: np.ndarray | None = None, segments: np.ndarray = SEGMENTS) -> RoomRun:
+def room_run(
+    step: float = 0.1,
+    laps: float = 1.0,
+    noise: float = 0.05,
+    range_sigma: float = 0.01,
+    seed: int = 0,
+    truth: np.ndarray | None = None,
+    segments: np.ndarray = SEGMENTS,
+) -> RoomRun:
     rng = np.random.default_rng(seed)
     truth = loop_path(step, laps) if truth is None else truth
     odom = simulate_odometry(truth, OdometryNoise(noise, noise, noise, noise), rng)
     ranges = cast(truth, segments=segments)
     ranges = np.where(np.isfinite(ranges), ranges + range_sigma * rng.standard_normal(ranges.shape), ranges)
-    return RoomRun(truth=truth, odom=odom, ranges=ranges.astype(np.float32),
-                   laser=LaserGeometry(ANGLES, range_min=0.0, range_max=RANGE_MAX))
+    return RoomRun(
+        truth=truth,
+        odom=odom,
+        ranges=ranges.astype(np.float32),
+        laser=LaserGeometry(ANGLES, range_min=0.0, range_max=RANGE_MAX),
+    )
 
 
 def corridor_run(length: float = 30.0, step: float = 0.1, seed: int = 0) -> RoomRun:
     """Straight down the corridor from the origin."""
     x = np.arange(0.0, length, step)
-    return room_run(seed=seed, truth=np.column_stack([x, np.zeros_like(x), np.zeros_like(x)]),
-                    segments=CORRIDOR)
+    return room_run(seed=seed, truth=np.column_stack([x, np.zeros_like(x), np.zeros_like(x)]), segments=CORRIDOR)
 
 
 def room_dataset(robots: int = 1, step: float = 0.1, seed: int = 0) -> Dataset:
@@ -116,12 +130,20 @@ def room_dataset(robots: int = 1, step: float = 0.1, seed: int = 0) -> Dataset:
     for k in range(1, robots + 1):
         run = room_run(step=step, seed=seed + k)
         t = np.arange(len(run.truth)) * 0.1
-        scans = Scans(t=t, ranges=np.where(np.isfinite(run.ranges), run.ranges, np.inf),
-                      angle_min=float(ANGLES[0]), angle_increment=float(ANGLES[1] - ANGLES[0]),
-                      range_min=0.0, range_max=RANGE_MAX)
-        out[f"robot{k}"] = RobotStreams(name=f"robot{k}", scans=scans,
-                                        odom=Odometry(t=t, pose=run.odom, twist=np.full((len(t), 2), np.nan)),
-                                        ground_truth=Poses(t=t, pose=run.truth))
+        scans = Scans(
+            t=t,
+            ranges=np.where(np.isfinite(run.ranges), run.ranges, np.inf),
+            angle_min=float(ANGLES[0]),
+            angle_increment=float(ANGLES[1] - ANGLES[0]),
+            range_min=0.0,
+            range_max=RANGE_MAX,
+        )
+        out[f"robot{k}"] = RobotStreams(
+            name=f"robot{k}",
+            scans=scans,
+            odom=Odometry(t=t, pose=run.odom, twist=np.full((len(t), 2), np.nan)),
+            ground_truth=Poses(t=t, pose=run.truth),
+        )
     return Dataset(name="room", robots=out)
 
 
@@ -138,8 +160,9 @@ def wall_cells(resolution: float, origin, shape) -> np.ndarray:
     return grid
 
 
-def precision_recall(occupied: np.ndarray, origin, resolution: float, seen_walls: np.ndarray,
-                     tolerance: int = 1) -> tuple[float, float]:
+def precision_recall(
+    occupied: np.ndarray, origin, resolution: float, seen_walls: np.ndarray, tolerance: int = 1
+) -> tuple[float, float]:
     """Precision: share of occupied cells within `tolerance` cells of a wall.
     Recall: share of seen wall cells (`seen_walls`, same lattice) within
     `tolerance` cells of an occupied one."""
