@@ -29,40 +29,11 @@ from mrslam.datasets.simulator import generate
 from mrslam.pipelines import evaluate_stage, run_stage
 
 from helpers import toy_dataset
+from helpers.tiny_scenario import SCENARIO, WORLD
 
 REPO = Path(__file__).resolve().parents[1]
 SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
 
-# a 6 x 4 m room, two laser robots that see each other and two landmarks
-WORLD = {
-    "bounds": [-0.5, -0.5, 6.5, 4.5],
-    "walls": [
-        {"points": [[0, 0], [6, 0], [6, 4], [0, 4], [0, 0]], "thickness": 0.1},
-        {"points": [[3, 2.4], [3, 3.4]], "thickness": 0.1},
-    ],
-    "circles": [{"center": [1.5, 3.3], "radius": 0.05, "landmark": 7}],
-    "landmarks": [{"id": 8, "xy": [4.5, 0.7]}],
-}
-SCENARIO = {
-    "name": "tiny",
-    "world": "world.yaml",
-    "duration": 12.0,
-    "defaults": {
-        "radius": 0.2,
-        "motion": {"v_max": 0.5, "w_max_deg": 90, "a_max": 0.5, "alpha_max_deg": 180},
-        "sensors": {
-            "odometry": {"rate": 20},
-            "laser": {"rate": 5, "fov_deg": 180, "beams": 91, "range_max": 5.0, "dropout": 0.01},
-            "landmarks": {"rate": 5, "range_max": 4.0},
-            "detector": {"rate": 5, "fov_deg": 360, "range_max": 5.0},
-            "ground_truth": {"rate": 50, "dropout": 0.02},
-        },
-    },
-    "robots": {
-        "robot1": {"start": [0.7, 1.0, 0], "route": [[2.2, 1.0], {"xy": [2.2, 3.0], "wait": 1}, [0.8, 3.0]]},
-        "robot2": {"start": [5.3, 3.0, 180], "route": [[3.8, 3.0], [3.8, 1.0], [5.2, 1.0]]},
-    },
-}
 POSEGRAPH = {"module": "posegraph_method", "params": {"solver": "batch"}}
 ODOMETRY_LOCAL = {"module": "odometry_method", "params": {"init": "none"}}
 PLAIN_ROS2 = get_typestore(Stores.LATEST)
