@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 
@@ -216,6 +217,21 @@ def _per_merge(kind: str) -> Callable[[RunView], object]:
     return compute
 
 
+_T = TypeVar("_T")
+
+
+def once(fn: Callable[[RunView], _T]) -> Callable[[RunView], _T]:
+    """`fn(view)` computed once per run and shared by the metrics that use
+    it (the landmark and map agreements, the merge errors)."""
+
+    def shared(v: RunView) -> _T:
+        if fn.__name__ not in v.shared:
+            v.shared[fn.__name__] = fn(v)
+        return v.shared[fn.__name__]
+
+    return shared
+
+
 def _mean_or_none(values):
     vals = [x for x in values if x is not None and np.isfinite(x)]
     return float(np.mean(vals)) if vals else None
@@ -231,28 +247,33 @@ def _rpe(delta: float, unit: str) -> Callable[[RunView], object]:
     return lambda v: _mean_or_none([one(v.pairs[r]) for r in v.robots])
 
 
+@once
 def _per_robot_ape(v: RunView) -> dict:
     return {r: tm.ape_per_robot(v.pairs[r]) for r in v.robots}
 
 
+@once
 def _merge_errors(v: RunView) -> dict:
     start = {r: true_start_pose(rs) if rs.ground_truth is not None else None for r, rs in v.dataset.robots.items()}
     errors = tm.merge_errors(v.info["merges"], start, v.info.get("frame_origin"))
     return {m["robot"]: (errors[m["robot"]], m["t"]) for m in v.info["merges"] if m["robot"] in errors}
 
 
+@once
 def _landmark_error(v: RunView) -> tuple[float, int]:
     # applies=LANDMARKS: all three are there
     assert v.landmarks is not None and v.dataset.landmark_map is not None and v.alignment is not None
     return mm.landmark_rmse(v.landmarks, v.dataset.landmark_map, v.alignment)
 
 
+@once
 def _precision_recall(v: RunView) -> tuple[float, float]:
     # applies=GRIDS: all three are there
     assert v.grid is not None and v.dataset.grid_map is not None and v.alignment is not None
     return mm.occupancy_precision_recall(v.grid, v.dataset.grid_map, v.alignment)
 
 
+@once
 def _after_first_merge(v: RunView):
     """(robot1's, the newcomer's at the merge, the newcomer's final) landmark
     RMSE of the first merge, over the landmarks each brought into the

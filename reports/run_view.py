@@ -22,6 +22,8 @@ class RunView:
     grid: GridMap | None = None  # the method's maps (`run_record.read_maps`)
     landmarks: LandmarkMap | None = None
     landmark_history: list = field(default_factory=list)
+    # what several metrics compute from the run, computed once (`metric_registry.once`)
+    shared: dict = field(default_factory=dict, repr=False, compare=False)
 
     @cached_property
     def references(self) -> dict[str, Poses]:
