@@ -114,7 +114,14 @@ EVALUATION_SCHEMA = {
         "robots": {
             "type": "object",
             "required": ["dataset", "in_result", "left_out", "frame"],
-            "properties": {"dataset": _STRINGS, "in_result": _STRINGS, "left_out": _STRINGS, "frame": _NAME},
+            "properties": {
+                "dataset": _STRINGS,
+                "in_result": _STRINGS,
+                "left_out": _STRINGS,
+                # in the result and with ground truth: the robots its metrics cover
+                "evaluated": _STRINGS,
+                "frame": _NAME,
+            },
         },
     },
 }

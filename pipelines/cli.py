@@ -298,7 +298,15 @@ def cmd_report(args) -> None:
     evals = [Path(p) for p in args.evaluations if p.endswith(".json") and Path(p) not in studies]
     code = _json_option("--code", args.code, dict, "a JSON object {stage: digest}")
     res = build_report(
-        Path(args.results), evals, comparisons, Path(args.out), variants=variants, studies=studies, code=code
+        Path(args.results),
+        evals,
+        comparisons,
+        Path(args.out),
+        variants=variants,
+        studies=studies,
+        code=code,
+        study_expected=args.sensitivity_expected,
+        study_duration=args.sensitivity_duration,
     )
     for c in res["claims"]:
         log.info("claim %s: %s (%s)", c["id"], c["overall"]["verdict"], c["overall"]["reason"])
@@ -441,6 +449,12 @@ def parser() -> argparse.ArgumentParser:
     rp.add_argument("--variants", default="{}", help="JSON: the variants of a sensitivity study")
     rp.add_argument("--sensitivity", action="append", help="sensitivity.json of a study to show (repeatable)")
     rp.add_argument("--code", default="{}", help="JSON: digests of the stages' code, to tell a stale study")
+    rp.add_argument(
+        "--sensitivity-expected",
+        action="store_true",
+        help="give the report a sensitivity section even when no study is shown (it says the study was not run)",
+    )
+    rp.add_argument("--sensitivity-duration", help="the measured duration of `make sensitivity`, said beside it")
     rp.add_argument("evaluations", nargs="*")
     rp.set_defaults(func=cmd_report)
     df = sub.add_parser("diff", help="compare a fresh metrics.json with the baseline")

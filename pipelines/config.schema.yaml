@@ -51,6 +51,9 @@ properties:
   # the results folder of a sensitivity study whose figure the report shows
   # (when it has been run: `make sensitivity`)
   sensitivity_results: {type: string, pattern: "^[A-Za-z0-9_./-]+$"}
+  # how long `make sensitivity` took when it was last measured
+  # (tests/benchmarks/RESULTS.md), said in the report's sensitivity section
+  sensitivity_duration: {type: string, maxLength: 200}
   comparisons:
     type: array
     items:

@@ -67,6 +67,7 @@ def _coverage(view: RunView) -> dict:
         "dataset": names,
         "in_result": [r for r in names if r in view.estimate],
         "left_out": [r for r in names if r not in view.estimate],
+        "evaluated": list(view.robots),
         "frame": view.info["frame"],
     }
 

@@ -101,9 +101,14 @@ def build_report(
     variants: dict | None = None,
     studies: Sequence[Path] = (),
     code: dict[str, str] | None = None,
+    study_expected: bool = False,
+    study_duration: str | None = None,
 ) -> dict:
     """`code`: the digests of the STUDY_STAGES' code (`code_digest`), which a
-    study records and a report that shows it compares."""
+    study records and a report that shows it compares. `study_expected`: the
+    report has a sensitivity section whether or not a study is shown (a
+    sentence saying it has not been run, with the command and
+    `study_duration`, its measured duration, when none is)."""
     per_seed = load_evaluations(evaluations)
     flat = flat_metrics(per_seed, comparisons)
     claim_list = load_claims(claims_path) if claims_path else load_claims()
@@ -119,7 +124,8 @@ def build_report(
     shown = [data | {"stale": False} for data in found]
     for path in studies:
         data = _read_study(Path(path))
-        shown.append(data | {"stale": data["code"] != code})
+        shown.append(data | {"stale": data["code"] != code, "duration": study_duration})
+    study_note = render.with_duration(render.NOT_RUN, study_duration) if study_expected and not shown else None
     with atomic_dir(out_dir) as tmp:
         figs: dict[str, list[Path]] = {}
         for data in found:
@@ -160,10 +166,14 @@ def build_report(
             "datasets": ", ".join(sorted(per_seed)),
             "seeds": ", ".join(str(s) for s in seeds),
         }
-        md = render.markdown(flat, claims, figs, tmp, provenance, notes=notes, studies=study_figs)
+        md = render.markdown(
+            flat, claims, figs, tmp, provenance, notes=notes, studies=study_figs, study_note=study_note
+        )
         (tmp / "report.md").write_text(md)
         (tmp / "report.html").write_text(
-            render.html_page(flat, claims, figs, tmp, provenance, notes=notes, studies=study_figs)
+            render.html_page(
+                flat, claims, figs, tmp, provenance, notes=notes, studies=study_figs, study_note=study_note
+            )
         )
         # each table as a page of its own, which Snakemake's report shows beside the figures
         for name, page in render.table_pages(flat, claims, notes=notes, studies=study_figs).items():

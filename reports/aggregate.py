@@ -18,7 +18,8 @@ from pathlib import Path
 
 from mrslam.datasets.run_record import read_evaluation
 
-from .metric_registry import COMPARED, lookup
+from . import like_for_like
+from .metric_registry import COMPARED, NOT_SUMMARISED, lookup
 from .statistics import paired, summarize
 
 
@@ -79,7 +80,14 @@ def flat_metrics(per_seed: dict, comparisons: Sequence[Sequence[str]] = ()) -> d
                 reasons = sorted({ev.get("reason", "") for ev in runs.values() if ev["status"] != "ok"})
                 flat[f"{prefix}.status"] = "; ".join(reasons) or ",".join(sorted(statuses))
                 continue
-            names = sorted({k for ev in runs.values() for k in ev["metrics"]})
+            names = sorted(
+                {
+                    k
+                    for ev in runs.values()
+                    for k in ev["metrics"]
+                    if not any(k.startswith(m.key + ".") for m in NOT_SUMMARISED)
+                }
+            )
             for name in names:
                 values = [runs[s]["metrics"].get(name) for s in sorted(runs)]
                 summary = summarize(values)
@@ -96,20 +104,34 @@ def flat_metrics(per_seed: dict, comparisons: Sequence[Sequence[str]] = ()) -> d
         for a, b in comparisons:
             if a not in per_seed[dataset] or b not in per_seed[dataset]:
                 continue
-            ra, rb = per_seed[dataset][a], per_seed[dataset][b]
-            seeds = sorted(set(ra) & set(rb))
-            for name in COMPARED:
-                pa = [ra[s].get("metrics", {}).get(name) for s in seeds]
-                pb = [rb[s].get("metrics", {}).get(name) for s in seeds]
-                res = paired(pa, pb)
-                if res is None:
-                    continue
-                key = f"{dataset}.compare.{a}_vs_{b}.{name}"
-                flat |= {
-                    f"{key}.mean_difference": res.mean_difference,
-                    f"{key}.ratio_of_means": res.ratio_of_means,
-                    f"{key}.t_statistic": res.t_statistic,
-                    f"{key}.p_value": res.p_value,
-                    f"{key}.n_pairs": res.n,
-                }
+            flat |= comparison_keys(f"{dataset}.compare.{a}_vs_{b}", per_seed[dataset][a], per_seed[dataset][b])
     return flat
+
+
+def comparison_keys(key: str, ra: dict, rb: dict) -> dict:
+    """The paired comparisons of two methods' runs on one dataset, each
+    metric like for like (`like_for_like`): `<key>.<metric>.<stat>`, with
+    `<key>.<metric>.not_comparable` naming the seeds left out and why, and
+    `<key>.coverage`: each side's robots over the seeds."""
+    seeds = sorted(set(ra) & set(rb))
+    out: dict[str, object] = {}
+    if not seeds:
+        return out
+    ma, mb = next(iter(ra.values()))["method"], next(iter(rb.values()))["method"]
+    out[f"{key}.coverage"] = f"{ma} {like_for_like.coverage(ra, seeds)}; {mb} {like_for_like.coverage(rb, seeds)}"
+    for name in COMPARED:
+        pairs = {s: like_for_like.paired(ra[s], rb[s], name) for s in seeds}
+        res = paired([p.a for p in pairs.values()], [p.b for p in pairs.values()])
+        if res is None:
+            continue
+        out |= {
+            f"{key}.{name}.mean_difference": res.mean_difference,
+            f"{key}.{name}.ratio_of_means": res.ratio_of_means,
+            f"{key}.{name}.t_statistic": res.t_statistic,
+            f"{key}.{name}.p_value": res.p_value,
+            f"{key}.{name}.n_pairs": res.n,
+        }
+        left = {s: p.reason for s, p in pairs.items() if p.reason is not None}
+        if left:
+            out[f"{key}.{name}.not_comparable"] = like_for_like.left_out_text(left, len(seeds))
+    return out

@@ -27,8 +27,9 @@ import jsonschema
 import numpy as np
 import yaml
 
+from . import like_for_like, run_outcome
 from .metric_registry import lookup
-from .statistics import half_width, seeds_needed, summarize
+from .statistics import half_width, hodges_lehmann, seeds_needed, summarize
 
 CLAIMS_PATH = Path(__file__).resolve().parent / "claims.yaml"
 VERDICTS = ("reproduced", "contradicted", "inconclusive")
@@ -82,6 +83,8 @@ CLAIM_SCHEMA = {
                 "additionalProperties": False,
             },
             "meaning": {"type": "string"},
+            # where the method measured departs from the paper's algorithm, named on its rows
+            "departure": {"type": "string"},
         },
     },
 }
@@ -126,24 +129,29 @@ def claim_runs(claims: list[dict]) -> set[tuple[str, str]]:
     return {(d, _split(ref)[0]) for c in claims for d in c["datasets"] for ref in _refs(c)}
 
 
-def _series(per_seed: dict, dataset: str, ref: str):
-    """Per-seed values {seed: value} of "<method>.<metric>" on dataset, or a reason."""
-    method, metric = _split(ref)
+def _runs(per_seed: dict, dataset: str, method: str):
+    """({seed: evaluation}, None) of a method on a dataset, or (None, reason)."""
     if dataset not in per_seed:
         return None, f"{dataset} was not run (not configured, or its files are not in the data root)"
     runs = per_seed[dataset].get(method)
     if runs is None:
         return None, f"method {method!r} was not run on {dataset}"
-    values, why = {}, None
+    return runs, None
+
+
+def _series(per_seed: dict, dataset: str, ref: str):
+    """Per-seed values {seed: value} of "<method>.<metric>" on dataset, or a reason."""
+    method, metric = _split(ref)
+    runs, why = _runs(per_seed, dataset, method)
+    if runs is None:
+        return None, why
+    values = {}
     for seed, ev in runs.items():
-        if ev.get("status") != "ok":
-            why = ev.get("reason", ev.get("status"))
-            continue
-        v = ev["metrics"].get(metric)
-        if v is None:
-            why = ev.get("unavailable", {}).get(metric, f"metric {metric!r} not produced")
-            continue
-        values[seed] = v
+        p = like_for_like.paired(ev, ev, metric)
+        if p.reason is None:
+            values[seed] = p.a
+        else:
+            why = p.reason
     if not values:
         return None, f"{method}.{metric} on {dataset}: {why or 'no runs'}"
     return values, None
@@ -154,19 +162,46 @@ def _realisations(per_seed: dict, dataset: str, refs: list[str], seeds: list[int
     return len({runs[s].get("realisation", 1) for s in seeds if s in runs})
 
 
+def _methods(claim: dict) -> list[str]:
+    return list(dict.fromkeys(_split(ref)[0] for ref in _refs(claim)))
+
+
 def _per_seed_values(claim: dict, per_seed: dict, dataset: str):
-    """({seed: value}, None) with the claim's measure per seed, or (None, reason)."""
+    """(values, left, seeds, None): the claim's measure per seed {seed:
+    value}, the seeds with no value {seed: reason} (a ratio of a team metric
+    is like for like, `like_for_like`: a seed with too few common robots is
+    one of them), every seed all its methods ran; or (None, None, None,
+    reason)."""
     m = claim["measure"]
-    if m["kind"] == "value":
-        return _series(per_seed, dataset, m["metric"])
-    num, why_n = _series(per_seed, dataset, m["numerator"])
-    den, why_d = _series(per_seed, dataset, m["denominator"])
-    if num is None or den is None:
-        return None, "; ".join(dict.fromkeys(w for w in (why_n, why_d) if w))
-    seeds = sorted(set(num) & set(den))
+    runs = {}
+    for method in _methods(claim):
+        r, why = _runs(per_seed, dataset, method)
+        if r is None:
+            return None, None, None, why
+        runs[method] = r
+    seeds = sorted(set.intersection(*(set(r) for r in runs.values())))
     if not seeds:
-        return None, "no seed has both the numerator and the denominator"
-    return {s: num[s] / den[s] if den[s] != 0 else float("nan") for s in seeds}, None
+        return None, None, None, "no seed has a run of every method the claim compares"
+    values: dict[int, float] = {}
+    left: dict[int, str] = {}
+    for s in seeds:
+        if m["kind"] == "value":
+            method, metric = _split(m["metric"])
+            ev = runs[method][s]
+            p = like_for_like.paired(ev, ev, metric)
+        else:
+            (na, ma), (nb, mb) = _split(m["numerator"]), _split(m["denominator"])
+            p = like_for_like.paired(runs[na][s], runs[nb][s], ma, mb)
+        if p.reason is not None or p.a is None or p.b is None:
+            left[s] = p.reason or "no value"
+        elif m["kind"] == "value":
+            values[s] = p.a
+        else:
+            values[s] = p.a / p.b if p.b != 0 else float("nan")
+    if not values:
+        why = next(iter(left.values()), "no runs")
+        return None, None, None, f"no seed has a value ({_refs(claim)[0]} on {dataset}: {why})"
+    return values, left, seeds, None
 
 
 def _fmt(x: float) -> str:
@@ -237,21 +272,97 @@ def decide(values: list[float], side: str, threshold: float, log: bool) -> dict:
     return out | {"verdict": verdict, "reason": reason}
 
 
+def rank_check(values: list[float], side: str, threshold: float, log: bool) -> dict:
+    """The distribution-free check of the same per-seed values: the
+    Hodges-Lehmann estimate and the interval the Wilcoxon signed-rank test
+    inverts (`statistics.hodges_lehmann`), on the claim's scale, and the
+    verdict the same rule gives on it."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v) & ((v > 0) if log else True)]
+    hl = hodges_lehmann(np.log(v) if log else v)
+    if hl is None:
+        return {"estimate": None, "ci95_low": None, "ci95_high": None, "n": 0, "verdict": NOT_EVALUATED}
+    back = math.exp if log else (lambda x: x)
+    rule = math.log(threshold) if log else threshold
+    if side == "below":
+        verdict = "reproduced" if hl.high < rule else "contradicted" if hl.low > rule else "inconclusive"
+    else:
+        verdict = "reproduced" if hl.low > rule else "contradicted" if hl.high < rule else "inconclusive"
+    finite = math.isfinite(hl.low)
+    return {
+        "estimate": float(back(hl.estimate)),
+        "ci95_low": float(back(hl.low)) if finite else None,
+        "ci95_high": float(back(hl.high)) if finite else None,
+        "n": hl.n,
+        "verdict": verdict,
+    }
+
+
+def _failed_seeds(outcomes: dict[str, dict]) -> set[int]:
+    """Seeds in which a method committed a gross wrong merge: the failures
+    that make two modes of a sample. Robots left out are not among them:
+    the comparison is over the robots both results cover already."""
+    return {s for t in outcomes.values() for s in t["gross_wrong_merge"]["seeds"]}
+
+
 def evaluate_on(claim: dict, per_seed: dict, dataset: str) -> dict:
-    """The record of `claim` on one dataset."""
+    """The record of `claim` on one dataset (README, "Report and claims"):
+    the verdict on every comparable seed, each method's failures counted
+    with their intervals, each side's coverage, the seeds not comparable,
+    the summary where no method failed, and the distribution-free check."""
     rec = {"id": claim["id"], "dataset": dataset, "paper_value": claim["paper_value"], "n_realisations": 0}
-    values, why = _per_seed_values(claim, per_seed, dataset)
+    values, left, paired_seeds, why = _per_seed_values(claim, per_seed, dataset)
     ((side, threshold),) = claim["decision"].items()
+    log = scale(claim) == "log"
     if values is None:
-        return rec | decide([], side, threshold, scale(claim) == "log") | {"verdict": NOT_EVALUATED, "reason": why}
+        return rec | decide([], side, threshold, log) | {"verdict": NOT_EVALUATED, "reason": why}
     seeds = sorted(values)
-    rec |= decide([values[s] for s in seeds], side, threshold, scale(claim) == "log")
+    rec |= decide([values[s] for s in seeds], side, threshold, log)
     rec["n_realisations"] = _realisations(per_seed, dataset, _refs(claim), seeds)
+    runs = {m: per_seed[dataset][m] for m in _methods(claim)}
+    rec["outcomes"] = {m: run_outcome.tally(r, paired_seeds) for m, r in runs.items()}
+    rec["coverage"] = {m: like_for_like.coverage(r, paired_seeds) for m, r in runs.items()}
+    rec["not_comparable"] = {
+        "n": len(left),
+        "of": len(paired_seeds),
+        "text": like_for_like.left_out_text(left, len(paired_seeds)) if left else "",
+    }
+    failed = _failed_seeds(rec["outcomes"]) & set(seeds)
+    reasons = [rec["reason"]]
+    if left:
+        reasons.append(f"not comparable: {rec['not_comparable']['text']}")
+    rec["clean"] = None
+    if failed:
+        clean_seeds = [s for s in seeds if s not in failed]
+        clean = decide([values[s] for s in clean_seeds], side, threshold, log)
+        rec["clean"] = {k: clean[k] for k in ("n_seeds", "measured", "ci95_low", "ci95_high", "verdict", "reason")}
+        rec["clean"]["seeds_needed"] = clean["seeds_needed"]
+        # a power figure from a mixture of good runs and failures describes neither
+        rec["seeds_needed"] = None
+        what = "the ratio" if claim["measure"]["kind"] == "ratio" else "the value"
+        reasons.append(
+            run_outcome.describe(rec["outcomes"])
+            + f"; where no method commits a gross wrong merge ({len(clean_seeds)} seeds) {what} is "
+            + (
+                f"{_fmt(clean['measured'])} [{_fmt(clean['ci95_low'])}, {_fmt(clean['ci95_high'])}], {clean['verdict']}"
+                if clean["measured"] is not None
+                else "not measured (no such seed)"
+            )
+        )
+    elif any(t["robot_left_out"]["n"] for t in rec["outcomes"].values()):
+        reasons.append(run_outcome.describe(rec["outcomes"]) + " (compared over the robots both cover)")
+    rec["distribution_free"] = rank_check([values[s] for s in seeds], side, threshold, log)
+    df = rec["distribution_free"]["verdict"]
+    if df != rec["verdict"] and df != NOT_EVALUATED:
+        reasons.append(f"the distribution-free check (Wilcoxon signed-rank) says {df}: the two disagree")
+    rec["reason"] = "; ".join(reasons)
     beside = {}
     for label, ref in claim.get("beside", {}).items():
         series, _ = _series(per_seed, dataset, ref)
         beside[label] = None if series is None else float(np.mean(list(series.values())))
     rec["beside"] = beside
+    if claim.get("departure"):
+        rec["departure"] = claim["departure"]
     return rec
 
 
@@ -289,6 +400,7 @@ def evaluate_claim(claim: dict, per_seed: dict, datasets: list[str] | None = Non
         "decision": claim["decision"],
         "scale": scale(claim),
         "machine_dependent": machine_dependent(claim),
+        "departure": claim.get("departure"),
         "overall": overall(claim, rows),
         "datasets": rows,
     }

@@ -11,9 +11,11 @@
 #   `below` (or above `above`), `contradicted` when it lies entirely on the
 #   other side, `inconclusive` when it straddles it (reports/claims.py).
 # beside: metrics shown next to the measured value, not decided on.
-# The hybrid claims measure `hybrid_literal`, the method as the seed's
-# Algorithm 3 prints it (the default `hybrid` adds a merge safeguard, shown
-# beside). Timing claims use the process CPU time (`cpu_time.*`), which
+# departure: where the method measured departs from the paper's algorithm,
+#   named on its rows.
+# The hybrid's claims are measured twice: on `hybrid_literal`, the method as
+# the seed's Algorithm 3 prints it, and on the default `hybrid`, which adds
+# the merge safeguard (README, "Merge safeguard"). Timing claims use the process CPU time (`cpu_time.*`), which
 # moves far less with the machine's load than wall time; the wall time is
 # shown beside.
 - id: hybrid_trajectory_error_vs_howard
@@ -27,11 +29,10 @@
     numerator: hybrid_literal.team_ape_rmse
     denominator: howard.team_ape_rmse
   beside:
-    default hybrid (merges confirmed) team APE [m], over its own seeds: hybrid.team_ape_rmse
     Howard team APE [m]: howard.team_ape_rmse
   paper_value: 0.965
   decision: {below: 1.0}
-  meaning: team APE of the hybrid (paper-literal) over Howard's; below 1 means the hybrid's trajectories are better
+  meaning: team APE of the hybrid (paper-literal) over Howard's, over the robots both place in their common frame; below 1 means the hybrid's trajectories are better
 
 - id: hybrid_batch_update_time
   paper: Saeedi, Trentini, Li - A Hybrid Approach for Multiple-robot SLAM with Particle Filtering
@@ -65,6 +66,59 @@
   paper_value: 48.0
   decision: {above: 10.0}
   meaning: how many times more CPU time Howard's integration (backward replay) takes per merge than the hybrid's whole fusion (batch update plus deferred fusion; paper 12 s / 0.25 s = 48); reproduced when at least an order of magnitude
+
+# The same three claims on the default `hybrid` (merge safeguard).
+- id: hybrid_default_trajectory_error_vs_howard
+  paper: Saeedi, Trentini, Li - A Hybrid Approach for Multiple-robot SLAM with Particle Filtering
+  source:
+    file: 000_e18de6dee13d8fc9.txt
+    quote: "The trajectory error of the Hybrid Algorithm is 3.5% less than A. Howard's algorithm."
+  departure: &departure "merges confirmed x1 (not in Algorithm 3): a relativePose success is committed only when a later attempt agrees with it"
+  datasets: [vicon_lab, ap_hill, intel, csail, fr079]
+  measure:
+    kind: ratio
+    numerator: hybrid.team_ape_rmse
+    denominator: howard.team_ape_rmse
+  beside:
+    Howard team APE [m]: howard.team_ape_rmse
+  paper_value: 0.965
+  decision: {below: 1.0}
+  meaning: team APE of the default hybrid (merge safeguard) over Howard's, over the robots both place in their common frame; below 1 means the hybrid's trajectories are better
+
+- id: hybrid_default_batch_update_time
+  paper: Saeedi, Trentini, Li - A Hybrid Approach for Multiple-robot SLAM with Particle Filtering
+  source:
+    file: 000_e18de6dee13d8fc9.txt
+    quote: "The time required to update the information in the batch mode was approx. 0.25 seconds"
+  departure: *departure
+  datasets: [vicon_lab, ap_hill, intel, csail, fr079]
+  measure:
+    kind: value
+    metric: hybrid.cpu_time.integration_whole_per_merge_s
+  beside:
+    wall time [s]: hybrid.time.integration_whole_per_merge_s
+    merge latency, integration alone (CPU, all merges) [s]: hybrid.cpu_time.integration_s
+  paper_value: 0.25
+  decision: {below: 0.5}
+  meaning: CPU seconds of the default hybrid's whole fusion per merge (as for the paper-literal one); "about 0.25 s" is taken as at most twice that
+
+- id: howard_integration_time_vs_hybrid_default
+  paper: Saeedi, Trentini, Li - A Hybrid Approach for Multiple-robot SLAM with Particle Filtering
+  source:
+    file: 000_e18de6dee13d8fc9.txt
+    quote: "The time required to update the maps using A. Howard's algorithm was approx. 12 seconds"
+  departure: *departure
+  datasets: [vicon_lab, ap_hill, intel, csail, fr079]
+  measure:
+    kind: ratio
+    numerator: howard.cpu_time.integration_whole_per_merge_s
+    denominator: hybrid.cpu_time.integration_whole_per_merge_s
+  beside:
+    Howard wall time per merge [s]: howard.time.integration_whole_per_merge_s
+    hybrid wall time per merge [s]: hybrid.time.integration_whole_per_merge_s
+  paper_value: 48.0
+  decision: {above: 10.0}
+  meaning: how many times more CPU time Howard's integration takes per merge than the default hybrid's whole fusion (paper 12 s / 0.25 s = 48); reproduced when at least an order of magnitude
 
 - id: ukf_transformed_landmarks_worse_after_merge
   paper: Dong, Lee, Han - Multi-robot SLAM based on Enhanced UKF

@@ -18,6 +18,7 @@ A family (a `name` whose last part is a placeholder: `ape_rmse.<robot>`,
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TypeVar
@@ -31,6 +32,7 @@ from . import map_metrics as mm
 from . import trajectory_metrics as tm
 from .run_view import RunView
 
+SUBSET_SEP = "+"  # robots of a team smaller than the result's, in a key
 RPE_METRES = 1.0
 RPE_FRAMES = 10
 KINDS = ("coverage", "timing", "memory", "trajectory", "merge", "landmarks", "map")
@@ -82,6 +84,11 @@ class Metric:
     label: str | None = None  # its column in the report's tables (None: none)
     per_robot: bool = False  # a mean over the robots a result covers (flagged when partial)
     compared: bool = False  # compared between methods, paired by seed
+    # how a comparison takes it over the robots both results cover
+    # (`like_for_like`): "team" from the `<name>_of.<robots>` family, "mean"
+    # as the mean of the `<name>.<robot>` family; None: as it is
+    over_robots: str | None = None
+    summarised: bool = True  # summarised over seeds in metrics.json (False: read per seed only)
 
     @property
     def family(self) -> bool:
@@ -128,6 +135,10 @@ def _team_reason(v: RunView) -> str | None:
 
 
 TEAM = Need("two robots or more in the common frame", _team_reason)
+SUBTEAMS = Need(
+    "three robots or more in the common frame",
+    lambda v: None if len(v.robots) >= 3 else "fewer than three robots: no team smaller than the result's",
+)
 MERGES = Need(
     "a merge found by the method",
     lambda v: None if v.estimated_merges else "the run made no merge (oracle-given ones aside)",
@@ -247,6 +258,17 @@ def _rpe(delta: float, unit: str) -> Callable[[RunView], object]:
     return lambda v: _mean_or_none([one(v.pairs[r]) for r in v.robots])
 
 
+def _subteams(v: RunView) -> dict:
+    """Team APE of every proper subset of two robots or more of the result,
+    each under its own shared alignment: what a comparison with a result
+    that covers fewer robots reads (`like_for_like`)."""
+    return {
+        SUBSET_SEP.join(s): tm.ape_team({r: v.pairs[r] for r in s})[0]
+        for k in range(2, len(v.robots))
+        for s in itertools.combinations(v.robots, k)
+    }
+
+
 @once
 def _per_robot_ape(v: RunView) -> dict:
     return {r: tm.ape_per_robot(v.pairs[r]) for r in v.robots}
@@ -341,6 +363,16 @@ METRICS: tuple[Metric, ...] = (
         label="team APE",
         per_robot=True,
         compared=True,
+        over_robots="team",
+    ),
+    Metric(
+        "team_ape_rmse_of.<robots>",
+        "trajectory",
+        "m",
+        "team APE over some of the result's robots (joined by +) under their own shared alignment",
+        _subteams,
+        applies=(GROUND_TRUTH, COMMON_FRAME, SUBTEAMS),
+        summarised=False,
     ),
     Metric(
         "team_ape_rmse.<robot>",
@@ -360,6 +392,7 @@ METRICS: tuple[Metric, ...] = (
         label="APE per robot",
         per_robot=True,
         compared=True,
+        over_robots="mean",
     ),
     Metric(
         "ape_rmse.<robot>",
@@ -576,6 +609,7 @@ _DECLARED = {m.name for m in METRICS if not m.family}
 TABLE = tuple(m for m in METRICS if m.label)
 COMPARED = tuple(m.name for m in METRICS if m.compared)
 PER_ROBOT = frozenset(m.name for m in METRICS if m.per_robot)
+NOT_SUMMARISED = tuple(m for m in METRICS if not m.summarised)
 
 
 def lookup(key: str) -> Metric | None:

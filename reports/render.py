@@ -49,7 +49,11 @@ CLAIMS_INTRO = (
     "verdict every evaluated dataset agrees on, else inconclusive. Ratios are summarised on the log scale "
     "(geometric mean); the effect (distance from the rule) and the interval's half-width are on the claim's "
     "scale; seeds for 80% power: how many paired seeds a t-test would need to decide the effect measured. "
-    "Timing claims use the "
+    "Team errors are compared over the robots both results cover (coverage beside; a seed with fewer than two "
+    "common robots is not comparable, and counted). Failures are counted per method, not averaged: runs with a "
+    "gross wrong merge (over 1 m or 5 degrees off the truth) and with a robot left out, with exact 95% intervals; "
+    "where a method fails, the measure is also given over the seeds where none does. The distribution-free "
+    "check is the Hodges-Lehmann estimate with the Wilcoxon signed-rank 95% interval. Timing claims use the "
     "process CPU time; the wall time is shown beside it."
 )
 
@@ -57,6 +61,19 @@ STALE = (
     "**Stale:** the code of the convert, run or evaluate stage changed since this study ran; "
     "run `make sensitivity` again."
 )
+NOT_RUN = (
+    "**Not run:** the sensitivity study of the headline claim (the hybrid / Howard team APE ratio on variants "
+    "of vicon_lab over the robot detector's noise, with and without an early glimpse) has not been run into "
+    "this results folder's `sensitivity_results`. `make sensitivity` runs it "
+    "(`pipelines/config.sensitivity.yaml`); this section then shows its figure and verdict per point, flagged "
+    "stale when the code of its stages changes."
+)
+
+
+def with_duration(text: str, duration: str | None) -> str:
+    """A study note with the measured duration of `make sensitivity`."""
+    return f"{text} Measured duration: {duration}." if duration else text
+
 
 CLAIM_COLUMNS = (
     "dataset",
@@ -66,11 +83,24 @@ CLAIM_COLUMNS = (
     "effect [95% CI]",
     "half-width",
     "seeds for 80% power",
+    "failures",
+    "where no method fails",
+    "distribution-free",
+    "coverage",
     "beside",
     "verdict",
     "reason",
 )
-COMPARISON_COLUMNS = ("comparison", "metric", "mean difference", "ratio of means", "p-value", "pairs")
+COMPARISON_COLUMNS = (
+    "comparison",
+    "metric",
+    "mean difference",
+    "ratio of means",
+    "p-value",
+    "pairs",
+    "not comparable",
+    "coverage (robots in the result)",
+)
 STUDY_COLUMNS = ("variant", "detector noise", "glimpse", "measured", "95% CI", "seeds", "verdict")
 
 # what a figure shows, from the end of its file name (report_stage names them)
@@ -221,7 +251,9 @@ def metric_table(flat: dict, dataset: str, methods: list[str]) -> MetricTable:
 
 def comparison_rows(flat: dict, dataset: str) -> list[tuple[str, ...]]:
     """The dataset's paired comparisons, one row of COMPARISON_COLUMNS each."""
-    comps = sorted({k.rsplit(".", 1)[0] for k in flat if k.startswith(f"{dataset}.compare.")})
+    comps = sorted(
+        k.removesuffix(".n_pairs") for k in flat if k.startswith(f"{dataset}.compare.") and k.endswith(".n_pairs")
+    )
     rows: list[tuple[str, ...]] = []
     for key in comps:
         _, _, pair, metric = key.split(".", 3)
@@ -233,6 +265,8 @@ def comparison_rows(flat: dict, dataset: str) -> list[tuple[str, ...]]:
                 f"{flat[key + '.ratio_of_means']:.4g}",
                 f"{flat[key + '.p_value']:.3g}",
                 str(flat[key + ".n_pairs"]),
+                str(flat.get(key + ".not_comparable", "-")),
+                str(flat.get(f"{dataset}.compare.{pair}.coverage", "-")),
             )
         )
     return rows
@@ -262,12 +296,47 @@ def claim_table(c: dict) -> list[dict]:
                 "effect_ci": "-" if none else f"[{r['effect_ci95'][0]:+.3g}, {r['effect_ci95'][1]:+.3g}]",
                 "half_width": _num(r["half_width"]),
                 "seeds_needed": "-" if r["seeds_needed"] is None else str(r["seeds_needed"]),
+                "failures": _failures(r.get("outcomes") or {}),
+                "clean": _clean(r.get("clean")),
+                "rank": _rank(r.get("distribution_free")),
+                "coverage": "; ".join(f"{m}: {c}" for m, c in (r.get("coverage") or {}).items()) or "-",
                 "beside": beside,
                 "verdict": r["verdict"],
                 "reason": r["reason"],
             }
         )
     return rows
+
+
+def _failures(outcomes: dict) -> str:
+    """Per method, the runs with a gross wrong merge and with a robot left
+    out (each k/n and its 95% interval); "none" when no run failed."""
+    parts = []
+    for m, t in outcomes.items():
+        said = [
+            f"{what} {t[k]['n']}/{t['runs']} [{100 * t[k]['ci95'][0]:.0f}-{100 * t[k]['ci95'][1]:.0f}%]"
+            for k, what in (("gross_wrong_merge", "gross wrong merge"), ("robot_left_out", "robot left out"))
+        ]
+        if t["run_failed"]["n"]:
+            said.append(f"failed {t['run_failed']['n']}/{t['runs']}")
+        parts.append(f"{m}: " + ", ".join(said))
+    return "; ".join(parts) or "-"
+
+
+def _clean(clean: dict | None) -> str:
+    if clean is None:
+        return "no method fails: as measured"
+    if clean["measured"] is None:
+        return "no such seed"
+    ci = _ci(clean["ci95_low"], clean["ci95_high"])
+    return f"{_num(clean['measured'])} {ci} n={clean['n_seeds']}, {clean['verdict']}"
+
+
+def _rank(rank: dict | None) -> str:
+    if not rank or rank["estimate"] is None:
+        return "-"
+    ci = "unbounded" if rank["ci95_low"] is None else _ci(rank["ci95_low"], rank["ci95_high"])
+    return f"{_num(rank['estimate'])} {ci}, {rank['verdict']}"
 
 
 def study_rows(data: dict) -> list[dict]:
@@ -303,8 +372,10 @@ def claim_rows(c: dict) -> list[str]:
         claim_rule(c),
         "",
         _md_row(CLAIM_COLUMNS),
-        "|---|---:|---|---:|---|---:|---:|---|---|---|",
+        "|---|---:|---|---:|---|---:|---:|---|---|---|---|---|---|---|",
     ]
+    if c.get("departure"):
+        lines[4:4] = [f"Departs from the paper: {c['departure']}.", ""]
     for r in claim_table(c):
         effect = r["effect"] if r["effect_ci"] == "-" else f"{r['effect']} {r['effect_ci']}"
         lines.append(
@@ -317,6 +388,10 @@ def claim_rows(c: dict) -> list[str]:
                     effect,
                     r["half_width"],
                     r["seeds_needed"],
+                    r["failures"],
+                    r["clean"],
+                    r["rank"],
+                    r["coverage"],
                     r["beside"],
                     f"**{r['verdict']}**",
                     r["reason"],
@@ -324,7 +399,7 @@ def claim_rows(c: dict) -> list[str]:
             )
         )
     o = c["overall"]
-    lines.append(f"| **overall** | | | | | | | | **{o['verdict']}** | {o['reason']} |")
+    lines.append(f"| **overall** | | | | | | | | | | | | **{o['verdict']}** | {o['reason']} |")
     return lines + [""]
 
 
@@ -332,7 +407,7 @@ def study_lines(data: dict, fig: Path | None, report_dir: Path) -> list[str]:
     """A sensitivity study's Markdown section."""
     lines = [f"## Sensitivity: {data['claim']} on variants of {data['dataset']}", ""]
     if data.get("stale"):
-        lines += [STALE, ""]
+        lines += [with_duration(STALE, data.get("duration")), ""]
     lines += [f"- {r}" for r in data["regions"]] + [""]
     lines += [_md_row(STUDY_COLUMNS), "|---|---:|---|---:|---|---:|---|"]
     for r in study_rows(data):
@@ -363,10 +438,11 @@ def dataset_lines(
     if comps:
         lines += [
             "",
-            "Paired comparisons over seeds (paired t-test):",
+            "Paired comparisons over seeds (paired t-test; team APE and APE per robot over the robots both "
+            "results cover):",
             "",
             _md_row(COMPARISON_COLUMNS),
-            "|---|---|---:|---:|---:|---:|",
+            "|---|---|---:|---:|---:|---:|---|---|",
         ]
         lines += [_md_row(r) for r in comps]
     for fig in figures:
@@ -382,8 +458,11 @@ def markdown(
     provenance: dict[str, str],
     notes: dict[str, str] | None = None,
     studies: Sequence[tuple[dict, Path | None]] = (),
+    study_note: str | None = None,
 ) -> str:
-    """The report as Markdown (report.md), figures linked relative to `report_dir`."""
+    """The report as Markdown (report.md), figures linked relative to
+    `report_dir`. `study_note`: the sensitivity section's sentence when no
+    study is shown (`NOT_RUN`)."""
     lines = [f"# {TITLE}", ""]
     lines += [f"- {k}: {v}" for k, v in provenance.items()] + [""]
     lines += ["## Claims", "", CLAIMS_INTRO, "", "| claim | overall verdict | per dataset |", "|---|---|---|"]
@@ -395,6 +474,8 @@ def markdown(
         lines += claim_rows(c)
     for data, fig in studies:
         lines += study_lines(data, fig, report_dir)
+    if not studies and study_note:
+        lines += ["## Sensitivity", "", study_note, ""]
     for dataset, methods in datasets_and_methods(flat).items():
         lines += dataset_lines(flat, dataset, methods, figures.get(dataset, []), report_dir, (notes or {}).get(dataset))
     return "\n".join(lines) + "\n"
@@ -530,6 +611,7 @@ def _study_views(studies) -> list[dict]:
     return [
         {
             "data": data,
+            "stale_text": with_duration(STALE, data.get("duration")),
             "rows": study_rows(data),
             "id": "sensitivity-" + _slug(data["dataset"]),
             "figure": None
@@ -552,6 +634,7 @@ def html_page(
     provenance: dict[str, str],
     notes: dict[str, str] | None = None,
     studies: Sequence[tuple[dict, Path | None]] = (),
+    study_note: str | None = None,
 ) -> str:
     """The report as one self-contained HTML page (templates/report.html.j2):
     the claims table first, then the sensitivity studies, then one section
@@ -569,6 +652,7 @@ def html_page(
             tally=_tally(claims),
             verdicts=VERDICTS,
             studies=_study_views(studies),
+            study_note=None if studies else study_note,
             sections=_sections(flat, figures, notes),
             comparison_columns=COMPARISON_COLUMNS,
             study_columns=STUDY_COLUMNS,

@@ -121,3 +121,54 @@ def seeds_needed(
         else:
             lo = mid + 1
     return lo
+
+
+def binomial_ci(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
+    """Clopper-Pearson (exact) interval of a proportion of k in n."""
+    if n == 0:
+        return 0.0, 1.0
+    ci = stats.binomtest(k, n).proportion_ci(confidence_level=level, method="exact")
+    return float(ci.low), float(ci.high)
+
+
+def _signed_rank_cdf(n: int) -> np.ndarray:
+    """P(T <= t), t = 0..n(n+1)/2, of the Wilcoxon signed-rank statistic T
+    of n values under the null (each rank's sign a fair coin), exactly."""
+    counts = np.zeros(n * (n + 1) // 2 + 1)
+    counts[0] = 1.0
+    for rank in range(1, n + 1):
+        counts[rank:] = counts[rank:] + counts[:-rank].copy()
+    return np.cumsum(counts) / 2.0**n
+
+
+@dataclass(frozen=True)
+class RankInterval:
+    """Hodges-Lehmann estimate of the centre of n values and its
+    distribution-free interval, the one the Wilcoxon signed-rank test
+    inverts: the values inside are those the two-sided test at 1 - level
+    does not reject. Unbounded (-inf, inf) when n is too small for any
+    value to be rejected (n < 6 at 95 %)."""
+
+    n: int
+    estimate: float
+    low: float
+    high: float
+
+
+def hodges_lehmann(values, level: float = 0.95) -> RankInterval | None:
+    """None when there is no finite value."""
+    v = np.asarray([x for x in values if x is not None and np.isfinite(x)], dtype=float)
+    n = len(v)
+    if n == 0:
+        return None
+    i, j = np.triu_indices(n)
+    walsh = np.sort((v[i] + v[j]) / 2.0)
+    estimate = float(np.median(walsh))
+    cdf = _signed_rank_cdf(n)
+    # c: the largest t with P(T <= t) <= (1 - level) / 2; the interval is
+    # the (c+1)-th smallest to the (c+1)-th largest Walsh average
+    below = np.nonzero(cdf <= (1 - level) / 2)[0]
+    if not len(below):
+        return RankInterval(n, estimate, float("-inf"), float("inf"))
+    c = int(below[-1])
+    return RankInterval(n, estimate, float(walsh[c]), float(walsh[len(walsh) - 1 - c]))

@@ -8,10 +8,11 @@ import math
 
 import numpy as np
 import pytest
+from scipy import stats
 
-from mrslam.reports import render
+from mrslam.reports import render, run_outcome
 from mrslam.reports.claims import decide, evaluate_claim, verdict_keys
-from mrslam.reports.statistics import seeds_needed, t_test_power
+from mrslam.reports.statistics import binomial_ci, hodges_lehmann, seeds_needed, t_test_power
 
 CLAIM = {
     "id": "acc",
@@ -144,3 +145,100 @@ def test_the_report_shows_the_quote_every_row_and_the_overall_line(tmp_path):
     assert "| acc | **reproduced** | d1 reproduced, d2 not evaluated, d3 not evaluated |" in md
     html = render.to_html(md, tmp_path)
     assert "<blockquote>" in html and math.isfinite(res["datasets"][0]["measured"])
+
+
+# ------------------------------------------------------------------ failures counted, not averaged
+
+
+def _merged(err, trans_error, robots=("robot1", "robot2")):
+    """An evaluation of a run that merged robot2 `trans_error` m off the truth."""
+    return {
+        "status": "ok",
+        "metrics": {"err": err, "merge_trans_error.robot2": trans_error, "merge_rot_error.robot2": 0.01},
+        "unavailable": {},
+        "robots": {"dataset": list(robots), "in_result": list(robots), "left_out": [], "frame": "common"},
+    }
+
+
+def _two_modes():
+    """11 seeds where A merges well (0.92-0.97 of B) and 9 where it merges
+    10-15 m off the truth (a team error 150-250 times B's)."""
+    rng = np.random.default_rng(3)
+    good = [_merged(0.1 * x, 0.05) for x in rng.uniform(0.92, 0.97, 11)]
+    bad = [_merged(x, t) for x, t in zip(rng.uniform(15, 25, 9), rng.uniform(10, 15, 9), strict=True)]
+    a = {s: ev | {"realisation": s} for s, ev in enumerate(good + bad, 1)}
+    b = {s: _merged(0.1, 0.02) | {"realisation": s} for s in a}
+    return {"d1": {"a": a, "b": b}}
+
+
+def test_outcome_classes_from_a_committed_wrong_merge():
+    assert run_outcome.outcome(_merged(0.1, 0.5)).failures == ()
+    assert run_outcome.outcome(_merged(0.1, 1.5)).gross_wrong_merge == ("robot2",)
+    rot = _merged(0.1, 0.1)
+    rot["metrics"]["merge_rot_error.robot2"] = np.radians(6.0)
+    assert run_outcome.outcome(rot).failures == ("gross_wrong_merge",)
+    left = _merged(0.1, 0.1, robots=("robot1", "robot2"))
+    left["robots"] |= {"dataset": ["robot1", "robot2", "robot3"], "left_out": ["robot3"]}
+    assert run_outcome.outcome(left).failures == ("robot_left_out",)
+    assert run_outcome.outcome({"status": "failed", "reason": "boom"}).run_failed == "boom"
+    t = run_outcome.tally({1: _merged(0.1, 3.0), 2: _merged(0.1, 0.1), 3: left})
+    assert t["runs"] == 3 and t["gross_wrong_merge"]["n"] == 1 and t["gross_wrong_merge"]["seeds"] == [1]
+    assert t["robot_left_out"]["seeds"] == [3]
+    lo, hi = t["gross_wrong_merge"]["ci95"]
+    assert (lo, hi) == pytest.approx(binomial_ci(1, 3))
+
+
+def test_binomial_interval_is_clopper_pearson():
+    # 9 of 20: the exact interval of the textbooks, 0.2306-0.6847
+    assert binomial_ci(9, 20) == pytest.approx((0.2306, 0.6847), abs=1e-4)
+    assert binomial_ci(0, 20)[0] == 0.0 and binomial_ci(20, 20)[1] == 1.0
+
+
+def test_hodges_lehmann_interval_inverts_the_signed_rank_test():
+    # n = 10: the signed-rank statistic's lower 2.5 % critical value is 8,
+    # so the interval runs from the 9th smallest to the 9th largest of the
+    # 55 Walsh averages
+    v = np.array([1.83, 0.50, 1.62, 2.48, 1.68, 1.88, 1.55, 3.06, 1.30, 0.90])
+    i, j = np.triu_indices(10)
+    walsh = np.sort((v[i] + v[j]) / 2)
+    hl = hodges_lehmann(v)
+    assert hl.estimate == pytest.approx(np.median(walsh))
+    assert (hl.low, hl.high) == (walsh[8], walsh[46])
+    assert np.isinf(hodges_lehmann(v[:5]).low)  # n = 5: no value can be rejected at 95 %
+    # a value outside the interval is rejected by scipy's exact two-sided test at 5 %, one inside is not
+    assert stats.wilcoxon(v - (hl.high + 1e-6)).pvalue < 0.05 < stats.wilcoxon(v - (hl.high - 1e-6)).pvalue
+
+
+def test_two_modes_are_counted_summarised_twice_and_checked_without_a_distribution():
+    claim = CLAIM | {"datasets": ["d1"]}
+    rec = evaluate_claim(claim, _two_modes())["datasets"][0]
+    assert rec["outcomes"]["a"]["gross_wrong_merge"]["n"] == 9 and rec["outcomes"]["b"]["gross_wrong_merge"]["n"] == 0
+    assert rec["outcomes"]["a"]["gross_wrong_merge"]["ci95"] == pytest.approx(binomial_ci(9, 20))
+    # over every seed: the mixture; where neither side fails: A is better
+    assert rec["n_seeds"] == 20 and rec["verdict"] == "contradicted" and rec["seeds_needed"] is None
+    assert rec["clean"]["n_seeds"] == 11 and rec["clean"]["verdict"] == "reproduced"
+    assert 0.92 < rec["clean"]["measured"] < 0.97
+    assert "a has a gross wrong merge (beyond 1 m or 5 degrees of the truth) in 9 of 20 runs" in rec["reason"]
+    assert "where no method commits a gross wrong merge (11 seeds) the ratio is" in rec["reason"]
+    # the distribution-free check of the same 20 log ratios: its centre lies in neither mode's extreme
+    df = rec["distribution_free"]
+    assert df["n"] == 20 and df["verdict"] in ("reproduced", "contradicted", "inconclusive")
+    if df["verdict"] != rec["verdict"]:
+        assert "the two disagree" in rec["reason"]
+    row = render.claim_table({"datasets": [rec]})[0]
+    assert row["failures"].startswith("a: gross wrong merge 9/20 [23-68%], robot left out 0/20")
+    assert row["clean"].endswith("n=11, reproduced")
+
+
+def test_the_t_and_rank_verdicts_disagreeing_is_said():
+    # one large outlier against 19 small improvements: the mean of the logs is
+    # pulled across the rule, the rank check is not
+    values = [0.95, 0.96, 0.94, 0.95, 0.97, 0.96, 0.95, 0.94, 0.96, 0.93] * 2
+    values[-1] = 30.0
+    per_seed = {
+        "d1": {"a": {s: _ev(v, s) for s, v in enumerate(values, 1)}, "b": {s: _ev(1.0, s) for s in range(1, 21)}}
+    }
+    rec = evaluate_claim(CLAIM | {"datasets": ["d1"]}, per_seed)["datasets"][0]
+    assert rec["verdict"] == "inconclusive" and rec["distribution_free"]["verdict"] == "reproduced"
+    assert "the distribution-free check (Wilcoxon signed-rank) says reproduced: the two disagree" in rec["reason"]
+    assert rec["clean"] is None  # no failure: one summary

@@ -8,7 +8,9 @@ import pytest
 from mrslam.datasets.mcap_io import read_trajectories, write_dataset, write_trajectories
 from mrslam.datasets.run_record import read_evaluation
 from mrslam.pipelines import evaluate_stage, run_stage
+from mrslam.reports import like_for_like
 from mrslam.reports.aggregate import flat_metrics
+from mrslam.reports.claims import evaluate_on
 from mrslam.reports.render import markdown
 
 from helpers import toy_dataset
@@ -42,6 +44,7 @@ def test_a_whole_team_is_named_and_not_flagged(team_run, tmp_path):
         "dataset": ["robot1", "robot2", "robot3"],
         "in_result": ["robot1", "robot2", "robot3"],
         "left_out": [],
+        "evaluated": ["robot1", "robot2", "robot3"],
         "frame": "common",
     }
     assert out["metrics"]["robots.in_result"] == out["metrics"]["robots.dataset"] == 3
@@ -74,3 +77,67 @@ def test_one_robot_of_several_has_no_team_error_and_says_why(team_run, tmp_path)
     flat = flat_metrics({"toy": {"odometry": {1: out}}})
     assert flat["toy.odometry.robots"] == "1/3"
     assert "only robot1 of the 3 robots" in flat["toy.odometry.team_ape_rmse.unavailable"]
+
+
+# ------------------------------------------------------------------ like for like (README, "Report and claims")
+
+RATIO = {
+    "id": "team",
+    "datasets": ["toy"],
+    "measure": {"kind": "ratio", "numerator": "full.team_ape_rmse", "denominator": "part.team_ape_rmse"},
+    "paper_value": None,
+    "decision": {"below": 1.0},
+}
+
+
+def _as(ev, method, seed):
+    return ev | {"method": method, "seed": seed}
+
+
+def test_a_team_ratio_is_taken_over_the_robots_both_results_cover(team_run, tmp_path):
+    """One side leaves robot3 out: both sides' team APE is then over robot1
+    and robot2 under one shared alignment, so that identical trajectories of
+    those two give a ratio of exactly one, where the whole teams' differ."""
+    mcap, run_dir = team_run
+    full = evaluate_stage.evaluate(mcap, run_dir)
+    part = evaluate_stage.evaluate(mcap, _keep(run_dir, ["robot1", "robot2"], tmp_path))
+    assert full["metrics"]["team_ape_rmse"] != pytest.approx(part["metrics"]["team_ape_rmse"], rel=1e-6)
+    sub = full["metrics"]["team_ape_rmse_of.robot1+robot2"]
+    assert sub == pytest.approx(part["metrics"]["team_ape_rmse"], rel=1e-12)
+    p = like_for_like.paired(full, part, "team_ape_rmse")
+    assert p.robots == ("robot1", "robot2") and p.a == sub and p.b == part["metrics"]["team_ape_rmse"]
+    per_seed = {"toy": {m: {s: _as(ev, m, s) for s in (1, 2)} for m, ev in (("full", full), ("part", part))}}
+    rec = evaluate_on(RATIO, per_seed, "toy")
+    assert rec["measured"] == pytest.approx(1.0, rel=1e-9) and rec["n_seeds"] == 2
+    assert rec["coverage"] == {"full": "3/3 in 2 seeds", "part": "2/3 in 2 seeds"}
+    assert rec["outcomes"]["part"]["robot_left_out"]["n"] == 2 and rec["outcomes"]["full"]["robot_left_out"]["n"] == 0
+    flat = flat_metrics(per_seed, [["full", "part"]])
+    assert flat["toy.compare.full_vs_part.team_ape_rmse.ratio_of_means"] == pytest.approx(1.0, rel=1e-9)
+    assert flat["toy.compare.full_vs_part.coverage"] == "full 3/3 in 2 seeds; part 2/3 in 2 seeds"
+    assert not any(k.startswith("toy.full.team_ape_rmse_of") for k in flat)  # read per seed, not summarised
+
+
+def test_fewer_than_two_common_robots_is_not_comparable_and_counted(team_run, tmp_path):
+    mcap, run_dir = team_run
+    full = evaluate_stage.evaluate(mcap, run_dir)
+    r12 = evaluate_stage.evaluate(mcap, _keep(run_dir, ["robot1", "robot2"], tmp_path))
+    r13 = evaluate_stage.evaluate(mcap, _keep(run_dir, ["robot1", "robot3"], tmp_path))
+    p = like_for_like.paired(r12, r13, "team_ape_rmse")
+    assert p.a is None and p.robots == ("robot1",) and "fewer than 2 robots in both results" in p.reason
+    per_seed = {
+        "toy": {
+            "full": {s: _as(full, "full", s) for s in (1, 2, 3)},
+            "part": {1: _as(r12, "part", 1), 2: _as(r13, "part", 2), 3: _as(r12, "part", 3)},
+        }
+    }
+    # each part against the whole team: comparable over the two it has
+    rec = evaluate_on(RATIO, per_seed, "toy")
+    assert rec["n_seeds"] == 3 and rec["not_comparable"]["n"] == 0
+    per_seed["toy"]["full"][2] = _as(r12, "full", 2)  # now robot1+robot2 against robot1+robot3
+    rec = evaluate_on(RATIO, per_seed, "toy")
+    assert rec["n_seeds"] == 2 and rec["not_comparable"]["n"] == 1
+    assert rec["not_comparable"]["text"].startswith("1 of 3 seeds (2: fewer than 2 robots in both results")
+    assert "not comparable: 1 of 3 seeds" in rec["reason"]
+    flat = flat_metrics(per_seed, [["full", "part"]])
+    assert flat["toy.compare.full_vs_part.team_ape_rmse.n_pairs"] == 2
+    assert flat["toy.compare.full_vs_part.team_ape_rmse.not_comparable"].startswith("1 of 3 seeds (2: ")

@@ -118,3 +118,26 @@ def test_the_study_gives_a_verdict_per_point_regions_and_a_figure(tmp_path):
     assert fig.read_bytes()[:4] == b"\x89PNG"
     md = "\n".join(render.study_lines(res | {"stale": True}, fig, tmp_path))
     assert "Stale" in md and "| vicon_lab_det2_noglimpse | 2 | no |" in md and "![sensitivity](s.png)" in md
+
+
+def test_the_default_report_has_a_sensitivity_section_in_each_of_three_states(tmp_path):
+    """Present (its table), stale (flagged, with the command and its measured
+    duration), not run (a sentence with both)."""
+    claim = next(c for c in load_claims() if c["id"] == SPEC["claim"])
+    point = {"status": "ok", "metrics": {"team_ape_rmse": 0.1}, "realisation": 1}
+    per_seed = {n: {"hybrid_literal": {1: point}, "howard": {1: point}} for n in variants(SPEC)}
+    res = study(claim, per_seed, variants(SPEC))
+    duration = "31 min on 2 idle cores"
+    fresh = res | {"stale": False, "duration": duration}
+    stale = res | {"stale": True, "duration": duration}
+    note = render.with_duration(render.NOT_RUN, duration)
+    for data, stale_said in ((fresh, False), (stale, True)):
+        md = render.markdown({}, [], {}, tmp_path, {}, studies=[(data, None)], study_note=None)
+        assert "## Sensitivity: hybrid_trajectory_error_vs_howard on variants of vicon_lab" in md
+        assert ("**Stale:**" in md and f"Measured duration: {duration}." in md) == stale_said
+        html = render.html_page({}, [], {}, tmp_path, {}, studies=[(data, None)], study_note=None)
+        assert ('class="stale"' in html) == stale_said and "Not run" not in html
+    md = render.markdown({}, [], {}, tmp_path, {}, studies=[], study_note=note)
+    assert "## Sensitivity\n\n**Not run:**" in md and "`make sensitivity`" in md and duration in md
+    html = render.html_page({}, [], {}, tmp_path, {}, studies=[], study_note=note)
+    assert 'id="sensitivity"' in html and "Not run" in html and duration in html

@@ -69,7 +69,12 @@ def stable(metrics: dict) -> dict:
 def first_run(tmp_path_factory, data_root):
     tmp = tmp_path_factory.mktemp("wf")
     results = tmp / "results_a"
-    snakemake(config_file(tmp, results))
+    # a study that was never run: the report says so, with the command and its duration
+    snakemake(
+        config_file(
+            tmp, results, sensitivity_results=str(tmp / "no_study"), sensitivity_duration="12 min on 2 cores (test)"
+        )
+    )
     return tmp, results
 
 
@@ -93,6 +98,9 @@ def test_report_has_every_output_and_stable_flat_keys(first_run):
     assert "csail.compare.odometry_vs_odometry_local.ape_rmse.p_value" in metrics
     html = (report / "report.html").read_text()
     assert "data:image/png;base64," in html and "<table>" in html
+    md = (report / "report.md").read_text()
+    assert "## Sensitivity\n\n**Not run:**" in md and "Measured duration: 12 min on 2 cores (test)." in md
+    assert 'id="sensitivity"' in html and "make sensitivity" in html
 
 
 def test_outputs_are_readable_by_group_and_others(first_run):
@@ -150,9 +158,9 @@ def test_claim_runs_get_the_claim_seeds_and_the_others_the_seeds(tmp_path):
     )
     assert out.returncode == 0, out.stderr[-3000:]
     jobs = out.stdout + out.stderr
-    # the claims measure hybrid_literal; the default hybrid is only shown beside
+    # the hybrid's claims are measured on both variants
     assert "runs/vicon_lab/hybrid_literal/seed2/run.json" in jobs and "mcap/vicon_lab/r2.mcap" in jobs
-    assert "runs/vicon_lab/hybrid/seed1/run.json" in jobs and "hybrid/seed2" not in jobs
+    assert "runs/vicon_lab/hybrid/seed2/run.json" in jobs
     assert "runs/vicon_lab/odometry/seed1/run.json" in jobs and "odometry/seed2" not in jobs
 
 

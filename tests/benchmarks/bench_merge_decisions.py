@@ -64,12 +64,15 @@ from pathlib import Path
 
 import numpy as np
 
+from mrslam.reports import run_outcome
+
 REPO = Path(__file__).resolve().parents[2]
 CORRECT_TRANS, CORRECT_ROT = 0.3, np.radians(3.0)
 LOW_THRESHOLD = 1e-6
 RADISH = ("intel", "csail", "fr079")
 SPLITS = ("0.3", "0.5", "0.7", "3")
-GROSS_TRANS, GROSS_ROT = 1.0, np.radians(5.0)
+# the report's class of a gross wrong merge, shared (reports/run_outcome.py)
+GROSS_TRANS, GROSS_ROT = run_outcome.GROSS_TRANS_M, np.radians(run_outcome.GROSS_ROT_DEG)
 GENERATED = (
     "office-1",
     "office-2",
