@@ -10,6 +10,7 @@ REPORT_PATTERNS = [
     "tables/{table,claims}.html",
     "tables/dataset_{dataset}.html",
     f"figures/{{dataset,{dataset_names(sorted(AVAILABLE, key=len, reverse=True))}}}_{{figure}}.png",
+    "figures/{figure,claim}_{claim}.png",
     "tables/sensitivity_{study}.html",
     "figures/{figure,sensitivity}_{study}.png",
 ]
@@ -31,7 +32,7 @@ rule report:
             or (
                 "Sensitivity"
                 if wc.get("study")
-                else "Claims" if wc.get("table") else "Report"
+                else "Claims" if wc.get("table") or wc.get("claim") else "Report"
             ),
             subcategory=lambda wc: (
                 "Figures" if wc.get("figure") else None if wc.get("page") else "Tables"

@@ -134,6 +134,8 @@ def build_report(
         study_figs = [
             (data, figures.sensitivity(tmp / "figures" / f"sensitivity_{data['dataset']}.png", data)) for data in shown
         ]
+        for c in claims:
+            figures.claim_seeds(tmp / "figures" / render.CLAIM_FIGURE.format(id=c["id"]), c)
         notes = {d: realisation_note(per_seed, d) for d in per_seed}
         for dataset in sorted(per_seed):
             methods = sorted(per_seed[dataset])

@@ -351,6 +351,8 @@ def evaluate_on(claim: dict, per_seed: dict, dataset: str) -> dict:
         )
     elif any(t["robot_left_out"]["n"] for t in rec["outcomes"].values()):
         reasons.append(run_outcome.describe(rec["outcomes"]) + " (compared over the robots both cover)")
+    rec["values"] = [[s, values[s]] for s in seeds]
+    rec["failed_seeds"] = sorted(failed)
     rec["distribution_free"] = rank_check([values[s] for s in seeds], side, threshold, log)
     df = rec["distribution_free"]["verdict"]
     if df != rec["verdict"] and df != NOT_EVALUATED:
@@ -410,10 +412,12 @@ def evaluate_claims(per_seed: dict, claims: list[dict] | None = None) -> list[di
     return [evaluate_claim(c, per_seed) for c in (claims if claims is not None else load_claims())]
 
 
-def verdict_keys(records: list[dict]) -> dict[str, str]:
+def verdict_keys(records: list[dict]) -> dict[str, object]:
     """The verdicts as flat `metrics.json` keys, so that the CI report diff
     fails when one changes: `claims.<id>.verdict` (overall) and
-    `claims.<id>.<dataset>.verdict`; and `claims.<id>.machine_dependent`
+    `claims.<id>.<dataset>.verdict`, with the runs of each method that
+    failed (`claims.<id>.<dataset>.<method>.<failure>`) and the seeds not
+    comparable (`...<dataset>.not_comparable`); and `claims.<id>.machine_dependent`
     ("yes" for a timing claim: even its CPU time moves with the machine, so
     the diff lets such a verdict move to or from inconclusive, README
     "CI report diff")."""
@@ -422,5 +426,12 @@ def verdict_keys(records: list[dict]) -> dict[str, str]:
         out[f"claims.{r['id']}.verdict"] = r["overall"]["verdict"]
         out[f"claims.{r['id']}.machine_dependent"] = "yes" if r["machine_dependent"] else "no"
         for row in r["datasets"]:
-            out[f"claims.{r['id']}.{row['dataset']}.verdict"] = row["verdict"]
+            key = f"claims.{r['id']}.{row['dataset']}"
+            out[f"{key}.verdict"] = row["verdict"]
+            # deterministic counts, so that the diff also fails when a failure appears or goes
+            for method, t in (row.get("outcomes") or {}).items():
+                for kind in run_outcome.FAILURES:
+                    out[f"{key}.{method}.{kind}"] = t[kind]["n"]
+            if row.get("not_comparable"):
+                out[f"{key}.not_comparable"] = row["not_comparable"]["n"]
     return out

@@ -166,11 +166,12 @@ def map_against_truth(path: Path, title: str, truth: GridMap, agreement: MapAgre
     return _save(fig, path)
 
 
-def _save(fig, path: Path) -> Path:
+def _save(fig, path: Path, whole: bool = False) -> Path:
+    """`whole`: the image grows to hold what lies outside the axes (a legend below them)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
     # no timestamp in the PNG metadata, so reruns give identical files
-    fig.savefig(path, dpi=110, metadata={"Software": None})
+    fig.savefig(path, dpi=110, metadata={"Software": None}, bbox_inches="tight" if whole else None)
     plt.close(fig)
     return path
 
@@ -203,3 +204,49 @@ def sensitivity(path: Path, result: dict) -> Path:
     ax.set_title(f"{result['dataset']}: {result['claim']}, 95% band over paired seeds", fontsize=9)
     ax.legend(fontsize=8)
     return _save(fig, path)
+
+
+def claim_seeds(path: Path, claim: dict) -> Path | None:
+    """Every seed's value of one claim, a row per dataset evaluated: the
+    seeds where a method committed a gross wrong merge in red, the
+    t-interval of every comparable seed (black), of the seeds where no
+    method failed (green) and the distribution-free interval (blue), the
+    rule and the paper's value; so that two modes are seen as two modes.
+    None when no dataset has a value."""
+    rows = [r for r in claim["datasets"] if r.get("values")]
+    if not rows:
+        return None
+    fig, ax = plt.subplots(figsize=(7.0, 1.4 + 0.8 * len(rows)))
+    log = claim["scale"] == "log"
+    for k, r in enumerate(reversed(rows)):
+        failed = set(r.get("failed_seeds", []))
+        for seed, v in r["values"]:
+            bad = seed in failed
+            ax.plot(v, k, "o", ms=4, color="tab:red" if bad else "0.35", alpha=0.8, zorder=3)
+        bars = [(r["ci95_low"], r["ci95_high"], r["measured"], "k", 0.22, "all comparable seeds (t)")]
+        if r.get("clean") and r["clean"]["measured"] is not None:
+            c = r["clean"]
+            bars.append((c["ci95_low"], c["ci95_high"], c["measured"], "tab:green", 0.36, "no gross wrong merge (t)"))
+        df = r.get("distribution_free") or {}
+        if df.get("ci95_low") is not None:
+            bars.append((df["ci95_low"], df["ci95_high"], df["estimate"], "tab:blue", -0.22, "distribution-free"))
+        for lo, hi, mid, color, dy, label in bars:
+            if lo is None or hi is None:
+                continue
+            ax.plot([lo, hi], [k + dy, k + dy], "-", color=color, lw=2, label=label if k == 0 else None)
+            ax.plot(mid, k + dy, "|", color=color, ms=9)
+    ((side, rule),) = claim["decision"].items()
+    ax.axvline(rule, color="k", lw=1, ls=":", label=f"rule ({side} {rule:g})")
+    if claim.get("paper_value") is not None:
+        ax.axvline(claim["paper_value"], color="0.5", lw=1, ls="--", label=f"paper ({claim['paper_value']:g})")
+    ax.plot([], [], "o", color="tab:red", ms=4, label="seed with a gross wrong merge")
+    if log:
+        ax.set_xscale("log")
+    ax.set_yticks(range(len(rows)), [r["dataset"] for r in reversed(rows)])
+    ax.set_ylim(-0.6, len(rows) - 0.4)
+    ax.set_xlabel("per-seed value" + (" (log scale)" if log else ""))
+    ax.set_title(f"{claim['id']}: every seed, and the 95% intervals", fontsize=9)
+    handles, labels = ax.get_legend_handles_labels()
+    unique = dict(zip(labels, handles, strict=True))
+    ax.legend(unique.values(), unique.keys(), fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    return _save(fig, path, whole=True)

@@ -472,6 +472,9 @@ def markdown(
     lines.append("")
     for c in claims:
         lines += claim_rows(c)
+        fig = report_dir / "figures" / CLAIM_FIGURE.format(id=c["id"])
+        if fig.is_file():
+            lines += [f"![{fig.stem}]({fig.relative_to(report_dir).as_posix()})", ""]
     for data, fig in studies:
         lines += study_lines(data, fig, report_dir)
     if not studies and study_note:
@@ -603,8 +606,22 @@ def _sections(flat: dict, figures: dict[str, list[Path]], notes: dict[str, str] 
     ]
 
 
-def _claim_views(claims: list[dict]) -> list[dict]:
-    return [c | {"anchor": "claim-" + _slug(c["id"]), "rule": claim_rule(c), "rows": claim_table(c)} for c in claims]
+CLAIM_FIGURE = "claim_{id}.png"  # the figure of a claim's seeds (`figures.claim_seeds`), under figures/
+
+
+def _claim_views(claims: list[dict], report_dir: Path | None = None) -> list[dict]:
+    views = []
+    for c in claims:
+        path = report_dir / "figures" / CLAIM_FIGURE.format(id=c["id"]) if report_dir else None
+        fig = (
+            Figure(_slug(path.stem), f"{c['id']}: every seed's value, failures in red, and the 95% intervals", path)
+            if path is not None and path.is_file()
+            else None
+        )
+        views.append(
+            c | {"anchor": "claim-" + _slug(c["id"]), "rule": claim_rule(c), "rows": claim_table(c), "figure": fig}
+        )
+    return views
 
 
 def _study_views(studies) -> list[dict]:
@@ -648,7 +665,7 @@ def html_page(
             claims_intro=CLAIMS_INTRO,
             stale=STALE,
             provenance=provenance,
-            claims=_claim_views(claims),
+            claims=_claim_views(claims, report_dir),
             tally=_tally(claims),
             verdicts=VERDICTS,
             studies=_study_views(studies),

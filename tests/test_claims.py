@@ -127,13 +127,18 @@ def test_one_row_per_dataset_and_an_overall_line():
     assert evaluate_claim(CLAIM, _per_seed({"d1": bad, "d2": bad}))["overall"]["verdict"] == "contradicted"
     assert evaluate_claim(CLAIM, {})["overall"]["verdict"] == "not evaluated"
     keys = verdict_keys([mixed])
-    assert keys == {
+    assert {k: v for k, v in keys.items() if k.endswith(("verdict", "machine_dependent"))} == {
         "claims.acc.verdict": "inconclusive",
         "claims.acc.d1.verdict": "reproduced",
         "claims.acc.d2.verdict": "contradicted",
         "claims.acc.d3.verdict": "not evaluated",
         "claims.acc.machine_dependent": "no",
     }
+    # the failure counts too, for the evaluated datasets
+    assert keys["claims.acc.d1.a.gross_wrong_merge"] == 0 and keys["claims.acc.d2.b.robot_left_out"] == 0
+    assert keys["claims.acc.d1.not_comparable"] == 0 and not any(
+        k.startswith("claims.acc.d3.") for k in keys if "verdict" not in k
+    )
 
 
 def test_the_report_shows_the_quote_every_row_and_the_overall_line(tmp_path):
@@ -242,3 +247,18 @@ def test_the_t_and_rank_verdicts_disagreeing_is_said():
     assert rec["verdict"] == "inconclusive" and rec["distribution_free"]["verdict"] == "reproduced"
     assert "the distribution-free check (Wilcoxon signed-rank) says reproduced: the two disagree" in rec["reason"]
     assert rec["clean"] is None  # no failure: one summary
+
+
+def test_the_claim_figure_shows_every_seed_and_the_page_embeds_it(tmp_path):
+    from mrslam.reports import figures
+
+    res = evaluate_claim(CLAIM | {"datasets": ["d1"]}, _two_modes())
+    row = res["datasets"][0]
+    assert len(row["values"]) == 20 and len(row["failed_seeds"]) == 9
+    path = figures.claim_seeds(tmp_path / "figures" / render.CLAIM_FIGURE.format(id=res["id"]), res)
+    assert path is not None and path.read_bytes()[:4] == b"\x89PNG"
+    html = render.html_page({}, [res], {}, tmp_path, {})
+    assert 'id="figure-claim-acc"' in html and "data:image/png;base64," in html
+    assert "![claim_acc](figures/claim_acc.png)" in render.markdown({}, [res], {}, tmp_path, {})
+    not_run = evaluate_claim(CLAIM | {"datasets": ["d9"]}, _two_modes())
+    assert figures.claim_seeds(tmp_path / "none.png", not_run) is None

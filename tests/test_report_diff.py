@@ -199,3 +199,20 @@ def test_the_claims_of_the_repository_know_which_are_timing():
 
     timing = {c["id"] for c in load_claims() if machine_dependent(c)}
     assert "howard_integration_time" in timing and "hybrid_trajectory_error_vs_howard" not in timing
+
+
+def test_a_failure_count_that_changes_fails_the_diff():
+    from mrslam.reports.claims import verdict_keys
+
+    row = {
+        "dataset": "d1",
+        "verdict": "reproduced",
+        "outcomes": {"a": {"runs": 3} | {k: {"n": 0} for k in ("gross_wrong_merge", "robot_left_out", "run_failed")}},
+        "not_comparable": {"n": 0},
+    }
+    keys = verdict_keys(
+        [{"id": "c", "machine_dependent": False, "overall": {"verdict": "reproduced"}, "datasets": [row]}]
+    )
+    worse = keys | {"claims.c.d1.a.gross_wrong_merge": 1}
+    changes, _ = diff.compare(keys, worse)
+    assert [(c.key, c.ok) for c in changes] == [("claims.c.d1.a.gross_wrong_merge", False)]
