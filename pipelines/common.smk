@@ -3,6 +3,7 @@
 # validated before they reach a path or a command.
 import json
 import logging
+import shlex
 import sys
 from collections.abc import Mapping
 from pathlib import Path
@@ -226,6 +227,13 @@ def sensitivity_input():
     folder = config.get("sensitivity_results")
     path = Path(folder) / "report" / "sensitivity.json" if folder else None
     return [str(path)] if path is not None and path.is_file() else []
+
+
+def sensitivity_duration():
+    """The measured duration of `make sensitivity`, from the study's own
+    configuration (`measured_duration`), or ''."""
+    path = Path(workflow.basedir) / "pipelines" / "config.sensitivity.yaml"
+    return str(load_configfile(str(path)).get("measured_duration", ""))
 
 
 def data_digest(wc):

@@ -67,6 +67,8 @@ methods:
     module: posegraph_method
     params: {solver: batch}
 seeds: [1, 2, 3]
+# the sensitivity study whose figure the report shows, or whose absence it states
+sensitivity_results: results/sensitivity
 comparisons:
   - [hybrid, howard]
   - [hybrid_literal, howard]

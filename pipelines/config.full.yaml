@@ -106,6 +106,8 @@ seeds: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20]
 # Paired comparisons (reported per dataset when both methods ran): those of
 # pipelines/config.yaml, the particle counts against each other, and
 # hybrid against Howard at equal particle counts.
+# the sensitivity study whose figure the report shows, or whose absence it states
+sensitivity_results: results/sensitivity
 comparisons:
   - [hybrid, howard]
   - [hybrid_literal, howard]

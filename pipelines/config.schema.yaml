@@ -51,9 +51,10 @@ properties:
   # the results folder of a sensitivity study whose figure the report shows
   # (when it has been run: `make sensitivity`)
   sensitivity_results: {type: string, pattern: "^[A-Za-z0-9_./-]+$"}
-  # how long `make sensitivity` took when it was last measured
-  # (tests/benchmarks/RESULTS.md), said in the report's sensitivity section
-  sensitivity_duration: {type: string, maxLength: 200}
+  # in a study's own configuration: how long `make sensitivity` took when it
+  # was last measured (tests/benchmarks/RESULTS.md), which the reports that
+  # show the study (or say it has not been run) give beside the command
+  measured_duration: {type: string, maxLength: 200}
   comparisons:
     type: array
     items:

@@ -8,6 +8,9 @@
 # (pipelines/config.yaml, `sensitivity_results`) shows its figure.
 data_root: data
 results: results/sensitivity
+# said beside `make sensitivity` in the reports (tests/benchmarks/RESULTS.md,
+# "Claims over data realisations")
+measured_duration: 52 min of CPU over 428 jobs at commit e6de637, about 27 min on 2 cores at full use (its wall time was not measured on an idle machine)
 datasets: []
 sensitivity:
   claim: hybrid_trajectory_error_vs_howard

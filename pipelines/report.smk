@@ -60,10 +60,13 @@ rule report:
         study=lambda wc, input: " ".join(
             f"--sensitivity {p}" for p in sensitivity_input()
         )
-        + (" --sensitivity-expected" if config.get("sensitivity_results") else ""),
-        duration=config.get("sensitivity_duration", ""),
+        + (" --sensitivity-expected" if config.get("sensitivity_results") else "")
+        + (
+            f" --sensitivity-duration {shlex.quote(sensitivity_duration())}"
+            if sensitivity_duration()
+            else ""
+        ),
         digests=json.dumps({k: CODE[k] for k in ("convert", "run", "evaluate")}),
     shell:
         "NUMBA_NUM_THREADS={threads} {params.cli} report --results {params.results} --comparisons {params.comparisons:q} "
-        "--variants {params.variants:q} {params.study} --sensitivity-duration {params.duration:q} "
-        "--code {params.digests:q} --out {output} {input} 2> {log}"
+        "--variants {params.variants:q} {params.study} --code {params.digests:q} --out {output} {input} 2> {log}"

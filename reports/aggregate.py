@@ -119,10 +119,20 @@ def comparison_keys(key: str, ra: dict, rb: dict) -> dict:
         return out
     ma, mb = next(iter(ra.values()))["method"], next(iter(rb.values()))["method"]
     out[f"{key}.coverage"] = f"{ma} {like_for_like.coverage(ra, seeds)}; {mb} {like_for_like.coverage(rb, seeds)}"
+    unpaired = sorted(set(ra) ^ set(rb))
+    if unpaired:
+        out[f"{key}.unpaired_seeds"] = ", ".join(map(str, unpaired))
     for name in COMPARED:
         pairs = {s: like_for_like.paired(ra[s], rb[s], name) for s in seeds}
+        left = {s: p.reason for s, p in pairs.items() if p.reason is not None}
+        applies = [p for p in pairs.values() if p.reason is None or p.robots is not None]
+        if left and applies:
+            # counted even when no seed is left to compare
+            out[f"{key}.{name}.not_comparable"] = like_for_like.left_out_text(left, len(seeds))
         res = paired([p.a for p in pairs.values()], [p.b for p in pairs.values()])
         if res is None:
+            if applies and left:
+                out[f"{key}.{name}.n_pairs"] = len(seeds) - len(left)
             continue
         out |= {
             f"{key}.{name}.mean_difference": res.mean_difference,
@@ -131,7 +141,4 @@ def comparison_keys(key: str, ra: dict, rb: dict) -> dict:
             f"{key}.{name}.p_value": res.p_value,
             f"{key}.{name}.n_pairs": res.n,
         }
-        left = {s: p.reason for s, p in pairs.items() if p.reason is not None}
-        if left:
-            out[f"{key}.{name}.not_comparable"] = like_for_like.left_out_text(left, len(seeds))
     return out

@@ -208,9 +208,11 @@ def _fmt(x: float) -> str:
     return f"{x:.4g}"
 
 
-def decide(values: list[float], side: str, threshold: float, log: bool) -> dict:
+def decide(values: list[float], side: str, threshold: float, log: bool, power: bool = True) -> dict:
     """The verdict rule on per-seed values (the module docstring): the
-    summary, effect and power figures of one (claim, dataset)."""
+    summary, effect and power figures of one (claim, dataset). `power`
+    False: no seeds-for-power figure (the values mix good runs and
+    failures, and a power figure of a mixture describes neither)."""
     v = np.asarray(values, dtype=float)
     dropped = int(np.sum(~np.isfinite(v) | ((v <= 0) if log else False)))
     v = v[np.isfinite(v) & ((v > 0) if log else True)]
@@ -244,7 +246,7 @@ def decide(values: list[float], side: str, threshold: float, log: bool) -> dict:
         "effect": float(effect),
         "effect_ci95": [float(s.ci95_low - rule), float(s.ci95_high - rule)],
         "half_width": hw,
-        "seeds_needed": seeds_needed(effect, s.std) if s.n > 1 else None,
+        "seeds_needed": seeds_needed(effect, s.std) if s.n > 1 and power else None,
     }
     what = "geometric mean" if log else "mean"
     interval = f"95% CI [{_fmt(back(s.ci95_low))}, {_fmt(back(s.ci95_high))}]"
@@ -260,16 +262,20 @@ def decide(values: list[float], side: str, threshold: float, log: bool) -> dict:
         else:
             verdict, reason = "inconclusive", f"{interval} straddles {threshold:g}"
             need = out["seeds_needed"]
-            reason += (
-                f"; about {need} paired seeds would decide it at 80% power for the effect measured"
-                if need is not None
-                else "; the effect measured is too small to decide with any seed count"
-            )
+            if power:
+                reason += (
+                    f"; about {need} paired seeds would decide it at 80% power for the effect measured"
+                    if need is not None
+                    else "; the effect measured is too small to decide with any seed count"
+                )
         if s.std == 0.0:
             reason += f"; identical over the {s.n} seeds, so the interval carries no sampling spread"
     if dropped:
         reason += f"; {dropped} seed(s) without a finite{' positive' if log else ''} value left out"
     return out | {"verdict": verdict, "reason": reason}
+
+
+RANK_MIN_SEEDS = 6  # below this the signed-rank test rejects nothing at 5 %
 
 
 def rank_check(values: list[float], side: str, threshold: float, log: bool) -> dict:
@@ -317,28 +323,32 @@ def evaluate_on(claim: dict, per_seed: dict, dataset: str) -> dict:
     if values is None:
         return rec | decide([], side, threshold, log) | {"verdict": NOT_EVALUATED, "reason": why}
     seeds = sorted(values)
-    rec |= decide([values[s] for s in seeds], side, threshold, log)
-    rec["n_realisations"] = _realisations(per_seed, dataset, _refs(claim), seeds)
     runs = {m: per_seed[dataset][m] for m in _methods(claim)}
-    rec["outcomes"] = {m: run_outcome.tally(r, paired_seeds) for m, r in runs.items()}
+    outcomes = {m: run_outcome.tally(r, paired_seeds) for m, r in runs.items()}
+    failed = _failed_seeds(outcomes) & set(seeds)
+    rec |= decide([values[s] for s in seeds], side, threshold, log, power=not failed)
+    rec["n_realisations"] = _realisations(per_seed, dataset, _refs(claim), seeds)
+    rec["outcomes"] = outcomes
     rec["coverage"] = {m: like_for_like.coverage(r, paired_seeds) for m, r in runs.items()}
     rec["not_comparable"] = {
         "n": len(left),
         "of": len(paired_seeds),
         "text": like_for_like.left_out_text(left, len(paired_seeds)) if left else "",
     }
-    failed = _failed_seeds(rec["outcomes"]) & set(seeds)
     reasons = [rec["reason"]]
     if left:
         reasons.append(f"not comparable: {rec['not_comparable']['text']}")
+    unpaired = sorted(set().union(*(set(r) for r in runs.values())) - set(paired_seeds))
+    if unpaired:
+        reasons.append(
+            f"seeds {', '.join(map(str, unpaired))} were run by only some of {', '.join(runs)}: left out, unpaired"
+        )
     rec["clean"] = None
     if failed:
         clean_seeds = [s for s in seeds if s not in failed]
         clean = decide([values[s] for s in clean_seeds], side, threshold, log)
         rec["clean"] = {k: clean[k] for k in ("n_seeds", "measured", "ci95_low", "ci95_high", "verdict", "reason")}
         rec["clean"]["seeds_needed"] = clean["seeds_needed"]
-        # a power figure from a mixture of good runs and failures describes neither
-        rec["seeds_needed"] = None
         what = "the ratio" if claim["measure"]["kind"] == "ratio" else "the value"
         reasons.append(
             run_outcome.describe(rec["outcomes"])
@@ -354,9 +364,11 @@ def evaluate_on(claim: dict, per_seed: dict, dataset: str) -> dict:
     rec["values"] = [[s, values[s]] for s in seeds]
     rec["failed_seeds"] = sorted(failed)
     rec["distribution_free"] = rank_check([values[s] for s in seeds], side, threshold, log)
-    df = rec["distribution_free"]["verdict"]
-    if df != rec["verdict"] and df != NOT_EVALUATED:
-        reasons.append(f"the distribution-free check (Wilcoxon signed-rank) says {df}: the two disagree")
+    df = rec["distribution_free"]
+    if df["ci95_low"] is None and df["n"]:
+        reasons.append(f"the rank check cannot decide with {df['n']} seeds (it needs {RANK_MIN_SEEDS} or more)")
+    elif df["verdict"] not in (rec["verdict"], NOT_EVALUATED):
+        reasons.append(f"the distribution-free check (Wilcoxon signed-rank) says {df['verdict']}: the two disagree")
     rec["reason"] = "; ".join(reasons)
     beside = {}
     for label, ref in claim.get("beside", {}).items():
@@ -430,7 +442,7 @@ def verdict_keys(records: list[dict]) -> dict[str, object]:
             out[f"{key}.verdict"] = row["verdict"]
             # deterministic counts, so that the diff also fails when a failure appears or goes
             for method, t in (row.get("outcomes") or {}).items():
-                for kind in run_outcome.FAILURES:
+                for kind in run_outcome.COUNTED:
                     out[f"{key}.{method}.{kind}"] = t[kind]["n"]
             if row.get("not_comparable"):
                 out[f"{key}.not_comparable"] = row["not_comparable"]["n"]

@@ -75,10 +75,18 @@ def paired(ev_a: dict, ev_b: dict, metric_a: str, metric_b: str | None = None) -
     decl = lookup(metric_a)
     how = decl.over_robots if decl is not None and decl.name == metric_a else None
     ra, rb = evaluated_robots(ev_a), evaluated_robots(ev_b)
-    if how is None or metric_a != metric_b or ra is None or rb is None:
+    if how is None or metric_a != metric_b:
         (a, why_a), (b, why_b) = _plain(ev_a, metric_a), _plain(ev_b, metric_b)
         why = why_a or why_b
         return Paired(None, None, None, why) if why else Paired(a, b, None, None)
+    for ev, robots in ((ev_a, ra), (ev_b, rb)):
+        if robots is None and ev.get("status") == "ok":
+            return Paired(
+                None, None, None, f"{ev.get('method', 'a run')}: the evaluation does not say which robots it covers"
+            )
+        if robots is None:
+            return Paired(None, None, None, _plain(ev, metric_a)[1])
+    assert ra is not None and rb is not None
     common = [r for r in ra if r in rb]
     fewest = 2 if how == "team" else 1
     if len(common) < fewest:

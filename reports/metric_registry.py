@@ -248,14 +248,32 @@ def _mean_or_none(values):
     return float(np.mean(vals)) if vals else None
 
 
-def _rpe(delta: float, unit: str) -> Callable[[RunView], object]:
+def _rpe_per_robot(delta: float, unit: str) -> Callable[[RunView], dict]:
+    """{robot: RPE or None}, computed once per run and (delta, unit)."""
+    key = f"rpe_{delta}_{unit}"
+
     def one(pair):
         try:
             return tm.rpe(pair, delta, unit)
         except tm.EvaluationError:
             return None
 
-    return lambda v: _mean_or_none([one(v.pairs[r]) for r in v.robots])
+    def per_robot(v: RunView) -> dict:
+        if key not in v.shared:
+            v.shared[key] = {r: one(v.pairs[r]) for r in v.robots}
+        return v.shared[key]
+
+    return per_robot
+
+
+def _rpe(delta: float, unit: str) -> Callable[[RunView], object]:
+    per_robot = _rpe_per_robot(delta, unit)
+    return lambda v: _mean_or_none(list(per_robot(v).values()))
+
+
+def _rpe_robots(delta: float, unit: str) -> Callable[[RunView], dict]:
+    per_robot = _rpe_per_robot(delta, unit)
+    return lambda v: {r: x for r, x in per_robot(v).items() if x is not None}
 
 
 def _subteams(v: RunView) -> dict:
@@ -412,6 +430,15 @@ METRICS: tuple[Metric, ...] = (
         label="RPE /1 m",
         per_robot=True,
         compared=True,
+        over_robots="mean",
+    ),
+    Metric(
+        "rpe_1m.<robot>",
+        "trajectory",
+        "m",
+        "RPE over 1 m of travel of one robot",
+        _rpe_robots(RPE_METRES, "m"),
+        applies=(GROUND_TRUTH,),
     ),
     Metric(
         "rpe_10f",

@@ -257,13 +257,14 @@ def comparison_rows(flat: dict, dataset: str) -> list[tuple[str, ...]]:
     rows: list[tuple[str, ...]] = []
     for key in comps:
         _, _, pair, metric = key.split(".", 3)
+        compared = key + ".p_value" in flat  # else no seed was comparable
         rows.append(
             (
                 pair.replace("_vs_", " vs "),
                 metric,
-                f"{flat[key + '.mean_difference']:.4g}",
-                f"{flat[key + '.ratio_of_means']:.4g}",
-                f"{flat[key + '.p_value']:.3g}",
+                f"{flat[key + '.mean_difference']:.4g}" if compared else "-",
+                f"{flat[key + '.ratio_of_means']:.4g}" if compared else "-",
+                f"{flat[key + '.p_value']:.3g}" if compared else "-",
                 str(flat[key + ".n_pairs"]),
                 str(flat.get(key + ".not_comparable", "-")),
                 str(flat.get(f"{dataset}.compare.{pair}.coverage", "-")),
@@ -319,6 +320,8 @@ def _failures(outcomes: dict) -> str:
         ]
         if t["run_failed"]["n"]:
             said.append(f"failed {t['run_failed']['n']}/{t['runs']}")
+        if t["merges_unchecked"]["n"]:
+            said.append(f"merges not checkable {t['merges_unchecked']['n']}/{t['runs']}")
         parts.append(f"{m}: " + ", ".join(said))
     return "; ".join(parts) or "-"
 

@@ -21,10 +21,14 @@ from .statistics import binomial_ci
 GROSS_TRANS_M = 1.0
 GROSS_ROT_DEG = 5.0
 FAILURES = ("gross_wrong_merge", "robot_left_out", "run_failed")
+# counted beside the failures: a run whose merges cannot be checked against
+# the truth is not known to be free of a gross wrong merge
+COUNTED = (*FAILURES, "merges_unchecked")
 FAILURE_WORDS = {
     "gross_wrong_merge": "a gross wrong merge (beyond 1 m or 5 degrees of the truth)",
     "robot_left_out": "a robot left out of the result",
     "run_failed": "a failed run",
+    "merges_unchecked": "merges that cannot be checked against the truth",
 }
 
 
@@ -33,6 +37,7 @@ class Outcome:
     gross_wrong_merge: tuple[str, ...] = ()  # the robots merged grossly wrong
     robot_left_out: tuple[str, ...] = ()
     run_failed: str | None = None  # the reason
+    merges_unchecked: str | None = None  # why the run's merges have no error against the truth
 
     @property
     def failures(self) -> tuple[str, ...]:
@@ -59,16 +64,23 @@ def outcome(evaluation: dict) -> Outcome:
         r for r in robots if is_gross(metrics.get(f"merge_trans_error.{r}"), metrics.get(f"merge_rot_error.{r}"))
     )
     left_out = tuple(evaluation.get("robots", {}).get("left_out", ()))
-    return Outcome(gross_wrong_merge=gross, robot_left_out=left_out)
+    # the merge-error family is null, with its reason, when the run merged
+    # but its errors cannot be measured (no robot whose start is the common frame)
+    unchecked = (
+        evaluation.get("unavailable", {}).get("merge_trans_error", "no reason given")
+        if "merge_trans_error" in metrics and metrics["merge_trans_error"] is None
+        else None
+    )
+    return Outcome(gross_wrong_merge=gross, robot_left_out=left_out, merges_unchecked=unchecked)
 
 
 def tally(runs: dict[int, dict], seeds: list[int] | None = None) -> dict:
-    """Per failure kind over the runs of one method on one dataset (of
-    `seeds`, default all): {"runs": n, kind: {"n", "seeds", "ci95"}}."""
+    """Per counted kind (`COUNTED`) over the runs of one method on one
+    dataset (of `seeds`, default all): {"runs": n, kind: {"n", "seeds", "ci95"}}."""
     seeds = sorted(runs) if seeds is None else [s for s in seeds if s in runs]
     out: dict = {"runs": len(seeds)}
     outcomes = {s: outcome(runs[s]) for s in seeds}
-    for kind in FAILURES:
+    for kind in COUNTED:
         hit = [s for s in seeds if getattr(outcomes[s], kind)]
         out[kind] = {"n": len(hit), "seeds": hit, "ci95": list(binomial_ci(len(hit), len(seeds)))}
     return out
@@ -81,7 +93,7 @@ def describe(tallies: dict[str, dict]) -> str:
         said = [
             f"{FAILURE_WORDS[k]} in {t[k]['n']} of {t['runs']} runs"
             f" (95% CI {100 * t[k]['ci95'][0]:.0f}-{100 * t[k]['ci95'][1]:.0f}%)"
-            for k in FAILURES
+            for k in COUNTED
             if t[k]["n"]
         ]
         if said:

@@ -11,7 +11,7 @@ import pytest
 from scipy import stats
 
 from mrslam.reports import render, run_outcome
-from mrslam.reports.claims import decide, evaluate_claim, verdict_keys
+from mrslam.reports.claims import decide, evaluate_claim, load_claims, verdict_keys
 from mrslam.reports.statistics import binomial_ci, hodges_lehmann, seeds_needed, t_test_power
 
 CLAIM = {
@@ -211,7 +211,8 @@ def test_hodges_lehmann_interval_inverts_the_signed_rank_test():
     assert (hl.low, hl.high) == (walsh[8], walsh[46])
     assert np.isinf(hodges_lehmann(v[:5]).low)  # n = 5: no value can be rejected at 95 %
     # a value outside the interval is rejected by scipy's exact two-sided test at 5 %, one inside is not
-    assert stats.wilcoxon(v - (hl.high + 1e-6)).pvalue < 0.05 < stats.wilcoxon(v - (hl.high - 1e-6)).pvalue
+    for end, out in ((hl.high, 1e-6), (hl.low, -1e-6)):
+        assert stats.wilcoxon(v - (end + out)).pvalue < 0.05 < stats.wilcoxon(v - (end - out)).pvalue
 
 
 def test_two_modes_are_counted_summarised_twice_and_checked_without_a_distribution():
@@ -226,10 +227,10 @@ def test_two_modes_are_counted_summarised_twice_and_checked_without_a_distributi
     assert "a has a gross wrong merge (beyond 1 m or 5 degrees of the truth) in 9 of 20 runs" in rec["reason"]
     assert "where no method commits a gross wrong merge (11 seeds) the ratio is" in rec["reason"]
     # the distribution-free check of the same 20 log ratios: its centre lies in neither mode's extreme
+    # the rank check over the same 20 seeds straddles the rule where the t-interval does not
     df = rec["distribution_free"]
-    assert df["n"] == 20 and df["verdict"] in ("reproduced", "contradicted", "inconclusive")
-    if df["verdict"] != rec["verdict"]:
-        assert "the two disagree" in rec["reason"]
+    assert df["n"] == 20 and df["verdict"] == "inconclusive" and df["ci95_low"] < 1.0 < df["ci95_high"]
+    assert "says inconclusive: the two disagree" in rec["reason"]
     row = render.claim_table({"datasets": [rec]})[0]
     assert row["failures"].startswith("a: gross wrong merge 9/20 [23-68%], robot left out 0/20")
     assert row["clean"].endswith("n=11, reproduced")
@@ -262,3 +263,52 @@ def test_the_claim_figure_shows_every_seed_and_the_page_embeds_it(tmp_path):
     assert "![claim_acc](figures/claim_acc.png)" in render.markdown({}, [res], {}, tmp_path, {})
     not_run = evaluate_claim(CLAIM | {"datasets": ["d9"]}, _two_modes())
     assert figures.claim_seeds(tmp_path / "none.png", not_run) is None
+
+
+def test_a_mixture_gives_no_power_figure_and_the_rank_check_says_when_it_cannot_decide():
+    """Failures in a straddling sample: no "seeds would decide it" for the
+    mixture; with 4 seeds the rank check cannot decide and says so."""
+    per_seed = _two_modes()
+    a = per_seed["d1"]["a"]
+    for s in range(12, 19):  # two bad seeds left: the mixture straddles the rule
+        a[s] = _merged(0.1 * 0.95, 0.05) | {"realisation": s}
+    rec = evaluate_claim(CLAIM | {"datasets": ["d1"]}, per_seed)["datasets"][0]
+    assert rec["verdict"] == "inconclusive" and rec["seeds_needed"] is None
+    assert "would decide it" not in rec["reason"] and rec["clean"]["seeds_needed"] is not None
+    few = {"d1": {m: {s: ev for s, ev in runs.items() if s <= 4} for m, runs in _two_modes()["d1"].items()}}
+    rec = evaluate_claim(CLAIM | {"datasets": ["d1"]}, few)["datasets"][0]
+    assert rec["distribution_free"]["ci95_low"] is None
+    assert "the rank check cannot decide with 4 seeds (it needs 6 or more)" in rec["reason"]
+    assert "disagree" not in rec["reason"]
+
+
+def test_a_failed_run_and_a_seed_one_side_lacks_are_counted_not_dropped():
+    per_seed = _two_modes()
+    failed = {"method": "a", "status": "failed", "reason": "out of memory", "metrics": {}, "unavailable": {}}
+    per_seed["d1"]["a"][5] = failed
+    del per_seed["d1"]["b"][20]
+    rec = evaluate_claim(CLAIM | {"datasets": ["d1"]}, per_seed)["datasets"][0]
+    assert rec["n_seeds"] == 18 and rec["outcomes"]["a"]["run_failed"]["n"] == 1
+    assert rec["not_comparable"]["text"] == "1 of 19 seeds (5: a failed: out of memory)"
+    assert "seeds 20 were run by only some of a, b: left out, unpaired" in rec["reason"]
+    assert "failed 1/19" in render.claim_table({"datasets": [rec]})[0]["failures"]
+
+
+def test_both_hybrid_variants_carry_the_hybrids_claims_and_the_default_names_its_departure(tmp_path):
+    claims = {c["id"]: c for c in load_claims()}
+    pairs = [
+        ("hybrid_trajectory_error_vs_howard", "hybrid_default_trajectory_error_vs_howard"),
+        ("hybrid_batch_update_time", "hybrid_default_batch_update_time"),
+        ("howard_integration_time", "howard_integration_time_vs_hybrid_default"),
+    ]
+    for literal, default in pairs:
+        a, b = claims[literal], claims[default]
+        assert a["source"] == b["source"] and a["datasets"] == b["datasets"] and a["decision"] == b["decision"]
+        refs = str(a["measure"]).replace("hybrid_literal.", "hybrid.")
+        assert refs == str(b["measure"]) and "departure" not in a and "Algorithm 3" in b["departure"]
+    res = evaluate_claim(claims["hybrid_default_trajectory_error_vs_howard"], {})
+    md = "\n".join(render.claim_rows(res))
+    assert "Departs from the paper: merges confirmed x1 (not in Algorithm 3)" in md
+    html = render.html_page({}, [res], {}, tmp_path, {})
+    assert html.count("departs from the paper: merges confirmed x1") == 1  # the claims table's row
+    assert "Departs from the paper: merges confirmed x1" in html  # the claim's own rows

@@ -8,7 +8,7 @@ import pytest
 from mrslam.datasets.mcap_io import read_trajectories, write_dataset, write_trajectories
 from mrslam.datasets.run_record import read_evaluation
 from mrslam.pipelines import evaluate_stage, run_stage
-from mrslam.reports import like_for_like
+from mrslam.reports import like_for_like, render
 from mrslam.reports.aggregate import flat_metrics
 from mrslam.reports.claims import evaluate_on
 from mrslam.reports.render import markdown
@@ -141,3 +141,27 @@ def test_fewer_than_two_common_robots_is_not_comparable_and_counted(team_run, tm
     flat = flat_metrics(per_seed, [["full", "part"]])
     assert flat["toy.compare.full_vs_part.team_ape_rmse.n_pairs"] == 2
     assert flat["toy.compare.full_vs_part.team_ape_rmse.not_comparable"].startswith("1 of 3 seeds (2: ")
+
+
+def test_apes_per_robot_are_averaged_over_the_common_robots(team_run, tmp_path):
+    mcap, run_dir = team_run
+    full = evaluate_stage.evaluate(mcap, run_dir)
+    part = evaluate_stage.evaluate(mcap, _keep(run_dir, ["robot1", "robot3"], tmp_path))
+    for metric in ("ape_rmse", "rpe_1m"):
+        p = like_for_like.paired(full, part, metric)
+        m = full["metrics"]
+        assert p.robots == ("robot1", "robot3") and p.b == part["metrics"][metric]
+        assert p.a == pytest.approx((m[f"{metric}.robot1"] + m[f"{metric}.robot3"]) / 2)
+
+
+def test_a_comparison_with_no_comparable_seed_still_says_so(team_run, tmp_path):
+    mcap, run_dir = team_run
+    r12 = evaluate_stage.evaluate(mcap, _keep(run_dir, ["robot1", "robot2"], tmp_path))
+    r13 = evaluate_stage.evaluate(mcap, _keep(run_dir, ["robot1", "robot3"], tmp_path))
+    per_seed = {"toy": {"a": {s: _as(r12, "a", s) for s in (1, 2)}, "b": {s: _as(r13, "b", s) for s in (1, 2)}}}
+    flat = flat_metrics(per_seed, [["a", "b"]])
+    key = "toy.compare.a_vs_b.team_ape_rmse"
+    assert flat[f"{key}.n_pairs"] == 0 and flat[f"{key}.not_comparable"].startswith("2 of 2 seeds (1, 2: fewer than 2")
+    assert f"{key}.p_value" not in flat
+    row = next(r for r in render.comparison_rows(flat, "toy") if r[1] == "team_ape_rmse")
+    assert row[2:6] == ("-", "-", "-", "0") and row[6].startswith("2 of 2 seeds")

@@ -14,7 +14,7 @@ import pytest
 from mrslam.datasets import registry
 from mrslam.datasets.convert import convert
 from mrslam.pipelines import evaluate_stage, run_stage
-from mrslam.reports import diff
+from mrslam.reports import diff, run_outcome
 from mrslam.reports.aggregate import flat_metrics, load_evaluations
 
 METHOD = {"module": "odometry_method", "params": {"init": "oracle"}}
@@ -207,7 +207,7 @@ def test_a_failure_count_that_changes_fails_the_diff():
     row = {
         "dataset": "d1",
         "verdict": "reproduced",
-        "outcomes": {"a": {"runs": 3} | {k: {"n": 0} for k in ("gross_wrong_merge", "robot_left_out", "run_failed")}},
+        "outcomes": {"a": {"runs": 3} | {k: {"n": 0} for k in run_outcome.COUNTED}},
         "not_comparable": {"n": 0},
     }
     keys = verdict_keys(

@@ -106,8 +106,14 @@ def test_the_study_gives_a_verdict_per_point_regions_and_a_figure(tmp_path):
             ratio = (
                 centre * np.exp(0.01 * rng.standard_normal()) if centre != 1.0 else np.exp(0.2 * rng.standard_normal())
             )
-            hyb[s] = {"status": "ok", "metrics": {"team_ape_rmse": ratio * b}, "realisation": s}
-            how[s] = {"status": "ok", "metrics": {"team_ape_rmse": b}, "realisation": s}
+            team = {
+                "dataset": ["robot1", "robot2"],
+                "in_result": ["robot1", "robot2"],
+                "left_out": [],
+                "frame": "common",
+            }
+            hyb[s] = {"status": "ok", "metrics": {"team_ape_rmse": ratio * b}, "realisation": s, "robots": team}
+            how[s] = {"status": "ok", "metrics": {"team_ape_rmse": b}, "realisation": s, "robots": team}
         per_seed[name] = {"hybrid_literal": hyb, "howard": how}
     res = study(claim, per_seed, v)
     verdicts = {p["variant"]: p["record"]["verdict"] for p in res["points"]}

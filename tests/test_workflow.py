@@ -70,11 +70,7 @@ def first_run(tmp_path_factory, data_root):
     tmp = tmp_path_factory.mktemp("wf")
     results = tmp / "results_a"
     # a study that was never run: the report says so, with the command and its duration
-    snakemake(
-        config_file(
-            tmp, results, sensitivity_results=str(tmp / "no_study"), sensitivity_duration="12 min on 2 cores (test)"
-        )
-    )
+    snakemake(config_file(tmp, results, sensitivity_results=str(tmp / "no_study")))
     return tmp, results
 
 
@@ -99,7 +95,8 @@ def test_report_has_every_output_and_stable_flat_keys(first_run):
     html = (report / "report.html").read_text()
     assert "data:image/png;base64," in html and "<table>" in html
     md = (report / "report.md").read_text()
-    assert "## Sensitivity\n\n**Not run:**" in md and "Measured duration: 12 min on 2 cores (test)." in md
+    duration = yaml.safe_load((REPO / "pipelines" / "config.sensitivity.yaml").read_text())["measured_duration"]
+    assert "## Sensitivity\n\n**Not run:**" in md and f"Measured duration: {duration}." in md
     assert 'id="sensitivity"' in html and "make sensitivity" in html
 
 
