@@ -5,7 +5,12 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 CORES  ?= 2
-SNAKEMAKE := $(BIN)/snakemake --cores $(CORES) --show-failed-logs --rerun-incomplete --quiet rules
+# Snakemake's scheduler stats every input of every ready job before each
+# choice; with hundreds of ready jobs that took most of a core
+# (tests/benchmarks/RESULTS.md, "Claims like for like"): it looks at 16 of
+# them, chosen at random, and picks greedily (no ILP model to build)
+SCHEDULER := --scheduler greedy --scheduler-subsample 16
+SNAKEMAKE := $(BIN)/snakemake --cores $(CORES) --show-failed-logs --rerun-incomplete --quiet rules $(SCHEDULER)
 CI_CONFIG := --configfile pipelines/config.ci.yaml --replace-workflow-config
 CI_METRICS := results/ci/report/metrics.json
 BASELINE := reports/baseline/metrics.json

@@ -15,6 +15,12 @@ A dataset where a method or metric is missing is `not evaluated`, with the
 reason; it is never given a value. The overall verdict of a claim is
 `reproduced` (or `contradicted`) when every dataset evaluated says so, and
 `inconclusive` otherwise, with the tally.
+
+Beside the verdict each row carries what a referee checks it against: the
+pairs taken like for like (`like_for_like`) with the seeds not comparable
+and each side's coverage, the failures of each method counted
+(`run_outcome`), the summary over the seeds without a gross wrong merge,
+and a distribution-free check of the same values (`rank_check`).
 """
 
 from __future__ import annotations

@@ -12,3 +12,7 @@ resources:
   - mem_mb=20000
 show-failed-logs: true
 rerun-incomplete: true
+# as the Makefile's SCHEDULER: Snakemake stats every input of every ready
+# job before each choice, which took most of a core with hundreds ready
+scheduler: greedy
+scheduler-subsample: 16
