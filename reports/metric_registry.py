@@ -281,7 +281,7 @@ def _subteams(v: RunView) -> dict:
     each under its own shared alignment: what a comparison with a result
     that covers fewer robots reads (`like_for_like`)."""
     return {
-        SUBSET_SEP.join(s): tm.ape_team({r: v.pairs[r] for r in s})[0]
+        SUBSET_SEP.join(s): tm.ape_team_rmse({r: v.pairs[r] for r in s})
         for k in range(2, len(v.robots))
         for s in itertools.combinations(v.robots, k)
     }

@@ -112,6 +112,21 @@ def ape_team(pairs: dict) -> tuple[float, dict[str, float], Alignment]:
     return float(np.sqrt(sq / n)), per, al
 
 
+def ape_team_rmse(pairs: dict) -> float:
+    """The team APE RMSE of `ape_team` from the associated positions alone:
+    the same SE(2) alignment (evo's Umeyama), applied to the positions as one
+    matrix product instead of a 4x4 matrix per pose, and evo's translation
+    error (the distance between the positions); equal to `ape_team`'s to
+    rounding. The evaluation computes it for every subset of robots
+    (`metric_registry`), where the per-pose matrices cost most."""
+    est_xy = np.concatenate([e.positions_xyz[:, :2] for _, e in pairs.values()])
+    ref_xy = np.concatenate([r.positions_xyz[:, :2] for r, _ in pairs.values()])
+    al = se2_alignment(est_xy, ref_xy)
+    c, s = np.cos(al.rotation), np.sin(al.rotation)
+    moved = est_xy @ np.array([[c, s], [-s, c]]) + al.translation
+    return float(np.sqrt(np.mean(np.sum((moved - ref_xy) ** 2, axis=1))))
+
+
 def rpe(pair, delta: float, unit: str) -> float:
     """RPE translation RMSE for steps of `delta` metres ("m") or frames ("frames")."""
     r, e = pair

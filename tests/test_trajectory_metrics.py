@@ -103,3 +103,21 @@ def test_merge_errors_are_relative_to_the_robot_whose_frame_is_the_common_one():
     # measured against robot1 instead, robot3's right answer would look wrong
     assert tm.merge_errors(merges[:1], s, "robot1")["robot3"][0] > 1.0
     assert tm.merge_errors(merges, s, None) == {}
+
+
+def test_team_rmse_from_positions_equals_evos_team_ape():
+    """`ape_team_rmse` (one matrix product) gives `ape_team`'s number (a 4x4
+    matrix per pose through evo) for robots with noise, a shared rotation
+    and offset, and one robot off on its own."""
+    rng = np.random.default_rng(5)
+    gt = {f"robot{k}": loop(centre=(6.0 * k, 1.0 * k), radius=2.0 + k) for k in (1, 2, 3)}
+    shift = np.array([1.5, -2.0, 0.7])
+    est = {}
+    for k, (r, g) in enumerate(gt.items()):
+        pose = compose(np.broadcast_to(shift, g.pose.shape), g.pose) + rng.normal(0, 0.05, g.pose.shape)
+        pose[:, 0] += 0.8 * (k == 2)
+        est[r] = Poses(t=g.t, pose=pose)
+    pairs = {r: tm.associate(gt[r], est[r]) for r in gt}
+    for robots in (("robot1", "robot2"), ("robot2", "robot3"), ("robot1", "robot2", "robot3")):
+        sub = {r: pairs[r] for r in robots}
+        assert tm.ape_team_rmse(sub) == pytest.approx(tm.ape_team(sub)[0], rel=1e-12)
