@@ -475,9 +475,9 @@ def markdown(
     lines.append("")
     for c in claims:
         lines += claim_rows(c)
-        fig = report_dir / "figures" / CLAIM_FIGURE.format(id=c["id"])
-        if fig.is_file():
-            lines += [f"![{fig.stem}]({fig.relative_to(report_dir).as_posix()})", ""]
+        claim_fig = report_dir / "figures" / CLAIM_FIGURE.format(id=c["id"])
+        if claim_fig.is_file():
+            lines += [f"![{claim_fig.stem}]({claim_fig.relative_to(report_dir).as_posix()})", ""]
     for data, fig in studies:
         lines += study_lines(data, fig, report_dir)
     if not studies and study_note:
