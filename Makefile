@@ -8,11 +8,8 @@ CORES  ?= 2
 # Snakemake's scheduler stats every input of every ready job before each
 # choice; with hundreds of ready jobs that took most of a core
 # (tests/benchmarks/RESULTS.md, "Claims like for like"): it looks at 16 of
-# them, chosen at random, and picks greedily (no ILP model to build). Its
-# default rate limit (100 jobs a second) re-runs the scheduler a second
-# after every pass, and those timers pile up with every finished job; an
-# hourly limit that never binds here (10000 jobs) re-runs it once an hour.
-SCHEDULER := --scheduler greedy --scheduler-subsample 16 --max-jobs-per-timespan 10000/1h
+# them, chosen at random, and picks greedily (no ILP model to build).
+SCHEDULER := --scheduler greedy --scheduler-subsample 16
 SNAKEMAKE := $(BIN)/snakemake --cores $(CORES) --show-failed-logs --rerun-incomplete --quiet rules $(SCHEDULER)
 CI_CONFIG := --configfile pipelines/config.ci.yaml --replace-workflow-config
 CI_METRICS := results/ci/report/metrics.json

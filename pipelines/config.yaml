@@ -60,7 +60,7 @@ methods:
     module: hybrid_method
     params: {particles: 30}
   # The hybrid as the seed's Algorithm 3 prints it: it merges at the first
-  # successful relativePose. The claims measure this one; `hybrid` waits for
+  # successful relativePose. The hybrid's claims are measured on both; `hybrid` waits for
   # a later attempt that agrees (README, "Merge safeguard").
   hybrid_literal:
     module: hybrid_method

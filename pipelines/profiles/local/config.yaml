@@ -16,6 +16,3 @@ rerun-incomplete: true
 # job before each choice, which took most of a core with hundreds ready
 scheduler: greedy
 scheduler-subsample: 16
-# and its default rate limit re-runs it each second after every pass, timers
-# that pile up with every finished job: an hourly limit that never binds
-max-jobs-per-timespan: 10000/1h
