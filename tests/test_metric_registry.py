@@ -31,8 +31,11 @@ STATISTICS = {
     "t_statistic",
     "p_value",
     "n_pairs",
+    "not_comparable",
 }
 NOT_METRICS = {"status", "labels", "robots", "robots_left_out"}
+# of a comparison as a whole (`<dataset>.compare.<a>_vs_<b>.<key>`), not of a metric
+COMPARISON_KEYS = {"coverage", "unpaired_seeds"}
 
 
 def shifted(poses: Poses, dx: float) -> Poses:
@@ -71,6 +74,8 @@ def test_every_metric_of_the_committed_baseline_is_declared():
     for key in keys:
         parts = key.split(".")
         if parts[0] == "claims" or parts[-1] in NOT_METRICS and len(parts) == 3:
+            continue
+        if parts[1] == "compare" and len(parts) == 4 and parts[-1] in COMPARISON_KEYS:
             continue
         start = 3 if parts[1] == "compare" else 2
         assert parts[-1] in STATISTICS, key
