@@ -40,7 +40,7 @@ PAGE_FACTS = """JSON.stringify({
   title: document.title,
   firstSection: (document.querySelector("main section") || {}).id || null,
   claimRows: [...document.querySelectorAll("#claims .claims-summary tbody tr")].map(
-      tr => tr.querySelector("td").textContent.trim()),
+      tr => (tr.querySelector("td a") || tr.querySelector("td")).textContent.trim()),
   datasetSections: [...document.querySelectorAll("section.dataset")].map(
       s => s.querySelector("h2").textContent.trim()),
   images: [...document.images].map(img => ({alt: img.alt, complete: img.complete,
