@@ -125,13 +125,14 @@ def comparison_keys(key: str, ra: dict, rb: dict) -> dict:
     for name in COMPARED:
         pairs = {s: like_for_like.paired(ra[s], rb[s], name) for s in seeds}
         left = {s: p.reason for s, p in pairs.items() if p.reason is not None}
-        applies = [p for p in pairs.values() if p.reason is None or p.robots is not None]
-        if left and applies:
-            # counted even when no seed is left to compare
+        # seeds left out are counted where the metric applies to some seed, or
+        # was refused for its robots, even when no seed is left to compare
+        counted = bool(left) and any(p.reason is None or p.robots is not None for p in pairs.values())
+        if counted:
             out[f"{key}.{name}.not_comparable"] = like_for_like.left_out_text(left, len(seeds))
         res = paired([p.a for p in pairs.values()], [p.b for p in pairs.values()])
         if res is None:
-            if applies and left:
+            if counted:
                 out[f"{key}.{name}.n_pairs"] = len(seeds) - len(left)
             continue
         out |= {
