@@ -203,5 +203,8 @@ def _describe(hf: HowardFilter, merged: list[str], cfg: HowardFilterParams, init
             f"{len(hf.unused_detections)} later detections between robots already in the filter not used"
         )
     pf = hf.pf
-    out.append(f"{pf.n} particles, {pf.resamplings} resamplings, {pf.maps.unique_bytes() / 1e6:.1f} MB of map tiles")
+    out.append(
+        f"{pf.n} particles, {pf.resamplings} resamplings, {pf.maps.unique_bytes() / 1e6:.1f} MB of map tiles"
+        f"{pf.map_note()}"
+    )
     return out

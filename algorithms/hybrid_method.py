@@ -118,6 +118,8 @@ def _result(slam: HybridSLAM, timer: PhaseTimer, hp: HybridParams) -> MethodResu
     if not merged:
         trajectories = {n: Poses(*slam.trajectory(n)) for n in slam.robots}
         notes.append("no merge: every robot in its own start frame")
+        if hp.rbpf.particle_maps == "endpoints":
+            notes.append(f"endpoint-only particle maps: {slam.scans_cast_for_maps()} scans cast for full maps")
         return MethodResult(
             trajectories=trajectories,
             frame="per_robot",
@@ -167,7 +169,9 @@ def _result(slam: HybridSLAM, timer: PhaseTimer, hp: HybridParams) -> MethodResu
         )
     if alone:
         notes.append(f"never merged (left out): {', '.join(alone)}")
-    grid = slam.joint.map_of(slam.best())
+    grid = slam.joint_map()
+    if slam.joint.endpoint_maps:
+        notes.append(f"endpoint-only particle maps: {slam.scans_cast_for_maps()} scans cast for full maps")
     deferred = slam.joint.maps.deferred
     if deferred is not None:
         notes.append(

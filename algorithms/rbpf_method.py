@@ -75,7 +75,7 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
             maps[name] = pf.grid_map()
         notes.append(
             f"{name}: {len(t)} of {len(rs.scans)} scans processed, {pf.resamplings} resamplings, "
-            f"{pf.maps.unique_bytes() / 1e6:.1f} MB of map tiles for {p.particles} particles"
+            f"{pf.maps.unique_bytes() / 1e6:.1f} MB of map tiles for {p.particles} particles{pf.map_note()}"
         )
     return RBPFResult(
         trajectories=trajectories,

@@ -36,7 +36,7 @@ def test_deferred_transfer_reads_as_the_eager_one():
     assert deferred.open == n_lazy and deferred.filled == 0 and lazy.maps.has_pending()
     assert_pool_consistent(lazy.maps)
     for i in range(6):
-        a, b = eager.map_of(i), lazy.map_of(i)  # reading a map fills its tiles
+        a, b = eager.maps.dense(i), lazy.maps.dense(i)  # reading a map fills its tiles
         assert a.origin == b.origin and np.array_equal(a.logodds, b.logodds) and np.array_equal(a.hits, b.hits)
     assert deferred.open == 0 and deferred.filled == n_lazy and not lazy.maps.holds.any()
     assert_pool_consistent(lazy.maps)
@@ -51,7 +51,7 @@ def test_tiles_whose_particles_die_are_never_computed():
     deferred = lazy.maps.deferred
     assert deferred.dropped > 0 and deferred.filled == 0 and deferred.open == n - deferred.dropped
     assert_pool_consistent(lazy.maps)
-    a, b = eager.map_of(2), lazy.map_of(0)
+    a, b = eager.maps.dense(2), lazy.maps.dense(0)
     assert np.array_equal(a.logodds, b.logodds)
     assert deferred.open == 0 and deferred.filled + deferred.dropped == n
     assert_pool_consistent(lazy.maps)
@@ -71,7 +71,7 @@ def test_an_eager_transfer_after_a_deferred_one_reads_filled_tiles():
         transfer(eager.maps, fc.maps, np.arange(6), src[::-1], second, PARAMS.l_min, PARAMS.l_max)
         transfer(lazy.maps, fc.maps, np.arange(6), src[::-1], second, PARAMS.l_min, PARAMS.l_max, defer=later == "lazy")
         assert_pool_consistent(lazy.maps)
-        runs[later] = [(eager.map_of(i), lazy.map_of(i)) for i in range(6)]
+        runs[later] = [(eager.maps.dense(i), lazy.maps.dense(i)) for i in range(6)]
         assert_pool_consistent(lazy.maps)
     for pairs in runs.values():
         for a, b in pairs:
@@ -113,7 +113,7 @@ def test_the_joint_filter_runs_the_same_with_lazy_and_eager_fusion(eager_run, la
     assert deferred.filled > 0 and "deferred_fusion" in timer.totals and "deferred_fusion" in timer.cpu
     assert timer.deferred == {"deferred_fusion": "integration"}  # the batch update's work, completed
     for i in range(lazy.joint.n):
-        a, b = eager.joint.map_of(i), lazy.joint.map_of(i)
+        a, b = eager.joint.maps.dense(i), lazy.joint.maps.dense(i)
         assert a.origin == b.origin and np.array_equal(a.logodds, b.logodds)
     assert deferred.open == 0
     assert_pool_consistent(lazy.joint.maps)

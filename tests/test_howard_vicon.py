@@ -69,12 +69,21 @@ def test_known_initial_poses_track_the_team(vicon):
 
 
 def test_unknown_initial_poses_merge_at_the_glimpse(vicon):
-    res = howard_method.run(without_ground_truth(vicon), {"init": "encounter"} | PARAMS, seed=1)
-    (m,) = res.merges
-    assert m.robot == "robot2" and m.via == "encounter" and 23.0 < m.t < 25.0
+    # Three seeds, bounds on their median: with 10 particles one seed in
+    # eight replays robot2's past 0.3-0.45 m off (either kind of particle map),
+    # up to 7 degrees.
     start = {r: rs.ground_truth.pose[0] for r, rs in vicon.robots.items()}
-    trans, rot = merge_error(start["robot1"], start["robot2"], m.start_in_common, np.zeros(3))
-    assert trans < 0.3 and rot < 0.1
-    assert res.trajectories["robot2"].t[0] < 3.0  # replayed back to near its start
-    assert res.phases["integration"] > 0
-    assert _team_ape(vicon, res) < ENCOUNTER_BOUND
+    trans, rots, apes = [], [], []
+    for seed in (1, 2, 3):
+        res = howard_method.run(without_ground_truth(vicon), {"init": "encounter"} | PARAMS, seed=seed)
+        (m,) = res.merges
+        assert m.robot == "robot2" and m.via == "encounter" and 23.0 < m.t < 25.0
+        tr, rot = merge_error(start["robot1"], start["robot2"], m.start_in_common, np.zeros(3))
+        assert tr < 0.6 and rot < 0.2
+        assert res.trajectories["robot2"].t[0] < 3.0  # replayed back to near its start
+        assert res.phases["integration"] > 0
+        trans.append(tr)
+        rots.append(rot)
+        apes.append(_team_ape(vicon, res))
+    assert np.median(trans) < 0.3 and np.median(rots) < 0.1
+    assert np.median(apes) < ENCOUNTER_BOUND

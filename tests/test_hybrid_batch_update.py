@@ -26,8 +26,8 @@ def _same_lattice(a: DenseGrid, b: DenseGrid) -> tuple[np.ndarray, np.ndarray]:
 @pytest.fixture(scope="module")
 def merged():
     fa, fb = room_filter(1), room_filter(2)
-    a_maps = [fa.map_of(i) for i in range(fa.n)]
-    b_maps = [fb.map_of(i) for i in range(fb.n)]
+    a_maps = [fa.maps.dense(i) for i in range(fa.n)]
+    b_maps = [fb.maps.dense(i) for i in range(fb.n)]
     lw_a = fa.log_weights.copy()
     rng = np.random.default_rng(0)
     regen = regenerate(fb.poses(0), fb.log_weights, fb.cumulative, fa.n, MU, SIGMA, rng, pool=fb.maps)
@@ -58,7 +58,7 @@ def test_fused_map_is_the_aligned_log_odds_sum(merged):
     for i in range(fa.n):
         parent = regen.parents[out.pairs_b[i]]
         expected = fuse_grids(a_maps[out.pairs_a[i]], transform_grid(b_maps[parent], MU), PARAMS.l_min, PARAMS.l_max)
-        got, want = _same_lattice(fa.map_of(i), expected)
+        got, want = _same_lattice(fa.maps.dense(i), expected)
         assert np.allclose(got, want, atol=1e-5)
 
 
@@ -76,23 +76,23 @@ def test_dense_path_equals_tile_transfer():
     the source pool directly, write the same grids."""
     fa1, fa2, fb = room_filter(3, 25), room_filter(3, 25), room_filter(4, 25)
     src = np.array([5, 4, 3, 2, 1, 0])
-    moved = [transform_grid(fb.map_of(int(j)), MU) for j in src]
+    moved = [transform_grid(fb.maps.dense(int(j)), MU) for j in src]
     add_grids(fa1.maps, moved, np.arange(6), PARAMS.l_min, PARAMS.l_max)
     transfer(fa2.maps, fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max)
     for i in range(6):
-        a, b = _same_lattice(fa1.map_of(i), fa2.map_of(i))
+        a, b = _same_lattice(fa1.maps.dense(i), fa2.maps.dense(i))
         assert np.allclose(a, b, atol=1e-5)
 
 
 def test_maps_of_untouched_particles_stay_as_they_were():
     f = room_filter(5, 25)
-    before = [f.map_of(i) for i in range(f.n)]
+    before = [f.maps.dense(i) for i in range(f.n)]
     g = DenseGrid(np.full((10, 10), 0.5, np.float32), (1.0, 1.0), PARAMS.resolution)
     add_grids(f.maps, [g], np.array([0, -1, -1, 0, -1, -1]), PARAMS.l_min, PARAMS.l_max)
     for i in (1, 2, 4, 5):
-        a, b = _same_lattice(f.map_of(i), before[i])
+        a, b = _same_lattice(f.maps.dense(i), before[i])
         assert np.array_equal(a, b)
-    a, b = _same_lattice(f.map_of(0), fuse_grids(before[0], g))
+    a, b = _same_lattice(f.maps.dense(0), fuse_grids(before[0], g))
     assert np.allclose(a, b, atol=1e-5)
 
 
@@ -116,19 +116,19 @@ def test_transfer_shares_equal_fused_tiles_and_keeps_copy_on_write():
     siblings' maps as they were."""
     fa, fb = room_filter(6, 25), room_filter(7, 25)
     src = np.array([0, 0, 1, 1, 2, 2])  # pairs read identical maps
-    moved = [transform_grid(fb.map_of(int(j)), MU) for j in src]
-    expected = [fuse_grids(fa.map_of(i), moved[i], PARAMS.l_min, PARAMS.l_max) for i in range(6)]
+    moved = [transform_grid(fb.maps.dense(int(j)), MU) for j in src]
+    expected = [fuse_grids(fa.maps.dense(i), moved[i], PARAMS.l_min, PARAMS.l_max) for i in range(6)]
     held_b = int(np.count_nonzero(fb.maps.tables[src] >= 0))
     computed = transfer(fa.maps, fb.maps, np.arange(6), src, MU, PARAMS.l_min, PARAMS.l_max)
     assert 0 < computed < held_b
     assert_pool_consistent(fa.maps)
     for i in range(6):
-        got, want = _same_lattice(fa.map_of(i), expected[i])
+        got, want = _same_lattice(fa.maps.dense(i), expected[i])
         assert np.allclose(got, want, atol=1e-5)
-    before = [fa.map_of(i) for i in range(6)]
+    before = [fa.maps.dense(i) for i in range(6)]
     g = DenseGrid(np.full((40, 40), 0.7, np.float32), (-1.0, -1.0), PARAMS.resolution)
     add_grids(fa.maps, [g], np.array([0, -1, -1, -1, -1, -1]), PARAMS.l_min, PARAMS.l_max)
     assert_pool_consistent(fa.maps)
     for i in range(1, 6):
-        a, b = _same_lattice(fa.map_of(i), before[i])
+        a, b = _same_lattice(fa.maps.dense(i), before[i])
         assert np.array_equal(a, b)

@@ -13,6 +13,8 @@ from helpers.rbpf_world import room_run
 
 RES = 0.05
 
+FULL = "full"  # the dense-grid hooks (add_map) work on full particle maps
+
 
 def grid_with(cells: dict[tuple[int, int], float], origin=(0.0, 0.0), shape=(10, 10)) -> DenseGrid:
     lo = np.zeros(shape, np.float32)
@@ -64,13 +66,13 @@ def test_fusion_rejects_grids_off_the_lattice():
 
 def test_a_particle_map_round_trips_through_a_dense_grid():
     run = room_run()
-    pf = ParticleFilter(RBPFParams(particles=2), run.laser)
+    pf = ParticleFilter(RBPFParams(particles=2, particle_maps=FULL), run.laser)
     pf.step(run.odom[0], run.ranges[0])
-    g = pf.map_of(0)
-    other = ParticleFilter(RBPFParams(particles=3), run.laser)
+    g = pf.maps.dense(0)
+    other = ParticleFilter(RBPFParams(particles=3, particle_maps=FULL), run.laser)
     other.add_map(g)
     for i in range(3):
-        h = other.map_of(i)
+        h = other.maps.dense(i)
         assert h.origin == g.origin and np.array_equal(h.logodds, g.logodds)
         assert np.array_equal(h.hits, g.hits)
         assert np.allclose(h.mean[g.hits > 0], g.mean[g.hits > 0])
@@ -78,23 +80,23 @@ def test_a_particle_map_round_trips_through_a_dense_grid():
 
 def test_adding_a_map_keeps_shared_tiles_shared():
     run = room_run()
-    pf = ParticleFilter(RBPFParams(particles=5), run.laser)
+    pf = ParticleFilter(RBPFParams(particles=5, particle_maps=FULL), run.laser)
     pf.step(run.odom[0], run.ranges[0])
     slots = len(pf.maps.unique_slots())
-    extra = transform_grid(pf.map_of(0), (0.3, 0.2, 0.4))
+    extra = transform_grid(pf.maps.dense(0), (0.3, 0.2, 0.4))
     pf.add_map(extra)
     assert len(np.unique([tuple(pf.particle(i).map.slots()) for i in range(5)], axis=0)) == 1
     assert len(pf.maps.unique_slots()) >= slots
-    fused = pf.map_of(0)
+    fused = pf.maps.dense(0)
     expect = fuse_grids(room_first_map(), extra, pf.params.l_min, pf.params.l_max)
     assert np.allclose(crop_like(expect, fused), fused.logodds, atol=1e-3)
 
 
 def room_first_map() -> DenseGrid:
     run = room_run()
-    pf = ParticleFilter(RBPFParams(particles=1), run.laser)
+    pf = ParticleFilter(RBPFParams(particles=1, particle_maps=FULL), run.laser)
     pf.step(run.odom[0], run.ranges[0])
-    return pf.map_of(0)
+    return pf.maps.dense(0)
 
 
 def crop_like(g: DenseGrid, like: DenseGrid) -> np.ndarray:
@@ -106,10 +108,10 @@ def crop_like(g: DenseGrid, like: DenseGrid) -> np.ndarray:
 
 def test_a_region_of_the_map_equals_the_same_cells_of_the_whole_map():
     run = room_run()
-    pf = ParticleFilter(RBPFParams(particles=1), run.laser)
+    pf = ParticleFilter(RBPFParams(particles=1, particle_maps=FULL), run.laser)
     pf.step(run.odom[0], run.ranges[0])
-    whole = pf.map_of(0, crop=False)
-    part = pf.map_of(0, crop=False, region=(1.0, -1.0, 2.5, 0.5))
+    whole = pf.maps.dense(0, crop=False)
+    part = pf.maps.dense(0, crop=False, region=(1.0, -1.0, 2.5, 0.5))
     assert part.shape[0] < whole.shape[0] and part.shape[1] < whole.shape[1]
     assert part.origin[0] <= 1.0 and part.origin[1] <= -1.0
     assert part.origin[0] + part.shape[1] * RES > 2.5 and part.origin[1] + part.shape[0] * RES > 0.5

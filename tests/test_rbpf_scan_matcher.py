@@ -13,18 +13,21 @@ from helpers.rbpf_world import cast, room_run
 POSE = np.array([1.0, 0.5, 0.2])
 
 
-def exact_map_filter(n=3):
+def exact_map_filter(n=3, maps="endpoints"):
     """A filter whose maps hold exact scans from a few poses near POSE."""
     run = room_run()
-    pf = ParticleFilter(RBPFParams(particles=n), run.laser)
+    pf = ParticleFilter(RBPFParams(particles=n, particle_maps=maps), run.laser)
     for dx in (-0.6, -0.3, 0.0, 0.3, 0.6):
         p = POSE + [dx, 0.0, 0.0]
         pf.insert_scan(cast(p[None])[0], poses=np.tile(p, (n, 1)))
     return pf, run
 
 
-def test_matching_recovers_a_perturbed_pose():
-    pf, run = exact_map_filter()
+# Without free space, a wall cell hit from another pose is never cleared,
+# and the heading comes out a little less exact.
+@pytest.mark.parametrize("maps, heading_tol", [("full", 0.005), ("endpoints", 0.006)])
+def test_matching_recovers_a_perturbed_pose(maps, heading_tol):
+    pf, run = exact_map_filter(maps=maps)
     truth = POSE + [0.15, 0.0, 0.05]
     scan = cast(truth[None])[0]
     start = np.array([truth + [0.06, -0.05, 0.04], truth + [-0.05, 0.04, -0.03], truth])
@@ -32,7 +35,7 @@ def test_matching_recovers_a_perturbed_pose():
     m = match_scan(pf.maps, start, scan[beams], run.laser.cos[beams], run.laser.sin[beams], pf.params)
     assert m.matched.all()
     assert np.abs(m.poses[:, :2] - truth[:2]).max() < 0.01
-    assert np.abs(m.poses[:, 2] - truth[2]).max() < 0.005
+    assert np.abs(m.poses[:, 2] - truth[2]).max() < heading_tol
     assert np.all(m.rounds >= pf.params.refinements)
     # the likelihood is higher at the truth than at the perturbed starts
     _, at_start = scan_likelihood(pf.maps, start, scan[beams], run.laser.cos[beams], run.laser.sin[beams], pf.params)

@@ -36,7 +36,7 @@ import numpy as np
 from mrslam.algorithms.interface import PhaseTimer
 from mrslam.algorithms.map_merging import MergeParams, MergeResult, relative_pose
 from mrslam.algorithms.map_merging.confirmation import CHI2_3_999, MergeGate
-from mrslam.algorithms.rbpf import LaserGeometry, RBPFParams
+from mrslam.algorithms.rbpf import DenseGrid, LaserGeometry, RBPFParams, ScanPiece
 from mrslam.algorithms.rbpf.lineage import Lineage
 from mrslam.algorithms.rbpf.pool_transfer import warm_up
 from mrslam.core.se2 import compose
@@ -141,6 +141,7 @@ class HybridSLAM:
         )
         self.tried: dict[tuple[str, str], tuple[int, int]] = {}
         self.lazy_left = 0  # joint scans until the pending fused tiles are all filled
+        self.retired_cast = 0  # scans cast for full maps by filters that joined since
         warm_up()
 
     # ------------------------------------------------------------ feeding
@@ -219,7 +220,8 @@ class HybridSLAM:
     def _relative_pose(self, fa: TrackedFilter, fb: TrackedFilter, name_b: str) -> MergeResult:
         with self._phase("map_merging"):
             self.attempts += 1
-            result = relative_pose(fa.map_of(endpoints=False), fb.map_of(endpoints=False), self.params.merge)
+            map_a = self.joint_map(endpoints=False) if fa is self.joint else fa.map_of(endpoints=False)
+            result = relative_pose(map_a, fb.map_of(endpoints=False), self.params.merge)
         return result
 
     def _commit(self, key: str, result: MergeResult, t: float, name_b: str) -> bool:
@@ -276,6 +278,7 @@ class HybridSLAM:
             self.joint.maps.deferred.timer = self.timer
             self.lazy_left = self.params.lazy_scans
         b.slot, b.lineage, b.filter = out.slot, fb.lineage, None
+        self.retired_cast += fb.scans_cast_for_maps
         event = MergeEvent(
             robot=name,
             into=self.anchor,
@@ -296,6 +299,34 @@ class HybridSLAM:
     def best(self) -> int:
         assert self.joint is not None
         return self.joint.best_particle()
+
+    def scans_cast_for_maps(self) -> int:
+        """Scans cast to build full maps over the run (endpoint-only particle maps)."""
+        filters = [r.filter for r in self.robots.values() if r.filter is not None]
+        return self.retired_cast + sum(f.scans_cast_for_maps for f in filters + [self.joint] if f is not None)
+
+    def joint_map(self, particle: int | None = None, **dense) -> DenseGrid:
+        """The joint filter's full map of `particle` (default: the best).
+        With endpoint-only particle maps it is cast from the joint lineage's
+        scans and, for each robot that joined, the scans of its own filter
+        before it joined, along the ancestry of the particle it was paired
+        from and moved by that particle's transform (as `trajectory` reads
+        its path)."""
+        assert self.joint is not None
+        i = self.best() if particle is None else int(particle)
+        extra = []
+        if self.joint.endpoint_maps:
+            for r in self.robots.values():
+                if r.slot is None or r.lineage is None:
+                    continue
+                parent = int(self.joint.carried[f"{r.name}.parent"][i])
+                delta = self.joint.carried[f"{r.name}.delta"][i]
+                pre = r.lineage.inserts(parent)
+                if pre:
+                    poses = compose(delta, np.array([x.pose for x in pre]))
+                    key = (r.name, parent, np.asarray(delta, float).tobytes())
+                    extra.append(ScanPiece(r.laser, poses, np.array([x.ranges for x in pre]), key))
+        return self.joint.map_of(i, extra=extra, **dense)
 
     def trajectory(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """Best particle's path of robot `name` at its processed scans: in

@@ -17,14 +17,16 @@ shared tiles shared), `particle(i)` / `select` / `resample` /
 Modules: `params` (RBPFParams), `laser` (beam geometry), `grid` (tile pool,
 per-particle tables, copy on write), `raycast` (map update), `scan_matcher`
 (hill climbing, likelihood), `tile_memory` (the pool's memory, grown in
-place), `motion` (proposal), `resampling`, `lineage` (trajectories through
-resampling), `dense` (dense grids and the hooks), `pool_add` /
+place), `motion` (proposal), `resampling`, `lineage` (trajectories and scans through
+resampling), `full_map` (full maps cast from a lineage, for endpoint-only
+particle maps), `dense` (dense grids and the hooks), `pool_add` /
 `pool_transfer` (per-particle additions and moved maps, the multi-robot
 fusion: `add_grids` / `transfer`), `filter` (ParticleFilter).
 """
 
 from .dense import DenseGrid, fuse_grids, transform_grid
 from .filter import MapHandle, Particle, ParticleFilter, RobotSlot
+from .full_map import ScanPiece
 from .grid import TiledMaps
 from .laser import LaserGeometry
 from .params import RBPFParams
@@ -40,6 +42,7 @@ __all__ = [
     "ParticleFilter",
     "RBPFParams",
     "RobotSlot",
+    "ScanPiece",
     "TiledMaps",
     "fuse_grids",
     "low_variance_indices",

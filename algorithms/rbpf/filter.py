@@ -14,7 +14,9 @@ scan (GMapping's linear/angular update), the scan is processed:
 2. its log-weight grows by the scan likelihood at that pose;
 3. if Neff < resample_threshold * N, particles are drawn by low-variance
    resampling (maps are shared, not copied) and the log-weights reset;
-4. the scan is ray cast into each particle's map.
+4. the scan is ray cast into each particle's map (with `particle_maps:
+   endpoints` only its hits' end cells, and `map_of` casts full maps from a
+   particle's ancestry: README, "The RBPF engine's particle maps").
 The first scan into an empty map is only inserted.
 """
 
@@ -30,6 +32,7 @@ from mrslam.core.se2 import between
 from mrslam.core.streams import GridMap
 
 from .dense import DenseGrid
+from .full_map import FullMaps
 from .grid import TiledMaps
 from .laser import LaserGeometry
 from .lineage import Lineage
@@ -100,6 +103,7 @@ class ParticleFilter:
         self.cumulative = np.zeros(n)
         self.robots: list[RobotSlot] = []
         self.lineage = Lineage()
+        self._full = FullMaps(self.params, lambda robot: self.robots[robot].laser)
         self.last_neff = float(n)
         self.resamplings = 0
         self.last_match: MatchResult | None = None
@@ -137,12 +141,36 @@ class ParticleFilter:
         ancestry of `particle` (default: the best one)."""
         return self.lineage.path(self.best_particle() if particle is None else particle, robot)
 
-    def map_of(self, particle: int | None = None, crop: bool = True, region=None, endpoints: bool = True) -> DenseGrid:
-        """A particle's map (default: the best one's) as a dense grid; see
-        `TiledMaps.dense`."""
-        return self.maps.dense(
-            self.best_particle() if particle is None else particle, crop=crop, region=region, endpoints=endpoints
-        )
+    @property
+    def endpoint_maps(self) -> bool:
+        """Do the particles' maps hold endpoints only (`RBPFParams.particle_maps`)?"""
+        return self.params.particle_maps == "endpoints"
+
+    def map_of(
+        self, particle: int | None = None, crop: bool = True, region=None, endpoints: bool = True, extra=()
+    ) -> DenseGrid:
+        """A particle's (default: the best one's) full map as a dense grid,
+        see `TiledMaps.dense`: its own map, or with endpoint-only particle
+        maps one cast from its ancestry's scans (`full_map.FullMaps`), then the
+        `ScanPiece`s in `extra` (those only with endpoint-only maps)."""
+        i = self.best_particle() if particle is None else particle
+        if self.endpoint_maps:
+            return self._full.of(self.lineage, self.n, i, extra, crop=crop, region=region, endpoints=endpoints)
+        if extra:
+            raise ValueError("extra scans are cast only into maps built from a lineage (particle_maps: endpoints)")
+        return self.maps.dense(i, crop=crop, region=region, endpoints=endpoints)
+
+    @property
+    def scans_cast_for_maps(self) -> int:
+        """Scans cast to build full maps so far (endpoint-only particle maps)."""
+        return self._full.scans_cast
+
+    def map_note(self) -> str:
+        """ ", endpoint-only particle maps (K scans cast for full maps)", or
+        nothing for full particle maps (for a method's run notes)."""
+        if not self.endpoint_maps:
+            return ""
+        return f", endpoint-only particle maps ({self.scans_cast_for_maps} scans cast for full maps)"
 
     def grid_map(self, particle: int | None = None) -> GridMap:
         p = self.params
@@ -193,8 +221,9 @@ class ParticleFilter:
         """Process a scan of `robot` now: match, weight, resample, insert."""
         slot = self.robots[robot]
         r = slot.laser.check(ranges)
+        kept = r if self.endpoint_maps else None  # what a full map is built from
         if self.maps.slots_used == 0:  # nothing was ever mapped: nothing to match against
-            self.lineage.record(robot, t, slot.poses)
+            self.lineage.record(robot, t, slot.poses, kept)
             with self._phase("map_update"):
                 self._insert_into_empty(r, slot)
             slot.processed += 1
@@ -208,7 +237,7 @@ class ParticleFilter:
                 self.log_weights += m.log_likelihood
                 self.cumulative += m.log_likelihood
                 self.last_match = m
-        self.lineage.record(robot, t, slot.poses)
+        self.lineage.record(robot, t, slot.poses, kept)
         with self._phase("resampling"):
             self.resample()
         with self._phase("map_update"):
@@ -248,7 +277,12 @@ class ParticleFilter:
         slot = self.robots[robot]
         idx = np.arange(self.n) if particles is None else np.asarray(particles, dtype=np.int64)
         at = slot.poses[idx] if poses is None else np.asarray(poses, dtype=float).reshape(len(idx), 3)
-        self._insert(slot.laser.check(ranges), slot, at, idx)
+        r = slot.laser.check(ranges)
+        if self.endpoint_maps:
+            rows = np.full((self.n, 3), np.nan)
+            rows[idx] = at
+            self.lineage.record_scan(robot, rows, r)
+        self._insert(r, slot, at, idx)
 
     def _insert(self, r: np.ndarray, slot: RobotSlot, poses: np.ndarray, particles=None) -> None:
         p = self.params
@@ -267,6 +301,7 @@ class ParticleFilter:
             l_min=p.l_min,
             l_max=p.l_max,
             particles=particles,
+            endpoints_only=p.particle_maps == "endpoints",
         )
 
     def _insert_into_empty(self, r: np.ndarray, slot: RobotSlot) -> None:
@@ -281,4 +316,6 @@ class ParticleFilter:
         """Fusion hook: add the log-odds of `grid` (already in this filter's
         frame and cell lattice, e.g. from `transform_grid`) to every
         particle's map. Shared tiles stay shared."""
+        if self.endpoint_maps:
+            raise ValueError("add_map needs particle_maps: full (a lineage does not record added grids)")
         self.maps.add(grid, self.params.l_min, self.params.l_max)

@@ -270,6 +270,21 @@ class TiledMaps:
         self.tables = np.ascontiguousarray(self.tables[np.asarray(indices, dtype=np.intp)])
         self._recount()
 
+    def copy(self) -> TiledMaps:
+        """An independent copy with a pool of its own (deferred fills are
+        materialised first)."""
+        self.materialise_all()
+        used, top = self.slots_used, int(self.counters[FREE_TOP])
+        out = TiledMaps(self.n, self.resolution, self.tile_size, capacity=max(used, 1))
+        out.cells[:used] = self.cells[:used]
+        out.refcount[:used] = self.refcount[:used]
+        out.holds[:used] = self.holds[:used]
+        out.free[:top] = self.free[:top]
+        out.counters[:] = self.counters
+        out.tables = self.tables.copy()
+        out.tile_origin = self.tile_origin.copy()
+        return out
+
     def share(self, source: int) -> None:
         """Every particle takes the map of `source`."""
         self.select(np.full(self.n, source))

@@ -16,10 +16,11 @@ def sample_motion(poses: np.ndarray, increment, params: RBPFParams, rng: np.rand
     frame of the previous odometry pose), with one noise draw per particle.
 
     Standard deviations, as in GMapping's MotionModel::drawFromMotion:
-      along track   srr |dx| + srt |dtheta| + sxy |dy|
-      across track  srr |dy| + srt |dtheta| + sxy |dx|
-      heading       stt |dtheta| + str sqrt(dx^2 + dy^2)
-    with sxy = sideways_ratio * srr."""
+      along track   srr |dx| + str |dtheta| + sxy |dy|
+      across track  srr |dy| + str |dtheta| + sxy |dx|
+      heading       stt |dtheta| + srt sqrt(dx^2 + dy^2)
+    with sxy = sideways_ratio * srr (srr trans_per_trans, str trans_per_rot,
+    srt rot_per_trans, stt rot_per_rot: GMapping's names, as its code uses them)."""
     dx, dy, dth = (float(v) for v in increment)
     p = params
     sxy = p.sideways_ratio * p.trans_per_trans

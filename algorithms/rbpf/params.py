@@ -25,8 +25,8 @@ class RBPFParams:
 
     # Proposal: odometry motion model, standard deviations per unit motion.
     trans_per_trans: float = 0.1  # -srr [m/m]
-    trans_per_rot: float = 0.1  # -srt [m/rad]
-    rot_per_trans: float = 0.1  # -str [rad/m]
+    trans_per_rot: float = 0.1  # -str [m/rad] (GMapping's drawFromMotion scales translation noise by |dtheta| with str
+    rot_per_trans: float = 0.1  # -srt [rad/m] ... and heading noise by the distance with srt)
     rot_per_rot: float = 0.1  # -stt [rad/rad]
     sideways_ratio: float = 0.3  # cross-track error as a fraction of -srr (GMapping's sxy)
 
@@ -59,6 +59,11 @@ class RBPFParams:
     l_min: float = -20.0
     l_max: float = 20.0
     occupied_threshold: float = 0.0  # log-odds above which a cell is a wall
+    # What each particle's map holds: "full" (every beam's free cells and its
+    # end cell) or "endpoints" (only the end cells of hits, as GMapping's ROS
+    # wrapper keeps them; full maps are then cast from a particle's ancestry
+    # when asked for). README, "The RBPF engine's particle maps".
+    particle_maps: str = "full"
 
     # Best particle: highest accumulated log-likelihood of its lineage
     # (GMapping's weightSum), or highest current weight.
@@ -71,6 +76,8 @@ class RBPFParams:
             raise ValueError(f"tile_size must be a power of 2 >= 4, got {self.tile_size}")
         if not self.resolution > 0:
             raise ValueError(f"resolution must be > 0, got {self.resolution}")
+        if self.particle_maps not in ("full", "endpoints"):
+            raise ValueError(f"particle_maps must be 'full' or 'endpoints', got {self.particle_maps!r}")
         if self.best_by not in ("cumulative", "weight"):
             raise ValueError(f"best_by must be 'cumulative' or 'weight', got {self.best_by!r}")
         if not (self.l_min < 0 < self.l_max and self.l_free < 0 < self.l_occ):

@@ -148,9 +148,11 @@ def _integrate(
     l_min,
     l_max,
     start,
+    endpoints_only,
 ):
     """Ray cast particles[start:]; returns where it stopped (the pool is
-    short of free tiles)."""
+    short of free tiles). With `endpoints_only` only the end cells of hits
+    are written (the particle maps GMapping's ROS wrapper keeps)."""
     n_beams = ranges.shape[0]
     mask = (1 << shift) - 1
     cap = cells.shape[0]
@@ -209,6 +211,12 @@ def _integrate(
             # The line reaches (x1, y1) after exactly max(dx, -dy) steps; the
             # cells before it become freer, then the end cell (a hit) more occupied.
             steps = dx if dx > -dy else -dy
+            if endpoints_only:
+                if kind[b] != 1:
+                    continue
+                steps = 0
+                cx = x1
+                cy = y1
             for _ in range(steps):
                 jx = (cx >> shift) - tx0
                 jy = (cy >> shift) - ty0
@@ -288,6 +296,7 @@ def integrate_scan(
     l_min: float,
     l_max: float,
     particles=None,
+    endpoints_only: bool = False,
 ) -> None:
     """Insert one scan into the maps of `particles` (default 0 .. len(poses) - 1),
     particle particles[k] seen from poses[k]. Beams at or beyond `usable_range` (and beams with
@@ -356,6 +365,7 @@ def integrate_scan(
             q(l_min),
             q(l_max),
             start,
+            bool(endpoints_only),
         )
         if start < len(poses):
             # The kernel stopped before a particle whose rays might need more

@@ -10,7 +10,8 @@ from mrslam.algorithms.rbpf import RBPFParams
 
 from helpers.rbpf_world import room_run
 
-PARAMS = RBPFParams(particles=6, linear_update=0.3, angular_update=0.3)
+# Full particle maps: the pool tests count the tiles dense maps share.
+PARAMS = RBPFParams(particles=6, linear_update=0.3, angular_update=0.3, particle_maps="full")
 MU = np.array([0.8, -0.4, 2.4])  # robot b's start frame in robot a's
 
 
