@@ -101,3 +101,8 @@ def test_the_joint_map_carries_the_scans_a_robot_took_before_it_joined():
     # robot2's 40 readings before it joined are in the joint map (hit counts
     # saturate at 7 a cell, hence less than the 90 / 50 readings)
     assert maps["endpoints"].hits.sum() > 1.3 * own.hits.sum()
+
+
+def test_the_kind_of_particle_map_is_checked():
+    with pytest.raises(ValueError, match="particle_maps must be 'full' or 'endpoints'"):
+        RBPFParams(particle_maps="hits")

@@ -75,6 +75,13 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def rss_now_mb() -> float:
+    """Resident now (VmRSS), not the high-water mark."""
+    with open("/proc/self/status") as f:
+        kb = next(int(line.split()[1]) for line in f if line.startswith("VmRSS:"))
+    return kb / 1024.0
+
+
 # ---------------------------------------------------------------- one run (child process)
 
 
@@ -168,6 +175,7 @@ def run_one(
         write_noisy_log(write_log / f"{name}-noisy-seed{seed}.log.gz", fl, odom, params, LOGS[name], seed)
     warm_up(laser)
     rss_ready = peak_rss_mb()
+    rss_before = rss_now_mb()
     timer = PhaseTimer()
     pf = ParticleFilter(parse_params({"particles": particles} | dict(extra or {})), laser, seed=seed, timer=timer)
     load0 = os.getloadavg()[0]
@@ -190,6 +198,7 @@ def run_one(
         "scans_per_s": len(rows) / wall,
         "peak_rss_mb": peak_rss_mb(),
         "rss_ready_mb": rss_ready,
+        "rss_before_mb": rss_before,
         "map_tiles_mb": pf.maps.unique_bytes() / 1e6,
         "map_unshared_mb": pf.maps.unshared_bytes() / 1e6,
         "ate_m": ate(est, reference[rows]),
