@@ -82,6 +82,7 @@ from mrslam.core.streams import (
 from .atomic import atomic_file
 from .cdr_columns import columns_from_messages, decode_columns
 from .errors import DataError, FormatError, MissingFileError
+from .registry import NAME_RE
 
 MSG_DIR = Path(__file__).resolve().parent / "msg"
 CUSTOM_TYPES = (
@@ -97,6 +98,9 @@ TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 PATH = "nav_msgs/msg/Path"
 MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
 METADATA_NAME = "dataset"
+# The most a chunk may claim to hold uncompressed (files written here chunk at
+# 1 MiB; one map message may be a few MB): zstd reserves what the record claims.
+MAX_CHUNK_BYTES = 1 << 30
 GROUND_TRUTH_PATH = "/{robot}/ground_truth_path"
 # Viewer topics hold at most one pose per this interval of their stream:
 # no faster than the odometry, which keeps the files small, and fast enough
@@ -437,6 +441,8 @@ def _write_dataset_frames(out: _McapOut, ds: Dataset, t0: float) -> None:
 def write_dataset(path: str | Path, ds: Dataset) -> Path:
     """Write `ds` as the canonical MCAP file at `path`, atomically."""
     path = Path(path)
+    if not NAME_RE.match(ds.name):
+        raise ValueError(f"dataset name {ds.name!r}: want lower-case letters, digits and _")
     store = typestore()
     with atomic_file(path) as tmp, open(tmp, "wb") as f:
         out = _McapOut(f, store)
@@ -696,6 +702,9 @@ class _Scanner:
         (claimed,) = struct.unpack_from("<Q", body, 32 + len(chunk.compression.encode()))
         if claimed != len(chunk.data):
             self.fail(f"{where}: claims {claimed} compressed bytes, holds {len(chunk.data)}")
+        if chunk.uncompressed_size > MAX_CHUNK_BYTES:
+            # zstd would make room for what the record claims before reading a byte
+            self.fail(f"{where}: claims {chunk.uncompressed_size} bytes uncompressed, over the {MAX_CHUNK_BYTES} read")
         try:
             if chunk.compression == "zstd":
                 data = zstandard.decompress(chunk.data, chunk.uncompressed_size)
@@ -989,8 +998,12 @@ def read_dataset(path: str | Path) -> Dataset:
     except ValueError as exc:
         raise FormatError(path, f"/world: inconsistent message ({exc})") from None
     ds_meta = {k: v for k, v in meta.items() if k not in ("name", "robots")}
+    name = meta.get("name", path.stem)
+    if not NAME_RE.match(name):
+        # the name becomes part of output paths (the report's figures): checked on read as on write
+        raise FormatError(path, f"the 'dataset' metadata names the dataset {name!r}: want a-z, 0-9 and _")
     return Dataset(
-        name=meta.get("name", path.stem),
+        name=name,
         robots=robot_streams,
         landmark_map=landmark_map,
         grid_map=grid_map,

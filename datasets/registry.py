@@ -9,6 +9,7 @@ workflow configuration, else `data/` in the repository.
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 import re
 import shutil
@@ -129,8 +130,26 @@ def load_yaml(path: Path) -> tuple[dict, str]:
     return data, text
 
 
+def _non_finite(value, key_path: list) -> list | None:
+    """The key path of the first NaN or infinity in `value`, or None."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return key_path
+    items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, list) else ()
+    for k, v in items:
+        found = _non_finite(v, key_path + [k])
+        if found is not None:
+            return found
+    return None
+
+
 def validate(data: dict, schema: dict, path: Path, text: str) -> None:
-    """Validate against a JSON schema; the first error names the key."""
+    """Validate against a JSON schema; the first error names the key. A
+    NaN or infinity (YAML's .nan, .inf) is refused wherever it stands: no
+    check downstream would see it for what it is."""
+    bad = _non_finite(data, [])
+    if bad is not None:
+        key = ".".join(str(k) for k in bad) or "<top level>"
+        raise ConfigError(path, f"key {key!r}: {_dig(data, bad)} is not a finite number", line=yaml_line(text, bad))
     validator = jsonschema.Draft202012Validator(schema)
     errors = sorted(validator.iter_errors(data), key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))))
     if not errors:
@@ -150,6 +169,12 @@ def validate(data: dict, schema: dict, path: Path, text: str) -> None:
     else:
         problem = f"key {key!r}: {err.message}"
     raise ConfigError(path, problem, line=yaml_line(text, key_path))
+
+
+def _dig(data, key_path: list):
+    for k in key_path:
+        data = data[k]
+    return data
 
 
 _SCHEMA_CACHE: dict[Path, dict] = {}

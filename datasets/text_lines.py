@@ -30,6 +30,10 @@ ON_ERROR = ("strict", "skip")
 TRUNCATED = "; the file ends inside this line (truncated)"
 
 _GZIP_MAGIC = b"\x1f\x8b"
+# Bounds on what a text input may expand to (README, "Bad input"): a log
+# line of a thousand beams is about 10 kB, the largest log here 0.2 GB.
+MAX_LINE_CHARS = 1 << 20
+MAX_TOTAL_CHARS = 16 << 30
 
 
 # ---------------------------------------------------------------- lines
@@ -57,9 +61,15 @@ def iter_lines(path: str | Path) -> Iterator[tuple[int, str]]:
     if not path.is_file():
         raise MissingFileError(path, "not a regular file")
     with _open_text(path) as f:
-        lineno = 0
+        lineno = total = 0
         try:
-            for lineno, text in enumerate(f, 1):
+            while text := f.readline(MAX_LINE_CHARS + 1):
+                lineno += 1
+                total += len(text)
+                if len(text) > MAX_LINE_CHARS:
+                    raise FormatError(path, f"line longer than {MAX_LINE_CHARS} characters", line=lineno)
+                if total > MAX_TOTAL_CHARS:
+                    raise FormatError(path, f"input over {MAX_TOTAL_CHARS} characters (decompressed)", line=lineno)
                 yield lineno, text
         except (EOFError, gzip.BadGzipFile, zlib.error) as exc:
             raise FormatError(

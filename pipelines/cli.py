@@ -232,9 +232,16 @@ def _shared_datasets(mcaps) -> dict:
 
 
 def cmd_run(args) -> None:
+    from mrslam.datasets.registry import NAME_RE
     from mrslam.pipelines.methods import load_method
     from mrslam.pipelines.run_stage import run
 
+    # as the workflow refuses them: a name becomes part of paths, seed k runs on realisation k >= 1
+    if not NAME_RE.match(args.method):
+        raise ConfigError("--method", f"{args.method!r} is not a method name: use lower-case letters, digits and _")
+    bad = next((s for s in args.seed if s < 1), None)
+    if bad is not None:
+        raise ConfigError("--seed", f"{bad} is not a seed >= 1")
     cfg = _json_option("--method-config", args.method_config, dict, "a JSON object {module, params}")
     if not isinstance(cfg.get("params", {}), dict):
         raise ConfigError("--method-config", f"key 'params': expected a JSON object, got {cfg['params']!r}")

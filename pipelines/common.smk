@@ -13,6 +13,7 @@ from snakemake.utils import update_config
 
 from mrslam.datasets import registry
 from mrslam.pipelines.cli import configure_logging
+from mrslam.pipelines.config_files import refuse_templates
 from mrslam.pipelines.code_digest import dataset_digest, stage_digests
 from mrslam.pipelines import methods, progress, results_lock, sensitivity
 from mrslam.pipelines.chunk import chunk_label, seed_chunks
@@ -120,6 +121,7 @@ def _checked_config():
     pipelines/config.schema.yaml: one line naming the key on a problem."""
     try:
         configure_logging()
+        refuse_templates(workflow.configfiles)
         _narrow(config)
         schema = registry.schema(
             Path(workflow.basedir) / "pipelines" / "config.schema.yaml"

@@ -135,8 +135,11 @@ def acquire(results_dir: str | os.PathLike) -> None:
             return
         # closed on exec (O_CLOEXEC, as Python does by default, PEP 446): a job
         # still running after Snakemake is killed must not keep the folder held
-        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+        # never through a symbolic link: it could name any file the run may write
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC | os.O_NOFOLLOW, 0o644)
     except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise ConfigError(shown, f"the lock file {path} is a symbolic link; remove it") from None
         raise ConfigError(shown, f"cannot open the lock file {path}: {exc.strerror or exc}") from None
     try:
         for attempt in range(_RETRIES):
@@ -184,9 +187,13 @@ def holder(results_dir: str | os.PathLike) -> dict | None:
             return dict(_HELD[key][1])
         # read-only and shared: no write permission needed, and over NFS (where
         # flock is emulated with byte-range locks) a shared lock needs only read access
-        fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
+        fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC | os.O_NOFOLLOW)
     except (FileNotFoundError, NotADirectoryError):
         return None
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise ConfigError(_shown(results_dir), f"the lock file {path} is a symbolic link; remove it") from None
+        raise
     try:
         if _try_lock(fd, fcntl.LOCK_SH):
             fcntl.flock(fd, fcntl.LOCK_UN)
@@ -328,6 +335,9 @@ def main(argv: list[str] | None = None) -> int:
     for folder in argv[1:] or configured_results():
         try:
             info = holder(folder)
+        except ConfigError as exc:
+            log.error("%s", exc)
+            return 1
         except OSError as exc:
             log.error("%s: cannot check the lock: %s", _shown(folder), exc.strerror or exc)
             return 1

@@ -146,3 +146,26 @@ def test_messages_go_through_logging_not_prints_to_stderr():
 def _handler_line() -> int:
     text = (REPO / "pipelines" / "cli.py").read_text().splitlines()
     return next(i for i, line in enumerate(text, 1) if "sys.stderr.write(self.format(record)" in line)
+
+
+@pytest.mark.parametrize(
+    "method, seed, message",
+    [
+        ("odometry", "0", "error: --seed: 0 is not a seed >= 1"),
+        ("odometry", "-3", "error: --seed: -3 is not a seed >= 1"),
+        ("../x", "1", "error: --method: '../x' is not a method name"),
+    ],
+)
+def test_the_command_line_refuses_what_the_workflow_refuses(tmp_path, method, seed, message):
+    out = _mrslam(
+        "run",
+        "--method", method,
+        "--method-config", '{"module": "odometry_method", "params": {}}',
+        "--seed", seed,
+        "--mcap", str(tmp_path / "r1.mcap"),
+        "--out-dir", str(tmp_path / "out"),
+    )  # fmt: skip
+    assert out.returncode == 2
+    assert [ln for ln in out.stderr.splitlines() if ln.strip()] == [out.stderr.strip()]
+    assert out.stderr.startswith(message), out.stderr
+    assert not (tmp_path / "out").exists()

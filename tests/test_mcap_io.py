@@ -188,6 +188,28 @@ def test_metadata_record_is_readable_without_decoding(tmp_path):
     assert any(m.name == "dataset" for m in make_reader(buf).iter_metadata())
 
 
+def test_a_dataset_name_that_could_leave_the_results_folder_is_refused_on_write_and_on_read(tmp_path, monkeypatch):
+    import dataclasses
+    import re
+
+    bad = dataclasses.replace(toy_dataset(), name="../outside")
+    with pytest.raises(ValueError, match="lower-case letters"):
+        mcap_io.write_dataset(tmp_path / "bad.mcap", bad)
+    with monkeypatch.context() as m:  # a file written by some other tool
+        m.setattr(mcap_io, "NAME_RE", re.compile(".*"))
+        path = mcap_io.write_dataset(tmp_path / "bad.mcap", bad)
+    with pytest.raises(FormatError, match="names the dataset '../outside'"):
+        mcap_io.read_dataset(path)
+
+
+def test_a_chunk_claiming_more_than_the_limit_uncompressed_is_refused(tmp_path, monkeypatch):
+    path = mcap_io.write_dataset(tmp_path / "toy.mcap", toy_dataset())
+    monkeypatch.setattr(mcap_io, "MAX_CHUNK_BYTES", 64)
+    claims = r"toy\.mcap: chunk at byte \d+: claims \d+ bytes uncompressed, over the 64 read"
+    with pytest.raises(FormatError, match=claims):
+        mcap_io.read_dataset(path)
+
+
 def test_columnar_fast_path_agrees_with_per_message_decoding(tmp_path):
     from mrslam.datasets.cdr_columns import columns_from_messages, decode_columns
 

@@ -56,6 +56,10 @@ def test_real_files_match_their_recorded_checksums(data_root):
         (lambda d: d["protocol"].update(splitt={}), "protocol.splitt"),
         (lambda d: d["files"][0].pop("sha256"), "files.0.sha256"),
         (lambda d: d.update(name="Mini"), "name"),
+        # paths stay inside the data root
+        (lambda d: d["files"][0].update(path="../outside.log"), "files.0.path"),
+        (lambda d: d["files"][0].update(path="radish/../../outside.log"), "files.0.path"),
+        (lambda d: d["files"][0].update(path="./radish/mini.log"), "files.0.path"),
     ],
 )
 def test_bad_dataset_yaml_names_the_key(tmp_path, mutate, key):
@@ -66,6 +70,17 @@ def test_bad_dataset_yaml_names_the_key(tmp_path, mutate, key):
         registry.load_entry("mini", reg)
     assert key in str(err.value)
     assert "dataset.yaml" in str(err.value)
+
+
+@pytest.mark.parametrize("value", [".nan", ".inf", "-.inf"])
+def test_a_nan_or_infinity_is_refused_where_a_number_is_expected(tmp_path, value):
+    reg = write_entry(tmp_path, GOOD)
+    path = reg / "mini" / "dataset.yaml"
+    text = path.read_text().replace("segments: 2", f"segments: {value}")
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=r"key 'protocol.split.segments': .* is not a finite number") as err:
+        registry.load_entry("mini", reg)
+    assert text.splitlines()[err.value.line - 1].strip().startswith("segments:")
 
 
 def test_bad_dataset_yaml_error_points_at_the_line(tmp_path):

@@ -103,6 +103,19 @@ def test_acquire_twice_in_one_process_is_a_no_op(tmp_path):
     assert results_lock.holder(res) is None
 
 
+def test_a_lock_file_that_is_a_symbolic_link_is_refused_and_its_target_untouched(tmp_path):
+    target = tmp_path / "precious.txt"
+    target.write_text("keep me\n")
+    results = tmp_path / "results"
+    results.mkdir()
+    (results / results_lock.LOCK_NAME).symlink_to(target)
+    with pytest.raises(ConfigError, match="is a symbolic link; remove it"):
+        results_lock.acquire(results)
+    with pytest.raises(ConfigError, match="is a symbolic link"):
+        results_lock.holder(results)
+    assert target.read_text() == "keep me\n"
+
+
 def test_a_live_holder_refuses_and_a_killed_one_frees(tmp_path, child):
     res = tmp_path / "res"
     info = results_lock.holder(res)

@@ -9,6 +9,7 @@ from collections import Counter
 import numpy as np
 import pytest
 
+from mrslam.datasets import text_lines
 from mrslam.datasets.errors import FormatError, MissingFileError
 from mrslam.datasets.text_lines import (
     TRUNCATED,
@@ -46,6 +47,19 @@ def test_truncated_gzip_names_the_last_complete_line(tmp_path):
     path.write_bytes(data[: len(data) // 2])
     with pytest.raises(FormatError, match=r"cut\.log\.gz: gzip data is truncated or corrupt after line \d+"):
         list(iter_lines(path))
+
+
+def test_what_decompression_makes_of_an_input_is_bounded(tmp_path, monkeypatch):
+    long_line = tmp_path / "long.log.gz"
+    long_line.write_bytes(gzip.compress(b"FLASER " + b"1.0 " * 100_000 + b"\n"))
+    monkeypatch.setattr(text_lines, "MAX_LINE_CHARS", 1000)
+    with pytest.raises(FormatError, match=r"long\.log\.gz:1: line longer than 1000 characters"):
+        list(iter_lines(long_line))
+    many = tmp_path / "many.log.gz"
+    many.write_bytes(gzip.compress(b"ODOM 0 0 0\n" * 100_000))  # 1.1 MB from 2 kB
+    monkeypatch.setattr(text_lines, "MAX_TOTAL_CHARS", 50_000)
+    with pytest.raises(FormatError, match=r"many\.log\.gz:4546: input over 50000 characters \(decompressed\)"):
+        list(iter_lines(many))
 
 
 def test_missing_file_and_folder_are_missing_file_errors(tmp_path):

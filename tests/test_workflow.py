@@ -226,6 +226,7 @@ def test_interrupted_run_resumes_to_the_same_metrics(first_run):
         ({"methods": {"odometry": {"module": "no_such_module"}}}, "methods.odometry.module"),
         ({"datasets": ["../etc"]}, "datasets"),
         ({"seeds": [0]}, "seeds"),
+        ({"__use_yte__": True}, "__use_yte__"),
         (
             {
                 "sensitivity": {

@@ -48,7 +48,8 @@ properties:
       properties:
         path:
           type: string
-          pattern: "^[A-Za-z0-9_.-]+(/[A-Za-z0-9_.-]+)*$"
+          # relative, inside the data root: no '.' or '..' segment
+          pattern: "^(?!(.*/)?\\.\\.?(/|$))[A-Za-z0-9_.-]+(/[A-Za-z0-9_.-]+)*$"
         sha256: {type: string, pattern: "^[0-9a-f]{64}$"}
         url: {type: string, pattern: "^https?://"}
   protocol:
