@@ -152,6 +152,11 @@ def _checked_start():
                 "no datasets: name some under 'datasets' (or a 'sensitivity' study)",
             )
         methods.validate(config["methods"], registry.list_datasets())
+        results = Path(config.get("results", "results"))
+        if results.exists() and not results.is_dir():
+            raise DataError(
+                None, f"key 'results': {results} exists and is not a folder"
+            )
         for pair in config.get("comparisons", []):
             registry.check_name(pair[0], "method")
             registry.check_name(pair[1], "method")

@@ -111,8 +111,9 @@ rule convert:
 
 rule conversion_summary:
     input:
-        # realisation 1 describes each dataset (the others differ only in noise)
-        expand(f"{RESULTS}/mcap/{{dataset}}/r1.mcap", dataset=AVAILABLE),
+        # one realisation describes each dataset (the others differ only in
+        # noise): the first seed's, which exists whatever seeds are run
+        [seed_mcap(d, min(SEEDS)) for d in AVAILABLE],
     output:
         f"{RESULTS}/mcap/summary.md",
     log:

@@ -260,7 +260,7 @@ def _rpe_per_robot(delta: float, unit: str) -> Callable[[RunView], dict]:
 
     def per_robot(v: RunView) -> dict:
         if key not in v.shared:
-            v.shared[key] = {r: one(v.pairs[r]) for r in v.robots}
+            v.shared[key] = {r: one(pair) for r, pair in v.pairs.items()}
         return v.shared[key]
 
     return per_robot
@@ -268,7 +268,12 @@ def _rpe_per_robot(delta: float, unit: str) -> Callable[[RunView], dict]:
 
 def _rpe(delta: float, unit: str) -> Callable[[RunView], object]:
     per_robot = _rpe_per_robot(delta, unit)
-    return lambda v: _mean_or_none(list(per_robot(v).values()))
+
+    def mean(v: RunView):
+        v.all_usable()
+        return _mean_or_none(list(per_robot(v).values()))
+
+    return mean
 
 
 def _rpe_robots(delta: float, unit: str) -> Callable[[RunView], dict]:
@@ -283,13 +288,18 @@ def _subteams(v: RunView) -> dict:
     return {
         SUBSET_SEP.join(s): tm.ape_team_rmse({r: v.pairs[r] for r in s})
         for k in range(2, len(v.robots))
-        for s in itertools.combinations(v.robots, k)
+        for s in itertools.combinations(v.pairs, k)
     }
 
 
 @once
 def _per_robot_ape(v: RunView) -> dict:
-    return {r: tm.ape_per_robot(v.pairs[r]) for r in v.robots}
+    return {r: tm.ape_per_robot(pair) for r, pair in v.pairs.items()}
+
+
+def _per_robot_ape_or_why(v: RunView) -> dict:
+    """`_per_robot_ape`, and why for each robot whose estimate cannot be evaluated."""
+    return _per_robot_ape(v) | {r: Unavailable(why) for r, why in v.unusable.items()}
 
 
 @once
@@ -405,7 +415,7 @@ METRICS: tuple[Metric, ...] = (
         "trajectory",
         "m",
         "APE RMSE, each robot aligned on its own, mean over robots",
-        lambda v: float(np.mean(list(_per_robot_ape(v).values()))),
+        lambda v: v.all_usable() or float(np.mean(list(_per_robot_ape(v).values()))),
         needs=(GROUND_TRUTH,),
         label="APE per robot",
         per_robot=True,
@@ -417,7 +427,7 @@ METRICS: tuple[Metric, ...] = (
         "trajectory",
         "m",
         "APE RMSE of one robot aligned on its own",
-        _per_robot_ape,
+        _per_robot_ape_or_why,
         applies=(GROUND_TRUTH,),
     ),
     Metric(
@@ -658,14 +668,19 @@ def evaluate(view: RunView) -> tuple[dict, dict]:
         if why is None:
             try:
                 value = m.compute(view)
-            except Unavailable as exc:
+            except (Unavailable, tm.EvaluationError) as exc:
                 why = str(exc)
         if why is not None:
+            if m.family and m.key in metrics:
+                continue  # its summary metric stands, with its own reason
             metrics[m.key] = None
             unavailable[m.key] = why
         elif m.family:
-            assert isinstance(value, dict)  # a family's compute gives {placeholder value: value}
-            metrics |= {f"{m.key}.{k}": x for k, x in value.items()}
+            assert isinstance(value, dict)  # a family's compute gives {placeholder value: value or Unavailable}
+            for k, x in value.items():
+                metrics[f"{m.key}.{k}"] = None if isinstance(x, Unavailable) else x
+                if isinstance(x, Unavailable):
+                    unavailable[f"{m.key}.{k}"] = str(x)
         elif value is not ABSENT:
             metrics[m.key] = value
     return metrics, unavailable

@@ -36,9 +36,35 @@ class RunView:
         return sorted(set(self.estimate) & set(self.references), key=robot_number)
 
     @cached_property
+    def _associated(self) -> tuple[dict, dict[str, str]]:
+        pairs, unusable = {}, {}
+        for r in self.robots:
+            try:
+                pair = tm.associate(self.references[r], self.estimate[r])
+                tm.check_usable(pair)
+            except tm.EvaluationError as exc:
+                unusable[r] = str(exc)
+            else:
+                pairs[r] = pair
+        return pairs, unusable
+
+    @property
     def pairs(self) -> dict:
-        """Robot -> its estimate associated in time with its ground truth."""
-        return {r: tm.associate(self.references[r], self.estimate[r]) for r in self.robots}
+        """Robot -> its estimate associated in time with its ground truth,
+        for the robots where that gives poses to align (`unusable`: the others)."""
+        return self._associated[0]
+
+    @property
+    def unusable(self) -> dict[str, str]:
+        """Robot -> why its estimate cannot be evaluated against its ground truth."""
+        return self._associated[1]
+
+    def all_usable(self) -> None:
+        """EvaluationError naming the first robot whose estimate cannot be
+        evaluated: a metric over all robots is then not what it says."""
+        if self.unusable:
+            robot, why = next(iter(self.unusable.items()))
+            raise tm.EvaluationError(f"{robot}: {why}")
 
     @property
     def common_frame(self) -> bool:
@@ -47,6 +73,7 @@ class RunView:
     @cached_property
     def team(self) -> tuple[float, dict[str, float], tm.Alignment]:
         """APE of the robots in one frame under one alignment (`ape_team`)."""
+        self.all_usable()
         return tm.ape_team(self.pairs)
 
     @cached_property

@@ -60,6 +60,19 @@ def associate(ref: Poses, est: Poses, max_diff: float = MAX_TIME_DIFF):
     return r, e
 
 
+def check_usable(pair) -> None:
+    """EvaluationError unless an associated (reference, estimate) pair can
+    be aligned: two poses or more, every one finite."""
+    r, e = pair
+    if r.num_poses < 2:
+        raise EvaluationError("fewer than 2 associated poses: cannot align")
+    for what, traj in (("estimate", e), ("ground truth", r)):
+        bad = ~np.isfinite(np.column_stack([traj.positions_xyz, traj.orientations_quat_wxyz])).all(axis=1)
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise EvaluationError(f"the {what} pose at t={traj.timestamps[k]:.3f} s is not finite: cannot align")
+
+
 @dataclass
 class Alignment:
     rotation: float

@@ -170,3 +170,24 @@ def test_claims_name_declared_metrics_only(tmp_path):
     broken.write_text(text)
     with pytest.raises(ValueError, match=r"'howard\.team_ape_rsme' names no metric"):
         claims.load_claims(broken)
+
+
+def _with_estimate(v: RunView, robot: str, poses: Poses) -> RunView:
+    return RunView(info=v.info, dataset=v.dataset, estimate=v.estimate | {robot: poses})
+
+
+@pytest.mark.parametrize(
+    "damage, reason",
+    [
+        (lambda p: Poses(t=p.t[:1] + 1e6, pose=p.pose[:1]), "no estimate timestamps within"),
+        (lambda p: Poses(t=p.t[:1], pose=p.pose[:1]), "fewer than 2 associated poses"),
+        (lambda p: Poses(t=p.t, pose=np.where(np.arange(len(p.t))[:, None] == 3, np.nan, p.pose)), "not finite"),
+    ],
+)
+def test_a_trajectory_that_cannot_be_evaluated_makes_its_metrics_unavailable_with_the_reason(damage, reason):
+    v = view()
+    v = _with_estimate(v, "robot2", damage(v.estimate["robot2"]))
+    metrics, unavailable = reg.evaluate(v)
+    for key in ("team_ape_rmse", "ape_rmse.robot2"):
+        assert metrics[key] is None and reason in unavailable[key], (key, unavailable.get(key))
+    assert metrics["ape_rmse.robot1"] == pytest.approx(0.0, abs=1e-9)  # the other robot still counts

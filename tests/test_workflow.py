@@ -262,6 +262,15 @@ def test_bad_configuration_fails_at_start_naming_the_key(tmp_path, changes, mess
     assert not (tmp_path / "r").exists()
 
 
+def test_a_results_folder_that_is_a_file_is_one_line_even_on_a_dry_run(tmp_path):
+    (tmp_path / "r").write_text("not a folder\n")
+    out = snakemake(config_file(tmp_path, tmp_path / "r"), "-n", check=False)
+    errors = [ln for ln in (out.stdout + out.stderr).splitlines() if ln.startswith("error: ")]
+    assert out.returncode != 0 and "Traceback" not in out.stderr
+    assert len(errors) == 1 and "key 'results':" in errors[0] and "is not a folder" in errors[0], errors
+    assert (tmp_path / "r").read_text() == "not a folder\n"
+
+
 def planned_runs(tmp_path, *config, cfg: Path | None = None) -> tuple[set[str], str]:
     """The runs (dataset/method/seed) a dry run plans with `--config
     *config`, on `cfg` or else the default configuration, and its output."""
@@ -292,6 +301,12 @@ def test_config_narrows_the_default_matrix(tmp_path, config):
     runs, text = planned_runs(tmp_path, *config)
     assert runs == {f"vicon_lab/{m}/{s}" for m in ("hybrid_literal", "howard") for s in (1, 2)}
     assert '"merge_confirmations": 0' in text and '"init": "encounter"' in text
+
+
+def test_a_matrix_without_seed_1_plans_its_summary_from_its_own_realisation(tmp_path):
+    runs, text = planned_runs(tmp_path, "datasets=vicon_lab", "methods=odometry", "seeds=2,3")
+    assert runs == {"vicon_lab/odometry/2", "vicon_lab/odometry/3"}
+    assert "mcap/vicon_lab/r2.mcap" in text and "mcap/vicon_lab/r1.mcap" not in text
 
 
 def test_claim_seeds_follow_the_seeds_unless_given(tmp_path):
