@@ -707,6 +707,10 @@ class _Scanner:
             self.fail(f"{where}: claims {chunk.uncompressed_size} bytes uncompressed, over the {MAX_CHUNK_BYTES} read")
         try:
             if chunk.compression == "zstd":
+                # zstd sizes its output by the frame's own header where it has one
+                framed = zstandard.frame_content_size(chunk.data)
+                if framed > chunk.uncompressed_size:
+                    self.fail(f"{where}: its zstd frame declares {framed} bytes, the record {chunk.uncompressed_size}")
                 data = zstandard.decompress(chunk.data, chunk.uncompressed_size)
             elif chunk.compression == "":
                 data = chunk.data

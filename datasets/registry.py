@@ -26,7 +26,7 @@ from .errors import ChecksumError, ConfigError, MissingFileError
 REGISTRY_DIR = Path(__file__).resolve().parent
 REPO_DIR = REGISTRY_DIR.parent
 SCHEMA_PATH = REGISTRY_DIR / "schema" / "dataset.schema.yaml"
-NAME_RE = re.compile(r"^[a-z][a-z0-9_]{0,39}$")
+NAME_RE = re.compile(r"^[a-z][a-z0-9_]{0,39}\Z")  # \Z: no newline after it either
 ENV_DATA_ROOT = "MRSLAM_DATA_ROOT"
 
 

@@ -63,10 +63,10 @@ def iter_lines(path: str | Path) -> Iterator[tuple[int, str]]:
     with _open_text(path) as f:
         lineno = total = 0
         try:
-            while text := f.readline(MAX_LINE_CHARS + 1):
+            while text := f.readline(MAX_LINE_CHARS + 2):  # room for the line end
                 lineno += 1
                 total += len(text)
-                if len(text) > MAX_LINE_CHARS:
+                if len(text.rstrip("\r\n")) > MAX_LINE_CHARS:
                     raise FormatError(path, f"line longer than {MAX_LINE_CHARS} characters", line=lineno)
                 if total > MAX_TOTAL_CHARS:
                     raise FormatError(path, f"input over {MAX_TOTAL_CHARS} characters (decompressed)", line=lineno)

@@ -130,6 +130,8 @@ def acquire(results_dir: str | os.PathLike) -> None:
     path = lock_path(results_dir)
     try:
         os.makedirs(results_dir, exist_ok=True)
+        if os.path.islink(path):
+            raise ConfigError(shown, f"the lock file {path} is a symbolic link; remove it")
         key = os.path.realpath(path)
         if key in _HELD:
             return
@@ -142,6 +144,8 @@ def acquire(results_dir: str | os.PathLike) -> None:
             raise ConfigError(shown, f"the lock file {path} is a symbolic link; remove it") from None
         raise ConfigError(shown, f"cannot open the lock file {path}: {exc.strerror or exc}") from None
     try:
+        if os.fstat(fd).st_nlink > 1:  # a hard link would be written through as well
+            raise ConfigError(shown, f"the lock file {path} has other names (hard links); remove it")
         for attempt in range(_RETRIES):
             if _try_lock(fd, fcntl.LOCK_EX):
                 break

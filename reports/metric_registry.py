@@ -662,9 +662,12 @@ def evaluate(view: RunView) -> tuple[dict, dict]:
     metrics: dict = {}
     unavailable: dict = {}
     for m in METRICS:
-        if any(n.reason(view) is not None for n in m.applies):
-            continue
-        why = next((r for r in (n.reason(view) for n in m.needs) if r is not None), None)
+        try:
+            if any(n.reason(view) is not None for n in m.applies):
+                continue
+            why = next((r for r in (n.reason(view) for n in m.needs) if r is not None), None)
+        except tm.EvaluationError as exc:  # what the need looks at cannot be computed
+            why = str(exc)
         if why is None:
             try:
                 value = m.compute(view)

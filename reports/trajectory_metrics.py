@@ -46,6 +46,9 @@ def to_evo(poses: Poses) -> PoseTrajectory3D:
 
 def associate(ref: Poses, est: Poses, max_diff: float = MAX_TIME_DIFF):
     """evo's timestamp association; a clear error when nothing matches."""
+    for what, poses in (("estimate", est), ("ground truth", ref)):
+        if len(poses.t) == 0:
+            raise EvaluationError(f"the {what} has no poses")
     try:
         r, e = sync.associate_trajectories(to_evo(ref), to_evo(est), max_diff=max_diff)
     except sync.SyncException as exc:

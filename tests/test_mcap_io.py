@@ -210,6 +210,19 @@ def test_a_chunk_claiming_more_than_the_limit_uncompressed_is_refused(tmp_path, 
         mcap_io.read_dataset(path)
 
 
+def test_a_zstd_frame_declaring_more_than_its_chunk_record_is_refused(tmp_path, monkeypatch):
+    import zstandard
+
+    path = mcap_io.write_dataset(tmp_path / "toy.mcap", toy_dataset())
+    real = zstandard.frame_content_size
+    # a frame header that claims 4 GiB where the record claims its true size
+    monkeypatch.setattr(zstandard, "frame_content_size", lambda data: max(real(data), 4 << 30))
+    with pytest.raises(
+        FormatError, match=r"chunk at byte \d+: its zstd frame declares 4294967296 bytes, the record \d+"
+    ):
+        mcap_io.read_dataset(path)
+
+
 def test_columnar_fast_path_agrees_with_per_message_decoding(tmp_path):
     from mrslam.datasets.cdr_columns import columns_from_messages, decode_columns
 

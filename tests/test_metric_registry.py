@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mrslam.core.streams import Poses
+from mrslam.core.streams import GridMap, Poses
 from mrslam.reports import diff, render
 from mrslam.reports import metric_registry as reg
 from mrslam.reports.run_view import RunView
@@ -182,6 +182,7 @@ def _with_estimate(v: RunView, robot: str, poses: Poses) -> RunView:
         (lambda p: Poses(t=p.t[:1] + 1e6, pose=p.pose[:1]), "no estimate timestamps within"),
         (lambda p: Poses(t=p.t[:1], pose=p.pose[:1]), "fewer than 2 associated poses"),
         (lambda p: Poses(t=p.t, pose=np.where(np.arange(len(p.t))[:, None] == 3, np.nan, p.pose)), "not finite"),
+        (lambda p: Poses(t=p.t[:0], pose=p.pose[:0]), "the estimate has no poses"),
     ],
 )
 def test_a_trajectory_that_cannot_be_evaluated_makes_its_metrics_unavailable_with_the_reason(damage, reason):
@@ -191,3 +192,16 @@ def test_a_trajectory_that_cannot_be_evaluated_makes_its_metrics_unavailable_wit
     for key in ("team_ape_rmse", "ape_rmse.robot2"):
         assert metrics[key] is None and reason in unavailable[key], (key, unavailable.get(key))
     assert metrics["ape_rmse.robot1"] == pytest.approx(0.0, abs=1e-9)  # the other robot still counts
+
+
+def test_map_metrics_of_a_run_with_a_robot_that_cannot_be_evaluated_are_unavailable_not_a_crash():
+    v = view()
+    grid = GridMap(occupancy=np.zeros((20, 20), np.int8), origin=(0.0, 0.0), resolution=0.5)
+    v = RunView(
+        info=v.info,
+        dataset=dataclasses.replace(v.dataset, grid_map=grid),
+        estimate=v.estimate | {"robot2": Poses(t=v.estimate["robot2"].t[:1], pose=v.estimate["robot2"].pose[:1])},
+        grid=grid,
+    )
+    metrics, unavailable = reg.evaluate(v)
+    assert metrics["map_precision"] is None and "robot2: fewer than 2 associated poses" in unavailable["map_precision"]

@@ -104,6 +104,10 @@ def test_names_that_could_reach_a_path_or_shell_are_refused(name):
         registry.load_entry(name)
 
 
+def test_a_name_with_a_trailing_newline_is_no_name():
+    assert registry.NAME_RE.match("intel") and not registry.NAME_RE.match("intel\n")
+
+
 def test_data_root_prefers_environment_then_config_then_repo(tmp_path, monkeypatch):
     monkeypatch.delenv(registry.ENV_DATA_ROOT, raising=False)
     assert registry.resolve_data_root(None) == registry.REPO_DIR / "data"

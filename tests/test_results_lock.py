@@ -114,6 +114,11 @@ def test_a_lock_file_that_is_a_symbolic_link_is_refused_and_its_target_untouched
     with pytest.raises(ConfigError, match="is a symbolic link"):
         results_lock.holder(results)
     assert target.read_text() == "keep me\n"
+    (results / results_lock.LOCK_NAME).unlink()
+    os.link(target, results / results_lock.LOCK_NAME)
+    with pytest.raises(ConfigError, match="has other names"):
+        results_lock.acquire(results)
+    assert target.read_text() == "keep me\n"
 
 
 def test_a_live_holder_refuses_and_a_killed_one_frees(tmp_path, child):

@@ -53,6 +53,9 @@ def test_what_decompression_makes_of_an_input_is_bounded(tmp_path, monkeypatch):
     long_line = tmp_path / "long.log.gz"
     long_line.write_bytes(gzip.compress(b"FLASER " + b"1.0 " * 100_000 + b"\n"))
     monkeypatch.setattr(text_lines, "MAX_LINE_CHARS", 1000)
+    exact = tmp_path / "exact.log"
+    exact.write_text("x" * 1000 + "\r\n" + "y" * 1000)  # at the bound, with and without a line end
+    assert [len(t.rstrip()) for _, t in iter_lines(exact)] == [1000, 1000]
     with pytest.raises(FormatError, match=r"long\.log\.gz:1: line longer than 1000 characters"):
         list(iter_lines(long_line))
     many = tmp_path / "many.log.gz"

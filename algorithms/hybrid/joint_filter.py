@@ -324,8 +324,7 @@ class HybridSLAM:
                 pre = r.lineage.inserts(parent)
                 if pre:
                     poses = compose(delta, np.array([x.pose for x in pre]))
-                    key = (r.name, parent, np.asarray(delta, float).tobytes())
-                    extra.append(ScanPiece(r.laser, poses, np.array([x.ranges for x in pre]), key))
+                    extra.append(ScanPiece(r.laser, poses, np.array([x.ranges for x in pre])))
         return self.joint.map_of(i, extra=extra, **dense)
 
     def trajectory(self, name: str) -> tuple[np.ndarray, np.ndarray]:

@@ -36,7 +36,6 @@ class ScanPiece:
     laser: LaserGeometry
     poses: np.ndarray
     ranges: np.ndarray
-    key: tuple = ()  # equal keys: the same scans at the same poses
 
 
 def cast(maps: TiledMaps, params: RBPFParams, laser: LaserGeometry, pose: np.ndarray, ranges: np.ndarray) -> None:
@@ -68,8 +67,8 @@ class FullMaps:
         self.settled = TiledMaps(1, params.resolution, params.tile_size)
         self.upto = 0  # events before it are cast into `settled`
         self.scans_cast = 0  # over the run, settled and requests together
-        # the last map built: (events then, its particle then, extra keys, map)
-        self.last: tuple[int, int, tuple, TiledMaps] | None = None
+        # the last map built from the lineage alone: (events then, its particle then, map)
+        self.last: tuple[int, int, TiledMaps] | None = None
 
     def _cast_all(self, maps: TiledMaps, inserts: Iterable[Insert]) -> None:
         for ins in inserts:
@@ -87,12 +86,11 @@ class FullMaps:
         """Particle `particle`'s full map (the lineage's scans, then `extra`),
         as `TiledMaps.dense(**dense)` gives it."""
         extra = list(extra)
-        keys = tuple(piece.key for piece in extra)
-        if self.last is not None:
-            at, q, last_keys, maps = self.last
-            if last_keys == keys and all(keys) and lineage.ancestor(particle, at) == q:
+        if not extra and self.last is not None:
+            at, q, maps = self.last
+            if lineage.ancestor(particle, at) == q:
                 self._cast_all(maps, lineage.inserts(particle, since=at))
-                self.last = (len(lineage), int(particle), keys, maps)
+                self.last = (len(lineage), int(particle), maps)
                 return maps.dense(0, **dense)
         self.advance(lineage, n)
         maps = self.settled.copy()
@@ -101,5 +99,6 @@ class FullMaps:
             for pose, ranges in zip(piece.poses, piece.ranges, strict=True):
                 cast(maps, self.params, piece.laser, pose, ranges)
                 self.scans_cast += 1
-        self.last = (len(lineage), int(particle), keys, maps)
+        if not extra:  # with extra scans cast last, a later extension would cast in another order
+            self.last = (len(lineage), int(particle), maps)
         return maps.dense(0, **dense)

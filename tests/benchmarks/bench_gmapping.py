@@ -21,9 +21,10 @@ parameters (`MAPPING`, printed with the table). The engines alternate seed
 by seed (even seeds this engine first), each run a fresh process.
 ATE: RMSE of the best particle's path at its processed scans against the
 reference at the same scans, after SE(2) alignment (evo). Loop CPU: the
-process CPU time of the scan loop. Memory: peak RSS, and what the filter
-adds (peak RSS less the resident size just before the filter starts: the
-log read and, for this engine, the kernels loaded).
+process CPU time of the scan loop. Memory: the process's peak RSS, and
+what the filter adds: the peak resident size while it runs (VmHWM, reset
+just before it starts) less the resident size then (the log read and, for
+this engine, the kernels loaded).
 
 --reuse-gmapping takes GMapping's result for an input it has already run
 with the same build and parameters from results/bench/gmapping/runs/
@@ -204,6 +205,7 @@ def run_gmapping(exe: Path, log_gz: Path, reference: np.ndarray, times: np.ndarr
         "cpu_s": float(stats["loop_cpu_s"]),
         "peak_rss_mb": float(stats["peak_rss_mb"]),
         "rss_before_mb": float(stats["rss_ready_mb"]),
+        "filter_peak_mb": float(stats["filter_peak_mb"]),
         "processed": int(stats["processed"]),
     }
 
@@ -236,15 +238,15 @@ def row_text(name, seed, ours, gms) -> str:
     cells = [f"{name}", f"{seed}", f"{ours['ate_m']:.3f}"] + [f"{g['ate_m']:.3f}" for g in gms.values()]
     cells += [f"{ours['cpu_s']:.1f}"] + [f"{g['cpu_s']:.1f}" for g in gms.values()]
     cells += [f"{g['cpu_s'] / ours['cpu_s']:.2f}" for g in gms.values()]
-    cells += [f"{ours['peak_rss_mb'] - ours['rss_before_mb']:.0f} / {ours['peak_rss_mb']:.0f}"]
-    cells += [f"{g['peak_rss_mb'] - g['rss_before_mb']:.0f} / {g['peak_rss_mb']:.0f}" for g in gms.values()]
+    cells += [f"{ours['filter_peak_mb'] - ours['rss_before_mb']:.0f} / {ours['peak_rss_mb']:.0f}"]
+    cells += [f"{g['filter_peak_mb'] - g['rss_before_mb']:.0f} / {g['peak_rss_mb']:.0f}" for g in gms.values()]
     return "| " + " | ".join(cells) + " |"
 
 
 def summary(name: str, label: str, runs: list[dict], ours: list[dict] | None) -> str:
     ate = [r["ate_m"] for r in runs]
     cpu = [r["cpu_s"] for r in runs]
-    added = [r["peak_rss_mb"] - r["rss_before_mb"] for r in runs]
+    added = [r["filter_peak_mb"] - r["rss_before_mb"] for r in runs]
     over = [str(r["seed"]) for r in runs if r["ate_m"] > 0.5]
     ratio = ""
     if ours is not None:

@@ -75,11 +75,18 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def rss_now_mb() -> float:
-    """Resident now (VmRSS), not the high-water mark."""
+def status_mb(key: str) -> float:
+    """A size from /proc/self/status (VmRSS: resident now, VmHWM: its peak)."""
     with open("/proc/self/status") as f:
-        kb = next(int(line.split()[1]) for line in f if line.startswith("VmRSS:"))
+        kb = next(int(line.split()[1]) for line in f if line.startswith(key + ":"))
     return kb / 1024.0
+
+
+def reset_peak() -> None:
+    """Start VmHWM afresh (Linux 4.0+), so that the filter's own peak can be
+    read, not that of reading the log before it."""
+    with open("/proc/self/clear_refs", "w") as f:
+        f.write("5")
 
 
 # ---------------------------------------------------------------- one run (child process)
@@ -175,7 +182,8 @@ def run_one(
         write_noisy_log(write_log / f"{name}-noisy-seed{seed}.log.gz", fl, odom, params, LOGS[name], seed)
     warm_up(laser)
     rss_ready = peak_rss_mb()
-    rss_before = rss_now_mb()
+    reset_peak()
+    rss_before = status_mb("VmRSS")
     timer = PhaseTimer()
     pf = ParticleFilter(parse_params({"particles": particles} | dict(extra or {})), laser, seed=seed, timer=timer)
     load0 = os.getloadavg()[0]
@@ -183,6 +191,7 @@ def run_one(
     for k in range(len(reference)):
         pf.step(odom[k], fl.ranges[k], t=float(k))
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    filter_peak = status_mb("VmHWM")
     t, est = pf.trajectory()
     rows = t.astype(int)
     # every particle's ATE: equal values mean the set descends from one ancestor
@@ -199,6 +208,7 @@ def run_one(
         "peak_rss_mb": peak_rss_mb(),
         "rss_ready_mb": rss_ready,
         "rss_before_mb": rss_before,
+        "filter_peak_mb": filter_peak,
         "map_tiles_mb": pf.maps.unique_bytes() / 1e6,
         "map_unshared_mb": pf.maps.unshared_bytes() / 1e6,
         "ate_m": ate(est, reference[rows]),

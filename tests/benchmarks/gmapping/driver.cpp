@@ -6,7 +6,8 @@
 // LOG: plain-text CARMEN log; its FLASER lines are fed in order, each with
 // the pose of its odometry fields (the laser's own pose: no laser offset).
 // OUT: the best particle's path, one line "time x y theta" per processed scan,
-// then one line "#stats key=value ..." (loop CPU, RSS before the filter, peak RSS).
+// then one line "#stats key=value ..." (loop CPU, RSS before the filter, the
+// filter's peak RSS, the process's).
 // Keys (all required, the benchmark passes every one): particles, srr, srt,
 // str, stt, linear_update, angular_update, resample_threshold, sigma,
 // kernel, lstep, astep, iterations, lsigma, ogain, lskip, min_score,
@@ -55,20 +56,22 @@ double peak_rss_mb() {
   return u.ru_maxrss / 1024.0;
 }
 
-// Resident now (VmRSS), not the high-water mark: reading the log peaks
-// above what the filter starts from.
-double rss_now_mb() {
+// A size from /proc/self/status: "VmRSS:" resident now, "VmHWM:" its peak.
+double status_mb(const std::string& name) {
   std::ifstream status("/proc/self/status");
   std::string key;
   double kb = 0;
   while (status >> key) {
-    if (key == "VmRSS:") {
+    if (key == name) {
       status >> kb;
       break;
     }
   }
   return kb / 1024.0;
 }
+
+// Start VmHWM afresh (Linux 4.0+): the filter's own peak, not the log's.
+void reset_peak() { std::ofstream("/proc/self/clear_refs") << "5"; }
 
 [[noreturn]] void fail(const std::string& what) {
   std::cerr << "driver: " << what << std::endl;
@@ -132,7 +135,8 @@ int main(int argc, char** argv) {
   GMapping::SensorMap sensors;
   sensors.insert(std::make_pair(laser->getName(), laser));
 
-  const double rss_ready = rss_now_mb();
+  reset_peak();
+  const double rss_ready = status_mb("VmRSS:");
   auto* gsp = new GMapping::GridSlamProcessor();
   gsp->setSensorMap(sensors);
   gsp->setMatchingParameters(get("max_urange"), get("max_range"), get("sigma"), static_cast<int>(get("kernel")),
@@ -159,6 +163,7 @@ int main(int argc, char** argv) {
     gsp->processScan(reading);
   }
   const double loop_cpu = cpu_seconds() - c0;
+  const double filter_peak = status_mb("VmHWM:");
 
   const auto& particles = gsp->getParticles();
   const GMapping::GridSlamProcessor::TNode* node = particles[gsp->getBestParticleIndex()].node;
@@ -172,7 +177,8 @@ int main(int argc, char** argv) {
   for (auto it = path.rbegin(); it != path.rend(); ++it)
     out << (*it)->reading->getTime() << ' ' << (*it)->pose.x << ' ' << (*it)->pose.y << ' ' << (*it)->pose.theta
         << '\n';
-  out << "#stats loop_cpu_s=" << loop_cpu << " rss_ready_mb=" << rss_ready << " peak_rss_mb=" << peak_rss_mb()
+  out << "#stats loop_cpu_s=" << loop_cpu << " rss_ready_mb=" << rss_ready << " filter_peak_mb=" << filter_peak
+      << " peak_rss_mb=" << peak_rss_mb()
       << " scans=" << scans.size() << " processed=" << path.size() << '\n';
   return out.good() ? 0 : 2;
 }
