@@ -297,6 +297,11 @@ def _per_robot_ape(v: RunView) -> dict:
     return {r: tm.ape_per_robot(pair) for r, pair in v.pairs.items()}
 
 
+def _mean_ape(v: RunView) -> float:
+    v.all_usable()
+    return float(np.mean(list(_per_robot_ape(v).values())))
+
+
 def _per_robot_ape_or_why(v: RunView) -> dict:
     """`_per_robot_ape`, and why for each robot whose estimate cannot be evaluated."""
     return _per_robot_ape(v) | {r: Unavailable(why) for r, why in v.unusable.items()}
@@ -415,7 +420,7 @@ METRICS: tuple[Metric, ...] = (
         "trajectory",
         "m",
         "APE RMSE, each robot aligned on its own, mean over robots",
-        lambda v: v.all_usable() or float(np.mean(list(_per_robot_ape(v).values()))),
+        _mean_ape,
         needs=(GROUND_TRUTH,),
         label="APE per robot",
         per_robot=True,
