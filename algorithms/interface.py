@@ -24,6 +24,12 @@ from mrslam.core.streams import Dataset, GridMap, LandmarkMap, Poses
 from .compile_clock import compile_seconds
 
 
+class MethodInputError(ValueError):
+    """Input a method cannot use (a non-finite reading, odometry out of time
+    order), saying where it is; the run stage reports it as one line naming
+    the dataset file."""
+
+
 @dataclass
 class Merge:
     """The moment robot `robot` joined the common frame, and the relative pose

@@ -16,10 +16,11 @@ import time
 from pathlib import Path
 
 from mrslam.algorithms.compile_clock import compile_seconds
-from mrslam.algorithms.interface import MethodResult, without_ground_truth
+from mrslam.algorithms.interface import MethodInputError, MethodResult, without_ground_truth
 from mrslam.core.se2 import compose, inverse
 from mrslam.core.streams import Dataset, Poses
 from mrslam.datasets.detections import interpolate_poses
+from mrslam.datasets.errors import FormatError
 from mrslam.datasets.ground_truth import true_start_pose
 from mrslam.datasets.mcap_io import EstimateScene, read_dataset, write_trajectories
 from mrslam.datasets.run_record import write_maps, write_run_info
@@ -153,7 +154,10 @@ def run(mcap: Path, method: str, cfg: dict, seed: int, out_dir: Path, dataset: D
         hidden = without_ground_truth(ds)
         rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
         t0, p0, c0 = time.perf_counter(), time.process_time(), compile_seconds()
-        result = module.run(hidden, params, seed)
+        try:
+            result = module.run(hidden, params, seed)
+        except MethodInputError as exc:
+            raise FormatError(mcap, f"{method} cannot use this input: {exc}") from None
         jit = compile_seconds() - c0
         wall = time.perf_counter() - t0 - jit
         cpu = max(time.process_time() - p0 - jit, 0.0)

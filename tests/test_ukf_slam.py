@@ -228,3 +228,20 @@ def test_the_workflow_runs_and_evaluates_the_method(landmark_field, tmp_path):
     out = evaluate_stage.evaluate(mcap, tmp_path / "run")
     assert "merge_rot_error.robot2" not in out["metrics"]
     assert "common frame" in out["unavailable"]["merge_trans_error"]
+
+
+def test_the_run_stage_makes_unusable_input_one_error_naming_the_dataset_file(tmp_path):
+    from mrslam.datasets.errors import FormatError
+    from mrslam.pipelines.run_stage import run
+
+    ds = two_robots()
+    lm = ds.robots["robot2"].landmarks
+    bad = lm.range.copy()
+    bad[3] = np.nan
+    ds.robots["robot2"].landmarks = LandmarkObservations(
+        t=lm.t, landmark_id=lm.landmark_id, range=bad, bearing=lm.bearing
+    )
+    cfg = {"module": "ukf_method", "params": {"init": "encounter"}}
+    with pytest.raises(FormatError, match=r"r1\.mcap: ukf_unknown cannot use this input: robot2: landmarks.range"):
+        run(tmp_path / "r1.mcap", "ukf_unknown", cfg, 1, tmp_path / "out", dataset=ds)
+    assert not (tmp_path / "out" / "run.json").exists()

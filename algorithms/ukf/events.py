@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mrslam.algorithms.interface import MethodInputError
 from mrslam.core.se2 import between
 from mrslam.core.streams import Dataset, Odometry
 
@@ -20,7 +21,7 @@ LANDMARK = 0
 DETECTION = 1
 
 
-class InputError(ValueError):
+class InputError(MethodInputError):
     """Input data the filter cannot use, with where it is."""
 
 
