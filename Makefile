@@ -36,6 +36,7 @@ help:
 	@echo "make slurm-test - the CI matrix on a one-node Slurm cluster (root, apt-get), compared with a local run"
 	@echo "make full-report / full-report-slurm - the full matrix (pipelines/config.full.yaml), locally / on Slurm"
 	@echo "make bench-merge - the merge-decision benchmark (results/bench/merge_decisions.md, ROC figure)"
+	@echo "make bench-gmapping GMAPPING=DIR - the RBPF engine against GMapping built from an openslam_gmapping checkout"
 
 env: $(STAMP)
 
@@ -115,7 +116,7 @@ clean:
 # --- cluster runs (pipelines/profiles/, tests/cluster/) ---
 FULL_CONFIG := --configfile pipelines/config.full.yaml --replace-workflow-config
 
-.PHONY: slurm-test full-report full-report-slurm bench-summary bench-merge
+.PHONY: slurm-test full-report full-report-slurm bench-summary bench-merge bench-gmapping
 
 slurm-test: $(STAMP)
 	bash tests/cluster/slurm_test.sh
@@ -139,3 +140,10 @@ bench-merge: $(STAMP)
 	$(BIN)/python tests/benchmarks/bench_merge_decisions.py table $(BENCH)/merge_decisions.jsonl \
 		--figure $(BENCH)/merge_roc.png > $(BENCH)/merge_decisions.md
 	@cat $(BENCH)/merge_decisions.md
+
+# the engine against GMapping on the same inputs (about an hour; RUNS="intel:10-29,fr079:10-19,csail:10-19")
+bench-gmapping: $(STAMP)
+	@test -n "$(GMAPPING)" || { echo "error: GMAPPING=DIR, a checkout of github.com/ros-perception/openslam_gmapping"; exit 2; }
+	mkdir -p $(BENCH)
+	$(BIN)/python tests/benchmarks/bench_gmapping.py --gmapping $(GMAPPING) $(if $(RUNS),--runs $(RUNS)) \
+		| tee $(BENCH)/gmapping.md

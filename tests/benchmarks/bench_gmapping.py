@@ -44,6 +44,7 @@ import gzip
 import hashlib
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -144,6 +145,8 @@ def build_driver(source: Path) -> Path:
         header = include / "gmapping" / lib / f"{lib.rsplit('/', 1)[-1]}_export.h"
         header.parent.mkdir(parents=True, exist_ok=True)
         header.write_text(f"#pragma once\n#define {macro}\n")
+    if shutil.which("g++") is None:
+        sys.exit("building the GMapping driver needs g++ (apt-get install g++)")
     cmd = ["g++", "-O3", "-std=c++14", "-w", "-I", str(source / "include"), "-I", str(include)]
     cmd += [str(source / s) for s in SOURCES] + [str(DRIVER), "-o", str(exe) + ".tmp"]
     print(f"building GMapping's driver: {' '.join(cmd[:6])} ... ({len(SOURCES)} sources)", file=sys.stderr)
