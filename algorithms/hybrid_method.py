@@ -98,6 +98,12 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
         return _result(slam, timer, hp)
 
 
+def _map_note(slam: HybridSLAM, hp: HybridParams) -> list[str]:
+    if hp.rbpf.particle_maps != "endpoints":
+        return []
+    return [f"endpoint-only particle maps: {slam.scans_cast_for_maps()} scans cast for full maps"]
+
+
 def _result(slam: HybridSLAM, timer: PhaseTimer, hp: HybridParams) -> MethodResult:
     merged, alone = slam.merged(), slam.alone()
     notes = [
@@ -118,8 +124,7 @@ def _result(slam: HybridSLAM, timer: PhaseTimer, hp: HybridParams) -> MethodResu
     if not merged:
         trajectories = {n: Poses(*slam.trajectory(n)) for n in slam.robots}
         notes.append("no merge: every robot in its own start frame")
-        if hp.rbpf.particle_maps == "endpoints":
-            notes.append(f"endpoint-only particle maps: {slam.scans_cast_for_maps()} scans cast for full maps")
+        notes += _map_note(slam, hp)
         return MethodResult(
             trajectories=trajectories,
             frame="per_robot",
@@ -170,8 +175,7 @@ def _result(slam: HybridSLAM, timer: PhaseTimer, hp: HybridParams) -> MethodResu
     if alone:
         notes.append(f"never merged (left out): {', '.join(alone)}")
     grid = slam.joint_map()
-    if slam.joint.endpoint_maps:
-        notes.append(f"endpoint-only particle maps: {slam.scans_cast_for_maps()} scans cast for full maps")
+    notes += _map_note(slam, hp)
     deferred = slam.joint.maps.deferred
     if deferred is not None:
         notes.append(

@@ -130,10 +130,10 @@ def load_yaml(path: Path) -> tuple[dict, str]:
     return data, text
 
 
-def _non_finite(value, key_path: list) -> list | None:
-    """The key path of the first NaN or infinity in `value`, or None."""
+def _non_finite(value, key_path: list) -> tuple[list, float] | None:
+    """(key path, value) of the first NaN or infinity in `value`, or None."""
     if isinstance(value, float) and not math.isfinite(value):
-        return key_path
+        return key_path, value
     items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, list) else ()
     for k, v in items:
         found = _non_finite(v, key_path + [k])
@@ -146,10 +146,11 @@ def validate(data: dict, schema: dict, path: Path, text: str) -> None:
     """Validate against a JSON schema; the first error names the key. A
     NaN or infinity (YAML's .nan, .inf) is refused wherever it stands: no
     check downstream would see it for what it is."""
-    bad = _non_finite(data, [])
-    if bad is not None:
+    found = _non_finite(data, [])
+    if found is not None:
+        bad, value = found
         key = ".".join(str(k) for k in bad) or "<top level>"
-        raise ConfigError(path, f"key {key!r}: {_dig(data, bad)} is not a finite number", line=yaml_line(text, bad))
+        raise ConfigError(path, f"key {key!r}: {value} is not a finite number", line=yaml_line(text, bad))
     validator = jsonschema.Draft202012Validator(schema)
     errors = sorted(validator.iter_errors(data), key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))))
     if not errors:
@@ -169,12 +170,6 @@ def validate(data: dict, schema: dict, path: Path, text: str) -> None:
     else:
         problem = f"key {key!r}: {err.message}"
     raise ConfigError(path, problem, line=yaml_line(text, key_path))
-
-
-def _dig(data, key_path: list):
-    for k in key_path:
-        data = data[k]
-    return data
 
 
 _SCHEMA_CACHE: dict[Path, dict] = {}

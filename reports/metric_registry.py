@@ -686,9 +686,10 @@ def evaluate(view: RunView) -> tuple[dict, dict]:
         elif m.family:
             assert isinstance(value, dict)  # a family's compute gives {placeholder value: value or Unavailable}
             for k, x in value.items():
-                metrics[f"{m.key}.{k}"] = None if isinstance(x, Unavailable) else x
                 if isinstance(x, Unavailable):
-                    unavailable[f"{m.key}.{k}"] = str(x)
+                    metrics[f"{m.key}.{k}"], unavailable[f"{m.key}.{k}"] = None, str(x)
+                else:
+                    metrics[f"{m.key}.{k}"] = x
         elif value is not ABSENT:
             metrics[m.key] = value
     return metrics, unavailable

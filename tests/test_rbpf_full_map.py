@@ -75,8 +75,10 @@ def test_a_request_casts_only_what_the_last_map_or_the_shared_prefix_lacks():
     assert more > 2
     pf.map_of(5)
     assert pf.scans_cast_for_maps == processed + more  # a descendant of the last map's particle
-    pf.map_of(6)  # not a descendant of 5 (unless resampling made it one): the shared prefix, then its own scans
-    assert pf.scans_cast_for_maps <= processed + 2 * more + processed
+    pf.map_of(6)  # now the scans all particles share sit in the settled map...
+    before = pf.scans_cast_for_maps
+    pf.map_of(7)  # ...so another particle costs its own scans since, not its whole ancestry
+    assert pf.scans_cast_for_maps - before <= more < processed
 
 
 def test_the_joint_map_carries_the_scans_a_robot_took_before_it_joined():

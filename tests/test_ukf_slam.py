@@ -122,7 +122,8 @@ def test_nearest_neighbour_association_finds_the_landmarks_without_ids():
     assert landmark_errors(res, ds).max() < 1e-5
 
 
-def test_nan_in_the_input_is_a_clear_error():
+def _nan_range_at_row_3() -> Dataset:
+    """Two robots, robot2's fourth landmark range NaN."""
     ds = two_robots()
     lm = ds.robots["robot2"].landmarks
     bad = lm.range.copy()
@@ -130,6 +131,11 @@ def test_nan_in_the_input_is_a_clear_error():
     ds.robots["robot2"].landmarks = LandmarkObservations(
         t=lm.t, landmark_id=lm.landmark_id, range=bad, bearing=lm.bearing
     )
+    return ds
+
+
+def test_nan_in_the_input_is_a_clear_error():
+    ds = _nan_range_at_row_3()
     with pytest.raises(InputError, match=r"robot2: landmarks.range is not finite at row 3"):
         ukf_method.run(without_ground_truth(ds), oracle_params(ds), seed=0)
 
@@ -234,13 +240,7 @@ def test_the_run_stage_makes_unusable_input_one_error_naming_the_dataset_file(tm
     from mrslam.datasets.errors import FormatError
     from mrslam.pipelines.run_stage import run
 
-    ds = two_robots()
-    lm = ds.robots["robot2"].landmarks
-    bad = lm.range.copy()
-    bad[3] = np.nan
-    ds.robots["robot2"].landmarks = LandmarkObservations(
-        t=lm.t, landmark_id=lm.landmark_id, range=bad, bearing=lm.bearing
-    )
+    ds = _nan_range_at_row_3()
     cfg = {"module": "ukf_method", "params": {"init": "encounter"}}
     with pytest.raises(FormatError, match=r"r1\.mcap: ukf_unknown cannot use this input: robot2: landmarks.range"):
         run(tmp_path / "r1.mcap", "ukf_unknown", cfg, 1, tmp_path / "out", dataset=ds)

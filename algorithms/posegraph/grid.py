@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from mrslam.algorithms.rbpf import LaserGeometry, RBPFParams, TiledMaps
-from mrslam.algorithms.rbpf.raycast import integrate_scan
+from mrslam.algorithms.rbpf.raycast import cast_scan
 from mrslam.core.se2 import wrap
 from mrslam.core.streams import GridMap, Poses, Scans
 
@@ -43,19 +43,5 @@ def grid_map(
         # up to the filters' usable range
         usable = min(params.usable_range, laser.range_max)
         for pose, ranges in zip(poses[chosen], sc.ranges[inside[chosen]], strict=True):
-            integrate_scan(
-                maps,
-                pose[None],
-                laser.check(ranges),
-                laser.cos,
-                laser.sin,
-                usable_range=usable,
-                range_min=laser.range_min,
-                range_max=laser.range_max,
-                clear_no_return=params.clear_no_return,
-                l_free=params.l_free,
-                l_occ=params.l_occ,
-                l_min=params.l_min,
-                l_max=params.l_max,
-            )
+            cast_scan(maps, params, laser, pose, laser.check(ranges), usable_range=usable)
     return maps.dense(0).to_grid_map(params.occupied_threshold)

@@ -38,7 +38,7 @@ from .laser import LaserGeometry
 from .lineage import Lineage
 from .motion import sample_motion
 from .params import RBPFParams
-from .raycast import integrate_scan
+from .raycast import cast_scan
 from .resampling import low_variance_indices, neff, normalized_weights
 from .scan_matcher import MatchResult, match_scan
 
@@ -285,24 +285,7 @@ class ParticleFilter:
         self._insert(r, slot, at, idx)
 
     def _insert(self, r: np.ndarray, slot: RobotSlot, poses: np.ndarray, particles=None) -> None:
-        p = self.params
-        integrate_scan(
-            self.maps,
-            poses,
-            r,
-            slot.laser.cos,
-            slot.laser.sin,
-            usable_range=p.usable_range,
-            range_min=slot.laser.range_min,
-            range_max=slot.laser.range_max,
-            clear_no_return=p.clear_no_return,
-            l_free=p.l_free,
-            l_occ=p.l_occ,
-            l_min=p.l_min,
-            l_max=p.l_max,
-            particles=particles,
-            endpoints_only=p.particle_maps == "endpoints",
-        )
+        cast_scan(self.maps, self.params, slot.laser, poses, r, particles=particles, endpoints_only=self.endpoint_maps)
 
     def _insert_into_empty(self, r: np.ndarray, slot: RobotSlot) -> None:
         if np.all(slot.poses == slot.poses[0]):

@@ -25,7 +25,7 @@ from .grid import TiledMaps
 from .laser import LaserGeometry
 from .lineage import Insert, Lineage
 from .params import RBPFParams
-from .raycast import integrate_scan
+from .raycast import cast_scan
 
 
 @dataclass(frozen=True)
@@ -36,25 +36,6 @@ class ScanPiece:
     laser: LaserGeometry
     poses: np.ndarray
     ranges: np.ndarray
-
-
-def cast(maps: TiledMaps, params: RBPFParams, laser: LaserGeometry, pose: np.ndarray, ranges: np.ndarray) -> None:
-    """One scan into particle 0 of `maps`, every beam's cells (full map)."""
-    integrate_scan(
-        maps,
-        np.asarray(pose, dtype=float).reshape(1, 3),
-        ranges,
-        laser.cos,
-        laser.sin,
-        usable_range=params.usable_range,
-        range_min=laser.range_min,
-        range_max=laser.range_max,
-        clear_no_return=params.clear_no_return,
-        l_free=params.l_free,
-        l_occ=params.l_occ,
-        l_min=params.l_min,
-        l_max=params.l_max,
-    )
 
 
 class FullMaps:
@@ -72,7 +53,7 @@ class FullMaps:
 
     def _cast_all(self, maps: TiledMaps, inserts: Iterable[Insert]) -> None:
         for ins in inserts:
-            cast(maps, self.params, self.laser(ins.robot), ins.pose, ins.ranges)
+            cast_scan(maps, self.params, self.laser(ins.robot), ins.pose, ins.ranges)
             self.scans_cast += 1
 
     def advance(self, lineage: Lineage, n: int) -> None:
@@ -97,7 +78,7 @@ class FullMaps:
         self._cast_all(maps, lineage.inserts(particle, since=self.upto))
         for piece in extra:
             for pose, ranges in zip(piece.poses, piece.ranges, strict=True):
-                cast(maps, self.params, piece.laser, pose, ranges)
+                cast_scan(maps, self.params, piece.laser, pose, ranges)
                 self.scans_cast += 1
         if not extra:  # with extra scans cast last, a later extension would cast in another order
             self.last = (len(lineage), int(particle), maps)

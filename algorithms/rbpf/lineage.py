@@ -13,10 +13,9 @@ import numpy as np
 
 
 class Insert(NamedTuple):
-    """One scan in a particle's ancestry: event index, robot slot, the pose
-    it was inserted at, its ranges."""
+    """One scan in a particle's ancestry: robot slot, the pose it was
+    inserted at, its ranges."""
 
-    event: int
     robot: int
     pose: np.ndarray
     ranges: np.ndarray
@@ -73,7 +72,7 @@ class Lineage:
                 j = int(data[j])
             elif ranges is not None and not np.isnan(data[j, 0]):
                 assert r is not None
-                out.append(Insert(e, r, data[j], ranges))
+                out.append(Insert(r, data[j], ranges))
         return out[::-1]
 
     def ancestor(self, particle: int, at: int) -> int:

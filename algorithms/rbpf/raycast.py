@@ -26,6 +26,8 @@ from .grid import (
     copy_tile,
     pack_hits,
 )
+from .laser import LaserGeometry
+from .params import RBPFParams
 
 
 @nb.njit(cache=True, inline="always")
@@ -372,6 +374,38 @@ def integrate_scan(
             # fresh tiles than the pool has; room for a few particles' worth.
             tiles = _box_tiles(maps, lo, hi)
             maps.reserve(max(tiles * 4, maps.capacity // 2))
+
+
+def cast_scan(
+    maps: TiledMaps,
+    params: RBPFParams,
+    laser: LaserGeometry,
+    poses: np.ndarray,
+    ranges: np.ndarray,
+    *,
+    particles=None,
+    endpoints_only: bool = False,
+    usable_range: float | None = None,
+) -> None:
+    """`integrate_scan` with the map settings of `params` and the beam
+    geometry of `laser` (`usable_range` other than the params' where given)."""
+    integrate_scan(
+        maps,
+        np.asarray(poses, dtype=float).reshape(-1, 3),
+        ranges,
+        laser.cos,
+        laser.sin,
+        usable_range=params.usable_range if usable_range is None else usable_range,
+        range_min=laser.range_min,
+        range_max=laser.range_max,
+        clear_no_return=params.clear_no_return,
+        l_free=params.l_free,
+        l_occ=params.l_occ,
+        l_min=params.l_min,
+        l_max=params.l_max,
+        particles=particles,
+        endpoints_only=endpoints_only,
+    )
 
 
 def _box_tiles(maps: TiledMaps, lo, hi) -> int:
