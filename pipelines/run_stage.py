@@ -24,6 +24,7 @@ from mrslam.datasets.errors import FormatError
 from mrslam.datasets.ground_truth import true_start_pose
 from mrslam.datasets.mcap_io import EstimateScene, read_dataset, write_trajectories
 from mrslam.datasets.run_record import write_maps, write_run_info
+from mrslam.pipelines import numeric_env
 from mrslam.pipelines.methods import dataset_params, load_method, parse
 
 STREAMS = {"scan": "scans", "landmarks": "landmarks", "robot_detections": "detections"}
@@ -120,7 +121,11 @@ def _result_json(
         # carved phase -> the phase whose work it completes
         "deferred": dict(sorted(result.deferred.items())),
         "memory": {"peak_rss_mb": peak, "rss_before_run_mb": rss0},
-        "machine": {"python": platform.python_version(), "processor": platform.machine()},
+        "machine": {
+            "python": platform.python_version(),
+            "processor": platform.machine(),
+            "numpy_simd": " ".join(numeric_env.simd_in_use()),
+        },
     }
 
 

@@ -1,10 +1,12 @@
 """Shared fixtures: where the real data sets are (`helpers.find_data_root`);
-the `slow` mark for the tests that need a fixture over 10 s."""
+the `slow` mark for the tests that need a fixture over 10 s. Tests run with
+the stages' NumPy kernels (`pipelines/numeric_env.py`)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import mrslam.pipelines  # noqa: F401  (before NumPy: pins its kernels)
 import pytest
 
 from helpers import SLOW_FIXTURES, find_data_root
