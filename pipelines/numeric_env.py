@@ -28,7 +28,7 @@ def pin() -> None:
 
 def simd_in_use() -> list[str]:
     """NumPy's dispatch targets this process runs, for the run record."""
-    from numpy._core import _multiarray_umath as umath
+    from numpy._core import _multiarray_umath as umath  # type: ignore[attr-defined]
 
     features = umath.__cpu_features__
     return [name for name in umath.__cpu_dispatch__ if features.get(name)]

@@ -6,8 +6,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import mrslam.pipelines  # noqa: F401  (before NumPy: pins its kernels)
 import pytest
+
+import mrslam.pipelines  # noqa: F401  (before NumPy: pins its kernels)
 
 from helpers import SLOW_FIXTURES, find_data_root
 

@@ -253,7 +253,9 @@ def test_stage_digests_import_nothing_of_the_package():
         "print(sorted(m for m in sys.modules if m.startswith('mrslam')))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == str(["mrslam", "mrslam.pipelines", "mrslam.pipelines.code_digest"])
+    # the package's own import pins NumPy's kernels (numeric_env: standard library only)
+    expected = ["mrslam", "mrslam.pipelines", "mrslam.pipelines.code_digest", "mrslam.pipelines.numeric_env"]
+    assert out.strip() == str(expected)
 
 
 def tree(tmp_path: Path) -> Path:
