@@ -223,3 +223,9 @@ class Dataset:
 
     def robot_names(self) -> list[str]:
         return sorted(self.robots, key=robot_number)
+
+    @property
+    def realisation(self) -> int:
+        """Which data realisation the dataset is (1 unless its metadata says;
+        the canonical MCAP reader checks the value)."""
+        return int(self.metadata.get("realisation", 1))

@@ -84,6 +84,8 @@ from .cdr_columns import columns_from_messages, decode_columns
 from .errors import DataError, FormatError, MissingFileError
 from .registry import NAME_RE
 
+REALISATION_RE = re.compile(r"^[1-9][0-9]{0,8}\Z")
+
 MSG_DIR = Path(__file__).resolve().parent / "msg"
 CUSTOM_TYPES = (
     "mrslam_msgs/msg/LandmarkObservation",
@@ -957,8 +959,27 @@ def _columns(store, topic: _Topic, kind: str, path: Path) -> dict[str, np.ndarra
             f"{topic.name}: message {k} has header stamp {int(sec[k])} s {int(nsec[k])} ns, "
             f"not its log time {int(topic.log_times[k])} ns",
         )
+    _check_time_order(path, topic.name, kind, ns)
     t = sec.astype(np.float64) + nsec.astype(np.float64) * 1e-9
     return cols | {"t": t}
+
+
+# streams of one reading per instant; the observation streams hold several
+# readings of one instant (every landmark seen in one scan) in a row
+STRICTLY_INCREASING = ("odom", "scan", "ground_truth", "estimate")
+
+
+def _check_time_order(path: Path, name: str, kind: str, ns: np.ndarray) -> None:
+    """Stamps in order, as every converter writes them: a reversed or
+    duplicated stamp makes interpolation and alignment silently wrong."""
+    step = np.diff(ns)
+    bad = np.flatnonzero(step <= 0 if kind in STRICTLY_INCREASING else step < 0)
+    if len(bad):
+        k = int(bad[0])
+        what = "the same as" if step[k] == 0 else "before"
+        raise FormatError(
+            path, f"{name}: message {k + 1} has stamp {int(ns[k + 1])} ns, {what} message {k}'s ({int(ns[k])} ns)"
+        )
 
 
 def _yaw(cols: dict, prefix: str) -> np.ndarray:
@@ -1002,6 +1023,8 @@ def read_dataset(path: str | Path) -> Dataset:
     except ValueError as exc:
         raise FormatError(path, f"/world: inconsistent message ({exc})") from None
     ds_meta = {k: v for k, v in meta.items() if k not in ("name", "robots")}
+    if not REALISATION_RE.match(meta.get("realisation", "1")):
+        raise FormatError(path, f"the 'dataset' metadata names realisation {meta['realisation']!r}: want 1, 2, ...")
     name = meta.get("name", path.stem)
     if not NAME_RE.match(name):
         # the name becomes part of output paths (the report's figures): checked on read as on write

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import re
 import struct
 import zipfile
@@ -154,8 +155,39 @@ def _schema_problem(data, schema: dict) -> str | None:
     return f"key {'.'.join(path) or '<top level>'!r}: {message}"
 
 
+def strict_json(data, **dumps_options) -> str:
+    """JSON text without NaN or Infinity, which are not JSON (Python writes
+    them unless told not to; strict readers refuse them): ValueError naming
+    the key of a non-finite number instead."""
+    try:
+        return json.dumps(data, allow_nan=False, **dumps_options)
+    except ValueError:
+        raise ValueError(f"key {_nonfinite_key(data)!r} is not a finite number: JSON cannot hold it") from None
+
+
+def _nonfinite_key(data, prefix: str = "") -> str | None:
+    items = data.items() if isinstance(data, dict) else enumerate(data) if isinstance(data, (list, tuple)) else ()
+    for k, v in items:
+        key = f"{prefix}.{k}" if prefix else str(k)
+        if isinstance(v, float) and not math.isfinite(v):
+            return key
+        found = _nonfinite_key(v, key)
+        if found is not None:
+            return found
+    return None
+
+
+def strict_loads(text: str):
+    """`json.loads` refusing NaN and Infinity (ValueError naming which)."""
+
+    def refuse(token: str):
+        raise ValueError(f"{token} is not JSON (a number must be finite)")
+
+    return json.loads(text, parse_constant=refuse)
+
+
 def _write_json(path: str | Path, data: dict, schema: dict) -> Path:
-    text = json.dumps(data, indent=2, sort_keys=True)
+    text = strict_json(data, indent=2, sort_keys=True)
     # checked as a reader will see it (tuples become lists, numpy floats floats)
     problem = _schema_problem(json.loads(text), schema)
     if problem is not None:
@@ -179,11 +211,13 @@ def _read_json(path: str | Path, schema: dict) -> dict:
     if not text.strip():
         raise FormatError(path, f"empty file, not a {what} record")
     try:
-        data = json.loads(text)
+        data = strict_loads(text)
     except json.JSONDecodeError as exc:
         raise FormatError(
             path, f"not valid JSON ({exc.msg}, column {exc.colno}; cut short?)", line=exc.lineno
         ) from None
+    except ValueError as exc:  # NaN or Infinity
+        raise FormatError(path, f"not valid JSON: {exc}") from None
     problem = _schema_problem(data, schema)
     if problem is not None:
         raise FormatError(path, f"not a valid {what} record: {problem}")

@@ -49,6 +49,12 @@ def evaluate(dataset_mcap: Path, run_dir: Path, dataset: Dataset | None = None) 
         raise FormatError(
             run_dir / "run.json", f"a run on dataset {info['dataset']!r}, but {dataset_mcap} holds {ds.name!r}"
         )
+    if ds.realisation != out["realisation"]:
+        raise FormatError(
+            run_dir / "run.json",
+            f"a run on realisation {out['realisation']} of {ds.name}, but {dataset_mcap} holds realisation "
+            f"{ds.realisation}",
+        )
     est = _estimate(run_dir / "estimate.mcap", info, ds)
     grid, landmarks, history = read_maps(run_dir / "maps.npz")
     view = RunView(info=info, dataset=ds, estimate=est, grid=grid, landmarks=landmarks, landmark_history=history)

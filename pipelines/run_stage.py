@@ -89,11 +89,6 @@ def _scene(result: MethodResult, ds: Dataset, frames: dict[str, str]) -> Estimat
     )
 
 
-def _realisation(ds: Dataset) -> int:
-    """The data realisation the dataset's MCAP holds (1 unless it says)."""
-    return int(ds.metadata.get("realisation", 1))
-
-
 def _result_json(
     result: MethodResult, ds: Dataset, method: str, seed: int, wall: float, cpu: float, jit: float, rss0: float
 ) -> dict:
@@ -103,7 +98,7 @@ def _result_json(
         "dataset": ds.name,
         "method": method,
         "seed": seed,
-        "realisation": _realisation(ds),
+        "realisation": ds.realisation,
         "frame": result.frame,
         "frame_origin": result.frame_origin,
         "merges": [
@@ -150,7 +145,7 @@ def run(mcap: Path, method: str, cfg: dict, seed: int, out_dir: Path, dataset: D
             "dataset": ds.name,
             "method": method,
             "seed": seed,
-            "realisation": _realisation(ds),
+            "realisation": ds.realisation,
         }
         write_trajectories(out_dir / "estimate.mcap", {}, {}, {"status": "not_applicable"})
         _save_maps(out_dir / "maps.npz", MethodResult(trajectories={}))

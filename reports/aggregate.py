@@ -2,7 +2,8 @@
 
 Keys are `<dataset>.<method>.<metric>.<statistic>` with statistic one of
 mean, std, ci95_low, ci95_high, n_seeds; a metric no seed could compute
-has `<dataset>.<method>.<metric>.unavailable` with the reason instead.
+has `<dataset>.<method>.<metric>.unavailable` with the reason instead, and
+one summarised over fewer seeds than ran has `.missing`: which seeds, why.
 Paired comparisons are `<dataset>.compare.<a>_vs_<b>.<metric>.<stat>` with
 stat one of mean_difference, ratio_of_means, t_statistic, p_value, n_pairs.
 Timing and memory metrics (`metric_registry`: volatile kinds) vary from run
@@ -12,10 +13,13 @@ seeds.
 
 from __future__ import annotations
 
+import math
+import re
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
 
+from mrslam.datasets.errors import FormatError
 from mrslam.datasets.run_record import read_evaluation
 
 from . import like_for_like
@@ -36,12 +40,38 @@ def is_volatile(key: str) -> bool:
 
 def load_evaluations(paths: list[Path]) -> dict:
     """{dataset: {method: {seed: evaluation}}}, each file validated as it is
-    read (`run_record.read_evaluation`: FormatError on a damaged one)."""
+    read (`run_record.read_evaluation`: FormatError on a damaged one) and
+    against the others: one file per (dataset, method, seed), each where
+    the workflow puts it, no metric below 0 (none can be)."""
     out: dict = defaultdict(lambda: defaultdict(dict))
-    for p in paths:
+    where: dict[tuple, Path] = {}
+    for p in map(Path, paths):
         ev = read_evaluation(p)
-        out[ev["dataset"]][ev["method"]][int(ev["seed"])] = ev
+        _check_evaluation(p, ev)
+        run = (ev["dataset"], ev["method"], int(ev["seed"]))
+        if run in where:
+            raise FormatError(p, f"a second evaluation of {run[1]} seed {run[2]} on {run[0]} (the first: {where[run]})")
+        where[run] = p
+        out[run[0]][run[1]][run[2]] = ev
     return {d: dict(m) for d, m in out.items()}
+
+
+def _check_evaluation(path: Path, ev: dict) -> None:
+    """The evaluation agrees with its place (`eval/<dataset>/<method>/seed<k>.json`,
+    where the file is in that layout) and its values are in range."""
+    named = re.fullmatch(r"seed(\d+)\.json", path.name)
+    if named and int(named[1]) != ev["seed"]:
+        raise FormatError(path, f"records seed {ev['seed']}, but the file is named for seed {named[1]}")
+    if len(path.parts) >= 4 and path.parts[-4] == "eval":
+        folder = (path.parts[-3], path.parts[-2])
+        if folder != (ev["dataset"], ev["method"]):
+            raise FormatError(
+                path,
+                f"records {ev['method']} on {ev['dataset']}, but it is in the folder of {folder[1]} on {folder[0]}",
+            )
+    negative = next((k for k, x in sorted(ev["metrics"].items()) if x is not None and x < 0), None)
+    if negative is not None:
+        raise FormatError(path, f"metric {negative!r} is {ev['metrics'][negative]}: below 0, which no metric can be")
 
 
 def coverage_keys(prefix: str, runs: dict) -> dict:
@@ -61,6 +91,19 @@ def coverage_keys(prefix: str, runs: dict) -> dict:
             who.setdefault(r, []).append(s)
     left = "; ".join(f"{r} in {_seeds(ss, len(cover))}" for r, ss in sorted(who.items()))
     return {f"{prefix}.robots": f"{shown}/{n}", f"{prefix}.robots_left_out": left}
+
+
+def missing_seeds(runs: dict, name: str) -> str:
+    """The seeds without a value of metric `name`, grouped by why: "seed 3:
+    <reason>; seeds 4, 7: does not apply to the run"."""
+    why: dict[str, list[int]] = {}
+    for s, ev in sorted(runs.items()):
+        if ev["metrics"].get(name) is None:
+            reason = ev.get("unavailable", {}).get(name) if name in ev["metrics"] else "does not apply to the run"
+            why.setdefault(reason or "no reason recorded", []).append(s)
+    return "; ".join(
+        f"{'seed' if len(ss) == 1 else 'seeds'} {', '.join(map(str, ss))}: {reason}" for reason, ss in why.items()
+    )
 
 
 def _seeds(seeds: list[int], of: int) -> str:
@@ -97,6 +140,8 @@ def flat_metrics(per_seed: dict, comparisons: Sequence[Sequence[str]] = ()) -> d
                     continue
                 for stat, v in summary.as_dict().items():
                     flat[f"{prefix}.{name}.{stat}"] = v
+                if summary.n < len(runs):
+                    flat[f"{prefix}.{name}.missing"] = missing_seeds(runs, name)
             labels = sorted({lab for ev in runs.values() for lab in ev.get("labels", [])})
             if labels:
                 flat[f"{prefix}.labels"] = ",".join(labels)
@@ -137,9 +182,15 @@ def comparison_keys(key: str, ra: dict, rb: dict) -> dict:
             continue
         out |= {
             f"{key}.{name}.mean_difference": res.mean_difference,
-            f"{key}.{name}.ratio_of_means": res.ratio_of_means,
-            f"{key}.{name}.t_statistic": res.t_statistic,
+            f"{key}.{name}.ratio_of_means": _finite_or_none(res.ratio_of_means),
+            f"{key}.{name}.t_statistic": _finite_or_none(res.t_statistic),
             f"{key}.{name}.p_value": res.p_value,
             f"{key}.{name}.n_pairs": res.n,
         }
     return out
+
+
+def _finite_or_none(x: float) -> float | None:
+    """JSON has no infinity: an exact nonzero difference's t (no spread)
+    and a ratio over a zero mean are null."""
+    return x if math.isfinite(x) else None

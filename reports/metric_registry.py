@@ -243,9 +243,17 @@ def once(fn: Callable[[RunView], _T]) -> Callable[[RunView], _T]:
     return shared
 
 
-def _mean_or_none(values):
-    vals = [x for x in values if x is not None and np.isfinite(x)]
-    return float(np.mean(vals)) if vals else None
+def _mean_over_robots(per_robot: dict):
+    """The mean over the robots with a value; a robot whose value is not
+    finite makes the mean unavailable, naming it, rather than leave it out."""
+    bad = {r: x for r, x in per_robot.items() if x is not None and not np.isfinite(x)}
+    if bad:
+        r, x = next(iter(bad.items()))
+        raise Unavailable(f"{r}: not a finite number ({x})")
+    vals = [x for x in per_robot.values() if x is not None]
+    if not vals:
+        raise Unavailable(f"none of {', '.join(per_robot) or 'its robots'} has a value")
+    return float(np.mean(vals))
 
 
 def _rpe_per_robot(delta: float, unit: str) -> Callable[[RunView], dict]:
@@ -271,7 +279,7 @@ def _rpe(delta: float, unit: str) -> Callable[[RunView], object]:
 
     def mean(v: RunView):
         v.all_usable()
-        return _mean_or_none(list(per_robot(v).values()))
+        return _mean_over_robots(per_robot(v))
 
     return mean
 
@@ -321,6 +329,13 @@ def _landmark_error(v: RunView) -> tuple[float, int]:
     return mm.landmark_rmse(v.landmarks, v.dataset.landmark_map, v.alignment)
 
 
+def _landmark_rmse(v: RunView) -> float:
+    rmse, n = _landmark_error(v)
+    if n == 0:
+        raise Unavailable("no mapped landmark has the id of a true one")
+    return rmse
+
+
 @once
 def _precision_recall(v: RunView) -> tuple[float, float]:
     # applies=GRIDS: all three are there
@@ -346,18 +361,29 @@ def _after_first_merge(v: RunView):
     truth, alignment = v.dataset.landmark_map, v.alignment
     assert truth is not None and alignment is not None  # applies=LANDMARKS
 
-    def rmse(lm: LandmarkMap, robot: str) -> float:
+    def rmse(lm: LandmarkMap, robot: str, when: str) -> float | Unavailable:
         keep = np.array([origin.get(int(i)) == robot for i in lm.landmark_id], dtype=bool)
         sub = LandmarkMap(landmark_id=lm.landmark_id[keep], xy=lm.xy[keep], sd=lm.sd[keep])
-        return mm.landmark_rmse(sub, truth, alignment)[0] if keep.any() else float("nan")
+        err, n = mm.landmark_rmse(sub, truth, alignment)
+        return err if n else Unavailable(f"no landmark {robot} brought in, with a true id, in the map {when}")
 
-    return rmse(after[1], "robot1"), rmse(after[1], merge["robot"]), rmse(history[-1][1], merge["robot"])
+    return (
+        rmse(after[1], "robot1", "at the merge"),
+        rmse(after[1], merge["robot"], "at the merge"),
+        rmse(history[-1][1], merge["robot"], "at the end"),
+    )
+
+
+def _value(x: float | Unavailable) -> float:
+    if isinstance(x, Unavailable):
+        raise x
+    return x
 
 
 def _at_merge(i: int) -> Callable[[RunView], object]:
     def compute(v: RunView):
         errors = _after_first_merge(v)
-        return ABSENT if errors is None else errors[i]
+        return ABSENT if errors is None else _value(errors[i])
 
     return compute
 
@@ -367,8 +393,10 @@ def _ratio(num: int, den: int) -> Callable[[RunView], object]:
         errors = _after_first_merge(v)
         if errors is None:
             return ABSENT
-        a, b = errors[num], errors[den]
-        return a / b if np.isfinite(b) and b > 0 and np.isfinite(a) else ABSENT
+        a, b = _value(errors[num]), _value(errors[den])
+        if b == 0:
+            raise Unavailable("the error it is divided by is 0")
+        return a / b
 
     return compute
 
@@ -470,7 +498,7 @@ METRICS: tuple[Metric, ...] = (
         "landmarks",
         "m",
         "RMSE of the estimated landmarks under the team's alignment",
-        lambda v: _landmark_error(v)[0],
+        _landmark_rmse,
         applies=LANDMARKS,
         label="landmark RMSE",
         compared=True,
@@ -686,13 +714,24 @@ def evaluate(view: RunView) -> tuple[dict, dict]:
         elif m.family:
             assert isinstance(value, dict)  # a family's compute gives {placeholder value: value or Unavailable}
             for k, x in value.items():
-                if isinstance(x, Unavailable):
-                    metrics[f"{m.key}.{k}"], unavailable[f"{m.key}.{k}"] = None, str(x)
-                else:
-                    metrics[f"{m.key}.{k}"] = x
+                _put(metrics, unavailable, f"{m.key}.{k}", x)
         elif value is not ABSENT:
-            metrics[m.key] = value
+            _put(metrics, unavailable, m.key, value)
     return metrics, unavailable
+
+
+def _put(metrics: dict, unavailable: dict, key: str, x) -> None:
+    """A value enters the evaluation only finite: an overflow (a pose at
+    1e300) or a NaN is unavailable with the value named, never averaged or
+    dropped later."""
+    if isinstance(x, Unavailable):
+        metrics[key], unavailable[key] = None, str(x)
+    elif isinstance(x, (int, float, np.number)) and not np.isfinite(x):
+        metrics[key], unavailable[key] = None, f"not a finite number ({float(x)})"
+    elif x is None:  # a compute's bug: it owes a reason
+        metrics[key], unavailable[key] = None, "no value, and no reason given"
+    else:
+        metrics[key] = x
 
 
 def diff_rules() -> list[dict]:

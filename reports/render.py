@@ -162,6 +162,8 @@ def metric_cell(flat: dict, prefix: str, metric: str) -> Cell:
     key = f"{prefix}.{metric}"
     # a mean over fewer robots than the dataset has is flagged (README, "Evaluation: partial teams")
     partial = f" (robots {flat[prefix + '.robots']})" if metric in PER_ROBOT and f"{prefix}.robots" in flat else ""
+    if f"{key}.missing" in flat:  # fewer seeds than ran: which, and why
+        partial += f" (missing: {flat[key + '.missing']})"
     if f"{key}.mean" in flat:
         n = flat[f"{key}.n_seeds"]
         if n > 1:
@@ -262,8 +264,8 @@ def comparison_rows(flat: dict, dataset: str) -> list[tuple[str, ...]]:
             (
                 pair.replace("_vs_", " vs "),
                 metric,
-                f"{flat[key + '.mean_difference']:.4g}" if compared else "-",
-                f"{flat[key + '.ratio_of_means']:.4g}" if compared else "-",
+                _num(flat[key + ".mean_difference"]) if compared else "-",
+                _num(flat[key + ".ratio_of_means"]) if compared else "-",
                 f"{flat[key + '.p_value']:.3g}" if compared else "-",
                 str(flat[key + ".n_pairs"]),
                 str(flat.get(key + ".not_comparable", "-")),

@@ -32,6 +32,7 @@ STATISTICS = {
     "p_value",
     "n_pairs",
     "not_comparable",
+    "missing",
 }
 NOT_METRICS = {"status", "labels", "robots", "robots_left_out"}
 # of a comparison as a whole (`<dataset>.compare.<a>_vs_<b>.<key>`), not of a metric

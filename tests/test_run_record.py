@@ -45,7 +45,7 @@ EVALUATION = {
     "seed": 3,
     "realisation": 2,
     "status": "ok",
-    "metrics": {"ape_rmse": 0.1, "team_ape_rmse": None, "landmark_rmse_robot1_at_merge": float("nan")},
+    "metrics": {"ape_rmse": 0.1, "team_ape_rmse": None, "landmark_rmse_robot1_at_merge": 0.25},
     "unavailable": {"team_ape_rmse": "single robot"},
     "labels": [],
 }
@@ -76,7 +76,7 @@ def test_run_info_round_trip(tmp_path, info):
 def test_evaluation_round_trip(tmp_path):
     back = rr.read_evaluation(rr.write_evaluation(tmp_path / "seed3.json", EVALUATION))
     assert back["metrics"]["ape_rmse"] == 0.1 and back["metrics"]["team_ape_rmse"] is None
-    assert np.isnan(back["metrics"]["landmark_rmse_robot1_at_merge"])
+    assert back == EVALUATION  # strict JSON both ways: tests/test_evaluation_integrity.py
 
 
 def test_maps_round_trip(tmp_path):
