@@ -365,12 +365,12 @@ def _after_first_merge(v: RunView):
         keep = np.array([origin.get(int(i)) == robot for i in lm.landmark_id], dtype=bool)
         sub = LandmarkMap(landmark_id=lm.landmark_id[keep], xy=lm.xy[keep], sd=lm.sd[keep])
         err, n = mm.landmark_rmse(sub, truth, alignment)
-        return err if n else Unavailable(f"no landmark {robot} brought in, with a true id, in the map {when}")
+        return err if n else Unavailable(f"{robot} brought no landmark with a true id into the map {when}")
 
     return (
         rmse(after[1], "robot1", "at the merge"),
         rmse(after[1], merge["robot"], "at the merge"),
-        rmse(history[-1][1], merge["robot"], "at the end"),
+        rmse(history[-1][1], merge["robot"], "by the end"),
     )
 
 
