@@ -964,6 +964,35 @@ def _columns(store, topic: _Topic, kind: str, path: Path) -> dict[str, np.ndarra
     return cols | {"t": t}
 
 
+# the fields of a dataset's streams that must be finite; the twist and a
+# detection's relative heading are NaN where the source does not measure
+# them, and a scan's +inf is a beam without return (ROS convention)
+FINITE = {
+    "odom": [f"pose.pose.{p}" for p in POSE],
+    "ground_truth": [f"pose.{p}" for p in POSE],
+    "scan": ["angle_min", "angle_increment", "range_min", "range_max"],
+    "landmarks": ["range", "bearing"],
+    "robot_detections": ["range", "bearing"],
+}
+
+
+def _check_finite(path: Path, name: str, kind: str, cols: dict) -> None:
+    for field in FINITE.get(kind, ()):
+        bad = np.flatnonzero(~np.isfinite(np.asarray(cols[field], dtype=np.float64)))
+        if len(bad):
+            raise FormatError(
+                path, f"{name}: message {int(bad[0])} has {field} {cols[field][bad[0]]}, not a finite number"
+            )
+    if kind == "scan":
+        ranges = np.asarray(cols["ranges"], dtype=np.float32)
+        bad = np.argwhere(np.isnan(ranges) | (ranges == -np.inf))
+        if len(bad):
+            k, beam = map(int, bad[0])
+            raise FormatError(
+                path, f"{name}: message {k} has range {ranges[k, beam]} at beam {beam} (want metres or +inf)"
+            )
+
+
 # streams of one reading per instant; the observation streams hold several
 # readings of one instant (every landmark seen in one scan) in a row
 STRICTLY_INCREASING = ("odom", "scan", "ground_truth", "estimate")
@@ -1012,7 +1041,8 @@ def read_dataset(path: str | Path) -> Dataset:
             continue  # a topic this project does not define: left for other tools
         if parts[0] not in robots:
             raise FormatError(path, f"{name}: {parts[0]} is not among the robots the 'dataset' metadata lists")
-        per_robot[parts[0]][parts[1]] = _columns(store, topic, parts[1], path)
+        per_robot[parts[0]][parts[1]] = cols = _columns(store, topic, parts[1], path)
+        _check_finite(path, name, parts[1], cols)
     robot_streams = {r: _robot_streams(r, per_robot[r], path) for r in sorted(per_robot, key=robot_number)}
     world = {
         name: _world_message(store, topics[name], path) for name in ("/world/landmarks", "/world/map") if name in topics

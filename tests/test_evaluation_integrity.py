@@ -206,3 +206,37 @@ def test_a_comparison_with_an_exact_difference_is_strict_json():
     assert out["toy.compare.odometry_vs_howard.landmark_rmse.mean_difference"] == pytest.approx(0.25)
     assert out["toy.compare.odometry_vs_howard.landmark_rmse.t_statistic"] is None  # no spread: t is infinite
     rr.strict_json(out)
+
+
+def _damaged_stream(ds, robot: str, stream: str, field: str, value) -> object:
+    rs = ds.robots[robot]
+    p = getattr(rs, stream)
+    arr = getattr(p, field).copy()
+    arr.flat[3] = value
+    return dataclasses.replace(
+        ds, robots=ds.robots | {robot: dataclasses.replace(rs, **{stream: dataclasses.replace(p, **{field: arr})})}
+    )
+
+
+@pytest.mark.parametrize(
+    "stream, field, value, match",
+    [
+        ("odom", "pose", np.nan, "/robot2/odom: message 1 has pose.pose.position.x nan, not a finite number"),
+        ("ground_truth", "pose", np.inf, "/robot2/ground_truth: message 1 has pose.position.x inf"),
+        ("landmarks", "range", np.nan, "/robot2/landmarks: message 3 has range nan"),
+        ("scans", "ranges", np.nan, "/robot2/scan: message 0 has range nan at beam 3"),
+        ("scans", "ranges", -np.inf, "/robot2/scan: message 0 has range -inf at beam 3"),
+    ],
+)
+def test_the_canonical_reader_refuses_readings_that_are_not_finite(tmp_path, stream, field, value, match):
+    bad = _damaged_stream(toy_dataset(robots=2), "robot2", stream, field, value)
+    path = mcap_io.write_dataset(tmp_path / "toy.mcap", bad)
+    with pytest.raises(FormatError, match=match):
+        mcap_io.read_dataset(path)
+
+
+def test_what_a_source_may_not_measure_stays_nan(tmp_path):
+    ds = _damaged_stream(toy_dataset(robots=2), "robot2", "odom", "twist", np.nan)
+    ds = _damaged_stream(ds, "robot2", "scans", "ranges", np.inf)  # a beam without return
+    back = mcap_io.read_dataset(mcap_io.write_dataset(tmp_path / "toy.mcap", ds))
+    assert np.isnan(back.robots["robot2"].odom.twist.flat[3]) and np.isinf(back.robots["robot2"].scans.ranges.flat[3])
