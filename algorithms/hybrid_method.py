@@ -12,9 +12,9 @@ update's fused tiles computed when first read, or all at once),
 mapping of any other MergeParams field), `merge_confirmations` (1: a
 successful relativePose merges only once a later attempt on grown maps
 agrees with it, `merge_gate_chi2`, `merge_gate_floor_m`,
-`merge_gate_floor_deg`, `merge_gate_wall`, `merge_gate_growth`; 0: at
-the first success, as the seed's Algorithm 3 does;
-`map_merging/confirmation.py`).
+`merge_gate_floor_deg`, `merge_gate_wall`, `merge_gate_growth`,
+`merge_gate_recheck`; 0: at the first success, as the seed's Algorithm 3
+does; `map_merging/confirmation.py`).
 
 Result: frame "common" (the first merged robot's start frame; robot1's
 whenever robot1 merged) with every merged robot's trajectory, pre-merge
@@ -117,7 +117,8 @@ def _result(slam: HybridSLAM, timer: PhaseTimer, hp: HybridParams) -> MethodResu
             f"merge safeguard: a success merges once {hp.merge_confirmations} later attempt(s) agree "
             f"(d^2 <= {hp.merge_gate_chi2:.3g}, sd floors {hp.merge_gate_floor_m:g} m and "
             f"{hp.merge_gate_floor_deg:g} deg; wall agreement >= {hp.merge_gate_wall:g}; agreeing walls "
-            f"+{hp.merge_gate_growth:.0%} over the candidate's); "
+            f"+{hp.merge_gate_growth:.0%} over the candidate's"
+            f"{'; refusals recheck the candidate' if hp.merge_gate_recheck else ''}); "
             f"{slam.gate.rejected} candidate(s) replaced by a disagreeing success, "
             f"{len(slam.gate.candidates)} unconfirmed at the end"
         )

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from mrslam.algorithms.hybrid_method import parse_params
+from mrslam.algorithms.map_merging import MergeParams, recheck, relative_pose
 from mrslam.algorithms.map_merging.confirmation import CHI2_3_999, MergeGate, mahalanobis2
 from mrslam.algorithms.params import ParamError
 
@@ -106,3 +109,35 @@ def test_the_hybrid_reads_the_safeguard_and_rejects_bad_values():
         parse_params({"merge_gate_growth": -0.5})
     with pytest.raises(ValueError, match="floor_sd"):
         MergeGate(floor_sd=(-1.0, 0.0))
+
+
+def test_a_recheck_confirms_the_candidate_like_an_agreeing_success():
+    gate = MergeGate(confirmations=1, floor_sd=(0.3, np.radians(3.0)), min_wall_agreement=0.6, min_growth=0.1)
+    assert not gate.reverify("b", T, 0.9, 500)  # nothing pending
+    assert not gate.offer("b", True, T, COV, 10.0, wall_agreement=0.8, agreeing=400)
+    assert not gate.reverify("b", T + [2.0, 0.0, 0.0], 0.9, 500)  # outside the gate
+    assert not gate.reverify("b", T, 0.5, 500)  # too few walls confirmed
+    assert not gate.reverify("b", T, 0.9, 420)  # maps that did not grow in the overlap
+    np.testing.assert_allclose(gate.pending("b").stated, COV)  # kept for the merge, without the floor
+    assert gate.reverify("b", T + [0.1, 0.0, 0.01], 0.9, 450)
+    assert gate.pending("b") is None
+    literal = MergeGate(confirmations=0)
+    assert not literal.reverify("b", T, 1.0, 1000)  # Algorithm 3 never waits, so never rechecks
+
+
+def test_recheck_scores_the_candidate_on_the_maps_and_refuses_a_rival():
+    from test_map_merging import OFFICE, synthetic_map
+
+    rng = np.random.default_rng(3)
+    map_a = synthetic_map(OFFICE, (0.0, 0.0, 0.0), centre=(6.0, 5.0), radius=8.0, rng=rng)
+    truth = np.array([5.0, 3.0, 0.7])
+    map_b = synthetic_map(OFFICE, truth, centre=(11.0, 6.0), radius=7.0, rng=rng)
+    p = MergeParams()
+    search = relative_pose(map_a, map_b, p)
+    ev = recheck(map_a, map_b, truth + [0.1, -0.1, 0.01], search, p)
+    assert ev is not None and np.hypot(*(ev.transform[:2] - truth[:2])) < 0.1  # the wall fit pulls it in
+    assert recheck(map_a, map_b, truth + [4.0, 2.0, 1.0], search, p) is None  # the maps refuse it
+    # a search that holds a distinct hypothesis as good as the truth: ambiguous, the recheck fails
+    rival = dataclasses.replace(search.hypotheses[0], transform=truth + [3.0, 0.0, 0.0])
+    tied = dataclasses.replace(search, hypotheses=[rival, *search.hypotheses])
+    assert recheck(map_a, map_b, truth, tied, p) is None

@@ -28,13 +28,13 @@ index) is the common frame.
 from __future__ import annotations
 
 from contextlib import nullcontext
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from itertools import combinations
 
 import numpy as np
 
 from mrslam.algorithms.interface import PhaseTimer
-from mrslam.algorithms.map_merging import MergeParams, MergeResult, relative_pose
+from mrslam.algorithms.map_merging import MergeParams, MergeResult, recheck, relative_pose
 from mrslam.algorithms.map_merging.confirmation import CHI2_3_999, MergeGate
 from mrslam.algorithms.rbpf import DenseGrid, LaserGeometry, RBPFParams, ScanPiece
 from mrslam.algorithms.rbpf.lineage import Lineage
@@ -63,6 +63,9 @@ class HybridParams:
     merge_gate_floor_deg: float = 3.0
     merge_gate_wall: float = 0.6  # wall agreement each of them needs (relativePose's own check: 0.45)
     merge_gate_growth: float = 0.1  # a confirmation needs this many more agreeing walls than the candidate
+    # an attempt without a success of its own also rechecks the pending
+    # candidate on the grown maps (`map_merging.recheck`)
+    merge_gate_recheck: bool = False
     rbpf: RBPFParams = field(default_factory=RBPFParams)
     merge: MergeParams = field(default_factory=MergeParams)
 
@@ -191,8 +194,8 @@ class HybridSLAM:
                 if not self._due((a.name, b.name), (self._processed(a), self._processed(b))):
                     continue
                 assert a.filter is not None and b.filter is not None  # ready: alone
-                result = self._relative_pose(a.filter, b.filter, b.name)
-                if self._commit(f"{a.name}+{b.name}", result, t, b.name):
+                result = self._commit(f"{a.name}+{b.name}", *self._relative_pose(a.filter, b.filter), t, b.name)
+                if result is not None:
                     self.merge(
                         b.name, result.transform, result.covariance, t, into=a.name, acceptance=result.acceptance
                     )
@@ -203,8 +206,8 @@ class HybridSLAM:
             if b.slot is not None or not self._due(("joint", b.name), (self._joint_processed(), self._processed(b))):
                 continue
             assert b.filter is not None
-            result = self._relative_pose(self.joint, b.filter, b.name)
-            if self._commit(b.name, result, t, b.name):
+            result = self._commit(b.name, *self._relative_pose(self.joint, b.filter), t, b.name)
+            if result is not None:
                 self.merge(b.name, result.transform, result.covariance, t, acceptance=result.acceptance)
 
     def _due(self, key: tuple[str, str], stamp: tuple[int, int]) -> bool:
@@ -217,21 +220,29 @@ class HybridSLAM:
         assert self.joint is not None
         return sum(s.processed for s in self.joint.robots)
 
-    def _relative_pose(self, fa: TrackedFilter, fb: TrackedFilter, name_b: str) -> MergeResult:
+    def _relative_pose(self, fa: TrackedFilter, fb: TrackedFilter) -> tuple[MergeResult, tuple]:
+        """relativePose's result, and the two maps it was run on."""
         with self._phase("map_merging"):
             self.attempts += 1
             map_a = self.joint_map(endpoints=False) if fa is self.joint else fa.map_of(endpoints=False)
-            result = relative_pose(map_a, fb.map_of(endpoints=False), self.params.merge)
-        return result
+            map_b = fb.map_of(endpoints=False)
+            result = relative_pose(map_a, map_b, self.params.merge)
+        return result, (map_a, map_b)
 
-    def _commit(self, key: str, result: MergeResult, t: float, name_b: str) -> bool:
-        """Whether this relativePose outcome merges now (`MergeGate`)."""
+    def _commit(self, key: str, result: MergeResult, maps: tuple, t: float, name_b: str) -> MergeResult | None:
+        """The relativePose outcome to merge with now (`MergeGate`), or None."""
         score = result.best.score if result.best is not None else None
         wall, agreeing = (score.wall_agreement, score.agreeing_occupied) if score is not None else (0.0, 0)
         if self.gate.offer(key, result.success, result.transform, result.covariance, t, wall, agreeing):
-            return True
+            return result
+        cand = self.gate.pending(key)
+        if self.params.merge_gate_recheck and not result.success and cand is not None:
+            with self._phase("map_merging"):
+                ev = recheck(*maps, cand.transform, result, self.params.merge)
+            if ev is not None and self.gate.reverify(key, ev.transform, ev.wall_agreement, ev.agreeing_occupied):
+                return replace(result, transform=ev.transform, covariance=cand.stated, acceptance=ev.acceptance)
         self.failures[name_b] = self.failures.get(name_b, 0) + 1
-        return False
+        return None
 
     def merge(
         self, name: str, transform, covariance, t: float, into: str | None = None, acceptance: float = float("nan")

@@ -4,7 +4,16 @@ of two occupancy maps, its covariance and whether to trust it (the step
 
 from .confirmation import MergeGate
 from .hough import OccupancyImage, hough_transform, occupancy_image
-from .merge import Evidence, Hypothesis, MergeParams, MergeResult, evidence_at, relative_pose, transform_error
+from .merge import (
+    Evidence,
+    Hypothesis,
+    MergeParams,
+    MergeResult,
+    evidence_at,
+    recheck,
+    relative_pose,
+    transform_error,
+)
 
 __all__ = [
     "Evidence",
@@ -14,6 +23,7 @@ __all__ = [
     "MergeResult",
     "OccupancyImage",
     "evidence_at",
+    "recheck",
     "hough_transform",
     "occupancy_image",
     "relative_pose",

@@ -40,6 +40,7 @@ class Candidate:
     t: float
     agreed: int = 0  # later successes that agreed with it
     agreeing: int = 0  # occupied cells agreeing at the last of them
+    stated: np.ndarray | None = None  # relativePose's covariance, without the gate's floor
 
 
 def mahalanobis2(a: np.ndarray, cov_a: np.ndarray, b: np.ndarray, cov_b: np.ndarray) -> float:
@@ -93,20 +94,41 @@ class MergeGate:
         if wall_agreement < self.min_wall_agreement:
             return False
         transform = np.asarray(transform, float)
-        covariance = np.asarray(covariance, float) + self._floor
+        stated = np.asarray(covariance, float)
+        covariance = stated + self._floor
         cand = self.candidates.get(key)
         if cand is not None and mahalanobis2(cand.transform, cand.covariance, transform, covariance) <= self.gate_chi2:
-            if agreeing < (1.0 + self.min_growth) * cand.agreeing:
-                return False  # agrees, but on maps with no new evidence yet
-            cand.agreed += 1
-            cand.agreeing = agreeing
-            if cand.agreed >= self.confirmations:
-                del self.candidates[key]
-                return True
-            return False
+            return self._agreed(key, cand, agreeing)
         if cand is not None:
             self.rejected += 1
-        self.candidates[key] = Candidate(transform, covariance, float(t), agreeing=int(agreeing))
+        self.candidates[key] = Candidate(transform, covariance, float(t), agreeing=int(agreeing), stated=stated)
+        return False
+
+    def reverify(self, key: str, transform, wall_agreement: float, agreeing: int) -> bool:
+        """The pending candidate of `key` scored again on the grown maps, for
+        an attempt whose own search found no success (`reverify` in the
+        README's merge safeguard): `transform` is the wall fit started from
+        the candidate. It confirms as an agreeing success would, within the
+        gate of the candidate's covariance (taken for both), with the walls
+        and the growth a success needs; True: commit `transform` now."""
+        cand = self.candidates.get(key)
+        if cand is None or self.confirmations == 0 or wall_agreement < self.min_wall_agreement:
+            return False
+        if (
+            mahalanobis2(cand.transform, cand.covariance, np.asarray(transform, float), cand.covariance)
+            > self.gate_chi2
+        ):
+            return False
+        return self._agreed(key, cand, agreeing)
+
+    def _agreed(self, key: str, cand: Candidate, agreeing: int) -> bool:
+        if agreeing < (1.0 + self.min_growth) * cand.agreeing:
+            return False  # agrees, but on maps with no new evidence yet
+        cand.agreed += 1
+        cand.agreeing = agreeing
+        if cand.agreed >= self.confirmations:
+            del self.candidates[key]
+            return True
         return False
 
     def pending(self, key: str) -> Candidate | None:

@@ -265,6 +265,20 @@ def evidence_at(map_a: DenseGrid, map_b: DenseGrid, transform, params: MergePara
     return Evidence(best.transform, best.acceptance, best.agreeing_occupied, best.score.wall_agreement, need, ok)
 
 
+def recheck(map_a: DenseGrid, map_b: DenseGrid, transform, search: MergeResult, params: MergeParams) -> Evidence | None:
+    """`transform` (a pending candidate's) scored on the current maps, as
+    the verdict would score it: its evidence when that passes the evidence
+    checks and no distinct hypothesis of this attempt's own `search`
+    rivals it; None otherwise (README, "Merge safeguard")."""
+    ev = evidence_at(map_a, map_b, transform, params)
+    if not ev.sufficient:
+        return None
+    rival = next(iter(distinct(search.hypotheses, ev.transform, ev.need, params)), None)
+    if rival is not None and rivals(ev.acceptance, rival.acceptance, params.rival_ratio):
+        return None
+    return ev
+
+
 def _hypotheses(img_a: OccupancyImage, pts_a: np.ndarray, pts_b: np.ndarray, p: MergeParams) -> list[Hypothesis]:
     rho_max = float(max(np.hypot(*pts_a.T).max(), np.hypot(*pts_b.T).max())) + 2 * p.resolution
     ht_a = hough_transform(pts_a, p.n_theta, p.resolution, rho_max)
