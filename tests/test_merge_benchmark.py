@@ -2,15 +2,21 @@
 decisions: on vicon_lab (maps that merge cleanly) every accepted attempt
 is a correct merge, the pair is merged by both policies, and the table
 prints every part (decision matrix, ROC over the acceptance threshold,
-both policies, the whole method)."""
+both policies, the whole method). And, on small synthetic records, the
+whole-method table's reading of them: robots left out split into
+mergeable and never-overlapped, merge latencies, runs without decision
+records; its source lists and seed ranges."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 BENCH = Path(__file__).resolve().parent / "benchmarks" / "bench_merge_decisions.py"
@@ -53,3 +59,177 @@ def test_the_benchmark_classes_vicon_lab_decisions(tmp_path):
     ):
         assert part in text, part
     assert (tmp_path / "roc.png").stat().st_size > 1000
+
+
+# ---------------------------------------------------------------- the table's logic, on synthetic records
+
+
+@pytest.fixture(scope="module")
+def bench():
+    """The benchmark's module (a script, not a package module)."""
+    name = "bench_merge_decisions"
+    if name not in sys.modules:  # dataclasses look their module up there
+        spec = importlib.util.spec_from_file_location(name, BENCH)
+        sys.modules[name] = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(sys.modules[name])
+    return sys.modules[name]
+
+
+def _attempt(a, b, t, mergeable, source="office-1", seed=1):
+    return {
+        "kind": "attempt",
+        "source": source,
+        "seed": seed,
+        "a": a,
+        "b": b,
+        "t": float(t),
+        "truth_sufficient": mergeable,
+        "truth_ambiguous": False,
+    }
+
+
+def _merge(robot, into, t, trans_err=0.05):
+    return {"robot": robot, "into": into, "t": float(t), "trans_err": trans_err, "rot_err": 0.0} | {
+        "supported_trans_err": trans_err,
+        "supported_rot_err": 0.0,
+    }
+
+
+def _run(merges, team=("robot1", "robot2", "robot3"), policy="default", source="office-1", seed=1):
+    joined = {n for m in merges for n in (m["robot"], m["into"])}
+    return {
+        "kind": "hybrid",
+        "source": source,
+        "seed": seed,
+        "policy": policy,
+        "frame": "common" if merges else "per_robot",
+        "robots": len(team),
+        "team": list(team),
+        "in_result": sorted(joined) if merges else list(team),
+        "merges": merges,
+    }
+
+
+def test_a_robot_left_out_is_mergeable_when_a_pair_of_it_had_a_mergeable_attempt(bench):
+    attempts = [
+        _attempt("robot1", "robot2", 10, False),
+        _attempt("robot1", "robot2", 20, True),
+        _attempt("robot1", "robot3", 20, False),
+        _attempt("robot2", "robot3", 30, True),  # robot3 overlapped robot2, the method never merged it
+    ]
+    o = bench.read_run(_run([_merge("robot2", "robot1", 30)]), attempts)
+    assert o.decided and o.joint == ("robot1", "robot2")
+    assert o.mergeable_left_out == ("robot3",) and o.never_overlapped == ()
+    assert o.every_mergeable_merged is False
+    assert (o.pairs_mergeable, o.pairs_found) == (2, 1)
+
+
+def test_a_robot_that_never_overlapped_anyone_mergeably_is_counted_apart(bench):
+    attempts = [_attempt("robot1", "robot2", 20, True), _attempt("robot1", "robot3", 20, False)]
+    o = bench.read_run(_run([_merge("robot2", "robot1", 30)]), attempts)
+    assert o.mergeable_left_out == () and o.never_overlapped == ("robot3",)
+    assert o.every_mergeable_merged is True
+
+
+def test_with_no_merge_at_all_one_robot_is_the_frame_the_others_failed_to_join(bench):
+    team = ("robot1", "robot2")
+    mergeable = bench.read_run(_run([], team), [_attempt("robot1", "robot2", 40, True)])
+    assert mergeable.left_out == ("robot2",) and mergeable.mergeable_left_out == ("robot2",)
+    never = bench.read_run(_run([], team), [_attempt("robot1", "robot2", 40, False)])
+    assert never.left_out == ("robot2",) and never.never_overlapped == ("robot2",)
+    assert never.every_mergeable_merged is True
+
+
+def test_latency_runs_from_the_first_mergeable_attempt_of_the_pair_to_the_merge(bench):
+    attempts = [_attempt("robot1", "robot2", t, t >= 20) for t in (10, 20, 30, 40)]
+    attempts += [_attempt("robot1", "robot3", t, False) for t in (10, 20, 30, 40, 50, 60)]
+    attempts += [_attempt("robot2", "robot3", t, t >= 50) for t in (10, 20, 30, 40, 50, 60)]
+    merges = [
+        _merge("robot2", "robot1", 40.0004),
+        _merge("robot3", "robot1", 60),
+    ]  # robot3: via robot2, in the joint filter
+    o = bench.read_run(_run(merges), attempts)
+    assert o.latencies[0].attempts == 3 and o.latencies[0].seconds == pytest.approx(20.0, abs=1e-3)
+    assert o.latencies[1].attempts == 2 and o.latencies[1].seconds == pytest.approx(10.0)
+    early = bench.read_run(_run([_merge("robot2", "robot1", 10)]), attempts)
+    assert early.latencies[0] == bench.Latency(None, None)  # before any mergeable attempt
+
+
+def test_a_gross_wrong_merge_does_not_count_as_finding_the_pair(bench):
+    o = bench.read_run(
+        _run([_merge("robot2", "robot1", 30, trans_err=5.0)], ("robot1", "robot2")),
+        [_attempt("robot1", "robot2", 20, True)],
+    )
+    assert (o.pairs_mergeable, o.pairs_found) == (1, 0) and o.mergeable_left_out == ()
+
+
+def test_the_table_says_which_runs_have_no_decision_records(bench, capsys):
+    attempts = [_attempt("robot1", "robot2", 20, True), _attempt("robot1", "robot2", 30, True)]
+    runs = [
+        _run([_merge("robot2", "robot1", 30)], ("robot1", "robot2")),
+        _run([_merge("robot2", "robot1", 30)], ("robot1", "robot2"), policy="literal"),
+        _run([], ("robot1", "robot2"), source="warehouse-2"),  # its decisions were never recorded
+    ]
+    bench._run_table(runs, attempts, {("office-1", 1)})
+    text = capsys.readouterr().out
+    assert "No decision records in this file for warehouse-2 seed 1" in text
+    assert "| default | warehouse-2 | 1 | none | no decision records | not split: robot2 left out |" in text
+    assert "| default | office-1 | 1 | robot2 into robot1 at 30 s, correct, 2 / 10 s | - | - |" in text
+    row = next(line for line in text.splitlines() if line.startswith("| default | **all** | 2 |"))
+    assert row.endswith("| 1 | 0 | 0 | 1/1 (100%) | 1 |")  # left out 1; mergeable 0, never 0 (undecided)
+    assert "- default, whole method, 1 runs: recall of mergeable pairs 1/1 = 1.000 (met)" in text
+    assert "median latency 2 attempts (met)" in text and "gross wrong merges 0 (met)" in text
+    assert "1/1 (100%) of those with a mergeable pair" in text
+
+
+def test_goals_line_judges_each_of_the_issues_figures(bench):
+    lat = [bench.Latency(1, 10.0), bench.Latency(4, 30.0), bench.Latency(5, 40.0)]
+    line = bench.goals_line("x", 10, 8, lat, 1, (9, 10))
+    assert "8/10 = 0.800 (not met)" in line and "median latency 4 attempts (not met)" in line
+    assert "9/10 (90%) (met)" in line and "gross wrong merges 1 (not met)" in line
+    assert "runs merging" not in bench.goals_line("pairs", 0, 0, [], 0)
+
+
+def test_the_pair_replay_reports_data_seconds_from_the_first_mergeable_attempt(bench):
+    def attempt(t, mergeable, accepted):
+        return _attempt("robot1", "robot2", t, mergeable) | {
+            "success_low": accepted,
+            "verdict_acceptance": 0.95 if accepted else 0.0,
+            "best_wall_agreement": 0.9,
+            "rival_acceptance": 0.0,
+            "best_agreeing": 500,
+            "transform": [1.0, 2.0, 0.1],
+            "covariance": np.diag([0.01, 0.01, 0.001]).tolist(),
+            "truth_transform": [1.0, 2.0, 0.1],
+            "trans_err": 0.02,
+            "rot_err": 0.001,
+        }
+
+    seq = [attempt(10, False, False), attempt(20, True, False), attempt(30, True, True)]
+    assert bench.committed_at(seq, bench.PAPER) == ("correct merge", 2, 10.0)
+    assert bench.committed(seq, bench.PAPER) == ("correct merge", 2)
+
+
+def test_sources_take_ranges_and_the_two_seed_groups(bench):
+    assert set(bench.TUNING_SEEDS).isdisjoint(bench.HELD_OUT_SEEDS)
+    assert bench.expand_sources("office-1..3,vicon_lab,office-2", False) == [
+        "office-1",
+        "office-2",
+        "office-3",
+        "vicon_lab",
+    ]
+    assert bench.expand_sources("corridor-held_out/poor", False)[:2] == ["corridor-101/poor", "corridor-102/poor"]
+    tuning = bench.expand_sources("tuning", False)
+    assert len(tuning) == 20 * len(bench.KINDS) and "office_symmetric-20" in tuning and "outdoor_sparse-1" in tuning
+    assert "office-4" in bench.expand_sources("all", False)  # the old default set is still there
+    for bad in ("castle-1", "office-3..1", "office-x", "office-1/good"):
+        with pytest.raises(ValueError, match=re.escape(bad)):
+            bench.expand_sources(bad, False)
+
+
+def test_source_groups_tell_the_seed_ranges_apart(bench):
+    assert bench.source_group("office_symmetric-7") == "generated office_symmetric (tuning)"
+    assert bench.source_group("office_symmetric-107") == "generated office_symmetric (held out)"
+    assert bench.source_group("warehouse-5") == "generated warehouse (tuning; unseen by the current gate)"
+    assert bench.source_group("office-1/poor") == "poor filter"
+    assert bench.is_held_out("corridor-120") and not bench.is_held_out("corridor-20")

@@ -1,6 +1,7 @@
 """Procedural worlds: offices, warehouses and outdoor blocks drawn from a
 seed and a few parameters, so that tests and benchmarks can use worlds
-nobody tuned on (README, "Generated worlds").
+nobody tuned on (README, "Generated worlds"); and harder layouts of the
+same families, self-similar on purpose, for the map-merge benchmark.
 
 `generate_world(kind, seed, **params)` returns the world as the same plain
 mapping a world.yaml holds (`world.build_world` reads it) and a roadmap: nodes
@@ -15,6 +16,25 @@ route that explores it.
     outdoor    a grid of blocks divided by streets, a building or a small
                park with trees per block, a fence with gaps around it
 
+Harder layouts (the kinds above stay as they were: same kind, seed and
+parameters, same world as before these were added):
+
+    office_symmetric  an office mirror-symmetric about its vertical and
+               (`mirror: xy`, the default) horizontal centre lines: both
+               mirrors together are a half turn, so the whole map matches
+               itself turned by 180 degrees
+    warehouse_aisles  a warehouse whose shelf rows are all the same
+               (`identical_rows`): same bays, no missing ones, no pallets;
+               only the loading door and the end walls tell one aisle
+               from the next
+    corridor   a ring of two long corridors joined at their ends, bare
+               but for a few shallow recesses (long stretches where a
+               scan fixes nothing along the corridor); length, separation
+               and width drawn from the seed within their spans
+    outdoor_sparse  an open fenced area (its size drawn from the seed)
+               crossed by a grid of lanes, a few small objects and trees
+               far apart, one per cell at most
+
 Same kind, seed and parameters give the same world.
 """
 
@@ -27,7 +47,8 @@ from typing import Any
 
 import numpy as np
 
-KINDS = ("office", "warehouse", "outdoor")
+# The order matters: a kind's index seeds its stream (new kinds go at the end).
+KINDS = ("office", "warehouse", "outdoor", "office_symmetric", "warehouse_aisles", "corridor", "outdoor_sparse")
 WALL = 0.15  # wall thickness [m]
 
 
@@ -157,6 +178,18 @@ class _Params:
             raise WorldGenError(f"{self.kind}.{key}: expected [width, height], each >= {low}, got {v!r}")
         return float(v[0]), float(v[1])
 
+    def flag(self, key: str) -> bool:
+        v = self.values[key]
+        if not isinstance(v, bool):
+            raise WorldGenError(f"{self.kind}.{key}: expected true or false, got {v!r}")
+        return v
+
+    def choice(self, key: str, options: tuple[str, ...]) -> str:
+        v = self.values[key]
+        if v not in options:
+            raise WorldGenError(f"{self.kind}.{key}: expected one of {', '.join(options)}, got {v!r}")
+        return v
+
     def probability(self, key: str) -> float:
         v = self.number(key, 0.0)
         if v > 1.0:
@@ -191,57 +224,162 @@ OFFICE = {
 
 
 def _office(rng, p: _Params) -> tuple[dict, Roadmap]:
+    o = _office_params(p)
+    b = _Builder()
+    ys, halves = _office_frame(b, o)
+    doors: dict[tuple[int, int], list[tuple[float, float]]] = {}
+    stops: dict[int, list[float]] = {}
+    for half in halves:
+        for room in _rooms(rng, o, o.x0, o.x1, tall=half[1] - half[0] > 3.0):
+            _draw_room(b, o, ys, half, room, doors, stops)
+    return _office_corridors(b, o, ys, doors, stops)
+
+
+OFFICE_SYMMETRIC = OFFICE | {"mirror": "xy"}
+
+
+def _office_symmetric(rng, p: _Params) -> tuple[dict, Roadmap]:
+    """An office whose rooms, doors and desks are drawn for one half (or
+    quarter) and mirrored: `mirror` x about the vertical centre line, y
+    about the horizontal one, xy both (a half turn maps it onto itself)."""
+    o = _office_params(p)
+    mirror = p.choice("mirror", ("x", "y", "xy"))
+    b = _Builder()
+    ys, halves = _office_frame(b, o)
+    doors: dict[tuple[int, int], list[tuple[float, float]]] = {}
+    stops: dict[int, list[float]] = {}
+    plans: list[list[tuple]] = []
+    for h0, h1, _, _ in halves:
+        partner = _mirror_half(halves[: len(plans)], h0, h1, o.height)
+        if "y" in mirror and partner is not None:
+            plan = plans[partner]
+        elif "x" in mirror:
+            # millimetres, as the builder writes them, so that the mirror image is exact
+            left = [tuple(_mm(v) for v in r) for r in _rooms(rng, o, o.x0, o.width / 2, tall=h1 - h0 > 3.0)]
+            plan = left + [_mirrored(r, o.width) for r in reversed(left)]
+        else:
+            plan = _rooms(rng, o, o.x0, o.x1, tall=h1 - h0 > 3.0)
+        plans.append(plan)
+    for half, plan in zip(halves, plans, strict=True):
+        for room in plan:
+            _draw_room(b, o, ys, half, room, doors, stops)
+    return _office_corridors(b, o, ys, doors, stops)
+
+
+def _mirror_half(halves, h0: float, h1: float, height: float) -> int | None:
+    """The index of the half among `halves` that mirrors (h0, h1) about
+    the horizontal centre line, if there is one."""
+    for j, (g0, g1, _, _) in enumerate(halves):
+        if abs(g0 + h1 - height) + abs(g1 + h0 - height) < 1e-6:
+            return j
+    return None
+
+
+@dataclass(frozen=True)
+class _OfficeParams:
+    width: float
+    height: float
+    corridors: int
+    cw: float  # corridor width
+    door: float
+    room_w: tuple[float, float]
+    desk_p: float
+
+    @property
+    def x0(self) -> float:  # the rooms lie between the two vertical corridors
+        return self.cw
+
+    @property
+    def x1(self) -> float:
+        return self.width - self.cw
+
+
+def _office_params(p: _Params) -> _OfficeParams:
     width, height = p.pair("size", 8.0)
     n_corr = p.integer("corridors", 1)
     cw, door = p.number("corridor_width", 1.0), p.number("door_width", 0.7)
     room_w, desk_p = p.span("room_width", door + 0.6), p.probability("desks")
     if height < n_corr * (cw + 4.0) or width < 2 * cw + 2 * room_w[1]:
         raise WorldGenError(
-            f"office.size: {width:g} x {height:g} m is too small for {n_corr} corridors "
+            f"{p.kind}.size: {width:g} x {height:g} m is too small for {n_corr} corridors "
             f"of {cw:g} m with rooms of {room_w[1]:g} m"
         )
-    b = _Builder()
-    b.wall([(0, 0), (width, 0), (width, height), (0, height), (0, 0)])
+    return _OfficeParams(width, height, n_corr, cw, door, room_w, desk_p)
+
+
+def _office_frame(b: _Builder, o: _OfficeParams) -> tuple[list[float], list[tuple[float, float, int, int]]]:
+    """Outer wall and the walls between bands of rooms; the corridors'
+    heights and the halves of bands, (y0, y1, corridor, side of it)."""
+    b.wall([(0, 0), (o.width, 0), (o.width, o.height), (0, o.height), (0, 0)])
     # Horizontal corridors at evenly spaced heights, vertical ones at both
     # ends; bands of rooms between them, split in two where a band lies
     # between two corridors (each half opens onto its own corridor).
-    ys = [height * (k + 1) / (n_corr + 1) for k in range(n_corr)]
-    x0, x1 = cw, width - cw
-    cuts = [0.0] + [e for y in ys for e in (y - cw / 2, y + cw / 2)] + [height]
-    halves = []  # (y0, y1, corridor, side of it)
+    n_corr, cw = o.corridors, o.cw
+    ys = [o.height * (k + 1) / (n_corr + 1) for k in range(n_corr)]
+    cuts = [0.0] + [e for y in ys for e in (y - cw / 2, y + cw / 2)] + [o.height]
+    halves = []
     for k in range(n_corr + 1):
         y0, y1 = cuts[2 * k], cuts[2 * k + 1]
-        b.wall([(x0, y0), (x0, y1)])
-        b.wall([(x1, y0), (x1, y1)])
+        b.wall([(o.x0, y0), (o.x0, y1)])
+        b.wall([(o.x1, y0), (o.x1, y1)])
         if 0 < k < n_corr:
             mid = (y0 + y1) / 2
-            b.wall([(x0, mid), (x1, mid)])
+            b.wall([(o.x0, mid), (o.x1, mid)])
             halves += [(y0, mid, k - 1, 1), (mid, y1, k, -1)]
         else:
             halves.append((y0, y1, 0, -1) if k == 0 else (y0, y1, k - 1, 1))
-    doors: dict[tuple[int, int], list[tuple[float, float]]] = {}
-    stops: dict[int, list[float]] = {}
-    for h0, h1, corr, side in halves:
-        xs = np.cumsum([x0] + _split(rng, x1 - x0, room_w))
-        face = h0 if side == 1 else h1  # the corridor wall its doors are in
-        for xa, xb in zip(xs[:-1], xs[1:], strict=True):
-            if xb < x1 - 1e-6:
-                b.wall([(xb, h0), (xb, h1)])
-            dx = float(rng.uniform(xa + 0.3 + door / 2, xb - 0.3 - door / 2))
-            doors.setdefault((corr, side), []).append((dx - x0 - door / 2, dx - x0 + door / 2))
-            stops.setdefault(corr, []).append(dx)
-            b.path([(dx, ys[corr]), (dx, face + side * 0.6), ((xa + xb) / 2, (h0 + h1) / 2)])
-            if rng.random() < desk_p and (xb - xa) > 2.4 and (h1 - h0) > 3.0:
-                far = h1 - 0.6 if side == 1 else h0 + 0.6
-                b.box(float(rng.uniform(xa + 0.8, xb - 0.8)), far, 1.2, 0.6)
+    return ys, halves
+
+
+def _rooms(rng, o: _OfficeParams, xa0: float, xb0: float, tall: bool) -> list[tuple]:
+    """Rooms side by side from xa0 to xb0: (x from, x to, door centre,
+    desk centre or None)."""
+    xs = np.cumsum([xa0] + _split(rng, xb0 - xa0, o.room_w))
+    out = []
+    for xa, xb in zip(xs[:-1], xs[1:], strict=True):
+        dx = float(rng.uniform(xa + 0.3 + o.door / 2, xb - 0.3 - o.door / 2))
+        desk = None
+        if rng.random() < o.desk_p and (xb - xa) > 2.4 and tall:
+            desk = float(rng.uniform(xa + 0.8, xb - 0.8))
+        out.append((xa, xb, dx, desk))
+    return out
+
+
+def _mm(v):
+    return None if v is None else round(float(v), 3)
+
+
+def _mirrored(room: tuple, width: float) -> tuple:
+    xa, xb, dx, desk = room
+    return (_mm(width - xb), _mm(width - xa), _mm(width - dx), None if desk is None else _mm(width - desk))
+
+
+def _draw_room(b: _Builder, o: _OfficeParams, ys, half, room, doors: dict, stops: dict) -> None:
+    """A room's wall on its right (but the last one's), its door in the
+    corridor wall, its roadmap branch and its desk."""
+    h0, h1, corr, side = half
+    xa, xb, dx, desk = room
+    face = h0 if side == 1 else h1  # the corridor wall its doors are in
+    if xb < o.x1 - 1e-3:  # (a mirrored plan ends on x1 to the millimetre)
+        b.wall([(xb, h0), (xb, h1)])
+    doors.setdefault((corr, side), []).append((dx - o.x0 - o.door / 2, dx - o.x0 + o.door / 2))
+    stops.setdefault(corr, []).append(dx)
+    b.path([(dx, ys[corr]), (dx, face + side * 0.6), ((xa + xb) / 2, (h0 + h1) / 2)])
+    if desk is not None:
+        far = h1 - 0.6 if side == 1 else h0 + 0.6
+        b.box(desk, far, 1.2, 0.6)
+
+
+def _office_corridors(b: _Builder, o: _OfficeParams, ys, doors: dict, stops: dict) -> tuple[dict, Roadmap]:
+    cw = o.cw
     for corr, y in enumerate(ys):
         for side in (-1, 1):
             wy = y + side * cw / 2
-            b.gapped((x0, wy), (x1, wy), doors.get((corr, side), []))
-        b.line([(cw / 2, y), (width - cw / 2, y)] + [(x, y) for x in stops.get(corr, [])])
-    for x in (cw / 2, width - cw / 2):
+            b.gapped((o.x0, wy), (o.x1, wy), doors.get((corr, side), []))
+        b.line([(cw / 2, y), (o.width - cw / 2, y)] + [(x, y) for x in stops.get(corr, [])])
+    for x in (cw / 2, o.width - cw / 2):
         b.line([(x, y) for y in ys])
-    return b.finish([-1.0, -1.0, width + 1.0, height + 1.0])
+    return b.finish([-1.0, -1.0, o.width + 1.0, o.height + 1.0])
 
 
 # ---------------------------------------------------------------- warehouse
@@ -253,18 +391,22 @@ WAREHOUSE = {
     "cross_aisle": 3.0,
     "gap": 0.15,
     "pallets": 6,
+    "identical_rows": False,
 }
+# Every row the same: a shift by one aisle maps the racks onto themselves.
+WAREHOUSE_AISLES = WAREHOUSE | {"identical_rows": True, "pallets": 0}
 
 
 def _warehouse(rng, p: _Params) -> tuple[dict, Roadmap]:
     width, height = p.pair("size", 10.0)
     aisle, depth = p.number("aisle_width", 1.2), p.number("shelf_depth", 0.3)
     cross, gap_p, pallets = p.number("cross_aisle", 1.5), p.probability("gap"), p.integer("pallets", 0)
+    identical = p.flag("identical_rows")
     pitch = aisle + depth
     n_shelves = int((width - 2 * cross) // pitch)
     if n_shelves < 2 or height < 3 * cross + 4.0:
         raise WorldGenError(
-            f"warehouse.size: {width:g} x {height:g} m is too small for two shelf rows "
+            f"{p.kind}.size: {width:g} x {height:g} m is too small for two shelf rows "
             f"with aisles of {aisle:g} m and cross aisles of {cross:g} m"
         )
     b = _Builder()
@@ -275,14 +417,16 @@ def _warehouse(rng, p: _Params) -> tuple[dict, Roadmap]:
     mid = height / 2
     runs = [(cross, mid - cross / 2), (mid + cross / 2, height - cross)]
     aisle_xs = [left - aisle / 2] + [left + k * pitch + depth + aisle / 2 for k in range(n_shelves)]
+    # both runs are mid - 1.5 cross long: one draw of bays serves every row
+    same = _split(rng, runs[0][1] - runs[0][0], (2.0, 3.0)) if identical else None
     for k in range(n_shelves):
         cx = left + k * pitch + depth / 2
         for y0, y1 in runs:
             # a shelf row in bays of 2-3 m; a missing bay now and then
-            bays = _split(rng, y1 - y0, (2.0, 3.0))
+            bays = same or _split(rng, y1 - y0, (2.0, 3.0))
             y = y0
             for bay in bays:
-                if rng.random() >= gap_p:
+                if same or rng.random() >= gap_p:
                     b.box(cx, y + bay / 2, depth, bay - 0.1)
                 y += bay
     ys = [cross / 2, mid, height - cross / 2]
@@ -324,16 +468,7 @@ def _outdoor(rng, p: _Params) -> tuple[dict, Roadmap]:
     ys = np.cumsum([street] + [h + street for h in heights])
     width, height = float(xs[-1]), float(ys[-1])
     b = _Builder()
-    # Fence around, with a gap on each side.
-    for a, c in (
-        ((0, 0), (width, 0)),
-        ((width, 0), (width, height)),
-        ((width, height), (0, height)),
-        ((0, height), (0, 0)),
-    ):
-        length = math.hypot(c[0] - a[0], c[1] - a[1])
-        g = float(rng.uniform(0.2, 0.7)) * length
-        b.gapped(a, c, [(g, g + 3.0)])
+    _fence(b, rng, width, height)
     sx = [xs[0] / 2] + [x - street / 2 for x in xs[1:]]  # street centre lines
     sy = [ys[0] / 2] + [y - street / 2 for y in ys[1:]]
     for i in range(nb[0]):
@@ -375,10 +510,119 @@ def _outdoor(rng, p: _Params) -> tuple[dict, Roadmap]:
     return b.finish([-3.0, -3.0, width + 3.0, height + 3.0])
 
 
+# ---------------------------------------------------------------- corridor
+
+CORRIDOR = {"length": [40.0, 70.0], "separation": [8.0, 14.0], "corridor_width": [1.8, 2.6], "recesses": 2}
+RECESS = (1.0, 0.4)  # width and depth of a recess [m]
+
+
+def _corridor(rng, p: _Params) -> tuple[dict, Roadmap]:
+    """Two long corridors joined at both ends around a solid block: the
+    robots can tour it, and their scans see two parallel walls most of the
+    way (the recesses, on slots 3 m apart, are all there is besides)."""
+    length, sep = float(rng.uniform(*p.span("length", 10.0))), float(rng.uniform(*p.span("separation", 4.0)))
+    cw = float(rng.uniform(*p.span("corridor_width", 1.0)))
+    n_rec = p.integer("recesses", 0)
+    if sep < 2 * cw + 1.0:
+        raise WorldGenError(f"{p.kind}.separation: {sep:g} m leaves no block between corridors of {cw:g} m")
+    slots = [(side, float(x)) for side in (0, 1) for x in np.arange(2.0, length - 3.0, 3.0)]
+    if n_rec > len(slots):
+        raise WorldGenError(f"{p.kind}.recesses: {n_rec} do not fit along {length:g} m (at most {len(slots)})")
+    gaps: dict[int, list[tuple[float, float]]] = {0: [], 1: []}
+    for i in sorted(int(k) for k in rng.choice(len(slots), size=n_rec, replace=False)):
+        side, x = slots[i]
+        gaps[side].append((x, x + RECESS[0]))
+    b = _Builder()
+    b.gapped((0, 0), (length, 0), gaps[0])
+    b.wall([(length, 0), (length, sep)])
+    b.gapped((0, sep), (length, sep), gaps[1])
+    b.wall([(0, sep), (0, 0)])
+    for side, y, out in ((0, 0.0, -RECESS[1]), (1, sep, sep + RECESS[1])):
+        for x0, x1 in gaps[side]:
+            b.wall([(x0, y), (x0, out), (x1, out), (x1, y)])
+    b.wall([(cw, cw), (length - cw, cw), (length - cw, sep - cw), (cw, sep - cw), (cw, cw)])
+    # the ring's centre line, a node every 4 m at most (edges stay short for the tours)
+    c = cw / 2
+    corners = [(c, c), (length - c, c), (length - c, sep - c), (c, sep - c), (c, c)]
+    for (ax, ay), (bx, by) in zip(corners[:-1], corners[1:], strict=True):
+        n = max(1, math.ceil(math.hypot(bx - ax, by - ay) / 4.0))
+        b.path([(ax + (bx - ax) * k / n, ay + (by - ay) * k / n) for k in range(n + 1)])
+    return b.finish([-1.0, -1.0, length + 1.0, sep + 1.0])
+
+
+# ---------------------------------------------------------------- outdoor_sparse
+
+OUTDOOR_SPARSE = {
+    "width": [40.0, 60.0],
+    "height": [30.0, 45.0],
+    "lane_spacing": 8.0,
+    "objects": 5,
+    "trees": 3,
+    "object_size": [0.4, 1.2],
+}
+LANE_MARGIN = 3.0  # [m] between the fence and the outermost lanes
+JITTER = 1.0  # [m] an object's offset from its cell's centre, at most, each way
+
+
+def _outdoor_sparse(rng, p: _Params) -> tuple[dict, Roadmap]:
+    """An open fenced area, a grid of lanes (the roadmap) and, in a few of
+    the cells between them, one small box or tree each."""
+    width, height = float(rng.uniform(*p.span("width", 10.0))), float(rng.uniform(*p.span("height", 10.0)))
+    spacing, size = p.number("lane_spacing", 4.0), p.span("object_size", 0.1)
+    n_obj, n_trees = p.integer("objects", 0), p.integer("trees", 0)
+    if JITTER + size[1] / math.sqrt(2) + 0.6 > spacing / 2:
+        raise WorldGenError(f"{p.kind}.object_size: objects of {size[1]:g} m would reach lanes {spacing:g} m apart")
+    lanes = [_lanes(extent, spacing) for extent in (width, height)]
+    if min(len(v) for v in lanes) < 2:
+        raise WorldGenError(f"{p.kind}.lane_spacing: {spacing:g} m leaves fewer than two lanes each way")
+    cells = [(i, j) for i in range(len(lanes[0]) - 1) for j in range(len(lanes[1]) - 1)]
+    if n_obj + n_trees > len(cells):
+        raise WorldGenError(f"{p.kind}.objects: {n_obj} objects and {n_trees} trees, {len(cells)} cells")
+    b = _Builder()
+    _fence(b, rng, width, height)
+    for n, c in enumerate(rng.permutation(len(cells))[: n_obj + n_trees]):
+        i, j = cells[int(c)]
+        cx = (lanes[0][i] + lanes[0][i + 1]) / 2 + float(rng.uniform(-JITTER, JITTER))
+        cy = (lanes[1][j] + lanes[1][j + 1]) / 2 + float(rng.uniform(-JITTER, JITTER))
+        if n < n_obj:
+            b.box(cx, cy, float(rng.uniform(*size)), float(rng.uniform(*size)), float(rng.uniform(0.0, 90.0)))
+        else:
+            b.circle(cx, cy, float(rng.uniform(0.15, 0.3)))
+    for y in lanes[1]:
+        b.line([(x, y) for x in lanes[0]])
+    for x in lanes[0]:
+        b.line([(x, y) for y in lanes[1]])
+    return b.finish([-3.0, -3.0, width + 3.0, height + 3.0])
+
+
+def _lanes(extent: float, spacing: float) -> list[float]:
+    """Lane positions `spacing` apart, centred, at least LANE_MARGIN from the fence."""
+    n = int((extent - 2 * LANE_MARGIN) // spacing) + 1 if extent > 2 * LANE_MARGIN else 0
+    start = (extent - (n - 1) * spacing) / 2
+    return [start + k * spacing for k in range(n)]
+
+
+def _fence(b: _Builder, rng, width: float, height: float) -> None:
+    """A fence around, with a gap on each side."""
+    for a, c in (
+        ((0, 0), (width, 0)),
+        ((width, 0), (width, height)),
+        ((width, height), (0, height)),
+        ((0, height), (0, 0)),
+    ):
+        length = math.hypot(c[0] - a[0], c[1] - a[1])
+        g = float(rng.uniform(0.2, 0.7)) * length
+        b.gapped(a, c, [(g, g + 3.0)])
+
+
 GENERATORS: dict[str, tuple[Callable, dict]] = {
     "office": (_office, OFFICE),
     "warehouse": (_warehouse, WAREHOUSE),
     "outdoor": (_outdoor, OUTDOOR),
+    "office_symmetric": (_office_symmetric, OFFICE_SYMMETRIC),
+    "warehouse_aisles": (_warehouse, WAREHOUSE_AISLES),
+    "corridor": (_corridor, CORRIDOR),
+    "outdoor_sparse": (_outdoor_sparse, OUTDOOR_SPARSE),
 }
 
 
