@@ -12,6 +12,8 @@ from mrslam.algorithms.map_merging import MergeParams, recheck, relative_pose
 from mrslam.algorithms.map_merging.confirmation import CHI2_3_999, MergeGate, mahalanobis2
 from mrslam.algorithms.params import ParamError
 
+from helpers.synthetic_maps import OFFICE, synthetic_map
+
 COV = np.diag([0.05**2, 0.05**2, np.radians(1.0) ** 2])
 T = np.array([3.0, -1.0, 0.5])
 
@@ -126,8 +128,6 @@ def test_a_recheck_confirms_the_candidate_like_an_agreeing_success():
 
 
 def test_recheck_scores_the_candidate_on_the_maps_and_refuses_a_rival():
-    from test_map_merging import OFFICE, synthetic_map
-
     rng = np.random.default_rng(3)
     map_a = synthetic_map(OFFICE, (0.0, 0.0, 0.0), centre=(6.0, 5.0), radius=8.0, rng=rng)
     truth = np.array([5.0, 3.0, 0.7])
