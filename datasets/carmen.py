@@ -43,7 +43,9 @@ Maximum range
     no-returns into walls. Readings at or above the maximum mean "no return";
     the reader keeps the values as they are in the file.
 Bad input
-    `FormatError` naming the file, the 1-based line and the problem; with
+    Numbers are ASCII decimals (`text_lines.parse_number`: no ``1_000``, no
+    other scripts' digits), counts ASCII digits; NaN and infinity are bad
+    values. `FormatError` naming the file, the 1-based line and the problem; with
     ``on_error="skip"`` the line is left out and listed in `CarmenLog.bad_lines`
     and counted in ``skipped["<bad>"]``. A truncated or corrupt gzip stream is
     an error in both modes: what follows the cut is unknowable, and a quietly
@@ -56,7 +58,12 @@ follow each FLASER with an ``ODOM`` line whose timestamps are 0; Intel's ODOM
 times also jitter backwards by up to ~0.2 s and all times are printed with 6
 significant digits, which in the CSAIL log (epoch times) leaves only two
 distinct values. Read them with ``time_order="keep"`` to get every line, or
-with ``on_error="skip"`` to get strictly increasing streams.
+with ``on_error="skip"`` to get strictly increasing streams. Stamps that do
+not increase, per stream: intel ODOM 3783 of 14541, FLASER 4 of 910; csail
+ODOM 1986 of 2394, FLASER 404 of 406; fr079 ODOM 4791 of 9725, FLASER none
+(no RLASER, ROBOTLASER1 or TRUEPOS lines). A split uses only the FLASER
+stream, and its stamps get the dataset's ``protocol.scan_times`` policy
+(`log_split.scan_times`: as logged, repaired and counted, or synthesised).
 
 Writer precision
 ----------------
@@ -90,6 +97,7 @@ from mrslam.datasets.text_lines import (
     finite_number_tokens,
     iter_lines,
     need_tokens,
+    parse_number,
     range_tokens,
 )
 
@@ -291,11 +299,8 @@ def flaser_geometry(
 def _range_max(params: Mapping[str, str], laser: str) -> float:
     for key in RANGE_MAX_PARAMS[laser]:
         if key in params:
-            try:
-                value = float(params[key])
-            except ValueError:
-                value = math.nan
-            if not (math.isfinite(value) and value > 0):
+            value = parse_number(params[key])
+            if value is None or not (math.isfinite(value) and value > 0):
                 raise FormatError(None, f"PARAM {key} = {params[key]!r} is not a positive range")
             return value
     return DEFAULT_RANGE_MAX

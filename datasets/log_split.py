@@ -30,12 +30,15 @@ ROBOT_SEED_OFFSET = 0  # robot k's odometry noise: SeedSequence([seed, k])
 DETECTION_STREAM = 1000  # detection noise: SeedSequence([seed, 1000])
 
 
-def scan_times(t: np.ndarray, policy: str, rate_hz: float | None, path, config=None) -> tuple[np.ndarray, str]:
+def scan_times(
+    t: np.ndarray, policy: str, rate_hz: float | None, path, config=None, lines: np.ndarray | None = None
+) -> tuple[np.ndarray, str]:
     """Scan times under the dataset's `scan_times` policy, and a note for
     the metadata. Several corrected RADISH logs print stamps with 6
     significant digits, so some repeat or step back (intel: 4 of 910) or
     collapse entirely (csail: 2 distinct stamps over 406 scans). `path` is
-    the log, `config` the dataset.yaml, both named in errors."""
+    the log, `config` the dataset.yaml, both named in errors; `lines`, the
+    log line of each scan (`CarmenLaser.line`), lets an error name the line."""
     t = np.asarray(t, dtype=float)
     bad = np.flatnonzero(np.diff(t) <= 0) + 1
     if policy == "synthesize":
@@ -45,11 +48,13 @@ def scan_times(t: np.ndarray, policy: str, rate_hz: float | None, path, config=N
     if len(bad) == 0:
         return t, "as logged"
     if policy == "log":
+        line = None if lines is None or not lines[bad[0]] else int(lines[bad[0]])
         raise FormatError(
             path,
-            f"scan {bad[0]} time {t[bad[0]]:.6f} does not increase "
+            f"FLASER scan {bad[0] + 1} time {t[bad[0]]:.6f} does not increase "
             f"(previous {t[bad[0] - 1]:.6f}); {len(bad)} such scans; set "
             "protocol.scan_times to repair or synthesize",
+            line=line,
         )
     good = np.ones(len(t), bool)
     # a stamp is kept only if it exceeds every earlier kept one

@@ -30,6 +30,11 @@ Conventions of `read_mrclam`:
   other robot's heading.
 * Odometry poses start at (0, 0, 0) at the robot's first odometry record, in
   its odom frame; the command of record k applies from t_k to t_{k+1}.
+* Numbers are ASCII decimals (`text_lines.parse_number`); subjects and
+  barcodes are integers up to 2**31 - 1 (the canonical messages store ids
+  as int32); stamps and velocities lie within +-1e12 (s, m/s, rad/s): a
+  field beyond that is corrupt, and it would overflow the time axis or the
+  integrated odometry into a non-finite number.
 * Bad lines (`on_error="skip"`) are dropped and counted in
   `skipped.bad_line`. A Landmark_Groundtruth line dropped for a bad value
   still marks its subject as a landmark: it is left out of the map, but its
@@ -65,7 +70,7 @@ from mrslam.core.streams import (
 )
 from mrslam.datasets.atomic import atomic_dir
 from mrslam.datasets.errors import ConfigError, FormatError, MissingFileError
-from mrslam.datasets.text_lines import ON_ERROR, LineErrors
+from mrslam.datasets.text_lines import ON_ERROR, LineErrors, parse_number
 
 __all__ = ["read_mrclam", "write_mrclam", "read_barcodes", "integrate_odometry", "robot_file_kinds"]
 
@@ -79,6 +84,8 @@ _ROBOT_FILE = re.compile(r"Robot([1-9][0-9]*)_(Odometry|Measurement|Groundtruth)
 
 # A row check: which rows are bad, and the problem text for one bad row.
 Check = tuple[np.ndarray, Callable[[int], str]]
+MAX_ID = 2**31 - 1
+MAX_MAGNITUDE = 1e12
 
 
 @dataclass(frozen=True)
@@ -91,6 +98,7 @@ class _Layout:
     fmt: str
     timed: bool = False
     unique_time: bool = False
+    bounded: tuple[int, ...] = ()  # columns within +-MAX_MAGNITUDE
 
 
 # The writer prints more digits than the originals (ms stamps, mm ranges) so
@@ -109,6 +117,7 @@ _ODOMETRY = _Layout(
     "%.6f \t %.6f \t %.6f",
     timed=True,
     unique_time=True,
+    bounded=(0, 1, 2),
 )
 # The original header calls the second column "Subject #" but it holds barcodes.
 _MEASUREMENT = _Layout(
@@ -117,6 +126,7 @@ _MEASUREMENT = _Layout(
     "Time [s]    Barcode #    range [m]    bearing [rad]",
     "%.6f \t %3d \t %.6f \t %.6f",
     timed=True,
+    bounded=(0,),
 )
 _GROUNDTRUTH = _Layout(
     "Robot Groundtruth",
@@ -125,6 +135,7 @@ _GROUNDTRUTH = _Layout(
     "%.6f \t %.8f \t %.8f \t %.8f",
     timed=True,
     unique_time=True,
+    bounded=(0,),
 )
 
 
@@ -189,12 +200,8 @@ def _token_problem(tokens: list[str], columns: tuple[str, ...]) -> str | None:
     if len(tokens) != len(columns):
         return f"malformed or truncated line: expected {len(columns)} columns ({', '.join(columns)}), got {len(tokens)}"
     for token, column in zip(tokens, columns, strict=True):
-        try:
-            # Python accepts "1_000"; numpy.loadtxt (the fast path) does not.
-            if "_" in token:
-                raise ValueError(token)
-            float(token)
-        except ValueError:
+        # the syntax numpy.loadtxt (the fast path) takes, not float()'s
+        if parse_number(token) is None:
             return f"non-numeric value {token!r} in column '{column}'"
     return None
 
@@ -229,8 +236,20 @@ def _finite_check(values: np.ndarray, columns: tuple[str, ...]) -> Check:
 def _integer_check(values: np.ndarray, col: int, name: str, minimum: int) -> Check:
     x = values[:, col]
     with np.errstate(invalid="ignore"):
-        bad = (x != np.floor(x)) | (x < minimum)
-    return bad, lambda i: f"{name} must be an integer >= {minimum}, got {float(x[i])!r}"
+        bad = (x != np.floor(x)) | (x < minimum) | (x > MAX_ID)
+    return bad, lambda i: f"{name} must be an integer in {minimum}..{MAX_ID}, got {float(x[i])!r}"
+
+
+def _magnitude_check(values: np.ndarray, layout: _Layout) -> Check:
+    cols = list(layout.bounded)
+    with np.errstate(invalid="ignore"):
+        big = np.abs(values[:, cols]) > MAX_MAGNITUDE
+
+    def describe(i: int) -> str:
+        j = cols[int(np.argmax(big[i]))]
+        return f"value {float(values[i, j])!r} in column '{layout.columns[j]}' is beyond +-{MAX_MAGNITUDE:g}"
+
+    return big.any(axis=1), describe
 
 
 def _repeat_check(values: np.ndarray, col: int, name: str) -> Check:
@@ -265,6 +284,8 @@ def _row_faults(values, layout: _Layout, checks, syntax=None):
     if syntax is not None:
         found.append((np.array([p is not None for p in syntax], dtype=bool), lambda i: syntax[i]))
     found.append(_finite_check(values, layout.columns))
+    if layout.bounded:
+        found.append(_magnitude_check(values, layout))
     found += checks(values)
     bad = np.logical_or.reduce([mask for mask, _ in found])
     if layout.timed:
@@ -476,11 +497,8 @@ def _first_stamp(path: Path) -> float | None:
     with path.open(encoding="utf-8", errors="replace") as f:
         for line in f:
             tokens = line.split("#", 1)[0].split()
-            try:
-                t = float(tokens[0]) if tokens else math.nan
-            except ValueError:
-                continue
-            if math.isfinite(t):
+            t = parse_number(tokens[0]) if tokens else None
+            if t is not None and abs(t) <= MAX_MAGNITUDE:
                 return t
     return None
 

@@ -16,7 +16,13 @@ Bags (`robotK.bag`)
   definitions stored in the bag itself. Data time is `header.stamp` (the
   bag's record time where a stamp is zero). Odometry and scans must have
   strictly increasing stamps, landmark observations and detections
-  non-decreasing ones (one camera frame can see several things).
+  non-decreasing ones (one camera frame can see several things). Values
+  must be finite, but for the markers the streams define: a NaN or +inf
+  range is a beam with no return (read as +inf), a NaN twist or relative
+  heading one not known; ranges are >= 0, and a detection names another
+  robot. A bag rosbags cannot read (whatever its parser raises) is a
+  FormatError naming the bag; errors about a message name its topic and
+  its number on that topic.
 
 Vicon CSV (what Vicon Tracker's "Export CSV" of objects writes; Nexus
 writes "Segments" files of the same shape), comma separated:
@@ -38,8 +44,9 @@ writes "Segments" files of the same shape), comma separated:
   heading of the object's x axis in the floor plane. A frame in which a
   subject's markers were occluded has its six cells empty: it is skipped
   and counted in `metadata["skipped.vicon_occluded"]`; a partly empty or
-  non-numeric group is a FormatError naming the line. Frame numbers must
-  increase.
+  non-numeric group is a FormatError naming the line. Numbers are ASCII
+  decimals (`text_lines.parse_number`); frame numbers count from 1 (below
+  2**53) and must increase; a rotation must give a finite heading.
 
 Time axis
     t = 0 is the earliest `header.stamp` of any robot message in the bags;
@@ -55,7 +62,8 @@ import csv
 import io
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -86,6 +94,7 @@ from mrslam.core.streams import (
 from .atomic import atomic_files, write_text
 from .errors import ConfigError, FormatError, MissingFileError
 from .mcap_io import quat_to_yaw, register_custom_types, yaw_to_quat
+from .text_lines import parse_integer, parse_number
 
 ODOMETRY = "nav_msgs/msg/Odometry"
 LASER_SCAN = "sensor_msgs/msg/LaserScan"
@@ -156,115 +165,184 @@ def read_vicon_csv(path: str | Path, *, rotation: str = "helical") -> ViconCsv:
         raise ValueError(f"rotation must be 'helical' or 'euler_xyz', got {rotation!r}")
     if not path.is_file():
         raise MissingFileError(path, "no such Vicon CSV file")
-    with path.open(newline="", encoding="utf-8-sig") as f:
-        rows = list(csv.reader(f))
+    rows = _csv_rows(path)
+    head = _csv_header(path, rows)
+    track_rows = _csv_frames(path, rows[5:], head)
+    tracks = {subject: _track(path, rows_, head.rate, rotation) for subject, rows_ in track_rows.items()}
+    return ViconCsv(rate=head.rate, tracks=tracks)
 
-    def row(n: int) -> list[str]:
-        if len(rows) < n:
-            raise FormatError(path, "file ends inside the header (5 header lines expected)", line=len(rows) + 1)
-        return [c.strip() for c in rows[n - 1]]
 
-    kind = row(1)[0] if row(1) else ""
+def _csv_rows(path: Path) -> list[tuple[int, list[str]]]:
+    """(line, stripped cells) of every record. Undecodable bytes become
+    U+FFFD, so that the line that has them is named (a bad number, a bad
+    label) instead of a decoding error without a line."""
+    rows = []
+    with path.open(newline="", encoding="utf-8-sig", errors="replace") as f:
+        reader = csv.reader(f)
+        start = 1
+        try:
+            for cells in reader:
+                rows.append((start, [c.strip() for c in cells]))
+                start = reader.line_num + 1
+        except csv.Error as err:  # a NUL byte, an unterminated quote, a field over csv's size limit
+            raise FormatError(path, f"not a CSV record: {err}", line=reader.line_num or 1) from None
+    return rows
+
+
+@dataclass(frozen=True)
+class _CsvHeader:
+    rate: float
+    subjects: list[tuple[str, int]]  # name, first column
+    width: int
+    scale: np.ndarray  # unit of each column
+
+
+def _header_row(path: Path, rows: list[tuple[int, list[str]]], n: int) -> tuple[int, list[str]]:
+    if len(rows) < n:
+        raise FormatError(path, "file ends inside the header (5 header lines expected)", line=len(rows) + 1)
+    return rows[n - 1]
+
+
+def _csv_header(path: Path, rows: list[tuple[int, list[str]]]) -> _CsvHeader:
+    line, cells = _header_row(path, rows, 1)
+    kind = cells[0] if cells else ""
     if kind not in ("Objects", "Segments"):
-        raise FormatError(path, f"expected 'Objects' (a Vicon Tracker object export), got {kind!r}", line=1)
-    try:
-        rate = float(row(2)[0])
-    except (ValueError, IndexError):
-        raise FormatError(path, f"expected the frame rate, got {','.join(row(2))!r}", line=2) from None
+        raise FormatError(path, f"expected 'Objects' (a Vicon Tracker object export), got {kind!r}", line=line)
+    line, cells = _header_row(path, rows, 2)
+    rate = parse_number(cells[0]) if cells else None
+    if rate is None:
+        raise FormatError(path, f"expected the frame rate, got {','.join(cells)!r}", line=line)
     if not (math.isfinite(rate) and rate > 0):
-        raise FormatError(path, f"frame rate must be > 0, got {rate}", line=2)
+        raise FormatError(path, f"frame rate must be > 0, got {rate}", line=line)
+    subjects = _csv_subjects(path, *_header_row(path, rows, 3))
+    width = max(c for _, c in subjects) + 6
+    _csv_labels(path, *_header_row(path, rows, 4), width)
+    scale = _csv_units(path, *_header_row(path, rows, 5), _header_row(path, rows, 4)[1], width)
+    return _CsvHeader(rate=rate, subjects=subjects, width=width, scale=scale)
 
-    names_row = row(3)
+
+def _csv_subjects(path: Path, line: int, cells: list[str]) -> list[tuple[str, int]]:
     subjects: list[tuple[str, int]] = []
-    for col, cell in enumerate(names_row):
+    for col, cell in enumerate(cells):
         if not cell:
             continue
         if col < 2 or (col - 2) % 6:
             raise FormatError(
                 path,
                 f"subject name {cell!r} in column {col + 1}: names must start a group of six columns from column 3",
-                line=3,
+                line=line,
             )
         subject = cell.removeprefix("Global Angle ").strip().split(":")[0]
         subjects.append((subject, col))
     if not subjects:
-        raise FormatError(path, "no subject names", line=3)
+        raise FormatError(path, "no subject names", line=line)
     names = [s for s, _ in subjects]
     if len(set(names)) != len(names):
-        raise FormatError(path, f"subject named twice: {names}", line=3)
-    width = max(c for _, c in subjects) + 6
+        raise FormatError(path, f"subject named twice: {names}", line=line)
+    return subjects
 
-    header = row(4)
+
+def _csv_labels(path: Path, line: int, header: list[str], width: int) -> None:
     expected = ["Frame", "Sub Frame"] + ["RX", "RY", "RZ", "TX", "TY", "TZ"] * ((width - 2) // 6)
     if header[:width] != expected or any(header[width:]):
         raise FormatError(
-            path, f"expected the column labels {','.join(expected[:8])},..., got {','.join(header)!r}", line=4
+            path, f"expected the column labels {','.join(expected[:8])},..., got {','.join(header)!r}", line=line
         )
-    units = row(5)
+
+
+def _csv_units(path: Path, line: int, units: list[str], header: list[str], width: int) -> np.ndarray:
     scale = np.ones(width)
     for col in range(2, width):
         unit = units[col] if col < len(units) else ""
         want = ("rad", "deg") if (col - 2) % 6 < 3 else ("mm", "m")
         if unit not in want:
             raise FormatError(
-                path, f"column {col + 1} ({header[col]}): unit {unit!r}, expected {' or '.join(want)}", line=5
+                path, f"column {col + 1} ({header[col]}): unit {unit!r}, expected {' or '.join(want)}", line=line
             )
         scale[col] = _UNITS[unit]
+    return scale
 
-    frames: dict[str, list[int]] = {s: [] for s in names}
-    values: dict[str, list[list[float]]] = {s: [] for s in names}
-    occluded = {s: 0 for s in names}
+
+# Frame numbers count from 1; below 2**53 every one is exact as a float64 time.
+MAX_FRAME = 2**53
+
+
+def _frame_number(path: Path, line: int, cells: list[str], rate: float) -> int:
+    frame, sub = parse_integer(cells[0]), parse_integer(cells[1] or "0")
+    if frame is None or sub is None:
+        raise FormatError(
+            path, f"frame number {cells[0]!r} / sub frame {cells[1]!r} is not an integer of at most 64 bits", line=line
+        )
+    if sub != 0:
+        raise FormatError(path, f"sub frame {sub}: only whole frames are supported", line=line)
+    if not 1 <= frame <= MAX_FRAME:
+        raise FormatError(path, f"frame number {frame}: frame numbers count from 1 and stay below 2**53", line=line)
+    if not math.isfinite((frame - 1) / rate):
+        raise FormatError(path, f"frame {frame} at the frame rate of {rate} Hz is beyond any time", line=line)
+    return frame
+
+
+# subject -> (line, frame, six values in metres and radians) of its visible frames, and its occluded count
+_TrackRows = tuple[list[tuple[int, int, list[float]]], int]
+
+
+def _csv_frames(path: Path, rows: list[tuple[int, list[str]]], head: _CsvHeader) -> dict[str, _TrackRows]:
+    found: dict[str, list[tuple[int, int, list[float]]]] = {s: [] for s, _ in head.subjects}
+    occluded = {s: 0 for s, _ in head.subjects}
     last_frame = None
-    for lineno in range(6, len(rows) + 1):
-        cells = [c.strip() for c in rows[lineno - 1]]
+    for line, cells in rows:
         if not any(cells):
             continue
-        if any(cells[width:]):
-            raise FormatError(path, f"{len(cells)} columns, expected {width}", line=lineno)
-        cells += [""] * (width - len(cells))
-        try:
-            frame, sub = int(cells[0]), int(cells[1] or 0)
-        except ValueError:
-            raise FormatError(
-                path, f"frame number {cells[0]!r} / sub frame {cells[1]!r} is not an integer", line=lineno
-            ) from None
-        if sub != 0:
-            raise FormatError(path, f"sub frame {sub}: only whole frames are supported", line=lineno)
+        if any(cells[head.width :]):
+            raise FormatError(path, f"{len(cells)} columns, expected {head.width}", line=line)
+        cells = cells + [""] * (head.width - len(cells))
+        frame = _frame_number(path, line, cells, head.rate)
         if last_frame is not None and frame <= last_frame:
-            raise FormatError(path, f"frame {frame} after frame {last_frame}: time going backwards", line=lineno)
+            raise FormatError(path, f"frame {frame} after frame {last_frame}: time going backwards", line=line)
         last_frame = frame
-        for subject, col in subjects:
+        for subject, col in head.subjects:
             group = cells[col : col + 6]
             if not any(group):
                 occluded[subject] += 1
                 continue
-            if not all(group):
-                raise FormatError(
-                    path,
-                    f"frame {frame}, subject {subject}: some of RX..TZ are empty (a hidden frame has all six empty)",
-                    line=lineno,
-                )
-            try:
-                nums = [float(v) for v in group]
-            except ValueError:
-                raise FormatError(
-                    path, f"frame {frame}, subject {subject}: non-numeric value in {','.join(group)!r}", line=lineno
-                ) from None
-            if not all(map(math.isfinite, nums)):
-                raise FormatError(path, f"frame {frame}, subject {subject}: non-finite value", line=lineno)
-            frames[subject].append(frame)
-            values[subject].append([v * s for v, s in zip(nums, scale[col : col + 6], strict=True)])
+            nums = _group_values(path, line, frame, subject, group)
+            found[subject].append((line, frame, [v * u for v, u in zip(nums, head.scale[col : col + 6], strict=True)]))
+    return {s: (found[s], occluded[s]) for s in found}
 
-    tracks = {}
-    for subject in names:
-        v = np.asarray(values[subject], dtype=np.float64).reshape(-1, 6)
-        yaw = _yaw_from_rotation(v[:, :3], rotation) if len(v) else np.zeros(0)
-        tracks[subject] = ViconTrack(
-            frames=np.asarray(frames[subject], dtype=np.int64),
-            pose=np.column_stack([v[:, 3], v[:, 4], yaw]),
-            occluded=occluded[subject],
+
+def _group_values(path: Path, line: int, frame: int, subject: str, group: list[str]) -> list[float]:
+    if not all(group):
+        raise FormatError(
+            path,
+            f"frame {frame}, subject {subject}: some of RX..TZ are empty (a hidden frame has all six empty)",
+            line=line,
         )
-    return ViconCsv(rate=rate, tracks=tracks)
+    nums = [parse_number(v) for v in group]
+    if any(v is None for v in nums):
+        raise FormatError(
+            path, f"frame {frame}, subject {subject}: non-numeric value in {','.join(group)!r}", line=line
+        )
+    values = [float(v) for v in nums if v is not None]
+    if not all(map(math.isfinite, values)):
+        raise FormatError(path, f"frame {frame}, subject {subject}: non-finite value", line=line)
+    return values
+
+
+def _track(path: Path, rows: _TrackRows, rate: float, rotation: str) -> ViconTrack:
+    found, occluded = rows
+    v = np.asarray([r[2] for r in found], dtype=np.float64).reshape(-1, 6)
+    with np.errstate(invalid="ignore", over="ignore"):
+        yaw = _yaw_from_rotation(v[:, :3], rotation) if len(v) else np.zeros(0)
+    bad = np.flatnonzero(~np.isfinite(yaw))
+    if bad.size:
+        # a rotation too large for its rotation matrix (e.g. RZ = 1e300 rad)
+        line, frame, _ = found[int(bad[0])]
+        raise FormatError(path, f"frame {frame}: rotation {v[bad[0], :3].tolist()} has no finite heading", line=line)
+    return ViconTrack(
+        frames=np.asarray([r[1] for r in found], dtype=np.int64),
+        pose=np.column_stack([v[:, 3], v[:, 4], yaw]),
+        occluded=occluded,
+    )
 
 
 def _csv_number(v: float, digits: int) -> str:
@@ -317,12 +395,16 @@ def _find_topic(conns: dict, topic: str, robot: str):
 
 
 class _TopicRows:
-    """Rows of one topic with the time-order check."""
+    """Rows of one topic with the time-order check; `fail` makes the error
+    naming the bag, the topic and the message at hand."""
 
     def __init__(self, path: Path, topic: str, strict: bool):
         self.path, self.topic, self.strict = path, topic, strict
         self.t: list[int] = []
         self.rows: list = []
+
+    def fail(self, problem: str) -> FormatError:
+        return FormatError(self.path, f"topic {self.topic}: message {len(self.t) + 1}: {problem}")
 
     def add(self, t_ns: int, row) -> None:
         if self.t:
@@ -338,25 +420,90 @@ class _TopicRows:
         self.rows.append(row)
 
 
-def _scan_row(path: Path, msg, geometry: list):
+def _all_finite(*values: float) -> bool:
+    return all(map(math.isfinite, values))
+
+
+def _odom_row(rows: _TopicRows, msg) -> tuple:
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    tw = msg.twist.twist
+    with np.errstate(all="ignore"):
+        pose = (float(p.x), float(p.y), float(quat_to_yaw(q.x, q.y, q.z, q.w)))
+    twist = (float(tw.linear.x), float(tw.angular.z))
+    if not _all_finite(*pose):
+        raise rows.fail(f"pose (x, y, yaw) {pose} is not finite")
+    if any(map(math.isinf, twist)):
+        raise rows.fail(f"twist (v, omega) {twist} is infinite (NaN marks one that is not known)")
+    return pose + twist
+
+
+def _scan_row(rows: _TopicRows, msg, geometry: list):
     g = (float(msg.angle_min), float(msg.angle_increment), float(msg.range_min), float(msg.range_max), len(msg.ranges))
+    if not _all_finite(*g):
+        raise rows.fail(f"beam geometry {g} is not finite")
     if not geometry:
         geometry.append(g)
     elif not np.allclose(g, geometry[0], rtol=0, atol=1e-6):
-        raise FormatError(path, f"topic /scan: beam geometry changes from {geometry[0]} to {g}")
+        raise FormatError(rows.path, f"topic /scan: beam geometry changes from {geometry[0]} to {g}")
     r = np.array(msg.ranges, dtype=np.float32)
     r[np.isnan(r)] = np.inf
+    negative = np.flatnonzero(r < 0)
+    if negative.size:
+        raise rows.fail(f"range of beam {negative[0]} (0-based) is {float(r[negative[0]])!r}; ranges must be >= 0")
     return r
+
+
+def _range_bearing(rows: _TopicRows, msg) -> tuple[float, float]:
+    rng, bearing = float(msg.range), float(msg.bearing)
+    if not (_all_finite(rng, bearing) and rng >= 0):
+        raise rows.fail(f"range {rng!r}, bearing {bearing!r}: they must be finite and the range >= 0")
+    return rng, bearing
+
+
+def _detection_row(rows: _TopicRows, msg, robot: str) -> tuple:
+    rng, bearing = _range_bearing(rows, msg)
+    index, heading = int(msg.observed_index), float(msg.relative_heading)
+    if index < 1 or robot_name(index) == robot:
+        raise rows.fail(f"observed_index {index} is not another robot (robots count from 1)")
+    if math.isinf(heading):
+        raise rows.fail(f"relative_heading {heading!r} is infinite (NaN marks one not measured)")
+    return index, rng, bearing, heading
 
 
 def _read_bag(robot: str, path: Path, topics: Mapping[str, str], require_scan: bool) -> dict:
     if not path.is_file():
         raise MissingFileError(path, f"bag of {robot} not found")
+    with _damaged(path):
+        reader = AnyReader([path])
+        reader.open()
     try:
-        with AnyReader([path]) as reader:
-            return _read_open_bag(robot, path, reader, topics, require_scan)
-    except AnyReaderError as err:
-        raise FormatError(path, f"not a readable ROS 1 bag: {err}") from None
+        return _read_open_bag(robot, path, reader, topics, require_scan)
+    finally:
+        with _damaged(path):
+            reader.close()
+
+
+@contextmanager
+def _damaged(path: Path) -> Iterator[None]:
+    """What rosbags raises on a damaged or foreign file, as one FormatError:
+    besides its own errors, whatever its parser meets (struct.error,
+    UnicodeDecodeError, ValueError, ...), so this wraps only calls into it."""
+    try:
+        yield
+    except Exception as err:
+        # one line: rosbags quotes whole message definitions in some errors
+        problem = " ".join(str(err).split())
+        if len(problem) > 300:
+            problem = problem[:300] + " ..."
+        kind = "" if isinstance(err, AnyReaderError) else f"{type(err).__name__}: "
+        raise FormatError(path, f"not a readable ROS 1 bag: {kind}{problem}") from None
+
+
+def _messages(path: Path, reader, connections: list) -> Iterator[tuple[Any, int, Any]]:
+    """(connection, record time, message) of the bag's messages on `connections`."""
+    with _damaged(path):
+        for conn, bag_ns, raw in reader.messages(connections=connections):
+            yield conn, bag_ns, reader.deserialize(raw, conn.msgtype)
 
 
 def _read_open_bag(robot, path, reader, topics, require_scan) -> dict:
@@ -379,23 +526,22 @@ def _read_open_bag(robot, path, reader, topics, require_scan) -> dict:
     geometry: list = []
     out: dict[str, Any] = {"world": {}}
     wanted = [conns[t] for t in found] + list(world.values())
-    for conn, bag_ns, raw in reader.messages(connections=wanted):
-        msg = reader.deserialize(raw, conn.msgtype)
+    for conn, bag_ns, msg in _messages(path, reader, wanted):
         if conn.topic in world:
-            out["world"].setdefault(conn.topic, msg)
+            if conn.topic not in out["world"]:
+                out["world"][conn.topic] = _world(path, conn.topic, msg)
             continue
         kind = found[conn.topic]
         t = _stamp_ns(msg, bag_ns)
+        stream = rows[kind]
         if kind == "odom":
-            p, q = msg.pose.pose.position, msg.pose.pose.orientation
-            tw = msg.twist.twist
-            rows[kind].add(t, (p.x, p.y, quat_to_yaw(q.x, q.y, q.z, q.w), tw.linear.x, tw.angular.z))
+            stream.add(t, _odom_row(stream, msg))
         elif kind == "scan":
-            rows[kind].add(t, _scan_row(path, msg, geometry))
+            stream.add(t, _scan_row(stream, msg, geometry))
         elif kind == "landmarks":
-            rows[kind].add(t, (msg.landmark_id, msg.range, msg.bearing))
+            stream.add(t, (int(msg.landmark_id), *_range_bearing(stream, msg)))
         else:
-            rows[kind].add(t, (msg.observed_index, msg.range, msg.bearing, msg.relative_heading))
+            stream.add(t, _detection_row(stream, msg, robot))
     out["rows"] = rows
     out["geometry"] = geometry[0] if geometry else None
     return out
@@ -438,21 +584,39 @@ def _streams(robot: str, bag: dict, t0: int) -> RobotStreams:
     return rs
 
 
-def _landmark_map(msg) -> LandmarkMap:
-    return LandmarkMap(
-        landmark_id=np.asarray(msg.landmark_id, dtype=np.int64),
-        xy=np.column_stack([msg.x, msg.y]),
-        sd=np.column_stack([msg.sd_x, msg.sd_y]),
-    )
+def _world(path: Path, topic: str, msg) -> LandmarkMap | GridMap:
+    """The true landmarks or map a bag carries, checked: the evaluator
+    scores against them."""
+    if topic == WORLD_LANDMARKS:
+        return _landmark_map(path, msg)
+    return _grid_map(path, msg)
 
 
-def _grid_map(msg) -> GridMap:
+def _landmark_map(path: Path, msg) -> LandmarkMap:
+    columns = [np.asarray(c, dtype=np.float64) for c in (msg.x, msg.y, msg.sd_x, msg.sd_y)]
+    n = len(msg.landmark_id)
+    if any(len(c) != n for c in columns):
+        raise FormatError(path, f"topic {WORLD_LANDMARKS}: {n} ids but {[len(c) for c in columns]} x, y, sd_x, sd_y")
+    xy, sd = np.column_stack(columns[:2]).reshape(n, 2), np.column_stack(columns[2:]).reshape(n, 2)
+    if not (np.isfinite(xy).all() and np.isfinite(sd).all() and (sd >= 0).all()):
+        raise FormatError(path, f"topic {WORLD_LANDMARKS}: positions and sd must be finite, sd >= 0")
+    ids = np.asarray(msg.landmark_id, dtype=np.int64)
+    if len(np.unique(ids)) != n:
+        raise FormatError(path, f"topic {WORLD_LANDMARKS}: a landmark id is listed twice")
+    return LandmarkMap(landmark_id=ids, xy=xy, sd=sd)
+
+
+def _grid_map(path: Path, msg) -> GridMap:
     info = msg.info
+    origin = (float(info.origin.position.x), float(info.origin.position.y))
+    resolution = float(info.resolution)
+    if not (_all_finite(*origin, resolution) and resolution > 0):
+        raise FormatError(path, f"topic {WORLD_MAP}: origin {origin} and resolution {resolution} must be finite, > 0")
+    if len(msg.data) != int(info.height) * int(info.width):
+        raise FormatError(path, f"topic {WORLD_MAP}: {len(msg.data)} cells for a {info.height} x {info.width} grid")
     data = np.asarray(msg.data, dtype=np.int8).reshape(info.height, info.width)
     occ = np.where(data >= 50, 1, np.where(data < 0, -1, 0)).astype(np.int8)
-    return GridMap(
-        occupancy=occ, origin=(info.origin.position.x, info.origin.position.y), resolution=float(info.resolution)
-    )
+    return GridMap(occupancy=occ, origin=origin, resolution=resolution)
 
 
 def read_rosbag_vicon(
@@ -512,9 +676,9 @@ def read_rosbag_vicon(
     for r in robots:
         world = read[r]["world"]
         if landmark_map is None and WORLD_LANDMARKS in world:
-            landmark_map = _landmark_map(world[WORLD_LANDMARKS])
+            landmark_map = world[WORLD_LANDMARKS]
         if grid_map is None and WORLD_MAP in world:
-            grid_map = _grid_map(world[WORLD_MAP])
+            grid_map = world[WORLD_MAP]
     return Dataset(name=name, robots=streams, landmark_map=landmark_map, grid_map=grid_map, metadata=meta)
 
 

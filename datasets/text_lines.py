@@ -10,13 +10,20 @@ What the line-by-line readers (CARMEN, DP-SLAM, g2o, MRCLAM) share:
   the problem at the first bad line, ``"skip"`` lists ``(line, problem)``;
 - token checks that raise `LineError` naming the record, the token and the
   problem: `integer_token`, `count_token`, `need_tokens`, `number_tokens`,
-  `finite_number_tokens`, `range_tokens`.
+  `finite_number_tokens`, `range_tokens`;
+- the number syntax of the formats, `parse_number` and `parse_integer`:
+  ASCII decimals with optional sign, fraction and exponent (``-1.5e+03``;
+  ``nan`` and ``inf`` spelled out are read, so that the finite checks can
+  name them), integers of ASCII digits within 64 bits. Python's float()
+  and int() take more (``1_000``, Arabic-Indic or fullwidth digits), which
+  no log writer prints: such a token is not a number.
 """
 
 from __future__ import annotations
 
 import gzip
 import io
+import re
 import zlib
 from collections import Counter
 from collections.abc import Iterator
@@ -34,6 +41,37 @@ _GZIP_MAGIC = b"\x1f\x8b"
 # line of a thousand beams is about 10 kB, the largest log here 0.2 GB.
 MAX_LINE_CHARS = 1 << 20
 MAX_TOTAL_CHARS = 16 << 30
+
+
+# [0-9], not \d, which takes every script's digits; no alternative overlaps
+# another, so a long bad token fails in linear time
+_DECIMAL = r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
+DECIMAL = re.compile(_DECIMAL)
+_DECIMALS = re.compile(f"{_DECIMAL}(?: {_DECIMAL})*")  # a row's tokens joined by spaces: one check
+# how writers print non-finite values; read as such, so that the error says so
+_NON_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
+_INTEGER = re.compile(r"[+-]?[0-9]+")
+_INT64 = (-(2**63), 2**63 - 1)
+
+
+# ---------------------------------------------------------------- numbers
+
+
+def parse_number(token: str) -> float | None:
+    """`token` as a float if it is a number in the formats' syntax (NaN and
+    infinity spelled out included), else None."""
+    if DECIMAL.fullmatch(token) or _NON_FINITE.fullmatch(token):
+        return float(token)
+    return None
+
+
+def parse_integer(token: str) -> int | None:
+    """`token` as an int if it is ASCII digits with an optional sign and
+    fits in 64 bits, else None."""
+    if not _INTEGER.fullmatch(token):
+        return None
+    value = int(token)
+    return value if _INT64[0] <= value <= _INT64[1] else None
 
 
 # ---------------------------------------------------------------- lines
@@ -167,10 +205,11 @@ def integer_token(tok: list[str], i: int, what: str) -> int:
     """Token `i` as an integer; `what` names it (e.g. "beam count")."""
     if i >= len(tok):
         raise LineError(f"{tok[0]}: the line ends before the {what} (truncated line)")
-    try:
-        return int(tok[i])
-    except ValueError:
-        raise LineError(f"{tok[0]}: {what} {tok[i]!r} (token {i + 1}) is not an integer") from None
+    value = parse_integer(tok[i])
+    if value is None:
+        kind = "out of the 64-bit range" if _INTEGER.fullmatch(tok[i]) else "not an integer"
+        raise LineError(f"{tok[0]}: {what} {tok[i]!r} (token {i + 1}) is {kind}")
+    return value
 
 
 def count_token(tok: list[str], i: int, what: str) -> int:
@@ -182,20 +221,20 @@ def count_token(tok: list[str], i: int, what: str) -> int:
 
 
 def _number(tok: list[str], i: int, record: str) -> float:
-    try:
-        return float(tok[i])
-    except ValueError:
-        raise LineError(f"{record}: token {i + 1} is {tok[i]!r}, not a number (non-numeric)") from None
+    value = parse_number(tok[i])
+    if value is None:
+        raise LineError(f"{record}: token {i + 1} is {tok[i]!r}, not a number (non-numeric)")
+    return value
 
 
 def number_tokens(tok: list[str], start: int, stop: int, *, record: str | None = None) -> np.ndarray:
     """Tokens ``start:stop`` as float64 (inf and NaN included)."""
-    try:
-        return np.array(tok[start:stop], dtype=np.float64)
-    except ValueError:
-        # the slow path only to name the token that is not a number
-        record = tok[0] if record is None else record
-        return np.array([_number(tok, i, record) for i in range(start, stop)])
+    words = tok[start:stop]
+    if _DECIMALS.fullmatch(" ".join(words)):
+        return np.array(words, dtype=np.float64)
+    # the slow path for spelled-out non-finite values, and to name the bad token
+    record = tok[0] if record is None else record
+    return np.array([_number(tok, i, record) for i in range(start, start + len(words))], dtype=np.float64)
 
 
 def finite_number_tokens(tok: list[str], start: int, stop: int, *, record: str | None = None) -> np.ndarray:

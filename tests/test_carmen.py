@@ -289,6 +289,60 @@ def test_non_integer_beam_count_names_line(tmp_path):
     raises_at(path, 1, "beam count", "not an integer")
 
 
+@pytest.mark.parametrize("token", ["1_000", "\u0661\u0662", "\uff11"])
+def test_numbers_only_python_takes_are_bad_values(tmp_path, token):
+    # float() reads "1_000" as 1000 and other scripts' digits as digits; no log writer prints them
+    path = write_log(tmp_path, [odom(1.0), odom(2.0, x=token)])
+    raises_at(path, 2, "not a number", repr(token), "token 2")
+
+
+def test_a_stamp_only_python_takes_is_a_bad_value(tmp_path):
+    path = write_log(tmp_path, [flaser(1.0), flaser(2.0).replace(" 2.0 host", " 2_0 host")])
+    raises_at(path, 2, "not a number", "'2_0'")
+
+
+def test_a_beam_count_only_python_takes_is_bad(tmp_path):
+    # int("3_0") is 30; the line has 3 ranges, so a lenient count would be "too few"
+    path = write_log(tmp_path, [flaser(1.0).replace("FLASER 3", "FLASER 0_3")])
+    raises_at(path, 1, "beam count '0_3'", "not an integer")
+
+
+def test_a_range_param_only_python_takes_is_refused():
+    with pytest.raises(FormatError, match="robot_front_laser_max = '8_0'"):
+        flaser_geometry(181, {"robot_front_laser_max": "8_0"})
+
+
+STREAM_LINES = {
+    "ODOM": odom,
+    "FLASER": flaser,
+    "RLASER": lambda t: flaser(t).replace("FLASER", "RLASER"),
+    "TRUEPOS": lambda t: f"TRUEPOS 1 2 3 4 5 6 {t} host {t}",
+    "ROBOTLASER1": lambda t: (
+        f"ROBOTLASER1 0 -1.57 3.14 0.01 81.9 0.01 0 2 1.0 2.0 0 1 2 3 4 5 6 0.1 0.2 0.3 0.4 0.5 {t} host {t}"
+    ),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(STREAM_LINES))
+@pytest.mark.parametrize(
+    "stamps, line, word",
+    [
+        ([1.0, 3.0, 2.0, 4.0], 3, "backwards"),
+        ([1.0, 2.0, 2.0, 3.0], 3, "duplicate"),
+        ([4.0, 3.0, 2.0, 1.0], 2, "backwards"),
+    ],
+    ids=["swapped", "duplicated", "reversed"],
+)
+def test_stamps_out_of_order_in_any_stream_name_file_line_and_stream(tmp_path, kind, stamps, line, word):
+    make = STREAM_LINES[kind]
+    # another stream's records between them: order is per stream
+    lines = [text for t in stamps for text in (make(t), odom(10.0 + t) if kind != "ODOM" else "NEFF 1")]
+    err = raises_at(write_log(tmp_path, lines), 2 * line - 1, word)
+    assert f"{kind} time" in err.problem and f"previous {kind} (line {2 * line - 3})" in err.problem
+    log = read_carmen(write_log(tmp_path, lines), time_order="keep")
+    assert [n for n, _ in log.time_issues][0] == 2 * line - 1
+
+
 def test_beam_count_change_names_line_and_earlier_count(tmp_path):
     path = write_log(tmp_path, [flaser(1.0), flaser(2.0), flaser(3.0, ranges=[1.0, 2.0])])
     raises_at(path, 3, "2 beams", "have 3", "line 1")

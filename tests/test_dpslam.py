@@ -122,6 +122,17 @@ def test_final_line_cut_in_the_middle_is_reported_as_truncated(tmp_path):
     raises_at(path, 4, "truncated")
 
 
+def test_a_beam_count_only_python_takes_names_line(tmp_path):
+    # int("1_81") is 181, which would have passed for the right count
+    path = write_log(tmp_path, [odometry(), laser().replace("Laser 181", "Laser 1_81")])
+    raises_at(path, 2, "beam count '1_81'", "not an integer")
+
+
+def test_an_odometry_value_only_python_takes_names_line(tmp_path):
+    path = write_log(tmp_path, [odometry(x="1_5"), laser()])
+    raises_at(path, 1, "'1_5'", "not a number")
+
+
 def test_wrong_beam_count_names_line(tmp_path):
     path = write_log(tmp_path, [odometry(), laser([1.0] * 180, n=180)])
     raises_at(path, 2, "180 beams", "wrong beam count")

@@ -59,6 +59,22 @@ def test_bad_lines_raise_format_errors_with_file_and_line(line, problem):
     assert str(exc.value).startswith("graph.g2o:4: ")
 
 
+@pytest.mark.parametrize(
+    "line, problem",
+    [
+        # int() reads "1_0" as 10, which would join the wrong vertices
+        ("EDGE_SE2 0 1_0 1 0 0 1 0 0 1 0 1", r"vertex id '1_0' \(token 3\) is not an integer"),
+        # 20 digits do not fit the int64 id column
+        ("VERTEX_SE2 " + "9" * 20 + " 0 0 0", "out of the 64-bit range"),
+        ("VERTEX_SE2 7 0 1_0 0", "token 4 is '1_0', not a number"),
+    ],
+)
+def test_ids_and_values_only_python_takes_name_file_and_line(line, problem):
+    with pytest.raises(FormatError, match=problem) as exc:
+        parse_g2o(GOOD.splitlines()[:3] + [line], "graph.g2o")
+    assert exc.value.line == 4
+
+
 def test_missing_file_and_node_table(tmp_path):
     with pytest.raises(MissingFileError):
         read_g2o(tmp_path / "none.g2o")

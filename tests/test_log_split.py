@@ -9,8 +9,8 @@ from mrslam.core import motion_model as mm
 from mrslam.core.se2 import between, compose, wrap
 from mrslam.core.streams import Poses, Scans
 from mrslam.datasets.detections import DetectionSensor, synthesize
-from mrslam.datasets.errors import ConfigError
-from mrslam.datasets.log_split import segment_bounds, split_log
+from mrslam.datasets.errors import ConfigError, FormatError
+from mrslam.datasets.log_split import scan_times, segment_bounds, split_log
 
 
 def corridor_log(n=400, beams=181, free=20.0):
@@ -146,3 +146,24 @@ def test_decompose_and_recompose_are_inverse_and_fold_backward_steps():
     np.testing.assert_allclose(compose(p0, inc), p1, atol=1e-9)
     # a 5 cm step straight backwards: rot1 ~ pi, but the noise is sized as ~0
     assert mm._fold(np.array([np.pi - 0.01]))[0] == pytest.approx(0.01)
+
+
+# ---------------------------------------------------------------- scan times
+
+
+def test_scan_times_as_logged_must_increase_and_the_error_names_the_line():
+    t = np.array([1.0, 2.0, 2.0, 3.0])
+    assert scan_times(t[[0, 1, 3]], "log", None, "a.log")[1] == "as logged"
+    with pytest.raises(FormatError, match=r"^a.log:17: FLASER scan 3 time 2.000000 does not increase") as err:
+        scan_times(t, "log", None, "a.log", lines=np.array([5, 9, 17, 21]))
+    assert err.value.line == 17
+    # without the lines (records not from a file, line 0), the scan number alone
+    with pytest.raises(FormatError, match=r"^a.log: FLASER scan 3 "):
+        scan_times(t, "log", None, "a.log", lines=np.zeros(4, np.int64))
+
+
+def test_scan_times_repair_counts_what_it_repaired_and_leaves_the_rest():
+    t = np.array([1.0, 2.0, 1.5, 4.0, 4.0, 6.0])
+    fixed, note = scan_times(t, "repair", None, "a.log")
+    assert np.all(np.diff(fixed) > 0) and note == "2 non-increasing stamps repaired by interpolation"
+    np.testing.assert_array_equal(fixed[[0, 1, 3, 5]], t[[0, 1, 3, 5]])

@@ -616,3 +616,40 @@ def test_skipped_landmark_line_still_names_a_landmark(tiny):
     # Subject 4 is not mistaken for a robot without files; it is still observed.
     assert ds.robot_names() == ["robot1", "robot2"]
     assert ds.robots["robot1"].landmarks.landmark_id.tolist() == [3, 4]
+
+
+# --------------------------------------------------------------------------
+# Numbers the format does not write, and values that would overflow
+# --------------------------------------------------------------------------
+
+
+def test_digits_of_another_script_are_a_non_numeric_value(tiny):
+    # numpy.loadtxt refuses the line, and the line-by-line pass used float(), which reads them
+    set_line(tiny / "Robot1_Odometry.dat", 6, "\u0661\u0660\u0660.\u0665\t0.1\t0.2")
+    with pytest.raises(FormatError, match=r"Robot1_Odometry.dat:6: non-numeric value '\S+' in column 'time'"):
+        read_mrclam(tiny)
+
+
+def test_stamps_that_would_overflow_the_time_axis_name_the_line(tiny):
+    # both finite and in order; shifted to the time origin, 1e308 - (-1e308) is inf
+    set_line(tiny / "Robot1_Groundtruth.dat", 5, "-1e308\t0.0\t0.0\t0.0")
+    with pytest.raises(FormatError, match=r"Robot1_Groundtruth.dat:5: value -1e\+308 in column 'time' is beyond"):
+        read_mrclam(tiny)
+
+
+def test_velocities_that_would_overflow_the_integrated_odometry_name_the_line(tiny):
+    # 1.7e308 m/s for 0.5 s twice: each step finite, their sum inf
+    set_line(tiny / "Robot1_Odometry.dat", 5, "100.0\t1.7e308\t0.0")
+    set_line(tiny / "Robot1_Odometry.dat", 6, "100.5\t1.7e308\t0.0")
+    with pytest.raises(FormatError, match=r"Robot1_Odometry.dat:5: value 1.7e\+308 in column 'v' is beyond"):
+        read_mrclam(tiny)
+    ds = read_mrclam(tiny, on_error="skip")
+    assert ds.metadata["skipped.bad_line"] == "2" and np.isfinite(ds.robots["robot1"].odom.pose).all()
+
+
+def test_a_subject_beyond_the_int32_ids_names_the_line(tiny):
+    # 1e19 does not fit int64: the landmark id came out as -9223372036854775808
+    set_line(tiny / "Barcodes.dat", 8, "1e19\t81")
+    set_line(tiny / "Landmark_Groundtruth.dat", 6, "1e19\t0.0\t2.0\t0.001\t0.002")
+    with pytest.raises(FormatError, match=r"Barcodes.dat:8: subject must be an integer in 1..2147483647"):
+        read_mrclam(tiny)

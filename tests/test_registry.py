@@ -165,3 +165,66 @@ def test_download_with_wrong_checksum_leaves_nothing_behind(tmp_path):
     with pytest.raises(ChecksumError):
         registry.download(entry, root, opener=lambda url: io.BytesIO(b"tampered"))
     assert list((root / "radish").iterdir()) == []
+
+
+# ---------------------------------------------------------------- what only YAML can do (fuzz findings)
+
+
+def entry_error(tmp_path, text: str | bytes) -> ConfigError:
+    """The ConfigError of the dataset.yaml `text` (GOOD's text with a change)."""
+    from helpers.fuzz_inputs import hard_deadline
+
+    path = write_entry(tmp_path, GOOD) / "mini" / "dataset.yaml"
+    path.write_bytes(text.encode() if isinstance(text, str) else text)
+    with hard_deadline(20), pytest.raises(ConfigError) as err:
+        registry.parse_entry(path)
+    message = str(err.value)
+    assert "\n" not in message and message.startswith(f"{path}:{err.value.line}: "), message
+    return err.value
+
+
+GOOD_TEXT = yaml.safe_dump(GOOD, sort_keys=False)
+
+
+def test_a_byte_that_is_not_utf8_names_its_line(tmp_path):
+    # a UnicodeDecodeError with a traceback before
+    err = entry_error(tmp_path, GOOD_TEXT.replace("a test log", "a t\xe9st log").encode("latin-1"))
+    assert err.line == 3 and "not UTF-8 text: byte 0xe9" in err.problem
+
+
+def test_a_character_yaml_refuses_names_its_line_in_one_line(tmp_path):
+    # PyYAML's ReaderError has a position, no mark: no line, and a two-line message before
+    err = entry_error(tmp_path, GOOD_TEXT.replace("a test log", "a test\x19 log"))
+    assert err.line == 3 and "character U+0019 is not allowed" in err.problem
+
+
+@pytest.mark.parametrize(
+    "extra, problem",
+    [
+        # nine aliases of nine of ... : a NaN check over it never ended
+        (
+            "a: &a [x, x, x, x, x, x, x, x, x]\n"
+            + "".join(f"{c}: &{c} [{', '.join([f'*{p}'] * 9)}]\n" for p, c in zip("abcdefgh", "bcdefghi", strict=True)),
+            "aliases",
+        ),
+        ("loop: &l [*l]\n", "aliases"),  # a list that holds itself: RecursionError
+        ("deep: " + "[" * 3000 + "]" * 3000 + "\n", "nested deeper than 100 levels"),  # RecursionError
+        ("when: 2001-02-30\n", "'2001-02-30' is not a date"),  # ValueError from PyYAML's constructor
+        ("1: one\n", "unknown key '1'"),  # an int key beside the str ones: TypeError in sorted()
+        ("robots: 3\n", "key 'robots' is given twice"),  # PyYAML kept the last one silently
+    ],
+    ids=["billion-laughs", "self-alias", "deep", "no-such-date", "int-key", "twice"],
+)
+def test_yaml_that_only_a_yaml_reader_trips_over_is_one_line_error(tmp_path, extra, problem):
+    err = entry_error(tmp_path, GOOD_TEXT + extra)
+    assert problem in err.problem and err.line > GOOD_TEXT.count("\n")
+
+
+@pytest.mark.parametrize(
+    "old, new, key", [("robots: 2", "robots: 2.0", "robots"), ("segments: 2", "segments: 2.0", "segments")]
+)
+def test_a_float_where_an_integer_is_expected_is_refused(tmp_path, old, new, key):
+    # JSON Schema takes 2.0 as an integer; np.linspace(0, 1, 3.0) in the split did not
+    err = entry_error(tmp_path, GOOD_TEXT.replace(old, new))
+    assert key in err.problem and "is not of type 'integer'" in err.problem
+    assert GOOD_TEXT.splitlines()[err.line - 1].strip().startswith(key)

@@ -351,3 +351,159 @@ def test_write_vicon_csv_leaves_missing_frames_empty(tmp_path):
     assert rows == ["1,0,0,0,0,0,0,250", "2,0,,,,,,", "3,0,0,0,0,0,0,250"]
     v = read_vicon_csv(path)
     assert v.tracks["robot1"].frames.tolist() == [1, 3] and v.tracks["robot1"].occluded == 1
+
+
+# ---------------------------------------------------------------------------
+# what the fuzz suite found (tests/test_fuzz_readers.py)
+
+CSV_HEAD = "Objects\n100\n,,robot1:robot1,,,,,\nFrame,Sub Frame,RX,RY,RZ,TX,TY,TZ\n,,rad,rad,rad,mm,mm,mm\n"
+
+
+def csv_file(tmp_path, rows: bytes | str, head: str = CSV_HEAD):
+    path = tmp_path / "vicon.csv"
+    path.write_bytes(head.encode() + (rows.encode() if isinstance(rows, str) else rows))
+    return path
+
+
+@pytest.mark.parametrize(
+    "rows, line, problem",
+    [
+        # a UnicodeDecodeError without a line, and a csv.Error, before
+        (b"1,0,0,0,0,1\xe9,2,3\n", 6, "non-numeric"),
+        (b"1,0,0,0,0," + b"9" * 200_000 + b",2,3\n", 6, "not a CSV record: field larger than field limit"),
+        (b"1,0,0,0,0,1,2,3\n2,0,0,0,0\x00,1,2,3\n", 7, "non-numeric"),
+        # float() and int() read these; no Vicon export writes them
+        ("1,0,0,0,0,1_000,2,3\n", 6, "non-numeric value"),
+        ("1,0,0,0,0,1,2,3\n1_0,0,0,0,0,1,2,3\n", 7, r"frame number '1_0' / sub frame '0' is not an integer"),
+        # frame numbers that no int64 holds, and frames before the first
+        ("1" + "0" * 25 + ",0,0,0,0,1,2,3\n", 6, "not an integer of at most 64 bits"),
+        ("9007199254740993,0,0,0,0,1,2,3\n", 6, r"count from 1 and stay below 2\*\*53"),
+        ("0,0,0,0,0,1,2,3\n", 6, "count from 1"),
+        # finite values whose time or heading is not
+        ("1,0,0,0,0,1,2,3\n3,0,0,0,0,1,2,3\n", 7, "beyond any time"),
+        ("1,0,0,0,1e300,1,2,3\n", 6, "has no finite heading"),
+    ],
+)
+def test_bad_csv_input_is_one_line_naming_the_line(tmp_path, rows, line, problem):
+    head = CSV_HEAD.replace("\n100\n", "\n1e-320\n") if "beyond any time" in problem else CSV_HEAD
+    path = csv_file(tmp_path, rows, head)
+    with pytest.raises(FormatError, match=problem) as err:
+        read_vicon_csv(path)
+    assert err.value.line == line and str(err.value).startswith(f"{path}:{line}: ")
+
+
+def test_a_damaged_bag_header_is_a_format_error(written):
+    _, folder = written
+    path = folder / "robot1.bag"
+    path.write_bytes(b"\x80" + path.read_bytes())  # UnicodeDecodeError inside rosbags before
+    with pytest.raises(FormatError, match="not a readable ROS 1 bag: UnicodeDecodeError") as err:
+        read_rosbag_vicon(bags(folder), folder / "vicon.csv")
+    assert err.value.path == str(path)
+
+
+def test_a_damaged_message_definition_is_one_line_naming_the_bag(tmp_path):
+    from helpers.fuzz_bags import odom_bag
+
+    path = odom_bag(tmp_path / "robot1.bag")
+    path.write_bytes(path.read_bytes().replace(b"float64 x\nfloat64 y", b"float64 x\nfloat6! y"))
+    # rosbags quotes the whole definition, newlines and all
+    with pytest.raises(FormatError, match="not a readable ROS 1 bag: Could not parse") as err:
+        read_rosbag_vicon({"robot1": path}, None, require_scan=False)
+    assert "\n" not in str(err.value) and len(str(err.value)) < len(str(path)) + 400
+
+
+def recorded(tmp_path, **topics):
+    from helpers.fuzz_bags import BAG_NS, write_recording
+
+    rec = {"odom": [(BAG_NS, [0.0] * 5), (BAG_NS + 10**8, [0.1, 0.0, 0.0, 0.0, 0.0])]}
+    rec |= {k: [(BAG_NS + 10**7, v)] for k, v in topics.items()}
+    rec["landmark_ids"] = [3]
+    write_recording(tmp_path / "robot1.bag", rec)
+    return tmp_path / "robot1.bag"
+
+
+@pytest.mark.parametrize(
+    "topics, problem",
+    [
+        ({"odom": [math.nan, 0.0, 0.0, 0.0, 0.0]}, r"/odom: message 1: pose \(x, y, yaw\) \(nan"),
+        ({"odom": [0.0, 0.0, 0.0, math.inf, 0.0]}, r"/odom: message 1: twist .* is infinite"),
+        ({"scan": [-1.57, 1.57, 5.0, 0.0, 1.0, -2.0]}, r"/scan: message 1: range of beam 1 .* is -2.0"),
+        ({"scan": [math.nan, 1.57, 5.0, 0.0, 1.0, 2.0]}, r"/scan: message 1: beam geometry .* is not finite"),
+        ({"landmarks": [math.nan, 0.5]}, r"/landmarks: message 1: range nan"),
+        ({"detections": [1.0, math.inf, 0.0]}, r"/robot_detections: message 1: range 1.0, bearing inf"),
+    ],
+)
+def test_non_finite_values_in_a_bag_name_topic_and_message(tmp_path, topics, problem):
+    if "odom" in topics:
+        from helpers.fuzz_bags import BAG_NS, write_recording
+
+        write_recording(tmp_path / "robot1.bag", {"odom": [(BAG_NS, topics["odom"])]})
+        path = tmp_path / "robot1.bag"
+    else:
+        path = recorded(tmp_path, **topics)
+    with pytest.raises(FormatError, match=problem) as err:
+        read_rosbag_vicon({"robot1": path}, None, require_scan=False)
+    assert err.value.path == str(path)
+
+
+def test_a_robot_detecting_itself_is_an_error(tmp_path):
+    from helpers.fuzz_bags import BAG_NS, write_recording
+
+    path = tmp_path / "robot2.bag"
+    write_recording(path, {"odom": [(BAG_NS, [0.0] * 5)], "detections": [(BAG_NS, [1.0, 0.1, 0.0])]})
+    with pytest.raises(FormatError, match="observed_index 2 is not another robot"):
+        read_rosbag_vicon({"robot1": recorded(tmp_path), "robot2": path}, None, require_scan=False)
+
+
+def world_bag(tmp_path, landmarks=None, grid=None):
+    store = ros1_typestore()
+    T = store.types
+    path = tmp_path / "robot1.bag"
+    header = T["std_msgs/msg/Header"](
+        seq=0, stamp=T["builtin_interfaces/msg/Time"](sec=10**9, nanosec=0), frame_id="world"
+    )
+    with Writer(path) as w:
+        conn = w.add_connection("/odom", ODOMETRY, typestore=store)
+        w.write(conn, 10**18, store.serialize_ros1(odom_msg(store, 10**18), ODOMETRY))
+        if landmarks is not None:
+            kind = "mrslam_msgs/msg/LandmarkArray"
+            conn = w.add_connection("/world/landmarks", kind, typestore=store)
+            msg = T[kind](header=header, **landmarks)
+            w.write(conn, 10**18, store.serialize_ros1(msg, kind))
+        if grid is not None:
+            kind = "nav_msgs/msg/OccupancyGrid"
+            conn = w.add_connection("/world/map", kind, typestore=store)
+            pose = T["geometry_msgs/msg/Pose"](
+                position=T["geometry_msgs/msg/Point"](x=0.0, y=0.0, z=0.0),
+                orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+            )
+            info = T["nav_msgs/msg/MapMetaData"](
+                map_load_time=header.stamp, resolution=grid["resolution"], width=3, height=2, origin=pose
+            )
+            msg = T[kind](header=header, info=info, data=np.asarray(grid["data"], dtype=np.int8))
+            w.write(conn, 10**18, store.serialize_ros1(msg, kind))
+    return path
+
+
+@pytest.mark.parametrize(
+    "world, problem",
+    [
+        # np.column_stack / reshape raised ValueError
+        (
+            {
+                "landmarks": {
+                    "landmark_id": np.array([1, 2], np.int32),
+                    **{k: np.zeros(1) for k in ("x", "y", "sd_x", "sd_y")},
+                }
+            },
+            "2 ids but",
+        ),
+        ({"grid": {"resolution": 0.5, "data": [0, 100, -1, 0]}}, "4 cells for a 2 x 3 grid"),
+        ({"grid": {"resolution": math.nan, "data": [0] * 6}}, "resolution nan must be finite"),
+    ],
+)
+def test_a_broken_true_map_in_a_bag_names_the_bag_and_topic(tmp_path, world, problem):
+    path = world_bag(tmp_path, **world)
+    with pytest.raises(FormatError, match=problem) as err:
+        read_rosbag_vicon({"robot1": path}, None, require_scan=False)
+    assert err.value.path == str(path)

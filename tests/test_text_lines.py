@@ -169,3 +169,40 @@ def test_range_tokens_are_float32_finite_and_non_negative(value, kind):
         problem(range_tokens, f"L 3 1 2 {value}".split(), 2, 3)
         == f"L: range of beam 2 (0-based) is {value!r}, {kind}; ranges must be finite and >= 0"
     )
+
+
+# ---------------------------------------------------------------- number syntax
+
+
+@pytest.mark.parametrize("token", ["1_000", "\u0661\u0662\u0663", "\uff11", "0x1p3", "+-1", "1e", ".", "1,5"])
+def test_a_number_token_is_an_ascii_decimal_not_what_float_takes(token):
+    # float() takes "1_000" and other scripts' digits; the log formats do not
+    assert text_lines.parse_number(token) is None
+    tok = ["ODOM", "1", token]
+    assert problem(finite_number_tokens, tok, 1, 3) == f"ODOM: token 3 is {token!r}, not a number (non-numeric)"
+    assert problem(range_tokens, ["L", token], 1, 1).startswith("L: token 2")
+
+
+@pytest.mark.parametrize("token, value", [("1e5", 1e5), ("+.5", 0.5), ("-0", 0.0), ("1.", 1.0), ("-1.5E-03", -1.5e-3)])
+def test_decimal_forms_are_numbers(token, value):
+    assert text_lines.parse_number(token) == value
+    assert finite_number_tokens(["R", token], 1, 2).tolist() == [value]
+
+
+@pytest.mark.parametrize("token", ["nan", "-Infinity", "1e309"])
+def test_non_finite_numbers_are_named_as_such(token):
+    assert problem(finite_number_tokens, ["R", token], 1, 2) == f"R: token 2 is {token!r}, not a finite number"
+
+
+@pytest.mark.parametrize(
+    "token, kind",
+    [("1_0", "not an integer"), ("\u0661", "not an integer"), ("9" * 20, "out of the 64-bit range")],
+)
+def test_an_integer_token_is_ascii_digits_within_64_bits(token, kind):
+    # int() takes "1_0" and "\u0661"; an id of 20 digits overflows the int64 columns
+    assert text_lines.parse_integer(token) is None
+    assert (
+        problem(integer_token, ["FLASER", token], 1, "beam count")
+        == f"FLASER: beam count {token!r} (token 2) is {kind}"
+    )
+    assert text_lines.parse_integer("+7") == 7 and text_lines.parse_integer(str(-(2**63))) == -(2**63)
