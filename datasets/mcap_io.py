@@ -977,17 +977,15 @@ FINITE = {
 
 
 def _check_finite(path: Path, name: str, kind: str, cols: dict) -> None:
-    for field in FINITE.get(kind, ()):
-        bad = np.flatnonzero(~np.isfinite(np.asarray(cols[field], dtype=np.float64)))
+    for key in FINITE.get(kind, ()):
+        bad = np.flatnonzero(~np.isfinite(np.asarray(cols[key], dtype=np.float64)))
         if len(bad):
-            raise FormatError(
-                path, f"{name}: message {int(bad[0])} has {field} {cols[field][bad[0]]}, not a finite number"
-            )
+            raise FormatError(path, f"{name}: message {int(bad[0])} has {key} {cols[key][bad[0]]}, not a finite number")
     if kind == "scan":
         ranges = np.asarray(cols["ranges"], dtype=np.float32)
-        bad = np.argwhere(np.isnan(ranges) | (ranges == -np.inf))
-        if len(bad):
-            k, beam = map(int, bad[0])
+        beams = np.argwhere(np.isnan(ranges) | (ranges == -np.inf))
+        if len(beams):
+            k, beam = map(int, beams[0])
             raise FormatError(
                 path, f"{name}: message {k} has range {ranges[k, beam]} at beam {beam} (want metres or +inf)"
             )

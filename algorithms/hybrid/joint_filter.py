@@ -220,7 +220,7 @@ class HybridSLAM:
         assert self.joint is not None
         return sum(s.processed for s in self.joint.robots)
 
-    def _relative_pose(self, fa: TrackedFilter, fb: TrackedFilter) -> tuple[MergeResult, tuple]:
+    def _relative_pose(self, fa: TrackedFilter, fb: TrackedFilter) -> tuple[MergeResult, tuple[DenseGrid, DenseGrid]]:
         """relativePose's result, and the two maps it was run on."""
         with self._phase("map_merging"):
             self.attempts += 1
@@ -229,7 +229,9 @@ class HybridSLAM:
             result = relative_pose(map_a, map_b, self.params.merge)
         return result, (map_a, map_b)
 
-    def _commit(self, key: str, result: MergeResult, maps: tuple, t: float, name_b: str) -> MergeResult | None:
+    def _commit(
+        self, key: str, result: MergeResult, maps: tuple[DenseGrid, DenseGrid], t: float, name_b: str
+    ) -> MergeResult | None:
         """The relativePose outcome to merge with now (`MergeGate`), or None."""
         score = result.best.score if result.best is not None else None
         wall, agreeing = (score.wall_agreement, score.agreeing_occupied) if score is not None else (0.0, 0)
@@ -238,8 +240,9 @@ class HybridSLAM:
         cand = self.gate.pending(key)
         if self.params.merge_gate_recheck and not result.success and cand is not None:
             with self._phase("map_merging"):
-                ev = recheck(*maps, cand.transform, result, self.params.merge)
+                ev = recheck(maps[0], maps[1], cand.transform, result, self.params.merge)
             if ev is not None and self.gate.reverify(key, ev.transform, ev.wall_agreement, ev.agreeing_occupied):
+                assert cand.stated is not None  # every candidate the gate makes keeps it
                 return replace(result, transform=ev.transform, covariance=cand.stated, acceptance=ev.acceptance)
         self.failures[name_b] = self.failures.get(name_b, 0) + 1
         return None
