@@ -27,7 +27,7 @@ help:
 	@echo "make report-diff - compare the CI report with reports/baseline/metrics.json"
 	@echo "make baseline   - re-record the baseline from a fresh CI report"
 	@echo "make download   - fetch missing real data sets into the data root (needs network)"
-	@echo "make unlock     - release Snakemake's lock after a hard kill (refused while a run holds results/)"
+	@echo "make unlock     - release Snakemake's lock after a hard kill (refused while a run or a job holds results/)"
 	@echo "make lint       - ruff (lint and format check), mypy, snakefmt --check, snakemake --lint"
 	@echo "make format     - ruff format and snakefmt: rewrite the code as make lint expects"
 	@echo "make snakemake-report - Snakemake's own report of the CI run (results/ci/snakemake_report.html)"
@@ -80,8 +80,9 @@ baseline: ci-report
 	mkdir -p $(dir $(BASELINE))
 	cp $(CI_METRICS) $(BASELINE)
 
-# --unlock removes the Snakemake locks of every run in this folder: refuse while a live run holds a
-# results folder (pipelines/results_lock.py); RESULTS="dir ..." checks those instead of the configured ones
+# --unlock removes the Snakemake locks of every run in this folder: refuse while a live run, or a job
+# a killed run left running, holds a results folder (pipelines/results_lock.py); RESULTS="dir ..."
+# checks those instead of the configured ones
 unlock: $(STAMP)
 	@$(BIN)/python -m mrslam.pipelines.results_lock check $(RESULTS)
 	$(BIN)/snakemake --unlock

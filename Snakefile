@@ -21,11 +21,13 @@ include: "pipelines/report.smk"
 
 
 onsuccess:
+    keep_outputs.succeeded(KEEP)
     if PROGRESS is not None:
         PROGRESS.show_table()
 
 
 onerror:
+    keep_outputs.failed(KEEP, workflow)
     if PROGRESS is not None:
         PROGRESS.show_table()
 
@@ -35,3 +37,10 @@ rule all:
     input:
         f"{RESULTS}/mcap/summary.md",
         f"{RESULTS}/report",
+
+
+# Once every rule is defined, before any job runs: the outputs of the last
+# complete run stay until this run has replaced them (pipelines/keep_outputs.py).
+KEEP = keep_outputs.start(workflow, RESULTS)
+if KEEP is not None:
+    logging.getLogger("snakemake").addHandler(keep_outputs.Release(KEEP, workflow))

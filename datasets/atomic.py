@@ -6,18 +6,54 @@ killed leaves no partial output and never touches what was there. A set of
 files written into one folder (`atomic_files`) is staged in a hidden
 folder inside it and renamed into place together. The result is readable
 by the group and others as the umask allows (a temporary file is created
-0600), or keeps the mode of the file it replaces.
+0600), or keeps the mode of the file it replaces. An OSError while writing
+(a full disk, say) names the output, never the temporary: the command
+line turns it into one line `error: <output>: <reason>`. A process killed
+mid-write leaves its temporary (`is_leftover` tells one by its name),
+which the next workflow run removes (pipelines/keep_outputs.py).
 """
 
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import stat
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+
+# the names of the temporaries below: `.<name>.<hex>.tmp`, `.<name>.tmp-<hex>`,
+# `.<name>.old-<hex>`, `.staging-<hex>`
+_LEFTOVER = re.compile(r"\.(?:.+\.[0-9a-f]{12}\.tmp|.+\.(?:tmp|old)-[0-9a-f]{12}|staging-[0-9a-f]{12})")
+
+
+def is_leftover(name: str) -> bool:
+    """Whether `name` is that of a temporary these writers make, which a
+    process killed mid-write leaves behind."""
+    return _LEFTOVER.fullmatch(name) is not None
+
+
+@contextmanager
+def _naming(tmp: Path, path: Path) -> Iterator[None]:
+    """An OSError raised within names `path` where it named the temporary
+    `tmp` (or something in it), or named no file at all (one made with a
+    message only, which a file name would replace in its text, stays)."""
+    try:
+        yield
+    except OSError as exc:
+        if exc.errno is None:
+            raise
+        for attr in ("filename", "filename2"):
+            name = getattr(exc, attr)
+            if isinstance(name, (str, os.PathLike)):
+                text, staged = os.fspath(name), os.fspath(tmp)
+                if text == staged or text.startswith(staged + os.sep):
+                    setattr(exc, attr, os.fspath(path) + text[len(staged) :])
+        if exc.filename is None:
+            exc.filename = os.fspath(path)
+        raise
 
 
 def _existing_mode(path: Path) -> int | None:
@@ -36,18 +72,20 @@ def atomic_file(path: str | Path) -> Iterator[Path]:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp")
     # created 0666 less the umask, as an ordinary new file (mkstemp's are 0600)
-    os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+    with _naming(tmp, path):
+        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
     try:
-        yield tmp
-        mode = _existing_mode(path)
-        if mode is not None:
-            os.chmod(tmp, mode)
-        fd = os.open(tmp, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-        os.replace(tmp, path)
+        with _naming(tmp, path):
+            yield tmp
+            mode = _existing_mode(path)
+            if mode is not None:
+                os.chmod(tmp, mode)
+            fd = os.open(tmp, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+            os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
 
@@ -68,23 +106,25 @@ def atomic_dir(path: str | Path) -> Iterator[Path]:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{uuid.uuid4().hex[:12]}")
-    tmp.mkdir()  # 0777 less the umask
+    with _naming(tmp, path):
+        tmp.mkdir()  # 0777 less the umask
     mode = _existing_mode(path)
     if mode is not None:
         os.chmod(tmp, mode)
     try:
-        yield tmp
-        if not path.exists():
-            os.rename(tmp, path)
-            return
-        old = path.with_name(f".{path.name}.old-{uuid.uuid4().hex[:12]}")
-        os.rename(path, old)
-        try:
-            os.rename(tmp, path)
-        except BaseException:
-            os.rename(old, path)
-            raise
-        shutil.rmtree(old, ignore_errors=True)
+        with _naming(tmp, path):
+            yield tmp
+            if not path.exists():
+                os.rename(tmp, path)
+                return
+            old = path.with_name(f".{path.name}.old-{uuid.uuid4().hex[:12]}")
+            os.rename(path, old)
+            try:
+                os.rename(tmp, path)
+            except BaseException:
+                os.rename(old, path)
+                raise
+            shutil.rmtree(old, ignore_errors=True)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -103,10 +143,12 @@ def atomic_files(folder: str | Path) -> Iterator[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     # inside `folder`, so that every rename stays on one file system
     stage = folder / f".staging-{uuid.uuid4().hex[:12]}"
-    stage.mkdir()
+    with _naming(stage, folder):
+        stage.mkdir()
     try:
-        yield stage
-        _replace_all(stage, folder)
+        with _naming(stage, folder):
+            yield stage
+            _replace_all(stage, folder)
     finally:
         shutil.rmtree(stage, ignore_errors=True)
 

@@ -9,7 +9,8 @@ again. Each child
 writes its messages to its own log. The first failing call ends the job
 with its status and one line naming its log; the calls after it do not
 run, and Snakemake removes the job's outputs, so that no chunk is ever
-half complete.
+half complete (the workflow then puts back those of the last complete
+run, pipelines/keep_outputs.py).
 """
 
 from __future__ import annotations

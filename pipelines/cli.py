@@ -2,8 +2,13 @@
 mrslam.pipelines.cli ...`, or `mrslam ...` once installed).
 
 Every expected error (a DataError: a bad input file, configuration or
-option) ends the command with status 2 and one line `error: <file or
-option>: <problem>` on stderr; a traceback means a bug.
+option; an OSError, such as a full disk while writing an output) ends the
+command with status 2 and one line `error: <file or option>: <problem>` on
+stderr; a traceback means a bug.
+
+A stage command that a workflow run started holds the results folder
+while it runs, and stops when the workflow's process is gone
+(`results_lock.join_workflow`).
 
 Messages go through `logging` (the `mrslam.*` loggers), set up once here
 (`configure_logging`): -v/-q before the command, else MRSLAM_LOG_LEVEL,
@@ -18,6 +23,8 @@ import functools
 import json
 import logging
 import os
+import shlex
+import signal
 import sys
 import time
 from pathlib import Path
@@ -205,7 +212,23 @@ def _guarded(call) -> int:
     except DataError as exc:
         log.error("error: %s", " ".join(str(exc).splitlines()))
         return 2
+    except BrokenPipeError:
+        raise  # the reader of stdout went away: main() ends quietly
+    except OSError as exc:
+        log.error("error: %s", os_error(exc))
+        return 2
     return 0
+
+
+def os_error(exc: OSError) -> str:
+    """`<path>: <reason>` of an OSError (the writers in datasets/atomic.py
+    name the output they were writing), or the reason alone."""
+    reason = exc.strerror or str(exc)
+    where = exc.filename
+    if isinstance(where, (str, bytes, os.PathLike)):
+        where = os.fsdecode(where)
+    text = reason if where is None else f"{where}: {reason}"
+    return " ".join(text.splitlines())
 
 
 def _chunk_lists(args, names: tuple[str, ...]) -> list[tuple]:
@@ -487,11 +510,31 @@ def _drop_stdout() -> None:
     os.close(devnull)
 
 
+# the commands a workflow's jobs run, which hold its results folder while they do
+STAGES = ("convert", "simulate", "summary", "run", "evaluate", "report")
+
+
+def _stop(signum, _frame):
+    # as an exception, so that the writers' `finally` removes their temporaries
+    raise SystemExit(128 + signum)
+
+
+def _join_workflow(argv: list[str]) -> None:
+    from mrslam.pipelines import results_lock
+
+    if results_lock.join_workflow(shlex.join(["python", "-m", "mrslam.pipelines.cli", *argv])):
+        signal.signal(signal.SIGTERM, _stop)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     status = _guarded(lambda: configure_logging(args.log_verbose, args.log_quiet))
     if status:
         return status
+    if args.command in STAGES:
+        status = _guarded(lambda: _join_workflow(sys.argv[1:] if argv is None else list(argv)))
+        if status:
+            return status
     try:
         status = _guarded(lambda: args.func(args))
         # a closed pipe shows here rather than in the flush at exit

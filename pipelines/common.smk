@@ -15,7 +15,7 @@ from mrslam.datasets import registry
 from mrslam.pipelines.cli import configure_logging
 from mrslam.pipelines.config_files import refuse_templates
 from mrslam.pipelines.code_digest import dataset_digest, stage_digests
-from mrslam.pipelines import methods, progress, results_lock, sensitivity
+from mrslam.pipelines import keep_outputs, methods, progress, results_lock, sensitivity
 from mrslam.pipelines.chunk import chunk_label, seed_chunks
 from mrslam.reports.claims import claim_runs, load_claims
 
@@ -175,7 +175,8 @@ VARIANTS = sensitivity.variants(config.get("sensitivity"))
 CLAIM_SEEDS = sorted(set(SEEDS) | set(config.get("claim_seeds", SEEDS)))
 CLAIM_RUNS = claim_runs(load_claims())
 # one workflow run per results folder, whatever other Snakemake runs do to
-# .snakemake/locks; dry runs, queries and job processes do not lock
+# .snakemake/locks; dry runs, queries and job processes do not lock. The
+# jobs hold it too, and end with this process (results_lock.join_workflow).
 results_lock.hold(workflow, RESULTS)
 # a line per finished job with the time left, a table by rule at the end
 PROGRESS = (

@@ -10,23 +10,37 @@ dies, so a hard kill never leaves a stale lock, and only the lock itself,
 never the file's contents, says whether a folder is in use; the contents
 (pid, host, start time, command line) only make the messages useful.
 
+The jobs hold the folder too, so that one the workflow leaves behind when
+it is killed does not write beside the jobs of the next run: each stage
+command a workflow started (`join_workflow`, from pipelines/cli.py; the
+workflow names the folder and itself in the environment) holds an
+exclusive flock on a file of its own in `<results>/.mrslam.jobs/`, which its
+forked children share, and a watchdog thread stops the command once the
+workflow's process is gone (on the same host; a cluster job only holds its
+file). A new run refuses the folder while any job holds its file.
+
 The Snakefile (pipelines/common.smk) calls `hold(workflow, RESULTS)`. `make unlock` runs
 
     python -m mrslam.pipelines.results_lock check [RESULTS_DIR...]
 
-which exits 2, one line per folder, when a live run holds any of them.
+which exits 2, one line per folder, when a live run, or a job left by one,
+holds any of them.
 """
 
 from __future__ import annotations
 
+import atexit
 import errno
 import fcntl
 import json
 import logging
 import os
+import select
 import shlex
+import signal
 import socket
 import sys
+import threading
 import time
 from datetime import datetime
 from pathlib import Path
@@ -38,6 +52,14 @@ from mrslam.datasets.errors import ConfigError
 # by name: run as `python -m`, this module is __main__
 log = logging.getLogger("mrslam.pipelines.results_lock")
 LOCK_NAME = ".mrslam.lock"
+# a file per live job, each holding an exclusive flock on itself
+JOBS_NAME = ".mrslam.jobs"
+# what a workflow run tells the jobs it starts (`hold`): the folder it holds,
+# and "<host> <pid> <start time>" of its own process
+ENV_FOLDER = "MRSLAM_RESULTS_HELD"
+ENV_WORKFLOW = "MRSLAM_WORKFLOW_PROCESS"
+# how long a job stopped by its watchdog may take to clean up before it is killed
+_STOP_GRACE = 10.0
 # folders `check` looks at when given none, if the configuration files cannot be read
 DEFAULT_RESULTS = ("results", "results/ci")
 CONFIG_DIR = Path(__file__).resolve().parent
@@ -156,6 +178,7 @@ def acquire(results_dir: str | os.PathLike) -> None:
                     "wait for it to finish, or use another results folder",
                 )
             time.sleep(_RETRY_DELAY)
+        _refuse_live_jobs(results_dir)
         info = _own_info()
         data = (json.dumps(info) + "\n").encode()
         os.ftruncate(fd, 0)
@@ -171,6 +194,19 @@ def acquire(results_dir: str | os.PathLike) -> None:
         os.close(fd)
         raise
     _HELD[key] = (fd, info)
+
+
+def _refuse_live_jobs(results_dir: str | os.PathLike) -> None:
+    """ConfigError naming a job an earlier run left running in the folder."""
+    try:
+        jobs = live_jobs(results_dir)
+    except OSError as exc:
+        raise ConfigError(_shown(results_dir), f"cannot check its jobs: {exc.strerror or exc}") from None
+    if jobs:
+        raise ConfigError(
+            _shown(results_dir),
+            f"a job of an earlier workflow run still runs ({_jobs_text(jobs)}); wait for it to end, or stop it",
+        )
 
 
 def release(results_dir: str | os.PathLike) -> None:
@@ -303,9 +339,197 @@ def hold(workflow, results_dir: str | os.PathLike) -> None:
         return
     try:
         acquire(results_dir)
+        remove_stale_jobs(results_dir)
     except ConfigError as exc:
         log.error("error: %s", exc)
         sys.exit(2)
+    except OSError as exc:
+        log.error("error: %s: %s", exc.filename or jobs_path(results_dir), exc.strerror or exc)
+        sys.exit(2)
+    # the jobs inherit the environment of this process (pipelines/cli.py reads it)
+    os.environ[ENV_FOLDER] = os.path.abspath(results_dir)
+    os.environ[ENV_WORKFLOW] = f"{socket.gethostname()} {os.getpid()} {_start_time(os.getpid())}"
+
+
+# --- the jobs -----------------------------------------------------------------
+
+
+def jobs_path(results_dir: str | os.PathLike) -> Path:
+    return Path(results_dir) / JOBS_NAME
+
+
+def _jobs_text(jobs: list[dict]) -> str:
+    more = f"; and {len(jobs) - 1} more job(s)" if len(jobs) > 1 else ""
+    return describe(jobs[0]) + more
+
+
+def _job_files(results_dir: str | os.PathLike):
+    """(path, open read-only descriptor, whether a live job holds it) of each
+    job file; the caller closes the descriptors."""
+    folder = jobs_path(results_dir)
+    try:
+        names = sorted(os.listdir(folder))
+    except (FileNotFoundError, NotADirectoryError):
+        return
+    for name in names:
+        if not name.endswith(".json"):
+            continue
+        try:
+            fd = os.open(folder / name, os.O_RDONLY | os.O_CLOEXEC | os.O_NOFOLLOW)
+        except (FileNotFoundError, IsADirectoryError):
+            continue  # a job that ended meanwhile
+        except OSError as exc:
+            if exc.errno == errno.ELOOP:
+                continue  # not a file a job made
+            raise
+        if _try_lock(fd, fcntl.LOCK_SH):
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            yield folder / name, fd, False
+        else:
+            yield folder / name, fd, True
+
+
+def live_jobs(results_dir: str | os.PathLike) -> list[dict]:
+    """What each live job of `results_dir` wrote about itself (pid, host,
+    started, command), by its file's name where it could write nothing.
+    Decided by the locks, so the files killed jobs left do not count."""
+    found = []
+    for path, fd, live in _job_files(results_dir):
+        try:
+            if live:
+                info = _read_info(fd) or {"pid": path.name.split("@", 1)[0]}
+                found.append(info)
+        finally:
+            os.close(fd)
+    return found
+
+
+def remove_stale_jobs(results_dir: str | os.PathLike) -> None:
+    """Remove the files of jobs that have ended (a killed job leaves its
+    file); only the workflow that holds the folder calls this."""
+    os.makedirs(jobs_path(results_dir), exist_ok=True)
+    for path, fd, live in _job_files(results_dir):
+        try:
+            if not live:
+                path.unlink(missing_ok=True)
+        finally:
+            os.close(fd)
+
+
+def _start_time(pid: int) -> str:
+    """When process `pid` started, in clock ticks since boot (field 22 of
+    /proc/<pid>/stat), which tells it from a later process given the same
+    pid; '' where there is no /proc."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[19]
+    except (OSError, IndexError):
+        return ""
+
+
+# the job file of this process: (descriptor, path), kept open for its life
+_JOB: list[tuple[int, Path]] = []
+
+
+def join_workflow(command: str) -> bool:
+    """In a stage command that a workflow run started (its environment names
+    the folder, `hold`): hold the folder for this process's life, and stop
+    the command once the workflow's process is gone; ConfigError naming the
+    folder when it cannot register, or when the workflow has ended already.
+    Whether this process is such a job (False outside a workflow run)."""
+    folder = os.environ.get(ENV_FOLDER)
+    if not folder:
+        return False
+    if _JOB:
+        return True
+    shown = _shown(folder)
+    path = jobs_path(folder) / f"{os.getpid()}@{socket.gethostname()}.json"
+    try:
+        os.makedirs(path.parent, exist_ok=True)
+        # a new file: one a killed job left with this pid, or any other name
+        # put here (a link), is never opened, let alone written through
+        path.unlink(missing_ok=True)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC | os.O_NOFOLLOW, 0o644)
+    except OSError as exc:
+        raise ConfigError(shown, f"cannot register this job in {path.parent}: {exc.strerror or exc}") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError as exc:
+        # without locks (the workflow found the folder's file system has
+        # them; a cluster node may mount it otherwise) the job runs unheld
+        if exc.errno not in (errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOSYS):
+            os.close(fd)
+            raise ConfigError(shown, f"cannot lock {path}: {exc.strerror or exc}") from None
+    _JOB.append((fd, path))
+    owner = os.getpid()
+    # a forked child (pipelines/chunk.py) shares the lock and leaves by os._exit, never through here
+    atexit.register(_leave, owner)
+    info = _own_info() | {"command": command}
+    try:
+        os.pwrite(fd, (json.dumps(info) + "\n").encode(), 0)
+    except OSError:
+        pass  # a full disk: the lock holds without the details
+    # registered first: a run that starts after the workflow died sees this
+    # job, or this job sees the workflow gone, whichever comes first
+    watched = _workflow_process(os.environ.get(ENV_WORKFLOW, ""))
+    if watched is None:
+        return True
+    pid, pidfd = watched
+    if pidfd is None:
+        raise ConfigError(shown, f"the workflow run that started this job (pid {pid}) has ended; not starting")
+    threading.Thread(target=_watch, args=(pid, pidfd, shown), name="workflow-watchdog", daemon=True).start()
+    return True
+
+
+def _leave(owner: int) -> None:
+    if os.getpid() != owner:
+        return
+    while _JOB:
+        fd, path = _JOB.pop()
+        try:
+            path.unlink(missing_ok=True)
+        except OSError:
+            pass
+        os.close(fd)
+
+
+def _workflow_process(text: str) -> tuple[int, int | None] | None:
+    """(pid, a pidfd of it, or None when it has ended) of the workflow
+    process "<host> <pid> <start>" names; None when it runs on another host
+    or cannot be watched (no pidfd_open: this is not Linux)."""
+    parts = text.split()
+    if len(parts) < 2 or parts[0] != socket.gethostname() or not parts[1].isdigit():
+        return None
+    pid = int(parts[1])
+    start = parts[2] if len(parts) > 2 else ""
+    if not hasattr(os, "pidfd_open"):
+        return None
+    try:
+        pidfd = os.pidfd_open(pid)
+    except ProcessLookupError:
+        return pid, None
+    except OSError:
+        return None
+    if start and _start_time(pid) != start:  # the pid belongs to another process now
+        os.close(pidfd)
+        return pid, None
+    return pid, pidfd
+
+
+def _watch(pid: int, pidfd: int, shown: str) -> None:
+    """The watchdog thread: once process `pid` has ended (its pidfd turns
+    readable), stop this command as Snakemake would (SIGTERM in the main
+    thread, whose handler ends it and removes its temporaries), and kill it
+    if it has not ended after _STOP_GRACE seconds."""
+    poller = select.poll()
+    poller.register(pidfd, select.POLLIN)
+    poller.poll()
+    log.error("error: %s: the workflow run that started this job (pid %d) has ended; stopping", shown, pid)
+    main = threading.main_thread().ident
+    if main is not None:
+        signal.pthread_kill(main, signal.SIGTERM)
+    time.sleep(_STOP_GRACE)
+    os.kill(os.getpid(), signal.SIGKILL)
 
 
 def configured_results() -> list[str]:
@@ -351,6 +575,20 @@ def main(argv: list[str] | None = None) -> int:
                 "%s: in use by a running workflow (%s); not unlocking: wait for it to finish, or stop it first",
                 _shown(folder),
                 describe(info),
+            )
+            continue
+        try:
+            jobs = live_jobs(folder)
+        except OSError as exc:
+            log.error("%s: cannot check its jobs: %s", _shown(folder), exc.strerror or exc)
+            return 1
+        if jobs:
+            held += 1
+            log.error(
+                "%s: a job whose workflow run has ended still runs (%s); not unlocking: "
+                "wait for it to end, or stop it first",
+                _shown(folder),
+                _jobs_text(jobs),
             )
     return 2 if held else 0
 

@@ -3,6 +3,7 @@ a folder), readable by the group and others."""
 
 from __future__ import annotations
 
+import errno
 import os
 import stat
 
@@ -119,3 +120,45 @@ def test_only_files_are_moved_into_place(tmp_path):
         with atomic_files(tmp_path) as stage:
             (stage / "nested").mkdir()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sub"]
+
+
+def _no_space(*_args, **_kwargs):
+    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+
+def test_an_os_error_names_the_output_never_the_temporary(tmp_path):
+    out = tmp_path / "out.json"
+    with pytest.raises(OSError) as exc:
+        with atomic_file(out):
+            _no_space()  # a write's error names no file
+    assert exc.value.filename == str(out) and exc.value.errno == errno.ENOSPC
+    with pytest.raises(OSError) as exc:
+        with atomic_file(out) as tmp:
+            open(tmp / "not a folder")
+    assert exc.value.filename == str(out / "not a folder")
+    report = tmp_path / "report"
+    with pytest.raises(OSError) as exc:
+        with atomic_dir(report) as tmp:
+            open(tmp / "figures" / "a.png", "wb")
+    assert exc.value.filename == str(report / "figures" / "a.png")
+    with pytest.raises(OSError) as exc:
+        with atomic_files(tmp_path / "bag") as stage:
+            open(stage / "missing" / "a.csv", "w")
+    assert exc.value.filename == str(tmp_path / "bag" / "missing" / "a.csv")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bag"]
+
+
+def test_the_temporaries_a_killed_writer_leaves_are_told_by_name(tmp_path):
+    names = []
+    with atomic_file(tmp_path / "r1.mcap") as tmp:
+        names.append(tmp.name)
+    with atomic_dir(tmp_path / "report") as tmp:
+        names.append(tmp.name)
+    with atomic_dir(tmp_path / "report") as tmp:  # the old folder goes aside
+        names.append(tmp.name)
+    with atomic_files(tmp_path / "bag") as stage:
+        names.append(stage.name)
+    names.append(".report.old-" + names[1].rsplit("-", 1)[1])
+    assert all(atomic.is_leftover(n) for n in names), names
+    for name in ("r1.mcap", "report", ".mrslam.lock", ".snakemake_timestamp", ".x.tmp", ".staging-notours"):
+        assert not atomic.is_leftover(name), name

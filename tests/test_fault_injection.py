@@ -23,6 +23,7 @@ from mrslam.datasets.mcap_io import write_dataset
 from mrslam.pipelines import cli, run_stage
 
 from helpers import toy_dataset
+from helpers.disk import fill, small_disk
 
 METHOD = {"module": "odometry_method", "params": {"init": "oracle"}}
 
@@ -311,3 +312,70 @@ def test_the_command_line_itself_prints_one_line(good, tmp_path):
     lines = proc.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"error: {bad}: data section CRC mismatch (recorded "), lines
     assert "Traceback" not in proc.stderr and not out.exists()
+
+
+@pytest.fixture
+def results(good, tmp_path):
+    """A results folder of the toy run, evaluated, for the report to read."""
+    mcap, run_dir = good
+    res = tmp_path / "results"
+    (res / "mcap" / "toy").mkdir(parents=True)
+    (res / "mcap" / "toy" / "r1.mcap").write_bytes(mcap.read_bytes())
+    (res / "runs" / "toy" / "odometry").mkdir(parents=True)
+    _run_copy(run_dir, res / "runs" / "toy" / "odometry" / "seed1")
+    ev = res / "eval" / "toy" / "odometry" / "seed1.json"
+    assert (
+        cli.main(
+            [
+                "evaluate",
+                "--mcap",
+                str(mcap),
+                "--run-dir",
+                str(res / "runs" / "toy" / "odometry" / "seed1"),
+                "--out",
+                str(ev),
+            ]
+        )
+        == 0
+    )
+    return res, ev
+
+
+@pytest.fixture
+def full_disk(tmp_path):
+    with small_disk(tmp_path / "disk", "4m") as disk:
+        yield disk
+
+
+@pytest.mark.parametrize("stage", ["simulate", "run", "evaluate", "summary", "report"])
+def test_a_full_disk_is_one_line_naming_the_output(good, results, full_disk, capsys, stage):
+    """Each stage writing onto a full disk: exit 2, one line `error: <output>:
+    No space left on device`, nothing left on the disk."""
+    mcap, run_dir = good
+    res, ev = results
+    out = full_disk / "out"
+    argv = {
+        "simulate": ["simulate", "--dataset", "landmark_field", "--out", out],
+        "run": [
+            "run",
+            "--method",
+            "odometry",
+            "--method-config",
+            json.dumps(METHOD),
+            "--seed",
+            1,
+            "--mcap",
+            mcap,
+            "--out-dir",
+            out,
+        ],
+        "evaluate": ["evaluate", "--mcap", mcap, "--run-dir", run_dir, "--out", out],
+        "summary": ["summary", "--out", out, mcap],
+        "report": ["report", "--results", res, "--out", out, ev],
+    }[stage]
+    fill(full_disk)
+    code, lines = run_cli(capsys, *argv)
+    errors = [ln for ln in lines if ln.startswith("error: ")]
+    assert code == 2 and len(errors) == 1 and errors == lines[-1:], lines
+    assert errors[0].startswith(f"error: {out}") and errors[0].endswith(": No space left on device"), errors
+    assert sorted(p.name for p in full_disk.rglob("*") if p.name != "filler" and not p.is_dir()) == []

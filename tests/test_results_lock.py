@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -267,3 +268,99 @@ def test_snakemake_runs_on_one_results_folder(tmp_path):
             except subprocess.TimeoutExpired:
                 first.kill()
                 first.wait()
+
+
+# A stage command as a workflow's job runs it (pipelines/cli.py), whose work
+# waits; `working` on stdout once it holds the folder.
+JOB = """
+import sys, time
+from mrslam.pipelines import cli
+
+def waits(args):
+    print("working", flush=True)
+    time.sleep(60)
+
+cli.cmd_summary = waits
+sys.exit(cli.main(["summary", "--out", sys.argv[1]]))
+"""
+
+
+def _job(res: Path, workflow: subprocess.Popen) -> subprocess.Popen:
+    """The job of `workflow` (any process: it stands for Snakemake's), as
+    `results_lock.hold` tells its jobs."""
+    env = os.environ | {
+        results_lock.ENV_FOLDER: str(res),
+        results_lock.ENV_WORKFLOW: f"{socket.gethostname()} {workflow.pid} {results_lock._start_time(workflow.pid)}",
+    }
+    return subprocess.Popen(
+        [PYTHON, "-c", JOB, str(res / "out.md")], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+
+
+@pytest.fixture
+def workflow():
+    proc = subprocess.Popen([PYTHON, "-c", "import time; time.sleep(60)"])
+    yield proc
+    proc.kill()
+    proc.wait()
+
+
+def _check(*dirs) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [PYTHON, "-m", "mrslam.pipelines.results_lock", "check", *map(str, dirs)], capture_output=True, text=True
+    )
+
+
+def test_a_job_holds_the_folder_until_it_ends(tmp_path, workflow):
+    res = tmp_path / "res"
+    job = _job(res, workflow)
+    try:
+        assert job.stdout.readline().strip() == "working"
+        out = _check(res)
+        lines = out.stderr.splitlines()
+        assert out.returncode == 2 and len(lines) == 1, out.stderr
+        assert lines[0].startswith(f"{res}/: a job whose workflow run has ended still runs (pid {job.pid} on ")
+        assert "python -m mrslam.pipelines.cli summary --out" in lines[0] and "not unlocking" in lines[0]
+        with pytest.raises(ConfigError, match=rf"a job of an earlier workflow run still runs \(pid {job.pid} on "):
+            results_lock.acquire(res)
+    finally:
+        job.kill()
+        job.wait()
+    # a killed job's file stays, and counts for nothing
+    assert len(list((res / results_lock.JOBS_NAME).iterdir())) == 1
+    assert _check(res).returncode == 0
+    try:
+        results_lock.acquire(res)
+        results_lock.remove_stale_jobs(res)
+        assert not list((res / results_lock.JOBS_NAME).iterdir())
+    finally:
+        results_lock.release(res)
+
+
+def test_a_job_stops_once_its_workflow_is_gone(tmp_path, workflow):
+    res = tmp_path / "res"
+    job = _job(res, workflow)
+    try:
+        assert job.stdout.readline().strip() == "working"
+        workflow.kill()
+        workflow.wait()
+        assert job.wait(timeout=20) == 143  # SIGTERM, ended as an exception (temporaries removed)
+        assert job.stderr.read().splitlines() == [
+            f"error: {res}/: the workflow run that started this job (pid {workflow.pid}) has ended; stopping"
+        ]
+        assert not list((res / results_lock.JOBS_NAME).iterdir())
+    finally:
+        job.kill()
+        job.wait()
+
+
+def test_a_job_whose_workflow_has_gone_does_not_start(tmp_path, workflow):
+    res = tmp_path / "res"
+    workflow.kill()
+    workflow.wait()
+    job = _job(res, workflow)
+    out, err = job.communicate(timeout=20)
+    assert job.returncode == 2 and out == ""
+    assert err.splitlines() == [
+        f"error: {res}/: the workflow run that started this job (pid {workflow.pid}) has ended; not starting"
+    ]
