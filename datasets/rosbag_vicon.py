@@ -470,10 +470,51 @@ def _detection_row(rows: _TopicRows, msg, robot: str) -> tuple:
     return index, rng, bearing, heading
 
 
+# what one chunk of a bag may decompress to, as for MCAP chunks (mcap_io)
+MAX_CHUNK_BYTES = 1 << 30
+
+
+class _ChunkTooLarge(ValueError):
+    pass
+
+
+def _bounded(decompressor_type) -> Any:
+    """A chunk decompressor that stops at MAX_CHUNK_BYTES (+1 byte to tell)
+    instead of decompressing whatever a chunk expands to."""
+
+    def decompress(data: bytes) -> bytes:
+        out = decompressor_type().decompress(data, max_length=MAX_CHUNK_BYTES + 1)
+        if len(out) > MAX_CHUNK_BYTES:
+            raise _ChunkTooLarge(f"a chunk decompresses to more than {MAX_CHUNK_BYTES} bytes")
+        return out
+
+    return decompress
+
+
+@contextmanager
+def _bounded_chunks() -> Iterator[None]:
+    """rosbags takes each chunk's decompressor from its module's table when
+    the bag is opened: bounded ones for that time (bz2 and lz4, the two
+    compressions ROS 1 bags use)."""
+    import bz2
+
+    import lz4.frame
+    from rosbags.rosbag1 import reader as rosbag1_reader
+
+    table = rosbag1_reader.decompressors
+    saved = dict(table)
+    table.update(bz2=_bounded(bz2.BZ2Decompressor), lz4=_bounded(lz4.frame.LZ4FrameDecompressor))
+    try:
+        yield
+    finally:
+        table.clear()
+        table.update(saved)
+
+
 def _read_bag(robot: str, path: Path, topics: Mapping[str, str], require_scan: bool) -> dict:
     if not path.is_file():
         raise MissingFileError(path, f"bag of {robot} not found")
-    with _damaged(path):
+    with _damaged(path), _bounded_chunks():
         reader = AnyReader([path])
         reader.open()
     try:
@@ -495,7 +536,7 @@ def _damaged(path: Path) -> Iterator[None]:
         problem = " ".join(str(err).split())
         if len(problem) > 300:
             problem = problem[:300] + " ..."
-        kind = "" if isinstance(err, AnyReaderError) else f"{type(err).__name__}: "
+        kind = "" if isinstance(err, (AnyReaderError, _ChunkTooLarge)) else f"{type(err).__name__}: "
         raise FormatError(path, f"not a readable ROS 1 bag: {kind}{problem}") from None
 
 

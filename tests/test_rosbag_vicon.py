@@ -507,3 +507,30 @@ def test_a_broken_true_map_in_a_bag_names_the_bag_and_topic(tmp_path, world, pro
     with pytest.raises(FormatError, match=problem) as err:
         read_rosbag_vicon({"robot1": path}, None, require_scan=False)
     assert err.value.path == str(path)
+
+
+@pytest.mark.parametrize("compression", ["BZ2", "LZ4"])
+def test_a_chunk_that_decompresses_beyond_the_bound_is_refused(tmp_path, monkeypatch, compression):
+    from mrslam.datasets import rosbag_vicon
+
+    class Compressed(rosbag_vicon.Writer):
+        def __init__(self, path):
+            super().__init__(path)
+            self.set_compression(getattr(self.CompressionFormat, compression))
+
+    monkeypatch.setattr(rosbag_vicon, "Writer", Compressed)
+    write_rosbag_vicon(tmp_path, toy(), epoch=EPOCH)
+    back = read_rosbag_vicon(bags(tmp_path), tmp_path / "vicon.csv")  # within the bound: read as ever
+    assert len(back.robots["robot1"].odom) == len(toy().robots["robot1"].odom)
+    monkeypatch.setattr(rosbag_vicon, "MAX_CHUNK_BYTES", 1000)
+    with pytest.raises(
+        FormatError, match=r"robot1.bag: not a readable ROS 1 bag: a chunk decompresses to more than 1000"
+    ):
+        read_rosbag_vicon(bags(tmp_path), tmp_path / "vicon.csv")
+    import bz2
+
+    import lz4.frame
+    from rosbags.rosbag1 import reader
+
+    # rosbags' own table is as it was once the bag is open
+    assert reader.decompressors["bz2"] is bz2.decompress and reader.decompressors["lz4"] is lz4.frame.decompress
