@@ -61,7 +61,8 @@ attempts (`MergeGate`: paper-literal, the first acceptance; default, an
 acceptance confirmed by a later agreeing one).
 
 `hybrid`: the whole method, default and paper-literal
-(`merge_confirmations: 0`), on the same data; every merge it commits
+(`merge_confirmations: 0`), on the same data (`recheck`, named on its
+own: the default with `merge_gate_recheck`); every merge it commits
 against the truth, and the robots it leaves out. Read against the
 decisions of the same source and seed (whose single-robot filters are
 the whole method's until its first merge), a robot left out is a
@@ -407,6 +408,15 @@ def record_decisions(ds, particles: int, seed: int, source: str) -> list[dict]:
     return out
 
 
+# the whole method's policies: parameters over the hybrid's defaults
+WHOLE_METHOD_PARAMS = {
+    "default": {},
+    "literal": {"merge_confirmations": 0},
+    "recheck": {"merge_gate_recheck": True},
+}
+WHOLE_METHOD_POLICIES = ("literal", "default", "recheck")  # the tables' order
+
+
 def run_hybrid(ds, particles: int, seed: int, source: str, policies=("default", "literal")) -> list[dict]:
     """The whole method, default and paper-literal; each merge it commits
     judged when it commits it, on the maps it merged: against the true
@@ -419,7 +429,7 @@ def run_hybrid(ds, particles: int, seed: int, source: str, policies=("default", 
 
     out = []
     original = joint_filter.HybridSLAM.merge
-    for policy, extra in (("default", {}), ("literal", {"merge_confirmations": 0})):
+    for policy, extra in WHOLE_METHOD_PARAMS.items():
         if policy not in policies:
             continue
         merges = []
@@ -483,7 +493,8 @@ def task(args) -> list[dict]:
     try:
         with tempfile.TemporaryDirectory() as tmp:
             ds, particles = load_source(source, seed, Path(tmp))
-        policies = [p for p in ("default", "literal") if "hybrid" in parts or p in parts]
+        # `hybrid`: the two policies the claims measure; `recheck` only when named
+        policies = [p for p in WHOLE_METHOD_PARAMS if p in parts or ("hybrid" in parts and p != "recheck")]
         decided = []
         if "decisions" in parts:
             decided = record_decisions(ds, particles, seed, source)
@@ -1108,7 +1119,7 @@ def _run_table(runs: list[dict], attempts: list[dict] | None = None, decided: se
     print("The whole method: every merge it commits, judged on the maps it merged:\n")
     print("| " + " | ".join(RUN_COLUMNS) + " |")
     print("|---|---|" + "---:|" * (len(RUN_COLUMNS) - 2))
-    for policy in ("literal", "default"):
+    for policy in WHOLE_METHOD_POLICIES:
         for group in groups + ["**all**"]:
             if rs := selected(policy, group):
                 print(_run_row(policy, group, rs))
@@ -1132,12 +1143,12 @@ def _run_table(runs: list[dict], attempts: list[dict] | None = None, decided: se
         "| runs merging every mergeable robot | of those with a mergeable pair | gross wrong merges |"
     )
     print("|---|---|" + "---:|" * 11)
-    for policy in ("literal", "default"):
+    for policy in WHOLE_METHOD_POLICIES:
         for group in groups + ["**all**"]:
             if rs := [o for o in selected(policy, group) if o.decided]:
                 print(_goal_row(policy, group, rs))
     print()
-    for policy in ("literal", "default"):
+    for policy in WHOLE_METHOD_POLICIES:
         rs = [o for o in selected(policy, "**all**") if o.decided]
         if rs:
             print(
@@ -1153,7 +1164,7 @@ def _run_table(runs: list[dict], attempts: list[dict] | None = None, decided: se
             )
     print()
     _per_run_table(outcomes)
-    for policy in ("literal", "default"):
+    for policy in WHOLE_METHOD_POLICIES:
         for r in runs:
             for m in r["merges"]:
                 if r["policy"] == policy and merge_class(m) != "correct":
@@ -1225,7 +1236,8 @@ def main(argv=None) -> int:
     r.add_argument(
         "--parts",
         default="decisions,hybrid",
-        help="decisions and/or hybrid (module docstring); default or literal: one policy of hybrid",
+        help="decisions and/or hybrid (module docstring); default, literal or recheck: one policy of hybrid "
+        "(recheck: the default with merge_gate_recheck)",
     )
     t = sub.add_parser("table")
     t.add_argument("path", type=Path)
