@@ -498,7 +498,7 @@ def _bounded_chunks() -> Iterator[None]:
     compressions ROS 1 bags use)."""
     import bz2
 
-    import lz4.frame
+    import lz4.frame  # type: ignore[import-untyped]
     from rosbags.rosbag1 import reader as rosbag1_reader
 
     table = rosbag1_reader.decompressors
