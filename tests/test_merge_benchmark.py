@@ -9,7 +9,6 @@ records; its source lists and seed ranges."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import re
 import subprocess
@@ -18,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from helpers.merge_bench import load_merge_bench
 
 BENCH = Path(__file__).resolve().parent / "benchmarks" / "bench_merge_decisions.py"
 
@@ -66,13 +67,7 @@ def test_the_benchmark_classes_vicon_lab_decisions(tmp_path):
 
 @pytest.fixture(scope="module")
 def bench():
-    """The benchmark's module (a script, not a package module)."""
-    name = "bench_merge_decisions"
-    if name not in sys.modules:  # dataclasses look their module up there
-        spec = importlib.util.spec_from_file_location(name, BENCH)
-        sys.modules[name] = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(sys.modules[name])
-    return sys.modules[name]
+    return load_merge_bench()
 
 
 def _attempt(a, b, t, mergeable, source="office-1", seed=1):

@@ -11,6 +11,8 @@ from mrslam.datasets.simulator import load_scenario, simulate
 from mrslam.datasets.simulator.world import build_world, occupied
 from mrslam.datasets.simulator.worldgen import KINDS, WorldGenError, generate_world, tour
 
+from helpers.merge_bench import connected
+
 ROBOT_RADIUS = 0.3
 
 
@@ -19,19 +21,9 @@ def _clear_along(world, a, b) -> bool:
     return not occupied(world, pts, inflate=ROBOT_RADIUS).any()
 
 
-def _connected(roadmap) -> bool:
-    seen, todo = {0}, [0]
-    while todo:
-        for j in roadmap.neighbours(todo.pop()):
-            if j not in seen:
-                seen.add(j)
-                todo.append(j)
-    return len(seen) == len(roadmap.nodes)
-
-
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("seed", [0, 1, 7])
-def test_every_roadmap_edge_is_drivable_and_the_roadmap_connected(kind, seed):
+def test_every_roadmap_edge_is_drivable_and_the_roadmapconnected(kind, seed):
     g = generate_world(kind, seed)
     world = build_world(g.spec)
     nodes = g.roadmap.nodes
@@ -39,7 +31,7 @@ def test_every_roadmap_edge_is_drivable_and_the_roadmap_connected(kind, seed):
     assert not occupied(world, nodes, inflate=ROBOT_RADIUS).any()
     bad = [(a, b) for a, b in g.roadmap.edges if not _clear_along(world, nodes[a], nodes[b])]
     assert bad == []
-    assert _connected(g.roadmap)
+    assert connected(g.roadmap)
     xmin, ymin, xmax, ymax = world.bounds
     assert np.all((nodes[:, 0] > xmin) & (nodes[:, 0] < xmax) & (nodes[:, 1] > ymin) & (nodes[:, 1] < ymax))
 

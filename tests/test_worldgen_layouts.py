@@ -8,11 +8,8 @@ there before them unchanged, byte for byte."""
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import json
-import sys
 from collections import Counter
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,9 +23,10 @@ from mrslam.datasets.simulator.worldgen import (
     generate_world,
 )
 
+from helpers.merge_bench import connected, load_merge_bench
+
 NEW = ("office_symmetric", "warehouse_aisles", "corridor", "outdoor_sparse")
 ROBOT_RADIUS = 0.3
-BENCH = Path(__file__).resolve().parent / "benchmarks" / "bench_merge_decisions.py"
 
 # sha256 of each world (spec and roadmap) as the generator drew it before the
 # new layouts were added: the benchmark's sources must keep naming the same worlds.
@@ -65,16 +63,6 @@ def test_the_kinds_there_before_draw_the_same_worlds(kind, seed, params):
     assert _digest(g) == BEFORE[kind, seed, params]
 
 
-def _connected(roadmap) -> bool:
-    seen, todo = {0}, [0]
-    while todo:
-        for j in roadmap.neighbours(todo.pop()):
-            if j not in seen:
-                seen.add(j)
-                todo.append(j)
-    return len(seen) == len(roadmap.nodes)
-
-
 def _clear_along(world, a, b) -> bool:
     pts = a + np.linspace(0.0, 1.0, 40)[:, None] * (b - a)
     return not occupied(world, pts, inflate=ROBOT_RADIUS).any()
@@ -82,13 +70,13 @@ def _clear_along(world, a, b) -> bool:
 
 @pytest.mark.parametrize("kind", NEW)
 @pytest.mark.parametrize("seed", [1, 20, 101, 120])  # the ends of the benchmark's two ranges
-def test_new_layouts_are_drivable_and_connected(kind, seed):
+def test_new_layouts_are_drivable_andconnected(kind, seed):
     g = generate_world(kind, seed)
     world = build_world(g.spec)
     nodes = g.roadmap.nodes
     assert not occupied(world, nodes, inflate=ROBOT_RADIUS).any()
     assert [(a, b) for a, b in g.roadmap.edges if not _clear_along(world, nodes[a], nodes[b])] == []
-    assert _connected(g.roadmap)
+    assert connected(g.roadmap)
 
 
 @pytest.mark.parametrize("kind", NEW)
@@ -99,13 +87,7 @@ def test_new_layouts_are_deterministic_from_their_seed(kind):
 
 @pytest.fixture(scope="module")
 def bench():
-    """The merge benchmark's module (a script, not a package module)."""
-    name = "bench_merge_decisions"
-    if name not in sys.modules:  # dataclasses look their module up there
-        spec = importlib.util.spec_from_file_location(name, BENCH)
-        sys.modules[name] = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(sys.modules[name])
-    return sys.modules[name]
+    return load_merge_bench()
 
 
 @pytest.mark.parametrize("kind", NEW)
