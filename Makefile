@@ -15,7 +15,7 @@ CI_CONFIG := --configfile pipelines/config.ci.yaml --replace-workflow-config
 CI_METRICS := results/ci/report/metrics.json
 BASELINE := reports/baseline/metrics.json
 
-.PHONY: help env test test-fast reproduce sensitivity ci-report report-diff baseline download lint format lock unlock clean \
+.PHONY: help env test test-fast reproduce sensitivity export ci-report report-diff baseline download lint format lock unlock clean \
 	snakemake-report browser-check
 
 help:
@@ -23,6 +23,7 @@ help:
 	@echo "make test       - set up .venv and run the test suite"
 	@echo "make test-fast  - the tests not marked slow, two at a time (about 1.5 minutes)"
 	@echo "make sensitivity - the sensitivity study of the headline claim (results/sensitivity/)"
+	@echo "make export    - every configured dataset realisation as a ROS 2 bag, CARMEN logs, TUM files"
 	@echo "make ci-report  - run the small CI matrix into results/ci/"
 	@echo "make report-diff - compare the CI report with reports/baseline/metrics.json"
 	@echo "make baseline   - re-record the baseline from a fresh CI report"
@@ -69,6 +70,11 @@ reproduce: $(STAMP)
 # its own report (results/sensitivity/report/); the default one shows its figure once it exists
 sensitivity: $(STAMP)
 	$(SNAKEMAKE) --configfile pipelines/config.sensitivity.yaml --replace-workflow-config
+
+# every configured dataset realisation as a ROS 2 bag, CARMEN logs and TUM ground truth
+# (results/export/<dataset>/r<k>/; README, "Evaluating your own SLAM system"); narrows as reproduce
+export: $(STAMP)
+	$(SNAKEMAKE) export_all $(if $(MATRIX),--config $(MATRIX))
 
 ci-report: $(STAMP)
 	$(SNAKEMAKE) $(CI_CONFIG)

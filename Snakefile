@@ -16,6 +16,7 @@ if not workflow.overwrite_configfiles:
 include: "pipelines/common.smk"
 include: "pipelines/convert.smk"
 include: "pipelines/run.smk"
+include: "pipelines/external.smk"
 include: "pipelines/evaluate.smk"
 include: "pipelines/report.smk"
 

@@ -87,11 +87,33 @@ RUN_SCHEMA = {
         "deferred": {"type": "object", "additionalProperties": {"type": "string"}},
         "memory": {"type": "object", "required": ["peak_rss_mb", "rss_before_run_mb"], "additionalProperties": _NUMBER},
         "machine": {"type": "object", "additionalProperties": {"type": "string"}},
+        # an external method's run: the results imported, not a run timed here
+        "external": {
+            "type": "object",
+            "required": ["source", "folder", "files"],
+            "properties": {
+                "source": {"type": "string"},
+                "folder": {"type": "string"},
+                "files": {
+                    "type": "array",
+                    "items": {
+                        "type": "object",
+                        "required": ["path", "sha256"],
+                        "properties": {"path": {"type": "string"}, "sha256": {"type": "string"}},
+                    },
+                },
+            },
+        },
     },
     "if": {"properties": {"status": {"const": "ok"}}},
     # frame_origin, labels, notes, landmark_origin: optional, the evaluation
-    # says what it cannot measure without them
-    "then": {"required": ["frame", "merges", "timing", "cpu_timing", "memory"]},
+    # says what it cannot measure without them; timing and memory are
+    # measured for the methods run here, not for imported results
+    "then": {
+        "required": ["frame", "merges"],
+        "if": {"required": ["external"]},
+        "else": {"required": ["timing", "cpu_timing", "memory"]},
+    },
     "else": {"required": ["reason"]},
 }
 

@@ -256,7 +256,7 @@ def _shared_datasets(mcaps) -> dict:
 
 def cmd_run(args) -> None:
     from mrslam.datasets.registry import NAME_RE
-    from mrslam.pipelines.methods import load_method
+    from mrslam.pipelines.methods import is_external, load_method
     from mrslam.pipelines.run_stage import run
 
     # as the workflow refuses them: a name becomes part of paths, seed k runs on realisation k >= 1
@@ -273,13 +273,16 @@ def cmd_run(args) -> None:
         # nothing is logged before the run, so that a failure is the one line on stderr
         info = run(Path(mcap), args.method, cfg, seed, Path(out_dir), dataset=dataset)
         what = f"{args.method} (seed {seed}) on {mcap}"
-        if info["status"] == "ok":
+        if "external" in info:
+            log.info("%s: imported %s from %s", what, info["external"]["source"], info["external"]["folder"])
+        elif info["status"] == "ok":
             log.info("%s: %.2f s, peak RSS %.0f MB", what, info["timing"]["total_s"], info["memory"]["peak_rss_mb"])
         else:
             log.info("%s: not applicable: %s", what, info["reason"])
 
     def shared(calls):
-        load_method(args.method, cfg)  # imported once, before the children fork
+        if not is_external(cfg):
+            load_method(args.method, cfg)  # imported once, before the children fork
         return [mcap for _, mcap, _, _ in calls]
 
     # the dataset MCAP first: _each passes a shared dataset by the first value
@@ -292,8 +295,28 @@ def cmd_run(args) -> None:
     )
 
 
+def _import_external(args) -> None:
+    """`evaluate --external FOLDER`: the folder's results imported into
+    --run-dir as a run of method --method (pipelines/import_stage.py)."""
+    from mrslam.datasets.mcap_io import read_dataset
+    from mrslam.datasets.registry import NAME_RE
+    from mrslam.pipelines.import_stage import import_run
+
+    if len(args.mcap) != 1 or len(args.run_dir) != 1 or len(args.out) != 1:
+        raise ConfigError("--external", "evaluates one run: give one --mcap, --run-dir and --out")
+    if not NAME_RE.match(args.method):
+        raise ConfigError("--method", f"{args.method!r} is not a method name: use lower-case letters, digits and _")
+    spec = {"path": args.external, "format": args.format, "frame": args.frame}
+    ds = read_dataset(Path(args.mcap[0]))
+    info = import_run(ds, args.method, {"external": spec}, args.seed, Path(args.run_dir[0]))
+    log.info("imported %s from %s into %s", info["external"]["source"], args.external, args.run_dir[0])
+
+
 def cmd_evaluate(args) -> None:
     from mrslam.pipelines.evaluate_stage import evaluate, write
+
+    if args.external is not None:
+        _import_external(args)
 
     def one(mcap, run_dir, out_path, dataset=None):
         out = evaluate(Path(mcap), Path(run_dir), dataset=dataset)
@@ -314,6 +337,13 @@ def cmd_evaluate(args) -> None:
         label=lambda mcap, run_dir, out: f"evaluate {run_dir}",
         shared_mcaps=shared,
     )
+
+
+def cmd_write_external(args) -> None:
+    from mrslam.pipelines.external_example import write_example
+
+    out = write_example(Path(args.mcap), Path(args.run_dir), Path(args.out), args.format)
+    log.info("wrote %s as %s results: %s", args.run_dir, args.format, out)
 
 
 def cmd_report(args) -> None:
@@ -466,12 +496,42 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--out-dir", nargs="+", required=True)
     r.add_argument("--log", nargs="+", help="each call's log (required for several)")
     r.set_defaults(func=cmd_run)
-    e = sub.add_parser("evaluate", help="metrics of one run against ground truth (or of a chunk of runs)")
-    e.add_argument("--mcap", nargs="+", required=True)
-    e.add_argument("--run-dir", nargs="+", required=True)
-    e.add_argument("--out", nargs="+", required=True)
+    e = sub.add_parser(
+        "evaluate",
+        help="metrics of one run against ground truth (or of a chunk of runs), or of an outside system's results",
+        description="Metrics of runs against the dataset's ground truth. With --external, an outside SLAM "
+        "system's results are first imported into --run-dir (README, 'Evaluating your own SLAM system'). "
+        "Formats: 'tum': one file per robot, <robot>.tum or <robot>.txt ('t x y z qx qy qz qw' per line); "
+        "'ros2': a rosbag2 folder (MCAP or sqlite3 storage) or one MCAP file, with per robot a "
+        "nav_msgs/Path /<robot>/path (its last message), geometry_msgs/PoseStamped /<robot>/pose, or /tf "
+        "map -> <robot>/odom -> <robot>/base_link over time, and a nav_msgs/OccupancyGrid /map (or "
+        "/<robot>/map); 'auto' tells them apart.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    e.add_argument("--mcap", nargs="+", required=True, help="the dataset MCAP of each run")
+    e.add_argument("--run-dir", nargs="+", required=True, help="each run's folder (with --external: written)")
+    e.add_argument("--out", nargs="+", required=True, help="each evaluation JSON")
     e.add_argument("--log", nargs="+", help="each call's log (required for several)")
+    e.add_argument("--external", metavar="FOLDER", help="an outside system's results for this run, to import")
+    e.add_argument("--format", default="auto", choices=("auto", "tum", "ros2"), help="with --external")
+    e.add_argument(
+        "--frame",
+        default="per_robot",
+        choices=("per_robot", "common"),
+        help="with --external: each robot in its own frame, or all in one (a merged team)",
+    )
+    e.add_argument("--method", default="external", help="with --external: the method's name in the run")
+    e.add_argument("--seed", type=int, default=1, help="with --external: the run's seed")
     e.set_defaults(func=cmd_evaluate)
+    w = sub.add_parser(
+        "write-external",
+        help="write a run's results as an outside system would (the worked example of external methods)",
+    )
+    w.add_argument("--format", required=True, choices=("ros2", "tum"))
+    w.add_argument("--mcap", required=True, help="the run's dataset MCAP (its odometry goes into /tf)")
+    w.add_argument("--run-dir", required=True)
+    w.add_argument("--out", required=True, help="the folder to write (replaced whole)")
+    w.set_defaults(func=cmd_write_external)
     rp = sub.add_parser("report", help="statistics, claims, figures and the report")
     rp.add_argument("--results", required=True)
     rp.add_argument("--comparisons", default="[]")
@@ -496,6 +556,9 @@ def parser() -> argparse.ArgumentParser:
     d.add_argument("datasets", nargs="*")
     d.add_argument("--data-root")
     d.set_defaults(func=cmd_download)
+    from mrslam.pipelines import export_stage
+
+    export_stage.add_parser(sub)
     ls = sub.add_parser("list", help="list the registry and what the data root holds")
     ls.add_argument("--data-root")
     ls.set_defaults(func=cmd_list)
@@ -511,7 +574,7 @@ def _drop_stdout() -> None:
 
 
 # the commands a workflow's jobs run, which hold its results folder while they do
-STAGES = ("convert", "simulate", "summary", "run", "evaluate", "report")
+STAGES = ("convert", "simulate", "summary", "run", "evaluate", "write-external", "report")
 
 
 def _stop(signum, _frame):

@@ -58,6 +58,8 @@ STAGE_ENTRIES = {
     "summary": ("mrslam.reports.conversion_summary", "mrslam.datasets.mcap_io"),
     "run": ("mrslam.pipelines.run_stage", "mrslam.algorithms.*"),
     "evaluate": ("mrslam.pipelines.evaluate_stage",),
+    "external_example": ("mrslam.pipelines.external_example",),
+    "export": ("mrslam.pipelines.export_stage",),
     "report": ("mrslam.pipelines.report_stage",),
 }
 

@@ -309,3 +309,55 @@ def chunk_raw_input(chunk):
 
 
 REALISED = [n for n in AVAILABLE if ENTRIES[n].has_realisations]
+
+
+# Methods of kind `external` import an outside system's results instead of
+# running (pipelines/import_stage.py; README, "Evaluating your own SLAM system").
+EXTERNAL = {
+    m: methods.external_spec(m, c)
+    for m, c in config["methods"].items()
+    if methods.is_external(c)
+}
+
+
+def method_config_json(method):
+    """A method's entry for its run jobs; an external method's path with
+    the results folder filled in."""
+    cfg = config["methods"][method]
+    if method in EXTERNAL:
+        spec = dict(cfg["external"])
+        spec["path"] = spec["path"].replace("{results}", RESULTS)
+        cfg = {"external": spec}
+    return json.dumps(cfg, sort_keys=True)
+
+
+def external_folder(method, dataset, seed):
+    return EXTERNAL[method].folder(
+        dataset=dataset,
+        seed=int(seed),
+        realisation=ENTRIES[dataset].realisation_of(int(seed)),
+        results=RESULTS,
+    )
+
+
+def external_inputs(chunk):
+    """An external method's results of a chunk's runs, so that a change to
+    them re-runs the import: the worked example's folders (written by rule
+    external_example_<method>), or the files found in each run's folder (a
+    missing folder is the import's one-line error)."""
+
+    def inputs(wc):
+        if wc.method not in EXTERNAL:
+            return []
+        folders = [external_folder(wc.method, wc.dataset, s) for s in chunk]
+        if EXTERNAL[wc.method].example_of is not None:
+            return [str(f) for f in folders]
+        return sorted(
+            str(p)
+            for f in folders
+            if f.is_dir()
+            for p in f.rglob("*")
+            if p.is_file() and not p.name.startswith(".")
+        )
+
+    return inputs

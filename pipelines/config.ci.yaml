@@ -66,6 +66,22 @@ methods:
   posegraph:
     module: posegraph_method
     params: {solver: batch}
+  # The worked example of external methods (README, "Evaluating your own
+  # SLAM system"): the runs of rbpf and odometry written as slam_toolbox's
+  # bag (/tf and /map) and as TUM files, then imported as an outside
+  # system's results; their metrics equal the runs' own (the comparisons).
+  rbpf_slam_toolbox:
+    external:
+      path: "{results}/external/slam_toolbox/{dataset}/seed{seed}"
+      format: ros2
+      frame: per_robot
+      example_of: rbpf
+  odometry_tum:
+    external:
+      path: "{results}/external/tum/{dataset}/seed{seed}"
+      format: tum
+      frame: common
+      example_of: odometry
 seeds: [1, 2, 3]
 # the sensitivity study whose figure the report shows, or whose absence it states
 sensitivity_results: results/sensitivity
@@ -75,3 +91,5 @@ comparisons:
   - [ukf, ekf]
   - [ukf_unknown, ekf_unknown]
   - [odometry, odometry_local]
+  - [rbpf_slam_toolbox, rbpf]
+  - [odometry_tum, odometry]

@@ -15,13 +15,16 @@ properties:
     type: object
     minProperties: 1
     propertyNames: {pattern: "^[a-z][a-z0-9_]{0,39}$"}
+    # a method: a module of algorithms/ with its params, or an outside
+    # system's results (`external`, checked by pipelines/methods.py)
     additionalProperties:
       type: object
       additionalProperties: false
-      required: [module]
+      minProperties: 1
       properties:
         module: {type: string, pattern: "^[a-z][a-z0-9_]*$"}
         params: {type: object}
+        external: {type: object}
   seeds:
     type: array
     minItems: 1

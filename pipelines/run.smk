@@ -13,7 +13,8 @@ for _chunk in SEED_CHUNKS:
         name:
             f"run_{chunk_label(_chunk)}"
         input:
-            chunk_mcaps(_chunk),
+            mcap=chunk_mcaps(_chunk),
+            external=external_inputs(_chunk),
         output:
             estimate=run_paths(_chunk, "estimate.mcap"),
             maps=run_paths(_chunk, "maps.npz"),
@@ -41,14 +42,12 @@ for _chunk in SEED_CHUNKS:
         params:
             cli=CLI,
             code=CODE["run"],
-            method_config=lambda wc: json.dumps(
-                config["methods"][wc.method], sort_keys=True
-            ),
+            method_config=lambda wc: method_config_json(wc.method),
             seeds=" ".join(map(str, _chunk)),
             out_dirs=lambda wc, output: " ".join(
                 str(Path(p).parent) for p in output.info
             ),
         shell:
             "NUMBA_NUM_THREADS={threads} {params.cli} run --method {wildcards.method} "
-            "--method-config {params.method_config:q} --seed {params.seeds} --mcap {input} "
+            "--method-config {params.method_config:q} --seed {params.seeds} --mcap {input.mcap} "
             "--out-dir {params.out_dirs} --log {log.seeds} 2> {log.chunk}"

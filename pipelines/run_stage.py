@@ -2,10 +2,9 @@
 
 Reads the canonical MCAP, hides the ground truth from the method (passing
 only the oracle inputs a method declares, such as the true initial poses of
-an oracle-initialised baseline), runs it, and writes the estimates (MCAP,
-readable by `evo_traj mcap` and, with the dataset MCAP, by Foxglove: the
-map, landmarks and each robot's odom frame in the estimate's frame), a JSON
-of timings and resources, and the maps.
+an oracle-initialised baseline), runs it, and writes the run's files (`run_outputs`: the estimates, the
+maps and a JSON of timings and resources). A method of kind `external` is
+not run: its results are imported (`import_stage`).
 """
 
 from __future__ import annotations
@@ -17,15 +16,12 @@ from pathlib import Path
 
 from mrslam.algorithms.compile_clock import compile_seconds
 from mrslam.algorithms.interface import MethodInputError, MethodResult, without_ground_truth
-from mrslam.core.se2 import compose, inverse
-from mrslam.core.streams import Dataset, Poses
-from mrslam.datasets.detections import interpolate_poses
+from mrslam.core.streams import Dataset
 from mrslam.datasets.errors import FormatError
 from mrslam.datasets.ground_truth import true_start_pose
-from mrslam.datasets.mcap_io import EstimateScene, read_dataset, write_trajectories
-from mrslam.datasets.run_record import write_maps, write_run_info
-from mrslam.pipelines import numeric_env
-from mrslam.pipelines.methods import dataset_params, load_method, parse
+from mrslam.datasets.mcap_io import read_dataset
+from mrslam.pipelines import import_stage, numeric_env, run_outputs
+from mrslam.pipelines.methods import dataset_params, is_external, load_method, parse
 
 STREAMS = {"scan": "scans", "landmarks": "landmarks", "robot_detections": "detections"}
 
@@ -53,40 +49,6 @@ def oracle_inputs(module, ds: Dataset, params) -> dict:
     if _wants_initial_poses(module, params):
         return {"initial_poses": {r: true_start_pose(rs) for r, rs in ds.robots.items()}}
     return {}
-
-
-def _frames(result: MethodResult) -> dict[str, str]:
-    return {r: ("map" if result.frame == "common" else f"{r}/map") for r in result.trajectories}
-
-
-def _map_frame(result: MethodResult, frames: dict[str, str]) -> str | None:
-    """The frame of the method's map and landmarks: the common frame, or the
-    one robot's own frame; None when the robots are in frames of their own."""
-    if result.frame == "common":
-        return "map"
-    return next(iter(frames.values())) if len(frames) == 1 else None
-
-
-def _odom_frames(result: MethodResult, ds: Dataset) -> dict[str, Poses]:
-    """Robot -> where its odom frame lies in its estimate's frame at each
-    estimated time: the estimated pose after the odometry's pose (linearly
-    interpolated) undone, so that a viewer chaining the two puts the robot
-    where the method does."""
-    out = {}
-    for r, est in result.trajectories.items():
-        odom = ds.robots[r].odom
-        at, _ = interpolate_poses(Poses(t=odom.t, pose=odom.pose), est.t)
-        out[r] = Poses(t=est.t, pose=compose(est.pose, inverse(at)))
-    return out
-
-
-def _scene(result: MethodResult, ds: Dataset, frames: dict[str, str]) -> EstimateScene:
-    return EstimateScene(
-        odom_frames=_odom_frames(result, ds),
-        grid_map=result.grid_map,
-        landmarks=result.landmarks,
-        map_frame=_map_frame(result, frames),
-    )
 
 
 def _result_json(
@@ -124,19 +86,15 @@ def _result_json(
     }
 
 
-def _save_maps(path: Path, result: MethodResult) -> None:
-    write_maps(path, result.grid_map, result.landmarks, result.landmark_history)
-
-
 def run(mcap: Path, method: str, cfg: dict, seed: int, out_dir: Path, dataset: Dataset | None = None) -> dict:
-    """`dataset`: the contents of `mcap` when the caller has read it already."""
+    """`dataset`: the contents of `mcap` when the caller has read it already.
+    An external method's results are imported instead (`import_stage`)."""
     ds = read_dataset(mcap) if dataset is None else dataset
+    if is_external(cfg):
+        return import_stage.import_run(ds, method, cfg, seed, out_dir)
     module = load_method(method, cfg)
     typed = parse(method, cfg, ds.name, where="--method-config")
-    out_dir.mkdir(parents=True, exist_ok=True)
-    # run.json marks a complete run: a previous one must not vouch for the
-    # estimate and maps this run is about to replace, should it stop midway
-    (out_dir / "run.json").unlink(missing_ok=True)
+    run_outputs.start(out_dir)
     reason = applicability(module, ds, typed)
     if reason is not None:
         info = {
@@ -147,8 +105,7 @@ def run(mcap: Path, method: str, cfg: dict, seed: int, out_dir: Path, dataset: D
             "seed": seed,
             "realisation": ds.realisation,
         }
-        write_trajectories(out_dir / "estimate.mcap", {}, {}, {"status": "not_applicable"})
-        _save_maps(out_dir / "maps.npz", MethodResult(trajectories={}))
+        run_outputs.write_not_applicable(out_dir, info)
     else:
         params = dataset_params(cfg, ds.name) | oracle_inputs(module, ds, typed)
         hidden = without_ground_truth(ds)
@@ -162,15 +119,5 @@ def run(mcap: Path, method: str, cfg: dict, seed: int, out_dir: Path, dataset: D
         wall = time.perf_counter() - t0 - jit
         cpu = max(time.process_time() - p0 - jit, 0.0)
         info = _result_json(result, ds, method, seed, wall, cpu, jit, rss0)
-        frames = _frames(result)
-        write_trajectories(
-            out_dir / "estimate.mcap",
-            result.trajectories,
-            frames,
-            {"method": method, "seed": str(seed), "frame": result.frame},
-            scene=_scene(result, ds, frames),
-        )
-        _save_maps(out_dir / "maps.npz", result)
-    # run.json last: its presence marks a complete run
-    write_run_info(out_dir / "run.json", info)
+        run_outputs.write_result(out_dir, result, ds, method, seed, info)
     return info

@@ -155,6 +155,10 @@ ALIGNMENT = Need(
     "an alignment of the common frame to the world",
     lambda v: None if v.alignment is not None else "the result is not in one frame with a robot that has ground truth",
 )
+TIMED = Need(
+    "a run timed here",
+    lambda v: None if "timing" in v.info else "not timed here: the results of an external method, imported",
+)
 LANDMARK_ESTIMATE = Need(
     "estimated landmarks", lambda v: None if v.landmarks is not None else "the method estimates no landmarks"
 )
@@ -698,7 +702,8 @@ def evaluate(view: RunView) -> tuple[dict, dict]:
         try:
             if any(n.reason(view) is not None for n in m.applies):
                 continue
-            why = next((r for r in (n.reason(view) for n in m.needs) if r is not None), None)
+            needs = (TIMED, *m.needs) if m.volatile else m.needs  # timing and memory: of runs made here
+            why = next((r for r in (n.reason(view) for n in needs) if r is not None), None)
         except tm.EvaluationError as exc:  # what the need looks at cannot be computed
             why = str(exc)
         if why is None:
@@ -707,8 +712,10 @@ def evaluate(view: RunView) -> tuple[dict, dict]:
             except (Unavailable, tm.EvaluationError) as exc:
                 why = str(exc)
         if why is not None:
-            if m.family and m.key in metrics:
-                continue  # its summary metric stands, with its own reason
+            if m.family and (m.key in metrics or m.key not in _DECLARED):
+                # its summary metric stands, with its own reason (a family
+                # without one, such as the phases, has nothing to stand for)
+                continue
             metrics[m.key] = None
             unavailable[m.key] = why
         elif m.family:

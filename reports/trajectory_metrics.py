@@ -20,7 +20,7 @@ import copy
 from dataclasses import dataclass
 
 import numpy as np
-from evo.core import geometry, lie_algebra, metrics, sync
+from evo.core import filters, geometry, lie_algebra, metrics, sync
 from evo.core.trajectory import PoseTrajectory3D
 
 from mrslam.core.se2 import between, compose, wrap
@@ -150,7 +150,7 @@ def rpe(pair, delta: float, unit: str) -> float:
     m = metrics.RPE(metrics.PoseRelation.translation_part, delta=delta, delta_unit=u, all_pairs=False)
     try:
         m.process_data((r, e))
-    except metrics.MetricsException as exc:
+    except (metrics.MetricsException, filters.FilterException) as exc:  # the latter: a trajectory too short
         raise EvaluationError(f"RPE over {delta} {unit}: {exc}") from None
     return float(m.get_statistic(metrics.StatisticsType.rmse))
 

@@ -20,7 +20,7 @@ import pytest
 from mcap.reader import make_reader
 
 from mrslam.datasets.mcap_io import write_dataset
-from mrslam.pipelines import cli, run_stage
+from mrslam.pipelines import cli, run_outputs, run_stage
 
 from helpers import toy_dataset
 from helpers.disk import fill, small_disk
@@ -139,7 +139,7 @@ def test_a_failed_run_leaves_no_run_json_behind(good, tmp_path, capsys, monkeypa
     def full_disk(*args, **kwargs):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(run_stage, "write_maps", full_disk)
+    monkeypatch.setattr(run_outputs, "write_maps", full_disk)
     with pytest.raises(OSError):
         run_stage.run(mcap, "odometry", METHOD, 1, out_dir)
     assert not (out_dir / "run.json").exists()

@@ -25,11 +25,10 @@ from mrslam.datasets import mcap_io, registry
 from mrslam.datasets.convert import convert
 from mrslam.datasets.detections import interpolate_poses
 from mrslam.datasets.run_record import read_evaluation, read_maps
-from mrslam.datasets.simulator import generate
 from mrslam.pipelines import evaluate_stage, run_stage
 
 from helpers import toy_dataset
-from helpers.tiny_scenario import SCENARIO, WORLD
+from helpers.tiny_scenario import tiny_mcap
 
 REPO = Path(__file__).resolve().parents[1]
 SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
@@ -42,24 +41,7 @@ PLAIN_ROS2 = get_typestore(Stores.LATEST)
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
     """The tiny scenario simulated as ROS bags + Vicon CSV and converted."""
-    tmp = tmp_path_factory.mktemp("tiny")
-    folder = tmp / "tiny"
-    folder.mkdir()
-    (folder / "world.yaml").write_text(yaml.safe_dump(WORLD))
-    (folder / "scenario.yaml").write_text(yaml.safe_dump(SCENARIO))
-    desc = {
-        "name": "tiny",
-        "format": "rosbag_vicon",
-        "description": "tiny",
-        "citation": "tiny test scenario",
-        "robots": 2,
-        "simulate": "scenario.yaml",
-        "seed": 3,
-        "files": [{"path": p} for p in ("robot1.bag", "robot2.bag", "vicon.csv")],
-    }
-    (folder / "dataset.yaml").write_text(yaml.safe_dump(desc))
-    generate(folder, tmp / "raw")
-    return convert(registry.parse_entry(folder / "dataset.yaml"), None, tmp / "tiny.mcap", raw_dir=tmp / "raw")
+    return tiny_mcap(tmp_path_factory.mktemp("tiny"))
 
 
 @pytest.fixture(scope="module")

@@ -53,6 +53,12 @@ def test_rpe_per_metre_sees_drift_that_ape_alignment_hides():
     assert tm.rpe(tm.associate(gt, gt), 10, "frames") < 1e-12
 
 
+def test_a_trajectory_shorter_than_the_rpe_step_is_unavailable_not_a_crash():
+    short = Poses(t=loop().t[:6], pose=loop().pose[:6])
+    with pytest.raises(tm.EvaluationError, match="RPE over 10 frames"):
+        tm.rpe(tm.associate(short, short), 10, "frames")
+
+
 def test_no_common_timestamps_is_a_clear_error():
     gt = loop()
     late = Poses(t=gt.t + 1000.0, pose=gt.pose)

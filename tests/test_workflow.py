@@ -29,9 +29,18 @@ SMALL = {
     "methods": {
         "odometry": {"module": "odometry_method", "params": {"init": "oracle"}},
         "odometry_local": {"module": "odometry_method", "params": {"init": "none"}},
+        # the worked example of an external method: odometry's runs as TUM files, imported
+        "odometry_tum": {
+            "external": {
+                "path": "{results}/external/tum/{dataset}/seed{seed}",
+                "format": "tum",
+                "frame": "common",
+                "example_of": "odometry",
+            }
+        },
     },
     "seeds": [1, 2],
-    "comparisons": [["odometry", "odometry_local"]],
+    "comparisons": [["odometry", "odometry_local"], ["odometry_tum", "odometry"]],
 }
 
 
@@ -46,6 +55,7 @@ def config_file(tmp_path: Path, results: Path, **changes) -> Path:
 def snakemake(cfg: Path, *extra: str, check: bool = True) -> subprocess.CompletedProcess:
     cmd = [
         SNAKEMAKE,
+        *extra,  # targets first: after -q they would be read as its values
         "--cores",
         "2",
         "--configfile",
@@ -53,7 +63,6 @@ def snakemake(cfg: Path, *extra: str, check: bool = True) -> subprocess.Complete
         "--replace-workflow-config",
         "--rerun-incomplete",
         "-q",
-        *extra,
     ]
     out = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, env=os.environ | {"HOME": str(cfg.parent)})
     if check:
@@ -98,6 +107,19 @@ def test_report_has_every_output_and_stable_flat_keys(first_run):
     duration = yaml.safe_load((REPO / "pipelines" / "config.sensitivity.yaml").read_text())["measured_duration"]
     assert "## Sensitivity\n\n**Not run:**" in md and f"Measured duration: {duration}." in md
     assert 'id="sensitivity"' in html and "make sensitivity" in html
+
+
+def test_an_external_methods_results_are_imported_evaluated_and_labelled(first_run):
+    _, results = first_run
+    metrics = json.loads((results / "report" / "metrics.json").read_text())
+    own = {k: v for k, v in metrics.items() if k.startswith("landmark_field.odometry.") and "ape" in k}
+    assert own and metrics["landmark_field.odometry_tum.labels"] == "external"
+    for key, value in own.items():
+        imported = metrics[key.replace(".odometry.", ".odometry_tum.", 1)]
+        assert imported == pytest.approx(value, rel=1e-6, abs=1e-9), key
+    assert "not timed here" in metrics["landmark_field.odometry_tum.time.total_s.unavailable"]
+    assert (results / "external" / "tum" / "landmark_field" / "seed1" / "robot1.tum").is_file()
+    assert "odometry_tum (external)" in (results / "report" / "report.md").read_text()
 
 
 def test_outputs_are_readable_by_group_and_others(first_run):
@@ -177,6 +199,15 @@ def test_finished_workflow_has_nothing_left_to_do(first_run):
     tmp, results = first_run
     out = snakemake(config_file(tmp, results), "-n")
     assert "Nothing to be done" in out.stdout + out.stderr, out.stdout[-2000:]
+
+
+def test_export_writes_every_configured_realisation_for_outside_systems(first_run):
+    tmp, results = first_run
+    snakemake(config_file(tmp, results), "export_all")
+    for k in (1, 2):
+        folder = results / "export" / "landmark_field" / f"r{k}"
+        assert (folder / "ros2" / "metadata.yaml").is_file() and (folder / "tum" / "robot1.tum").is_file()
+        assert sorted(p.name for p in (folder / "carmen").iterdir()) == ["robot1.log", "robot2.log"]
 
 
 def test_a_changed_method_reruns_only_its_own_chunks(first_run):
@@ -358,8 +389,9 @@ def test_runs_and_evaluations_are_chunked_by_seed(tmp_path):
         rows = [ln.split() for ln in table.splitlines()]
         return {r[0]: int(r[1]) for r in rows if len(r) == 2 and r[1].isdigit()}
 
+    n = len(SMALL["methods"])  # a run job per method and chunk, the external one's an import
     jobs = stats(datasets=["landmark_field"], seeds=[1, 2, 3], chunk_seeds=2)
-    assert jobs["run_seeds_1_2"] == jobs["run_seeds_3_3"] == 2 and jobs["evaluate_seeds_1_2"] == 2
+    assert jobs["run_seeds_1_2"] == jobs["run_seeds_3_3"] == n and jobs["evaluate_seeds_1_2"] == n
     assert jobs["simulate_seeds_1_2"] == jobs["convert_seeds_1_2"] == 1
     jobs = stats(datasets=["landmark_field"], seeds=[1, 2], chunk_seeds=1)
-    assert jobs["run_seeds_1_1"] == jobs["run_seeds_2_2"] == 2 and "run_seeds_1_2" not in jobs
+    assert jobs["run_seeds_1_1"] == jobs["run_seeds_2_2"] == n and "run_seeds_1_2" not in jobs

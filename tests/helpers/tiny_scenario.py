@@ -31,3 +31,31 @@ SCENARIO = {
         "robot2": {"start": [5.3, 3.0, 180], "route": [[3.8, 3.0], [3.8, 1.0], [5.2, 1.0]]},
     },
 }
+
+
+def tiny_mcap(tmp) -> object:
+    """The tiny scenario simulated as ROS bags + Vicon CSV under `tmp` and
+    converted: the path of its canonical MCAP."""
+    import yaml
+
+    from mrslam.datasets import registry
+    from mrslam.datasets.convert import convert
+    from mrslam.datasets.simulator import generate
+
+    folder = tmp / "tiny"
+    folder.mkdir()
+    (folder / "world.yaml").write_text(yaml.safe_dump(WORLD))
+    (folder / "scenario.yaml").write_text(yaml.safe_dump(SCENARIO))
+    desc = {
+        "name": "tiny",
+        "format": "rosbag_vicon",
+        "description": "tiny",
+        "citation": "tiny test scenario",
+        "robots": 2,
+        "simulate": "scenario.yaml",
+        "seed": 3,
+        "files": [{"path": p} for p in ("robot1.bag", "robot2.bag", "vicon.csv")],
+    }
+    (folder / "dataset.yaml").write_text(yaml.safe_dump(desc))
+    generate(folder, tmp / "raw")
+    return convert(registry.parse_entry(folder / "dataset.yaml"), None, tmp / "tiny.mcap", raw_dir=tmp / "raw")
