@@ -1,175 +1,43 @@
-# Shared definitions: the configuration (narrowed by --config, validated),
-# which datasets exist, which are available, where results go. Names are
-# validated before they reach a path or a command.
+# Shared definitions: the configuration (its methods from the catalogue
+# pipelines/methods.yaml, narrowed by --config, checked by
+# pipelines/config_checks.py), which datasets exist, which are available,
+# where results go. Names are validated before they reach a path or a command.
 import json
 import logging
 import shlex
 import sys
-from collections.abc import Mapping
 from pathlib import Path
 
 from snakemake.common.configfile import load_configfile
-from snakemake.utils import update_config
 
 from mrslam.datasets import registry
 from mrslam.pipelines.cli import configure_logging
-from mrslam.pipelines.config_files import refuse_templates
 from mrslam.pipelines.code_digest import dataset_digest, stage_digests
-from mrslam.pipelines import keep_outputs, methods, progress, results_lock, sensitivity
+from mrslam.pipelines import config_checks, keep_outputs, methods, progress
+from mrslam.pipelines import results_lock, sensitivity
 from mrslam.pipelines.chunk import chunk_label, seed_chunks
 from mrslam.reports.claims import claim_runs, load_claims
 
-from mrslam.datasets.errors import ConfigError, DataError
+from mrslam.datasets.errors import DataError
 
 LOG = logging.getLogger("mrslam.pipelines.workflow")
-# the keys of the matrix that --config narrows (README, "Narrowing the matrix")
-MATRIX_KEYS = ("datasets", "methods", "seeds", "claim_seeds")
-
-
-def _where():
-    """Where the configuration came from, for error lines."""
-    given = ["--config"] if workflow.config_settings.config else []
-    return ", ".join([*map(str, workflow.configfiles), *given]) or "the configuration"
-
-
-def _fail(exc):
-    """One line naming the key, and exit 2 (no traceback)."""
-    LOG.error("error: %s", f"{_where()}: {exc.problem}" if exc.path is None else exc)
+# the configuration files and --config, for the checks and their error lines
+SOURCES = config_checks.Sources(
+    tuple(map(str, workflow.configfiles)),
+    dict(workflow.config_settings.config or {}),
+    given_first=not workflow.overwrite_configfiles,
+)
+try:
+    configure_logging()
+    # config["methods"] is from here on {name: entry}, as run.smk passes it
+    _RESOLVED = config_checks.check_config(config, SOURCES)
+    ENTRIES, DATA_ROOT = config_checks.check_start(config, _RESOLVED)
+except DataError as exc:
+    LOG.error("%s", config_checks.error_line(exc, SOURCES))
     sys.exit(2)
-
-
-def _given_matrix():
-    """The matrix keys that --config gives as a list or comma-separated
-    names or seeds ({key: [text, ...]}); a mapping given for `methods` is a
-    configuration, which Snakemake merges as it merges any."""
-    given = workflow.config_settings.config
-    return {
-        k: _items(given[k])
-        for k in MATRIX_KEYS
-        if k in given and not isinstance(given[k], Mapping)
-    }
-
-
-def _items(value):
-    # Snakemake hands `seeds=1,2` over as the text "1,2", `'seeds=[1,2]'` as
-    # the list ["1", "2"] and `seeds=1` as the number 1
-    values = (
-        value
-        if isinstance(value, list)
-        else [] if value is None else str(value).split(",")
-    )
-    return [str(v).strip() for v in values if str(v).strip()]
-
-
-def _seeds(key, items):
-    """Seeds from --config; ConfigError naming the key and the first bad one."""
-    bad = next((s for s in items if not (s.isdigit() and int(s) >= 1)), None)
-    if bad is not None or not items:
-        got = f"{bad!r} is not" if bad is not None else "none given; give"
-        raise ConfigError(
-            "--config", f"key '{key}': {got} a seed >= 1 ({key}=1,2 or '{key}=[1,2]')"
-        )
-    return [int(s) for s in items]
-
-
-def _configured_methods():
-    """The methods of the configuration files, which a --config `methods`
-    list replaced in `config`."""
-    merged = {}
-    for path in workflow.configfiles:
-        update_config(merged, load_configfile(path))
-    return merged.get("methods") or {}
-
-
-def _chosen_methods(names):
-    """The configured entries of the methods `names`, in their order;
-    ConfigError naming the first one not configured."""
-    known = _configured_methods()
-    if not names:
-        raise ConfigError(
-            "--config", "key 'methods': none given; name configured ones (methods=a,b)"
-        )
-    for name in names:
-        if name not in known:
-            files = ", ".join(map(str, workflow.configfiles)) or "the configuration"
-            raise ConfigError(
-                "--config",
-                f"key 'methods': {name!r} is not configured in {files} "
-                f"(configured: {', '.join(known)})",
-            )
-    return {name: known[name] for name in names}
-
-
-def _narrow(cfg):
-    """The matrix of `cfg` narrowed in place to the datasets, methods and
-    seeds --config names; `seeds` alone sets the claim runs' seeds too."""
-    given = _given_matrix()
-    if "datasets" in given:
-        cfg["datasets"] = given["datasets"]
-    if "methods" in given:
-        cfg["methods"] = _chosen_methods(given["methods"])
-    for key in ("seeds", "claim_seeds"):
-        if key in given:
-            cfg[key] = _seeds(key, given[key])
-    if "seeds" in given and "claim_seeds" not in given:
-        # the seeds asked for are the seeds of every run, the claims' too
-        cfg.pop("claim_seeds", None)
-
-
-def _checked_config():
-    """`config` narrowed (`_narrow`) and validated against
-    pipelines/config.schema.yaml: one line naming the key on a problem."""
-    try:
-        configure_logging()
-        refuse_templates(workflow.configfiles)
-        _narrow(config)
-        schema = registry.schema(
-            Path(workflow.basedir) / "pipelines" / "config.schema.yaml"
-        )
-        registry.validate(config, schema, None, "")
-    except DataError as exc:
-        _fail(exc)
-
-
-def _checked_start():
-    """Every name, entry and method parameter checked before any job runs:
-    one line naming the key and exit 2 on a problem, no traceback."""
-    try:
-        entries = {name: registry.load_entry(name) for name in config["datasets"]}
-        study = config.get("sensitivity")
-        if study and study["claim"] not in {c["id"] for c in load_claims()}:
-            raise DataError(
-                None,
-                f"key 'sensitivity.claim': {study['claim']!r} is not a claim of reports/claims.yaml",
-            )
-        for name, point in sensitivity.variants(study).items():
-            entries[name] = registry.variant(
-                registry.load_entry(point["of"]), name, sensitivity.variation(point)
-            )
-        if not entries:
-            raise DataError(
-                None,
-                "no datasets: name some under 'datasets' (or a 'sensitivity' study)",
-            )
-        methods.validate(config["methods"], registry.list_datasets())
-        results = Path(config.get("results", "results"))
-        if results.exists() and not results.is_dir():
-            raise DataError(
-                None, f"key 'results': {results} exists and is not a folder"
-            )
-        for pair in config.get("comparisons", []):
-            registry.check_name(pair[0], "method")
-            registry.check_name(pair[1], "method")
-        return entries, registry.resolve_data_root(config.get("data_root"))
-    except DataError as exc:
-        _fail(exc)
-
-
-_checked_config()
 RESULTS = config.get("results", "results")
 METHODS = list(config["methods"])
 SEEDS = config["seeds"]
-ENTRIES, DATA_ROOT = _checked_start()
 VARIANTS = sensitivity.variants(config.get("sensitivity"))
 # the runs a claim uses get the claim seeds (README, "Report and claims")
 CLAIM_SEEDS = sorted(set(SEEDS) | set(config.get("claim_seeds", SEEDS)))

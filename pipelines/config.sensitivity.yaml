@@ -18,14 +18,10 @@ sensitivity:
   detector_noise: [0, 1, 2, 4]
   glimpse: [true, false]
   meeting_s: 45
-methods:
-  # as in pipelines/config.yaml
-  hybrid_literal:
-    module: hybrid_method
-    params: {particles: 30, merge_confirmations: 0}
-  howard:
-    module: howard_method
-    params: {particles: 30, init: encounter}
+# the two methods of the claim, from the catalogue pipelines/methods.yaml
+# with the params of the default reproduction (no overrides)
+methods: [hybrid_literal, howard]
+method_params: {}
 seeds: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
 comparisons:
   - [hybrid_literal, howard]

@@ -16,7 +16,7 @@ import yaml
 from mrslam.algorithms.params import ParamError, coerce, for_dataset, load, load_flat
 from mrslam.datasets import registry
 from mrslam.datasets.errors import ConfigError
-from mrslam.pipelines import methods
+from mrslam.pipelines import catalogue, methods
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIGS = sorted(p for p in (REPO / "pipelines").glob("config*.yaml") if p.name != "config.schema.yaml")
@@ -111,8 +111,11 @@ def test_every_method_module_declares_its_params():
 
 @pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.name)
 def test_every_shipped_configuration_is_valid(path):
-    cfg = yaml.safe_load(path.read_text())
-    methods.validate(cfg["methods"], registry.list_datasets())
+    methods.validate(catalogue.configured_methods(path), registry.list_datasets())
+
+
+def test_every_method_of_the_catalogue_is_valid():
+    methods.validate(catalogue.load(), registry.list_datasets())
 
 
 def test_missing_init_means_what_the_method_declares():
@@ -167,13 +170,18 @@ def test_the_runner_resolves_per_dataset_overrides_for_every_method():
     assert methods.parse("ukf", UKF, "mrclam6").range_sd == 0.1
 
 
-def test_workflow_refuses_bad_params_before_any_job_in_one_line(tmp_path):
-    cfg = {
-        "results": str(tmp_path / "r"),
-        "datasets": ["vicon_lab"],
-        "seeds": [1],
-        "methods": {"hybrid": {"module": "hybrid_method", "params": {"particles": "30"}}},
-    }
+@pytest.mark.parametrize(
+    "methods_key, key",
+    [
+        # a method the configuration defines itself
+        ({"methods": {"hybrid": {"module": "hybrid_method", "params": {"particles": "30"}}}}, "methods.hybrid.params"),
+        # a catalogue method's param overridden: named where it was written
+        ({"methods": ["hybrid"], "method_params": {"hybrid": {"particles": "30"}}}, "method_params.hybrid"),
+    ],
+    ids=["own-entry", "override"],
+)
+def test_workflow_refuses_bad_params_before_any_job_in_one_line(tmp_path, methods_key, key):
+    cfg = {"results": str(tmp_path / "r"), "datasets": ["vicon_lab"], "seeds": [1]} | methods_key
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(cfg))
     out = subprocess.run(
@@ -192,6 +200,6 @@ def test_workflow_refuses_bad_params_before_any_job_in_one_line(tmp_path):
     )
     assert out.returncode == 2
     errors = [line for line in out.stderr.splitlines() if line.startswith("error:")]
-    assert errors == [f"error: {path}: key 'methods.hybrid.params.particles': must be an integer, got the string '30'"]
+    assert errors == [f"error: {path}: key '{key}.particles': must be an integer, got the string '30'"]
     assert "Traceback" not in out.stderr and 'File "' not in out.stderr
     assert not (tmp_path / "r").exists()

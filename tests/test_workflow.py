@@ -26,19 +26,9 @@ SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
 SMALL = {
     "data_root": None,
     "datasets": ["landmark_field", "csail"],
-    "methods": {
-        "odometry": {"module": "odometry_method", "params": {"init": "oracle"}},
-        "odometry_local": {"module": "odometry_method", "params": {"init": "none"}},
-        # the worked example of an external method: odometry's runs as TUM files, imported
-        "odometry_tum": {
-            "external": {
-                "path": "{results}/external/tum/{dataset}/seed{seed}",
-                "format": "tum",
-                "frame": "common",
-                "example_of": "odometry",
-            }
-        },
-    },
+    # methods of the catalogue (pipelines/methods.yaml); odometry_tum is the worked
+    # example of an external method: odometry's runs as TUM files, imported
+    "methods": ["odometry", "odometry_local", "odometry_tum"],
     "seeds": [1, 2],
     "comparisons": [["odometry", "odometry_local"], ["odometry_tum", "odometry"]],
 }
@@ -165,9 +155,15 @@ def test_seed_k_runs_on_data_realisation_k(first_run):
 
 
 def test_claim_runs_get_the_claim_seeds_and_the_others_the_seeds(tmp_path):
-    hybrid = {"module": "hybrid_method", "params": {"particles": 5}}
-    methods = SMALL["methods"] | {"hybrid": hybrid, "hybrid_literal": hybrid}
-    cfg = config_file(tmp_path, tmp_path / "r", datasets=["vicon_lab"], methods=methods, seeds=[1], claim_seeds=[1, 2])
+    cfg = config_file(
+        tmp_path,
+        tmp_path / "r",
+        datasets=["vicon_lab"],
+        methods=[*SMALL["methods"], "hybrid", "hybrid_literal"],
+        method_params={"hybrid": {"particles": 5}, "hybrid_literal": {"particles": 5}},
+        seeds=[1],
+        claim_seeds=[1, 2],
+    )
     out = subprocess.run(
         [SNAKEMAKE, "-n", "-p", "--configfile", str(cfg), "--replace-workflow-config"],
         cwd=REPO,
@@ -211,9 +207,10 @@ def test_export_writes_every_configured_realisation_for_outside_systems(first_ru
 
 
 def test_a_changed_method_reruns_only_its_own_chunks(first_run):
+    """A param overridden (`method_params`) re-runs that method's chunks and
+    the report, nothing else."""
     tmp, results = first_run
-    methods = SMALL["methods"] | {"odometry_local": {"module": "odometry_method", "params": {"init": "oracle"}}}
-    cfg = config_file(tmp, results, methods=methods)
+    cfg = config_file(tmp, results, method_params={"odometry_local": {"init": "oracle"}})
     out = subprocess.run(
         [SNAKEMAKE, "-n", "--configfile", str(cfg), "--replace-workflow-config"],
         cwd=REPO,
@@ -255,6 +252,14 @@ def test_interrupted_run_resumes_to_the_same_metrics(first_run):
         ({"seeds": ["one"]}, "seeds"),
         ({"methods": {"odometry": {"params": {}}}}, "module"),
         ({"methods": {"odometry": {"module": "no_such_module"}}}, "methods.odometry.module"),
+        ({"methods": ["odometry", "nosuch"]}, "key 'methods': 'nosuch' is not in the catalogue pipelines/methods.yaml"),
+        (
+            {"methods": ["odometry", {"odometry_local": {"module": "odometry_method"}}]},
+            "'odometry_local' is defined in the catalogue pipelines/methods.yaml; name it",
+        ),
+        ({"method_params": {"odometry": {"init": "sideways"}}}, "key 'method_params.odometry.init': must be one of"),
+        ({"method_params": {"hybrid": {"particles": 5}}}, "key 'method_params.hybrid': 'hybrid' is not a method of"),
+        ({"method_params": {"odometry_tum": {"init": "oracle"}}}, "'odometry_tum' is an external method"),
         ({"datasets": ["../etc"]}, "datasets"),
         ({"seeds": [0]}, "seeds"),
         ({"__use_yte__": True}, "__use_yte__"),
@@ -341,19 +346,42 @@ def test_a_matrix_without_seed_1_plans_its_summary_from_its_own_realisation(tmp_
 
 
 def test_claim_seeds_follow_the_seeds_unless_given(tmp_path):
-    hybrid = {"module": "hybrid_method", "params": {"particles": 5, "merge_confirmations": 0}}
     cfg = config_file(
         tmp_path,
         tmp_path / "r",
         datasets=["vicon_lab"],
         seeds=[1, 2],
         claim_seeds=[1, 2, 3],
-        methods=SMALL["methods"] | {"hybrid_literal": hybrid},
+        methods=[*SMALL["methods"], "hybrid_literal"],
+        method_params={"hybrid_literal": {"particles": 5}},
     )
     runs, _ = planned_runs(tmp_path, "methods=odometry,hybrid_literal", "seeds=1", cfg=cfg)
     assert runs == {"vicon_lab/odometry/1", "vicon_lab/hybrid_literal/1"}
     runs, _ = planned_runs(tmp_path, "methods=odometry,hybrid_literal", "seeds=1", "claim_seeds=2,3", cfg=cfg)
     assert runs == {"vicon_lab/odometry/1"} | {f"vicon_lab/hybrid_literal/{s}" for s in (1, 2, 3)}
+
+
+def method_configs(text: str) -> dict[str, dict]:
+    """{method: its --method-config} of the run jobs a dry run printed."""
+    found = re.findall(r"run --method ([a-z_]+) --method-config '([^']+)'", text)
+    return {m: json.loads(c) for m, c in found}
+
+
+def test_a_methods_mapping_given_to_config_is_merged_into_the_configured_entries(tmp_path):
+    """`--config 'methods={...}'` merges into the entries, as Snakemake
+    merges any mapping: the method it changes keeps the rest of its entry,
+    the others stay; in the default configuration's order, it first."""
+    cfg = config_file(tmp_path, tmp_path / "r", datasets=["landmark_field"], seeds=[1])
+    _, text = planned_runs(tmp_path, "methods={odometry_local: {params: {init: oracle}}}", cfg=cfg)
+    found = method_configs(text)
+    assert found["odometry_local"] == {"module": "odometry_method", "params": {"init": "oracle"}}
+    assert found["odometry"] == {"module": "odometry_method", "params": {"init": "oracle"}}
+    assert set(found) == set(SMALL["methods"])
+    _, text = planned_runs(tmp_path, "datasets=vicon_lab", "seeds=1", "methods={howard: {params: {init: oracle}}}")
+    found = method_configs(text)
+    assert found["howard"] == {"module": "howard_method", "params": {"init": "oracle", "particles": 30}}
+    report = re.search(r"cli report .* --out \S+ (.*) 2>", text)
+    assert report and report.group(1).split()[0] == "results/eval/vicon_lab/howard/seed1.json"
 
 
 @pytest.mark.parametrize(

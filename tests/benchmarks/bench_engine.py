@@ -85,7 +85,9 @@ def unpack(rev: str, out: Path) -> Path:
 
 
 def method_config(name: str) -> dict:
-    cfg = yaml.safe_load((REPO / "pipelines" / "config.yaml").read_text())["methods"]
+    from mrslam.pipelines.catalogue import configured_methods
+
+    cfg = configured_methods(REPO / "pipelines" / "config.yaml")
     if name not in cfg:
         sys.exit(f"error: --methods: no method {name!r} in pipelines/config.yaml")
     return cfg[name]
