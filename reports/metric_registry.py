@@ -712,9 +712,9 @@ def evaluate(view: RunView) -> tuple[dict, dict]:
             except (Unavailable, tm.EvaluationError) as exc:
                 why = str(exc)
         if why is not None:
-            if m.family and (m.key in metrics or m.key not in _DECLARED):
-                # its summary metric stands, with its own reason (a family
-                # without one, such as the phases, has nothing to stand for)
+            if m.family and (m.key in metrics or (m.volatile and m.key not in _DECLARED)):
+                # its summary metric stands, with its own reason (the phases'
+                # families have none: time.total_s says why they are missing)
                 continue
             metrics[m.key] = None
             unavailable[m.key] = why
