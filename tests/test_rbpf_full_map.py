@@ -86,8 +86,9 @@ def test_the_joint_map_carries_the_scans_a_robot_took_before_it_joined():
     mu = np.array([0.0, 0.0, 0.0])  # both robots start at the same pose: their maps coincide
     maps = {}
     for kind in ("full", "endpoints"):
-        params = HybridParams(rbpf=RBPFParams(particles=6, linear_update=0.3, particle_maps=kind))
-        slam = HybridSLAM({"robot1": run.laser, "robot2": run.laser}, params, seed=4)
+        # one matcher for both (free_check follows the maps otherwise): the maps are compared, not the matchers
+        rbpf = RBPFParams(particles=6, linear_update=0.3, particle_maps=kind, free_check=True)
+        slam = HybridSLAM({"robot1": run.laser, "robot2": run.laser}, HybridParams(rbpf=rbpf), seed=4)
         for k in range(40):
             slam.step("robot1", 0.1 * k, run.odom[k], run.ranges[k])
             slam.step("robot2", 0.1 * k, run.odom[k], run.ranges[k])

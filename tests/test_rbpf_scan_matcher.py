@@ -127,3 +127,13 @@ def test_matching_equals_the_plain_hill_climb_bit_for_bit():
         assert (m.poses[p, 0], m.poses[p, 1], m.poses[p, 2]) == (x, y, th)
         assert (m.score[p], m.log_likelihood[p], m.matched[p], m.rounds[p]) == (sc, lik, matched, rounds)
     assert m.matched.any() and m.rounds.max() > 5
+
+
+def test_the_free_cell_test_is_on_for_full_maps_and_off_for_endpoint_maps_unless_set():
+    """On endpoint maps the test refuses every cell behind a wall's first
+    layer (tests/benchmarks/RESULTS.md, "The scan matchers question for
+    question"): by default it only runs where beams clear the cells."""
+    assert RBPFParams().free_check is True
+    assert RBPFParams(particle_maps="endpoints").free_check is False
+    assert RBPFParams(particle_maps="endpoints", free_check=True).free_check is True
+    assert RBPFParams(free_check=False).free_check is False

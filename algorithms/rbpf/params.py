@@ -41,8 +41,12 @@ class RBPFParams:
     null_likelihood: float = -0.5  # beam with no nearby occupied cell
     min_score: float = 0.0  # -minimumScore: below it, keep the motion sample
     beam_skip: int = 0  # -lskip: use every (beam_skip + 1)-th beam to match
-    free_check: bool = True  # a cell counts only if the one before it (towards the sensor) is not
-    # occupied...
+    # A cell counts only if the one before it (towards the sensor) is not
+    # occupied... (None: with full particle maps only; on endpoint maps the
+    # test refuses every cell behind a wall's first layer, and without it the
+    # matcher is GMapping's: tests/benchmarks/RESULTS.md, "The scan matchers
+    # question for question")
+    free_check: bool | None = None
     same_surface: float = 0.0  # ...or holds endpoints within this distance [m] (one wall over two cells)
     use_cell_mean: bool = True  # distance to the mean of the hits in a cell, not its centre
 
@@ -70,6 +74,8 @@ class RBPFParams:
     best_by: str = "cumulative"
 
     def __post_init__(self):
+        if self.free_check is None:
+            object.__setattr__(self, "free_check", self.particle_maps == "full")
         if self.particles < 1:
             raise ValueError(f"particles must be >= 1, got {self.particles}")
         if self.tile_size < 4 or self.tile_size & (self.tile_size - 1):

@@ -109,7 +109,7 @@ MAPPING = [
     ("null_likelihood", "-", "GMapping's m_nullLikelihood is fixed at -0.5, the default here"),
     ("min_score", "minimumScore", ""),
     ("beam_skip", "lskip", ""),
-    ("free_check", "-", "GMapping's free-cell test looks about 100 m away and never fires"),
+    ("free_check", "-", "GMapping's free-cell test looks about 100 m away and never fires: off here on endpoint maps"),
     ("same_surface", "-", "no equivalent"),
     ("use_cell_mean", "-", "GMapping always matches against the cell's mean endpoint"),
     ("resolution", "delta", ""),
