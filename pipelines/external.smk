@@ -22,6 +22,8 @@ for _name, _spec in EXTERNAL.items():
             ),
         log:
             f"{RESULTS}/logs/external_example/{{dataset}}/{_name}/seed{{seed}}.log",
+        benchmark:
+            f"{RESULTS}/benchmarks/external_example/{{dataset}}/{_name}/seed{{seed}}.tsv"
         wildcard_constraints:
             seed=r"[1-9][0-9]*",
         conda:
@@ -50,6 +52,8 @@ rule export_realisation:
         directory(f"{RESULTS}/export/{{dataset}}/r{{realisation}}"),
     log:
         f"{RESULTS}/logs/export/{{dataset}}/r{{realisation}}.log",
+    benchmark:
+        f"{RESULTS}/benchmarks/export/{{dataset}}/r{{realisation}}.tsv"
     wildcard_constraints:
         realisation=r"[1-9][0-9]*",
     conda:
