@@ -18,6 +18,7 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 from mrslam.core.se2 import compose, wrap
 from mrslam.core.streams import GridMap, Poses
 
+from .detections import interpolate_poses
 from .errors import FormatError
 from .mcap_io import quat_to_yaw
 
@@ -289,27 +290,11 @@ def _chain(b: _Bag, r: str, n: dict[str, str], tf: Callable[[str], dict[tuple[st
         raise b.fail(n["tf"], f"{r}: no {mo[0]} -> {mo[1]} stamp within {ob[0]} -> {ob[1]}'s {span}")
     t = m_ns[inside]
     before, after = int((m_ns < o_ns[0]).sum()), int((m_ns > o_ns[-1]).sum())
-    return Poses(t=t / 1e9, pose=compose(m_pose[inside], _at(o_ns, o_pose, t))), (
+    odom_at, _ = interpolate_poses(Poses(t=o_ns / 1e9, pose=o_pose), t / 1e9)
+    return Poses(t=t / 1e9, pose=compose(m_pose[inside], odom_at)), (
         f"{link} on {n['tf']} ({len(t)} poses, one per map -> odom stamp; outside the odometry's span "
         f"{before} before and {after} after dropped; {m_repeats + o_repeats} repeated transforms dropped)"
     )
-
-
-def _at(ns: np.ndarray, pose: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Poses stamped `ns` at times `t` within [ns[0], ns[-1]], as tf2 gives
-    them: exact at a stamp, else linear in x, y and the shorter-arc yaw."""
-    j = np.searchsorted(ns, t, side="right") - 1
-    lo = np.minimum(j, max(len(ns) - 2, 0))
-    hi = np.minimum(lo + 1, len(ns) - 1)
-    span = (ns[hi] - ns[lo]).astype(np.float64)
-    a = np.divide((t - ns[lo]).astype(np.float64), span, out=np.zeros(len(t)), where=span > 0)
-    d = pose[hi] - pose[lo]
-    d[:, 2] = wrap(d[:, 2])
-    out = pose[lo] + a[:, None] * d
-    out[:, 2] = wrap(out[:, 2])
-    exact = ns[j] == t
-    out[exact] = pose[j[exact]]
-    return out
 
 
 # ---------------------------------------------------------------------------

@@ -242,25 +242,26 @@ def _write_odometry(out: _McapOut, r: str, odom: Odometry) -> None:
         out.write(f"/{r}/odom", ODOMETRY, msg, t)
 
 
+def scan_fields(scans: Scans) -> dict:
+    """A LaserScan's fields but its header and ranges, the same for every
+    scan of `scans`: angle_max from the beam count, scan_time the median
+    spacing, no intensities."""
+    return {
+        "angle_min": scans.angle_min,
+        "angle_max": scans.angle_min + scans.angle_increment * (scans.n_beams - 1),
+        "angle_increment": scans.angle_increment,
+        "time_increment": 0.0,
+        "scan_time": float(np.median(np.diff(scans.t))) if len(scans) > 1 else 0.0,
+        "range_min": scans.range_min,
+        "range_max": scans.range_max,
+        "intensities": np.zeros(0, dtype=np.float32),
+    }
+
+
 def _write_scans(out: _McapOut, r: str, scans: Scans) -> None:
-    T = out._t
-    n = scans.n_beams
-    angle_max = scans.angle_min + scans.angle_increment * (n - 1)
-    scan_time = float(np.median(np.diff(scans.t))) if len(scans) > 1 else 0.0
-    empty = np.zeros(0, dtype=np.float32)
+    fields = scan_fields(scans)
     for t, ranges in zip(scans.t, scans.ranges, strict=True):
-        msg = T[LASER_SCAN](
-            header=out.header(t, f"{r}/laser"),
-            angle_min=scans.angle_min,
-            angle_max=angle_max,
-            angle_increment=scans.angle_increment,
-            time_increment=0.0,
-            scan_time=scan_time,
-            range_min=scans.range_min,
-            range_max=scans.range_max,
-            ranges=ranges,
-            intensities=empty,
-        )
+        msg = out._t[LASER_SCAN](header=out.header(t, f"{r}/laser"), ranges=ranges, **fields)
         out.write(f"/{r}/scan", LASER_SCAN, msg, t)
 
 

@@ -112,7 +112,7 @@ from mrslam.core.streams import (
 
 from .atomic import atomic_dir
 from .errors import DataError, FormatError, MissingFileError
-from .mcap_io import LASER_SCAN, ODOMETRY, TF_MESSAGE, quat_to_yaw, split_stamp, typestore
+from .mcap_io import LASER_SCAN, ODOMETRY, TF_MESSAGE, quat_to_yaw, scan_fields, split_stamp, typestore
 
 BAG_VERSION: Literal[8] = 8
 CLOCK = "rosgraph_msgs/msg/Clock"
@@ -253,26 +253,11 @@ def _odometry_streams(m: _Messages, r: str, odom: Odometry) -> list[_Stream]:
 
 
 def _scan_stream(m: _Messages, r: str, scans: Scans) -> _Stream:
-    """As the canonical MCAP writes a scan (angle_max from the beam count,
-    scan_time the median spacing, no intensities)."""
-    n = scans.n_beams
-    angle_max = scans.angle_min + scans.angle_increment * (n - 1)
-    scan_time = float(np.median(np.diff(scans.t))) if len(scans) > 1 else 0.0
-    empty = np.zeros(0, dtype=np.float32)
+    """As the canonical MCAP writes a scan (`mcap_io.scan_fields`)."""
+    fields = scan_fields(scans)
 
     def scan(i: int):
-        return m.T[LASER_SCAN](
-            header=m.header(float(scans.t[i]), f"{r}/laser"),
-            angle_min=scans.angle_min,
-            angle_max=angle_max,
-            angle_increment=scans.angle_increment,
-            time_increment=0.0,
-            scan_time=scan_time,
-            range_min=scans.range_min,
-            range_max=scans.range_max,
-            ranges=scans.ranges[i],
-            intensities=empty,
-        )
+        return m.T[LASER_SCAN](header=m.header(float(scans.t[i]), f"{r}/laser"), ranges=scans.ranges[i], **fields)
 
     return _Stream(f"/{r}/scan", LASER_SCAN, _ns(scans.t), scan)
 

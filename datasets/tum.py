@@ -20,14 +20,10 @@ from mrslam.core.streams import Poses
 
 from .atomic import atomic_file
 from .errors import FormatError
+from .mcap_io import quat_to_yaw
 from .text_lines import LineError, LineErrors, finite_number_tokens, iter_lines, need_tokens
 
 LAYOUT = "a TUM pose is 't x y z qx qy qz qw'"
-
-
-def yaw_of(qx: float, qy: float, qz: float, qw: float) -> float:
-    """Heading about z of a unit quaternion (ZYX Euler yaw)."""
-    return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
 def _pose_row(tok: list[str]) -> tuple[float, float, float, float]:
@@ -36,7 +32,7 @@ def _pose_row(tok: list[str]) -> tuple[float, float, float, float]:
     norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
     if not 0.5 < norm < 1.5:
         raise LineError(f"quaternion ({qx}, {qy}, {qz}, {qw}) has norm {norm:.3g}, not a rotation")
-    return t, x, y, yaw_of(qx / norm, qy / norm, qz / norm, qw / norm)
+    return t, x, y, float(quat_to_yaw(qx / norm, qy / norm, qz / norm, qw / norm))
 
 
 def read_tum(path: str | Path) -> Poses:

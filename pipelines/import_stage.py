@@ -15,25 +15,17 @@ method here that needs what the dataset lacks.
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 
 from mrslam.algorithms.interface import MethodResult
 from mrslam.core.streams import Dataset
 from mrslam.datasets.external_results import read_external
+from mrslam.datasets.registry import sha256_of
 from mrslam.pipelines import run_outputs
 from mrslam.pipelines.methods import external_spec
 
 LABEL = "external"
 NOT_APPLICABLE = "not_applicable.txt"
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def import_run(ds: Dataset, method: str, cfg: dict, seed: int, out_dir: Path, results: str = "results") -> dict:
@@ -45,16 +37,8 @@ def import_run(ds: Dataset, method: str, cfg: dict, seed: int, out_dir: Path, re
     run_outputs.start(out_dir)
     if (folder / NOT_APPLICABLE).is_file():
         reason = (folder / NOT_APPLICABLE).read_text(encoding="utf-8", errors="replace").strip().splitlines()
-        info = {
-            "status": "not_applicable",
-            "reason": (reason[0][:300] if reason else "") or f"{folder / NOT_APPLICABLE} gives no reason",
-            "dataset": ds.name,
-            "method": method,
-            "seed": seed,
-            "realisation": ds.realisation,
-        }
-        run_outputs.write_not_applicable(out_dir, info)
-        return info
+        why = (reason[0][:300] if reason else "") or f"{folder / NOT_APPLICABLE} gives no reason"
+        return run_outputs.write_not_applicable(out_dir, ds, method, seed, why)
     got = read_external(folder, fmt=spec.format, frame=spec.frame, robots=ds.robot_names(), topics=spec.topics)
     result = MethodResult(
         trajectories=got.trajectories,
@@ -78,7 +62,7 @@ def import_run(ds: Dataset, method: str, cfg: dict, seed: int, out_dir: Path, re
         "external": {
             "source": got.source,
             "folder": str(folder),
-            "files": [{"path": str(p), "sha256": _sha256(p)} for p in got.files],
+            "files": [{"path": str(p), "sha256": sha256_of(p)} for p in got.files],
         },
     }
     run_outputs.write_result(out_dir, result, ds, method, seed, info)

@@ -63,10 +63,20 @@ def _save_maps(path: Path, result: MethodResult) -> None:
     write_maps(path, result.grid_map, result.landmarks, result.landmark_history)
 
 
-def write_not_applicable(out_dir: Path, info: dict) -> None:
+def write_not_applicable(out_dir: Path, ds: Dataset, method: str, seed: int, reason: str) -> dict:
+    """The files of a run that could not be made on `ds`, and its record."""
+    info = {
+        "status": "not_applicable",
+        "reason": reason,
+        "dataset": ds.name,
+        "method": method,
+        "seed": seed,
+        "realisation": ds.realisation,
+    }
     write_trajectories(out_dir / "estimate.mcap", {}, {}, {"status": "not_applicable"})
     _save_maps(out_dir / "maps.npz", MethodResult(trajectories={}))
     write_run_info(out_dir / "run.json", info)
+    return info
 
 
 def write_result(out_dir: Path, result: MethodResult, ds: Dataset, method: str, seed: int, info: dict) -> None:

@@ -97,15 +97,7 @@ def run(mcap: Path, method: str, cfg: dict, seed: int, out_dir: Path, dataset: D
     run_outputs.start(out_dir)
     reason = applicability(module, ds, typed)
     if reason is not None:
-        info = {
-            "status": "not_applicable",
-            "reason": reason,
-            "dataset": ds.name,
-            "method": method,
-            "seed": seed,
-            "realisation": ds.realisation,
-        }
-        run_outputs.write_not_applicable(out_dir, info)
+        info = run_outputs.write_not_applicable(out_dir, ds, method, seed, reason)
     else:
         params = dataset_params(cfg, ds.name) | oracle_inputs(module, ds, typed)
         hidden = without_ground_truth(ds)
