@@ -2,7 +2,8 @@
 mapping using particle filters", IJRR 25(12), 2006 - the baseline of the
 hybrid paper's claims. See `howard/` for the filter.
 
-Params (besides any field of `RBPFParams`, e.g. ``particles``):
+Params (besides any field of `RBPFParams`, e.g. ``particles``; the
+engine's ``particle_maps`` defaults to "full" here, `howard.ENGINE_DEFAULTS`):
 - ``init``: "encounter" (default; unknown initial poses, robots join at
   their first detection of / by a robot already in the filter) or "oracle"
   (known initial poses: the runner's true start poses, labelled
@@ -49,7 +50,15 @@ import numpy as np
 from mrslam.core.se2 import between, compose, inverse
 from mrslam.core.streams import Dataset, Poses
 
-from .howard import DEFAULT_SIGMA, HowardFilter, HowardFilterParams, RobotLog, collect_detections, protocol_sigma
+from .howard import (
+    DEFAULT_SIGMA,
+    ENGINE_DEFAULTS,
+    HowardFilter,
+    HowardFilterParams,
+    RobotLog,
+    collect_detections,
+    protocol_sigma,
+)
 from .interface import Merge, MethodResult, PhaseTimer
 from .params import load_flat
 from .rbpf import RBPFParams
@@ -70,7 +79,7 @@ class HowardParams:
     encounter_sigma: tuple[float, float, float] | None = None  # None: the protocol's, else DEFAULT_SIGMA
     interleave: str = "causal_first"
     acausal_per_step: int | None = None
-    rbpf: RBPFParams = field(default_factory=RBPFParams)
+    rbpf: RBPFParams = field(default_factory=lambda: RBPFParams(**ENGINE_DEFAULTS))
 
     def __post_init__(self):
         if self.init not in INIT:
@@ -91,7 +100,7 @@ class HowardParams:
 
 
 def parse_params(params: Mapping[str, Any] | None) -> HowardParams:
-    return load_flat(HowardParams, params, rest="rbpf")
+    return load_flat(HowardParams, ENGINE_DEFAULTS | dict(params or {}), rest="rbpf")
 
 
 def start_frames(dataset: Dataset, initial_poses: dict, root: str) -> dict[str, np.ndarray]:

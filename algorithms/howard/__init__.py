@@ -13,11 +13,12 @@ from .encounter import (
     relative_pose,
     sample_relative_poses,
 )
-from .filter import INTERLEAVE, HowardFilter, HowardFilterParams, Member
+from .filter import ENGINE_DEFAULTS, INTERLEAVE, HowardFilter, HowardFilterParams, Member
 from .queues import AcausalQueue, CausalQueue, RobotLog
 
 __all__ = [
     "DEFAULT_SIGMA",
+    "ENGINE_DEFAULTS",
     "INTERLEAVE",
     "AcausalQueue",
     "CausalQueue",

@@ -58,6 +58,12 @@ from .queues import AcausalQueue, CausalQueue, RobotLog
 
 INTERLEAVE = ("causal_first", "end")
 
+# The engine's settings that differ for Howard's joint filter: full particle
+# maps, where the free space the filter's robots saw keeps a newcomer's
+# misplaced walls out of the shared map (README, "The RBPF engine's particle
+# maps").
+ENGINE_DEFAULTS = {"particle_maps": "full"}
+
 
 @dataclass(frozen=True)
 class HowardFilterParams:
@@ -113,7 +119,7 @@ class HowardFilter:
         timer: PhaseTimer | None = None,
     ):
         self.logs = logs
-        self.params = params or RBPFParams()
+        self.params = params or RBPFParams(**ENGINE_DEFAULTS)
         self.filter_params = filter_params or HowardFilterParams()
         ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
         filter_ss, noise_ss = ss.spawn(2)

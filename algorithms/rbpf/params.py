@@ -67,7 +67,7 @@ class RBPFParams:
     # end cell) or "endpoints" (only the end cells of hits, as GMapping's ROS
     # wrapper keeps them; full maps are then cast from a particle's ancestry
     # when asked for). README, "The RBPF engine's particle maps".
-    particle_maps: str = "full"
+    particle_maps: str = "endpoints"
 
     # Best particle: highest accumulated log-likelihood of its lineage
     # (GMapping's weightSum), or highest current weight.
