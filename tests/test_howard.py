@@ -9,9 +9,11 @@ import pytest
 
 from mrslam.algorithms import howard_method
 from mrslam.algorithms.howard import (
+    ENGINE_DEFAULTS,
     AcausalQueue,
     CausalQueue,
     Detection,
+    HowardFilter,
     HowardFilterParams,
     RobotLog,
     collect_detections,
@@ -171,7 +173,7 @@ def _drive(queue, pf, log):
 
 def test_replaying_a_straight_drive_backwards_retraces_the_forward_one():
     log, truth = _straight_log()
-    params = RBPFParams(particles=8, linear_update=0.3)
+    params = RBPFParams(particles=8, linear_update=0.3, **ENGINE_DEFAULTS)  # the maps Howard's filter replays on
     fwd_pf = ParticleFilter(params, seed=1)
     t_f, p_f = _drive(CausalQueue(fwd_pf, log, truth[0], log.t[0], include_t0=True), fwd_pf, log)
     bwd_pf = ParticleFilter(params, seed=2)
@@ -299,3 +301,14 @@ def test_parameters_are_checked():
         HowardFilterParams(interleave="sideways")
     with pytest.raises(ValueError, match="initial_poses"):
         howard_method.run(ds, {"init": "oracle"}, seed=0)
+
+
+def test_howards_filter_keeps_full_maps_unless_told_otherwise():
+    # The engine's default is endpoint maps; Howard's joint filter keeps full
+    # ones (README, "The RBPF engine's particle maps"), visibly overridable.
+    assert RBPFParams().particle_maps == "endpoints"
+    assert howard_method.parse_params({"particles": 5}).rbpf.particle_maps == "full"
+    assert howard_method.parse_params(None).rbpf.free_check is True
+    assert howard_method.parse_params({"particle_maps": "endpoints"}).rbpf.particle_maps == "endpoints"
+    assert howard_method.HowardParams().rbpf.particle_maps == "full"
+    assert HowardFilter({}).params.particle_maps == "full"

@@ -133,7 +133,7 @@ def test_the_free_cell_test_is_on_for_full_maps_and_off_for_endpoint_maps_unless
     """On endpoint maps the test refuses every cell behind a wall's first
     layer (tests/benchmarks/RESULTS.md, "The scan matchers question for
     question"): by default it only runs where beams clear the cells."""
-    assert RBPFParams().free_check is True
-    assert RBPFParams(particle_maps="endpoints").free_check is False
+    assert RBPFParams().particle_maps == "endpoints" and RBPFParams().free_check is False
+    assert RBPFParams(particle_maps="full").free_check is True
     assert RBPFParams(particle_maps="endpoints", free_check=True).free_check is True
     assert RBPFParams(free_check=False).free_check is False

@@ -63,10 +63,11 @@ class RBPFParams:
     l_min: float = -20.0
     l_max: float = 20.0
     occupied_threshold: float = 0.0  # log-odds above which a cell is a wall
-    # What each particle's map holds: "full" (every beam's free cells and its
-    # end cell) or "endpoints" (only the end cells of hits, as GMapping's ROS
-    # wrapper keeps them; full maps are then cast from a particle's ancestry
-    # when asked for). README, "The RBPF engine's particle maps".
+    # What each particle's map holds: "endpoints" (only the end cells of hits,
+    # as GMapping's ROS wrapper keeps them; full maps are cast from a
+    # particle's ancestry when asked for) or "full" (every beam's free cells
+    # and its end cell, as Howard's joint filter keeps them). README, "The
+    # RBPF engine's particle maps".
     particle_maps: str = "endpoints"
 
     # Best particle: highest accumulated log-likelihood of its lineage
