@@ -46,6 +46,7 @@ from __future__ import annotations
 import time
 from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -62,7 +63,7 @@ INTERLEAVE = ("causal_first", "end")
 # maps, where the free space the filter's robots saw keeps a newcomer's
 # misplaced walls out of the shared map (README, "The RBPF engine's particle
 # maps").
-ENGINE_DEFAULTS = {"particle_maps": "full"}
+ENGINE_DEFAULTS: dict[str, Any] = {"particle_maps": "full"}
 
 
 @dataclass(frozen=True)
