@@ -32,6 +32,11 @@ with the same build and parameters from results/bench/gmapping/runs/
 engine quickly. Its CPU ratios are then not side by side; tables for
 RESULTS.md are made without it.
 
+--draws K changes both engines' random draws and nothing else: each
+filter is seeded with the input's seed plus K (the noisy inputs stay those
+of the seed). Two runs with different K show how far a median moves when
+only the filters' luck changes.
+
 --maps chooses GMapping's particle maps: "endpoints" (generateMap off, as
 slam_gmapping runs it), "full" (every beam's free cells too, GMapping's
 command-line default), or both.
@@ -270,6 +275,7 @@ def main(argv=None) -> None:
     ap.add_argument("--params", help="this engine's RBPFParams other than the defaults, as JSON")
     ap.add_argument("--particles", type=int, default=30)
     ap.add_argument("--reuse-gmapping", action="store_true", help="GMapping's earlier result where there is one")
+    ap.add_argument("--draws", type=int, default=0, help="seed both filters' random draws with the seed plus this")
     ap.add_argument("--data-root", help="folder holding radish/ (default: MRSLAM_DATA_ROOT, else data/)")
     args = ap.parse_args(argv)
     maps = args.maps.split(",")
@@ -284,7 +290,9 @@ def main(argv=None) -> None:
     params = parse_params({"particles": args.particles} | extra)
     os.environ["NUMBA_NUM_THREADS"] = "1"
     logs = BUILD / "logs"
-    child_args = argparse.Namespace(root=root, write_log=logs, params=json.dumps(extra) if extra else None)
+    child_args = argparse.Namespace(
+        root=root, write_log=logs, params=json.dumps(extra) if extra else None, draws=args.draws
+    )
 
     header = (
         "| log | seed | ATE m (this) | "
@@ -312,7 +320,7 @@ def main(argv=None) -> None:
                 if who == "this":
                     got[who] = bench_rbpf.child(name, args.particles, seed, child_args) | {"seed": seed}
                 else:
-                    a = gmapping_args(params, angle_min, increment, range_max, who, seed)
+                    a = gmapping_args(params, angle_min, increment, range_max, who, seed + args.draws)
                     key = hashlib.sha256(f"{exe.name} {name} {seed} {' '.join(a)}".encode()).hexdigest()[:16]
                     cached = BUILD / "runs" / f"{name}-seed{seed}-{who}-{key}.json"
                     if args.reuse_gmapping and cached.exists():

@@ -165,6 +165,7 @@ def run_one(
     write_log: Path | None,
     extra: dict | None = None,
     pool: str = "mapped",
+    draws: int = 0,
 ) -> dict:
     import numba
 
@@ -185,7 +186,9 @@ def run_one(
     reset_peak()
     rss_before = status_mb("VmRSS")
     timer = PhaseTimer()
-    pf = ParticleFilter(parse_params({"particles": particles} | dict(extra or {})), laser, seed=seed, timer=timer)
+    pf = ParticleFilter(
+        parse_params({"particles": particles} | dict(extra or {})), laser, seed=seed + draws, timer=timer
+    )
     load0 = os.getloadavg()[0]
     t0, c0 = time.perf_counter(), time.process_time()
     for k in range(len(reference)):
@@ -243,6 +246,8 @@ def child(name: str, particles: int, seed: int, args, pool: str = "mapped") -> d
         cmd += ["--write-log", str(args.write_log)]
     if args.params:
         cmd += ["--params", args.params]
+    if getattr(args, "draws", 0):
+        cmd += ["--draws", str(args.draws)]
     out = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO)
     if out.returncode:
         sys.exit(f"run {name} N={particles} seed={seed} failed:\n{out.stderr}")
@@ -357,6 +362,12 @@ def main(argv=None) -> None:
         default="mapped",
         help="tile pool memory: mapped or numpy; both (mapped,numpy) to compare them side by side",
     )
+    ap.add_argument(
+        "--draws",
+        type=int,
+        default=0,
+        help="the filter's random seed is the input's seed plus this (the inputs stay those of the seed)",
+    )
     ap.add_argument("--one", nargs=3, metavar=("LOG", "PARTICLES", "SEED"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     args.root = data_root(args.data_root)
@@ -375,6 +386,7 @@ def main(argv=None) -> None:
                     args.write_log,
                     json.loads(args.params) if args.params else None,
                     pools[0],
+                    args.draws,
                 )
             )
         )
