@@ -41,10 +41,11 @@ import numpy as np
 
 from mrslam.core.se2 import wrap
 from mrslam.core.streams import Dataset, Odometry, Poses, RobotStreams, Scans, robot_number
+from mrslam.records.atomic import atomic_files
+from mrslam.records.errors import DataError, FormatError, MissingFileError
 
-from .atomic import atomic_files
-from .carmen import CarmenLaser, CarmenOdometry, flaser_geometry, read_carmen, write_carmen
-from .errors import DataError, FormatError, MissingFileError
+from .carmen import CarmenLaser, CarmenOdometry, flaser_geometry, read_carmen
+from .carmen_writer import write_carmen
 from .tum import read_tum, write_tum
 
 ROBOT_FILE = re.compile(r"robot[1-9][0-9]*")

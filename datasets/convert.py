@@ -29,9 +29,9 @@ import numpy as np
 
 from mrslam.core.se2 import between
 from mrslam.core.streams import Dataset, Odometry, Poses, RobotStreams, Scans, robot_name, robot_names
+from mrslam.records.errors import ConfigError, FormatError
 
 from . import registry
-from .errors import ConfigError, FormatError
 from .log_split import add_detections, scan_times, split_log
 from .mcap_io import metadata_json, write_dataset
 from .registry import DatasetEntry

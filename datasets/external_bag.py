@@ -17,10 +17,10 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 
 from mrslam.core.se2 import compose, wrap
 from mrslam.core.streams import GridMap, Poses
+from mrslam.records.errors import FormatError
+from mrslam.records.mcap_types import quat_to_yaw
 
 from .detections import interpolate_poses
-from .errors import FormatError
-from .mcap_io import quat_to_yaw
 
 PATH = "nav_msgs/msg/Path"
 POSE_TYPES = ("geometry_msgs/msg/PoseStamped", "geometry_msgs/msg/PoseWithCovarianceStamped")

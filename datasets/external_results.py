@@ -69,8 +69,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mrslam.core.streams import GridMap, Poses
+from mrslam.records.errors import ConfigError, FormatError, MissingFileError
 
-from .errors import ConfigError, FormatError, MissingFileError
 from .external_bag import bag_location, read_bag, visible
 from .tum import read_tum
 

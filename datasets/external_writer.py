@@ -31,10 +31,10 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 
 from mrslam.core.se2 import compose, inverse
 from mrslam.core.streams import GridMap, Poses
+from mrslam.records.atomic import atomic_dir, atomic_files
+from mrslam.records.mcap_types import split_stamp, stamp_ns, typestore, yaw_to_quat
 
-from .atomic import atomic_dir, atomic_files
 from .detections import interpolate_poses
-from .mcap_io import split_stamp, stamp_ns, typestore, yaw_to_quat
 from .tum import write_tum
 
 STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}

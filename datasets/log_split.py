@@ -22,9 +22,9 @@ import numpy as np
 from mrslam.core.motion_model import OdometryNoise, simulate_odometry
 from mrslam.core.se2 import between
 from mrslam.core.streams import Odometry, Poses, RobotStreams, Scans, robot_name
+from mrslam.records.errors import ConfigError, FormatError
 
 from .detections import DetectionSensor, synthesize
-from .errors import ConfigError, FormatError
 
 ROBOT_SEED_OFFSET = 0  # robot k's odometry noise: SeedSequence([seed, k])
 DETECTION_STREAM = 1000  # detection noise: SeedSequence([seed, 1000])

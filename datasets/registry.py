@@ -1,5 +1,5 @@
-"""The dataset registry: one folder per dataset under `datasets/`, each with
-a `dataset.yaml` validated against `schema/dataset.schema.yaml`.
+"""The dataset registry: one folder per dataset under `datasets/entries/`,
+each with a `dataset.yaml` validated against `schema/dataset.schema.yaml`.
 
 Files are found under the data root, resolved in this order:
 the environment variable MRSLAM_DATA_ROOT, else `data_root` from the
@@ -20,12 +20,14 @@ from pathlib import Path
 import jsonschema
 import yaml
 
-from .atomic import atomic_file
-from .errors import ChecksumError, ConfigError, MissingFileError
+from mrslam.records.atomic import atomic_file
+from mrslam.records.errors import ChecksumError, ConfigError, MissingFileError
 
-REGISTRY_DIR = Path(__file__).resolve().parent
-REPO_DIR = REGISTRY_DIR.parent
-SCHEMA_PATH = REGISTRY_DIR / "schema" / "dataset.schema.yaml"
+PACKAGE_DIR = Path(__file__).resolve().parent
+# the dataset entry folders: data, apart from the code
+REGISTRY_DIR = PACKAGE_DIR / "entries"
+REPO_DIR = PACKAGE_DIR.parent
+SCHEMA_PATH = PACKAGE_DIR / "schema" / "dataset.schema.yaml"
 NAME_RE = re.compile(r"^[a-z][a-z0-9_]{0,39}\Z")  # \Z: no newline after it either
 ENV_DATA_ROOT = "MRSLAM_DATA_ROOT"
 MAX_YAML_DEPTH = 100  # a dataset.yaml nests 4 deep; PyYAML recurses, and deeper input exhausts the stack

@@ -46,7 +46,7 @@ data QoS) accept too.
 Exactness: times to the nanosecond, float32 ranges and float64 positions,
 twists and observations as they are (NaN included). A heading is written
 as the quaternion about z whose yaw, decoded as the canonical reader does
-(`mcap_io.quat_to_yaw`), is the heading to the bit where one exists, as for
+(`mcap_types.quat_to_yaw`), is the heading to the bit where one exists, as for
 every heading read from a canonical MCAP (`yaw_quaternions`; the plain
 half-angle encoding misses such headings by an ulp about 7 % of the time),
 and within an ulp otherwise.
@@ -109,10 +109,11 @@ from mrslam.core.streams import (
     robot_name,
     robot_number,
 )
+from mrslam.records.atomic import atomic_dir
+from mrslam.records.errors import DataError, FormatError, MissingFileError
+from mrslam.records.mcap_types import LASER_SCAN, ODOMETRY, TF_MESSAGE, quat_to_yaw, split_stamp, typestore
 
-from .atomic import atomic_dir
-from .errors import DataError, FormatError, MissingFileError
-from .mcap_io import LASER_SCAN, ODOMETRY, TF_MESSAGE, quat_to_yaw, scan_fields, split_stamp, typestore
+from .mcap_io import scan_fields
 
 BAG_VERSION: Literal[8] = 8
 CLOCK = "rosgraph_msgs/msg/Clock"
@@ -151,7 +152,7 @@ QOS_LATCHED = _offered(QosDurability.TRANSIENT_LOCAL)
 
 def yaw_quaternions(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(qz, qw) of rotations about z whose yaw, decoded by
-    `mcap_io.quat_to_yaw`, is `theta`: the half-angle encoding, of an angle
+    `mcap_types.quat_to_yaw`, is `theta`: the half-angle encoding, of an angle
     a few ulps from `theta` where that of `theta` decodes an ulp off. Exact
     for headings that are themselves decoded ones (those of a canonical
     MCAP); for others no such quaternion may exist, and the plain encoding
@@ -289,7 +290,7 @@ def _landmark_stream(m: _Messages, r: str, obs: LandmarkObservations) -> _Stream
 
 
 def _ns(t: np.ndarray) -> np.ndarray:
-    """`mcap_io.stamp_ns` of each time (both round half to even)."""
+    """`mcap_types.stamp_ns` of each time (both round half to even)."""
     return np.rint(np.asarray(t, dtype=np.float64) * 1e9).astype(np.int64)
 
 

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mrslam.datasets.errors import FormatError, MissingFileError
+from mrslam.records.errors import FormatError, MissingFileError
 
 ON_ERROR = ("strict", "skip")
 TRUNCATED = "; the file ends inside this line (truncated)"

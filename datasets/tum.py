@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from mrslam.core.streams import Poses
+from mrslam.records.atomic import atomic_file
+from mrslam.records.errors import FormatError
+from mrslam.records.mcap_types import quat_to_yaw
 
-from .atomic import atomic_file
-from .errors import FormatError
-from .mcap_io import quat_to_yaw
 from .text_lines import LineError, LineErrors, finite_number_tokens, iter_lines, need_tokens
 
 LAYOUT = "a TUM pose is 't x y z qx qy qz qw'"

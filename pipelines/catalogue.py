@@ -31,8 +31,8 @@ from typing import Any
 
 import yaml
 
-from mrslam.datasets.errors import ConfigError
 from mrslam.pipelines.methods import is_external
+from mrslam.records.errors import ConfigError
 
 CATALOGUE = Path(__file__).with_name("methods.yaml")
 OVERRIDES = "method_params"

@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 
 from mrslam.datasets import registry
-from mrslam.datasets.errors import ConfigError, DataError
+from mrslam.records.errors import ConfigError, DataError
 
 # by name: run as `python -m`, this module is __main__
 log = logging.getLogger("mrslam.pipelines.cli")
@@ -140,8 +140,8 @@ def _each(args, names: tuple[str, ...], one, label=None, shared_mcaps=None) -> N
     if len(calls) == 1 and calls[0][-1] is None:
         one(*calls[0][:-1])
         return
-    from mrslam.datasets.mcap_io import prepare
     from mrslam.pipelines.chunk import run_each
+    from mrslam.records.mcap_types import prepare
 
     prepare()
     label = label or (lambda *values: f"{args.command} {' '.join(map(str, values))}")
@@ -195,7 +195,7 @@ def cmd_simulate(args) -> None:
 
 
 def cmd_summary(args) -> None:
-    from mrslam.datasets.atomic import write_text
+    from mrslam.records.atomic import write_text
     from mrslam.reports.conversion_summary import summary_table
 
     table = summary_table([Path(p) for p in args.mcap], skipped=args.skipped or [])
@@ -221,7 +221,7 @@ def _guarded(call) -> int:
 
 
 def os_error(exc: OSError) -> str:
-    """`<path>: <reason>` of an OSError (the writers in datasets/atomic.py
+    """`<path>: <reason>` of an OSError (the writers in records/atomic.py
     name the output they were writing), or the reason alone."""
     reason = exc.strerror or str(exc)
     where = exc.filename
@@ -325,7 +325,7 @@ def cmd_evaluate(args) -> None:
         log.info("evaluated %s: %s", run_dir, shown or out["status"])
 
     def shared(calls):
-        from mrslam.datasets.run_record import read_run_info
+        from mrslam.records.run_record import read_run_info
 
         # only runs that produced estimates read the dataset
         return [m for m, run_dir, _, _ in calls if read_run_info(Path(run_dir) / "run.json")["status"] == "ok"]

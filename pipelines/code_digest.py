@@ -13,7 +13,7 @@ this is quick and has no side effects), plus the data files those modules
 read (`DATA_FILES`). A hand-written list misses what a module imports from
 another folder, e.g. the converters' use of `core/motion_model.py`.
 
-Dataset folders (`datasets/<name>/`) are data, not code: they are in no
+Dataset folders (`datasets/entries/<name>/`) are data, not code: they are in no
 stage digest, so adding or editing one dataset does not re-run the jobs of
 the others. The jobs of one dataset pass both digests:
 
@@ -35,11 +35,15 @@ PACKAGE = Path(__file__).resolve().parents[1]
 # as `[tool.setuptools] package-dir` in pyproject.toml (a test checks that they agree)
 PACKAGE_DIRS = {
     "mrslam.core": "core",
+    "mrslam.records": "records",
     "mrslam.algorithms": "algorithms",
     "mrslam.datasets": "datasets",
+    "mrslam.evaluation": "evaluation",
     "mrslam.pipelines": "pipelines",
     "mrslam.reports": "reports",
 }
+# the dataset entry folders (registry.REGISTRY_DIR), relative to the package root
+ENTRIES_DIR = "datasets/entries"
 SUFFIXES = (".py", ".yaml", ".yml", ".msg")
 
 # The modules a stage's command (pipelines/cli.py, cmd_<stage>) imports; the
@@ -66,7 +70,7 @@ STAGE_ENTRIES = {
 # Files a module opens relative to its own `__file__`: they come with the
 # module into every stage that imports it. Globs, relative to the package root.
 DATA_FILES = {
-    "mrslam.datasets.mcap_io": ("datasets/msg/**/*.msg",),
+    "mrslam.records.mcap_types": ("records/msg/**/*.msg",),
     "mrslam.datasets.registry": ("datasets/schema/*.yaml",),
     "mrslam.reports.claims": ("reports/claims.yaml",),
     "mrslam.reports.render": ("reports/templates/*",),
@@ -300,10 +304,10 @@ def stage_digests(root: Path = PACKAGE) -> dict[str, str]:
 
 
 def dataset_digest(name: str, root: Path = PACKAGE) -> str:
-    """The digest of dataset `name`'s folder `datasets/<name>/`: all its
+    """The digest of dataset `name`'s folder `datasets/entries/<name>/`: all its
     files, recursively, names and contents."""
     root = Path(root)
-    folder = root / PACKAGE_DIRS["mrslam.datasets"] / name
+    folder = root / ENTRIES_DIR / name
     if not DATASET_NAME.match(name) or not (folder / "dataset.yaml").is_file():
         raise FileNotFoundError(f"code digest: no dataset {name!r} (no {folder / 'dataset.yaml'})")
     return _hash((f for f in folder.rglob("*") if f.is_file() and "__pycache__" not in f.parts), root)

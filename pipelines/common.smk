@@ -18,7 +18,7 @@ from mrslam.pipelines import results_lock, sensitivity
 from mrslam.pipelines.chunk import chunk_label, seed_chunks
 from mrslam.reports.claims import claim_runs, load_claims
 
-from mrslam.datasets.errors import DataError
+from mrslam.records.errors import DataError
 
 LOG = logging.getLogger("mrslam.pipelines.workflow")
 # the configuration files and --config, for the checks and their error lines

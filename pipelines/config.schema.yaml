@@ -24,7 +24,7 @@ properties:
     pattern: "^[A-Za-z0-9_./-]+$"
   datasets:
     description: >-
-      The datasets to run, names of the registry (datasets/<name>/dataset.yaml,
+      The datasets to run, names of the registry (datasets/entries/<name>/dataset.yaml,
       `mrslam list`); real ones missing from the data root are skipped with a
       note. --config datasets=a,b replaces them.
     type: array

@@ -31,10 +31,10 @@ from snakemake.common.configfile import load_configfile
 from snakemake.utils import update_config
 
 from mrslam.datasets import registry
-from mrslam.datasets.errors import ConfigError, DataError
 from mrslam.datasets.registry import DatasetEntry
 from mrslam.pipelines import catalogue, methods, sensitivity
 from mrslam.pipelines.config_files import refuse_templates
+from mrslam.records.errors import ConfigError, DataError
 from mrslam.reports.claims import load_claims
 
 # the keys of the matrix that --config narrows (README, "Narrowing the matrix")

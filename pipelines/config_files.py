@@ -15,7 +15,7 @@ from pathlib import Path
 
 import yaml
 
-from mrslam.datasets.errors import ConfigError
+from mrslam.records.errors import ConfigError
 
 TEMPLATE_KEY = "__use_yte__"
 

@@ -12,13 +12,15 @@ from __future__ import annotations
 from pathlib import Path
 
 from mrslam.core.streams import Dataset
-from mrslam.datasets.atomic import atomic_files
-from mrslam.datasets.errors import FormatError
-from mrslam.datasets.mcap_io import first_time, read_dataset, read_trajectories, write_alignment
-from mrslam.datasets.run_record import read_maps, read_run_info, write_evaluation
-from mrslam.reports import metric_registry
-from mrslam.reports import trajectory_metrics as tm
-from mrslam.reports.run_view import RunView
+from mrslam.datasets.mcap_io import first_time, read_dataset
+from mrslam.evaluation import metric_registry
+from mrslam.evaluation import trajectory_metrics as tm
+from mrslam.evaluation.run_view import RunView
+from mrslam.records.alignment import write_alignment
+from mrslam.records.atomic import atomic_files
+from mrslam.records.errors import FormatError
+from mrslam.records.estimates import read_trajectories
+from mrslam.records.run_record import read_maps, read_run_info, write_evaluation
 
 # the key of `evaluate`'s result that holds what the .tf.mcap file shows;
 # `write` leaves it out of the JSON

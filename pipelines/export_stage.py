@@ -31,8 +31,8 @@ from collections.abc import Callable
 from pathlib import Path
 
 from mrslam.core.streams import Dataset
-from mrslam.datasets.atomic import atomic_dir
-from mrslam.datasets.errors import ConfigError, DataError, MissingFileError
+from mrslam.records.atomic import atomic_dir
+from mrslam.records.errors import ConfigError, DataError, MissingFileError
 
 log = logging.getLogger(__name__)
 

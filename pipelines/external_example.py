@@ -17,12 +17,13 @@ from __future__ import annotations
 from pathlib import Path
 
 from mrslam.core.streams import GridMap, Poses
-from mrslam.datasets.atomic import atomic_dir
-from mrslam.datasets.errors import ConfigError
 from mrslam.datasets.external_writer import write_slam_toolbox_bag, write_tum_folder
-from mrslam.datasets.mcap_io import read_dataset, read_trajectories
-from mrslam.datasets.run_record import read_maps, read_run_info
+from mrslam.datasets.mcap_io import read_dataset
 from mrslam.pipelines.import_stage import NOT_APPLICABLE
+from mrslam.records.atomic import atomic_dir
+from mrslam.records.errors import ConfigError
+from mrslam.records.estimates import read_trajectories
+from mrslam.records.run_record import read_maps, read_run_info
 
 FORMATS = ("ros2", "tum")
 

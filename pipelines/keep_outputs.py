@@ -8,7 +8,7 @@ that holds the results folder, pipelines/results_lock.py, before Snakemake
 builds its DAG) every existing output of a rule of this workflow, a file
 or a `directory()` output, is hard-linked into `<results>/.mrslam.previous/`
 with a copy of its Snakemake metadata record. Hard links copy nothing, and
-every output is replaced by a rename (datasets/atomic.py), so a link keeps
+every output is replaced by a rename (records/atomic.py), so a link keeps
 the old version, which costs space only once a job has replaced it, and
 only until that job has completed (the backup of a completed job's outputs
 is dropped as it finishes). When the run fails (`onerror`, or at exit when
@@ -39,8 +39,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from mrslam.datasets.atomic import atomic_dir, atomic_file, is_leftover
 from mrslam.pipelines import results_lock
+from mrslam.records.atomic import atomic_dir, atomic_file, is_leftover
 
 log = logging.getLogger(__name__)
 BACKUP_NAME = ".mrslam.previous"

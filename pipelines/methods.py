@@ -21,7 +21,7 @@ from typing import Any
 
 from mrslam.algorithms.params import PER_DATASET, ParamError, for_dataset, join, settings
 from mrslam.datasets import external_results
-from mrslam.datasets.errors import ConfigError
+from mrslam.records.errors import ConfigError
 
 ENTRY_KEYS = ("module", "params")
 EXTERNAL = "external"

@@ -11,15 +11,16 @@ from pathlib import Path
 
 import numpy as np
 
-from mrslam.datasets.atomic import atomic_dir
 from mrslam.datasets.convert import converter_version
-from mrslam.datasets.errors import ConfigError, FormatError, MissingFileError
-from mrslam.datasets.mcap_io import read_dataset, read_trajectories
-from mrslam.datasets.run_record import read_maps, read_run_info
-from mrslam.reports import figures, render
+from mrslam.datasets.mcap_io import read_dataset
+from mrslam.evaluation.map_metrics import map_agreement
+from mrslam.records.atomic import atomic_dir
+from mrslam.records.errors import ConfigError, FormatError, MissingFileError
+from mrslam.records.estimates import read_trajectories
+from mrslam.records.run_record import read_maps, read_run_info
+from mrslam.reports import figures, render, render_html
 from mrslam.reports.aggregate import flat_metrics, load_evaluations
 from mrslam.reports.claims import evaluate_claims, load_claims, verdict_keys
-from mrslam.reports.map_metrics import map_agreement
 from mrslam.reports.sensitivity import study
 
 # the stages whose code a sensitivity study's numbers depend on
@@ -173,12 +174,12 @@ def build_report(
         )
         (tmp / "report.md").write_text(md)
         (tmp / "report.html").write_text(
-            render.html_page(
+            render_html.html_page(
                 flat, claims, figs, tmp, provenance, notes=notes, studies=study_figs, study_note=study_note
             )
         )
         # each table as a page of its own, which Snakemake's report shows beside the figures
-        for name, page in render.table_pages(flat, claims, notes=notes, studies=study_figs).items():
+        for name, page in render_html.table_pages(flat, claims, notes=notes, studies=study_figs).items():
             (tmp / "tables").mkdir(exist_ok=True)
             (tmp / "tables" / f"{name}.html").write_text(page)
         # the verdicts too, so that the CI report diff fails when one changes

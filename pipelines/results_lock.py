@@ -45,7 +45,7 @@ import time
 from datetime import datetime
 from pathlib import Path
 
-from mrslam.datasets.errors import ConfigError
+from mrslam.records.errors import ConfigError
 
 # Its messages are whole lines at WARNING and above, which Python prints as
 # they are where nothing configured logging (`make unlock`, a bare Snakefile).

@@ -14,8 +14,8 @@ from mrslam.algorithms.interface import MethodResult
 from mrslam.core.se2 import compose, inverse
 from mrslam.core.streams import Dataset, Poses
 from mrslam.datasets.detections import interpolate_poses
-from mrslam.datasets.mcap_io import EstimateScene, write_trajectories
-from mrslam.datasets.run_record import write_maps, write_run_info
+from mrslam.records.estimates import EstimateScene, write_trajectories
+from mrslam.records.run_record import write_maps, write_run_info
 
 
 def start(out_dir: Path) -> None:

@@ -17,11 +17,11 @@ from pathlib import Path
 from mrslam.algorithms.compile_clock import compile_seconds
 from mrslam.algorithms.interface import MethodInputError, MethodResult, without_ground_truth
 from mrslam.core.streams import Dataset
-from mrslam.datasets.errors import FormatError
 from mrslam.datasets.ground_truth import true_start_pose
 from mrslam.datasets.mcap_io import read_dataset
 from mrslam.pipelines import import_stage, numeric_env, run_outputs
 from mrslam.pipelines.methods import dataset_params, is_external, load_method, parse
+from mrslam.records.errors import FormatError
 
 STREAMS = {"scan": "scans", "landmarks": "landmarks", "robot_detections": "detections"}
 

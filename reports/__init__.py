@@ -1,3 +1,4 @@
-"""Metrics, statistics, the claims table and verdicts, figures, the HTML
-report and the diff against the committed baseline (README, "Evaluation",
-"Report and claims", "CI report diff")."""
+"""The claims table and verdicts, the aggregate over runs, figures, the
+HTML report and the diff against the committed baseline (README, "Report
+and claims", "CI report diff"); the metrics they show come from
+`mrslam.evaluation`."""

@@ -19,12 +19,12 @@ from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
 
-from mrslam.datasets.errors import FormatError
-from mrslam.datasets.run_record import read_evaluation
+from mrslam.evaluation.metric_registry import COMPARED, NOT_SUMMARISED, lookup
+from mrslam.evaluation.statistics import paired, summarize
+from mrslam.records.errors import FormatError
+from mrslam.records.run_record import read_evaluation
 
 from . import like_for_like
-from .metric_registry import COMPARED, NOT_SUMMARISED, lookup
-from .statistics import paired, summarize
 
 
 def is_volatile(key: str) -> bool:

@@ -33,9 +33,10 @@ import jsonschema
 import numpy as np
 import yaml
 
+from mrslam.evaluation.metric_registry import lookup
+from mrslam.evaluation.statistics import half_width, hodges_lehmann, seeds_needed, summarize
+
 from . import like_for_like, run_outcome
-from .metric_registry import lookup
-from .statistics import half_width, hodges_lehmann, seeds_needed, summarize
 
 CLAIMS_PATH = Path(__file__).resolve().parent / "claims.yaml"
 VERDICTS = ("reproduced", "contradicted", "inconclusive")
@@ -105,7 +106,9 @@ def load_claims(path: Path = CLAIMS_PATH) -> list[dict]:
     for claim in claims:
         for ref in _refs(claim) + list(claim.get("beside", {}).values()):
             if lookup(_split(ref)[1]) is None:
-                raise ValueError(f"{path}: claim {claim['id']}: {ref!r} names no metric of reports/metric_registry.py")
+                raise ValueError(
+                    f"{path}: claim {claim['id']}: {ref!r} names no metric of evaluation/metric_registry.py"
+                )
     return claims
 
 

@@ -10,7 +10,7 @@ Rules are tried in order; the first whose pattern (fnmatch) matches
   `floor` count as equal, too small to time reliably);
 - ignore: not compared.
 Each metric's own rule comes from its declaration
-(`metric_registry.Metric.tolerance`); the rules of the statistics below
+(`metric_types.Metric.tolerance`); the rules of the statistics below
 apply to every metric."""
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from .metric_registry import diff_rules
+from mrslam.evaluation.metric_registry import diff_rules
 
 # t statistics of paired comparisons are not compared (their p-values are,
 # loosely); seed and pair counts must not change; spreads move more than

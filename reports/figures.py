@@ -11,9 +11,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from mrslam.core.streams import Dataset, GridMap, Poses
-
-from . import trajectory_metrics as tm
-from .map_metrics import MapAgreement
+from mrslam.evaluation import trajectory_metrics as tm
+from mrslam.evaluation.map_metrics import MapAgreement
 
 COLORS = plt.rcParams["axes.prop_cycle"].by_key()["color"]
 # panels per row of the trajectory figure: a dozen methods in one row are

@@ -18,8 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mrslam.core.streams import robot_number
-
-from .metric_registry import SUBSET_SEP, lookup
+from mrslam.evaluation.metric_registry import SUBSET_SEP, lookup
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .statistics import binomial_ci
+from mrslam.evaluation.statistics import binomial_ci
 
 GROSS_TRANS_M = 1.0
 GROSS_ROT_DEG = 5.0

@@ -9,8 +9,8 @@ import stat
 
 import pytest
 
-from mrslam.datasets import atomic
-from mrslam.datasets.atomic import atomic_dir, atomic_file, atomic_files, write_text
+from mrslam.records import atomic
+from mrslam.records.atomic import atomic_dir, atomic_file, atomic_files, write_text
 
 
 def mode(path) -> int:

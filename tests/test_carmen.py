@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from mrslam.datasets import atomic, carmen
+from mrslam.datasets import carmen_writer
 from mrslam.datasets.carmen import (
     DEFAULT_RANGE_MAX,
     CarmenLaser,
@@ -23,9 +23,10 @@ from mrslam.datasets.carmen import (
     CarmenTruePos,
     flaser_geometry,
     read_carmen,
-    write_carmen,
 )
-from mrslam.datasets.errors import FormatError, MissingFileError
+from mrslam.datasets.carmen_writer import write_carmen
+from mrslam.records import atomic
+from mrslam.records.errors import FormatError, MissingFileError
 
 RADISH = {
     "intel": ("intel-corrected.log.gz", 910, 180),
@@ -559,7 +560,7 @@ def test_failed_write_leaves_destination_untouched_and_no_temp_file(tmp_path, mo
     def broken(*args):
         raise OSError("disk full")
 
-    monkeypatch.setitem(carmen._LINE_WRITERS, "FLASER", broken)
+    monkeypatch.setitem(carmen_writer._LINE_WRITERS, "FLASER", broken)
     with pytest.raises(OSError, match="disk full"):
         write_carmen(dest, odom=odometry, flaser=scans)
     assert dest.read_text() == "old content\n"

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from mrslam.reports import render, run_outcome
+from mrslam.evaluation.statistics import binomial_ci, hodges_lehmann, seeds_needed, t_test_power
+from mrslam.reports import render, render_html, run_outcome
 from mrslam.reports.claims import decide, evaluate_claim, load_claims, verdict_keys
-from mrslam.reports.statistics import binomial_ci, hodges_lehmann, seeds_needed, t_test_power
 
 CLAIM = {
     "id": "acc",
@@ -148,7 +148,7 @@ def test_the_report_shows_the_quote_every_row_and_the_overall_line(tmp_path):
     rows = [line for line in md.splitlines() if line.startswith(("| d1 ", "| d2 ", "| d3 ", "| **overall"))]
     assert [r.split("|")[1].strip() for r in rows] == ["d1", "d2", "d3", "**overall**"]
     assert "| acc | **reproduced** | d1 reproduced, d2 not evaluated, d3 not evaluated |" in md
-    html = render.to_html(md, tmp_path)
+    html = render_html.to_html(md, tmp_path)
     assert "<blockquote>" in html and math.isfinite(res["datasets"][0]["measured"])
 
 
@@ -258,7 +258,7 @@ def test_the_claim_figure_shows_every_seed_and_the_page_embeds_it(tmp_path):
     assert len(row["values"]) == 20 and len(row["failed_seeds"]) == 9
     path = figures.claim_seeds(tmp_path / "figures" / render.CLAIM_FIGURE.format(id=res["id"]), res)
     assert path is not None and path.read_bytes()[:4] == b"\x89PNG"
-    html = render.html_page({}, [res], {}, tmp_path, {})
+    html = render_html.html_page({}, [res], {}, tmp_path, {})
     assert 'id="figure-claim-acc"' in html and "data:image/png;base64," in html
     assert "![claim_acc](figures/claim_acc.png)" in render.markdown({}, [res], {}, tmp_path, {})
     not_run = evaluate_claim(CLAIM | {"datasets": ["d9"]}, _two_modes())
@@ -309,6 +309,6 @@ def test_both_hybrid_variants_carry_the_hybrids_claims_and_the_default_names_its
     res = evaluate_claim(claims["hybrid_default_trajectory_error_vs_howard"], {})
     md = "\n".join(render.claim_rows(res))
     assert "Departs from the paper: merges confirmed x1 (not in Algorithm 3)" in md
-    html = render.html_page({}, [res], {}, tmp_path, {})
+    html = render_html.html_page({}, [res], {}, tmp_path, {})
     assert html.count("departs from the paper: merges confirmed x1") == 1  # the claims table's row
     assert "Departs from the paper: merges confirmed x1" in html  # the claim's own rows

@@ -14,11 +14,11 @@ from pathlib import Path
 
 import pytest
 
-from mrslam.datasets.errors import ConfigError
 from mrslam.pipelines import cli
+from mrslam.records.errors import ConfigError
 
 REPO = Path(__file__).resolve().parents[1]
-PACKAGES = ("core", "datasets", "algorithms", "reports", "pipelines")
+PACKAGES = ("core", "records", "datasets", "algorithms", "evaluation", "reports", "pipelines")
 STAMP = r"\[mrslam \d\d:\d\d:\d\d\] "
 
 

@@ -15,6 +15,7 @@ import pytest
 
 from mrslam.pipelines.code_digest import (
     DATA_FILES,
+    ENTRIES_DIR,
     PACKAGE,
     PACKAGE_DIRS,
     STAGE_ENTRIES,
@@ -42,7 +43,7 @@ def pkg(tmp_path: Path) -> Path:
 
 
 def datasets_of(root: Path) -> list[str]:
-    return sorted(p.parent.name for p in (root / "datasets").glob("*/dataset.yaml"))
+    return sorted(p.parent.name for p in (root / ENTRIES_DIR).glob("*/dataset.yaml"))
 
 
 def changed(before: dict, after: dict) -> set[str]:
@@ -74,7 +75,7 @@ def test_motion_model_change_reruns_conversion_and_the_runs(pkg):
 def test_new_dataset_folder_changes_no_stage_and_no_other_dataset(pkg):
     names = datasets_of(pkg)
     stages, datasets = stage_digests(pkg), {n: dataset_digest(n, pkg) for n in names}
-    new = pkg / "datasets" / "new_site"
+    new = pkg / ENTRIES_DIR / "new_site"
     new.mkdir()
     (new / "dataset.yaml").write_text("name: new_site\n")
     (new / "world.yaml").write_text("size: [10, 10]\n")
@@ -86,7 +87,7 @@ def test_new_dataset_folder_changes_no_stage_and_no_other_dataset(pkg):
 @pytest.mark.parametrize("metric", ["trajectory_metrics.py", "map_metrics.py"])
 def test_metric_change_reruns_evaluations_and_report_only(pkg, metric):
     before = stage_digests(pkg)
-    touch(pkg / "reports" / metric)
+    touch(pkg / "evaluation" / metric)
     assert changed(before, stage_digests(pkg)) == {"evaluate", "report"}
 
 
@@ -94,7 +95,7 @@ def test_dataset_yaml_change_changes_only_that_dataset(pkg):
     names = datasets_of(pkg)
     assert len(names) >= 2
     stages, datasets = stage_digests(pkg), {n: dataset_digest(n, pkg) for n in names}
-    touch(pkg / "datasets" / names[0] / "dataset.yaml")
+    touch(pkg / ENTRIES_DIR / names[0] / "dataset.yaml")
     assert stage_digests(pkg) == stages
     assert {n for n in names if dataset_digest(n, pkg) != datasets[n]} == {names[0]}
 
@@ -102,11 +103,11 @@ def test_dataset_yaml_change_changes_only_that_dataset(pkg):
 def test_dataset_digest_follows_nested_files_and_names(pkg):
     name = datasets_of(pkg)[0]
     before = dataset_digest(name, pkg)
-    (pkg / "datasets" / name / "extra").mkdir()
-    (pkg / "datasets" / name / "extra" / "notes.txt").write_text("x")
+    (pkg / ENTRIES_DIR / name / "extra").mkdir()
+    (pkg / ENTRIES_DIR / name / "extra" / "notes.txt").write_text("x")
     added = dataset_digest(name, pkg)
     assert added != before
-    (pkg / "datasets" / name / "extra" / "notes.txt").rename(pkg / "datasets" / name / "extra" / "n.txt")
+    (pkg / ENTRIES_DIR / name / "extra" / "notes.txt").rename(pkg / ENTRIES_DIR / name / "extra" / "n.txt")
     assert dataset_digest(name, pkg) not in (before, added)
 
 
@@ -239,10 +240,10 @@ def test_every_stage_module_reading_a_file_next_to_it_declares_it():
 def test_stages_of_the_real_package_cover_their_data_and_no_dataset_folder():
     files = {stage: rel(stage_files(stage), PACKAGE) for stage in STAGE_ENTRIES}
     assert "datasets/schema/dataset.schema.yaml" in files["convert"]
-    assert any(f.startswith("datasets/msg/") and f.endswith(".msg") for f in files["convert"])
-    assert {"reports/claims.yaml", "reports/trajectory_metrics.py", "reports/map_metrics.py"} <= files["report"]
+    assert any(f.startswith("records/msg/") and f.endswith(".msg") for f in files["convert"])
+    assert {"reports/claims.yaml", "evaluation/trajectory_metrics.py", "evaluation/map_metrics.py"} <= files["report"]
     assert {"algorithms/ukf_method.py", "algorithms/odometry_method.py"} <= files["run"]
-    folders = tuple(f"datasets/{name}/" for name in datasets_of(PACKAGE))
+    folders = tuple(f"{ENTRIES_DIR}/{name}/" for name in datasets_of(PACKAGE))
     for stage, covered in files.items():
         assert not [f for f in covered if f.startswith(folders)], stage
 

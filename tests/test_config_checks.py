@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from mrslam.datasets.errors import ConfigError, DataError
 from mrslam.pipelines import catalogue, config_checks
 from mrslam.pipelines.config_checks import Sources
+from mrslam.records.errors import ConfigError, DataError
 
 REPO = Path(__file__).resolve().parents[1]
 CATALOGUE = catalogue.load()

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from mrslam.datasets.errors import ConfigError
 from mrslam.pipelines.config_files import refuse_templates
+from mrslam.records.errors import ConfigError
 
 
 def test_a_template_is_refused_naming_the_file_and_key(tmp_path):

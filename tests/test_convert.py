@@ -16,7 +16,7 @@ import pytest
 from mrslam.core.se2 import between
 from mrslam.datasets import mcap_io, registry
 from mrslam.datasets.convert import ENTRY_CHECKS, build, convert
-from mrslam.datasets.errors import ChecksumError, ConfigError, FormatError, MissingFileError
+from mrslam.records.errors import ChecksumError, ConfigError, FormatError, MissingFileError
 
 BIN = Path(sys.executable).parent
 

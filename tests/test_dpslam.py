@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from mrslam.datasets.dpslam import DEFAULT_RANGE_MAX, N_BEAMS, read_dpslam
-from mrslam.datasets.errors import FormatError, MissingFileError
+from mrslam.records.errors import FormatError, MissingFileError
 
 
 def odometry(x=0.0):

@@ -13,11 +13,11 @@ import pytest
 
 from mrslam.core.streams import Poses
 from mrslam.datasets import mcap_io
-from mrslam.datasets import run_record as rr
-from mrslam.datasets.errors import FormatError
+from mrslam.evaluation import metric_registry as reg
+from mrslam.evaluation.run_view import RunView
+from mrslam.records import run_record as rr
+from mrslam.records.errors import FormatError
 from mrslam.reports import aggregate, render
-from mrslam.reports import metric_registry as reg
-from mrslam.reports.run_view import RunView
 
 from helpers import toy_dataset
 

@@ -21,7 +21,7 @@ from mrslam.datasets.carmen_export import (
     write_tum_ground_truth,
 )
 from mrslam.datasets.convert import ADAPTERS, build
-from mrslam.datasets.errors import DataError
+from mrslam.records.errors import DataError
 
 from helpers import toy_dataset
 

@@ -17,10 +17,11 @@ from rosbags.highlevel import AnyReader
 
 from mrslam.core.streams import Dataset, Odometry, RobotDetections, Scans
 from mrslam.datasets import mcap_io
-from mrslam.datasets.errors import ConfigError, DataError, MissingFileError
 from mrslam.datasets.ros2_bag import CLOCK_PERIOD_NS, read_ros2_bag, write_ros2_bag, yaw_quaternions
 from mrslam.pipelines import cli
 from mrslam.pipelines.export_stage import add_parser
+from mrslam.records import mcap_types
+from mrslam.records.errors import ConfigError, DataError, MissingFileError
 
 from helpers import toy_dataset
 
@@ -69,7 +70,7 @@ def read_all(bag: Path) -> dict[str, list[tuple[int, object]]]:
 
 
 def ns_of(t: np.ndarray) -> np.ndarray:
-    return np.array([mcap_io.stamp_ns(float(v)) for v in t], dtype=np.int64)
+    return np.array([mcap_types.stamp_ns(float(v)) for v in t], dtype=np.int64)
 
 
 def test_the_bag_read_back_equals_the_canonical_realisation_exactly(canonical, bag):
@@ -222,15 +223,15 @@ def test_headings_as_the_canonical_reader_decodes_them_come_back_to_the_bit():
     raw = np.random.default_rng(5).uniform(-np.pi, np.pi, 20000)
     raw = np.concatenate([raw, [-np.pi, 0.0, np.nextafter(np.pi, 0), 1e-300]])
     # every heading of a canonical MCAP is a decoded one
-    theta = np.array([mcap_io.quat_to_yaw(*mcap_io.yaw_to_quat(float(a))) for a in raw])
+    theta = np.array([mcap_types.quat_to_yaw(*mcap_types.yaw_to_quat(float(a))) for a in raw])
     qz, qw = yaw_quaternions(theta)
-    np.testing.assert_array_equal(mcap_io.quat_to_yaw(0.0, 0.0, qz, qw), theta)
+    np.testing.assert_array_equal(mcap_types.quat_to_yaw(0.0, 0.0, qz, qw), theta)
     np.testing.assert_allclose(qz * qz + qw * qw, 1.0, atol=4e-16)
-    plain = mcap_io.quat_to_yaw(0.0, 0.0, np.sin(theta / 2), np.cos(theta / 2))
+    plain = mcap_types.quat_to_yaw(0.0, 0.0, np.sin(theta / 2), np.cos(theta / 2))
     assert np.any(plain != theta)  # what the search is for
     # any other heading: within an ulp (no unit quaternion about z decodes to some doubles)
     qz, qw = yaw_quaternions(raw)
-    np.testing.assert_allclose(mcap_io.quat_to_yaw(0.0, 0.0, qz, qw), raw, rtol=0, atol=4.5e-16)
+    np.testing.assert_allclose(mcap_types.quat_to_yaw(0.0, 0.0, qz, qw), raw, rtol=0, atol=4.5e-16)
 
 
 def test_a_failed_write_keeps_the_bag_that_was_there(bag, tmp_path):

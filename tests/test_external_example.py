@@ -9,12 +9,12 @@ import math
 
 import pytest
 
-from mrslam.datasets.errors import DataError
-from mrslam.datasets.run_record import read_run_info
+from mrslam.evaluation.metric_registry import METRICS
 from mrslam.pipelines import evaluate_stage, run_stage
 from mrslam.pipelines.cli import main
 from mrslam.pipelines.external_example import write_example
-from mrslam.reports.metric_registry import METRICS
+from mrslam.records.errors import DataError
+from mrslam.records.run_record import read_run_info
 
 from helpers.tiny_scenario import tiny_mcap
 
@@ -108,7 +108,7 @@ def test_evaluate_external_from_the_command_line(runs, tmp_path):
     argv = ["evaluate", "--mcap", str(mcap), "--external", str(folder), "--format", "tum", "--frame", "common"]
     assert main(argv + ["--run-dir", str(tmp_path / "run"), "--out", str(out)]) == 0
     own, _ = _evaluate(mcap, tmp / "runs" / "odometry")
-    from mrslam.datasets.run_record import read_evaluation
+    from mrslam.records.run_record import read_evaluation
 
     got = read_evaluation(out)
     assert got["method"] == "external" and got["labels"] == ["external"]

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from mrslam.datasets.errors import ConfigError
 from mrslam.pipelines import methods
+from mrslam.records.errors import ConfigError
 
 GOOD = {"external": {"path": "external/x/{dataset}/seed{seed}", "format": "tum", "frame": "common"}}
 

@@ -23,10 +23,10 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 
 from mrslam.core.se2 import compose, wrap
 from mrslam.core.streams import GridMap, Poses
-from mrslam.datasets.errors import ConfigError, FormatError, MissingFileError
 from mrslam.datasets.external_results import read_external
 from mrslam.datasets.external_writer import write_path_bag, write_slam_toolbox_bag, write_tum_folder
-from mrslam.datasets.mcap_io import split_stamp, typestore, yaw_to_quat
+from mrslam.records.errors import ConfigError, FormatError, MissingFileError
+from mrslam.records.mcap_types import split_stamp, typestore, yaw_to_quat
 
 ROBOTS = ["robot1", "robot2"]
 T_ODOM = np.round(np.arange(0.0, 12.0, 0.1), 9)

@@ -24,8 +24,9 @@ from mrslam.core.streams import Poses
 from mrslam.datasets import mcap_io, registry
 from mrslam.datasets.convert import convert
 from mrslam.datasets.detections import interpolate_poses
-from mrslam.datasets.run_record import read_evaluation, read_maps
 from mrslam.pipelines import evaluate_stage, run_stage
+from mrslam.records import alignment, estimates, mcap_types, viewer_topics
+from mrslam.records.run_record import read_evaluation, read_maps
 
 from helpers import toy_dataset
 from helpers.tiny_scenario import tiny_mcap
@@ -137,7 +138,7 @@ def planar(pose) -> np.ndarray:
     """(x, y, yaw) of a geometry_msgs Pose or Transform."""
     p = getattr(pose, "position", None) or pose.translation
     q = getattr(pose, "orientation", None) or pose.rotation
-    return np.array([p.x, p.y, float(mcap_io.quat_to_yaw(q.x, q.y, q.z, q.w))])
+    return np.array([p.x, p.y, float(mcap_types.quat_to_yaw(q.x, q.y, q.z, q.w))])
 
 
 def stamp(header) -> float:
@@ -194,7 +195,7 @@ def test_each_robots_own_frame_is_aligned_where_the_robots_were_never_merged(tmp
     mcap = mcap_io.write_dataset(tmp_path / "toy.mcap", toy_dataset(robots=2))
     run_stage.run(mcap, "odometry_local", ODOMETRY_LOCAL, 1, tmp_path / "run")
     evaluate_stage.write(evaluate_stage.evaluate(mcap, tmp_path / "run"), tmp_path / "seed1.json")
-    frames, _ = mcap_io.read_alignment(tmp_path / "seed1.tf.mcap")
+    frames, _ = alignment.read_alignment(tmp_path / "seed1.tf.mcap")
     assert sorted(frames) == ["robot1/map", "robot2/map"]
     found = roots(mcap, tmp_path / "run" / "estimate.mcap", tmp_path / "seed1.tf.mcap")
     assert set(found.values()) == {"world"}, found
@@ -206,7 +207,7 @@ def test_a_run_that_could_not_run_gets_an_alignment_file_saying_why(tmp_path):
     mcap = mcap_io.write_dataset(tmp_path / "toy.mcap", ds)
     run_stage.run(mcap, "odometry", {"module": "odometry_method", "params": {"init": "oracle"}}, 1, tmp_path / "r")
     evaluate_stage.write(evaluate_stage.evaluate(mcap, tmp_path / "r"), tmp_path / "seed1.json")
-    frames, meta = mcap_io.read_alignment(tmp_path / "seed1.tf.mcap")
+    frames, meta = alignment.read_alignment(tmp_path / "seed1.tf.mcap")
     assert frames == {} and meta["reason"] == "run not_applicable" and meta["method"] == "odometry"
     assert read_evaluation(tmp_path / "seed1.json")["status"] == "not_applicable"
 
@@ -218,10 +219,10 @@ def test_a_run_that_could_not_run_gets_an_alignment_file_saying_why(tmp_path):
 def _check_types_and_decoding(path: Path) -> set[str]:
     with open(path, "rb") as f:
         summary = make_reader(f).get_summary()
-    custom = mcap_io.register_custom_types(get_typestore(Stores.LATEST))
+    custom = mcap_types.register_custom_types(get_typestore(Stores.LATEST))
     names = {s.name for s in summary.schemas.values()}
     for schema in summary.schemas.values():
-        if schema.name in mcap_io.CUSTOM_TYPES:
+        if schema.name in mcap_types.CUSTOM_TYPES:
             continue
         # a standard type, embedded with the definition ROS 2 gives it
         assert schema.name in PLAIN_ROS2.types, schema.name
@@ -242,12 +243,12 @@ def test_every_type_is_standard_and_decodes_with_rosbags_and_mcap_ros2(posegraph
     names = set()
     for path in (mcap, laser, run_dir / "estimate.mcap", evaluate_stage.tf_path(evaluation)):
         names |= _check_types_and_decoding(path)
-    assert {mcap_io.TF_MESSAGE, mcap_io.PATH, mcap_io.MARKER_ARRAY, mcap_io.OCCUPANCY_GRID} <= names
+    assert {mcap_types.TF_MESSAGE, mcap_types.PATH, mcap_types.MARKER_ARRAY, mcap_types.OCCUPANCY_GRID} <= names
 
 
 def test_a_real_laser_dataset_decodes_with_rosbags_and_mcap_ros2(data_root, tmp_path):
     names = _check_types_and_decoding(_laser_dataset("csail", tmp_path, data_root))
-    assert {mcap_io.TF_MESSAGE, mcap_io.PATH} <= names
+    assert {mcap_types.TF_MESSAGE, mcap_types.PATH} <= names
 
 
 # ---------------------------------------------------------------------------
@@ -259,13 +260,13 @@ def test_the_dataset_transforms_and_paths_are_the_streams(tiny):
     topics = by_topic(tiny)
     for r in ds.robot_names():
         rs = ds.robots[r]
-        keep = mcap_io.thinned(rs.odom.t)
+        keep = viewer_topics.thinned(rs.odom.t)
         assert 0.5 * len(rs.odom) <= len(keep) < len(rs.odom)  # 20 Hz odometry, /tf at 10 Hz
         t, poses = transforms(topics["/tf"], f"{r}/odom", f"{r}/base_link")
         np.testing.assert_allclose(t, rs.odom.t[keep], atol=1e-9)
         assert_poses(poses, rs.odom.pose[keep])
         (path,) = topics[f"/{r}/ground_truth_path"]
-        keep = mcap_io.thinned(rs.ground_truth.t)
+        keep = viewer_topics.thinned(rs.ground_truth.t)
         assert path.header.frame_id == "world" and stamp(path.header) == pytest.approx(rs.ground_truth.t[0])
         np.testing.assert_allclose([stamp(p.header) for p in path.poses], rs.ground_truth.t[keep], atol=1e-9)
         assert_poses(np.array([planar(p.pose) for p in path.poses]), rs.ground_truth.pose[keep])
@@ -279,12 +280,12 @@ def test_the_dataset_transforms_and_paths_are_the_streams(tiny):
 
 def test_the_estimate_paths_map_and_landmarks_are_the_runs(posegraph_run):
     _, run_dir, _ = posegraph_run
-    est, meta = mcap_io.read_trajectories(run_dir / "estimate.mcap")
+    est, meta = estimates.read_trajectories(run_dir / "estimate.mcap")
     grid, landmarks, _ = read_maps(run_dir / "maps.npz")
     topics = by_topic(run_dir / "estimate.mcap")
     for r, traj in est.items():
         (path,) = topics[f"/{r}/estimate_path"]
-        keep = mcap_io.thinned(traj.t)
+        keep = viewer_topics.thinned(traj.t)
         assert path.header.frame_id == "map"
         assert_poses(np.array([planar(p.pose) for p in path.poses]), traj.pose[keep])
     (occ,) = topics["/estimate/map"]
@@ -303,11 +304,11 @@ def test_the_estimate_paths_map_and_landmarks_are_the_runs(posegraph_run):
 def test_the_estimated_odom_frames_put_each_robot_where_the_method_does(posegraph_run):
     mcap, run_dir, _ = posegraph_run
     ds = mcap_io.read_dataset(mcap)
-    est, _ = mcap_io.read_trajectories(run_dir / "estimate.mcap")
+    est, _ = estimates.read_trajectories(run_dir / "estimate.mcap")
     tf = by_topic(run_dir / "estimate.mcap")["/tf"]
     for r, traj in est.items():
         t, odom_in_map = transforms(tf, "map", f"{r}/odom")
-        keep = mcap_io.thinned(traj.t)
+        keep = viewer_topics.thinned(traj.t)
         np.testing.assert_allclose(t, traj.t[keep], atol=1e-9)
         odom = ds.robots[r].odom
         base_in_odom, _ = interpolate_poses(Poses(t=odom.t, pose=odom.pose), t)
@@ -317,8 +318,8 @@ def test_the_estimated_odom_frames_put_each_robot_where_the_method_does(posegrap
 def test_the_alignment_puts_the_estimate_on_the_ground_truth(posegraph_run):
     mcap, run_dir, evaluation = posegraph_run
     ds = mcap_io.read_dataset(mcap)
-    est, _ = mcap_io.read_trajectories(run_dir / "estimate.mcap")
-    frames, meta = mcap_io.read_alignment(evaluate_stage.tf_path(evaluation))
+    est, _ = estimates.read_trajectories(run_dir / "estimate.mcap")
+    frames, meta = alignment.read_alignment(evaluate_stage.tf_path(evaluation))
     assert list(frames) == ["map"] and meta == {"dataset": "tiny", "method": "posegraph", "seed": "1"}
     ev = read_evaluation(evaluation)
     assert evaluate_stage.WORLD_FRAMES not in ev  # the JSON is what it was

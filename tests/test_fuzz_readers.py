@@ -43,10 +43,11 @@ from mrslam.core.streams import Dataset
 from mrslam.datasets import registry, text_lines
 from mrslam.datasets.carmen import flaser_geometry, read_carmen
 from mrslam.datasets.dpslam import N_BEAMS, read_dpslam
-from mrslam.datasets.errors import DataError, FormatError
 from mrslam.datasets.g2o import read_g2o, read_node_poses
 from mrslam.datasets.mrclam import read_mrclam
-from mrslam.datasets.rosbag_vicon import read_rosbag_vicon, read_vicon_csv
+from mrslam.datasets.rosbag_vicon import read_rosbag_vicon
+from mrslam.datasets.vicon_csv import read_vicon_csv
+from mrslam.records.errors import DataError, FormatError
 
 from helpers.fuzz_inputs import (
     CARMEN_SEED,

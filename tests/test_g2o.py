@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mrslam.datasets.errors import FormatError, MissingFileError
 from mrslam.datasets.g2o import parse_g2o, read_g2o, read_node_poses
+from mrslam.records.errors import FormatError, MissingFileError
 
 GOOD = """\
 # a comment

@@ -27,7 +27,7 @@ from mrslam.algorithms.rbpf import ParticleFilter, RBPFParams
 from mrslam.core.motion_model import OdometryNoise, simulate_odometry
 from mrslam.core.se2 import between, compose, wrap
 from mrslam.core.streams import Dataset, Odometry, Poses, RobotDetections, RobotStreams, Scans
-from mrslam.reports.trajectory_metrics import ape_team, associate, merge_error
+from mrslam.evaluation.trajectory_metrics import ape_team, associate, merge_error
 
 from helpers.rbpf_world import ANGLES, RANGE_MAX, cast, loop_path
 

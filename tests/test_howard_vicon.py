@@ -14,8 +14,8 @@ from mrslam.core.streams import Dataset, Odometry, Poses, RobotDetections, Scans
 from mrslam.datasets import registry
 from mrslam.datasets.convert import build
 from mrslam.datasets.simulator import generate
+from mrslam.evaluation.trajectory_metrics import ape_team, associate, merge_error
 from mrslam.pipelines.run_stage import oracle_inputs
-from mrslam.reports.trajectory_metrics import ape_team, associate, merge_error
 
 SECONDS = 40.0
 PARAMS = {"particles": 10}

@@ -15,7 +15,7 @@ from mrslam.core.streams import Dataset, Odometry, RobotStreams, Scans
 from mrslam.datasets import registry
 from mrslam.datasets.convert import build
 from mrslam.datasets.simulator import generate
-from mrslam.reports import trajectory_metrics as tm
+from mrslam.evaluation import trajectory_metrics as tm
 
 from helpers.rbpf_world import CORRIDOR, corridor_run, room_dataset
 

@@ -11,14 +11,18 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-PACKAGES = ("core", "datasets", "algorithms", "reports", "pipelines")
-# What each package may import besides itself.
+PACKAGES = ("core", "records", "datasets", "algorithms", "evaluation", "reports", "pipelines")
+# What each package may import besides itself: core; the records every
+# stage reads and writes; the stages (datasets and algorithms side by side,
+# evaluation on both, reports on evaluation); pipelines on all.
 MAY_IMPORT = {
     "core": set(),
-    "datasets": {"core"},
+    "records": {"core"},
+    "datasets": {"core", "records"},
     "algorithms": {"core"},
-    "reports": {"core", "datasets", "algorithms"},
-    "pipelines": {"core", "datasets", "algorithms", "reports"},
+    "evaluation": {"core", "records", "datasets", "algorithms"},
+    "reports": {"core", "records", "datasets", "algorithms", "evaluation"},
+    "pipelines": {"core", "records", "datasets", "algorithms", "evaluation", "reports"},
 }
 
 

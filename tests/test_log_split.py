@@ -9,8 +9,8 @@ from mrslam.core import motion_model as mm
 from mrslam.core.se2 import between, compose, wrap
 from mrslam.core.streams import Poses, Scans
 from mrslam.datasets.detections import DetectionSensor, synthesize
-from mrslam.datasets.errors import ConfigError, FormatError
 from mrslam.datasets.log_split import scan_times, segment_bounds, split_log
+from mrslam.records.errors import ConfigError, FormatError
 
 
 def corridor_log(n=400, beams=181, free=20.0):

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from mrslam.core.streams import Dataset, GridMap, Odometry, Poses, RobotStreams
+from mrslam.evaluation import map_metrics as mm
+from mrslam.evaluation.trajectory_metrics import Alignment
 from mrslam.pipelines import report_stage
-from mrslam.reports import map_metrics as mm
-from mrslam.reports.trajectory_metrics import Alignment
 
 
 def room(res=0.05, n=80):

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from mrslam.core.streams import GridMap, LandmarkMap
-from mrslam.reports import map_metrics as mm
-from mrslam.reports.trajectory_metrics import Alignment
+from mrslam.evaluation import map_metrics as mm
+from mrslam.evaluation.trajectory_metrics import Alignment
 
 IDENTITY = Alignment(rotation=0.0, translation=np.zeros(2))
 

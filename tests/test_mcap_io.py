@@ -16,7 +16,8 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from mrslam.datasets import mcap_io
-from mrslam.datasets.errors import FormatError, MissingFileError
+from mrslam.records import alignment, estimates, mcap_reader, mcap_types, mcap_writer, viewer_topics
+from mrslam.records.errors import FormatError, MissingFileError
 
 from helpers import toy_dataset
 
@@ -64,11 +65,11 @@ def test_same_dataset_gives_identical_bytes(tmp_path):
 def test_stamps_and_headings_survive_the_round_trip(times, theta):
     t = np.sort(np.array(times))
     for x in t:
-        sec, nsec = mcap_io.split_stamp(x)
+        sec, nsec = mcap_types.split_stamp(x)
         assert 0 <= nsec < 1_000_000_000
         assert abs(sec + nsec * 1e-9 - x) <= 1e-9 * max(1.0, x) + 1e-9
-    q = mcap_io.yaw_to_quat(theta)
-    assert mcap_io.quat_to_yaw(*q) == pytest.approx(theta, abs=1e-12)
+    q = mcap_types.yaw_to_quat(theta)
+    assert mcap_types.quat_to_yaw(*q) == pytest.approx(theta, abs=1e-12)
 
 
 def test_file_uses_ros2_profile_cdr_and_full_type_names(tmp_path):
@@ -204,7 +205,7 @@ def test_a_dataset_name_that_could_leave_the_results_folder_is_refused_on_write_
 
 def test_a_chunk_claiming_more_than_the_limit_uncompressed_is_refused(tmp_path, monkeypatch):
     path = mcap_io.write_dataset(tmp_path / "toy.mcap", toy_dataset())
-    monkeypatch.setattr(mcap_io, "MAX_CHUNK_BYTES", 64)
+    monkeypatch.setattr(mcap_reader, "MAX_CHUNK_BYTES", 64)
     claims = r"toy\.mcap: chunk at byte \d+: claims \d+ bytes uncompressed, over the 64 read"
     with pytest.raises(FormatError, match=claims):
         mcap_io.read_dataset(path)
@@ -224,10 +225,10 @@ def test_a_zstd_frame_declaring_more_than_its_chunk_record_is_refused(tmp_path, 
 
 
 def test_columnar_fast_path_agrees_with_per_message_decoding(tmp_path):
-    from mrslam.datasets.cdr_columns import columns_from_messages, decode_columns
+    from mrslam.records.cdr_columns import columns_from_messages, decode_columns
 
     path = mcap_io.write_dataset(tmp_path / "toy.mcap", toy_dataset())
-    store = mcap_io.typestore()
+    store = mcap_types.typestore()
     by_topic: dict[str, tuple[str, list[bytes]]] = {}
     with open(path, "rb") as f:
         for schema, channel, message in make_reader(f).iter_messages():
@@ -243,15 +244,15 @@ def test_columnar_fast_path_agrees_with_per_message_decoding(tmp_path):
         msgtype, raws = by_topic[topic]
         fast = decode_columns(store, msgtype, raws)
         assert fast is not None, topic
-        slow = columns_from_messages([store.deserialize_cdr(r, msgtype) for r in raws], mcap_io.FIELDS[kind])
-        for field in mcap_io.FIELDS[kind]:
+        slow = columns_from_messages([store.deserialize_cdr(r, msgtype) for r in raws], mcap_reader.FIELDS[kind])
+        for field in mcap_reader.FIELDS[kind]:
             np.testing.assert_array_equal(np.asarray(fast[field]), np.asarray(slow[field]), err_msg=f"{topic} {field}")
 
 
 def test_columnar_decoding_declines_messages_of_different_layouts():
-    from mrslam.datasets.cdr_columns import decode_columns
+    from mrslam.records.cdr_columns import decode_columns
 
-    store = mcap_io.typestore()
+    store = mcap_types.typestore()
     T = store.types
 
     def header(frame):
@@ -262,11 +263,11 @@ def test_columnar_decoding_declines_messages_of_different_layouts():
         orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
     )
     raws = [
-        store.serialize_cdr(T[mcap_io.POSE_STAMPED](header=header(f), pose=pose), mcap_io.POSE_STAMPED)
+        store.serialize_cdr(T[mcap_types.POSE_STAMPED](header=header(f), pose=pose), mcap_types.POSE_STAMPED)
         for f in ("ab", "cd")
     ]
-    assert decode_columns(store, mcap_io.POSE_STAMPED, raws) is None  # same length, other string
-    assert decode_columns(store, mcap_io.POSE_STAMPED, raws[:1])["pose.position.y"][0] == 2.0
+    assert decode_columns(store, mcap_types.POSE_STAMPED, raws) is None  # same length, other string
+    assert decode_columns(store, mcap_types.POSE_STAMPED, raws[:1])["pose.position.y"][0] == 2.0
 
 
 # ---------------------------------------------------------------------------
@@ -318,8 +319,8 @@ def test_a_flipped_byte_anywhere_is_a_format_error(tmp_path, where):
 
 
 def test_chunk_crcs_are_checked_in_files_without_a_data_section_crc(tmp_path, monkeypatch):
-    writer = mcap_io.Writer
-    monkeypatch.setattr(mcap_io, "Writer", lambda stream, **kw: writer(stream, **kw | {"enable_data_crcs": False}))
+    writer = mcap_writer.Writer
+    monkeypatch.setattr(mcap_writer, "Writer", lambda stream, **kw: writer(stream, **kw | {"enable_data_crcs": False}))
     path = mcap_io.write_dataset(tmp_path / "old.mcap", toy_dataset())
     assert_same_dataset(toy_dataset(), mcap_io.read_dataset(path))
     start, length = _chunk_span(path)
@@ -335,7 +336,7 @@ def test_chunk_crcs_are_checked_in_files_without_a_data_section_crc(tmp_path, mo
     [
         (b"", "empty file"),
         (b"not an mcap file at all\n", "not an MCAP file"),
-        (mcap_io.MAGIC + bytes(300) + mcap_io.MAGIC, "Footer"),
+        (mcap_reader.MAGIC + bytes(300) + mcap_reader.MAGIC, "Footer"),
     ],
 )
 def test_what_is_not_mcap_is_named_so(tmp_path, content, reason):
@@ -347,14 +348,14 @@ def test_what_is_not_mcap_is_named_so(tmp_path, content, reason):
 
 def _odometry_file(tmp_path, msgtype, payload=None):
     """A file whose /robot1/odom carries `msgtype` (or raw `payload` bytes)."""
-    store = mcap_io.typestore()
+    store = mcap_types.typestore()
     path = tmp_path / "odd.mcap"
     with open(path, "wb") as f:
-        out = mcap_io._McapOut(f, store)
+        out = mcap_writer.McapOut(f, store)
         T = out._t
         for k in range(3):
             if payload is None:
-                msg = T[mcap_io.POSE_STAMPED](header=out.header(float(k), "w"), pose=out.pose(0.0, 0.0, 0.0))
+                msg = T[mcap_types.POSE_STAMPED](header=out.header(float(k), "w"), pose=out.pose(0.0, 0.0, 0.0))
                 out.write("/robot1/odom", msgtype, msg, float(k))
             else:
                 channel = out.channel("/robot1/odom", msgtype)
@@ -365,14 +366,14 @@ def _odometry_file(tmp_path, msgtype, payload=None):
 
 
 def test_payloads_of_another_type_are_a_format_error(tmp_path):
-    path = _odometry_file(tmp_path, mcap_io.POSE_STAMPED)
+    path = _odometry_file(tmp_path, mcap_types.POSE_STAMPED)
     with pytest.raises(FormatError, match="/robot1/odom carries geometry_msgs/msg/PoseStamped, expected nav_msgs"):
         mcap_io.read_dataset(path)
 
 
 @pytest.mark.parametrize("payload", [b"\x00\x01\x00\x00" + bytes(range(256)) * 2, b"\x00\x01\x00\x00", b"junk"])
 def test_garbage_payloads_that_pass_the_crcs_are_a_format_error(tmp_path, payload):
-    path = _odometry_file(tmp_path, mcap_io.ODOMETRY, payload)
+    path = _odometry_file(tmp_path, mcap_types.ODOMETRY, payload)
     with pytest.raises(FormatError, match="odd.mcap: /robot1/odom"):
         mcap_io.read_dataset(path)
 
@@ -391,10 +392,10 @@ def test_a_listed_robot_without_odometry_is_a_format_error(tmp_path):
 def test_an_estimate_needs_its_metadata(tmp_path):
     path = mcap_io.write_dataset(tmp_path / "toy.mcap", toy_dataset())
     with pytest.raises(FormatError, match="no 'estimate' metadata"):
-        mcap_io.read_trajectories(path)
+        estimates.read_trajectories(path)
     traj = {"robot1": toy_dataset().robots["robot1"].ground_truth}
-    est = mcap_io.write_trajectories(tmp_path / "est.mcap", traj, {"robot1": "map"}, {"method": "m"})
-    back, meta = mcap_io.read_trajectories(est)
+    est = estimates.write_trajectories(tmp_path / "est.mcap", traj, {"robot1": "map"}, {"method": "m"})
+    back, meta = estimates.read_trajectories(est)
     np.testing.assert_allclose(back["robot1"].pose, traj["robot1"].pose, atol=1e-12)
     assert meta == {"method": "m"}
     with pytest.raises(FormatError, match="no 'dataset' metadata"):
@@ -404,10 +405,10 @@ def test_an_estimate_needs_its_metadata(tmp_path):
 def test_an_estimate_with_its_viewer_topics_reads_back_the_same(tmp_path):
     ds = toy_dataset()
     traj = {r: ds.robots[r].ground_truth for r in ds.robot_names()}
-    scene = mcap_io.EstimateScene(odom_frames=traj, grid_map=ds.grid_map, landmarks=ds.landmark_map, map_frame="map")
-    est = mcap_io.write_trajectories(tmp_path / "est.mcap", traj, {r: "map" for r in traj}, {"method": "m"}, scene)
+    scene = estimates.EstimateScene(odom_frames=traj, grid_map=ds.grid_map, landmarks=ds.landmark_map, map_frame="map")
+    est = estimates.write_trajectories(tmp_path / "est.mcap", traj, {r: "map" for r in traj}, {"method": "m"}, scene)
     assert {"/tf", "/estimate/map", "/estimate/landmarks", "/robot1/estimate_path"} <= set(mcap_io.topic_counts(est))
-    back, meta = mcap_io.read_trajectories(est)
+    back, meta = estimates.read_trajectories(est)
     for r in traj:
         np.testing.assert_allclose(back[r].pose, traj[r].pose, atol=1e-12)
     assert meta == {"method": "m"}
@@ -416,26 +417,32 @@ def test_an_estimate_with_its_viewer_topics_reads_back_the_same(tmp_path):
 def test_an_estimate_topic_of_the_wrong_type_is_a_format_error(tmp_path):
     path = tmp_path / "est.mcap"
     with open(path, "wb") as f:
-        out = mcap_io._McapOut(f, mcap_io.typestore())
-        msg = out._t[mcap_io.POSE_STAMPED](header=out.header(1.0, "map"), pose=out.pose(0.0, 0.0, 0.0))
-        out.write("/estimate/map", mcap_io.POSE_STAMPED, msg, 1.0)
+        out = mcap_writer.McapOut(f, mcap_types.typestore())
+        msg = out._t[mcap_types.POSE_STAMPED](header=out.header(1.0, "map"), pose=out.pose(0.0, 0.0, 0.0))
+        out.write("/estimate/map", mcap_types.POSE_STAMPED, msg, 1.0)
         out.metadata("estimate", {"method": "m"})
         out.finish()
     with pytest.raises(FormatError, match="/estimate/map carries geometry_msgs/msg/PoseStamped, expected nav_msgs"):
-        mcap_io.read_trajectories(path)
+        estimates.read_trajectories(path)
 
 
 def test_an_alignment_reads_back_the_same(tmp_path):
-    path = mcap_io.write_alignment(tmp_path / "seed1.tf.mcap", {"map": (1.0, -2.0, 0.5)}, 3.0, {"seed": "1"})
-    frames, meta = mcap_io.read_alignment(path)
+    path = alignment.write_alignment(tmp_path / "seed1.tf.mcap", {"map": (1.0, -2.0, 0.5)}, 3.0, {"seed": "1"})
+    frames, meta = alignment.read_alignment(path)
     np.testing.assert_allclose(frames["map"], [1.0, -2.0, 0.5], atol=1e-12)
     assert meta == {"seed": "1"}
     with pytest.raises(FormatError, match="no 'alignment' metadata"):
-        mcap_io.read_alignment(mcap_io.write_dataset(tmp_path / "toy.mcap", toy_dataset()))
+        alignment.read_alignment(mcap_io.write_dataset(tmp_path / "toy.mcap", toy_dataset()))
 
 
 def test_thinning_keeps_the_first_time_of_each_period():
     t = np.arange(0, 1.0001, 0.05)
-    assert list(mcap_io.thinned(t, 0.1)) == list(range(0, len(t), 2))
-    assert list(mcap_io.thinned(np.array([0.0, 0.1, 0.2, 0.30000000000000004, 0.3999999999]), 0.1)) == [0, 1, 2, 3, 4]
-    assert len(mcap_io.thinned(np.zeros(0))) == 0
+    assert list(viewer_topics.thinned(t, 0.1)) == list(range(0, len(t), 2))
+    assert list(viewer_topics.thinned(np.array([0.0, 0.1, 0.2, 0.30000000000000004, 0.3999999999]), 0.1)) == [
+        0,
+        1,
+        2,
+        3,
+        4,
+    ]
+    assert len(viewer_topics.thinned(np.zeros(0))) == 0

@@ -15,8 +15,8 @@ import yaml
 
 from mrslam.algorithms.params import ParamError, coerce, for_dataset, load, load_flat
 from mrslam.datasets import registry
-from mrslam.datasets.errors import ConfigError
 from mrslam.pipelines import catalogue, methods
+from mrslam.records.errors import ConfigError
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIGS = sorted(p for p in (REPO / "pipelines").glob("config*.yaml") if p.name != "config.schema.yaml")

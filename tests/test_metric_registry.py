@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 
 from mrslam.core.streams import GridMap, Poses
+from mrslam.evaluation import metric_registry as reg
+from mrslam.evaluation import metric_types
+from mrslam.evaluation.run_view import RunView
 from mrslam.reports import diff, render
-from mrslam.reports import metric_registry as reg
-from mrslam.reports.run_view import RunView
 
 from helpers import toy_dataset
 
@@ -63,7 +64,7 @@ def view(ground_truth: bool = True, frame: str = "common", merges=(), **info) ->
 def test_names_are_unique_and_kinds_known():
     names = [m.name for m in reg.METRICS]
     assert len(names) == len(set(names))
-    assert {m.kind for m in reg.METRICS} <= set(reg.KINDS)
+    assert {m.kind for m in reg.METRICS} <= set(metric_types.KINDS)
     assert all(m.label is None or m.unit is not None for m in reg.METRICS)
 
 
@@ -127,7 +128,7 @@ def test_adding_a_metric_is_one_declaration(monkeypatch):
         "how far the wheels slipped",
         lambda v: 0.125,
         needs=(reg.GROUND_TRUTH,),
-        tolerance=reg.Tolerance(abs=0.1, rel=0.0),
+        tolerance=metric_types.Tolerance(abs=0.1, rel=0.0),
     )
     monkeypatch.setattr(reg, "METRICS", reg.METRICS + (slip,))
     assert reg.evaluate(view())[0]["wheel_slip"] == 0.125

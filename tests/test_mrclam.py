@@ -20,8 +20,9 @@ from mrslam.core.streams import (
     RobotStreams,
 )
 from mrslam.datasets import mrclam
-from mrslam.datasets.errors import ConfigError, FormatError, MissingFileError
-from mrslam.datasets.mrclam import integrate_odometry, read_barcodes, read_mrclam, write_mrclam
+from mrslam.datasets.mrclam import integrate_odometry, read_barcodes, read_mrclam
+from mrslam.datasets.mrclam_writer import write_mrclam
+from mrslam.records.errors import ConfigError, FormatError, MissingFileError
 
 # --------------------------------------------------------------------------
 # Helpers

@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import pytest
 
-from mrslam.datasets.mcap_io import read_trajectories, write_dataset, write_trajectories
-from mrslam.datasets.run_record import read_evaluation
+from mrslam.datasets.mcap_io import write_dataset
 from mrslam.pipelines import evaluate_stage, run_stage
+from mrslam.records.estimates import read_trajectories, write_trajectories
+from mrslam.records.run_record import read_evaluation
 from mrslam.reports import like_for_like, render
 from mrslam.reports.aggregate import flat_metrics
 from mrslam.reports.claims import evaluate_on

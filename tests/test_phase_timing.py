@@ -10,8 +10,8 @@ import pytest
 
 from mrslam.algorithms.interface import PhaseTimer
 from mrslam.datasets.mcap_io import write_dataset
-from mrslam.datasets.run_record import read_evaluation, read_run_info, write_run_info
 from mrslam.pipelines import evaluate_stage, run_stage
+from mrslam.records.run_record import read_evaluation, read_run_info, write_run_info
 
 from helpers import toy_dataset
 

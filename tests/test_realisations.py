@@ -9,8 +9,8 @@ import pytest
 
 from mrslam.datasets import registry
 from mrslam.datasets.convert import build
-from mrslam.datasets.errors import ConfigError
 from mrslam.datasets.simulator import generate
+from mrslam.records.errors import ConfigError
 
 
 def test_seed_k_selects_realisation_k_where_the_data_are_synthetic():

@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from mrslam.datasets import registry
-from mrslam.datasets.errors import ChecksumError, ConfigError, MissingFileError
+from mrslam.records.errors import ChecksumError, ConfigError, MissingFileError
 
 GOOD = {
     "name": "mini",

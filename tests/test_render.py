@@ -11,7 +11,7 @@ from html.parser import HTMLParser
 import pytest
 from PIL import Image
 
-from mrslam.reports import render
+from mrslam.reports import render, render_html
 from mrslam.reports.claims import evaluate_claim
 
 QUOTE = "A is 3.5% better than <b>B</b> & C."
@@ -132,7 +132,9 @@ def report(tmp_path_factory):
     Image.new("RGB", (30, 10), "white").save(study_fig)
     claims = [evaluate_claim(CLAIM, _per_seed(PAIRS))]
     provenance = {"converter": "test", "datasets": "d1, d2"}
-    page = render.html_page(FLAT, claims, figs, tmp, provenance, notes={"d1": "3 seeds"}, studies=[(STUDY, study_fig)])
+    page = render_html.html_page(
+        FLAT, claims, figs, tmp, provenance, notes={"d1": "3 seeds"}, studies=[(STUDY, study_fig)]
+    )
     return {
         "dir": tmp,
         "figures": figs,
@@ -197,7 +199,7 @@ def test_lists_are_proper_lists(report):
         report["provenance"],
         studies=[(STUDY, report["study_figure"])],
     )
-    for html in (report["html"], render.to_html(md, report["dir"])):
+    for html in (report["html"], render_html.to_html(md, report["dir"])):
         page = Page(html)
         items = [around for t, _, around in page.tags if t == "li"]
         assert items and all(around[-1][0] in ("ul", "ol") for around in items)
@@ -210,7 +212,7 @@ def test_text_is_escaped_and_markdown_rendered(report):
     assert "oracle-initialised &amp; co" in html
     assert "<strong>inconclusive</strong> at 2" in html  # a study region is Markdown
     escaped = "x &lt;script&gt;alert(1)&lt;/script&gt; <code>y</code>"
-    assert render.md_inline("x <script>alert(1)</script> `y`") == escaped
+    assert render_html.md_inline("x <script>alert(1)</script> `y`") == escaped
 
 
 def test_the_metric_table_splits_accuracy_from_time_and_keeps_the_registry_order():
@@ -228,7 +230,7 @@ def test_the_metric_table_splits_accuracy_from_time_and_keeps_the_registry_order
 
 
 def test_the_table_pages_for_snakemakes_report(report):
-    pages = render.table_pages(FLAT, report["claims"], studies=[(STUDY, report["study_figure"])])
+    pages = render_html.table_pages(FLAT, report["claims"], studies=[(STUDY, report["study_figure"])])
     assert sorted(pages) == ["claims", "dataset_d1", "dataset_d2", "sensitivity_d1"]
     assert all(p.startswith("<!doctype html>") and "<img" not in p for p in pages.values())
     assert "verdict-contradicted" in pages["claims"] and "needs scan data" in pages["dataset_d2"]

@@ -15,8 +15,8 @@ from types import SimpleNamespace
 
 import pytest
 
-from mrslam.datasets.errors import ConfigError
 from mrslam.pipelines import results_lock
+from mrslam.records.errors import ConfigError
 
 PYTHON = sys.executable
 SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")

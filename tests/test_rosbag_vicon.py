@@ -20,15 +20,10 @@ from mrslam.core.streams import (
     RobotStreams,
     Scans,
 )
-from mrslam.datasets.errors import FormatError, MissingFileError
-from mrslam.datasets.rosbag_vicon import (
-    ODOMETRY,
-    read_rosbag_vicon,
-    read_vicon_csv,
-    ros1_typestore,
-    write_rosbag_vicon,
-    write_vicon_csv,
-)
+from mrslam.datasets.rosbag_vicon import ODOMETRY, read_rosbag_vicon, ros1_typestore
+from mrslam.datasets.rosbag_vicon_writer import write_rosbag_vicon
+from mrslam.datasets.vicon_csv import read_vicon_csv, write_vicon_csv
+from mrslam.records.errors import FormatError, MissingFileError
 
 EPOCH = 1_500_000_000.0
 
@@ -511,14 +506,14 @@ def test_a_broken_true_map_in_a_bag_names_the_bag_and_topic(tmp_path, world, pro
 
 @pytest.mark.parametrize("compression", ["BZ2", "LZ4"])
 def test_a_chunk_that_decompresses_beyond_the_bound_is_refused(tmp_path, monkeypatch, compression):
-    from mrslam.datasets import rosbag_vicon
+    from mrslam.datasets import rosbag_vicon, rosbag_vicon_writer
 
-    class Compressed(rosbag_vicon.Writer):
+    class Compressed(rosbag_vicon_writer.Writer):
         def __init__(self, path):
             super().__init__(path)
             self.set_compression(getattr(self.CompressionFormat, compression))
 
-    monkeypatch.setattr(rosbag_vicon, "Writer", Compressed)
+    monkeypatch.setattr(rosbag_vicon_writer, "Writer", Compressed)
     write_rosbag_vicon(tmp_path, toy(), epoch=EPOCH)
     back = read_rosbag_vicon(bags(tmp_path), tmp_path / "vicon.csv")  # within the bound: read as ever
     assert len(back.robots["robot1"].odom) == len(toy().robots["robot1"].odom)

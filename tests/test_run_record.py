@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from mrslam.core.streams import GridMap, LandmarkMap
-from mrslam.datasets import run_record as rr
-from mrslam.datasets.errors import FormatError, MissingFileError
+from mrslam.records import run_record as rr
+from mrslam.records.errors import FormatError, MissingFileError
 
 INFO = {
     "status": "ok",

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from mrslam.datasets import registry
-from mrslam.datasets.errors import ConfigError
 from mrslam.datasets.simulator import Variation, dataset_scenario, simulate, vary
 from mrslam.pipelines.sensitivity import variant_name, variants
-from mrslam.reports import figures, render
+from mrslam.records.errors import ConfigError
+from mrslam.reports import figures, render, render_html
 from mrslam.reports.claims import load_claims
 from mrslam.reports.sensitivity import study
 
@@ -141,9 +141,9 @@ def test_the_default_report_has_a_sensitivity_section_in_each_of_three_states(tm
         md = render.markdown({}, [], {}, tmp_path, {}, studies=[(data, None)], study_note=None)
         assert "## Sensitivity: hybrid_trajectory_error_vs_howard on variants of vicon_lab" in md
         assert ("**Stale:**" in md and f"Measured duration: {duration}." in md) == stale_said
-        html = render.html_page({}, [], {}, tmp_path, {}, studies=[(data, None)], study_note=None)
+        html = render_html.html_page({}, [], {}, tmp_path, {}, studies=[(data, None)], study_note=None)
         assert ('class="stale"' in html) == stale_said and "Not run" not in html
     md = render.markdown({}, [], {}, tmp_path, {}, studies=[], study_note=note)
     assert "## Sensitivity\n\n**Not run:**" in md and "`make sensitivity`" in md and duration in md
-    html = render.html_page({}, [], {}, tmp_path, {}, studies=[], study_note=note)
+    html = render_html.html_page({}, [], {}, tmp_path, {}, studies=[], study_note=note)
     assert 'id="sensitivity"' in html and "Not run" in html and duration in html

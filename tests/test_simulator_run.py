@@ -11,11 +11,11 @@ import pytest
 import yaml
 
 from mrslam.datasets.carmen import read_carmen
-from mrslam.datasets.errors import ConfigError
 from mrslam.datasets.mrclam import read_mrclam
 from mrslam.datasets.rosbag_vicon import read_rosbag_vicon
 from mrslam.datasets.simulator import build_scenario, build_world, generate, simulate
 from mrslam.datasets.simulator import export as export_mod
+from mrslam.records.errors import ConfigError
 
 from helpers.tiny_scenario import SCENARIO, WORLD
 

@@ -17,7 +17,7 @@ from mrslam.datasets.rosbag_vicon import read_rosbag_vicon
 from mrslam.datasets.simulator import dataset_scenario, generate, scenario_grid, simulate, write_raw
 from mrslam.datasets.simulator.world import occupied
 
-DATASETS = Path(__file__).resolve().parents[1] / "datasets"
+DATASETS = Path(__file__).resolve().parents[1] / "datasets" / "entries"
 SCENARIOS = ["vicon_lab", "ap_hill", "landmark_field"]
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from mrslam.reports.statistics import paired, summarize
+from mrslam.evaluation.statistics import paired, summarize
 
 SAMPLE = [0.142, 0.151, 0.138, 0.160, 0.147, 0.155]
 

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from mrslam.datasets import text_lines
-from mrslam.datasets.errors import FormatError, MissingFileError
 from mrslam.datasets.text_lines import (
     TRUNCATED,
     LineError,
@@ -25,6 +24,7 @@ from mrslam.datasets.text_lines import (
     range_tokens,
     too_few_or_many,
 )
+from mrslam.records.errors import FormatError, MissingFileError
 
 # ---------------------------------------------------------------- lines
 

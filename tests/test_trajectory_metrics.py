@@ -7,7 +7,7 @@ import pytest
 
 from mrslam.core.se2 import compose
 from mrslam.core.streams import Poses
-from mrslam.reports import trajectory_metrics as tm
+from mrslam.evaluation import trajectory_metrics as tm
 
 
 def loop(n=300, radius=5.0, centre=(0.0, 0.0), phase=0.0):

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from mrslam.core.streams import Poses
-from mrslam.datasets.errors import FormatError, MissingFileError
 from mrslam.datasets.tum import read_tum, write_tum
+from mrslam.records.errors import FormatError, MissingFileError
 
 
 def test_written_poses_read_back_to_the_writers_rounding(tmp_path):

@@ -237,8 +237,8 @@ def test_the_workflow_runs_and_evaluates_the_method(landmark_field, tmp_path):
 
 
 def test_the_run_stage_makes_unusable_input_one_error_naming_the_dataset_file(tmp_path):
-    from mrslam.datasets.errors import FormatError
     from mrslam.pipelines.run_stage import run
+    from mrslam.records.errors import FormatError
 
     ds = _nan_range_at_row_3()
     cfg = {"module": "ukf_method", "params": {"init": "encounter"}}

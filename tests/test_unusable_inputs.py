@@ -23,12 +23,13 @@ from mrslam.core.streams import (
     Scans,
 )
 from mrslam.datasets import registry
-from mrslam.datasets.carmen import CarmenLaser, CarmenOdometry, CarmenTruePos, write_carmen
+from mrslam.datasets.carmen import CarmenLaser, CarmenOdometry, CarmenTruePos
+from mrslam.datasets.carmen_writer import write_carmen
 from mrslam.datasets.convert import Sources, build, check_usable
-from mrslam.datasets.errors import ConfigError, DataError, FormatError
-from mrslam.datasets.mrclam import write_mrclam
-from mrslam.datasets.rosbag_vicon import write_rosbag_vicon
+from mrslam.datasets.mrclam_writer import write_mrclam
+from mrslam.datasets.rosbag_vicon_writer import write_rosbag_vicon
 from mrslam.pipelines import cli
+from mrslam.records.errors import ConfigError, DataError, FormatError
 
 from helpers import toy_dataset
 

@@ -6,10 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mrslam.datasets.errors import ConfigError
 from mrslam.datasets.simulator import load_scenario, simulate
+from mrslam.datasets.simulator.tours import tour
 from mrslam.datasets.simulator.world import build_world, occupied
-from mrslam.datasets.simulator.worldgen import KINDS, WorldGenError, generate_world, tour
+from mrslam.datasets.simulator.worldgen import KINDS, WorldGenError, generate_world
+from mrslam.records.errors import ConfigError
 
 from helpers.merge_bench import connected
 

@@ -1,9 +1,9 @@
 """Multi-robot simulator with exact ground truth.
 
-    scenario = load_scenario("datasets/vicon_lab/scenario.yaml")
+    scenario = load_scenario("datasets/entries/vicon_lab/scenario.yaml")
     result = simulate(scenario, seed=1)          # pure: no file I/O
     result.to_dataset()                           # streams.Dataset
-    generate(Path("datasets/vicon_lab"), out)     # raw files, as dataset.yaml lists them
+    generate(Path("datasets/entries/vicon_lab"), out)     # raw files, as dataset.yaml lists them
 
 Modules: world (geometry, ground-truth grid), raycast (numba kernels),
 routes (waypoint driving), sensors (noise models), scenario (files),

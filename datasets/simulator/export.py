@@ -18,9 +18,9 @@ from typing import Any
 import numpy as np
 
 from mrslam.core.streams import Dataset, Odometry, RobotStreams
+from mrslam.records.atomic import atomic_dir
+from mrslam.records.errors import ConfigError
 
-from ..atomic import atomic_dir
-from ..errors import ConfigError
 from .routes import wrap
 from .scenario import dataset_scenario
 from .simulation import SimulationResult, simulate
@@ -42,7 +42,7 @@ def _interp_pose(t_src: np.ndarray, pose: np.ndarray, t: np.ndarray) -> np.ndarr
 
 
 def write_rosbag_vicon_files(result: SimulationResult, folder: Path) -> list[str]:
-    from ..rosbag_vicon import write_rosbag_vicon
+    from ..rosbag_vicon_writer import write_rosbag_vicon
 
     rates = {s.ground_truth.rate for s in result.scenario.robots if s.ground_truth is not None}
     if len(rates) > 1:
@@ -54,7 +54,8 @@ def write_rosbag_vicon_files(result: SimulationResult, folder: Path) -> list[str
 
 
 def write_carmen_files(result: SimulationResult, folder: Path) -> list[str]:
-    from ..carmen import CarmenLaser, CarmenOdometry, CarmenTruePos, write_carmen
+    from ..carmen import CarmenLaser, CarmenOdometry, CarmenTruePos
+    from ..carmen_writer import write_carmen
 
     epoch = EPOCH["carmen"]
     names = []
@@ -98,7 +99,7 @@ def _forward_twist(odom: Odometry) -> Odometry:
 
 
 def write_mrclam_files(result: SimulationResult, folder: Path) -> list[str]:
-    from ..mrclam import write_mrclam
+    from ..mrclam_writer import write_mrclam
 
     ds = result.to_dataset()
     clash = sorted(

@@ -54,8 +54,8 @@ from typing import NoReturn
 import yaml
 
 from mrslam.core.streams import robot_names, robot_number
+from mrslam.records.errors import ConfigError, MissingFileError
 
-from ..errors import ConfigError, MissingFileError
 from .routes import MotionLimits, Route, Waypoint
 from .sensors import (
     DetectorConfig,
@@ -64,8 +64,9 @@ from .sensors import (
     MocapConfig,
     OdometryConfig,
 )
+from .tours import tour
 from .world import World, WorldError, build_world
-from .worldgen import Roadmap, WorldGenError, from_spec, tour
+from .worldgen import Roadmap, WorldGenError, from_spec
 
 SENSOR_TYPES = {
     "odometry": OdometryConfig,

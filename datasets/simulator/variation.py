@@ -19,7 +19,8 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-from ..errors import ConfigError
+from mrslam.records.errors import ConfigError
+
 from .scenario import Scenario
 
 

@@ -6,8 +6,8 @@ same families, self-similar on purpose, for the map-merge benchmark.
 `generate_world(kind, seed, **params)` returns the world as the same plain
 mapping a world.yaml holds (`world.build_world` reads it) and a roadmap: nodes
 in free space, at least a robot radius from anything solid, and the edges
-a robot can drive along between them. `tour` turns the roadmap into a
-route that explores it.
+a robot can drive along between them. `tours.tour` turns the roadmap into
+a route that explores it.
 
     office     corridors (horizontal, joined at both ends by vertical
                ones) with rooms on both sides, one door each, some desks
@@ -650,55 +650,3 @@ def from_spec(spec: Mapping[str, Any]) -> GeneratedWorld:
     if "seed" not in spec:
         raise WorldGenError("world.seed: missing (a generated world needs one)")
     return generate_world(kind, spec.pop("seed"), **spec)
-
-
-def tour(roadmap: Roadmap, length: float, seed: int, start: int | None = None) -> list[tuple[float, float]]:
-    """Roadmap nodes a robot visits on a walk of about `length` metres that
-    explores: from `start` (drawn with `seed` if None), each step along an
-    edge it has not driven yet where there is one (drawn with `seed`), else
-    towards the nearest node with such an edge; never straight back unless
-    at a dead end."""
-    if len(roadmap.nodes) < 2 or not roadmap.edges:
-        raise WorldGenError("tour: the world's roadmap has no edges")
-    rng = np.random.default_rng(np.random.SeedSequence([seed, 77]))
-    here = int(rng.integers(len(roadmap.nodes))) if start is None else int(start)
-    nbrs = {i: roadmap.neighbours(i) for i in range(len(roadmap.nodes))}
-    driven: set[tuple[int, int]] = set()
-    out, prev, total = [here], None, 0.0
-    while total < length:
-        fresh = [j for j in nbrs[here] if (min(here, j), max(here, j)) not in driven]
-        if fresh:
-            nxt = int(rng.choice(fresh))
-        else:
-            hop = _towards_fresh(here, nbrs, driven)
-            if hop is None:  # everything driven: wander on
-                driven.clear()
-                choices = [j for j in nbrs[here] if j != prev] or nbrs[here]
-                nxt = int(rng.choice(choices))
-            else:
-                nxt = hop
-        driven.add((min(here, nxt), max(here, nxt)))
-        total += float(np.hypot(*(roadmap.nodes[nxt] - roadmap.nodes[here])))
-        prev, here = here, nxt
-        out.append(here)
-    return [(float(x), float(y)) for x, y in roadmap.nodes[out]]
-
-
-def _towards_fresh(here: int, nbrs: dict[int, list[int]], driven: set) -> int | None:
-    """First hop of a shortest (in hops) path to a node with an undriven edge."""
-    seen: dict[int, int] = {here: here}  # the node each was reached from
-    frontier = [here]
-    while frontier:
-        nxt_frontier = []
-        for i in frontier:
-            for j in nbrs[i]:
-                if j in seen:
-                    continue
-                seen[j] = i
-                if any((min(j, k), max(j, k)) not in driven for k in nbrs[j]):
-                    while seen[j] != here:
-                        j = seen[j]
-                    return j
-                nxt_frontier.append(j)
-        frontier = nxt_frontier
-    return None

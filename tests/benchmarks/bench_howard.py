@@ -111,8 +111,8 @@ def run_one(mcap: Path, variant: str, seed: int) -> dict:
     from mrslam.algorithms.interface import without_ground_truth
     from mrslam.datasets.ground_truth import true_start_pose
     from mrslam.datasets.mcap_io import read_dataset
+    from mrslam.evaluation.trajectory_metrics import ape_per_robot, ape_team, associate, merge_errors
     from mrslam.pipelines.run_stage import oracle_inputs
-    from mrslam.reports.trajectory_metrics import ape_per_robot, ape_team, associate, merge_errors
 
     ds = read_dataset(mcap)
     params = dict(VARIANTS[variant])

@@ -413,8 +413,8 @@ def bench_fused_use(datasets, particles: int, at: float, out, seed: int = 1):
 def bench_runs(datasets, seeds, particles: int, out, extra: dict | None = None):
     from mrslam.algorithms import hybrid_method
     from mrslam.datasets.ground_truth import true_start_pose
-    from mrslam.reports import map_metrics as mm
-    from mrslam.reports import trajectory_metrics as tm
+    from mrslam.evaluation import map_metrics as mm
+    from mrslam.evaluation import trajectory_metrics as tm
 
     with tempfile.TemporaryDirectory() as tmp:
         for name in datasets:

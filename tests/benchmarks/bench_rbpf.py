@@ -137,7 +137,8 @@ def warm_up(laser) -> None:
 
 
 def write_noisy_log(path: Path, fl, odom: np.ndarray, params: dict, source: str, seed: int) -> None:
-    from mrslam.datasets.carmen import CarmenLaser, CarmenOdometry, write_carmen
+    from mrslam.datasets.carmen import CarmenLaser, CarmenOdometry
+    from mrslam.datasets.carmen_writer import write_carmen
 
     t = np.array(fl.t, dtype=float)
     for k in range(1, len(t)):  # CARMEN wants strictly increasing times

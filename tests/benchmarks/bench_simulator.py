@@ -23,7 +23,7 @@ import numpy as np
 from mrslam.datasets.simulator import dataset_scenario, generate, simulate
 from mrslam.datasets.simulator.raycast import cast_scans, warm_up
 
-DATASETS = Path(__file__).resolve().parents[2] / "datasets"
+DATASETS = Path(__file__).resolve().parents[2] / "datasets" / "entries"
 SCENARIOS = ["vicon_lab", "ap_hill", "landmark_field"]
 
 

@@ -46,8 +46,8 @@ from mrslam.datasets import registry
 from mrslam.datasets.convert import build
 from mrslam.datasets.detections import interpolate_poses
 from mrslam.datasets.ground_truth import true_start_pose
-from mrslam.reports import map_metrics as mm
-from mrslam.reports import trajectory_metrics as tm
+from mrslam.evaluation import map_metrics as mm
+from mrslam.evaluation import trajectory_metrics as tm
 
 REPO = Path(__file__).resolve().parents[2]
 REFERENCE_SD = np.array([0.002, 0.002, np.radians(0.2)])

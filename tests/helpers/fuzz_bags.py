@@ -13,14 +13,8 @@ from hypothesis import strategies as st
 from rosbags.rosbag1 import Writer
 
 from mrslam.core.streams import Dataset, Odometry, Poses, RobotStreams, Scans
-from mrslam.datasets.rosbag_vicon import (
-    LANDMARK_OBS,
-    LASER_SCAN,
-    ODOMETRY,
-    ROBOT_DETECTION,
-    ros1_typestore,
-    write_rosbag_vicon,
-)
+from mrslam.datasets.rosbag_vicon import LANDMARK_OBS, LASER_SCAN, ODOMETRY, ROBOT_DETECTION, ros1_typestore
+from mrslam.datasets.rosbag_vicon_writer import write_rosbag_vicon
 
 EPOCH = 1_500_000_000.0
 BAG_NS = 10**18  # record times: increasing from here, whatever the header stamps say

@@ -1,7 +1,7 @@
 """The record of one run, and of its evaluation: writers and readers.
 
 A run folder (`results/runs/<dataset>/<method>/seed<k>/`) holds, besides the
-estimate MCAP (`mcap_io.write_trajectories`):
+estimate MCAP (`estimates.write_trajectories`):
 
 - `maps.npz`: the method's maps, arrays
   `grid` (int8 rows x cols: 1 occupied, 0 free, -1 unknown),
