@@ -48,7 +48,6 @@ problem raises FormatError naming the file and the place.
 
 from __future__ import annotations
 
-import json
 import re
 from collections import defaultdict
 from dataclasses import dataclass
@@ -435,8 +434,3 @@ def _grid_map(msg) -> GridMap | None:
     data = np.asarray(msg.data, dtype=np.int8).reshape(info.height, info.width)
     occ = np.where(data >= 50, 1, np.where(data < 0, -1, 0)).astype(np.int8)
     return GridMap(occupancy=occ, origin=(info.origin.position.x, info.origin.position.y), resolution=info.resolution)
-
-
-def metadata_json(value) -> str:
-    """Metadata values are strings; structured ones are stored as sorted JSON."""
-    return json.dumps(value, sort_keys=True, separators=(",", ":"))

@@ -6,6 +6,7 @@ every writer and reader shares (README, "Canonical MCAP")."""
 from __future__ import annotations
 
 import functools
+import json
 import math
 from pathlib import Path
 
@@ -75,3 +76,8 @@ def yaw_to_quat(theta: float) -> tuple[float, float, float, float]:
 def quat_to_yaw(x, y, z, w):
     """Yaw of quaternions (scalars or arrays)."""
     return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def metadata_json(value) -> str:
+    """Metadata values are strings; structured ones are stored as sorted JSON."""
+    return json.dumps(value, sort_keys=True, separators=(",", ":"))

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from mrslam.core.se2 import between
-from mrslam.datasets import mcap_io, registry
-from mrslam.datasets.convert import ENTRY_CHECKS, build, convert
+from mrslam.datasets import formats, mcap_io, registry
+from mrslam.datasets.convert import build, convert
 from mrslam.records.errors import ChecksumError, ConfigError, FormatError, MissingFileError
 
 BIN = Path(sys.executable).parent
@@ -117,7 +117,7 @@ def test_missing_input_names_the_file(tmp_path):
 def test_every_shipped_entry_passes_its_format_check():
     for name in registry.list_datasets():
         entry = registry.load_entry(name)
-        ENTRY_CHECKS[entry.format](entry)
+        formats.find(entry.format).check_entry(entry)
 
 
 def test_robot_count_that_the_split_cannot_produce_names_dataset_yaml(tmp_path):
@@ -148,7 +148,7 @@ def test_simulated_dataset_with_an_empty_odometry_file_names_it(landmark_field_r
 
 
 def test_the_maximum_range_comes_from_the_protocol_the_param_a_marker_or_the_default():
-    from mrslam.datasets.convert import _carmen_range_max
+    from mrslam.datasets.formats.carmen import _carmen_range_max
 
     rng = np.random.default_rng(0)
     walls = rng.uniform(0.5, 20.0, size=(200, 181)).round(2)

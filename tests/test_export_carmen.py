@@ -12,7 +12,7 @@ import pytest
 
 from mrslam.core.se2 import between, wrap
 from mrslam.core.streams import Dataset, Odometry, Scans
-from mrslam.datasets import mcap_io, registry
+from mrslam.datasets import formats, mcap_io, registry
 from mrslam.datasets.carmen import read_carmen
 from mrslam.datasets.carmen_export import (
     read_carmen_logs,
@@ -20,7 +20,7 @@ from mrslam.datasets.carmen_export import (
     write_carmen_logs,
     write_tum_ground_truth,
 )
-from mrslam.datasets.convert import ADAPTERS, build
+from mrslam.datasets.convert import build
 from mrslam.records.errors import DataError
 
 from helpers import toy_dataset
@@ -104,7 +104,7 @@ def test_the_repositorys_carmen_conversion_reads_the_export(tmp_path):
     entry = registry.DatasetEntry(
         name="toy", folder=tmp_path, format="carmen", description="", citation="", robots=2, files=()
     )
-    robots, meta, _ = ADAPTERS["carmen"](entry, paths, "strict")
+    robots, meta, _ = formats.find("carmen").read(entry, paths, "strict")
     t0 = min(min(rs.odom.t[0], rs.scans.t[0]) for rs in ds.robots.values())
     for r in ds.robot_names():
         a, b = ds.robots[r], robots[r]

@@ -1,7 +1,9 @@
 """The packages form layers and no modules import each other in a circle
 (README, "Layout"). Every import statement counts, also those inside
 functions or under `if TYPE_CHECKING:`, since an import moved into a
-function hides a circle without removing it."""
+function hides a circle without removing it; so does a call of
+importlib.import_module with a literal name (the format declarations,
+`datasets/formats/__init__.py`)."""
 
 from __future__ import annotations
 
@@ -53,6 +55,14 @@ def imports_of(name: str, path: Path, known: set[str]) -> set[str]:
                 source = node.module or ""
             # `from pkg import mod` imports the module pkg.mod, else a name of pkg
             targets = [f"{source}.{a.name}" if f"{source}.{a.name}" in known else source for a in node.names]
+        elif (
+            isinstance(node, ast.Call)
+            and getattr(node.func, "attr", getattr(node.func, "id", None)) == "import_module"
+            and node.args
+            and isinstance(node.args[0], ast.Constant)
+            and isinstance(node.args[0].value, str)
+        ):
+            targets = [node.args[0].value]
         else:
             continue
         out |= {t for t in targets if t in known and t != name}
@@ -110,12 +120,15 @@ def test_the_walk_finds_imports_of_every_kind(tmp_path):
     (tmp_path / "core" / "a.py").write_text("from . import b\n")
     (tmp_path / "core" / "b.py").write_text("def f():\n    from .c import x\n")
     (tmp_path / "core" / "c.py").write_text("import mrslam.core.a\nx = 1\n")
+    (tmp_path / "core" / "d.py").write_text("from importlib import import_module\nM = import_module('mrslam.core.e')\n")
+    (tmp_path / "core" / "e.py").write_text("def f():\n    import mrslam.core.d\n")
     for package in PACKAGES[1:]:
         (tmp_path / package).mkdir()
     graph = import_graph(tmp_path)
     assert graph["mrslam.core.a"] == {"mrslam.core.b"}
     assert graph["mrslam.core.b"] == {"mrslam.core.c"}
-    assert cycles(graph) == [["mrslam.core.a", "mrslam.core.b", "mrslam.core.c"]]
+    assert graph["mrslam.core.d"] == {"mrslam.core.e"}
+    assert cycles(graph) == [["mrslam.core.a", "mrslam.core.b", "mrslam.core.c"], ["mrslam.core.d", "mrslam.core.e"]]
 
 
 def test_no_module_imports_itself_through_others():

@@ -4,17 +4,18 @@ tiny scenario."""
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 import yaml
 
+from mrslam.datasets import formats
 from mrslam.datasets.carmen import read_carmen
 from mrslam.datasets.mrclam import read_mrclam
 from mrslam.datasets.rosbag_vicon import read_rosbag_vicon
 from mrslam.datasets.simulator import build_scenario, build_world, generate, simulate
-from mrslam.datasets.simulator import export as export_mod
 from mrslam.records.errors import ConfigError
 
 from helpers.tiny_scenario import SCENARIO, WORLD
@@ -201,7 +202,8 @@ def test_failed_generation_leaves_no_partial_output(tmp_path, monkeypatch):
         (dest / "robot1.log").write_text("partial")
         raise RuntimeError("disk full")
 
-    monkeypatch.setitem(export_mod.WRITERS, "carmen", half_then_fail)
+    carmen = dataclasses.replace(formats.find("carmen"), write_simulation=half_then_fail)
+    monkeypatch.setattr(formats, "FORMATS", tuple(carmen if f.name == "carmen" else f for f in formats.FORMATS))
     with pytest.raises(RuntimeError, match="disk full"):
         generate(folder, out, seed=9)
     assert read_bytes(out) == before

@@ -10,7 +10,8 @@ properties:
     pattern: "^[a-z][a-z0-9_]{0,39}$"
     description: registry name; also the folder name and the MCAP file stem
   format:
-    enum: [carmen, mrclam, dpslam, rosbag_vicon]
+    # one of the declared formats (datasets/formats/): filled in from FORMATS
+    enum: []
   description: {type: string}
   citation:
     type: string
@@ -53,63 +54,10 @@ properties:
         sha256: {type: string, pattern: "^[0-9a-f]{64}$"}
         url: {type: string, pattern: "^https?://"}
   protocol:
+    # the keys every format reads; each format declaration adds its own
+    # (datasets/formats/<format>.py, PROTOCOL)
     type: object
     additionalProperties: false
     properties:
-      time_rate_hz:
-        type: number
-        exclusiveMinimum: 0
-        description: dpslam only; the rate at which timestamps are synthesised
       on_error:
         enum: [strict, skip]
-      scan_times:
-        enum: [log, repair, synthesize]
-        description: >-
-          carmen splits: use the logged scan times as they are (an error if
-          they do not increase), repair the ones that do not increase by
-          interpolating between neighbours, or synthesise them at
-          scan_rate_hz (for logs whose stamps are unusable)
-      scan_rate_hz:
-        type: number
-        exclusiveMinimum: 0
-      laser:
-        type: object
-        additionalProperties: false
-        properties:
-          angle_min_deg: {type: number}
-          fov_deg: {type: number, exclusiveMinimum: 0, maximum: 360}
-          range_max: {type: number, exclusiveMinimum: 0}
-      split:
-        type: object
-        additionalProperties: false
-        required: [segments]
-        properties:
-          segments: {type: integer, minimum: 2, maximum: 16}
-          boundaries:
-            type: array
-            items: {type: number, minimum: 0, maximum: 1}
-          concurrent: {type: boolean}
-      odometry:
-        type: object
-        additionalProperties: false
-        properties:
-          source: {enum: [recorded, simulated]}
-          noise:
-            type: object
-            additionalProperties: false
-            properties:
-              a1: {type: number, minimum: 0}
-              a2: {type: number, minimum: 0}
-              a3: {type: number, minimum: 0}
-              a4: {type: number, minimum: 0}
-              min_trans: {type: number, minimum: 0}
-      detections:
-        type: object
-        additionalProperties: false
-        properties:
-          enabled: {type: boolean}
-          max_range: {type: number, exclusiveMinimum: 0}
-          range_sigma: {type: number, minimum: 0}
-          bearing_sigma: {type: number, minimum: 0}
-          heading_sigma: {type: number, minimum: 0}
-          clearance: {type: number, minimum: 0}
