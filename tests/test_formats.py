@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import yaml
 
 from mrslam.datasets import formats, registry
 from mrslam.datasets.convert import convert
@@ -17,7 +16,7 @@ from mrslam.datasets.simulator import generate
 from mrslam.records.errors import ConfigError
 
 from helpers import toy_format
-from helpers.tiny_scenario import SCENARIO, WORLD
+from helpers.tiny_scenario import scenario_folder
 
 # the dataset.yaml schema as it was written by hand before the declarations
 PROTOCOL_KEYS = ["on_error", "scan_times", "scan_rate_hz", "laser", "split", "odometry", "detections", "time_rate_hz"]
@@ -40,24 +39,7 @@ def test_a_protocol_key_declared_by_two_formats_is_refused(monkeypatch):
 
 
 def toy_folder(tmp_path, files=("robot1.toy", "robot2.toy"), protocol=None):
-    folder = tmp_path / "toy_site"
-    folder.mkdir(parents=True)
-    (folder / "world.yaml").write_text(yaml.safe_dump(WORLD))
-    (folder / "scenario.yaml").write_text(yaml.safe_dump(SCENARIO))
-    desc = {
-        "name": "toy_site",
-        "format": "toy",
-        "description": "the tiny scenario in the toy format",
-        "citation": "tiny test scenario",
-        "robots": 2,
-        "simulate": "scenario.yaml",
-        "seed": 3,
-        "files": [{"path": p} for p in files],
-    }
-    if protocol is not None:
-        desc["protocol"] = protocol
-    (folder / "dataset.yaml").write_text(yaml.safe_dump(desc))
-    return folder
+    return scenario_folder(tmp_path / "toy_site", "toy", files, name="toy_site", protocol=protocol)
 
 
 def test_a_format_not_declared_is_refused_by_the_schema(tmp_path):

@@ -33,29 +33,37 @@ SCENARIO = {
 }
 
 
-def tiny_mcap(tmp) -> object:
-    """The tiny scenario simulated as ROS bags + Vicon CSV under `tmp` and
-    converted: the path of its canonical MCAP."""
+def scenario_folder(folder, fmt: str, files, name: str = "tiny", protocol: dict | None = None):
+    """`folder` made a simulated dataset of the tiny scenario in format
+    `fmt`, its dataset.yaml listing `files` (and `protocol` if given)."""
     import yaml
 
-    from mrslam.datasets import registry
-    from mrslam.datasets.convert import convert
-    from mrslam.datasets.simulator import generate
-
-    folder = tmp / "tiny"
-    folder.mkdir()
+    folder.mkdir(parents=True)
     (folder / "world.yaml").write_text(yaml.safe_dump(WORLD))
     (folder / "scenario.yaml").write_text(yaml.safe_dump(SCENARIO))
     desc = {
-        "name": "tiny",
-        "format": "rosbag_vicon",
+        "name": name,
+        "format": fmt,
         "description": "tiny",
         "citation": "tiny test scenario",
         "robots": 2,
         "simulate": "scenario.yaml",
         "seed": 3,
-        "files": [{"path": p} for p in ("robot1.bag", "robot2.bag", "vicon.csv")],
+        "files": [{"path": p} for p in files],
     }
+    if protocol is not None:
+        desc["protocol"] = protocol
     (folder / "dataset.yaml").write_text(yaml.safe_dump(desc))
+    return folder
+
+
+def tiny_mcap(tmp) -> object:
+    """The tiny scenario simulated as ROS bags + Vicon CSV under `tmp` and
+    converted: the path of its canonical MCAP."""
+    from mrslam.datasets import registry
+    from mrslam.datasets.convert import convert
+    from mrslam.datasets.simulator import generate
+
+    folder = scenario_folder(tmp / "tiny", "rosbag_vicon", ("robot1.bag", "robot2.bag", "vicon.csv"))
     generate(folder, tmp / "raw")
     return convert(registry.parse_entry(folder / "dataset.yaml"), None, tmp / "tiny.mcap", raw_dir=tmp / "raw")
