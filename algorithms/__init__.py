@@ -1,5 +1,6 @@
 """The methods and their algorithms, as pure code: every module takes typed
 streams and parameters and returns results, with no file I/O (README,
-"Methods"). A method is a module `<name>_method.py` with `run()` and
-`parse_params()`; the packages under it (`rbpf`, `hybrid`, `map_merging`,
-`howard`, `ukf`, `posegraph`) hold the algorithms."""
+"Methods"). Each package is an engine (`rbpf`, `hybrid`, `map_merging`,
+`howard`, `ukf`, `posegraph`, `odometry`); a package that is a method
+holds its adapter `method.py`, which declares it (`interface.py`,
+`MethodDeclaration`), and `registry.py` lists the declarations."""

@@ -1,21 +1,27 @@
-"""What every method receives and returns.
+"""What every method declares, receives and returns.
 
-A method is a module under `algorithms/` with a function
+A method is an adapter module `algorithms/<package>/method.py` that
+declares `METHOD`, a `MethodDeclaration`: its name (what a catalogue
+entry's `module:` names), a strict `parse_params` and
 
     run(dataset: Dataset, params: dict, seed: int) -> MethodResult
 
-It gets the typed per-robot streams (never a file), must not look at
+`run` gets the typed per-robot streams (never a file), must not look at
 `ground_truth` unless it declares itself oracle-initialised (and then only
 for the initial poses), and returns per-robot trajectories in one frame of
 its choosing, its maps or landmarks where it has them, and named, timed
-phases. It does no file I/O.
+phases. It does no file I/O. The adapters are listed in
+`algorithms.registry.METHODS`; only the registry imports them, so an
+engine never depends on a method built on it.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -65,6 +71,25 @@ class MethodResult:
     deferred: dict[str, str] = field(default_factory=dict)  # `PhaseTimer.deferred`
     labels: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class MethodDeclaration:
+    """One method the catalogue can name (`module: <name>`).
+
+    `parse_params` builds the typed parameters from a catalogue entry's
+    `params` with the shared strict loader (`algorithms.params`), raising
+    ParamError naming the key; `run` runs the method (`params` are the
+    entry's, resolved for the dataset, plus the oracle inputs); `requires`
+    names the streams every robot must have ("scan", "landmarks");
+    `oracle_inputs` what the runner passes when the params say
+    `init: oracle` ("initial_poses", the true start poses)."""
+
+    name: str
+    parse_params: Callable[[Mapping[str, Any] | None], Any]
+    run: Callable[[Dataset, dict, int], MethodResult]
+    requires: tuple[str, ...] = ()
+    oracle_inputs: tuple[str, ...] = ()
 
 
 class PhaseTimer:

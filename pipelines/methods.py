@@ -1,7 +1,8 @@
-"""The configuration's methods: which module each names, and its params
-checked against the module's declaration before any job runs.
+"""The configuration's methods: which declared method each names
+(`algorithms.registry`), and its params checked against that declaration
+before any job runs.
 
-Every method module declares `parse_params(params)`, which builds its typed
+Every method declares `parse_params(params)`, which builds its typed
 parameters with the shared strict loader (`algorithms.params`); the runner
 resolves the `per_dataset` overrides of every method the same way
 (`algorithms.params.for_dataset`). A typo, a wrong type or an out-of-range
@@ -11,14 +12,14 @@ key, instead of inside a job hours later.
 
 from __future__ import annotations
 
-import importlib
 import string
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
+from mrslam.algorithms import registry
+from mrslam.algorithms.interface import MethodDeclaration
 from mrslam.algorithms.params import PER_DATASET, ParamError, for_dataset, join, settings
 from mrslam.datasets import external_results
 from mrslam.records.errors import ConfigError
@@ -104,8 +105,9 @@ def external_spec(name: str, cfg: Mapping[str, Any]) -> ExternalSpec:
     )
 
 
-def load_method(name: str, cfg: Mapping[str, Any]) -> ModuleType:
-    """The module of method `name`'s configuration entry."""
+def load_method(name: str, cfg: Mapping[str, Any]) -> MethodDeclaration:
+    """The declaration of method `name`'s configuration entry
+    (`algorithms.registry`)."""
     if not isinstance(cfg, Mapping):
         raise ConfigError(None, f"key 'methods.{name}': must be a mapping with 'module' and 'params'")
     unknown = sorted(set(cfg) - set(ENTRY_KEYS))
@@ -114,19 +116,17 @@ def load_method(name: str, cfg: Mapping[str, Any]) -> ModuleType:
             None, f"key 'methods.{name}.{unknown[0]}': unknown (a method entry has {' and '.join(ENTRY_KEYS)})"
         )
     module = cfg.get("module", "")
-    if not isinstance(module, str) or not module.replace("_", "").isalnum():
-        raise ConfigError(None, f"key 'methods.{name}.module': {module!r} is not a module name")
-    try:
-        mod = importlib.import_module(f"mrslam.algorithms.{module}")
-    except ModuleNotFoundError as exc:
-        raise ConfigError(None, f"key 'methods.{name}.module': no module mrslam.algorithms.{module} ({exc})") from None
-    if not callable(getattr(mod, "parse_params", None)) or not callable(getattr(mod, "run", None)):
+    declared = registry.find(module) if isinstance(module, str) else None
+    if declared is None:
+        hint = ""
+        if isinstance(module, str) and registry.find(module.removesuffix("_method")) is not None:
+            hint = f"; the adapters moved into their packages, say {module.removesuffix('_method')!r}"
         raise ConfigError(
             None,
-            f"key 'methods.{name}.module': mrslam.algorithms.{module} declares no "
-            "run(dataset, params, seed) and parse_params(params)",
+            f"key 'methods.{name}.module': {module!r} is not a declared method "
+            f"(declared: {', '.join(registry.names())}; algorithms/registry.py){hint}",
         )
-    return mod
+    return declared
 
 
 def dataset_params(cfg: Mapping[str, Any], dataset: str | None) -> dict[str, Any]:
@@ -138,14 +138,14 @@ def dataset_params(cfg: Mapping[str, Any], dataset: str | None) -> dict[str, Any
 def parse(name: str, cfg: Mapping[str, Any], dataset: str | None = None, where: str | None = None):
     """Method `name`'s typed parameters on `dataset` (ConfigError naming the
     key, and `where` the configuration came from, on any problem)."""
-    module = load_method(name, cfg)
+    declared = load_method(name, cfg)
     prefix = f"methods.{name}.params"
     try:
         shared = settings(cfg.get("params"))
         per = shared.get(PER_DATASET) or {}
         params = dataset_params(cfg, dataset)
         try:
-            return module.parse_params(params)
+            return declared.parse_params(params)
         except ParamError as exc:
             override = per.get(dataset) if isinstance(per, Mapping) and dataset is not None else None
             top = exc.key.split(".")[0].split("[")[0]

@@ -7,25 +7,26 @@
 # each makes only the overrides it declares, and that every entry here is
 # run by one of them.
 #
-# An entry is a module under algorithms/ with its `params` (which reach the
-# module's run(); the runner adds the oracle inputs the module declares,
-# and resolves `per_dataset` overrides), or an outside system's results
+# An entry is a declared method (`module:`, one of algorithms/registry.py's
+# METHODS) with its `params` (which reach the method's run(); the runner
+# adds the oracle inputs the method declares, and resolves `per_dataset`
+# overrides), or an outside system's results
 # (`external`, pipelines/methods.py; README, "Evaluating your own SLAM
 # system").
 methods:
   # Dead reckoning: the team frame from the true initial relative poses
   # (oracle-initialised), and each robot in its own frame.
   odometry:
-    module: odometry_method
+    module: odometry
     params: {init: oracle}
   odometry_local:
-    module: odometry_method
+    module: odometry
     params: {init: none}
   # Dong, Lee, Han: multi-robot UKF SLAM, and its EKF twin (same models).
   # The noise settings per dataset were calibrated once against each
   # dataset's ground truth (results are flat across a sweep around them).
   ukf:
-    module: ukf_method
+    module: ukf
     params: &ukf_params
       init: oracle
       association: known
@@ -36,42 +37,45 @@ methods:
         landmark_field: {trans_var_rate: 1.0e-6, trans_var_dist: 1.0e-4, rot_var_rate: 1.0e-6, rot_var_dist: 1.0e-4,
                          rot_var_turn: 1.0e-4, range_sd: 0.05, bearing_sd: 0.035}
   ukf_unknown:
-    module: ukf_method
+    module: ukf
     params:
       <<: *ukf_params
       init: encounter
   ekf:
-    module: ekf_method
-    params: *ukf_params
-  ekf_unknown:
-    module: ekf_method
+    module: ukf
     params:
       <<: *ukf_params
+      filter: ekf
+  ekf_unknown:
+    module: ukf
+    params:
+      <<: *ukf_params
+      filter: ekf
       init: encounter
   # Grid RBPF engine alone (each robot in its own frame), the hybrid method
   # of Saeedi et al. and its baseline, Howard 2006, on the same engine with
   # the same particle count (see README, "Fairness").
   rbpf:
-    module: rbpf_method
+    module: rbpf
     params: {particles: 30}
   hybrid:
-    module: hybrid_method
+    module: hybrid
     params: {particles: 30}
   # The hybrid as the seed's Algorithm 3 prints it: it merges at the first
   # successful relativePose. The hybrid's claims are measured on both; `hybrid` waits for
   # a later attempt that agrees (README, "Merge safeguard").
   hybrid_literal:
-    module: hybrid_method
+    module: hybrid
     params: {particles: 30, merge_confirmations: 0}
   howard:
-    module: howard_method
+    module: howard
     params: {particles: 30, init: encounter}
   howard_known:
-    module: howard_method
+    module: howard
     params: {particles: 30, init: oracle}
   # GTSAM smoothing reference: the "best achievable" line of the report.
   posegraph:
-    module: posegraph_method
+    module: posegraph
     params: {solver: batch}
   # Particle-count variants of the methods that take `particles` (rbpf,
   # hybrid, howard) for the full matrix (pipelines/config.full.yaml): one
@@ -82,22 +86,22 @@ methods:
   # (howard_known_p10 / _p100 too, if Howard with known poses should be
   # swept as well).
   rbpf_p10:
-    module: rbpf_method
+    module: rbpf
     params: {particles: 10}
   rbpf_p100:
-    module: rbpf_method
+    module: rbpf
     params: {particles: 100}
   hybrid_p10:
-    module: hybrid_method
+    module: hybrid
     params: {particles: 10}
   hybrid_p100:
-    module: hybrid_method
+    module: hybrid
     params: {particles: 100}
   howard_p10:
-    module: howard_method
+    module: howard
     params: {particles: 10, init: encounter}
   howard_p100:
-    module: howard_method
+    module: howard
     params: {particles: 100, init: encounter}
   # The worked example of external methods (README, "Evaluating your own
   # SLAM system"), run by the CI configuration: the runs of rbpf and

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from mrslam.algorithms.compile_clock import compile_seconds
-from mrslam.algorithms.interface import MethodInputError, MethodResult, without_ground_truth
+from mrslam.algorithms.interface import MethodDeclaration, MethodInputError, MethodResult, without_ground_truth
 from mrslam.core.streams import Dataset
 from mrslam.datasets.ground_truth import true_start_pose
 from mrslam.datasets.mcap_io import read_dataset
@@ -26,18 +26,18 @@ from mrslam.records.errors import FormatError
 STREAMS = {"scan": "scans", "landmarks": "landmarks", "robot_detections": "detections"}
 
 
-def _wants_initial_poses(module, params) -> bool:
+def _wants_initial_poses(method: MethodDeclaration, params) -> bool:
     """`params`: the method's typed parameters (`parse_params`)."""
-    return "initial_poses" in getattr(module, "ORACLE_INPUTS", ()) and getattr(params, "init", None) == "oracle"
+    return "initial_poses" in method.oracle_inputs and getattr(params, "init", None) == "oracle"
 
 
-def applicability(module, ds: Dataset, params) -> str | None:
+def applicability(method: MethodDeclaration, ds: Dataset, params) -> str | None:
     """Why the method cannot run on `ds`, or None."""
-    if _wants_initial_poses(module, params):
+    if _wants_initial_poses(method, params):
         lacking = [r for r, rs in ds.robots.items() if rs.ground_truth is None]
         if lacking:
             return f"oracle initial poses need ground truth, which {', '.join(lacking)} of {ds.name} lack"
-    for stream in getattr(module, "REQUIRES", ()):
+    for stream in method.requires:
         attr = STREAMS[stream]
         lacking = [r for r, rs in ds.robots.items() if getattr(rs, attr) is None]
         if lacking:
@@ -45,8 +45,8 @@ def applicability(module, ds: Dataset, params) -> str | None:
     return None
 
 
-def oracle_inputs(module, ds: Dataset, params) -> dict:
-    if _wants_initial_poses(module, params):
+def oracle_inputs(method: MethodDeclaration, ds: Dataset, params) -> dict:
+    if _wants_initial_poses(method, params):
         return {"initial_poses": {r: true_start_pose(rs) for r, rs in ds.robots.items()}}
     return {}
 
@@ -92,19 +92,19 @@ def run(mcap: Path, method: str, cfg: dict, seed: int, out_dir: Path, dataset: D
     ds = read_dataset(mcap) if dataset is None else dataset
     if is_external(cfg):
         return import_stage.import_run(ds, method, cfg, seed, out_dir)
-    module = load_method(method, cfg)
+    declared = load_method(method, cfg)
     typed = parse(method, cfg, ds.name, where="--method-config")
     run_outputs.start(out_dir)
-    reason = applicability(module, ds, typed)
+    reason = applicability(declared, ds, typed)
     if reason is not None:
         info = run_outputs.write_not_applicable(out_dir, ds, method, seed, reason)
     else:
-        params = dataset_params(cfg, ds.name) | oracle_inputs(module, ds, typed)
+        params = dataset_params(cfg, ds.name) | oracle_inputs(declared, ds, typed)
         hidden = without_ground_truth(ds)
         rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
         t0, p0, c0 = time.perf_counter(), time.process_time(), compile_seconds()
         try:
-            result = module.run(hidden, params, seed)
+            result = declared.run(hidden, params, seed)
         except MethodInputError as exc:
             raise FormatError(mcap, f"{method} cannot use this input: {exc}") from None
         jit = compile_seconds() - c0

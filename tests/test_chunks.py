@@ -19,7 +19,7 @@ from mrslam.pipelines import cli
 from mrslam.pipelines.chunk import chunk_label, run_each, seed_chunks
 from mrslam.pipelines.progress import Progress, stage_of
 
-RBPF = json.dumps({"module": "rbpf_method", "params": {"particles": 3}})
+RBPF = json.dumps({"module": "rbpf", "params": {"particles": 3}})
 REPO = Path(__file__).resolve().parents[1]
 TIMING = ("time.", "cpu_time.", "memory.")
 

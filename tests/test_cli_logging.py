@@ -160,7 +160,7 @@ def test_the_command_line_refuses_what_the_workflow_refuses(tmp_path, method, se
     out = _mrslam(
         "run",
         "--method", method,
-        "--method-config", '{"module": "odometry_method", "params": {}}',
+        "--method-config", '{"module": "odometry", "params": {}}',
         "--seed", seed,
         "--mcap", str(tmp_path / "r1.mcap"),
         "--out-dir", str(tmp_path / "out"),

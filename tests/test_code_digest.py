@@ -8,7 +8,6 @@ import re
 import shutil
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
 
 import pytest
@@ -16,18 +15,14 @@ import pytest
 from mrslam.pipelines.code_digest import (
     DATA_FILES,
     ENTRIES_DIR,
-    PACKAGE,
-    PACKAGE_DIRS,
     STAGE_ENTRIES,
-    ImportGraph,
-    _import_statements,
     dataset_digest,
     digest,
-    imported_names,
     stage_digests,
     stage_files,
     stage_modules,
 )
+from mrslam.pipelines.import_graph import PACKAGE, PACKAGE_DIRS, ImportGraph, _import_statements, imported_names
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -56,12 +51,6 @@ def touch(path: Path) -> None:
 
 def rel(files, root: Path) -> set[str]:
     return {f.relative_to(root).as_posix() for f in files}
-
-
-def test_package_dirs_are_those_of_pyproject():
-    setuptools = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]
-    assert setuptools["package-dir"] == PACKAGE_DIRS
-    assert sorted(setuptools["packages"]) == sorted(PACKAGE_DIRS)
 
 
 def test_motion_model_change_reruns_conversion_and_the_runs(pkg):
@@ -204,15 +193,23 @@ def test_fast_scan_finds_what_a_full_parse_finds():
 
 def test_new_method_module_is_in_the_run_digest(pkg):
     before = stage_digests(pkg)
+    registry = pkg / "algorithms" / "registry.py"
+    line = '    import_module("mrslam.algorithms.posegraph.method").METHOD,\n'
+    text = registry.read_text()
+    assert line in text
     write(
         pkg,
         {
-            "algorithms/new_method.py": "from .new_helper import step\n",
-            "algorithms/new_helper.py": "def step():\n    pass\n",
+            "algorithms/toy/__init__.py": "",
+            "algorithms/toy/method.py": "from .helper import step\n",
+            "algorithms/toy/helper.py": "def step():\n    pass\n",
         },
     )
-    assert {"algorithms/new_method.py", "algorithms/new_helper.py"} <= rel(stage_files("run", pkg), pkg)
-    assert changed(before, stage_digests(pkg)) == {"run"}
+    assert changed(before, stage_digests(pkg)) == set()  # not declared: not run, not in the digest
+    registry.write_text(text.replace(line, line + '    import_module("mrslam.algorithms.toy.method").METHOD,\n'))
+    assert {"algorithms/toy/method.py", "algorithms/toy/helper.py"} <= rel(stage_files("run", pkg), pkg)
+    # the worked example of external methods runs methods too
+    assert changed(before, stage_digests(pkg)) == {"run", "external_example"}
 
 
 def test_missing_entry_module_is_an_error_naming_it(pkg):
@@ -242,7 +239,8 @@ def test_stages_of_the_real_package_cover_their_data_and_no_dataset_folder():
     assert "datasets/schema/dataset.schema.yaml" in files["convert"]
     assert any(f.startswith("records/msg/") and f.endswith(".msg") for f in files["convert"])
     assert {"reports/claims.yaml", "evaluation/trajectory_metrics.py", "evaluation/map_metrics.py"} <= files["report"]
-    assert {"algorithms/ukf_method.py", "algorithms/odometry_method.py"} <= files["run"]
+    adapters = {f"algorithms/{m}/method.py" for m in ("odometry", "ukf", "rbpf", "hybrid", "howard", "posegraph")}
+    assert adapters | {"algorithms/registry.py"} <= files["run"]
     folders = tuple(f"{ENTRIES_DIR}/{name}/" for name in datasets_of(PACKAGE))
     for stage, covered in files.items():
         assert not [f for f in covered if f.startswith(folders)], stage
@@ -255,7 +253,13 @@ def test_stage_digests_import_nothing_of_the_package():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     # the package's own import pins NumPy's kernels (numeric_env: standard library only)
-    expected = ["mrslam", "mrslam.pipelines", "mrslam.pipelines.code_digest", "mrslam.pipelines.numeric_env"]
+    expected = [
+        "mrslam",
+        "mrslam.pipelines",
+        "mrslam.pipelines.code_digest",
+        "mrslam.pipelines.import_graph",
+        "mrslam.pipelines.numeric_env",
+    ]
     assert out.strip() == str(expected)
 
 

@@ -97,7 +97,7 @@ def test_a_configuration_may_define_a_method_of_its_own_but_not_one_of_the_catal
     mine = {"external": {"path": "external/mine/{dataset}/seed{seed}", "format": "tum"}}
     cfg, resolved = checked(tmp_path, BASE | {"methods": ["rbpf", {"mine": mine}]})
     assert cfg["methods"] == {"rbpf": CATALOGUE["rbpf"], "mine": mine} and resolved.named == {"rbpf"}
-    line = problem(tmp_path, BASE | {"methods": ["rbpf", {"hybrid": {"module": "hybrid_method"}}]})
+    line = problem(tmp_path, BASE | {"methods": ["rbpf", {"hybrid": {"module": "hybrid"}}]})
     assert line == (
         "error: c.yaml: key 'methods.1.hybrid': 'hybrid' is defined in the catalogue pipelines/methods.yaml; "
         "name it, and override its params under 'method_params.hybrid'"
@@ -107,7 +107,7 @@ def test_a_configuration_may_define_a_method_of_its_own_but_not_one_of_the_catal
 def test_a_mapping_of_entries_is_taken_as_written(tmp_path):
     """The form the workflow sees (and what configurations wrote before the
     catalogue): every method in full, the catalogue not consulted."""
-    own = {"hybrid": {"module": "hybrid_method", "params": {"particles": 5}}}
+    own = {"hybrid": {"module": "hybrid", "params": {"particles": 5}}}
     cfg, resolved = checked(tmp_path, BASE | {"methods": own})
     assert cfg["methods"] == own and resolved.named == set()
 
@@ -136,7 +136,7 @@ def test_a_mapping_of_entries_is_taken_as_written(tmp_path):
             "error: c.yaml: key 'method_params.odometry_tum': 'odometry_tum' is an external method, which has no",
         ),
         (
-            {"methods": [{"mine": {"module": "odometry_method"}}], "method_params": {"mine": {"init": "none"}}},
+            {"methods": [{"mine": {"module": "odometry"}}], "method_params": {"mine": {"init": "none"}}},
             "error: c.yaml: key 'method_params.mine': 'mine' is defined in the configuration, not the catalogue",
         ),
         ({"methods": ["odometry"], "seeds": [0]}, "error: c.yaml: key 'seeds.0': 0 is less than the minimum of 1"),
@@ -161,7 +161,7 @@ def test_a_bad_configuration_is_one_line_naming_the_key(tmp_path, cfg, line):
         ),
         # ... a method of the configuration's own its key under methods, as before the catalogue
         (
-            {"methods": {"hybrid": {"module": "hybrid_method", "params": {"particles": 0}}}},
+            {"methods": {"hybrid": {"module": "hybrid", "params": {"particles": 0}}}},
             "error: c.yaml: key 'methods.hybrid.params.particles': must be >= 1, got 0",
         ),
         # a worked example without the method it is written from: the configuration's
@@ -236,11 +236,11 @@ def test_a_methods_mapping_given_to_config_merges_as_snakemake_merges(tmp_path):
     own configuration file Snakemake reads the file into what --config gave,
     and the methods --config names come first."""
     cfg = BASE | {"methods": ["odometry", "howard"], "method_params": {"howard": {"particles": 5}}}
-    given = {"methods": {"howard": {"params": {"init": "oracle"}}, "mine": {"module": "odometry_method"}}}
+    given = {"methods": {"howard": {"params": {"init": "oracle"}}, "mine": {"module": "odometry"}}}
     got, resolved = checked(tmp_path, cfg, given)
     assert list(got["methods"]) == ["odometry", "howard", "mine"]
-    assert got["methods"]["howard"] == {"module": "howard_method", "params": {"particles": 5, "init": "oracle"}}
-    assert got["methods"]["mine"] == {"module": "odometry_method"}
+    assert got["methods"]["howard"] == {"module": "howard", "params": {"particles": 5, "init": "oracle"}}
+    assert got["methods"]["mine"] == {"module": "odometry"}
     # what --config changed is its own: its problems are named as the workflow's
     assert resolved.named == {"odometry"} and resolved.overridden == {}
     got, _ = checked(tmp_path, cfg, given, given_first=True)
@@ -256,7 +256,7 @@ def test_configuration_files_merge_their_methods_as_snakemake_merges_them(tmp_pa
     cfg = BASE | {"methods": ["howard", "hybrid"], "method_params": {"hybrid": {"particles": 5}}}
     resolved = config_checks.check_config(cfg, Sources((first, second, third)))
     assert list(cfg["methods"]) == ["odometry", "hybrid", "howard"]
-    assert cfg["methods"]["odometry"] == {"module": "odometry_method", "params": {"init": "none"}}
+    assert cfg["methods"]["odometry"] == {"module": "odometry", "params": {"init": "none"}}
     assert cfg["methods"]["hybrid"]["params"] == {"particles": 5}
     assert resolved.named == {"hybrid", "howard"}
 

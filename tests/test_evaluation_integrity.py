@@ -190,7 +190,7 @@ def test_evaluate_refuses_a_run_of_another_realisation(tmp_path):
     two = mcap_io.write_dataset(
         tmp_path / "r2.mcap", dataclasses.replace(ds, metadata=ds.metadata | {"realisation": "2"})
     )
-    cfg = {"module": "odometry_method", "params": {"init": "oracle"}}
+    cfg = {"module": "odometry", "params": {"init": "oracle"}}
     run_stage.run(one, "odometry", cfg, 1, tmp_path / "run")
     assert evaluate_stage.evaluate(one, tmp_path / "run")["realisation"] == 1
     with pytest.raises(

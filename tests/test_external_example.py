@@ -20,11 +20,11 @@ from helpers.tiny_scenario import tiny_mcap
 
 INTERNAL = {
     # a common frame with a map: the slam_toolbox bag's /map and map -> odom
-    "posegraph": {"module": "posegraph_method", "params": {"solver": "batch"}},
-    "odometry": {"module": "odometry_method", "params": {"init": "oracle"}},
+    "posegraph": {"module": "posegraph", "params": {"solver": "batch"}},
+    "odometry": {"module": "odometry", "params": {"init": "oracle"}},
     # each robot in its own frame; the filter's poses at its processed scans only, not at every odometry message
-    "odometry_local": {"module": "odometry_method", "params": {"init": "none"}},
-    "rbpf": {"module": "rbpf_method", "params": {"particles": 10}},
+    "odometry_local": {"module": "odometry", "params": {"init": "none"}},
+    "rbpf": {"module": "rbpf", "params": {"particles": 10}},
 }
 CASES = [
     ("posegraph", "ros2", "common"),

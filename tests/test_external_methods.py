@@ -15,7 +15,7 @@ GOOD = {"external": {"path": "external/x/{dataset}/seed{seed}", "format": "tum",
 
 def test_an_external_entry_gives_its_folder_per_run():
     spec = methods.external_spec("mine", GOOD)
-    assert methods.is_external(GOOD) and not methods.is_external({"module": "odometry_method"})
+    assert methods.is_external(GOOD) and not methods.is_external({"module": "odometry"})
     assert (spec.format, spec.frame, spec.example_of) == ("tum", "common", None)
     assert spec.folder(dataset="csail", seed=3, realisation=3, results="r") == Path("external/x/csail/seed3")
     defaults = methods.external_spec("mine", {"external": {"path": "{results}/y/r{realisation}"}})
@@ -50,7 +50,7 @@ def test_a_bad_external_entry_names_its_key(entry, key, problem):
 
 def test_a_worked_example_must_be_of_an_internal_method_of_the_run():
     example = {"external": {"path": "{results}/e/{dataset}/seed{seed}", "example_of": "odometry"}}
-    internal = {"module": "odometry_method", "params": {"init": "oracle"}}
+    internal = {"module": "odometry", "params": {"init": "oracle"}}
     methods.validate({"odometry": internal, "mine": example}, ["csail"])
     for others in ({}, {"odometry": GOOD}):
         with pytest.raises(ConfigError, match="key 'methods.mine.external.example_of': 'odometry' is not an internal"):

@@ -25,7 +25,7 @@ from mrslam.pipelines import cli, run_outputs, run_stage
 from helpers import toy_dataset
 from helpers.disk import fill, small_disk
 
-METHOD = {"module": "odometry_method", "params": {"init": "oracle"}}
+METHOD = {"module": "odometry", "params": {"init": "oracle"}}
 
 
 @pytest.fixture(scope="module")
@@ -200,9 +200,9 @@ def test_evaluate_refuses_a_run_of_another_dataset(good, tmp_path, capsys):
 @pytest.mark.parametrize(
     "config, reason",
     [
-        ('{"module": "odometry_method"', "not valid JSON"),
-        ('["odometry_method"]', "expected a JSON object"),
-        ('{"module": "odometry_method", "params": [1]}', "key 'params'"),
+        ('{"module": "odometry"', "not valid JSON"),
+        ('["odometry"]', "expected a JSON object"),
+        ('{"module": "odometry", "params": [1]}', "key 'params'"),
     ],
 )
 def test_run_refuses_a_bad_method_config(good, tmp_path, capsys, config, reason):

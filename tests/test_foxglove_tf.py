@@ -34,8 +34,8 @@ from helpers.tiny_scenario import tiny_mcap
 REPO = Path(__file__).resolve().parents[1]
 SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
 
-POSEGRAPH = {"module": "posegraph_method", "params": {"solver": "batch"}}
-ODOMETRY_LOCAL = {"module": "odometry_method", "params": {"init": "none"}}
+POSEGRAPH = {"module": "posegraph", "params": {"solver": "batch"}}
+ODOMETRY_LOCAL = {"module": "odometry", "params": {"init": "none"}}
 PLAIN_ROS2 = get_typestore(Stores.LATEST)
 
 
@@ -205,7 +205,7 @@ def test_a_run_that_could_not_run_gets_an_alignment_file_saying_why(tmp_path):
     ds = toy_dataset()
     ds.robots["robot2"].ground_truth = None  # no true start pose for the oracle initialisation
     mcap = mcap_io.write_dataset(tmp_path / "toy.mcap", ds)
-    run_stage.run(mcap, "odometry", {"module": "odometry_method", "params": {"init": "oracle"}}, 1, tmp_path / "r")
+    run_stage.run(mcap, "odometry", {"module": "odometry", "params": {"init": "oracle"}}, 1, tmp_path / "r")
     evaluate_stage.write(evaluate_stage.evaluate(mcap, tmp_path / "r"), tmp_path / "seed1.json")
     frames, meta = alignment.read_alignment(tmp_path / "seed1.tf.mcap")
     assert frames == {} and meta["reason"] == "run not_applicable" and meta["method"] == "odometry"
@@ -362,7 +362,7 @@ def test_the_evaluate_rule_declares_the_alignment_files(tmp_path):
                 "data_root": None,
                 "datasets": ["landmark_field"],
                 "seeds": [1, 2],
-                "methods": {"odometry": {"module": "odometry_method", "params": {"init": "oracle"}}},
+                "methods": {"odometry": {"module": "odometry", "params": {"init": "oracle"}}},
                 "comparisons": [],
                 "results": str(tmp_path / "r"),
             }

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mrslam.algorithms import howard_method
+from mrslam.algorithms.howard import method as howard_method
 from mrslam.algorithms.howard import (
     ENGINE_DEFAULTS,
     AcausalQueue,

@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from mrslam.algorithms import howard_method
+from mrslam.algorithms.howard import method as howard_method
 from mrslam.algorithms.interface import without_ground_truth
 from mrslam.core.streams import Dataset, Odometry, Poses, RobotDetections, Scans
 from mrslam.datasets import registry

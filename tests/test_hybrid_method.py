@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mrslam.algorithms import hybrid_method
+from mrslam.algorithms.hybrid import method as hybrid_method
 from mrslam.algorithms.interface import MethodResult, without_ground_truth
 from mrslam.algorithms.params import ParamError
 from mrslam.core.se2 import between

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from mrslam.algorithms.hybrid_method import parse_params
+from mrslam.algorithms.hybrid.method import parse_params
 from mrslam.algorithms.map_merging import MergeParams, recheck, relative_pose
 from mrslam.algorithms.map_merging.confirmation import CHI2_3_999, MergeGate, mahalanobis2
 from mrslam.algorithms.params import ParamError

@@ -57,14 +57,14 @@ def differing_definitions(configs: dict[str, tuple[dict[str, Any], dict[str, Any
 
 
 def test_the_check_finds_two_configurations_defining_one_method_differently():
-    hybrid = {"module": "hybrid_method", "params": {"particles": 30}}
-    other = {"module": "hybrid_method", "params": {"particles": 50}}
+    hybrid = {"module": "hybrid", "params": {"particles": 30}}
+    other = {"module": "hybrid", "params": {"particles": 50}}
     assert differing_definitions({"a": ({"hybrid": hybrid}, {}), "b": ({"hybrid": hybrid}, {})}) == []
     assert differing_definitions({"a": ({"hybrid": hybrid}, {}), "b": ({"hybrid": other}, {})}) == ["hybrid: a / b"]
     # declared, it is an override, not a second definition; any other difference is one
     declared = {"hybrid": {"particles": 50}}
     assert differing_definitions({"a": ({"hybrid": hybrid}, {}), "b": ({"hybrid": other}, declared)}) == []
-    module = {"module": "howard_method", "params": {"particles": 50}}
+    module = {"module": "howard", "params": {"particles": 50}}
     assert differing_definitions({"a": ({"hybrid": hybrid}, {}), "b": ({"hybrid": module}, declared)}) != []
 
 

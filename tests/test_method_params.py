@@ -4,7 +4,6 @@ starts, errors naming the configuration key."""
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import subprocess
 import sys
 from pathlib import Path
@@ -102,13 +101,6 @@ def test_per_dataset_overrides_lie_over_the_shared_params():
         for_dataset({"per_dataset": [1]}, "d1")
 
 
-def test_every_method_module_declares_its_params():
-    for path in sorted((REPO / "algorithms").glob("*_method.py")):
-        module = importlib.import_module(f"mrslam.algorithms.{path.stem}")
-        assert callable(getattr(module, "parse_params", None)), f"{path.name} declares no parse_params"
-        module.parse_params({})  # the defaults are valid
-
-
 @pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.name)
 def test_every_shipped_configuration_is_valid(path):
     methods.validate(catalogue.configured_methods(path), registry.list_datasets())
@@ -119,44 +111,44 @@ def test_every_method_of_the_catalogue_is_valid():
 
 
 def test_missing_init_means_what_the_method_declares():
-    assert methods.parse("h", {"module": "howard_method", "params": {}}).init == "encounter"
-    assert methods.parse("o", {"module": "odometry_method", "params": {}}).init == "oracle"
-    assert methods.parse("u", {"module": "ukf_method", "params": {}}).init == "oracle"
+    assert methods.parse("h", {"module": "howard", "params": {}}).init == "encounter"
+    assert methods.parse("o", {"module": "odometry", "params": {}}).init == "oracle"
+    assert methods.parse("u", {"module": "ukf", "params": {}}).init == "oracle"
 
 
-UKF = {"module": "ukf_method", "params": {"range_sd": 0.1, "per_dataset": {"landmark_field": {"range_sd": 0.2}}}}
+UKF = {"module": "ukf", "params": {"range_sd": 0.1, "per_dataset": {"landmark_field": {"range_sd": 0.2}}}}
 
 
 @pytest.mark.parametrize(
     "name, entry, key",
     [
-        ("hybrid", {"module": "hybrid_method", "params": {"particles": 0}}, "methods.hybrid.params.particles"),
-        ("hybrid", {"module": "hybrid_method", "params": {"particles": -5}}, "methods.hybrid.params.particles"),
-        ("hybrid", {"module": "hybrid_method", "params": {"particles": "30"}}, "methods.hybrid.params.particles"),
-        ("hybrid", {"module": "hybrid_method", "params": {"particles": 2.5}}, "methods.hybrid.params.particles"),
-        ("rbpf", {"module": "rbpf_method", "params": {"particls": 30}}, "methods.rbpf.params.particls"),
-        ("howard", {"module": "howard_method", "params": {"init": "known"}}, "methods.howard.params.init"),
+        ("hybrid", {"module": "hybrid", "params": {"particles": 0}}, "methods.hybrid.params.particles"),
+        ("hybrid", {"module": "hybrid", "params": {"particles": -5}}, "methods.hybrid.params.particles"),
+        ("hybrid", {"module": "hybrid", "params": {"particles": "30"}}, "methods.hybrid.params.particles"),
+        ("hybrid", {"module": "hybrid", "params": {"particles": 2.5}}, "methods.hybrid.params.particles"),
+        ("rbpf", {"module": "rbpf", "params": {"particls": 30}}, "methods.rbpf.params.particls"),
+        ("howard", {"module": "howard", "params": {"init": "known"}}, "methods.howard.params.init"),
         (
             "hybrid",
-            {"module": "hybrid_method", "params": {"merge": {"rival_ratio": 0.5}}},
+            {"module": "hybrid", "params": {"merge": {"rival_ratio": 0.5}}},
             "methods.hybrid.params.merge.rival_ratio",
         ),
         (
             "posegraph",
-            {"module": "posegraph_method", "params": {"odom_noise": [1, 2]}},
+            {"module": "posegraph", "params": {"odom_noise": [1, 2]}},
             "methods.posegraph.params.odom_noise",
         ),
         (
             "ukf",
-            {"module": "ukf_method", "params": {"per_dataset": {"landmark_field": {"range_sd": -1.0}}}},
+            {"module": "ukf", "params": {"per_dataset": {"landmark_field": {"range_sd": -1.0}}}},
             "methods.ukf.params.per_dataset.landmark_field.range_sd",
         ),
         (
             "ukf",
-            {"module": "ukf_method", "params": {"per_dataset": {"landmark_feild": {}}}},
+            {"module": "ukf", "params": {"per_dataset": {"landmark_feild": {}}}},
             "methods.ukf.params.per_dataset.landmark_feild",
         ),
-        ("ukf", {"module": "ukf_method", "parms": {}}, "methods.ukf.parms"),
+        ("ukf", {"module": "ukf", "parms": {}}, "methods.ukf.parms"),
     ],
 )
 def test_bad_method_params_name_the_configuration_key(name, entry, key):
@@ -174,7 +166,7 @@ def test_the_runner_resolves_per_dataset_overrides_for_every_method():
     "methods_key, key",
     [
         # a method the configuration defines itself
-        ({"methods": {"hybrid": {"module": "hybrid_method", "params": {"particles": "30"}}}}, "methods.hybrid.params"),
+        ({"methods": {"hybrid": {"module": "hybrid", "params": {"particles": "30"}}}}, "methods.hybrid.params"),
         # a catalogue method's param overridden: named where it was written
         ({"methods": ["hybrid"], "method_params": {"hybrid": {"particles": "30"}}}, "method_params.hybrid"),
     ],

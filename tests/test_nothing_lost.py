@@ -29,8 +29,8 @@ SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
 TINY = {
     "datasets": ["landmark_field"],
     "methods": {
-        "odometry": {"module": "odometry_method", "params": {"init": "oracle"}},
-        "odometry_local": {"module": "odometry_method", "params": {"init": "none"}},
+        "odometry": {"module": "odometry", "params": {"init": "oracle"}},
+        "odometry_local": {"module": "odometry", "params": {"init": "none"}},
     },
     "seeds": [1],
     "comparisons": [["odometry", "odometry_local"]],

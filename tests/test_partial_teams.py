@@ -16,7 +16,7 @@ from mrslam.reports.render import markdown
 
 from helpers import toy_dataset
 
-METHOD = {"module": "odometry_method", "params": {"init": "oracle"}}
+METHOD = {"module": "odometry", "params": {"init": "oracle"}}
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,7 @@ from mrslam.records.run_record import read_evaluation, read_run_info, write_run_
 
 from helpers import toy_dataset
 
-METHOD = {"module": "odometry_method", "params": {"init": "oracle"}}
+METHOD = {"module": "odometry", "params": {"init": "oracle"}}
 
 
 def _busy(cpu_seconds: float) -> None:

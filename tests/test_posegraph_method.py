@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
-from mrslam.algorithms import posegraph_method
+from mrslam.algorithms.posegraph import method as posegraph_method
 from mrslam.algorithms.interface import without_ground_truth
 from mrslam.algorithms.params import ParamError
 from mrslam.algorithms.posegraph.params import SENSOR_DEFAULTS, PosegraphParams

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mrslam.algorithms import rbpf_method
 from mrslam.algorithms.interface import MethodResult, without_ground_truth
-from mrslam.algorithms.rbpf import RBPFParams
+from mrslam.algorithms.rbpf import RBPFParams, odometry_at
+from mrslam.algorithms.rbpf import method as rbpf_method
 from mrslam.core.streams import Odometry
 
 from helpers.rbpf_world import aligned_ate, room_dataset
@@ -67,7 +67,7 @@ def test_odometry_is_interpolated_at_scan_times():
     odom = Odometry(
         t=np.array([0.0, 1.0, 2.0]), pose=np.array([[0, 0, 3.0], [1, 0, -3.0], [2, 2, -3.0]]), twist=np.zeros((3, 2))
     )
-    at = rbpf_method.odometry_at(odom, np.array([0.5, 1.5, 5.0]))
+    at = odometry_at(odom, np.array([0.5, 1.5, 5.0]))
     assert np.allclose(at[0, :2], [0.5, 0.0])
     assert abs(abs(at[0, 2]) - np.pi) < 0.15  # through +-pi, not through 0
     assert np.allclose(at[1, :2], [1.5, 1.0])

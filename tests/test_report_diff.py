@@ -17,7 +17,7 @@ from mrslam.pipelines import evaluate_stage, run_stage
 from mrslam.reports import diff, run_outcome
 from mrslam.reports.aggregate import flat_metrics, load_evaluations
 
-METHOD = {"module": "odometry_method", "params": {"init": "oracle"}}
+METHOD = {"module": "odometry", "params": {"init": "oracle"}}
 
 
 def metrics_for(tmp: Path, data_root: Path, noise_scale: float, tag: str) -> Path:

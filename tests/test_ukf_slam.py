@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 
-from mrslam.algorithms import ekf_method, ukf_method
+from mrslam.algorithms.ukf import method as ukf_method
 from mrslam.algorithms.interface import without_ground_truth
 from mrslam.algorithms.params import for_dataset, load
 from mrslam.algorithms.ukf.events import InputError
@@ -37,10 +37,10 @@ def landmark_errors(result, ds: Dataset) -> np.ndarray:
     return np.array(errs)
 
 
-@pytest.mark.parametrize("method", [ukf_method, ekf_method])
-def test_noise_free_known_initial_poses_recover_the_true_landmarks(method):
+@pytest.mark.parametrize("kind", ["ukf", "ekf"])
+def test_noise_free_known_initial_poses_recover_the_true_landmarks(kind):
     ds = two_robots()
-    res = method.run(without_ground_truth(ds), oracle_params(ds, **QUIET), seed=0)
+    res = ukf_method.run(without_ground_truth(ds), oracle_params(ds, filter=kind, **QUIET), seed=0)
     assert len(res.landmarks) == len(LANDMARKS)
     # bound 10 um (measured: UKF 1e-7 m, EKF 1e-14 m); the UKF's mean
     # carries the models' curvature over its small assumed noise, the EKF's not
@@ -49,13 +49,11 @@ def test_noise_free_known_initial_poses_recover_the_true_landmarks(method):
     assert {m.robot for m in res.merges} == {"robot2"} and res.merges[0].via == "oracle"
 
 
-@pytest.mark.parametrize(
-    "method,heading", [(ukf_method, "bearings"), (ekf_method, "bearings"), (ukf_method, "measured")]
-)
-def test_noise_free_encounter_merges_the_robots_at_their_true_relative_pose(method, heading):
+@pytest.mark.parametrize("kind,heading", [("ukf", "bearings"), ("ekf", "bearings"), ("ukf", "measured")])
+def test_noise_free_encounter_merges_the_robots_at_their_true_relative_pose(kind, heading):
     ds = two_robots(with_heading=True)
     params = {"init": "encounter", "encounter_heading": heading, "detection_heading_sd": 0.0005, **QUIET}
-    res = method.run(without_ground_truth(ds), params, seed=0)
+    res = ukf_method.run(without_ground_truth(ds), params | {"filter": kind}, seed=0)
     (m,) = res.merges
     assert m.robot == "robot2" and m.via == "encounter" and 5.0 < m.t < 30.0
     s = {r: rs.ground_truth.pose[0] for r, rs in ds.robots.items()}
@@ -217,7 +215,7 @@ def test_the_workflow_runs_and_evaluates_the_method(landmark_field, tmp_path):
     from mrslam.pipelines import evaluate_stage, run_stage
 
     mcap = write_dataset(tmp_path / "landmark_field.mcap", landmark_field)
-    cfg = {"module": "ukf_method", "params": {"init": "encounter", "per_dataset": {"landmark_field": LANDMARK_FIELD}}}
+    cfg = {"module": "ukf", "params": {"init": "encounter", "per_dataset": {"landmark_field": LANDMARK_FIELD}}}
     info = run_stage.run(mcap, "ukf_unknown", cfg, 1, tmp_path / "run")
     assert info["status"] == "ok" and info["frame"] == "common"
     assert [m["robot"] for m in info["merges"]] == ["robot2"]
@@ -241,7 +239,7 @@ def test_the_run_stage_makes_unusable_input_one_error_naming_the_dataset_file(tm
     from mrslam.records.errors import FormatError
 
     ds = _nan_range_at_row_3()
-    cfg = {"module": "ukf_method", "params": {"init": "encounter"}}
+    cfg = {"module": "ukf", "params": {"init": "encounter"}}
     with pytest.raises(FormatError, match=r"r1\.mcap: ukf_unknown cannot use this input: robot2: landmarks.range"):
         run(tmp_path / "r1.mcap", "ukf_unknown", cfg, 1, tmp_path / "out", dataset=ds)
     assert not (tmp_path / "out" / "run.json").exists()

@@ -254,7 +254,7 @@ def test_interrupted_run_resumes_to_the_same_metrics(first_run):
         ({"methods": {"odometry": {"module": "no_such_module"}}}, "methods.odometry.module"),
         ({"methods": ["odometry", "nosuch"]}, "key 'methods': 'nosuch' is not in the catalogue pipelines/methods.yaml"),
         (
-            {"methods": ["odometry", {"odometry_local": {"module": "odometry_method"}}]},
+            {"methods": ["odometry", {"odometry_local": {"module": "odometry"}}]},
             "'odometry_local' is defined in the catalogue pipelines/methods.yaml; name it",
         ),
         ({"method_params": {"odometry": {"init": "sideways"}}}, "key 'method_params.odometry.init': must be one of"),
@@ -374,12 +374,12 @@ def test_a_methods_mapping_given_to_config_is_merged_into_the_configured_entries
     cfg = config_file(tmp_path, tmp_path / "r", datasets=["landmark_field"], seeds=[1])
     _, text = planned_runs(tmp_path, "methods={odometry_local: {params: {init: oracle}}}", cfg=cfg)
     found = method_configs(text)
-    assert found["odometry_local"] == {"module": "odometry_method", "params": {"init": "oracle"}}
-    assert found["odometry"] == {"module": "odometry_method", "params": {"init": "oracle"}}
+    assert found["odometry_local"] == {"module": "odometry", "params": {"init": "oracle"}}
+    assert found["odometry"] == {"module": "odometry", "params": {"init": "oracle"}}
     assert set(found) == set(SMALL["methods"])
     _, text = planned_runs(tmp_path, "datasets=vicon_lab", "seeds=1", "methods={howard: {params: {init: oracle}}}")
     found = method_configs(text)
-    assert found["howard"] == {"module": "howard_method", "params": {"init": "oracle", "particles": 30}}
+    assert found["howard"] == {"module": "howard", "params": {"init": "oracle", "particles": 30}}
     report = re.search(r"cli report .* --out \S+ (.*) 2>", text)
     assert report and report.group(1).split()[0] == "results/eval/vicon_lab/howard/seed1.json"
 

@@ -22,8 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrslam.algorithms.rbpf import LaserGeometry, ParticleFilter
-from mrslam.algorithms.rbpf_method import odometry_at
+from mrslam.algorithms.rbpf import LaserGeometry, ParticleFilter, odometry_at
 from mrslam.core.se2 import between, compose, inverse
 from mrslam.core.streams import Odometry, RobotStreams
 

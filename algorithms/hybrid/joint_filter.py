@@ -49,7 +49,7 @@ from .tracked import TrackedFilter
 @dataclass(frozen=True)
 class HybridParams:
     """The hybrid method's parameters, built from its flat `params` by
-    `hybrid_method.parse_params` (which also reads `acceptance_threshold`)."""
+    `hybrid.method.parse_params` (which also reads `acceptance_threshold`)."""
 
     merge_interval_s: float = 10.0  # data time between relativePose attempts
     min_scans: int = 5  # processed scans a robot needs before it is tried

@@ -2,7 +2,7 @@
 noise models, batch Levenberg-Marquardt, iSAM2), the key convention
 (`keys`), and the graph builders for laser (`laser_graph`) and landmark
 (`landmark_graph`) data sets and the method's parameters (`params`); the
-method itself is `posegraph_method`."""
+method `posegraph` is the adapter `method.py`."""
 
 from .backend import Smoother, SolverParams, chi2, graph_from_g2o, optimize_batch, robust
 from .keys import landmark_key, pose_key

@@ -21,10 +21,13 @@ place), `motion` (proposal), `resampling`, `lineage` (trajectories and scans thr
 resampling), `full_map` (full maps cast from a lineage, for endpoint-only
 particle maps), `dense` (dense grids and the hooks), `pool_add` /
 `pool_transfer` (per-particle additions and moved maps, the multi-robot
-fusion: `add_grids` / `transfer`), `filter` (ParticleFilter).
+fusion: `add_grids` / `transfer`), `filter` (ParticleFilter), `feed` (a
+robot's log into a filter: `run_robot`, `odometry_at`). The method `rbpf`
+is the adapter `method.py`.
 """
 
 from .dense import DenseGrid, fuse_grids, transform_grid
+from .feed import odometry_at, run_robot
 from .filter import MapHandle, Particle, ParticleFilter, RobotSlot
 from .full_map import ScanPiece
 from .grid import TiledMaps
@@ -48,5 +51,7 @@ __all__ = [
     "low_variance_indices",
     "neff",
     "normalized_weights",
+    "odometry_at",
+    "run_robot",
     "transform_grid",
 ]

@@ -3,7 +3,7 @@
 
 Entry points: `multi_robot.run_slam` (either filter, known or unknown
 initial poses; returns poses with covariances) and the methods
-`mrslam.algorithms.ukf_method` / `ekf_method` (`MethodResult`). Modules,
+`ukf` and `ekf` (the adapter `method.py`, `MethodResult`). Modules,
 from the bottom up:
 
 - `models`: motion and range-bearing models with their Jacobians;
@@ -16,8 +16,8 @@ from the bottom up:
 - `association`: nearest neighbour with a Mahalanobis gate;
 - `encounters`, `relative_pose`, `integration`: the merge at an encounter
   (eq. 4-6) and the newcomer's map in the common frame;
-- `events`, `params`, `multi_robot`, `method_result`: inputs, settings,
-  orchestration, result.
+- `events`, `params`, `multi_robot`: inputs, settings, orchestration;
+  the adapter `method`, the result.
 
 What is the paper's, and what is reformulated
 ---------------------------------------------

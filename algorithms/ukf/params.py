@@ -13,6 +13,7 @@ import numpy as np
 
 from mrslam.algorithms.ukf.unscented import UTParams, check_ut_params
 
+FILTERS = ("ukf", "ekf")
 INITS = ("oracle", "encounter")
 ASSOCIATIONS = ("known", "nearest")
 DUPLICATES = ("ignore", "fuse")
@@ -22,6 +23,7 @@ PRE_MERGE = ("transform", "drop")
 
 @dataclass(frozen=True)
 class SlamParams:
+    filter: str = "ukf"  # ukf: sigma points (the paper); ekf: the twin with analytic Jacobians
     init: str = "oracle"  # oracle: known initial poses; encounter: unknown, merge at meetings
     association: str = "known"  # known: the data set's landmark ids; nearest: Mahalanobis NN
     duplicates: str = "ignore"  # at a merge, the newcomer's copies of known landmarks (paper: ignore)
@@ -65,6 +67,7 @@ class SlamParams:
     psd_check_every: int = 500  # updates between full eigenvalue checks of the covariance
 
     def __post_init__(self):
+        _one_of("filter", self.filter, FILTERS)
         _one_of("init", self.init, INITS)
         _one_of("association", self.association, ASSOCIATIONS)
         _one_of("duplicates", self.duplicates, DUPLICATES)

@@ -284,7 +284,7 @@ def main(argv=None) -> None:
     plan = parse_runs(args.runs)
     root = bench_rbpf.data_root(args.data_root)
     exe = build_driver(args.gmapping.resolve())
-    from mrslam.algorithms.rbpf_method import parse_params
+    from mrslam.algorithms.rbpf.method import parse_params
 
     extra = json.loads(args.params) if args.params else {}
     params = parse_params({"particles": args.particles} | extra)

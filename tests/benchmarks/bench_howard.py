@@ -107,7 +107,8 @@ def warm_up(ds) -> None:
 
 
 def run_one(mcap: Path, variant: str, seed: int) -> dict:
-    from mrslam.algorithms import howard_method, hybrid_method
+    from mrslam.algorithms.howard import method as howard_method
+    from mrslam.algorithms.hybrid import method as hybrid_method
     from mrslam.algorithms.interface import without_ground_truth
     from mrslam.datasets.ground_truth import true_start_pose
     from mrslam.datasets.mcap_io import read_dataset

@@ -200,7 +200,7 @@ def _state_at(ds, particles: int, seed: int, at: float):
     """The hybrid method (`particles`, else config defaults) run on `ds`
     (ground truth hidden) up to the fraction `at` of the shortest robot's
     data: (the method's state, the last stamp it took in)."""
-    from mrslam.algorithms import hybrid_method
+    from mrslam.algorithms.hybrid import method as hybrid_method
     from mrslam.algorithms.hybrid import HybridSLAM
     from mrslam.algorithms.interface import PhaseTimer
     from mrslam.algorithms.rbpf import LaserGeometry
@@ -374,7 +374,7 @@ def bench_fused_use(datasets, particles: int, at: float, out, seed: int = 1):
     eager fusion, whose fill the hooks see)."""
     import dataclasses
 
-    from mrslam.algorithms import hybrid_method
+    from mrslam.algorithms.hybrid import method as hybrid_method
     from mrslam.algorithms.rbpf import pool_transfer
 
     marks = (1.0, 2.0, 5.0, 10.0, 20.0, 40.0, 80.0)
@@ -411,7 +411,7 @@ def bench_fused_use(datasets, particles: int, at: float, out, seed: int = 1):
 
 
 def bench_runs(datasets, seeds, particles: int, out, extra: dict | None = None):
-    from mrslam.algorithms import hybrid_method
+    from mrslam.algorithms.hybrid import method as hybrid_method
     from mrslam.datasets.ground_truth import true_start_pose
     from mrslam.evaluation import map_metrics as mm
     from mrslam.evaluation import trajectory_metrics as tm

@@ -172,7 +172,7 @@ def run_one(
 
     from mrslam.algorithms.interface import PhaseTimer
     from mrslam.algorithms.rbpf import ParticleFilter, tile_memory
-    from mrslam.algorithms.rbpf_method import parse_params
+    from mrslam.algorithms.rbpf.method import parse_params
 
     tile_memory.MAPPED = pool == "mapped"
 

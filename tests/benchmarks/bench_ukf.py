@@ -38,7 +38,7 @@ import numpy as np
 
 from mrslam.algorithms.interface import without_ground_truth
 from mrslam.algorithms.params import for_dataset, load
-from mrslam.algorithms.ukf.method_result import to_method_result
+from mrslam.algorithms.ukf.method import to_method_result
 from mrslam.algorithms.ukf.multi_robot import run_slam
 from mrslam.algorithms.ukf.params import SlamParams
 from mrslam.core.se2 import between, wrap

@@ -1,16 +1,29 @@
-"""A SLAM run as the evaluator wants it (`interface.MethodResult`): poses
-in the common frame, merges, landmark snapshots and their origin, timed
-phases, and notes that say what was left out and why."""
+"""Methods `ukf` and `ekf` (one adapter, `filter: ukf | ekf`): multi-robot
+SLAM with the unscented Kalman filter of Dong, Lee, Han, "Multi-robot SLAM
+based on Enhanced UKF", and its EKF twin (same models, state layout, data
+association and merge; analytic Jacobians instead of sigma points), so
+that a comparison shows what the unscented transform buys.
+
+`init: oracle` is the paper's known-initial-poses case (the runner passes
+the true start poses in `params["initial_poses"]`; the result is labelled
+oracle-initialised); `init: encounter` the unknown-initial-poses case,
+merging robots when they meet. Other parameters: `ukf.params.SlamParams`.
+
+The result as the evaluator wants it (`interface.MethodResult`): poses in
+the common frame, merges, landmark snapshots and their origin, timed
+phases, and notes that say what was left out and why.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-from mrslam.algorithms.interface import Merge, MethodResult
+from mrslam.algorithms.interface import Merge, MethodDeclaration, MethodResult
 from mrslam.algorithms.params import for_dataset, load
-from mrslam.algorithms.ukf.multi_robot import SlamRun, run_slam
-from mrslam.algorithms.ukf.params import SlamParams
 from mrslam.core.streams import Dataset, LandmarkMap, Poses
+
+from .multi_robot import SlamRun, run_slam
+from .params import SlamParams
 
 REFORMULATION = (
     "sigma points span only the states a step touches plus its noise (robot pose + motion noise; "
@@ -19,10 +32,14 @@ REFORMULATION = (
 )
 
 
-def run_method(kind: str, dataset: Dataset, params: dict) -> MethodResult:
+def parse_params(params) -> SlamParams:
+    return load(SlamParams, params)
+
+
+def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
+    del seed  # deterministic
     p = load(SlamParams, for_dataset(params, dataset.name))
-    run = run_slam(dataset, p, kind, params.get("initial_poses"))
-    return to_method_result(run, dataset)
+    return to_method_result(run_slam(dataset, p, p.filter, params.get("initial_poses")), dataset)
 
 
 def to_method_result(run: SlamRun, dataset: Dataset) -> MethodResult:
@@ -105,3 +122,8 @@ def notes(run: SlamRun) -> list[str]:
             "newcomers' poses before their merge are their own filter's estimates mapped by the merge's relative pose"
         )
     return out
+
+
+METHOD = MethodDeclaration(
+    "ukf", parse_params, run, requires=("landmarks",), oracle_inputs=("initial_poses",)
+)

@@ -19,10 +19,9 @@ import numpy as np
 from mrslam.core.se2 import between, compose
 from mrslam.core.streams import Dataset, Poses
 
-from .interface import Merge, MethodResult, PhaseTimer
-from .params import load
+from mrslam.algorithms.interface import Merge, MethodDeclaration, MethodResult, PhaseTimer
+from mrslam.algorithms.params import load
 
-ORACLE_INPUTS = ("initial_poses",)
 INIT = ("oracle", "none")
 
 
@@ -71,3 +70,6 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
         deferred=timer.deferred,
         labels=labels,
     )
+
+
+METHOD = MethodDeclaration("odometry", parse_params, run, oracle_inputs=("initial_poses",))

@@ -1,6 +1,6 @@
 """Method `howard`: A. Howard, "Multi-robot simultaneous localization and
 mapping using particle filters", IJRR 25(12), 2006 - the baseline of the
-hybrid paper's claims. See `howard/` for the filter.
+hybrid paper's claims. See the package for the filter.
 
 Params (besides any field of `RBPFParams`, e.g. ``particles``; the
 engine's ``particle_maps`` defaults to "full" here, `howard.ENGINE_DEFAULTS`):
@@ -50,7 +50,11 @@ import numpy as np
 from mrslam.core.se2 import between, compose, inverse
 from mrslam.core.streams import Dataset, Poses
 
-from .howard import (
+from mrslam.algorithms.interface import Merge, MethodDeclaration, MethodResult, PhaseTimer
+from mrslam.algorithms.params import load_flat
+from mrslam.algorithms.rbpf import RBPFParams, run_robot
+
+from . import (
     DEFAULT_SIGMA,
     ENGINE_DEFAULTS,
     HowardFilter,
@@ -59,13 +63,6 @@ from .howard import (
     collect_detections,
     protocol_sigma,
 )
-from .interface import Merge, MethodResult, PhaseTimer
-from .params import load_flat
-from .rbpf import RBPFParams
-from .rbpf_method import run_robot
-
-REQUIRES = ("scan",)
-ORACLE_INPUTS = ("initial_poses",)
 INIT = ("encounter", "oracle")
 
 
@@ -217,3 +214,6 @@ def _describe(hf: HowardFilter, merged: list[str], cfg: HowardFilterParams, init
         f"{pf.map_note()}"
     )
     return out
+
+
+METHOD = MethodDeclaration("howard", parse_params, run, requires=("scan",), oracle_inputs=("initial_poses",))

@@ -1,5 +1,5 @@
 """Method `hybrid`: Saeedi, Trentini and Li's hybrid multi-robot particle
-filter (see `hybrid/`): single-robot grid RBPFs until Hough map merging
+filter (see the package): single-robot grid RBPFs until Hough map merging
 finds a relative pose, then particle regeneration and batch update into
 one joint filter updated by every merged robot.
 
@@ -37,18 +37,16 @@ import numpy as np
 from mrslam.core.se2 import compose, inverse
 from mrslam.core.streams import Dataset, Poses, Scans
 
-from .hybrid import HybridParams, HybridSLAM, warp_grid
-from .interface import Merge, MethodResult, PhaseTimer
-from .params import ParamError, coerce, load_flat, settings
-from .rbpf import LaserGeometry
-from .rbpf_method import odometry_at
+from mrslam.algorithms.interface import Merge, MethodDeclaration, MethodResult, PhaseTimer
+from mrslam.algorithms.params import ParamError, coerce, load_flat, settings
+from mrslam.algorithms.rbpf import LaserGeometry, odometry_at
 
-REQUIRES = ("scan",)
+from . import HybridParams, HybridSLAM, warp_grid
 
 
 def _scans(dataset: Dataset, name: str) -> Scans:
     scans = dataset.robots[name].scans
-    assert scans is not None  # REQUIRES: every robot has scans
+    assert scans is not None  # the declaration requires scans of every robot
     return scans
 
 
@@ -199,3 +197,6 @@ def _result(slam: HybridSLAM, timer: PhaseTimer, hp: HybridParams) -> MethodResu
         labels=labels,
         notes=notes,
     )
+
+
+METHOD = MethodDeclaration("hybrid", parse_params, run, requires=("scan",))

@@ -1,5 +1,5 @@
 """Method `rbpf`: every robot runs its own grid RBPF (GMapping's scheme, see
-`rbpf/`) in its own odometry start frame; no merging.
+the package) in its own odometry start frame; no merging.
 
 Params: any field of `RBPFParams` (e.g. ``particles``, ``linear_update``).
 Returns, per robot, the trajectory of the best particle (highest lineage
@@ -14,43 +14,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mrslam.core.se2 import wrap
-from mrslam.core.streams import Dataset, GridMap, Odometry, Poses
+from mrslam.algorithms.interface import MethodDeclaration, MethodResult, PhaseTimer
+from mrslam.algorithms.params import load
+from mrslam.core.streams import Dataset, GridMap, Poses
 
-from .interface import MethodResult, PhaseTimer
-from .params import load
-from .rbpf import LaserGeometry, ParticleFilter, RBPFParams
-
-REQUIRES = ("scan",)
+from .feed import run_robot
+from .params import RBPFParams
 
 
 @dataclass
 class RBPFResult(MethodResult):
     robot_maps: dict[str, GridMap] = field(default_factory=dict)
-
-
-def odometry_at(odom: Odometry, t: np.ndarray) -> np.ndarray:
-    """Odometry poses at times `t`: the recorded pose where the times are the
-    same, else linear in x, y and unwrapped heading, held at the ends."""
-    t = np.asarray(t, dtype=float)
-    if len(odom.t) == len(t) and np.array_equal(odom.t, t):
-        return odom.pose.copy()
-    theta = np.unwrap(odom.pose[:, 2])
-    return np.column_stack(
-        [
-            np.interp(t, odom.t, odom.pose[:, 0]),
-            np.interp(t, odom.t, odom.pose[:, 1]),
-            wrap(np.interp(t, odom.t, theta)),
-        ]
-    )
-
-
-def run_robot(odom: Odometry, scans, params: RBPFParams, seed, timer: PhaseTimer | None = None) -> ParticleFilter:
-    """One robot's filter, fed with every scan and the odometry at its time."""
-    pf = ParticleFilter(params, LaserGeometry.from_scans(scans), seed=seed, timer=timer)
-    for t, pose, ranges in zip(scans.t, odometry_at(odom, scans.t), scans.ranges, strict=True):
-        pf.step(pose, ranges, t=float(t))
-    return pf
 
 
 def parse_params(params) -> RBPFParams:
@@ -67,7 +41,7 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
         rs = dataset.robots[name]
         # Each robot gets its own stream of random numbers, fixed by (seed, robot).
         rng = np.random.default_rng(np.random.SeedSequence([seed, rs.index]))
-        assert rs.scans is not None  # REQUIRES: scans
+        assert rs.scans is not None  # the declaration requires scans
         pf = run_robot(rs.odom, rs.scans, p, rng, timer)
         with timer.phase("map_export"):
             t, pose = pf.trajectory()
@@ -87,3 +61,6 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
         notes=notes,
         robot_maps=maps,
     )
+
+
+METHOD = MethodDeclaration("rbpf", parse_params, run, requires=("scan",))

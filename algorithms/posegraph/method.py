@@ -23,14 +23,13 @@ from __future__ import annotations
 
 from mrslam.core.streams import Dataset, robot_name
 
-from .interface import Merge, MethodResult, PhaseTimer
-from .params import load
-from .posegraph.landmark_graph import LandmarkGraph
-from .posegraph.laser_graph import LaserGraph
-from .posegraph.output import trajectory
-from .posegraph.params import PosegraphParams, common_params, landmark_params, laser_params
+from mrslam.algorithms.interface import Merge, MethodDeclaration, MethodResult, PhaseTimer
+from mrslam.algorithms.params import load
 
-REQUIRES = ()
+from .landmark_graph import LandmarkGraph
+from .laser_graph import LaserGraph
+from .output import trajectory
+from .params import PosegraphParams, common_params, landmark_params, laser_params
 
 
 def parse_params(params) -> PosegraphParams:
@@ -113,3 +112,6 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
         labels=["offline smoother"],
         notes=notes,
     )
+
+
+METHOD = MethodDeclaration("posegraph", parse_params, run)
