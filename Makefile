@@ -55,7 +55,7 @@ test: $(STAMP)
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not slow" -n 2
 
-# narrows the default matrix (README, "Narrowing the matrix"), each a comma- or space-separated list:
+# narrows the default matrix (docs/workflow.md, "Narrowing the matrix"), each a comma- or space-separated list:
 # make reproduce DATASETS=aces METHODS=hybrid,howard SEEDS=1,2 [CLAIM_SEEDS=1,2,3]
 comma := ,
 empty :=
@@ -72,7 +72,7 @@ sensitivity: $(STAMP)
 	$(SNAKEMAKE) --configfile pipelines/config.sensitivity.yaml --replace-workflow-config
 
 # every configured dataset realisation as a ROS 2 bag, CARMEN logs and TUM ground truth
-# (results/export/<dataset>/r<k>/; README, "Evaluating your own SLAM system"); narrows as reproduce
+# (results/export/<dataset>/r<k>/; docs/external.md, "Evaluating your own SLAM system"); narrows as reproduce
 export: $(STAMP)
 	$(SNAKEMAKE) export_all $(if $(MATRIX),--config $(MATRIX))
 

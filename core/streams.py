@@ -2,7 +2,7 @@
 
 These are what every converter produces and what the canonical MCAP reader
 returns: plain numpy arrays, one record per row, times in seconds on the
-dataset's time axis (README, "Canonical MCAP"). No algorithm ever sees a file
+dataset's time axis (docs/mcap.md, "Canonical MCAP"). No algorithm ever sees a file
 format; they all take a `Dataset`.
 
 Angles are radians, lengths metres, poses (x, y, theta) with theta wrapped

@@ -60,7 +60,7 @@ class DatasetEntry:
 
     def realisation_of(self, seed: int) -> int:
         """The data realisation a method's seed k runs on: k where the data
-        are synthetic, the one recording otherwise (README, "Report and
+        are synthetic, the one recording otherwise (docs/evaluation.md, "Report and
         claims")."""
         return int(seed) if self.has_realisations else 1
 

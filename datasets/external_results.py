@@ -1,6 +1,6 @@
 """What an outside SLAM system produced for one realisation and seed, read
 into trajectories per robot and a map, so that it is evaluated as the
-project's own methods are (README, "Evaluating your own SLAM system").
+project's own methods are (docs/external.md, "Evaluating your own SLAM system").
 Pure reading; `external_writer` writes the same shapes.
 
 Formats (`fmt`; "auto" decides from the folder, `source` says what it found):

@@ -1,5 +1,5 @@
 """Results in the shapes outside SLAM systems leave, for the worked example
-of evaluating one (README, "Evaluating your own SLAM system") and for the
+of evaluating one (docs/external.md, "Evaluating your own SLAM system") and for the
 tests of `external_results`, which reads them back.
 
 - `write_tum_folder`: `<robot>.tum` per robot, what research code writes.

@@ -10,7 +10,7 @@ evo (`evo_traj mcap`), rosbags and Foxglove read the files as they are.
 Serialisation goes through the rosbags type store, the same code evo reads
 with; the container is written by the `mcap` library.
 
-Topics (see README, "Canonical MCAP"):
+Topics (see docs/mcap.md, "Canonical MCAP"):
 
     /<r>/odom              nav_msgs/msg/Odometry            frame <r>/odom -> <r>/base_link
     /<r>/scan              sensor_msgs/msg/LaserScan        frame <r>/laser

@@ -118,8 +118,9 @@ def variant(base: DatasetEntry, name: str, overrides: dict) -> DatasetEntry:
 
 
 def resolve_data_root(config_root: str | Path | None = None) -> Path:
-    """The data root, in the README's order ("Data root"): MRSLAM_DATA_ROOT,
-    else `config_root` (relative to the repository), else data/."""
+    """The data root, in the order of docs/datasets.md, "Data root":
+    MRSLAM_DATA_ROOT, else `config_root` (relative to the repository), else
+    data/."""
     return data_root_source(config_root)[0]
 
 

@@ -37,7 +37,7 @@ ON_ERROR = ("strict", "skip")
 TRUNCATED = "; the file ends inside this line (truncated)"
 
 _GZIP_MAGIC = b"\x1f\x8b"
-# Bounds on what a text input may expand to (README, "Bad input"): a log
+# Bounds on what a text input may expand to (docs/bad-input.md, "Bad input"): a log
 # line of a thousand beams is about 10 kB, the largest log here 0.2 GB.
 MAX_LINE_CHARS = 1 << 20
 MAX_TOTAL_CHARS = 16 << 30

@@ -1,6 +1,6 @@
 """TUM trajectory files: one pose per line, ``t x y z qx qy qz qw``.
 
-The format evo and the TUM RGB-D benchmark tools read (README, "Evaluating
+The format evo and the TUM RGB-D benchmark tools read (docs/external.md, "Evaluating
 your own SLAM system"). Lines starting with ``#`` and blank lines are
 comments. Poses here are planar: the writer puts z = 0 and the heading
 about z into the quaternion; the reader keeps x, y and the quaternion's

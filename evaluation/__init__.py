@@ -1,4 +1,4 @@
 """The evaluate stage: the metric registry (`metric_registry`), the metric
 functions over trajectories and maps (`trajectory_metrics`, `map_metrics`),
 the evaluator's view of a run (`run_view`) and the statistics over seeds
-(`statistics`) (README, "Evaluation")."""
+(`statistics`) (docs/evaluation.md, "Evaluation")."""

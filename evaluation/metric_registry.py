@@ -1,4 +1,4 @@
-"""Every metric of an evaluation, declared once (README, "Evaluation:
+"""Every metric of an evaluation, declared once (docs/evaluation.md, "Evaluation:
 adding a metric").
 
 A `Metric` says what it is (name, kind, unit, what it measures), when it

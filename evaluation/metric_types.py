@@ -1,4 +1,4 @@
-"""What a metric is declared with (README, "Evaluation: adding a metric"):
+"""What a metric is declared with (docs/evaluation.md, "Evaluation: adding a metric"):
 `Metric` (name, kind, unit, computation, needs, tolerance, where the
 report shows it), `Need` (a condition a run meets, or the reason it does
 not), `Tolerance` (how far `make report-diff` lets it move) and

@@ -1,5 +1,5 @@
 """The catalogue of methods, pipelines/methods.yaml, and the methods of a
-configuration resolved from it (README, "Methods").
+configuration resolved from it (docs/methods.md, "Methods").
 
 Every method the shipped configurations run is defined once, in the
 catalogue: a module of algorithms/ with its params (the calibrated ones

@@ -1,5 +1,5 @@
 """Several stage calls in one job: a chunk of seeds of one method on one
-dataset (README, "Chunks of seeds").
+dataset (docs/workflow.md, "Chunks of seeds").
 
 The job's process imports the stage (and the method's module) once; each
 call then runs in a child forked from it, so that no state is carried from

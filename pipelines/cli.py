@@ -500,7 +500,7 @@ def parser() -> argparse.ArgumentParser:
         "evaluate",
         help="metrics of one run against ground truth (or of a chunk of runs), or of an outside system's results",
         description="Metrics of runs against the dataset's ground truth. With --external, an outside SLAM "
-        "system's results are first imported into --run-dir (README, 'Evaluating your own SLAM system'). "
+        "system's results are first imported into --run-dir (docs/external.md, 'Evaluating your own SLAM system'). "
         "Formats: 'tum': one file per robot, <robot>.tum or <robot>.txt ('t x y z qx qy qz qw' per line); "
         "'ros2': a rosbag2 folder (MCAP or sqlite3 storage) or one MCAP file, with per robot a "
         "nav_msgs/Path /<robot>/path (its last message), geometry_msgs/PoseStamped /<robot>/pose, or /tf "

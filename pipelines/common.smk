@@ -39,7 +39,7 @@ RESULTS = config.get("results", "results")
 METHODS = list(config["methods"])
 SEEDS = config["seeds"]
 VARIANTS = sensitivity.variants(config.get("sensitivity"))
-# the runs a claim uses get the claim seeds (README, "Report and claims")
+# the runs a claim uses get the claim seeds (docs/evaluation.md, "Report and claims")
 CLAIM_SEEDS = sorted(set(SEEDS) | set(config.get("claim_seeds", SEEDS)))
 CLAIM_RUNS = claim_runs(load_claims())
 # one workflow run per results folder, whatever other Snakemake runs do to
@@ -68,7 +68,7 @@ def seeds_of(dataset, method):
 
 
 # one job runs (or evaluates) a chunk of seeds of one method on one dataset
-# (README, "Chunks of seeds"); one rule per chunk, named after its seeds
+# (docs/workflow.md, "Chunks of seeds"); one rule per chunk, named after its seeds
 SEED_CHUNKS = seed_chunks(SEEDS, CLAIM_SEEDS, config.get("chunk_seeds", 5))
 
 
@@ -180,7 +180,7 @@ REALISED = [n for n in AVAILABLE if ENTRIES[n].has_realisations]
 
 
 # Methods of kind `external` import an outside system's results instead of
-# running (pipelines/import_stage.py; README, "Evaluating your own SLAM system").
+# running (pipelines/import_stage.py; docs/external.md, "Evaluating your own SLAM system").
 EXTERNAL = {
     m: methods.external_spec(m, c)
     for m, c in config["methods"].items()

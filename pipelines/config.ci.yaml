@@ -7,7 +7,7 @@ datasets:
   - landmark_field
   - csail
 # The methods: names of the catalogue pipelines/methods.yaml, which
-# defines each once with its params (README, "Methods").
+# defines each once with its params (docs/methods.md, "Methods").
 methods:
   - odometry
   - odometry_local
@@ -26,7 +26,7 @@ methods:
   - howard
   - howard_known
   - posegraph
-  # The worked example of external methods (README, "Evaluating your own
+  # The worked example of external methods (docs/external.md, "Evaluating your own
   # SLAM system"): the runs of rbpf and odometry written as slam_toolbox's
   # bag and as TUM files, then imported as an outside system's results;
   # their metrics equal the runs' own (the comparisons).

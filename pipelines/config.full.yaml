@@ -21,7 +21,7 @@ datasets:
   - mrclam6
   - loop5
 # The methods: names of the catalogue pipelines/methods.yaml, which
-# defines each once with its params (README, "Methods").
+# defines each once with its params (docs/methods.md, "Methods").
 methods:
   # every method of pipelines/config.yaml (tests/test_method_catalogue.py
   # checks that this list holds them all: a method config.yaml gains is

@@ -4,7 +4,7 @@ description: >-
   A configuration of the workflow (pipelines/config*.yaml or a --configfile)
   as pipelines/config_checks.py validates it when the workflow starts: after
   --config has narrowed it and its methods have been resolved from the
-  catalogue pipelines/methods.yaml (README, "Workflow"). Every key has a
+  catalogue pipelines/methods.yaml (docs/workflow.md, "Workflow"). Every key has a
   description (tests/test_config_files.py).
 type: object
 additionalProperties: false
@@ -12,14 +12,14 @@ required: [datasets, methods, seeds]
 properties:
   data_root:
     description: >-
-      The folder holding the real data sets (README, "Data root"), relative
+      The folder holding the real data sets (docs/datasets.md, "Data root"), relative
       to the repository or absolute; null for data/. The environment
       variable MRSLAM_DATA_ROOT overrides it.
     type: [string, "null"]
   results:
     description: >-
       The results folder every output goes under (results/, results/ci, ...);
-      a run holds it alone (README, "Quick start").
+      a run holds it alone (docs/workflow.md, "Workflow").
     type: string
     pattern: "^[A-Za-z0-9_./-]+$"
   datasets:
@@ -59,12 +59,12 @@ properties:
           description: >-
             The params the module's run() gets, checked against its
             parse_params; `per_dataset: {<dataset>: {...}}` overrides some on
-            one dataset (README, "Methods").
+            one dataset (docs/methods.md, "Methods").
           type: object
         external:
           description: >-
             Where an outside system's results are and how to read them: path,
-            format, frame, topics, example_of (README, "Evaluating your own
+            format, frame, topics, example_of (docs/external.md, "Evaluating your own
             SLAM system").
           type: object
   method_params:
@@ -81,7 +81,7 @@ properties:
   seeds:
     description: >-
       The seeds every run gets (seed k on data realisation k where the data
-      are synthetic; README, "Report and claims"). --config seeds=1,2
+      are synthetic; docs/evaluation.md, "Report and claims"). --config seeds=1,2
       replaces them, and the claim seeds too unless claim_seeds is given.
     type: array
     minItems: 1
@@ -98,14 +98,14 @@ properties:
     items: {type: integer, minimum: 1}
   chunk_seeds:
     description: >-
-      The seeds of one method on one dataset that one job runs (README,
+      The seeds of one method on one dataset that one job runs (docs/workflow.md,
       "Chunks of seeds"; default 5); 1 gives a job per seed.
     type: integer
     minimum: 1
   sensitivity:
     description: >-
       A sensitivity study: variant datasets of a simulated one, whose runs
-      measure one claim (pipelines/sensitivity.py; README, "Report and claims").
+      measure one claim (pipelines/sensitivity.py; docs/evaluation.md, "Report and claims").
     type: object
     additionalProperties: false
     required: [claim, dataset, detector_noise, glimpse, meeting_s]
@@ -150,7 +150,7 @@ properties:
   comparisons:
     description: >-
       Paired comparisons [method, method] the report makes per dataset, when
-      both ran (README, "Report and claims").
+      both ran (docs/evaluation.md, "Report and claims").
     type: array
     items:
       type: array

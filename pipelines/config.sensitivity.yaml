@@ -1,4 +1,4 @@
-# The sensitivity study of the headline claim (`make sensitivity`; README,
+# The sensitivity study of the headline claim (`make sensitivity`; docs/evaluation.md,
 # "Report and claims"): the paper-literal hybrid / Howard team-APE ratio on variants of
 # vicon_lab generated from these parameters (pipelines/sensitivity.py):
 # the robot detector's range and heading noise as multiples of the

@@ -1,5 +1,5 @@
 # Default configuration of the reproduction (`make reproduce`).
-# The data root holds the real data sets (see README, "Data root"); the
+# The data root holds the real data sets (see docs/datasets.md, "Data root"); the
 # environment variable MRSLAM_DATA_ROOT overrides it.
 data_root: data
 results: results
@@ -16,7 +16,7 @@ datasets:
   - loop5
 # The methods to run, in the report's order: names of the catalogue,
 # pipelines/methods.yaml, which defines each method once with its params
-# (the calibrated ones included; README, "Methods").
+# (the calibrated ones included; docs/methods.md, "Methods").
 methods:
   # dead reckoning: the team frame from the true initial poses, own frames
   - odometry
@@ -29,7 +29,7 @@ methods:
   - ekf_unknown
   # the grid RBPF engine alone, the hybrid method of Saeedi et al. (its
   # default and the paper's Algorithm 3 as printed) and its baseline,
-  # Howard 2006, on the same engine with the same particle count (README,
+  # Howard 2006, on the same engine with the same particle count (docs/methods.md,
   # "Fairness")
   - rbpf
   - hybrid
@@ -43,7 +43,7 @@ methods:
 # mapping such as per_dataset key by key). None: every method runs as the
 # catalogue defines it.
 method_params: {}
-# Seed k runs on data realisation k where the data are synthetic (README,
+# Seed k runs on data realisation k where the data are synthetic (docs/evaluation.md,
 # "Report and claims"). The runs a claim uses (the methods it names, on the
 # datasets it applies to: reports/claims.yaml) get `claim_seeds`, every
 # other run `seeds`.

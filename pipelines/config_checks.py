@@ -1,5 +1,5 @@
 """The workflow's configuration, made what every rule reads and checked
-before any job runs (README, "Workflow" and "Narrowing the matrix").
+before any job runs (docs/workflow.md, "Workflow" and "Narrowing the matrix").
 
 pipelines/common.smk calls `check_config`, then `check_start`, once:
 
@@ -37,7 +37,7 @@ from mrslam.pipelines.config_files import refuse_templates
 from mrslam.records.errors import ConfigError, DataError
 from mrslam.reports.claims import load_claims
 
-# the keys of the matrix that --config narrows (README, "Narrowing the matrix")
+# the keys of the matrix that --config narrows (docs/workflow.md, "Narrowing the matrix")
 MATRIX_KEYS = ("datasets", "methods", "seeds", "claim_seeds")
 SCHEMA = Path(__file__).with_name("config.schema.yaml")
 

@@ -1,5 +1,5 @@
 """What the workflow refuses in a configuration file itself, before its
-values are checked (README, "Bad input").
+values are checked (docs/bad-input.md, "Bad input").
 
 Snakemake reads a configuration file with `__use_yte__: true` as a YTE
 template and evaluates the Python expressions in it while it loads the

@@ -1,5 +1,5 @@
 # Stage 1: raw robot logs -> canonical MCAP, one file per dataset and data
-# realisation (results/mcap/<dataset>/r<k>.mcap; README, "Report and claims").
+# realisation (results/mcap/<dataset>/r<k>.mcap; docs/evaluation.md, "Report and claims").
 
 
 wildcard_constraints:

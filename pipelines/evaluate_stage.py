@@ -67,7 +67,7 @@ def evaluate(dataset_mcap: Path, run_dir: Path, dataset: Dataset | None = None) 
 
 
 def _coverage(view: RunView) -> dict:
-    """Which of the dataset's robots the result covers (README, "Evaluation:
+    """Which of the dataset's robots the result covers (docs/evaluation.md, "Evaluation:
     partial teams"), so that a number over fewer robots than the dataset has
     is never taken for the team's (the `robots.*` metrics count them)."""
     names = view.dataset.robot_names()

@@ -1,4 +1,4 @@
-# The worked example of external methods (README, "Evaluating your own SLAM
+# The worked example of external methods (docs/external.md, "Evaluating your own SLAM
 # system"): an external method with `example_of: <method>` imports that
 # method's runs, which rule external_example_<name> first writes in the
 # shapes an outside system leaves (pipelines/external_example.py).

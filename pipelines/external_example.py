@@ -1,4 +1,4 @@
-"""The worked example of an external method (README, "Evaluating your own
+"""The worked example of an external method (docs/external.md, "Evaluating your own
 SLAM system"): a run of this repository's written in the shapes an outside
 system leaves, for the workflow to import and evaluate as it would an
 outside system's. The metrics of the import must equal the run's own: the

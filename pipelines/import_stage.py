@@ -1,6 +1,6 @@
 """Stage `run` for a method of kind `external`: an outside SLAM system's
 results for one run, imported into the run folder as if a method had run
-here (README, "Evaluating your own SLAM system").
+here (docs/external.md, "Evaluating your own SLAM system").
 
 The folder the method's `path` pattern names for the run is read
 (`datasets.external_results`: TUM files, a ROS 2 bag or an MCAP); its

@@ -1,5 +1,5 @@
 """The outputs of the last complete run stay until a new run has replaced
-them (README, "Bad input").
+them (docs/bad-input.md, "Bad input").
 
 Snakemake removes a job's outputs before the job runs and again when it
 fails, so without this a failed re-run (a full disk, a bug, a kill) would

@@ -1,7 +1,7 @@
 """NumPy chooses its SIMD kernels by the CPU when it is imported, and its
 AVX-512 kernels round some functions differently in the last bits; a
 scan match then settles elsewhere and a discrete decision flips, so two
-machines gave two reports from the same inputs (README, "Same numbers on
+machines gave two reports from the same inputs (docs/workflow.md, "Same numbers on
 every machine"). `pin` turns those kernels off for every stage process;
 it must run before NumPy is imported, which importing
 `mrslam.pipelines` ensures for the `cli` entry point."""

@@ -1,5 +1,5 @@
 """Where a long run is: a line per finished job with the time left, and a
-table of wall and CPU time by rule at the end (README, "Progress").
+table of wall and CPU time by rule at the end (docs/workflow.md, "Progress").
 
 A `logging.Handler` on Snakemake's logger (the Snakefile installs it in the
 main process of a run), reading Snakemake 9's log events: JOB_INFO when a

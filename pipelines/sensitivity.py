@@ -1,5 +1,5 @@
 """The variant datasets of a sensitivity study (`sensitivity:` in a workflow
-configuration; README, "Report and claims").
+configuration; docs/evaluation.md, "Report and claims").
 
     sensitivity:
       claim: hybrid_trajectory_error_vs_howard   # of reports/claims.yaml

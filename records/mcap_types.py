@@ -1,7 +1,7 @@
 """The message types of the project's MCAP files (ROS 2 schemas, CDR
 payloads): the type names, the rosbags type store with the project's own
 messages (`records/msg`), and the conversions of times and headings that
-every writer and reader shares (README, "Canonical MCAP")."""
+every writer and reader shares (docs/mcap.md, "Canonical MCAP")."""
 
 from __future__ import annotations
 

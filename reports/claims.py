@@ -1,4 +1,4 @@
-"""Evaluate the claims of `claims.yaml` against per-seed metrics (README,
+"""Evaluate the claims of `claims.yaml` against per-seed metrics (docs/evaluation.md,
 "Report and claims").
 
 Each claim is evaluated on every dataset it applies to. On one dataset the
@@ -321,7 +321,7 @@ def _failed_seeds(outcomes: dict[str, dict]) -> set[int]:
 
 
 def evaluate_on(claim: dict, per_seed: dict, dataset: str) -> dict:
-    """The record of `claim` on one dataset (README, "Report and claims"):
+    """The record of `claim` on one dataset (docs/evaluation.md, "Report and claims"):
     the verdict on every comparable seed, each method's failures counted
     with their intervals, each side's coverage, the seeds not comparable,
     the summary where no method failed, and the distribution-free check."""
@@ -440,8 +440,8 @@ def verdict_keys(records: list[dict]) -> dict[str, object]:
     failed (`claims.<id>.<dataset>.<method>.<failure>`) and the seeds not
     comparable (`...<dataset>.not_comparable`); and `claims.<id>.machine_dependent`
     ("yes" for a timing claim: even its CPU time moves with the machine, so
-    the diff lets such a verdict move to or from inconclusive, README
-    "CI report diff")."""
+    the diff lets such a verdict move to or from inconclusive,
+    docs/workflow.md, "CI report diff")."""
     out = {}
     for r in records:
         out[f"claims.{r['id']}.verdict"] = r["overall"]["verdict"]

@@ -1,5 +1,5 @@
 # Every claim of the two papers, with the expression that measures it and
-# the datasets it applies to (README, "Report and claims").
+# the datasets it applies to (docs/evaluation.md, "Report and claims").
 #
 # measure.kind:
 #   ratio - per seed, metric of `numerator` over metric of `denominator`
@@ -15,9 +15,9 @@
 #   named on its rows.
 # The hybrid's claims are measured twice: on `hybrid_literal`, the method as
 # the seed's Algorithm 3 prints it, and on the default `hybrid`, which adds
-# the merge safeguard (README, "Merge safeguard"). Timing claims use the process CPU time (`cpu_time.*`), which
-# moves far less with the machine's load than wall time; the wall time is
-# shown beside.
+# the merge safeguard (docs/methods.md, "Merge safeguard"). Timing claims use
+# the process CPU time (`cpu_time.*`), which moves far less with the
+# machine's load than wall time; the wall time is shown beside.
 - id: hybrid_trajectory_error_vs_howard
   paper: Saeedi, Trentini, Li - A Hybrid Approach for Multiple-robot SLAM with Particle Filtering
   source:

@@ -1,4 +1,4 @@
-"""Two methods' runs of one seed compared on the same robots (README,
+"""Two methods' runs of one seed compared on the same robots (docs/evaluation.md,
 "Report and claims").
 
 A team metric of two results is compared over the robots that *both* place

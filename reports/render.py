@@ -152,7 +152,7 @@ class Cell:
 def metric_cell(flat: dict, prefix: str, metric: str) -> Cell:
     """The cell of `metric` for the method `prefix` ("<dataset>.<method>")."""
     key = f"{prefix}.{metric}"
-    # a mean over fewer robots than the dataset has is flagged (README, "Evaluation: partial teams")
+    # a mean over fewer robots than the dataset has is flagged (docs/evaluation.md, "Evaluation: partial teams")
     partial = f" (robots {flat[prefix + '.robots']})" if metric in PER_ROBOT and f"{prefix}.robots" in flat else ""
     if f"{key}.missing" in flat:  # fewer seeds than ran: which, and why
         partial += f" (missing: {flat[key + '.missing']})"

@@ -1,5 +1,5 @@
 """The report as one self-contained HTML page: the Jinja2 templates in
-`templates/` filled with the tables of `render` (README, "Report and
+`templates/` filled with the tables of `render` (docs/evaluation.md, "Report and
 claims"); text that is Markdown at its source goes through
 Python-Markdown with raw HTML switched off, so that it is escaped like
 everything else on the page (the images embedded as data URIs)."""

@@ -1,4 +1,4 @@
-"""What went wrong in a run, from its evaluation (README, "Report
+"""What went wrong in a run, from its evaluation (docs/evaluation.md, "Report
 and claims"): a gross wrong merge committed, a robot left
 out of the result, the run itself failing, or none of these.
 

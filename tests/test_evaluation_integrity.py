@@ -1,5 +1,5 @@
 """What enters a statistic is finite or says why not, and the files it
-comes from agree with each other (README, "Bad input": issue 30's silent
+comes from agree with each other (docs/bad-input.md, "Bad input": issue 30's silent
 wrong numbers)."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The worked example of external methods (README, "Evaluating your own
+"""The worked example of external methods (docs/external.md, "Evaluating your own
 SLAM system"): runs of this repository's written in the shapes outside
 systems leave (pipelines/external_example.py), imported back as external
 methods (pipelines/import_stage.py), evaluate to the runs' own metrics."""
@@ -34,7 +34,7 @@ CASES = [
     ("rbpf", "tum", "per_robot"),
 ]
 # what an outside system's trajectories and map give; its merges and
-# landmarks are not imported (README, "Evaluating your own SLAM system")
+# landmarks are not imported (docs/external.md, "Evaluating your own SLAM system")
 IMPORTED_KINDS = ("coverage", "trajectory", "map")
 IMPORTED = tuple(m.key for m in METRICS if m.kind in IMPORTED_KINDS)
 

@@ -1,4 +1,4 @@
-"""The MCAP files open in Foxglove as they are (README, "Canonical MCAP"):
+"""The MCAP files open in Foxglove as they are (docs/mcap.md, "Canonical MCAP"):
 every frame a message names is placed by /tf and /tf_static, every type is
 a ROS 2 standard one (or the project's own) that rosbags and mcap_ros2
 decode, and the viewer topics agree with the streams they show."""

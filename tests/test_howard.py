@@ -305,7 +305,7 @@ def test_parameters_are_checked():
 
 def test_howards_filter_keeps_full_maps_unless_told_otherwise():
     # The engine's default is endpoint maps; Howard's joint filter keeps full
-    # ones (README, "The RBPF engine's particle maps"), visibly overridable.
+    # ones (docs/methods.md, "The RBPF engine's particle maps"), visibly overridable.
     assert RBPFParams().particle_maps == "endpoints"
     assert howard_method.parse_params({"particles": 5}).rbpf.particle_maps == "full"
     assert howard_method.parse_params(None).rbpf.free_check is True

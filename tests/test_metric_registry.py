@@ -1,5 +1,5 @@
 """The metric registry: every metric declared once, and the evaluation, the
-report's tables and the diff's tolerances reading it (README,
+report's tables and the diff's tolerances reading it (docs/evaluation.md,
 "Evaluation: adding a metric")."""
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """The stages' NumPy kernels are the same on every machine with AVX2
-(`pipelines/numeric_env.py`; README, "Same numbers on every machine")."""
+(`pipelines/numeric_env.py`; docs/workflow.md, "Same numbers on every machine")."""
 
 from __future__ import annotations
 

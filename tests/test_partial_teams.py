@@ -80,7 +80,7 @@ def test_one_robot_of_several_has_no_team_error_and_says_why(team_run, tmp_path)
     assert "only robot1 of the 3 robots" in flat["toy.odometry.team_ape_rmse.unavailable"]
 
 
-# ------------------------------------------------------------------ like for like (README, "Report and claims")
+# ------------------------------------------------------------- like for like (docs/evaluation.md, "Report and claims")
 
 RATIO = {
     "id": "team",

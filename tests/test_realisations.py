@@ -1,5 +1,5 @@
 """Data realisations: a run's seed k selects realisation k wherever the data
-are synthetic (README, "Report and claims"); two realisations share the
+are synthetic (docs/evaluation.md, "Report and claims"); two realisations share the
 world and the routes and differ in the noise; recorded data have one."""
 
 from __future__ import annotations

@@ -61,7 +61,7 @@ INTERLEAVE = ("causal_first", "end")
 
 # The engine's settings that differ for Howard's joint filter: full particle
 # maps, where the free space the filter's robots saw keeps a newcomer's
-# misplaced walls out of the shared map (README, "The RBPF engine's particle
+# misplaced walls out of the shared map (docs/methods.md, "The RBPF engine's particle
 # maps").
 ENGINE_DEFAULTS: dict[str, Any] = {"particle_maps": "full"}
 

@@ -9,7 +9,7 @@ each robot still alone.
 
 A success is committed as the seed's Algorithm 3 does, at once, with
 `merge_confirmations: 0`; by default only once a later attempt on grown
-maps agrees with it (`map_merging/confirmation.py`; README, "Merge
+maps agrees with it (`map_merging/confirmation.py`; docs/methods.md, "Merge
 safeguard"). On a committed success for robots a (the one whose frame is
 kept) and b:
 particleRegeneration carries b's particles into a's frame through the

@@ -2,7 +2,7 @@
 
 The seed's Algorithm 3 merges at the first successful relativePose. One
 wrong relative pose committed that way is never undone: the joint filter
-carries it to the end of the run (README, "Merge safeguard"). With
+carries it to the end of the run (docs/methods.md, "Merge safeguard"). With
 `confirmations` k > 0 a success is a candidate only, and the merge is
 committed when k more successful attempts, each on maps that took in new
 scans since the one before, agree with it: their transforms lie within
@@ -106,8 +106,8 @@ class MergeGate:
 
     def reverify(self, key: str, transform, wall_agreement: float, agreeing: int) -> bool:
         """The pending candidate of `key` scored again on the grown maps, for
-        an attempt whose own search found no success (`reverify` in the
-        README's merge safeguard): `transform` is the wall fit started from
+        an attempt whose own search found no success (the recheck of
+        docs/methods.md, "Merge safeguard"): `transform` is the wall fit started from
         the candidate. It confirms as an agreeing success would, within the
         gate of the candidate's covariance (taken for both), with the walls
         and the growth a success needs; True: commit `transform` now."""

@@ -269,7 +269,7 @@ def recheck(map_a: DenseGrid, map_b: DenseGrid, transform, search: MergeResult, 
     """`transform` (a pending candidate's) scored on the current maps, as
     the verdict would score it: its evidence when that passes the evidence
     checks and no distinct hypothesis of this attempt's own `search`
-    rivals it; None otherwise (README, "Merge safeguard")."""
+    rivals it; None otherwise (docs/methods.md, "Merge safeguard")."""
     ev = evidence_at(map_a, map_b, transform, params)
     if not ev.sufficient:
         return None

@@ -16,7 +16,7 @@ scan (GMapping's linear/angular update), the scan is processed:
    resampling (maps are shared, not copied) and the log-weights reset;
 4. the scan is ray cast into each particle's map (with `particle_maps:
    endpoints` only its hits' end cells, and `map_of` casts full maps from a
-   particle's ancestry: README, "The RBPF engine's particle maps").
+   particle's ancestry: docs/methods.md, "The RBPF engine's particle maps").
 The first scan into an empty map is only inserted.
 """
 

@@ -1,5 +1,5 @@
 """Full maps built from a particle's ancestry, for filters whose particle
-maps hold endpoints only (`RBPFParams.particle_maps`; README, "The RBPF
+maps hold endpoints only (`RBPFParams.particle_maps`; docs/methods.md, "The RBPF
 engine's particle maps").
 
 A map with free space is asked for rarely (a merge attempt, the end of a

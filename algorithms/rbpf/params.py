@@ -66,7 +66,7 @@ class RBPFParams:
     # What each particle's map holds: "endpoints" (only the end cells of hits,
     # as GMapping's ROS wrapper keeps them; full maps are cast from a
     # particle's ancestry when asked for) or "full" (every beam's free cells
-    # and its end cell, as Howard's joint filter keeps them). README, "The
+    # and its end cell, as Howard's joint filter keeps them). docs/methods.md, "The
     # RBPF engine's particle maps".
     particle_maps: str = "endpoints"
 

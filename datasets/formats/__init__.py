@@ -5,7 +5,7 @@ converter (`convert.build`), the dataset.yaml schema (`dataset_schema`)
 and the simulator (`simulator.export.write_raw`) iterate `FORMATS`.
 
 Adding a format is one module here that declares `FORMAT` and one line in
-`FORMATS` (README, "Adding a dataset"); the order of `FORMATS` is the
+`FORMATS` (docs/datasets.md, "Adding a dataset"); the order of `FORMATS` is the
 order the schema lists them in."""
 
 from __future__ import annotations

@@ -154,7 +154,7 @@ MARKER_SHARE = 0.01  # share of all readings at one value that makes it the no-r
 
 
 def _carmen_range_max(laser: dict, params: dict, ranges: np.ndarray, from_log: float) -> tuple[float, str]:
-    """The laser's maximum range and where it came from (README, "Adding a
+    """The laser's maximum range and where it came from (docs/datasets.md, "Adding a
     dataset: maximum range"): `protocol.laser.range_max`, else the log's
     PARAM, else a no-return marker the readings show (one value, the
     largest, in at least 1 % of all readings, e.g. 50 m), else CARMEN's

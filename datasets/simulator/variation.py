@@ -1,5 +1,5 @@
 """Variations of a scenario for sensitivity studies, from a few parameters
-(README, "Report and claims"): no scenario file is copied.
+(docs/evaluation.md, "Report and claims"): no scenario file is copied.
 
     detector_noise         multiple of every robot's detector range and
                            heading standard deviations (0: exact)

@@ -1,6 +1,6 @@
 """Procedural worlds: offices, warehouses and outdoor blocks drawn from a
 seed and a few parameters, so that tests and benchmarks can use worlds
-nobody tuned on (README, "Generated worlds"); and harder layouts of the
+nobody tuned on (docs/datasets.md, "Generated worlds"); and harder layouts of the
 same families, self-similar on purpose, for the map-merge benchmark.
 
 `generate_world(kind, seed, **params)` returns the world as the same plain

@@ -1,5 +1,5 @@
 """Fixed cost per job of a finished run, by stage: the CPU a job spends
-outside the work it exists for (README, "Chunks of seeds").
+outside the work it exists for (docs/workflow.md, "Chunks of seeds").
 
     .venv/bin/python tests/benchmarks/bench_fixed_cost.py results [--by-rule]
 

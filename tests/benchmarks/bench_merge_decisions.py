@@ -117,7 +117,7 @@ GENERATED = (
     "outdoor-2",
     "outdoor-3",
 )
-# World seeds the current merge gate's settings were not chosen on (README,
+# World seeds the current merge gate's settings were not chosen on (docs/methods.md,
 # "Merge safeguard"); they lie in the tuning range below, defined later.
 HELD_OUT = (
     "office-4",

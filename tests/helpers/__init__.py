@@ -28,7 +28,7 @@ SLOW_FIXTURES = {"first_run", "converted", "mcaps"}
 
 
 def find_data_root() -> Path | None:
-    """The mirror of the real data sets (README, "Data root":
+    """The mirror of the real data sets (docs/datasets.md, "Data root":
     MRSLAM_DATA_ROOT, else the repository's data/), or None if it holds
     neither radish/ nor mrclam/."""
     return registry.data_root_holding("radish") or registry.data_root_holding("mrclam")
