@@ -15,8 +15,8 @@ CI_CONFIG := --configfile pipelines/config.ci.yaml --replace-workflow-config
 CI_METRICS := results/ci/report/metrics.json
 BASELINE := reports/baseline/metrics.json
 
-.PHONY: help env test test-fast reproduce sensitivity export ci-report report-diff baseline download lint format lock unlock clean \
-	snakemake-report browser-check
+.PHONY: help env test test-fast reproduce sensitivity export ci-report report-diff baseline download lint format docs lock \
+	unlock clean snakemake-report browser-check
 
 help:
 	@echo "make reproduce  - set up .venv and run the default reproduction (results/)"
@@ -31,6 +31,7 @@ help:
 	@echo "make unlock     - release Snakemake's lock after a hard kill (refused while a run or a job holds results/)"
 	@echo "make lint       - ruff (lint and format check), mypy, snakefmt --check, snakemake --lint"
 	@echo "make format     - ruff format and snakefmt: rewrite the code as make lint expects"
+	@echo "make docs       - rewrite docs/architecture.md from the code (a test fails when it is stale)"
 	@echo "make snakemake-report - Snakemake's own report of the CI run (results/ci/snakemake_report.html)"
 	@echo "make browser-check - the CI report in headless Chromium, screenshot beside it"
 	@echo "make lock       - re-pin requirements.lock from the current .venv"
@@ -102,6 +103,10 @@ lint: $(STAMP)
 format: $(STAMP)
 	$(BIN)/ruff format .
 	$(BIN)/snakefmt Snakefile pipelines/*.smk
+
+# docs/architecture.md from the code (pipelines/architecture.py); a test fails when it is stale
+docs: $(STAMP)
+	$(BIN)/python -m mrslam.pipelines.architecture
 
 # Snakemake's own report of the CI run (after make ci-report): the report page, its tables and figures by category
 snakemake-report: $(STAMP)

@@ -6,7 +6,7 @@ fields and their defaults (checks of ranges and choices in its
 with `load`. Unknown keys, values of the wrong type and values out of
 range raise `ParamError` naming the key, so that a typo never falls back
 to a default and the workflow can check every method's parameters before
-any job runs (see README, "Methods").
+any job runs (see docs/methods.md, "Methods").
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@ declaration per adapter module (`interface.MethodDeclaration`). The
 workflow (`pipelines.methods.load_method`) looks them up here.
 
 Adding a method is one adapter module `algorithms/<package>/method.py`
-that declares `METHOD` and one line in `METHODS` (README, "Methods");
+that declares `METHOD` and one line in `METHODS` (docs/methods.md, "Methods");
 this is the one module that imports adapters."""
 
 from __future__ import annotations

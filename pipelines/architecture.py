@@ -5,7 +5,7 @@ modules (`code_digest.STAGE_ENTRIES`), and the plug-in points. The layer
 test checks the code against it (tests/test_import_layers.py) and
 `render` writes docs/architecture.md from it, which a test keeps current:
 
-    .venv/bin/python -m mrslam.pipelines.architecture          # rewrite the page
+    make docs                                                  # rewrite the page
     .venv/bin/python -m mrslam.pipelines.architecture --check  # exit 1 if stale
 """
 
@@ -137,13 +137,15 @@ def render(graph: ImportGraph | None = None) -> str:
     out = [
         "# Architecture",
         "",
-        "Written by `python -m mrslam.pipelines.architecture` from the code (`pipelines/architecture.py`); "
+        "Written by `make docs` from the code (`pipelines/architecture.py`); "
         "tests/test_import_layers.py fails when the code breaks a rule below, tests/test_architecture_page.py "
         "when this page is stale.",
         "",
         "## Packages and their layers",
         "",
-        "Each folder is installed as `mrslam.<folder>`; imports point one way only, down this table. Every "
+        "Each folder is installed as `mrslam.<folder>`, so project code imports `mrslam.datasets`, never "
+        "`datasets`, and cannot pick up the PyPI package of that name. Imports point one way only, down this "
+        "table: a package imports only those its row names. Every "
         "import counts, also one inside a function or under `if TYPE_CHECKING:`, and no modules import each "
         "other in a circle.",
         "",
@@ -193,7 +195,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.check:
         current = PAGE.read_text() if PAGE.is_file() else ""
         if current != text:
-            print(f"{PAGE}: stale; rewrite it with python -m mrslam.pipelines.architecture", file=sys.stderr)
+            print(f"{PAGE}: stale; rewrite it with make docs", file=sys.stderr)
             return 1
         return 0
     PAGE.parent.mkdir(exist_ok=True)

@@ -40,7 +40,7 @@ class ExternalSpec:
     whether the robots' results share one frame, `topics` overrides of the
     reader's topic and frame names, and `example_of` the method of this
     configuration whose runs the workflow writes in that format itself (the
-    worked example: README, "Evaluating your own SLAM system")."""
+    worked example: docs/external.md, "Evaluating your own SLAM system")."""
 
     path: str
     format: str = "auto"

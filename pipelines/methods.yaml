@@ -2,7 +2,7 @@
 # defined once, with its parameters (the calibrated ones included). A
 # configuration names the methods it runs (`methods: [odometry, ukf, ...]`)
 # and may override a parameter here, visibly, under `method_params:`
-# (pipelines/catalogue.py; README, "Methods"). tests/test_method_catalogue.py
+# (pipelines/catalogue.py; docs/methods.md, "Methods"). tests/test_method_catalogue.py
 # checks that no shipped configuration defines a method of its own, that
 # each makes only the overrides it declares, and that every entry here is
 # run by one of them.
@@ -11,7 +11,7 @@
 # METHODS) with its `params` (which reach the method's run(); the runner
 # adds the oracle inputs the method declares, and resolves `per_dataset`
 # overrides), or an outside system's results
-# (`external`, pipelines/methods.py; README, "Evaluating your own SLAM
+# (`external`, pipelines/methods.py; docs/external.md, "Evaluating your own SLAM
 # system").
 methods:
   # Dead reckoning: the team frame from the true initial relative poses
@@ -54,7 +54,7 @@ methods:
       init: encounter
   # Grid RBPF engine alone (each robot in its own frame), the hybrid method
   # of Saeedi et al. and its baseline, Howard 2006, on the same engine with
-  # the same particle count (see README, "Fairness").
+  # the same particle count (see docs/methods.md, "Fairness").
   rbpf:
     module: rbpf
     params: {particles: 30}
@@ -63,7 +63,7 @@ methods:
     params: {particles: 30}
   # The hybrid as the seed's Algorithm 3 prints it: it merges at the first
   # successful relativePose. The hybrid's claims are measured on both; `hybrid` waits for
-  # a later attempt that agrees (README, "Merge safeguard").
+  # a later attempt that agrees (docs/methods.md, "Merge safeguard").
   hybrid_literal:
     module: hybrid
     params: {particles: 30, merge_confirmations: 0}
@@ -103,7 +103,7 @@ methods:
   howard_p100:
     module: howard
     params: {particles: 100, init: encounter}
-  # The worked example of external methods (README, "Evaluating your own
+  # The worked example of external methods (docs/external.md, "Evaluating your own
   # SLAM system"), run by the CI configuration: the runs of rbpf and
   # odometry written as slam_toolbox's bag (/tf and /map) and as TUM files,
   # then imported as an outside system's results; their metrics equal the

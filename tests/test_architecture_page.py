@@ -13,7 +13,7 @@ REPO = Path(__file__).resolve().parents[1]
 def test_the_architecture_page_is_current():
     page = REPO / "docs" / "architecture.md"
     assert page.read_text() == architecture.render(), (
-        "docs/architecture.md is stale: rewrite it with .venv/bin/python -m mrslam.pipelines.architecture"
+        "docs/architecture.md is stale: rewrite it with make docs"
     )
 
 

@@ -1,4 +1,4 @@
-"""One catalogue of methods (pipelines/methods.yaml; README, "Methods"):
+"""One catalogue of methods (pipelines/methods.yaml; docs/methods.md, "Methods"):
 every method the shipped configurations run is defined there once, each
 configuration names the methods it runs and overrides a param only where
 it says so (`method_params`), and the prose that counts them agrees."""
@@ -122,24 +122,24 @@ def test_the_ci_configurations_worked_examples_are_written_from_methods_it_runs(
 
 
 def test_the_prose_counts_the_full_matrix_as_it_is():
-    """README ("Running on a cluster") and config.full.yaml's own comment
+    """docs/workflow.md ("Running on a cluster") and config.full.yaml's own comment
     give the matrix's size: datasets x methods x seeds = runs."""
     cfg = raw(REPO / "pipelines" / "config.full.yaml")
     sizes = (len(cfg["datasets"]), len(cfg["methods"]), len(cfg["seeds"]))
     runs = sizes[0] * sizes[1] * sizes[2]
-    readme = " ".join((REPO / "README.md").read_text().split())
-    said = re.search(r"`pipelines/config\.full\.yaml` is the full matrix: (\d+) datasets x (\d+) methods", readme)
+    page = " ".join((REPO / "docs" / "workflow.md").read_text().split())
+    said = re.search(r"`pipelines/config\.full\.yaml` is the full matrix: (\d+) datasets x (\d+) methods", page)
     assert said and (int(said[1]), int(said[2])) == sizes[:2]
-    assert re.search(rf"x {sizes[2]} seeds, {runs} runs", readme)
+    assert re.search(rf"x {sizes[2]} seeds, {runs} runs", page)
     comment = " ".join(
         line.lstrip("# ") for line in (REPO / "pipelines" / "config.full.yaml").read_text().splitlines()[:6]
     )
     assert f"{sizes[0]} datasets x {sizes[1]} methods x {sizes[2]} seeds = {runs} runs" in comment
 
 
-def test_the_readme_lists_every_method_of_the_default_configuration():
-    readme = " ".join((REPO / "README.md").read_text().split())
-    listed = readme.split("Methods in the default configuration:", 1)[1].split("Benchmarks and the commands", 1)[0]
+def test_the_methods_page_lists_every_method_of_the_default_configuration():
+    page = " ".join((REPO / "docs" / "methods.md").read_text().split())
+    listed = page.split("Methods in the default configuration:", 1)[1].split("Benchmarks and the commands", 1)[0]
     named = set(re.findall(r"`([a-z_]+)`", listed))
     default = raw(REPO / "pipelines" / "config.yaml")["methods"]
     assert [m for m in default if m not in named] == []

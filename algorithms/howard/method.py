@@ -35,7 +35,7 @@ a robot brought in by a detection that a backward replay swept), with the
 engine's timer off meanwhile: this is what the hybrid paper's "about 12 s"
 refers to; "encounter" (placing newcomers); "map_export".
 
-Fairness with `hybrid` (what the two share and where they differ): README,
+Fairness with `hybrid` (what the two share and where they differ): docs/methods.md,
 "Fairness: hybrid and Howard".
 """
 
