@@ -70,6 +70,16 @@ def bench():
     return load_merge_bench()
 
 
+@pytest.fixture(scope="module")
+def classification():
+    return load_merge_bench("merge_classification")
+
+
+@pytest.fixture(scope="module")
+def tables():
+    return load_merge_bench("merge_tables")
+
+
 def _attempt(a, b, t, mergeable, source="office-1", seed=1):
     return {
         "kind": "attempt",
@@ -105,37 +115,37 @@ def _run(merges, team=("robot1", "robot2", "robot3"), policy="default", source="
     }
 
 
-def test_a_robot_left_out_is_mergeable_when_a_pair_of_it_had_a_mergeable_attempt(bench):
+def test_a_robot_left_out_is_mergeable_when_a_pair_of_it_had_a_mergeable_attempt(classification):
     attempts = [
         _attempt("robot1", "robot2", 10, False),
         _attempt("robot1", "robot2", 20, True),
         _attempt("robot1", "robot3", 20, False),
         _attempt("robot2", "robot3", 30, True),  # robot3 overlapped robot2, the method never merged it
     ]
-    o = bench.read_run(_run([_merge("robot2", "robot1", 30)]), attempts)
+    o = classification.read_run(_run([_merge("robot2", "robot1", 30)]), attempts)
     assert o.decided and o.joint == ("robot1", "robot2")
     assert o.mergeable_left_out == ("robot3",) and o.never_overlapped == ()
     assert o.every_mergeable_merged is False
     assert (o.pairs_mergeable, o.pairs_found) == (2, 1)
 
 
-def test_a_robot_that_never_overlapped_anyone_mergeably_is_counted_apart(bench):
+def test_a_robot_that_never_overlapped_anyone_mergeably_is_counted_apart(classification):
     attempts = [_attempt("robot1", "robot2", 20, True), _attempt("robot1", "robot3", 20, False)]
-    o = bench.read_run(_run([_merge("robot2", "robot1", 30)]), attempts)
+    o = classification.read_run(_run([_merge("robot2", "robot1", 30)]), attempts)
     assert o.mergeable_left_out == () and o.never_overlapped == ("robot3",)
     assert o.every_mergeable_merged is True
 
 
-def test_with_no_merge_at_all_one_robot_is_the_frame_the_others_failed_to_join(bench):
+def test_with_no_merge_at_all_one_robot_is_the_frame_the_others_failed_to_join(classification):
     team = ("robot1", "robot2")
-    mergeable = bench.read_run(_run([], team), [_attempt("robot1", "robot2", 40, True)])
+    mergeable = classification.read_run(_run([], team), [_attempt("robot1", "robot2", 40, True)])
     assert mergeable.left_out == ("robot2",) and mergeable.mergeable_left_out == ("robot2",)
-    never = bench.read_run(_run([], team), [_attempt("robot1", "robot2", 40, False)])
+    never = classification.read_run(_run([], team), [_attempt("robot1", "robot2", 40, False)])
     assert never.left_out == ("robot2",) and never.never_overlapped == ("robot2",)
     assert never.every_mergeable_merged is True
 
 
-def test_latency_runs_from_the_first_mergeable_attempt_of_the_pair_to_the_merge(bench):
+def test_latency_runs_from_the_first_mergeable_attempt_of_the_pair_to_the_merge(classification):
     attempts = [_attempt("robot1", "robot2", t, t >= 20) for t in (10, 20, 30, 40)]
     attempts += [_attempt("robot1", "robot3", t, False) for t in (10, 20, 30, 40, 50, 60)]
     attempts += [_attempt("robot2", "robot3", t, t >= 50) for t in (10, 20, 30, 40, 50, 60)]
@@ -143,29 +153,29 @@ def test_latency_runs_from_the_first_mergeable_attempt_of_the_pair_to_the_merge(
         _merge("robot2", "robot1", 40.0004),
         _merge("robot3", "robot1", 60),
     ]  # robot3: via robot2, in the joint filter
-    o = bench.read_run(_run(merges), attempts)
+    o = classification.read_run(_run(merges), attempts)
     assert o.latencies[0].attempts == 3 and o.latencies[0].seconds == pytest.approx(20.0, abs=1e-3)
     assert o.latencies[1].attempts == 2 and o.latencies[1].seconds == pytest.approx(10.0)
-    early = bench.read_run(_run([_merge("robot2", "robot1", 10)]), attempts)
-    assert early.latencies[0] == bench.Latency(None, None)  # before any mergeable attempt
+    early = classification.read_run(_run([_merge("robot2", "robot1", 10)]), attempts)
+    assert early.latencies[0] == classification.Latency(None, None)  # before any mergeable attempt
 
 
-def test_a_gross_wrong_merge_does_not_count_as_finding_the_pair(bench):
-    o = bench.read_run(
+def test_a_gross_wrong_merge_does_not_count_as_finding_the_pair(classification):
+    o = classification.read_run(
         _run([_merge("robot2", "robot1", 30, trans_err=5.0)], ("robot1", "robot2")),
         [_attempt("robot1", "robot2", 20, True)],
     )
     assert (o.pairs_mergeable, o.pairs_found) == (1, 0) and o.mergeable_left_out == ()
 
 
-def test_the_table_says_which_runs_have_no_decision_records(bench, capsys):
+def test_the_table_says_which_runs_have_no_decision_records(tables, capsys):
     attempts = [_attempt("robot1", "robot2", 20, True), _attempt("robot1", "robot2", 30, True)]
     runs = [
         _run([_merge("robot2", "robot1", 30)], ("robot1", "robot2")),
         _run([_merge("robot2", "robot1", 30)], ("robot1", "robot2"), policy="literal"),
         _run([], ("robot1", "robot2"), source="warehouse-2"),  # its decisions were never recorded
     ]
-    bench._run_table(runs, attempts, {("office-1", 1)})
+    tables._run_table(runs, attempts, {("office-1", 1)})
     text = capsys.readouterr().out
     assert "No decision records in this file for warehouse-2 seed 1" in text
     assert "| default | warehouse-2 | 1 | none | no decision records | not split: robot2 left out |" in text
@@ -177,15 +187,15 @@ def test_the_table_says_which_runs_have_no_decision_records(bench, capsys):
     assert "1/1 (100%) of those with a mergeable pair" in text
 
 
-def test_goals_line_judges_each_of_the_issues_figures(bench):
-    lat = [bench.Latency(1, 10.0), bench.Latency(4, 30.0), bench.Latency(5, 40.0)]
-    line = bench.goals_line("x", 10, 8, lat, 1, (9, 10))
+def test_goals_line_judges_each_of_the_issues_figures(classification, tables):
+    lat = [classification.Latency(1, 10.0), classification.Latency(4, 30.0), classification.Latency(5, 40.0)]
+    line = tables.goals_line("x", 10, 8, lat, 1, (9, 10))
     assert "8/10 = 0.800 (not met)" in line and "median latency 4 attempts (not met)" in line
     assert "9/10 (90%) (met)" in line and "gross wrong merges 1 (not met)" in line
-    assert "runs merging" not in bench.goals_line("pairs", 0, 0, [], 0)
+    assert "runs merging" not in tables.goals_line("pairs", 0, 0, [], 0)
 
 
-def test_the_pair_replay_reports_data_seconds_from_the_first_mergeable_attempt(bench):
+def test_the_pair_replay_reports_data_seconds_from_the_first_mergeable_attempt(classification):
     def attempt(t, mergeable, accepted):
         return _attempt("robot1", "robot2", t, mergeable) | {
             "success_low": accepted,
@@ -201,8 +211,8 @@ def test_the_pair_replay_reports_data_seconds_from_the_first_mergeable_attempt(b
         }
 
     seq = [attempt(10, False, False), attempt(20, True, False), attempt(30, True, True)]
-    assert bench.committed_at(seq, bench.PAPER) == ("correct merge", 2, 10.0)
-    assert bench.committed(seq, bench.PAPER) == ("correct merge", 2)
+    assert classification.committed_at(seq, classification.PAPER) == ("correct merge", 2, 10.0)
+    assert classification.committed(seq, classification.PAPER) == ("correct merge", 2)
 
 
 def test_sources_take_ranges_and_the_two_seed_groups(bench):
@@ -222,9 +232,9 @@ def test_sources_take_ranges_and_the_two_seed_groups(bench):
             bench.expand_sources(bad, False)
 
 
-def test_source_groups_tell_the_seed_ranges_apart(bench):
-    assert bench.source_group("office_symmetric-7") == "generated office_symmetric (tuning)"
-    assert bench.source_group("office_symmetric-107") == "generated office_symmetric (held out)"
-    assert bench.source_group("warehouse-5") == "generated warehouse (tuning; unseen by the current gate)"
-    assert bench.source_group("office-1/poor") == "poor filter"
-    assert bench.is_held_out("corridor-120") and not bench.is_held_out("corridor-20")
+def test_source_groups_tell_the_seed_ranges_apart(classification):
+    assert classification.source_group("office_symmetric-7") == "generated office_symmetric (tuning)"
+    assert classification.source_group("office_symmetric-107") == "generated office_symmetric (held out)"
+    assert classification.source_group("warehouse-5") == "generated warehouse (tuning; unseen by the current gate)"
+    assert classification.source_group("office-1/poor") == "poor filter"
+    assert classification.is_held_out("corridor-120") and not classification.is_held_out("corridor-20")
