@@ -79,6 +79,10 @@ LAYERS = (
     ),
 )
 
+# Small modules with names that explain themselves: none longer than this
+# (tests/test_import_layers.py counts every Python file of the repository)
+MAX_MODULE_LINES = 700
+
 # A method adapter: algorithms/<package>/method.py (interface.MethodDeclaration)
 ADAPTER = "method"
 REGISTRY = "mrslam.algorithms.registry"
@@ -147,7 +151,7 @@ def render(graph: ImportGraph | None = None) -> str:
         "`datasets`, and cannot pick up the PyPI package of that name. Imports point one way only, down this "
         "table: a package imports only those its row names. Every "
         "import counts, also one inside a function or under `if TYPE_CHECKING:`, and no modules import each "
-        "other in a circle.",
+        f"other in a circle. No module is longer than {MAX_MODULE_LINES} lines.",
         "",
         "| package | what it holds | may import |",
         "| --- | --- | --- |",

@@ -194,7 +194,7 @@ def test_fast_scan_finds_what_a_full_parse_finds():
 def test_new_method_module_is_in_the_run_digest(pkg):
     before = stage_digests(pkg)
     registry = pkg / "algorithms" / "registry.py"
-    line = '    import_module("mrslam.algorithms.posegraph.method").METHOD,\n'
+    line = '    "posegraph": lambda: import_module("mrslam.algorithms.posegraph.method"),\n'
     text = registry.read_text()
     assert line in text
     write(
@@ -206,7 +206,7 @@ def test_new_method_module_is_in_the_run_digest(pkg):
         },
     )
     assert changed(before, stage_digests(pkg)) == set()  # not declared: not run, not in the digest
-    registry.write_text(text.replace(line, line + '    import_module("mrslam.algorithms.toy.method").METHOD,\n'))
+    registry.write_text(text.replace(line, line + '    "toy": lambda: import_module("mrslam.algorithms.toy.method"),\n'))
     assert {"algorithms/toy/method.py", "algorithms/toy/helper.py"} <= rel(stage_files("run", pkg), pkg)
     # the worked example of external methods runs methods too
     assert changed(before, stage_digests(pkg)) == {"run", "external_example"}

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from mrslam.pipelines.architecture import LAYERS, REGISTRY, package_of, violations
+from mrslam.pipelines.architecture import LAYERS, MAX_MODULE_LINES, REGISTRY, package_of, violations
 from mrslam.pipelines.import_graph import PACKAGE_DIRS, ImportGraph, cycles
 
 REPO = Path(__file__).resolve().parents[1]
@@ -79,3 +79,10 @@ def test_every_package_is_in_the_layers_and_installed():
     graph = ImportGraph(REPO)
     folders = [m for m in graph.modules() if graph.file(m).name == "__init__.py"]
     assert sorted(setuptools["packages"]) == sorted(folders)  # a wheel holds every subpackage
+
+
+def test_no_module_is_longer_than_the_limit():
+    folders = [layer.package for layer in LAYERS] + ["tests"]
+    files = [f for d in folders for f in (REPO / d).rglob("*.py") if "__pycache__" not in f.parts]
+    long = sorted(f"{f.relative_to(REPO)}: {n} lines" for f in files if (n := len(f.read_text().splitlines())) > MAX_MODULE_LINES)
+    assert len(files) > 300 and long == []

@@ -6,6 +6,8 @@ so that a new method is one module plus one line."""
 from __future__ import annotations
 
 import importlib
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -26,13 +28,29 @@ REPO = Path(__file__).resolve().parents[1]
 def test_every_adapter_is_declared_once_with_valid_defaults():
     adapters = sorted((REPO / "algorithms").glob("*/method.py"))
     assert len(adapters) == len(registry.METHODS) == 6
+    declared = [registry.find(name) for name in registry.names()]
     for path in adapters:
         module = importlib.import_module(f"mrslam.algorithms.{path.parent.name}.method")
         assert isinstance(module.METHOD, MethodDeclaration), path
-        assert module.METHOD in registry.METHODS, f"{path}: declared but not in registry.METHODS"
+        assert module.METHOD in declared, f"{path}: declared but not in registry.METHODS"
         module.METHOD.parse_params({})  # the defaults are valid
-    assert len(set(registry.names())) == len(registry.METHODS)
     assert registry.find("nothing") is None
+
+
+def test_a_job_imports_the_adapter_of_its_method_only():
+    code = (
+        "import sys; from mrslam.pipelines import methods; "
+        "methods.load_method('odometry', {'module': 'odometry'}); "
+        "print(sorted(m for m in sys.modules if m.endswith('.method')))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == str(["mrslam.algorithms.odometry.method"])
+
+
+def test_an_adapter_declaring_another_name_is_refused(monkeypatch):
+    monkeypatch.setitem(registry.METHODS, "toy2", lambda: toy_method)
+    with pytest.raises(TypeError, match="the adapter of 'toy2' declares 'toy'"):
+        registry.find("toy2")
 
 
 def test_every_catalogue_entry_names_a_declared_method():
@@ -58,8 +76,8 @@ def test_a_method_not_declared_is_refused_naming_the_key_and_the_declared_ones()
 
 
 def test_a_new_method_is_one_module_plus_one_line(tmp_path, monkeypatch):
-    # the one line: the toy module's declaration in METHODS
-    monkeypatch.setattr(registry, "METHODS", (*registry.METHODS, toy_method.METHOD))
+    # the one line: the toy adapter in METHODS
+    monkeypatch.setitem(registry.METHODS, "toy", lambda: toy_method)
     entry = {"module": "toy", "params": {"scale": 2.0}}
     assert methods.parse("toy", entry).scale == 2.0
     with pytest.raises(ConfigError, match=r"key 'methods\.toy\.params\.scael': unknown parameter"):

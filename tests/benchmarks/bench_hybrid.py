@@ -200,8 +200,8 @@ def _state_at(ds, particles: int, seed: int, at: float):
     """The hybrid method (`particles`, else config defaults) run on `ds`
     (ground truth hidden) up to the fraction `at` of the shortest robot's
     data: (the method's state, the last stamp it took in)."""
-    from mrslam.algorithms.hybrid import method as hybrid_method
     from mrslam.algorithms.hybrid import HybridSLAM
+    from mrslam.algorithms.hybrid import method as hybrid_method
     from mrslam.algorithms.interface import PhaseTimer
     from mrslam.algorithms.rbpf import LaserGeometry
 

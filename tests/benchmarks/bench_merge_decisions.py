@@ -315,8 +315,8 @@ def _rival_acceptance(result, p, need: int) -> float:
 
 
 def record_decisions(ds, particles: int, seed: int, source: str) -> list[dict]:
-    from mrslam.algorithms.hybrid import method as hybrid_method
     from mrslam.algorithms.hybrid import HybridSLAM
+    from mrslam.algorithms.hybrid import method as hybrid_method
     from mrslam.algorithms.interface import without_ground_truth
     from mrslam.algorithms.map_merging import evidence_at, relative_pose, transform_error
     from mrslam.algorithms.rbpf import LaserGeometry
@@ -396,8 +396,8 @@ def run_hybrid(ds, particles: int, seed: int, source: str, policies=("default", 
     judged when it commits it, on the maps it merged: against the true
     relative pose of the two start frames, and against the alignment those
     maps support near it (`evidence_at`)."""
-    from mrslam.algorithms.hybrid import method as hybrid_method
     from mrslam.algorithms.hybrid import joint_filter
+    from mrslam.algorithms.hybrid import method as hybrid_method
     from mrslam.algorithms.interface import without_ground_truth
     from mrslam.algorithms.map_merging import evidence_at
 

@@ -28,8 +28,8 @@ from pathlib import Path
 import gtsam
 import numpy as np
 
-from mrslam.algorithms.posegraph import method as posegraph_method
 from mrslam.algorithms.interface import without_ground_truth
+from mrslam.algorithms.posegraph import method as posegraph_method
 from mrslam.algorithms.posegraph.backend import chi2, graph_from_g2o, optimize_batch, poses_of, replay_incrementally
 from mrslam.algorithms.posegraph.registration import ate_rmse, fit_se2, residuals
 from mrslam.algorithms.posegraph.scan_match import Reference, ScanMatchParams, match
