@@ -90,7 +90,12 @@ REGISTRY = "mrslam.algorithms.registry"
 # Where a new thing plugs in: (what, the file, the place in it, what it takes)
 PLUG_INS = (
     ("a raw format", "datasets/formats/__init__.py", "`FORMATS`", "one module declaring `FORMAT`, one line"),
-    ("a method", "algorithms/registry.py", "`METHODS`", "one adapter `<package>/method.py` declaring `METHOD`, one line"),
+    (
+        "a method",
+        "algorithms/registry.py",
+        "`METHODS`",
+        "one adapter `<package>/method.py` declaring `METHOD`, one line",
+    ),
     ("a configured method", "pipelines/methods.yaml", "", "one entry: the declared method and its params"),
     ("a dataset", "datasets/entries/", "", "one folder with its `dataset.yaml`, no code"),
     ("a metric", "evaluation/metric_registry.py", "", "its declaration there and its function"),
@@ -210,4 +215,3 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
-

@@ -182,8 +182,8 @@ class ImportGraph:
                 tree = ast.parse(source, filename=str(path))
             except SyntaxError as exc:
                 raise SyntaxError(f"code digest: cannot parse {path}, line {exc.lineno}: {exc.msg}") from None
-        modules = (next((n for n in names if self.file(n) is not None), None) for names in import_targets(tree, package))
-        return {m for m in modules if m is not None and m != module}
+        found = (next((n for n in names if self.file(n) is not None), None) for names in import_targets(tree, package))
+        return {m for m in found if m is not None and m != module}
 
     def closure(self, modules) -> set[str]:
         """`modules` and everything they import in the package, transitively;

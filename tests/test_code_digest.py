@@ -206,7 +206,8 @@ def test_new_method_module_is_in_the_run_digest(pkg):
         },
     )
     assert changed(before, stage_digests(pkg)) == set()  # not declared: not run, not in the digest
-    registry.write_text(text.replace(line, line + '    "toy": lambda: import_module("mrslam.algorithms.toy.method"),\n'))
+    toy = '    "toy": lambda: import_module("mrslam.algorithms.toy.method"),\n'
+    registry.write_text(text.replace(line, line + toy))
     assert {"algorithms/toy/method.py", "algorithms/toy/helper.py"} <= rel(stage_files("run", pkg), pkg)
     # the worked example of external methods runs methods too
     assert changed(before, stage_digests(pkg)) == {"run", "external_example"}

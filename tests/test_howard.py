@@ -7,7 +7,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mrslam.algorithms.howard import method as howard_method
 from mrslam.algorithms.howard import (
     ENGINE_DEFAULTS,
     AcausalQueue,
@@ -21,6 +20,7 @@ from mrslam.algorithms.howard import (
     relative_pose,
     sample_relative_poses,
 )
+from mrslam.algorithms.howard import method as howard_method
 from mrslam.algorithms.howard.encounter import measurement_of
 from mrslam.algorithms.interface import without_ground_truth
 from mrslam.algorithms.rbpf import ParticleFilter, RBPFParams

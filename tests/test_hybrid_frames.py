@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mrslam.algorithms.hybrid import method as hybrid_method
 from mrslam.algorithms.hybrid import HybridParams, HybridSLAM
+from mrslam.algorithms.hybrid import method as hybrid_method
 from mrslam.algorithms.interface import PhaseTimer
 from mrslam.algorithms.rbpf import RBPFParams
 from mrslam.core.se2 import compose, inverse

@@ -84,5 +84,7 @@ def test_every_package_is_in_the_layers_and_installed():
 def test_no_module_is_longer_than_the_limit():
     folders = [layer.package for layer in LAYERS] + ["tests"]
     files = [f for d in folders for f in (REPO / d).rglob("*.py") if "__pycache__" not in f.parts]
-    long = sorted(f"{f.relative_to(REPO)}: {n} lines" for f in files if (n := len(f.read_text().splitlines())) > MAX_MODULE_LINES)
+    long = sorted(
+        f"{f.relative_to(REPO)}: {n} lines" for f in files if (n := len(f.read_text().splitlines())) > MAX_MODULE_LINES
+    )
     assert len(files) > 300 and long == []

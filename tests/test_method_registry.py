@@ -68,7 +68,9 @@ def test_ukf_and_ekf_are_one_adapter_told_apart_by_a_parameter():
 
 
 def test_a_method_not_declared_is_refused_naming_the_key_and_the_declared_ones():
-    with pytest.raises(ConfigError, match=r"key 'methods\.mine\.module': 'toy' is not a declared method \(declared: odometry, ukf"):
+    with pytest.raises(
+        ConfigError, match=r"key 'methods\.mine\.module': 'toy' is not a declared method \(declared: odometry, ukf"
+    ):
         methods.load_method("mine", {"module": "toy"})
     # the adapters' old top-level module names get the new name
     with pytest.raises(ConfigError, match=r"say 'rbpf'"):

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 import yaml
 
-from mrslam.algorithms.posegraph import method as posegraph_method
 from mrslam.algorithms.interface import without_ground_truth
 from mrslam.algorithms.params import ParamError
+from mrslam.algorithms.posegraph import method as posegraph_method
 from mrslam.algorithms.posegraph.params import SENSOR_DEFAULTS, PosegraphParams
 from mrslam.algorithms.posegraph.registration import fit_se2, residuals
 from mrslam.core.se2 import between

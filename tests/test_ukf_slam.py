@@ -9,9 +9,9 @@ import json
 import numpy as np
 import pytest
 
-from mrslam.algorithms.ukf import method as ukf_method
 from mrslam.algorithms.interface import without_ground_truth
 from mrslam.algorithms.params import for_dataset, load
+from mrslam.algorithms.ukf import method as ukf_method
 from mrslam.algorithms.ukf.events import InputError
 from mrslam.algorithms.ukf.multi_robot import run_slam
 from mrslam.algorithms.ukf.params import SlamParams

@@ -47,12 +47,11 @@ from typing import Any
 
 import numpy as np
 
-from mrslam.core.se2 import between, compose, inverse
-from mrslam.core.streams import Dataset, Poses
-
 from mrslam.algorithms.interface import Merge, MethodDeclaration, MethodResult, PhaseTimer
 from mrslam.algorithms.params import load_flat
 from mrslam.algorithms.rbpf import RBPFParams, run_robot
+from mrslam.core.se2 import between, compose, inverse
+from mrslam.core.streams import Dataset, Poses
 
 from . import (
     DEFAULT_SIGMA,
@@ -63,6 +62,7 @@ from . import (
     collect_detections,
     protocol_sigma,
 )
+
 INIT = ("encounter", "oracle")
 
 

@@ -34,12 +34,11 @@ from typing import Any
 
 import numpy as np
 
-from mrslam.core.se2 import compose, inverse
-from mrslam.core.streams import Dataset, Poses, Scans
-
 from mrslam.algorithms.interface import Merge, MethodDeclaration, MethodResult, PhaseTimer
 from mrslam.algorithms.params import ParamError, coerce, load_flat, settings
 from mrslam.algorithms.rbpf import LaserGeometry, odometry_at
+from mrslam.core.se2 import compose, inverse
+from mrslam.core.streams import Dataset, Poses, Scans
 
 from . import HybridParams, HybridSLAM, warp_grid
 

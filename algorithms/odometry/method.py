@@ -16,11 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from mrslam.core.se2 import between, compose
-from mrslam.core.streams import Dataset, Poses
-
 from mrslam.algorithms.interface import Merge, MethodDeclaration, MethodResult, PhaseTimer
 from mrslam.algorithms.params import load
+from mrslam.core.se2 import between, compose
+from mrslam.core.streams import Dataset, Poses
 
 INIT = ("oracle", "none")
 

@@ -21,10 +21,9 @@ auto, laser or landmarks; some defaults depend on the sensor.
 
 from __future__ import annotations
 
-from mrslam.core.streams import Dataset, robot_name
-
 from mrslam.algorithms.interface import Merge, MethodDeclaration, MethodResult, PhaseTimer
 from mrslam.algorithms.params import load
+from mrslam.core.streams import Dataset, robot_name
 
 from .landmark_graph import LandmarkGraph
 from .laser_graph import LaserGraph
