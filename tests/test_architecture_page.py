@@ -12,9 +12,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 def test_the_architecture_page_is_current():
     page = REPO / "docs" / "architecture.md"
-    assert page.read_text() == architecture.render(), (
-        "docs/architecture.md is stale: rewrite it with make docs"
-    )
+    assert page.read_text() == architecture.render(), "docs/architecture.md is stale: rewrite it with make docs"
 
 
 def test_the_check_command_says_when_the_page_is_stale(tmp_path, monkeypatch, capsys):

@@ -124,6 +124,4 @@ def notes(run: SlamRun) -> list[str]:
     return out
 
 
-METHOD = MethodDeclaration(
-    "ukf", parse_params, run, requires=("landmarks",), oracle_inputs=("initial_poses",)
-)
+METHOD = MethodDeclaration("ukf", parse_params, run, requires=("landmarks",), oracle_inputs=("initial_poses",))
