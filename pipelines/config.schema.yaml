@@ -45,19 +45,22 @@ properties:
     propertyNames: {pattern: "^[a-z][a-z0-9_]{0,39}$"}
     additionalProperties:
       description: >-
-        A method: a module of algorithms/ with its params, or an outside
-        system's results (`external`); checked by pipelines/methods.py.
+        A method: a declared method of algorithms/registry.py with its
+        params, or an outside system's results (`external`); checked by
+        pipelines/methods.py.
       type: object
       additionalProperties: false
       minProperties: 1
       properties:
         module:
-          description: The method's module, algorithms/<module>.py.
+          description: >-
+            The declared method (a name in algorithms/registry.py's METHODS,
+            whose adapter is algorithms/<package>/method.py).
           type: string
           pattern: "^[a-z][a-z0-9_]*$"
         params:
           description: >-
-            The params the module's run() gets, checked against its
+            The params the method's run() gets, checked against its
             parse_params; `per_dataset: {<dataset>: {...}}` overrides some on
             one dataset (docs/methods.md, "Methods").
           type: object

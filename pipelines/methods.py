@@ -118,9 +118,12 @@ def load_method(name: str, cfg: Mapping[str, Any]) -> MethodDeclaration:
     module = cfg.get("module", "")
     declared = registry.find(module) if isinstance(module, str) else None
     if declared is None:
+        old = module.removesuffix("_method") if isinstance(module, str) else ""
         hint = ""
-        if isinstance(module, str) and registry.find(module.removesuffix("_method")) is not None:
-            hint = f"; the adapters moved into their packages, say {module.removesuffix('_method')!r}"
+        if old == "ekf":
+            hint = "; the EKF is the UKF's adapter: module 'ukf' with params filter: ekf"
+        elif old != module and registry.find(old) is not None:
+            hint = f"; the adapters moved into their packages, say {old!r}"
         raise ConfigError(
             None,
             f"key 'methods.{name}.module': {module!r} is not a declared method "

@@ -75,6 +75,8 @@ def test_a_method_not_declared_is_refused_naming_the_key_and_the_declared_ones()
     # the adapters' old top-level module names get the new name
     with pytest.raises(ConfigError, match=r"say 'rbpf'"):
         methods.load_method("rbpf", {"module": "rbpf_method"})
+    with pytest.raises(ConfigError, match=r"module 'ukf' with params filter: ekf"):
+        methods.load_method("ekf", {"module": "ekf_method"})
 
 
 def test_a_new_method_is_one_module_plus_one_line(tmp_path, monkeypatch):
