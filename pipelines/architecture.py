@@ -204,8 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.check:
         current = PAGE.read_text() if PAGE.is_file() else ""
         if current != text:
-            print(f"{PAGE}: stale; rewrite it with make docs", file=sys.stderr)
-            return 1
+            sys.exit(f"{PAGE}: stale; rewrite it with make docs")
         return 0
     PAGE.parent.mkdir(exist_ok=True)
     PAGE.write_text(text)

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 from mrslam.pipelines import architecture
 
 REPO = Path(__file__).resolve().parents[1]
@@ -15,9 +17,10 @@ def test_the_architecture_page_is_current():
     assert page.read_text() == architecture.render(), "docs/architecture.md is stale: rewrite it with make docs"
 
 
-def test_the_check_command_says_when_the_page_is_stale(tmp_path, monkeypatch, capsys):
+def test_the_check_command_says_when_the_page_is_stale(tmp_path, monkeypatch):
     monkeypatch.setattr(architecture, "PAGE", tmp_path / "architecture.md")
-    assert architecture.main(["--check"]) == 1 and "stale" in capsys.readouterr().err
+    with pytest.raises(SystemExit, match="stale; rewrite it with make docs"):
+        architecture.main(["--check"])
     assert architecture.main([]) == 0
     assert architecture.main(["--check"]) == 0
     assert (tmp_path / "architecture.md").read_text() == architecture.render()

@@ -62,7 +62,7 @@ def _team_ape(ds: Dataset, res) -> float:
 
 def test_known_initial_poses_track_the_team(vicon):
     params = {"init": "oracle"} | PARAMS
-    params |= oracle_inputs(howard_method, vicon, howard_method.parse_params(params))
+    params |= oracle_inputs(howard_method.METHOD, vicon, howard_method.parse_params(params))
     res = howard_method.run(without_ground_truth(vicon), params, seed=1)
     assert res.frame == "common" and res.labels == ["oracle-initialised"]
     assert _team_ape(vicon, res) < KNOWN_BOUND

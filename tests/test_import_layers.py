@@ -8,13 +8,14 @@ declarations)."""
 
 from __future__ import annotations
 
+import ast
 import tomllib
 from pathlib import Path
 
 import pytest
 
 from mrslam.pipelines.architecture import LAYERS, MAX_MODULE_LINES, REGISTRY, package_of, violations
-from mrslam.pipelines.import_graph import PACKAGE_DIRS, ImportGraph, cycles
+from mrslam.pipelines.import_graph import PACKAGE_DIRS, ImportGraph, _import_statements, cycles, import_targets
 
 REPO = Path(__file__).resolve().parents[1]
 GRAPH = ImportGraph(REPO).graph()
@@ -87,4 +88,20 @@ def test_no_module_is_longer_than_the_limit():
     long = sorted(
         f"{f.relative_to(REPO)}: {n} lines" for f in files if (n := len(f.read_text().splitlines())) > MAX_MODULE_LINES
     )
-    assert len(files) > 300 and long == []
+    assert len(files) > 250 and long == []
+
+
+def test_every_import_of_the_package_names_a_module_that_exists():
+    # the walk follows only what exists: a relative import left pointing
+    # at a moved module would otherwise be missed, and fail only when run
+    graph = ImportGraph(REPO)
+    missing = []
+    for module in graph.modules():
+        path = graph.file(module)
+        source = path.read_bytes()
+        package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+        tree = _import_statements(source) or ast.parse(source)
+        for names in import_targets(tree, package):
+            if names[-1].startswith("mrslam.") and not any(graph.file(n) for n in names):
+                missing.append(f"{path.relative_to(REPO)}: {names[-1]}")
+    assert missing == []

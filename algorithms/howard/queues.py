@@ -41,7 +41,7 @@ class RobotLog:
     @classmethod
     def from_streams(cls, rs: RobotStreams) -> RobotLog:
         s = rs.scans
-        assert s is not None, f"{rs.name} has no scans"  # REQUIRES: scans
+        assert s is not None, f"{rs.name} has no scans"  # the method declares it requires scans
         return cls(
             name=rs.name,
             t=s.t,

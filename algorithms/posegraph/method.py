@@ -86,8 +86,8 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
     grid = None
     if p.sensor == "laser" and p.grid and trajectories:
         # imported here: landmark data sets need nothing of the RBPF package
-        from .posegraph.grid import grid_map
-        from .rbpf import RBPFParams
+        from .grid import grid_map
+        from mrslam.algorithms.rbpf import RBPFParams
 
         with timer.phase("mapping"):
             scans = {}

@@ -118,7 +118,7 @@ def run_one(mcap: Path, variant: str, seed: int) -> dict:
     ds = read_dataset(mcap)
     params = dict(VARIANTS[variant])
     method = hybrid_method if variant.startswith("hybrid") else howard_method
-    params |= oracle_inputs(method, ds, method.parse_params(params))
+    params |= oracle_inputs(method.METHOD, ds, method.parse_params(params))
     hidden = without_ground_truth(ds)
     warm_up(ds)
     load0 = os.getloadavg()[0]
