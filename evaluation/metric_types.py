@@ -38,15 +38,16 @@ class Tolerance:
     abs: float = 0.005  # |fresh - baseline| <= abs + rel |baseline| ...
     rel: float = 0.05
     ratio: float | None = None  # ... or: the mean within this factor (timings, memory),
-    floor: float = 0.0  # values under floor counting as equal; its spread not compared
+    floor: float = 0.0  # a difference under floor counting as none; its spread not compared
     ignore: bool = False  # not compared at all
 
 
 VALUE = Tolerance()
 # Timings are net of numba compilation; a loaded CI machine moves them by
-# orders of magnitude, so only their means are compared, loosely, and
-# phases under 0.1 s are scheduler noise.
-TIMING = Tolerance(ratio=4.0, floor=0.1)
+# orders of magnitude, so only their means are compared, loosely, and a
+# phase's second either way is noise even on an idle one (RESULTS.md,
+# "Both reproductions measured whole").
+TIMING = Tolerance(ratio=4.0, floor=1.0)
 MEMORY = Tolerance(ratio=2.0, floor=50.0)
 IGNORED = Tolerance(ignore=True)
 

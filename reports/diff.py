@@ -6,8 +6,8 @@ moved beyond its tolerance or disappeared.
 Rules are tried in order; the first whose pattern (fnmatch) matches
 "<metric>.<statistic>" (the key without "<dataset>.<method>.") applies:
 - abs/rel: |fresh - baseline| <= abs + rel * |baseline|;
-- ratio: baseline / ratio <= fresh <= baseline * ratio (values under
-  `floor` count as equal, too small to time reliably);
+- ratio: baseline / ratio <= fresh <= baseline * ratio, or the two within
+  `floor` of each other (a difference too small to time reliably);
 - ignore: not compared.
 Each metric's own rule comes from its declaration
 (`metric_types.Metric.tolerance`); the rules of the statistics below
@@ -77,8 +77,7 @@ def _within(b, f, rule: dict) -> bool:
     if math.isnan(b) or math.isnan(f):
         return math.isnan(b) and math.isnan(f)
     if "ratio" in rule:
-        floor = rule.get("floor", 0.0)
-        if abs(b) <= floor and abs(f) <= floor:
+        if abs(f - b) <= rule.get("floor", 0.0):
             return True
         lo, hi = sorted((b / rule["ratio"], b * rule["ratio"]))
         return lo <= f <= hi

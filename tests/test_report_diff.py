@@ -77,6 +77,16 @@ def test_compile_time_is_not_compared_and_tiny_phases_are_noise():
     assert all(c.ok for c in changes)
 
 
+def test_a_phase_moving_by_under_a_second_is_noise_and_more_is_compared_by_ratio():
+    # seen on one idle machine two hours apart: Howard's map export on csail 0.71 s, then 0.15 s
+    base = {"d.m.time.map_export_s.mean": 0.715, "d.m.time.scan_matching_s.mean": 8.0}
+    changes, _ = diff.compare(base, {"d.m.time.map_export_s.mean": 0.149, "d.m.time.scan_matching_s.mean": 1.5})
+    assert [c.ok for c in changes] == [True, False]
+    memory = {"d.m.memory.peak_rss_mb.mean": 300.0}
+    assert all(c.ok for c in diff.compare(memory, {"d.m.memory.peak_rss_mb.mean": 340.0})[0])
+    assert not all(c.ok for c in diff.compare(memory, {"d.m.memory.peak_rss_mb.mean": 700.0})[0])
+
+
 def test_only_failures_are_listed_unless_verbose_and_the_summary_closes_the_table():
     changes, new = diff.compare(
         {"d.m.ape_rmse.mean": 1.0, "d.m.rpe_1m.mean": 0.1}, {"d.m.ape_rmse.mean": 2.0, "d.m.rpe_1m.mean": 0.1001}
