@@ -36,7 +36,6 @@ import numpy as np
 from mrslam.algorithms.interface import PhaseTimer
 from mrslam.algorithms.map_merging import MergeParams, MergeResult, recheck, relative_pose
 from mrslam.algorithms.map_merging.confirmation import CHI2_3_999, MergeGate
-from mrslam.algorithms.map_merging.views import MapView
 from mrslam.algorithms.rbpf import DenseGrid, LaserGeometry, RBPFParams, ScanPiece
 from mrslam.algorithms.rbpf.lineage import Lineage
 from mrslam.algorithms.rbpf.pool_transfer import warm_up
@@ -190,13 +189,12 @@ class HybridSLAM:
         only once one of its maps has taken in a new scan."""
         p = self.params
         ready = [r for r in self.robots.values() if r.slot is None and self._processed(r) >= p.min_scans]
-        views: dict[int, MapView] = {}  # each filter's best full map, read once this attempt
         if self.joint is None:
             for a, b in combinations(ready, 2):
                 if not self._due((a.name, b.name), (self._processed(a), self._processed(b))):
                     continue
                 assert a.filter is not None and b.filter is not None  # ready: alone
-                result = self._commit(f"{a.name}+{b.name}", *self._relative_pose(a.filter, b.filter, views), t, b.name)
+                result = self._commit(f"{a.name}+{b.name}", *self._relative_pose(a.filter, b.filter), t, b.name)
                 if result is not None:
                     self.merge(
                         b.name, result.transform, result.covariance, t, into=a.name, acceptance=result.acceptance
@@ -208,10 +206,9 @@ class HybridSLAM:
             if b.slot is not None or not self._due(("joint", b.name), (self._joint_processed(), self._processed(b))):
                 continue
             assert b.filter is not None
-            result = self._commit(b.name, *self._relative_pose(self.joint, b.filter, views), t, b.name)
+            result = self._commit(b.name, *self._relative_pose(self.joint, b.filter), t, b.name)
             if result is not None:
                 self.merge(b.name, result.transform, result.covariance, t, acceptance=result.acceptance)
-                views.clear()  # the joint filter has changed
 
     def _due(self, key: tuple[str, str], stamp: tuple[int, int]) -> bool:
         if self.tried.get(key) == stamp:
@@ -223,24 +220,17 @@ class HybridSLAM:
         assert self.joint is not None
         return sum(s.processed for s in self.joint.robots)
 
-    def _relative_pose(
-        self, fa: TrackedFilter, fb: TrackedFilter, views: dict[int, MapView]
-    ) -> tuple[MergeResult, tuple[MapView, MapView]]:
-        """relativePose's result, and the two maps it was run on (`views`:
-        the maps of this attempt so far, by filter)."""
+    def _relative_pose(self, fa: TrackedFilter, fb: TrackedFilter) -> tuple[MergeResult, tuple[DenseGrid, DenseGrid]]:
+        """relativePose's result, and the two maps it was run on."""
         with self._phase("map_merging"):
             self.attempts += 1
-            for f in (fa, fb):
-                if id(f) not in views:
-                    views[id(f)] = MapView(
-                        self.joint_map(endpoints=False) if f is self.joint else f.map_of(endpoints=False)
-                    )
-            va, vb = views[id(fa)], views[id(fb)]
-            result = relative_pose(va, vb, self.params.merge)
-        return result, (va, vb)
+            map_a = self.joint_map(endpoints=False) if fa is self.joint else fa.map_of(endpoints=False)
+            map_b = fb.map_of(endpoints=False)
+            result = relative_pose(map_a, map_b, self.params.merge)
+        return result, (map_a, map_b)
 
     def _commit(
-        self, key: str, result: MergeResult, maps: tuple[MapView, MapView], t: float, name_b: str
+        self, key: str, result: MergeResult, maps: tuple[DenseGrid, DenseGrid], t: float, name_b: str
     ) -> MergeResult | None:
         """The relativePose outcome to merge with now (`MergeGate`), or None."""
         score = result.best.score if result.best is not None else None

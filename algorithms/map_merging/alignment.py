@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import cv2
-import numba as nb
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -72,46 +71,19 @@ class AcceptanceIndex:
         )
 
     def __call__(self, transform) -> Agreement:
-        agree, total, occ, confirmed, contradicted = _agreement_counts(
-            self.a.state, self.warp_b(transform), self.near_a
+        wb = self.warp_b(transform)
+        both = self.known_a & (wb != UNKNOWN)
+        same = both & (wb == self.a.state)
+        agree = int(np.count_nonzero(same))
+        total = int(np.count_nonzero(both))
+        occ = int(np.count_nonzero(same & self.occ_a))
+        occ_b = wb == OCCUPIED
+        near_b = cv2.dilate(occ_b.astype(np.uint8), _CROSS).astype(bool)
+        confirmed = int(np.count_nonzero(occ_b & self.near_a & self.known_a))
+        contradicted = int(
+            np.count_nonzero(occ_b & self.free_a & ~self.near_a) + np.count_nonzero(self.occ_a & (wb == FREE) & ~near_b)
         )
         return Agreement(agree / total if total else 0.0, agree, total - agree, occ, confirmed, contradicted)
-
-
-@nb.njit(cache=True)
-def _agreement_counts(a: np.ndarray, b: np.ndarray, near_a: np.ndarray) -> tuple[int, int, int, int, int]:
-    """The counts of `AcceptanceIndex` in one pass over the images `a` and
-    `b` (b warped onto a's lattice): cells known in both, of them the same
-    state, of those occupied; b's occupied cells next to an occupied cell
-    of a (`near_a`, a's occupied cells dilated by one) where a is known;
-    and the walls contradicted: b's occupied cells on a's free cells with no
-    wall of a near, plus a's occupied cells on b's free cells with no wall
-    of b near (b's occupied cells dilated by one, as `near_a`)."""
-    h, w = a.shape
-    agree = total = occ = confirmed = contradicted = 0
-    for r in range(h):
-        for c in range(w):
-            sa, sb = a[r, c], b[r, c]
-            if sa != UNKNOWN and sb != UNKNOWN:
-                total += 1
-                if sa == sb:
-                    agree += 1
-                    if sa == OCCUPIED:
-                        occ += 1
-            if sb == OCCUPIED:
-                if near_a[r, c] and sa != UNKNOWN:
-                    confirmed += 1
-                if sa == FREE and not near_a[r, c]:
-                    contradicted += 1
-            elif sb == FREE and sa == OCCUPIED:
-                near_b = False
-                for rr in range(max(r - 1, 0), min(r + 2, h)):
-                    for cc in range(max(c - 1, 0), min(c + 2, w)):
-                        if b[rr, cc] == OCCUPIED:
-                            near_b = True
-                if not near_b:
-                    contradicted += 1
-    return agree, total, occ, confirmed, contradicted
 
 
 _CROSS = cv2.getStructuringElement(cv2.MORPH_RECT, (3, 3))

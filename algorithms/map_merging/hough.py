@@ -66,17 +66,9 @@ def occupancy_image(grid: DenseGrid, resolution: float, occupied: float = 0.0, f
     W = -(-(w + px) // factor) * factor
     lo = np.zeros((H, W), np.float32)
     lo[py : py + h, px : px + w] = grid.logodds
-    # each coarse cell's highest and lowest log-odds, one strided pass per
-    # fine cell of the block (log-odds are finite: the highest exceeds a
-    # threshold exactly when any does)
     blocks = lo.reshape(H // factor, factor, W // factor, factor)
-    high, low = blocks[:, 0, :, 0].copy(), blocks[:, 0, :, 0].copy()
-    for i in range(factor):
-        for j in range(factor):
-            np.maximum(high, blocks[:, i, :, j], out=high)
-            np.minimum(low, blocks[:, i, :, j], out=low)
-    occ = high > occupied
-    fre = low < free
+    occ = (blocks > occupied).any(axis=(1, 3))
+    fre = (blocks < free).any(axis=(1, 3))
     state = np.where(occ, OCCUPIED, np.where(fre, FREE, UNKNOWN)).astype(np.uint8)
     origin = ((ix0 - px) * grid.resolution, (iy0 - py) * grid.resolution)
     return OccupancyImage(state, origin, float(resolution))

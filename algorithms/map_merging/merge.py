@@ -65,23 +65,24 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
-import numba as nb
 import numpy as np
 from scipy import signal
 
 from mrslam.algorithms.rbpf import DenseGrid
 from mrslam.core.se2 import between, wrap
 
-from .alignment import AcceptanceIndex, Agreement, Fit
+from .alignment import AcceptanceIndex, Agreement, Fit, WallTarget
 from .hough import (
+    FREE,
+    OCCUPIED,
     HoughTransform,
     OccupancyImage,
     circular_cross_correlation,
     circular_peaks,
     hough_transform,
+    occupancy_image,
     parabolic_offset,
 )
-from .views import MapView, view_of
 
 TRANSLATION_METHODS = ("hough_peaks", "projections")
 COVARIANCE_METHODS = ("jackknife", "alignment", "hough")
@@ -169,22 +170,17 @@ class MergeResult:
         return self.hypotheses[0] if self.hypotheses else None
 
 
-def relative_pose(
-    map_a: DenseGrid | MapView, map_b: DenseGrid | MapView, params: MergeParams | None = None
-) -> MergeResult:
+def relative_pose(map_a: DenseGrid, map_b: DenseGrid, params: MergeParams | None = None) -> MergeResult:
     """The transform of map b's frame into map a's frame, its covariance and
-    whether it can be trusted (see the module docstring). A map may come as
-    a `MapView`, which keeps what is derived from it for the next call."""
+    whether it can be trusted (see the module docstring)."""
     p = params or MergeParams()
-    va, vb = view_of(map_a), view_of(map_b)
-    lattice = (p.resolution, p.occupied_threshold, p.free_threshold)
-    img_a, img_b = va.image(*lattice), vb.image(*lattice)
-    pts_a, pts_b = va.points(*lattice), vb.points(*lattice)
-    map_a, map_b = va.grid, vb.grid
+    img_a = occupancy_image(map_a, p.resolution, p.occupied_threshold, p.free_threshold)
+    img_b = occupancy_image(map_b, p.resolution, p.occupied_threshold, p.free_threshold)
+    pts_a, pts_b = img_a.occupied_points(), img_b.occupied_points()
     if min(len(pts_a), len(pts_b)) < max(2 * p.directions, p.min_agreeing_occupied):
         return _failure(f"too few occupied cells ({len(pts_a)}, {len(pts_b)})")
     # Steps 1-2: hypotheses from the Hough transforms.
-    hyps = _hypotheses(img_a, pts_a, pts_b, p, va.screen(*lattice))
+    hyps = _hypotheses(img_a, pts_a, pts_b, p)
     if not hyps:
         return _failure("no translation hypothesis")
     # Steps 3-4: acceptance index, refinement of the best few, again.
@@ -193,7 +189,7 @@ def relative_pose(
     for h in hyps:
         h.score = score(h.transform)
     hyps = _dedupe(_rank(hyps, need), p)
-    walls = va.walls(*lattice)
+    walls = WallTarget(img_a)
     for k, h in enumerate(hyps[: p.refine_best]):
         fit = walls.fit(pts_b, h.transform)
         if fit.matched >= 3 and _close(fit.transform, h.transform, 5 * p.resolution, 0.1):
@@ -206,7 +202,7 @@ def relative_pose(
     success, reason = _verdict(hyps[0], hyps, need, p)
     judged = hyps[0].acceptance
     if success and p.fine_refinement and map_a.resolution < p.resolution:
-        fine = _fine_fit(va, vb, hyps[0].transform, p)
+        fine = _fine_fit(map_a, map_b, hyps[0].transform, p)
         if fine is not None:
             hyps[0] = replace(hyps[0], transform=fine.transform, score=score(fine.transform), fit=fine)
     best = hyps[0]
@@ -246,24 +242,21 @@ class Evidence:
     sufficient: bool
 
 
-def evidence_at(
-    map_a: DenseGrid | MapView, map_b: DenseGrid | MapView, transform, params: MergeParams | None = None
-) -> Evidence:
+def evidence_at(map_a: DenseGrid, map_b: DenseGrid, transform, params: MergeParams | None = None) -> Evidence:
     """The evidence for `transform` (e.g. the true one, to tell a missed
     merge from a refusal the maps justify): scored as given and after the
     wall fit started from it, the better of the two."""
     p = params or MergeParams()
-    va, vb = view_of(map_a), view_of(map_b)
-    lattice = (p.resolution, p.occupied_threshold, p.free_threshold)
-    img_a, img_b = va.image(*lattice), vb.image(*lattice)
-    pts_a, pts_b = va.points(*lattice), vb.points(*lattice)
+    img_a = occupancy_image(map_a, p.resolution, p.occupied_threshold, p.free_threshold)
+    img_b = occupancy_image(map_b, p.resolution, p.occupied_threshold, p.free_threshold)
+    pts_a, pts_b = img_a.occupied_points(), img_b.occupied_points()
     transform = np.asarray(transform, float)
     if min(len(pts_a), len(pts_b)) == 0:
         return Evidence(transform, 0.0, 0, 0.0, p.min_agreeing_occupied, False)
     need = _need(pts_a, pts_b, p)
     score = AcceptanceIndex(img_a, img_b)
     candidates = [Hypothesis(transform=transform.copy(), score=score(transform))]
-    fit = va.walls(*lattice).fit(pts_b, transform)
+    fit = WallTarget(img_a).fit(pts_b, transform)
     if fit.matched >= 3:
         candidates.append(Hypothesis(transform=fit.transform, score=score(fit.transform)))
     best = _rank(candidates, need)[0]
@@ -272,9 +265,7 @@ def evidence_at(
     return Evidence(best.transform, best.acceptance, best.agreeing_occupied, best.score.wall_agreement, need, ok)
 
 
-def recheck(
-    map_a: DenseGrid | MapView, map_b: DenseGrid | MapView, transform, search: MergeResult, params: MergeParams
-) -> Evidence | None:
+def recheck(map_a: DenseGrid, map_b: DenseGrid, transform, search: MergeResult, params: MergeParams) -> Evidence | None:
     """`transform` (a pending candidate's) scored on the current maps, as
     the verdict would score it: its evidence when that passes the evidence
     checks and no distinct hypothesis of this attempt's own `search`
@@ -288,13 +279,11 @@ def recheck(
     return ev
 
 
-def _hypotheses(
-    img_a: OccupancyImage, pts_a: np.ndarray, pts_b: np.ndarray, p: MergeParams, screen_a: np.ndarray
-) -> list[Hypothesis]:
+def _hypotheses(img_a: OccupancyImage, pts_a: np.ndarray, pts_b: np.ndarray, p: MergeParams) -> list[Hypothesis]:
     rho_max = float(max(np.hypot(*pts_a.T).max(), np.hypot(*pts_b.T).max())) + 2 * p.resolution
     ht_a = hough_transform(pts_a, p.n_theta, p.resolution, rho_max)
     ht_b = hough_transform(pts_b, p.n_theta, p.resolution, rho_max)
-    overlap = OccupiedOverlap(img_a, pts_b, screen_a)
+    overlap = OccupiedOverlap(img_a, pts_b)
     hyps: list[Hypothesis] = []
     for k, rot_sd in _rotation_candidates(ht_a, ht_b, p):
         hyps += _translation_hypotheses(ht_a, ht_b.rotated(k), k * np.pi / p.n_theta, rot_sd, overlap, p)
@@ -441,10 +430,13 @@ def _translation_hypotheses(
 class OccupiedOverlap:
     """Quick screen of many translations for one rotation: b's occupied
     cells that land on (or next to) an occupied cell of a, minus those that
-    land on free cells of a (`screen_a`: `MapView.screen`)."""
+    land on free cells of a."""
 
-    def __init__(self, img_a: OccupancyImage, pts_b: np.ndarray, screen_a: np.ndarray, max_points: int = 1500):
-        self.value = screen_a
+    def __init__(self, img_a: OccupancyImage, pts_b: np.ndarray, max_points: int = 1500):
+        from scipy import ndimage
+
+        occ = img_a.state == OCCUPIED
+        self.value = np.where(ndimage.binary_dilation(occ), 1, np.where(img_a.state == FREE, -1, 0)).astype(np.int8)
         self.img = img_a
         # An even subsample ranks translations as well as all cells do.
         self.pts_b = pts_b[:: max(len(pts_b) // max_points, 1)]
@@ -452,25 +444,14 @@ class OccupiedOverlap:
     def __call__(self, phi: float, ts: np.ndarray) -> np.ndarray:
         c, s = np.cos(phi), np.sin(phi)
         rp = self.pts_b @ np.array([[c, s], [-s, c]])
-        (ox, oy) = self.img.origin
-        return _screen_sums(self.value, rp, np.ascontiguousarray(ts, dtype=np.float64), ox, oy, self.img.resolution)
-
-
-@nb.njit(cache=True)
-def _screen_sums(value: np.ndarray, rp: np.ndarray, ts: np.ndarray, ox: float, oy: float, res: float) -> np.ndarray:
-    """Per translation ts[i], the sum of `value` at the cells b's rotated
-    points `rp` land on when moved by it (nothing outside a's image)."""
-    h, w = value.shape
-    out = np.zeros(len(ts), np.int64)
-    for i in range(len(ts)):
-        total = 0
-        for k in range(len(rp)):
-            col = int(np.floor((rp[k, 0] + ts[i, 0] - ox) / res))
-            row = int(np.floor((rp[k, 1] + ts[i, 1] - oy) / res))
-            if 0 <= col < w and 0 <= row < h:
-                total += value[row, col]
-        out[i] = total
-    return out
+        res, (ox, oy) = self.img.resolution, self.img.origin
+        h, w = self.value.shape
+        col = np.floor((rp[None, :, 0] + ts[:, None, 0] - ox) / res).astype(np.int32)
+        row = np.floor((rp[None, :, 1] + ts[:, None, 1] - oy) / res).astype(np.int32)
+        inside = (col >= 0) & (col < w) & (row >= 0) & (row < h)
+        flat = np.where(inside, row * w + col, 0)
+        v = np.take(self.value.ravel(), flat) * inside
+        return v.sum(axis=1, dtype=np.int64)
 
 
 # ---------------------------------------------------------------- verdict
@@ -510,17 +491,10 @@ def _rank(hyps: list[Hypothesis], need: int) -> list[Hypothesis]:
 
 
 def _dedupe(hyps: list[Hypothesis], p: MergeParams) -> list[Hypothesis]:
-    """Drop hypotheses within a cell and a rotation bin of a better one
-    (`_close`, over the kept ones at once)."""
+    """Drop hypotheses within a cell and a rotation bin of a better one."""
     out: list[Hypothesis] = []
-    kept = np.empty((len(hyps), 3))
     for h in hyps:
-        t, k = h.transform, kept[: len(out)]
-        near = (np.hypot(t[0] - k[:, 0], t[1] - k[:, 1]) <= p.resolution) & (
-            np.abs(wrap(t[2] - k[:, 2])) <= np.pi / p.n_theta
-        )
-        if not near.any():
-            kept[len(out)] = t
+        if not any(_close(h.transform, g.transform, p.resolution, np.pi / p.n_theta) for g in out):
             out.append(h)
     return out
 
@@ -548,10 +522,11 @@ def _verdict(best: Hypothesis, hyps: list[Hypothesis], need: int, p: MergeParams
     return True, f"acceptance index {best.acceptance:.3f}"
 
 
-def _fine_fit(va: MapView, vb: MapView, transform, p: MergeParams):
-    res = va.grid.resolution
-    fine = (res, p.occupied_threshold, p.free_threshold)
-    fit = va.walls(*fine).fit(vb.points(*fine), transform, radius_cells=2.0 * p.resolution / res)
+def _fine_fit(map_a: DenseGrid, map_b: DenseGrid, transform, p: MergeParams):
+    res = map_a.resolution
+    fa = occupancy_image(map_a, res, p.occupied_threshold, p.free_threshold)
+    fb = occupancy_image(map_b, res, p.occupied_threshold, p.free_threshold)
+    fit = WallTarget(fa).fit(fb.occupied_points(), transform, radius_cells=2.0 * p.resolution / res)
     if fit.matched < 3 or not _close(fit.transform, transform, p.resolution, 0.05):
         return None
     return fit
