@@ -86,8 +86,9 @@ def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
     grid = None
     if p.sensor == "laser" and p.grid and trajectories:
         # imported here: landmark data sets need nothing of the RBPF package
-        from .grid import grid_map
         from mrslam.algorithms.rbpf import RBPFParams
+
+        from .grid import grid_map
 
         with timer.phase("mapping"):
             scans = {}
