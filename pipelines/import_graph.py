@@ -103,11 +103,6 @@ def import_targets(tree: ast.AST, package: str) -> list[tuple[str, ...]]:
     return found
 
 
-def imported_names(tree: ast.AST, package: str) -> set[str]:
-    """Every name `import_targets` says an import may be."""
-    return {name for names in import_targets(tree, package) for name in names}
-
-
 class ImportGraph:
     """The in-package imports of the modules under `root`, parsed on demand
     and kept, so that stages sharing modules parse each file once."""
@@ -171,6 +166,12 @@ class ImportGraph:
         return self._imports[module]
 
     def _parse(self, module: str) -> set[str]:
+        found = (next((n for n in names if self.file(n) is not None), None) for names in self.targets(module))
+        return {m for m in found if m is not None and m != module}
+
+    def targets(self, module: str) -> list[tuple[str, ...]]:
+        """`import_targets` of `module`'s source: every import, with the
+        names it may be, whether or not they exist."""
         path = self.file(module)
         assert path is not None, f"{module} is not in the package"
         source = path.read_bytes()
@@ -182,8 +183,7 @@ class ImportGraph:
                 tree = ast.parse(source, filename=str(path))
             except SyntaxError as exc:
                 raise SyntaxError(f"code digest: cannot parse {path}, line {exc.lineno}: {exc.msg}") from None
-        found = (next((n for n in names if self.file(n) is not None), None) for names in import_targets(tree, package))
-        return {m for m in found if m is not None and m != module}
+        return import_targets(tree, package)
 
     def closure(self, modules) -> set[str]:
         """`modules` and everything they import in the package, transitively;

@@ -22,7 +22,7 @@ from mrslam.pipelines.code_digest import (
     stage_files,
     stage_modules,
 )
-from mrslam.pipelines.import_graph import PACKAGE, PACKAGE_DIRS, ImportGraph, _import_statements, imported_names
+from mrslam.pipelines.import_graph import PACKAGE, PACKAGE_DIRS, ImportGraph, _import_statements, import_targets
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -176,19 +176,23 @@ WHOLE = [
 ]
 
 
+def _imports(tree, package: str) -> set[tuple[str, ...]]:
+    return set(import_targets(tree, package))
+
+
 def test_fast_scan_finds_what_a_full_parse_finds():
     for source in QUICK:
         assert (
-            imported_names(_import_statements(source.encode()), "mrslam.x")
-            == imported_names(ast.parse(source), "mrslam.x")
+            _imports(_import_statements(source.encode()), "mrslam.x")
+            == _imports(ast.parse(source), "mrslam.x")
             != set()
         ), source
     for source in WHOLE:
         assert _import_statements(source.encode()) is None, source
     for path in [p for d in PACKAGE_DIRS.values() for p in (REPO / d).rglob("*.py")]:
         source = path.read_bytes()
-        full = imported_names(ast.parse(source), "mrslam.x.y")
-        assert imported_names(_import_statements(source) or ast.parse(source), "mrslam.x.y") == full, path
+        full = _imports(ast.parse(source), "mrslam.x.y")
+        assert _imports(_import_statements(source) or ast.parse(source), "mrslam.x.y") == full, path
 
 
 def test_new_method_module_is_in_the_run_digest(pkg):

@@ -8,14 +8,13 @@ declarations)."""
 
 from __future__ import annotations
 
-import ast
 import tomllib
 from pathlib import Path
 
 import pytest
 
 from mrslam.pipelines.architecture import LAYERS, MAX_MODULE_LINES, REGISTRY, package_of, violations
-from mrslam.pipelines.import_graph import PACKAGE_DIRS, ImportGraph, _import_statements, cycles, import_targets
+from mrslam.pipelines.import_graph import PACKAGE_DIRS, ImportGraph, cycles
 
 REPO = Path(__file__).resolve().parents[1]
 GRAPH = ImportGraph(REPO).graph()
@@ -97,11 +96,7 @@ def test_every_import_of_the_package_names_a_module_that_exists():
     graph = ImportGraph(REPO)
     missing = []
     for module in graph.modules():
-        path = graph.file(module)
-        source = path.read_bytes()
-        package = module if path.name == "__init__.py" else module.rpartition(".")[0]
-        tree = _import_statements(source) or ast.parse(source)
-        for names in import_targets(tree, package):
+        for names in graph.targets(module):
             if names[-1].startswith("mrslam.") and not any(graph.file(n) for n in names):
-                missing.append(f"{path.relative_to(REPO)}: {names[-1]}")
+                missing.append(f"{graph.file(module).relative_to(REPO)}: {names[-1]}")
     assert missing == []
