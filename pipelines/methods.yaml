@@ -62,11 +62,12 @@ methods:
     module: hybrid
     params: {particles: 30}
   # The hybrid as the seed's Algorithm 3 prints it: it merges at the first
-  # successful relativePose. The hybrid's claims are measured on both; `hybrid` waits for
-  # a later attempt that agrees (docs/methods.md, "Merge safeguard").
+  # successful relativePose. The hybrid's claims are measured on both; `hybrid` refuses
+  # a success another placement explains almost as well by its walls (docs/methods.md,
+  # "Merge safeguard").
   hybrid_literal:
     module: hybrid
-    params: {particles: 30, merge_confirmations: 0}
+    params: {particles: 30, merge_rule: literal}
   howard:
     module: howard
     params: {particles: 30, init: encounter}

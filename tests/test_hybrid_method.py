@@ -135,18 +135,24 @@ def test_acceptance_threshold_is_a_shortcut_for_the_map_merging_one():
         assert err.value.key == "acceptance_threshold"
 
 
-def test_the_default_waits_for_a_confirming_attempt_and_the_literal_variant_does_not(vicon, result):
-    literal = hybrid_method.run(without_ground_truth(vicon), PARAMS | {"merge_confirmations": 0}, seed=1)
-    assert literal.labels == [] and result.labels == ["merges confirmed x1 (not in Algorithm 3)"]
+def test_the_confirmed_rule_waits_for_a_confirming_attempt_and_the_literal_one_does_not(vicon):
+    literal = hybrid_method.run(without_ground_truth(vicon), PARAMS | {"merge_rule": "literal"}, seed=1)
+    confirmed = hybrid_method.run(without_ground_truth(vicon), PARAMS | {"merge_rule": "confirmed"}, seed=1)
+    assert literal.labels == [] and confirmed.labels == ["merges confirmed x1 (not in Algorithm 3)"]
     assert [m.robot for m in literal.merges] == ["robot2"]
-    # the default commits at a later attempt than the first success, the literal one at it
-    assert result.merges[0].t > literal.merges[0].t
-    assert any("merge safeguard" in n for n in result.notes)
+    # the confirmed rule commits at a later attempt than the first success, the literal one at it
+    assert confirmed.merges[0].t > literal.merges[0].t
+    assert any("merge safeguard" in n for n in confirmed.notes)
 
 
-def test_a_wrong_first_success_is_never_committed_by_the_default(monkeypatch):
+def test_the_default_rule_is_labelled_and_says_what_it_refused(result):
+    assert result.labels == ["merges checked for aliasing by wall evidence (not in Algorithm 3)"]
+    assert any(n.startswith("merge rule: a success merges unless") for n in result.notes)
+
+
+def test_a_wrong_first_success_is_never_committed_by_the_confirmed_rule(monkeypatch):
     """relativePose scripted: a success far off, then two that agree with
-    each other. Paper-literal merges the wrong one; the default the right."""
+    each other. Paper-literal merges the wrong one; the confirmed rule the right."""
     from mrslam.algorithms.hybrid import joint_filter
     from mrslam.algorithms.map_merging import Hypothesis, MergeResult
     from mrslam.algorithms.map_merging.alignment import Agreement
@@ -169,11 +175,11 @@ def test_a_wrong_first_success_is_never_committed_by_the_default(monkeypatch):
 
     ds = room_dataset(robots=2, step=0.3)
     committed = {}
-    for conf in (0, 1):
+    for conf, rule in ((0, "literal"), (1, "confirmed")):
         scripted.calls = 0
         monkeypatch.setattr(joint_filter, "relative_pose", scripted)
         res = hybrid_method.run(
-            without_ground_truth(ds), {"particles": 4, "merge_interval_s": 1.0, "merge_confirmations": conf}, seed=0
+            without_ground_truth(ds), {"particles": 4, "merge_interval_s": 1.0, "merge_rule": rule}, seed=0
         )
         committed[conf] = res.merges[0].start_in_common
     np.testing.assert_allclose(committed[0], script[0])

@@ -42,7 +42,9 @@ def test_the_benchmark_classes_vicon_lab_decisions(tmp_path):
     for policy in ("default", "literal"):
         assert [m["robot"] for m in hybrid[policy]["merges"]] == ["robot2"]
         assert hybrid[policy]["merges"][0]["class"] == "correct"
-    assert hybrid["default"]["merges"][0]["t"] > hybrid["literal"]["merges"][0]["t"]
+    # the default refuses aliased successes only: never earlier than the first success
+    assert hybrid["default"]["merges"][0]["t"] >= hybrid["literal"]["merges"][0]["t"]
+    assert all(len(r["hyps"][0]) == 7 for r in attempts if r["hyps"])  # transform, omega, agreeing, walls
     table = subprocess.run(
         [sys.executable, str(BENCH), "table", str(out), "--figure", str(tmp_path / "roc.png")],
         capture_output=True,
@@ -55,7 +57,8 @@ def test_the_benchmark_classes_vicon_lab_decisions(tmp_path):
         "Single attempts, default verdict",
         "| threshold |",
         "paper-literal (first acceptance)",
-        "default (confirmed by a later agreeing attempt",
+        "default (first acceptance not aliased by wall evidence",
+        "confirmed by a later agreeing attempt",
         "The whole method",
     ):
         assert part in text, part
@@ -213,6 +216,32 @@ def test_the_pair_replay_reports_data_seconds_from_the_first_mergeable_attempt(c
     seq = [attempt(10, False, False), attempt(20, True, False), attempt(30, True, True)]
     assert classification.committed_at(seq, classification.PAPER) == ("correct merge", 2, 10.0)
     assert classification.committed(seq, classification.PAPER) == ("correct merge", 2)
+
+
+def test_the_pair_replay_of_the_evidence_rule_refuses_an_aliased_acceptance(classification):
+    def attempt(t, hyps):
+        return _attempt("robot1", "robot2", t, True) | {
+            "success_low": True,
+            "verdict_acceptance": 0.95,
+            "best_wall_agreement": 0.9,
+            "rival_acceptance": 0.0,
+            "best_agreeing": 500,
+            "transform": hyps[0][:3],
+            "covariance": np.diag([0.01, 0.01, 0.001]).tolist(),
+            "truth_transform": [1.0, 2.0, 0.1],
+            "truth": [1.0, 2.0, 0.1],
+            "trans_err": 0.02,
+            "rot_err": 0.001,
+            "hyps": hyps,
+        }
+
+    aliased = [[1.0, 2.0, 0.1, 0.95, 500, 480, 10], [3.4, 2.0, 0.1, 0.94, 480, 450, 12]]
+    clear = [[1.0, 2.0, 0.1, 0.95, 520, 500, 10], [6.0, 1.0, 0.5, 0.90, 200, 150, 90]]
+    seq = [attempt(10, aliased), attempt(20, clear)]
+    assert classification.committed_at(seq, classification.PAPER) == ("correct merge", 1, 0.0)
+    assert classification.committed_at(seq, classification.DEFAULT) == ("correct merge", 2, 10.0)
+    with pytest.raises(SystemExit, match="recorded before attempts kept their hypotheses"):
+        classification.committed_at([{k: v for k, v in seq[0].items() if k != "hyps"}], classification.DEFAULT)
 
 
 def test_sources_take_ranges_and_the_two_seed_groups(bench):

@@ -97,18 +97,37 @@ def test_a_confirmation_needs_new_evidence_in_the_overlap():
 
 
 def test_the_hybrid_reads_the_safeguard_and_rejects_bad_values():
-    assert parse_params({}).merge_confirmations == 1
-    assert parse_params({"merge_confirmations": 0}).merge_confirmations == 0
+    assert (parse_params({}).merge_rule, parse_params({}).merge_alias_share) == ("evidence", 0.7)
+    assert parse_params({"merge_rule": "confirmed", "merge_confirmations": 2}).merge_confirmations == 2
+    confirmed = {"merge_rule": "confirmed"}
     with pytest.raises((ParamError, ValueError), match="merge_confirmations"):
-        parse_params({"merge_confirmations": -1})
+        parse_params(confirmed | {"merge_confirmations": -1})
     with pytest.raises((ParamError, ValueError), match="merge_gate_chi2"):
-        parse_params({"merge_gate_chi2": 0.0})
+        parse_params(confirmed | {"merge_gate_chi2": 0.0})
     with pytest.raises((ParamError, ValueError), match="merge_gate_wall"):
-        parse_params({"merge_gate_wall": 1.5})
+        parse_params(confirmed | {"merge_gate_wall": 1.5})
     with pytest.raises((ParamError, ValueError), match="merge_gate_floor"):
-        parse_params({"merge_gate_floor_m": -0.1})
+        parse_params(confirmed | {"merge_gate_floor_m": -0.1})
     with pytest.raises((ParamError, ValueError), match="merge_gate_growth"):
-        parse_params({"merge_gate_growth": -0.5})
+        parse_params(confirmed | {"merge_gate_growth": -0.5})
+    with pytest.raises((ParamError, ValueError), match="merge_rule"):
+        parse_params({"merge_rule": "vote"})
+    with pytest.raises((ParamError, ValueError), match="merge_alias_share"):
+        parse_params({"merge_alias_share": 0.0})
+
+
+@pytest.mark.parametrize(
+    "params, key",
+    [
+        ({"merge_confirmations": 0}, "merge_confirmations"),
+        ({"merge_gate_wall": 0.5}, "merge_gate_wall"),
+        ({"merge_rule": "literal", "merge_alias_share": 0.5}, "merge_alias_share"),
+    ],
+)
+def test_a_key_of_another_merge_rule_is_an_error_naming_it(params, key):
+    with pytest.raises(ParamError) as err:
+        parse_params(params)
+    assert err.value.key == key and "applies to merge_rule" in str(err.value)
     with pytest.raises(ValueError, match="floor_sd"):
         MergeGate(floor_sd=(-1.0, 0.0))
 

@@ -336,7 +336,7 @@ def test_config_narrows_the_default_matrix(tmp_path, config):
     each method's params from the configuration file."""
     runs, text = planned_runs(tmp_path, *config)
     assert runs == {f"vicon_lab/{m}/{s}" for m in ("hybrid_literal", "howard") for s in (1, 2)}
-    assert '"merge_confirmations": 0' in text and '"init": "encounter"' in text
+    assert '"merge_rule": "literal"' in text and '"init": "encounter"' in text
 
 
 def test_a_matrix_without_seed_1_plans_its_summary_from_its_own_realisation(tmp_path):

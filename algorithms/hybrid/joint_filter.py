@@ -8,10 +8,11 @@ filter, on every pair of robots; afterwards, between the joint filter and
 each robot still alone.
 
 A success is committed as the seed's Algorithm 3 does, at once, with
-`merge_confirmations: 0`; by default only once a later attempt on grown
-maps agrees with it (`map_merging/confirmation.py`; docs/methods.md, "Merge
-safeguard"). On a committed success for robots a (the one whose frame is
-kept) and b:
+`merge_rule: literal`; by default unless another placement explains the
+walls nearly as well (`map_merging/wall_evidence.py`), or with `merge_rule:
+confirmed` once a later attempt on grown maps agrees with it
+(`map_merging/confirmation.py`; docs/methods.md, "Merge safeguard"). On a
+committed success for robots a (the one whose frame is kept) and b:
 particleRegeneration carries b's particles into a's frame through the
 uncertain transform, batchUpdate pairs them with a's particles into one
 set whose particles hold both poses and the fused map (Algorithm 1, 2;
@@ -36,6 +37,7 @@ import numpy as np
 from mrslam.algorithms.interface import PhaseTimer
 from mrslam.algorithms.map_merging import MergeParams, MergeResult, recheck, relative_pose
 from mrslam.algorithms.map_merging.confirmation import CHI2_3_999, MergeGate
+from mrslam.algorithms.map_merging.wall_evidence import unaliased
 from mrslam.algorithms.rbpf import DenseGrid, LaserGeometry, RBPFParams, ScanPiece
 from mrslam.algorithms.rbpf.lineage import Lineage
 from mrslam.algorithms.rbpf.pool_transfer import warm_up
@@ -44,6 +46,8 @@ from mrslam.core.se2 import compose
 from .batch_update import FUSION_OPTIONS, PAIRING_OPTIONS, batch_update
 from .regeneration import LUP_OPTIONS, regenerate
 from .tracked import TrackedFilter
+
+MERGE_RULES = ("evidence", "confirmed", "literal")
 
 
 @dataclass(frozen=True)
@@ -57,7 +61,12 @@ class HybridParams:
     pairing: str = "permutation"  # how batchUpdate draws pairs
     fusion: str = "lazy"  # fused tiles written in the batch update, or on first use
     lazy_scans: int = 10  # lazy: joint-filter scans after a join before the rest is filled
-    merge_confirmations: int = 1  # later agreeing successes a merge waits for (0: Algorithm 3 as printed)
+    # which successful relativePose merges (docs/methods.md, "Merge safeguard"): "literal", the
+    # first, as Algorithm 3; "evidence", the first whose best hypothesis is not aliased by wall
+    # evidence; "confirmed", one that later agreeing successes confirm
+    merge_rule: str = "evidence"
+    merge_alias_share: float = 0.7  # evidence: wall evidence a distinct hypothesis may reach, of the best's
+    merge_confirmations: int = 1  # confirmed: later agreeing successes a merge waits for
     merge_gate_chi2: float = CHI2_3_999  # their agreement gate (squared Mahalanobis distance) ...
     merge_gate_floor_m: float = 0.3  # ... with these sd added to each attempt's (maps change between attempts)
     merge_gate_floor_deg: float = 3.0
@@ -70,6 +79,10 @@ class HybridParams:
     merge: MergeParams = field(default_factory=MergeParams)
 
     def __post_init__(self):
+        if self.merge_rule not in MERGE_RULES:
+            raise ValueError(f"merge_rule must be one of {MERGE_RULES}, got {self.merge_rule!r}")
+        if not 0.0 < self.merge_alias_share <= 1.0:
+            raise ValueError(f"merge_alias_share must be in (0, 1], got {self.merge_alias_share}")
         if self.lup not in LUP_OPTIONS:
             raise ValueError(f"lup must be one of {LUP_OPTIONS}, got {self.lup!r}")
         if self.pairing not in PAIRING_OPTIONS:
@@ -135,8 +148,9 @@ class HybridSLAM:
         self.events: list[MergeEvent] = []
         self.attempts = 0
         self.failures: dict[str, int] = {}  # attempts of a robot that did not merge it
+        self.aliased = 0  # successes the evidence rule refused as aliased
         self.gate = MergeGate(
-            params.merge_confirmations,
+            params.merge_confirmations if params.merge_rule == "confirmed" else 0,
             params.merge_gate_chi2,
             (params.merge_gate_floor_m, np.radians(params.merge_gate_floor_deg)),
             params.merge_gate_wall,
@@ -235,7 +249,11 @@ class HybridSLAM:
         """The relativePose outcome to merge with now (`MergeGate`), or None."""
         score = result.best.score if result.best is not None else None
         wall, agreeing = (score.wall_agreement, score.agreeing_occupied) if score is not None else (0.0, 0)
-        if self.gate.offer(key, result.success, result.transform, result.covariance, t, wall, agreeing):
+        success = result.success
+        if success and self.params.merge_rule == "evidence":
+            success = unaliased(result.hypotheses, self.params.merge_alias_share, self.params.merge)[0]
+            self.aliased += not success
+        if self.gate.offer(key, success, result.transform, result.covariance, t, wall, agreeing):
             return result
         cand = self.gate.pending(key)
         if self.params.merge_gate_recheck and not result.success and cand is not None:

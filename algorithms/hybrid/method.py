@@ -9,12 +9,15 @@ Params (flat): `particles` (30) and any other RBPFParams field;
 ("permutation" | "independent"), `fusion` ("lazy" | "eager": the batch
 update's fused tiles computed when first read, or all at once),
 `acceptance_threshold` (map merging's omega threshold), `merge` (a
-mapping of any other MergeParams field), `merge_confirmations` (1: a
-successful relativePose merges only once a later attempt on grown maps
-agrees with it, `merge_gate_chi2`, `merge_gate_floor_m`,
-`merge_gate_floor_deg`, `merge_gate_wall`, `merge_gate_growth`,
-`merge_gate_recheck`; 0: at the first success, as the seed's Algorithm 3
-does; `map_merging/confirmation.py`).
+mapping of any other MergeParams field), `merge_rule` (which successful
+relativePose merges, docs/methods.md, "Merge safeguard": "evidence", the
+default, the first whose best hypothesis no distinct one aliases by wall
+evidence, `merge_alias_share`, `map_merging/wall_evidence.py`; "literal",
+the first, as the seed's Algorithm 3 does; "confirmed", once
+`merge_confirmations` later attempts on grown maps agree with it,
+`merge_gate_chi2`, `merge_gate_floor_m`, `merge_gate_floor_deg`,
+`merge_gate_wall`, `merge_gate_growth`, `merge_gate_recheck`,
+`map_merging/confirmation.py`).
 
 Result: frame "common" (the first merged robot's start frame; robot1's
 whenever robot1 merged) with every merged robot's trajectory, pre-merge
@@ -77,7 +80,16 @@ def parse_params(params: Mapping[str, Any] | None) -> HybridParams:
         if not 0.0 < value <= 1.0:
             raise ParamError("acceptance_threshold", f"must be in (0, 1], got {value}")
         params["merge"] = dict(merge) | {"acceptance_threshold": value}
+    rule = params.get("merge_rule", HybridParams.merge_rule)
+    for key in params:
+        owner = _RULE_KEYS.get(key) or ("confirmed" if key.startswith("merge_gate_") else None)
+        if owner is not None and owner != rule:
+            raise ParamError(key, f"applies to merge_rule: {owner}, and merge_rule is {rule!r}")
     return load_flat(HybridParams, params, rest="rbpf")
+
+
+# keys that only one merge rule reads (and every `merge_gate_*`: "confirmed")
+_RULE_KEYS = {"merge_confirmations": "confirmed", "merge_alias_share": "evidence"}
 
 
 def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
@@ -108,7 +120,14 @@ def _result(slam: HybridSLAM, timer: PhaseTimer, hp: HybridParams) -> MethodResu
         f"pairing {hp.pairing}, fusion {hp.fusion}, usable_range {hp.rbpf.usable_range:g} m"
     ]
     labels = []
-    if hp.merge_confirmations:
+    if hp.merge_rule == "evidence":
+        labels.append("merges checked for aliasing by wall evidence (not in Algorithm 3)")
+        notes.append(
+            f"merge rule: a success merges unless a distinct hypothesis has more than "
+            f"{hp.merge_alias_share:.0%} of its wall evidence (or more than it); "
+            f"{slam.aliased} success(es) refused as aliased"
+        )
+    if hp.merge_rule == "confirmed":
         labels.append(f"merges confirmed x{hp.merge_confirmations} (not in Algorithm 3)")
         notes.append(
             f"merge safeguard: a success merges once {hp.merge_confirmations} later attempt(s) agree "

@@ -164,6 +164,7 @@ class MergeResult:
     hypotheses: list[Hypothesis]  # scored, best first
     covariances: dict[str, np.ndarray] = field(default_factory=dict)  # every method's, for comparison
     verdict_acceptance: float = 0.0  # the best's omega when judged (before the fine polish)
+    need: int = 0  # agreeing occupied cells a hypothesis needed (`_need`)
 
     @property
     def best(self) -> Hypothesis | None:
@@ -206,16 +207,10 @@ def relative_pose(map_a: DenseGrid, map_b: DenseGrid, params: MergeParams | None
         if fine is not None:
             hyps[0] = replace(hyps[0], transform=fine.transform, score=score(fine.transform), fit=fine)
     best = hyps[0]
-    fit = best.fit or walls.fit(pts_b, best.transform, iterations=1, radius_cells=1.0)
-    floor = _lattice_floor(map_a.resolution, pts_b)
-    covs = {"hough": _hough_covariance(best, pts_b, p), "alignment": _alignment_covariance(fit, p) + floor}
-    covs["jackknife"] = covs["alignment"] + walls.jackknife(pts_b, best.transform, p.jackknife_folds, p.jackknife_block)
+    covs = _covariances(walls, pts_b, best, map_a.resolution, p)
     cov = covs[p.covariance]
-    sd = np.sqrt(np.diag(cov))
-    if success and not (
-        np.all(np.isfinite(sd)) and max(sd[0], sd[1]) <= p.max_sd_translation and sd[2] <= p.max_sd_rotation
-    ):
-        success, reason = False, f"too uncertain: sd {np.round(sd, 3).tolist()}"
+    if success and not certain_enough(cov, p):
+        success, reason = False, f"too uncertain: sd {np.round(np.sqrt(np.diag(cov)), 3).tolist()}"
     return MergeResult(
         transform=best.transform.copy(),
         covariance=cov,
@@ -225,7 +220,37 @@ def relative_pose(map_a: DenseGrid, map_b: DenseGrid, params: MergeParams | None
         hypotheses=hyps,
         covariances=covs,
         verdict_acceptance=judged,
+        need=need,
     )
+
+
+def _covariances(walls: WallTarget, pts_b: np.ndarray, best: Hypothesis, resolution: float, p: MergeParams) -> dict:
+    """Every method's covariance of `best` (the module docstring)."""
+    fit = best.fit or walls.fit(pts_b, best.transform, iterations=1, radius_cells=1.0)
+    floor = _lattice_floor(resolution, pts_b)
+    covs = {"hough": _hough_covariance(best, pts_b, p), "alignment": _alignment_covariance(fit, p) + floor}
+    covs["jackknife"] = covs["alignment"] + walls.jackknife(pts_b, best.transform, p.jackknife_folds, p.jackknife_block)
+    return covs
+
+
+def certain_enough(covariance: np.ndarray, p: MergeParams) -> bool:
+    """Whether a transform this uncertain may be merged with (`max_sd_*`)."""
+    sd = np.sqrt(np.diag(covariance))
+    return bool(np.all(np.isfinite(sd)) and max(sd[0], sd[1]) <= p.max_sd_translation and sd[2] <= p.max_sd_rotation)
+
+
+def covariance_at(map_a: DenseGrid, map_b: DenseGrid, transform, params: MergeParams | None = None) -> np.ndarray:
+    """relativePose's covariance (`params.covariance`) of a given transform,
+    e.g. a hypothesis an earlier attempt found, on these maps."""
+    p = params or MergeParams()
+    img_a = occupancy_image(map_a, p.resolution, p.occupied_threshold, p.free_threshold)
+    pts_b = occupancy_image(map_b, p.resolution, p.occupied_threshold, p.free_threshold).occupied_points()
+    if len(pts_b) == 0 or len(img_a.occupied_points()) == 0:
+        return np.diag([np.inf] * 3)
+    walls = WallTarget(img_a)
+    return _covariances(walls, pts_b, Hypothesis(transform=np.asarray(transform, float)), map_a.resolution, p)[
+        p.covariance
+    ]
 
 
 @dataclass(frozen=True)
@@ -240,6 +265,8 @@ class Evidence:
     wall_agreement: float
     need: int
     sufficient: bool
+    walls_confirmed: int = 0
+    walls_contradicted: int = 0
 
 
 def evidence_at(map_a: DenseGrid, map_b: DenseGrid, transform, params: MergeParams | None = None) -> Evidence:
@@ -261,8 +288,18 @@ def evidence_at(map_a: DenseGrid, map_b: DenseGrid, transform, params: MergePara
         candidates.append(Hypothesis(transform=fit.transform, score=score(fit.transform)))
     best = _rank(candidates, need)[0]
     ok = _sufficient(best, need, p)[0]
-    assert best.score is not None  # every candidate was scored
-    return Evidence(best.transform, best.acceptance, best.agreeing_occupied, best.score.wall_agreement, need, ok)
+    sc = best.score
+    assert sc is not None  # every candidate was scored
+    return Evidence(
+        best.transform,
+        best.acceptance,
+        best.agreeing_occupied,
+        sc.wall_agreement,
+        need,
+        ok,
+        sc.walls_confirmed,
+        sc.walls_contradicted,
+    )
 
 
 def recheck(map_a: DenseGrid, map_b: DenseGrid, transform, search: MergeResult, params: MergeParams) -> Evidence | None:

@@ -57,12 +57,15 @@ is classed at the default threshold:
 - correct refusal: refused, and the maps do not justify a merge (too
   little overlap at the truth, or a rival as good: truly ambiguous).
 Then, per pair, the decision a policy commits over the sequence of
-attempts (`MergeGate`: paper-literal, the first acceptance; default, an
-acceptance confirmed by a later agreeing one).
+attempts, replayed on the recorded attempts (each keeps every hypothesis
+of its search with its walls): paper-literal, the first acceptance;
+default (`merge_rule: evidence`), the first acceptance that wall evidence
+does not call aliased; confirmed (`merge_rule: confirmed`), an acceptance
+confirmed by a later agreeing one (`MergeGate`).
 
-`hybrid`: the whole method, default and paper-literal
-(`merge_confirmations: 0`), on the same data (`recheck`, named on its
-own: the default with `merge_gate_recheck`); every merge it commits
+`hybrid`: the whole method, default and paper-literal (`merge_rule:
+literal`), on the same data (`confirmed` and `recheck`, named on their
+own: `merge_rule: confirmed`, and it with `merge_gate_recheck`); every merge it commits
 against the truth, and the robots it leaves out. Read against the
 decisions of the same source and seed (whose single-robot filters are
 the whole method's until its first merge), a robot left out is a
@@ -344,6 +347,10 @@ def record_decisions(ds, particles: int, seed: int, source: str) -> list[dict]:
             c0 = time.process_time()
             res = relative_pose(ma, mb, low)
             cpu = time.process_time() - c0
+            fresh = [
+                (h.transform, h.acceptance, h.agreeing_occupied, h.score.walls_confirmed, h.score.walls_contradicted)
+                for h in res.hypotheses
+            ]
             truth = truths[a, b]
             ev = evidence_at(ma, mb, truth, hp.merge)
             trans, rot = transform_error(res.transform, truth)
@@ -378,6 +385,10 @@ def record_decisions(ds, particles: int, seed: int, source: str) -> list[dict]:
                     "truth": truth.tolist(),
                     "truth_transform": ev.transform.tolist(),
                     "scans": list(stamp),
+                    # every hypothesis of the search, best first: transform, omega,
+                    # agreeing occupied cells, walls confirmed, walls contradicted
+                    "hyps": [[*map(float, h[0]), float(h[1]), *map(int, h[2:])] for h in fresh],
+                    "truth_walls": [ev.walls_confirmed, ev.walls_contradicted],
                 }
             )
     return out
@@ -386,8 +397,9 @@ def record_decisions(ds, particles: int, seed: int, source: str) -> list[dict]:
 # the whole method's policies: parameters over the hybrid's defaults
 WHOLE_METHOD_PARAMS = {
     "default": {},
-    "literal": {"merge_confirmations": 0},
-    "recheck": {"merge_gate_recheck": True},
+    "literal": {"merge_rule": "literal"},
+    "confirmed": {"merge_rule": "confirmed"},
+    "recheck": {"merge_rule": "confirmed", "merge_gate_recheck": True},
 }
 
 
@@ -458,8 +470,8 @@ def task(args) -> list[dict]:
     try:
         with tempfile.TemporaryDirectory() as tmp:
             ds, particles = load_source(source, seed, Path(tmp))
-        # `hybrid`: the two policies the claims measure; `recheck` only when named
-        policies = [p for p in WHOLE_METHOD_PARAMS if p in parts or ("hybrid" in parts and p != "recheck")]
+        # `hybrid`: the two policies the claims measure; the others only when named
+        policies = [p for p in WHOLE_METHOD_PARAMS if p in parts or ("hybrid" in parts and p in ("default", "literal"))]
         decided = []
         if "decisions" in parts:
             decided = record_decisions(ds, particles, seed, source)
@@ -508,8 +520,8 @@ def main(argv=None) -> int:
     r.add_argument(
         "--parts",
         default="decisions,hybrid",
-        help="decisions and/or hybrid (module docstring); default, literal or recheck: one policy of hybrid "
-        "(recheck: the default with merge_gate_recheck)",
+        help="decisions and/or hybrid (module docstring); default, literal, confirmed or recheck: one policy "
+        "of hybrid (recheck: confirmed with merge_gate_recheck)",
     )
     t = sub.add_parser("table")
     t.add_argument("path", type=Path)

@@ -71,6 +71,8 @@ class Policy:
     floor_sd: tuple[float, float] = (0.0, 0.0)
     gate_wall: float = 0.0
     growth: float = 0.0
+    alias_share: float | None = None  # the evidence rule's `merge_alias_share`; None: no such check
+    min_evidence: float = 0.0  # explored only: the best's wall evidence must exceed it
 
     def accepts(self, r: dict) -> bool:
         if not (
@@ -80,11 +82,29 @@ class Policy:
         from mrslam.algorithms.map_merging.merge import rivals
 
         rival = r["rival_acceptance"]
-        return rival == 0.0 or not rivals(r["verdict_acceptance"], rival, self.rival)
+        if rival != 0.0 and rivals(r["verdict_acceptance"], rival, self.rival):
+            return False
+        return self.alias_share is None or _unaliased(r, self.alias_share, self.min_evidence)
 
 
-def _default_policy() -> Policy:
-    """The default hybrid's gate, read from its parameters."""
+def _unaliased(r: dict, share: float, min_evidence: float) -> bool:
+    """The evidence rule's aliasing test on an attempt's recorded hypotheses."""
+    from mrslam.algorithms.map_merging import Hypothesis, MergeParams
+    from mrslam.algorithms.map_merging.alignment import Agreement
+    from mrslam.algorithms.map_merging.wall_evidence import WallEvidence, unaliased
+
+    if "hyps" not in r:
+        raise SystemExit(
+            f"{r['source']} seed {r['seed']}: recorded before attempts kept their hypotheses; "
+            "run the decisions again to replay the evidence rule"
+        )
+    hyps = [Hypothesis(transform=np.array(h[:3]), score=Agreement(h[3], 0, 0, h[4], h[5], h[6])) for h in r["hyps"]]
+    ok = unaliased(hyps, share, MergeParams())[0]
+    return ok and WallEvidence().log_ratio(*r["hyps"][0][5:7]) > min_evidence
+
+
+def _confirmed_policy() -> Policy:
+    """The confirmation gate (`merge_rule: confirmed`), read from the hybrid's parameters."""
     from mrslam.algorithms.hybrid import HybridParams
 
     hp = HybridParams()
@@ -96,8 +116,16 @@ def _default_policy() -> Policy:
     )
 
 
+def _evidence_policy() -> Policy:
+    """The default hybrid's rule (`merge_rule: evidence`)."""
+    from mrslam.algorithms.hybrid import HybridParams
+
+    return Policy(confirmations=0, alias_share=HybridParams().merge_alias_share)
+
+
 PAPER = Policy(confirmations=0)
-DEFAULT = _default_policy()
+CONFIRMED = _confirmed_policy()
+DEFAULT = _evidence_policy()
 CLASSES = (
     "correct merge",
     "drift-limited merge",

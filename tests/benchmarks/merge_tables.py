@@ -17,6 +17,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from merge_classification import (
     CLASSES,
+    CONFIRMED,
     DEFAULT,
     HELD_OUT_SEEDS,
     PAPER,
@@ -34,7 +35,7 @@ from merge_classification import (
 
 THRESHOLDS = (0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.93, 0.95, 0.97, 0.98, 0.99)
 # the whole method's policies (bench_merge_decisions.WHOLE_METHOD_PARAMS)
-WHOLE_METHOD_POLICIES = ("literal", "default", "recheck")  # the tables' order
+WHOLE_METHOD_POLICIES = ("literal", "default", "confirmed", "recheck")  # the tables' order
 
 
 # ---------------------------------------------------------------- attempts and pairs
@@ -181,7 +182,8 @@ def _attempt_tables(attempts: list[dict], figure: Path | None, explore: bool) ->
         pairs,
         [
             ("paper-literal (first acceptance)", PAPER),
-            ("default (confirmed by a later agreeing attempt, the hybrid's gate)", DEFAULT),
+            ("default (first acceptance not aliased by wall evidence, `merge_rule: evidence`)", DEFAULT),
+            ("confirmed by a later agreeing attempt (`merge_rule: confirmed`)", CONFIRMED),
         ],
         goals=True,
     )
@@ -211,8 +213,17 @@ def _attempt_tables(attempts: list[dict], figure: Path | None, explore: bool) ->
                         Policy(floor_sd=(0.3, deg(3)), gate_wall=0.6, growth=0.2),
                     ),
                     ("literal, wall 0.6", Policy(confirmations=0, wall=0.6)),
+                    *(
+                        (
+                            f"evidence, alias share {x:g}, min evidence {n:g}",
+                            Policy(confirmations=0, alias_share=x, min_evidence=n),
+                        )
+                        for x in (0.5, 0.6, 0.7, 0.8)
+                        for n in (0, 100, 200, 300, 500)
+                    ),
                 )
             ],
+            goals=True,
         )
     if figure is not None:
         _figure(curve, figure)
@@ -430,7 +441,7 @@ def _per_run_table(outcomes: list[RunMerges]) -> None:
     print("Per run (latency: attempts / data seconds from the first mergeable attempt):\n")
     print("| policy | source | seed | merges | mergeable robots left out | never-overlapped robots left out |")
     print("|---|---|---:|---|---|---|")
-    order = {"literal": 0, "default": 1}
+    order = {p: k for k, p in enumerate(WHOLE_METHOD_POLICIES)}
     for o in sorted(outcomes, key=lambda o: (order.get(o.run["policy"], 2), o.run["source"], o.run["seed"])):
         r = o.run
         merges = "; ".join(_merge_cell(m, x, o.decided) for m, x in zip(r["merges"], o.latencies, strict=True))
