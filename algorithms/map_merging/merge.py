@@ -164,7 +164,6 @@ class MergeResult:
     hypotheses: list[Hypothesis]  # scored, best first
     covariances: dict[str, np.ndarray] = field(default_factory=dict)  # every method's, for comparison
     verdict_acceptance: float = 0.0  # the best's omega when judged (before the fine polish)
-    need: int = 0  # agreeing occupied cells a hypothesis needed (`_need`)
 
     @property
     def best(self) -> Hypothesis | None:
@@ -220,7 +219,6 @@ def relative_pose(map_a: DenseGrid, map_b: DenseGrid, params: MergeParams | None
         hypotheses=hyps,
         covariances=covs,
         verdict_acceptance=judged,
-        need=need,
     )
 
 
@@ -237,20 +235,6 @@ def certain_enough(covariance: np.ndarray, p: MergeParams) -> bool:
     """Whether a transform this uncertain may be merged with (`max_sd_*`)."""
     sd = np.sqrt(np.diag(covariance))
     return bool(np.all(np.isfinite(sd)) and max(sd[0], sd[1]) <= p.max_sd_translation and sd[2] <= p.max_sd_rotation)
-
-
-def covariance_at(map_a: DenseGrid, map_b: DenseGrid, transform, params: MergeParams | None = None) -> np.ndarray:
-    """relativePose's covariance (`params.covariance`) of a given transform,
-    e.g. a hypothesis an earlier attempt found, on these maps."""
-    p = params or MergeParams()
-    img_a = occupancy_image(map_a, p.resolution, p.occupied_threshold, p.free_threshold)
-    pts_b = occupancy_image(map_b, p.resolution, p.occupied_threshold, p.free_threshold).occupied_points()
-    if len(pts_b) == 0 or len(img_a.occupied_points()) == 0:
-        return np.diag([np.inf] * 3)
-    walls = WallTarget(img_a)
-    return _covariances(walls, pts_b, Hypothesis(transform=np.asarray(transform, float)), map_a.resolution, p)[
-        p.covariance
-    ]
 
 
 @dataclass(frozen=True)
