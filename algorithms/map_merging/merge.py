@@ -206,10 +206,16 @@ def relative_pose(map_a: DenseGrid, map_b: DenseGrid, params: MergeParams | None
         if fine is not None:
             hyps[0] = replace(hyps[0], transform=fine.transform, score=score(fine.transform), fit=fine)
     best = hyps[0]
-    covs = _covariances(walls, pts_b, best, map_a.resolution, p)
+    fit = best.fit or walls.fit(pts_b, best.transform, iterations=1, radius_cells=1.0)
+    floor = _lattice_floor(map_a.resolution, pts_b)
+    covs = {"hough": _hough_covariance(best, pts_b, p), "alignment": _alignment_covariance(fit, p) + floor}
+    covs["jackknife"] = covs["alignment"] + walls.jackknife(pts_b, best.transform, p.jackknife_folds, p.jackknife_block)
     cov = covs[p.covariance]
-    if success and not certain_enough(cov, p):
-        success, reason = False, f"too uncertain: sd {np.round(np.sqrt(np.diag(cov)), 3).tolist()}"
+    sd = np.sqrt(np.diag(cov))
+    if success and not (
+        np.all(np.isfinite(sd)) and max(sd[0], sd[1]) <= p.max_sd_translation and sd[2] <= p.max_sd_rotation
+    ):
+        success, reason = False, f"too uncertain: sd {np.round(sd, 3).tolist()}"
     return MergeResult(
         transform=best.transform.copy(),
         covariance=cov,
@@ -220,21 +226,6 @@ def relative_pose(map_a: DenseGrid, map_b: DenseGrid, params: MergeParams | None
         covariances=covs,
         verdict_acceptance=judged,
     )
-
-
-def _covariances(walls: WallTarget, pts_b: np.ndarray, best: Hypothesis, resolution: float, p: MergeParams) -> dict:
-    """Every method's covariance of `best` (the module docstring)."""
-    fit = best.fit or walls.fit(pts_b, best.transform, iterations=1, radius_cells=1.0)
-    floor = _lattice_floor(resolution, pts_b)
-    covs = {"hough": _hough_covariance(best, pts_b, p), "alignment": _alignment_covariance(fit, p) + floor}
-    covs["jackknife"] = covs["alignment"] + walls.jackknife(pts_b, best.transform, p.jackknife_folds, p.jackknife_block)
-    return covs
-
-
-def certain_enough(covariance: np.ndarray, p: MergeParams) -> bool:
-    """Whether a transform this uncertain may be merged with (`max_sd_*`)."""
-    sd = np.sqrt(np.diag(covariance))
-    return bool(np.all(np.isfinite(sd)) and max(sd[0], sd[1]) <= p.max_sd_translation and sd[2] <= p.max_sd_rotation)
 
 
 @dataclass(frozen=True)

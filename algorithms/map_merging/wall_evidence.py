@@ -27,9 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrslam.core.se2 import wrap
-
-from .merge import Hypothesis, MergeParams
+from .merge import Hypothesis, MergeParams, _close
 
 
 @dataclass(frozen=True)
@@ -56,26 +54,26 @@ class WallEvidence:
 def unaliased(
     hypotheses: list[Hypothesis], share: float, params: MergeParams, evidence: WallEvidence | None = None
 ) -> tuple[bool, str]:
-    """Whether the first of relativePose's `hypotheses` (its best) leads by
-    wall evidence with no distinct hypothesis above `share` of that
-    evidence; and why not."""
+    """Whether the first of relativePose's `hypotheses` (its best) has more
+    wall evidence than chance and no distinct hypothesis above `share` of
+    it; and why not."""
     ev = evidence or WallEvidence()
     if not hypotheses:
         return False, "no hypothesis"
     best = hypotheses[0]
-    lead = max(hypotheses, key=ev.of)
-    if not _close(lead.transform, best.transform, params):
-        return False, "another hypothesis has more wall evidence"
     own = ev.of(best)
+    rival = max(
+        (
+            ev.of(h)
+            for h in hypotheses[1:]
+            if not _close(h.transform, best.transform, params.distinct_translation, params.distinct_rotation)
+        ),
+        default=float("-inf"),
+    )
+    if rival > own:
+        return False, "another hypothesis has more wall evidence"
     if own <= 0.0:
         return False, "its walls are no better than chance"
-    rival = max((ev.of(h) for h in hypotheses if not _close(h.transform, best.transform, params)), default=0.0)
     if rival > share * own:
         return False, f"aliased: a distinct hypothesis has {rival / own:.0%} of its wall evidence"
     return True, ""
-
-
-def _close(a, b, p: MergeParams) -> bool:
-    return bool(
-        np.hypot(a[0] - b[0], a[1] - b[1]) <= p.distinct_translation and abs(wrap(a[2] - b[2])) <= p.distinct_rotation
-    )

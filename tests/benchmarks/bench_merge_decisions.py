@@ -347,10 +347,6 @@ def record_decisions(ds, particles: int, seed: int, source: str) -> list[dict]:
             c0 = time.process_time()
             res = relative_pose(ma, mb, low)
             cpu = time.process_time() - c0
-            fresh = [
-                (h.transform, h.acceptance, h.agreeing_occupied, h.score.walls_confirmed, h.score.walls_contradicted)
-                for h in res.hypotheses
-            ]
             truth = truths[a, b]
             ev = evidence_at(ma, mb, truth, hp.merge)
             trans, rot = transform_error(res.transform, truth)
@@ -387,7 +383,11 @@ def record_decisions(ds, particles: int, seed: int, source: str) -> list[dict]:
                     "scans": list(stamp),
                     # every hypothesis of the search, best first: transform, omega,
                     # agreeing occupied cells, walls confirmed, walls contradicted
-                    "hyps": [[*map(float, h[0]), float(h[1]), *map(int, h[2:])] for h in fresh],
+                    "hyps": [
+                        [*map(float, h.transform), float(h.acceptance), int(h.agreeing_occupied)]
+                        + [int(h.score.walls_confirmed), int(h.score.walls_contradicted)]
+                        for h in res.hypotheses
+                    ],
                     "truth_walls": [ev.walls_confirmed, ev.walls_contradicted],
                 }
             )

@@ -73,6 +73,7 @@ class Policy:
     growth: float = 0.0
     alias_share: float | None = None  # the evidence rule's `merge_alias_share`; None: no such check
     min_evidence: float = 0.0  # explored only: the best's wall evidence must exceed it
+    wall_rates: tuple[float, float] = (0.1, 0.3)  # explored only: `WallEvidence`'s two rates
 
     def accepts(self, r: dict) -> bool:
         if not (
@@ -84,10 +85,10 @@ class Policy:
         rival = r["rival_acceptance"]
         if rival != 0.0 and rivals(r["verdict_acceptance"], rival, self.rival):
             return False
-        return self.alias_share is None or _unaliased(r, self.alias_share, self.min_evidence)
+        return self.alias_share is None or _unaliased(r, self)
 
 
-def _unaliased(r: dict, share: float, min_evidence: float) -> bool:
+def _unaliased(r: dict, policy: Policy) -> bool:
     """The evidence rule's aliasing test on an attempt's recorded hypotheses."""
     from mrslam.algorithms.map_merging import Hypothesis, MergeParams
     from mrslam.algorithms.map_merging.alignment import Agreement
@@ -99,8 +100,10 @@ def _unaliased(r: dict, share: float, min_evidence: float) -> bool:
             "run the decisions again to replay the evidence rule"
         )
     hyps = [Hypothesis(transform=np.array(h[:3]), score=Agreement(h[3], 0, 0, h[4], h[5], h[6])) for h in r["hyps"]]
-    ok = unaliased(hyps, share, MergeParams())[0]
-    return ok and WallEvidence().log_ratio(*r["hyps"][0][5:7]) > min_evidence
+    assert policy.alias_share is not None
+    evidence = WallEvidence(*policy.wall_rates)
+    ok = unaliased(hyps, policy.alias_share, MergeParams(), evidence)[0]
+    return ok and evidence.log_ratio(*r["hyps"][0][5:7]) > policy.min_evidence
 
 
 def _confirmed_policy() -> Policy:

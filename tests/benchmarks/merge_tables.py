@@ -221,6 +221,13 @@ def _attempt_tables(attempts: list[dict], figure: Path | None, explore: bool) ->
                         for x in (0.5, 0.6, 0.7, 0.8)
                         for n in (0, 100, 200, 300, 500)
                     ),
+                    *(
+                        (
+                            f"evidence, alias share 0.7, rates e {e:g} q {q:g}",
+                            Policy(confirmations=0, alias_share=0.7, wall_rates=(e, q)),
+                        )
+                        for e, q in ((0.02, 0.3), (0.05, 0.3), (0.1, 0.5), (0.2, 0.5), (0.05, 0.5))
+                    ),
                 )
             ],
             goals=True,
