@@ -17,6 +17,8 @@ becomes K robots:
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 
 from mrslam.core.motion_model import OdometryNoise, simulate_odometry
@@ -204,4 +206,13 @@ def add_detections(robots: dict[str, RobotStreams], protocol: dict, seed: int, m
         f"synthesised from ground truth with laser line of sight: max_range={sensor.max_range} m, "
         f"sigma range={sensor.range_sigma} m, bearing={sensor.bearing_sigma} rad, "
         f"heading={sensor.heading_sigma} rad, clearance={sensor.clearance} m"
+    )
+    # the same, for a method that reads the detector (the hybrid's sighting check)
+    meta["protocol.detector"] = json.dumps(
+        {
+            "model": "laser line of sight",
+            "max_range": sensor.max_range,
+            "clearance": sensor.clearance,
+            "beam_window": sensor.beam_window,
+        }
     )

@@ -73,7 +73,7 @@
   source:
     file: 000_e18de6dee13d8fc9.txt
     quote: "The trajectory error of the Hybrid Algorithm is 3.5% less than A. Howard's algorithm."
-  departure: &departure "merges checked for aliasing by wall evidence (not in Algorithm 3): a relativePose success is committed only when no distinct hypothesis explains the walls nearly as well"
+  departure: &departure "merges checked for aliasing by wall evidence and robot sightings (not in Algorithm 3): a relativePose success is committed only when no distinct hypothesis explains the walls nearly as well, and not when it places a robot where another's line-of-sight detector, where the dataset states one, should have seen it and did not"
   datasets: [vicon_lab, ap_hill, intel, csail, fr079]
   measure:
     kind: ratio

@@ -308,7 +308,10 @@ def test_both_hybrid_variants_carry_the_hybrids_claims_and_the_default_names_its
         assert refs == str(b["measure"]) and "departure" not in a and "Algorithm 3" in b["departure"]
     res = evaluate_claim(claims["hybrid_default_trajectory_error_vs_howard"], {})
     md = "\n".join(render.claim_rows(res))
-    assert "Departs from the paper: merges checked for aliasing by wall evidence (not in Algorithm 3)" in md
+    assert (
+        "Departs from the paper: merges checked for aliasing by wall evidence and robot sightings (not in Algorithm 3)"
+        in md
+    )
     html = render_html.html_page({}, [res], {}, tmp_path, {})
     assert html.count("departs from the paper: merges checked for aliasing") == 1  # the claims table's row
     assert "Departs from the paper: merges checked for aliasing" in html  # the claim's own rows

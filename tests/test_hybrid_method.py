@@ -146,7 +146,7 @@ def test_the_confirmed_rule_waits_for_a_confirming_attempt_and_the_literal_one_d
 
 
 def test_the_default_rule_is_labelled_and_says_what_it_refused(result):
-    assert result.labels == ["merges checked for aliasing by wall evidence (not in Algorithm 3)"]
+    assert result.labels == ["merges checked for aliasing by wall evidence and robot sightings (not in Algorithm 3)"]
     assert any(n.startswith("merge rule: a success merges unless") for n in result.notes)
 
 

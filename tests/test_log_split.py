@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -51,6 +53,13 @@ def test_segments_start_in_their_own_frame_at_time_zero():
     np.testing.assert_allclose(robots["robot2"].ground_truth.pose[0], ref[200])
     assert len(robots["robot1"].scans) + len(robots["robot2"].scans) == len(t)
     assert "simulated" in meta["protocol.odometry"]
+    # the detector, for a method that reads it (the hybrid's sighting check)
+    assert json.loads(meta["protocol.detector"]) == {
+        "model": "laser line of sight",
+        "max_range": 6.0,
+        "clearance": DetectionSensor().clearance,
+        "beam_window": DetectionSensor().beam_window,
+    }
 
 
 def test_split_is_deterministic_for_a_seed_and_differs_across_seeds():

@@ -13,6 +13,7 @@ import json
 import re
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -57,7 +58,8 @@ def test_the_benchmark_classes_vicon_lab_decisions(tmp_path):
         "Single attempts, default verdict",
         "| threshold |",
         "paper-literal (first acceptance)",
-        "default (first acceptance not aliased by wall evidence",
+        "default (first acceptance neither aliased by wall evidence nor refuted by sightings",
+        "wall evidence only (`merge_sightings: false`)",
         "confirmed by a later agreeing attempt",
         "The whole method",
     ):
@@ -219,7 +221,7 @@ def test_the_pair_replay_reports_data_seconds_from_the_first_mergeable_attempt(c
 
 
 def test_the_pair_replay_of_the_evidence_rule_refuses_an_aliased_acceptance(classification):
-    def attempt(t, hyps):
+    def attempt(t, hyps, sight=None):
         return _attempt("robot1", "robot2", t, True) | {
             "success_low": True,
             "verdict_acceptance": 0.95,
@@ -233,6 +235,7 @@ def test_the_pair_replay_of_the_evidence_rule_refuses_an_aliased_acceptance(clas
             "trans_err": 0.02,
             "rot_err": 0.001,
             "hyps": hyps,
+            "sight": sight,
         }
 
     aliased = [[1.0, 2.0, 0.1, 0.95, 500, 480, 10], [3.4, 2.0, 0.1, 0.94, 480, 450, 12]]
@@ -242,6 +245,14 @@ def test_the_pair_replay_of_the_evidence_rule_refuses_an_aliased_acceptance(clas
     assert classification.committed_at(seq, classification.DEFAULT) == ("correct merge", 2, 10.0)
     with pytest.raises(SystemExit, match="recorded before attempts kept their hypotheses"):
         classification.committed_at([{k: v for k, v in seq[0].items() if k != "hyps"}], classification.DEFAULT)
+    # the sighting check: a clear success whose placement predicted 8 sightings that never came, then one
+    # that predicted none; wall evidence alone takes the first
+    seq = [attempt(10, clear, sight=[8, 8, 0]), attempt(20, clear, sight=[0, 0, 0])]
+    assert classification.committed_at(seq, classification.DEFAULT) == ("correct merge", 2, 10.0)
+    walls = replace(classification.DEFAULT, sightings=False)
+    assert classification.committed_at(seq, walls) == ("correct merge", 1, 0.0)
+    with pytest.raises(SystemExit, match="recorded before attempts kept their sightings"):
+        classification.committed_at([{k: v for k, v in seq[0].items() if k != "sight"}], classification.DEFAULT)
 
 
 def test_sources_take_ranges_and_the_two_seed_groups(bench):

@@ -45,6 +45,7 @@ from mrslam.core.se2 import compose
 
 from .batch_update import FUSION_OPTIONS, PAIRING_OPTIONS, batch_update
 from .regeneration import LUP_OPTIONS, regenerate
+from .sightings import NONE, ScanLog, SightingLog, SightingRule, Sightings, Track, check
 from .tracked import TrackedFilter
 
 MERGE_RULES = ("evidence", "confirmed", "literal")
@@ -66,6 +67,7 @@ class HybridParams:
     # evidence; "confirmed", one that later agreeing successes confirm
     merge_rule: str = "evidence"
     merge_alias_share: float = 0.7  # evidence: wall evidence a distinct hypothesis may reach, of the best's
+    merge_sightings: bool = True  # evidence: also refuse a placement the robots' sightings refute (`sightings.py`)
     merge_confirmations: int = 1  # confirmed: later agreeing successes a merge waits for
     merge_gate_chi2: float = CHI2_3_999  # their agreement gate (squared Mahalanobis distance) ...
     merge_gate_floor_m: float = 0.3  # ... with these sd added to each attempt's (maps change between attempts)
@@ -133,9 +135,20 @@ class HybridSLAM:
     call `try_merges` when merging is due, read the results at the end."""
 
     def __init__(
-        self, lasers: dict[str, LaserGeometry], params: HybridParams, seed: int, timer: PhaseTimer | None = None
+        self,
+        lasers: dict[str, LaserGeometry],
+        params: HybridParams,
+        seed: int,
+        timer: PhaseTimer | None = None,
+        sightings: SightingLog | None = None,
     ):
         self.params = params
+        # robot sightings, when the rule reads them and the dataset states its detector
+        use = sightings is not None and params.merge_rule == "evidence" and params.merge_sightings
+        self.sightings = sightings if use else None
+        self.sighting_rule = SightingRule()
+        self.scan_logs = {name: ScanLog() for name in lasers} if use else {}
+        self.unseen = 0  # successes the sightings refused
         self.timer = timer
         self.rng = np.random.default_rng(np.random.SeedSequence([seed, 0, 7]))
         self.robots: dict[str, Robot] = {}
@@ -170,9 +183,14 @@ class HybridSLAM:
         r = self.robots[name]
         if r.slot is None:
             assert r.filter is not None  # alone: its own filter
-            return r.filter.step(odom_pose, ranges, t=t)
+            processed = r.filter.step(odom_pose, ranges, t=t)
+            if processed and self.scan_logs:
+                self.scan_logs[name].add(t, ranges)
+            return processed
         assert self.joint is not None  # merged: a joint filter
         processed = self.joint.step(odom_pose, ranges, t=t, robot=r.slot)
+        if processed and self.scan_logs:
+            self.scan_logs[name].add(t, ranges)
         if processed and self.lazy_left > 0:
             self.lazy_left -= 1
             if self.lazy_left == 0:
@@ -208,7 +226,9 @@ class HybridSLAM:
                 if not self._due((a.name, b.name), (self._processed(a), self._processed(b))):
                     continue
                 assert a.filter is not None and b.filter is not None  # ready: alone
-                result = self._commit(f"{a.name}+{b.name}", *self._relative_pose(a.filter, b.filter), t, b.name)
+                result = self._commit(
+                    f"{a.name}+{b.name}", *self._relative_pose(a.filter, b.filter), t, b.name, [a.name]
+                )
                 if result is not None:
                     self.merge(
                         b.name, result.transform, result.covariance, t, into=a.name, acceptance=result.acceptance
@@ -220,7 +240,7 @@ class HybridSLAM:
             if b.slot is not None or not self._due(("joint", b.name), (self._joint_processed(), self._processed(b))):
                 continue
             assert b.filter is not None
-            result = self._commit(b.name, *self._relative_pose(self.joint, b.filter), t, b.name)
+            result = self._commit(b.name, *self._relative_pose(self.joint, b.filter), t, b.name, self.merged())
             if result is not None:
                 self.merge(b.name, result.transform, result.covariance, t, acceptance=result.acceptance)
 
@@ -244,15 +264,27 @@ class HybridSLAM:
         return result, (map_a, map_b)
 
     def _commit(
-        self, key: str, result: MergeResult, maps: tuple[DenseGrid, DenseGrid], t: float, name_b: str
+        self,
+        key: str,
+        result: MergeResult,
+        maps: tuple[DenseGrid, DenseGrid],
+        t: float,
+        name_b: str,
+        side_a: list[str],
     ) -> MergeResult | None:
-        """The relativePose outcome to merge with now (`MergeGate`), or None."""
+        """The relativePose outcome to merge with now (`MergeGate`), or None;
+        `side_a` the robots of map a (b's is `name_b`)."""
         score = result.best.score if result.best is not None else None
         wall, agreeing = (score.wall_agreement, score.agreeing_occupied) if score is not None else (0.0, 0)
         success = result.success
         if success and self.params.merge_rule == "evidence":
             success = unaliased(result.hypotheses, self.params.merge_alias_share, self.params.merge)[0]
             self.aliased += not success
+            if success and self.sightings is not None:
+                with self._phase("map_merging"):
+                    seen = self.sighted(result.transform, side_a, name_b)
+                success = not seen.refutes(self.sighting_rule)
+                self.unseen += not success
         if self.gate.offer(key, success, result.transform, result.covariance, t, wall, agreeing):
             return result
         cand = self.gate.pending(key)
@@ -264,6 +296,26 @@ class HybridSLAM:
                 return replace(result, transform=ev.transform, covariance=cand.stated, acceptance=ev.acceptance)
         self.failures[name_b] = self.failures.get(name_b, 0) + 1
         return None
+
+    def sighted(self, transform, side_a: list[str], name_b: str) -> Sightings:
+        """What the robots' sightings say of placing `name_b`'s frame at
+        `transform` in side a's (`sightings.check`)."""
+        if self.sightings is None:
+            return NONE
+        tracks = {n: self._track(n) for n in [*side_a, name_b]}
+        a = {n: tracks[n] for n in side_a}
+        return check(
+            transform,
+            a,
+            {name_b: tracks[name_b]},
+            self.sightings.detections,
+            self.sightings.detector,
+            self.sighting_rule,
+        )
+
+    def _track(self, name: str) -> Track:
+        t, pose = self.trajectory(name)
+        return self.scan_logs[name].track(np.asarray(t, float), np.asarray(pose, float), self.robots[name].laser)
 
     def merge(
         self, name: str, transform, covariance, t: float, into: str | None = None, acceptance: float = float("nan")

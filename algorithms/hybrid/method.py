@@ -32,18 +32,20 @@ read, taken out of the phases that read them).
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
-from mrslam.algorithms.interface import Merge, MethodDeclaration, MethodResult, PhaseTimer
+from mrslam.algorithms.interface import Merge, MethodDeclaration, MethodInputError, MethodResult, PhaseTimer
 from mrslam.algorithms.params import ParamError, coerce, load_flat, settings
 from mrslam.algorithms.rbpf import LaserGeometry, odometry_at
 from mrslam.core.se2 import compose, inverse
 from mrslam.core.streams import Dataset, Poses, Scans
 
 from . import HybridParams, HybridSLAM, warp_grid
+from .sightings import Detector, SightingLog
 
 
 def _scans(dataset: Dataset, name: str) -> Scans:
@@ -89,14 +91,42 @@ def parse_params(params: Mapping[str, Any] | None) -> HybridParams:
 
 
 # keys that only one merge rule reads (and every `merge_gate_*`: "confirmed")
-_RULE_KEYS = {"merge_confirmations": "confirmed", "merge_alias_share": "evidence"}
+_RULE_KEYS = {"merge_confirmations": "confirmed", "merge_alias_share": "evidence", "merge_sightings": "evidence"}
+
+
+def sighting_log(dataset: Dataset) -> SightingLog | None:
+    """The detector the dataset states (metadata `protocol.detector`, which
+    the converters write where they synthesise line-of-sight detections)
+    and the times of every detection of one robot by another, or None
+    without one."""
+    raw = dataset.metadata.get("protocol.detector")
+    if not raw:
+        return None
+    try:
+        cfg = json.loads(raw)
+        detector = Detector(float(cfg["max_range"]), float(cfg["clearance"]), int(cfg.get("beam_window", 2)))
+    except (ValueError, KeyError, TypeError) as e:
+        raise MethodInputError(f"metadata protocol.detector is not a detector ({e})") from None
+    names = {rs.index: name for name, rs in dataset.robots.items()}
+    rows = {}
+    for name, rs in dataset.robots.items():
+        det = rs.detections
+        if det is None:
+            continue
+        for j in np.unique(det.robot):
+            target = names.get(int(j))
+            m = (det.robot == j) & np.isfinite(det.t)
+            if target is None or target == name or not m.any():
+                continue
+            rows[name, target] = det.t[m]
+    return SightingLog(detector, rows)
 
 
 def run(dataset: Dataset, params: dict, seed: int) -> MethodResult:
     hp = parse_params(params)
     timer = PhaseTimer()
     lasers = {n: LaserGeometry.from_scans(_scans(dataset, n)) for n in dataset.robot_names()}
-    slam = HybridSLAM(lasers, hp, seed, timer)
+    slam = HybridSLAM(lasers, hp, seed, timer, sightings=sighting_log(dataset))
     due = hp.merge_interval_s
     for t, name, odom, ranges in readings(dataset):
         slam.step(name, t, odom, ranges)
@@ -121,12 +151,19 @@ def _result(slam: HybridSLAM, timer: PhaseTimer, hp: HybridParams) -> MethodResu
     ]
     labels = []
     if hp.merge_rule == "evidence":
-        labels.append("merges checked for aliasing by wall evidence (not in Algorithm 3)")
+        seen = " and robot sightings" if hp.merge_sightings else ""
+        labels.append(f"merges checked for aliasing by wall evidence{seen} (not in Algorithm 3)")
         notes.append(
             f"merge rule: a success merges unless a distinct hypothesis has more than "
             f"{hp.merge_alias_share:.0%} of its wall evidence (or more than it); "
             f"{slam.aliased} success(es) refused as aliased"
         )
+        if slam.sightings is not None:
+            notes.append(
+                f"robot sightings: {slam.unseen} success(es) refused, sightings the placement predicted failing"
+            )
+        elif hp.merge_sightings:
+            notes.append("robot sightings not checked: the dataset states no line-of-sight detector")
     if hp.merge_rule == "confirmed":
         labels.append(f"merges confirmed x{hp.merge_confirmations} (not in Algorithm 3)")
         notes.append(

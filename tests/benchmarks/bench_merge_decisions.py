@@ -65,7 +65,8 @@ confirmed by a later agreeing one (`MergeGate`).
 
 `hybrid`: the whole method, default and paper-literal (`merge_rule:
 literal`), on the same data (`confirmed` and `recheck`, named on their
-own: `merge_rule: confirmed`, and it with `merge_gate_recheck`); every merge it commits
+own: `merge_rule: confirmed`, and it with `merge_gate_recheck`; `walls`, the
+default without its sighting check, `merge_sightings: false`); every merge it commits
 against the truth, and the robots it leaves out. Read against the
 decisions of the same source and seed (whose single-robot filters are
 the whole method's until its first merge), a robot left out is a
@@ -93,7 +94,7 @@ import os
 import sys
 import tempfile
 import time
-from dataclasses import replace
+from dataclasses import astuple, replace
 from itertools import combinations
 from pathlib import Path
 
@@ -328,7 +329,8 @@ def record_decisions(ds, particles: int, seed: int, source: str) -> list[dict]:
     low = replace(hp.merge, acceptance_threshold=LOW_THRESHOLD)
     hidden = without_ground_truth(ds)
     names = hidden.robot_names()
-    slam = HybridSLAM({n: LaserGeometry.from_scans(hidden.robots[n].scans) for n in names}, hp, seed)
+    lasers = {n: LaserGeometry.from_scans(hidden.robots[n].scans) for n in names}
+    slam = HybridSLAM(lasers, hp, seed, sightings=hybrid_method.sighting_log(hidden))
     truths = {(a, b): true_between(ds, a, b) for a, b in combinations(names, 2)}
     stamps: dict = {}
     out, due = [], hp.merge_interval_s
@@ -351,6 +353,10 @@ def record_decisions(ds, particles: int, seed: int, source: str) -> list[dict]:
             ev = evidence_at(ma, mb, truth, hp.merge)
             trans, rot = transform_error(res.transform, truth)
             best = res.best.score if res.best is not None and res.best.score is not None else None
+            sight = truth_sight = None
+            if slam.sightings is not None:
+                sight = list(astuple(slam.sighted(res.transform, [a], b)))
+                truth_sight = list(astuple(slam.sighted(truth, [a], b)))
             out.append(
                 {
                     "kind": "attempt",
@@ -389,6 +395,10 @@ def record_decisions(ds, particles: int, seed: int, source: str) -> list[dict]:
                         for h in res.hypotheses
                     ],
                     "truth_walls": [ev.walls_confirmed, ev.walls_contradicted],
+                    # robot sightings of the best and of the truth: expected, missed,
+                    # detected, contradicted (None: the dataset states no detector)
+                    "sight": sight,
+                    "truth_sight": truth_sight,
                 }
             )
     return out
@@ -398,6 +408,7 @@ def record_decisions(ds, particles: int, seed: int, source: str) -> list[dict]:
 WHOLE_METHOD_PARAMS = {
     "default": {},
     "literal": {"merge_rule": "literal"},
+    "walls": {"merge_sightings": False},
     "confirmed": {"merge_rule": "confirmed"},
     "recheck": {"merge_rule": "confirmed", "merge_gate_recheck": True},
 }
@@ -520,8 +531,8 @@ def main(argv=None) -> int:
     r.add_argument(
         "--parts",
         default="decisions,hybrid",
-        help="decisions and/or hybrid (module docstring); default, literal, confirmed or recheck: one policy "
-        "of hybrid (recheck: confirmed with merge_gate_recheck)",
+        help="decisions and/or hybrid (module docstring); default, literal, walls, confirmed or recheck: one "
+        "policy of hybrid (walls: default without sightings; recheck: confirmed with merge_gate_recheck)",
     )
     t = sub.add_parser("table")
     t.add_argument("path", type=Path)

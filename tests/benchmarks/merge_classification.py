@@ -74,6 +74,7 @@ class Policy:
     alias_share: float | None = None  # the evidence rule's `merge_alias_share`; None: no such check
     min_evidence: float = 0.0  # explored only: the best's wall evidence must exceed it
     wall_rates: tuple[float, float] = (0.1, 0.3)  # explored only: `WallEvidence`'s two rates
+    sightings: bool = False  # the evidence rule's `merge_sightings`: refuse what the robots' sightings refute
 
     def accepts(self, r: dict) -> bool:
         if not (
@@ -85,7 +86,20 @@ class Policy:
         rival = r["rival_acceptance"]
         if rival != 0.0 and rivals(r["verdict_acceptance"], rival, self.rival):
             return False
-        return self.alias_share is None or _unaliased(r, self)
+        if self.alias_share is not None and not _unaliased(r, self):
+            return False
+        return not self.sightings or not _refuted_by_sightings(r)
+
+
+def _refuted_by_sightings(r: dict) -> bool:
+    from mrslam.algorithms.hybrid.sightings import SightingRule, Sightings
+
+    if "sight" not in r:
+        raise SystemExit(
+            f"{r['source']} seed {r['seed']}: recorded before attempts kept their sightings; "
+            "run the decisions again to replay the sighting check"
+        )
+    return r["sight"] is not None and Sightings(*r["sight"]).refutes(SightingRule())
 
 
 def _unaliased(r: dict, policy: Policy) -> bool:
@@ -123,7 +137,8 @@ def _evidence_policy() -> Policy:
     """The default hybrid's rule (`merge_rule: evidence`)."""
     from mrslam.algorithms.hybrid import HybridParams
 
-    return Policy(confirmations=0, alias_share=HybridParams().merge_alias_share)
+    hp = HybridParams()
+    return Policy(confirmations=0, alias_share=hp.merge_alias_share, sightings=hp.merge_sightings)
 
 
 PAPER = Policy(confirmations=0)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -35,7 +36,7 @@ from merge_classification import (
 
 THRESHOLDS = (0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.93, 0.95, 0.97, 0.98, 0.99)
 # the whole method's policies (bench_merge_decisions.WHOLE_METHOD_PARAMS)
-WHOLE_METHOD_POLICIES = ("literal", "default", "confirmed", "recheck")  # the tables' order
+WHOLE_METHOD_POLICIES = ("literal", "default", "walls", "confirmed", "recheck")  # the tables' order
 
 
 # ---------------------------------------------------------------- attempts and pairs
@@ -182,7 +183,12 @@ def _attempt_tables(attempts: list[dict], figure: Path | None, explore: bool) ->
         pairs,
         [
             ("paper-literal (first acceptance)", PAPER),
-            ("default (first acceptance not aliased by wall evidence, `merge_rule: evidence`)", DEFAULT),
+            (
+                "default (first acceptance neither aliased by wall evidence nor refuted by sightings, "
+                "`merge_rule: evidence`)",
+                DEFAULT,
+            ),
+            ("wall evidence only (`merge_sightings: false`)", replace(DEFAULT, sightings=False)),
             ("confirmed by a later agreeing attempt (`merge_rule: confirmed`)", CONFIRMED),
         ],
         goals=True,
@@ -215,7 +221,7 @@ def _attempt_tables(attempts: list[dict], figure: Path | None, explore: bool) ->
                     ("literal, wall 0.6", Policy(confirmations=0, wall=0.6)),
                     *(
                         (
-                            f"evidence, alias share {x:g}, min evidence {n:g}",
+                            f"evidence (walls only), alias share {x:g}, min evidence {n:g}",
                             Policy(confirmations=0, alias_share=x, min_evidence=n),
                         )
                         for x in (0.5, 0.6, 0.7, 0.8)
@@ -223,7 +229,7 @@ def _attempt_tables(attempts: list[dict], figure: Path | None, explore: bool) ->
                     ),
                     *(
                         (
-                            f"evidence, alias share 0.7, rates e {e:g} q {q:g}",
+                            f"evidence (walls only), alias share 0.7, rates e {e:g} q {q:g}",
                             Policy(confirmations=0, alias_share=0.7, wall_rates=(e, q)),
                         )
                         for e, q in ((0.02, 0.3), (0.05, 0.3), (0.1, 0.5), (0.2, 0.5), (0.05, 0.5))
