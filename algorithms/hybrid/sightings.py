@@ -3,21 +3,14 @@ safeguard"): the check the default merge rule adds to wall evidence.
 
 A placement of one side's frame (robot b, or the joint filter's robots) in
 the other's says where every robot of each side was at every scan of every
-robot of the other. Where it puts a robot clearly in an observer's view
-(well inside the detector's range and the laser's field of view, the scan
-free well past the robot) and the observer's detector reported no sighting
-of it at that scan, the placement predicted a sighting that did not
-happen: a miss. A placement with several misses that outnumber the
-sightings it got right (the scans it expected a sighting at, and the
-detections made while both robots' tracks run) is refused. Detections
-far from where a placement puts the robot are not held against it: the
-filters' tracks drift, and at the true placement the merge benchmark
-found such detections often (docs/methods.md).
+robot of the other. A scan at which it puts a robot clearly in the
+observer's view with no detection of it is a miss; a placement whose
+misses are several and more than half of its checks is refused. The rule,
+its margins and why detections far from the placement are not held
+against it: docs/methods.md, "Merge safeguard".
 
 The detector is the laser line-of-sight one datasets synthesise detections
-with (`datasets/detections.py`): a robot within `max_range`, in the laser's
-field of view, the beams around its bearing free to within `clearance` of
-it. A dataset that states no such detector gets no check.
+with (`datasets/detections.py`); a dataset that states none gets no check.
 """
 
 from __future__ import annotations
