@@ -60,8 +60,10 @@ Then, per pair, the decision a policy commits over the sequence of
 attempts, replayed on the recorded attempts (each keeps every hypothesis
 of its search with its walls): paper-literal, the first acceptance;
 default (`merge_rule: evidence`), the first acceptance that wall evidence
-does not call aliased; confirmed (`merge_rule: confirmed`), an acceptance
-confirmed by a later agreeing one (`MergeGate`).
+does not call aliased and the robots' sightings do not refute (each
+attempt keeps the sighting check of its best hypothesis and of the truth);
+confirmed (`merge_rule: confirmed`), an acceptance confirmed by a later
+agreeing one (`MergeGate`).
 
 `hybrid`: the whole method, default and paper-literal (`merge_rule:
 literal`), on the same data (`confirmed` and `recheck`, named on their
@@ -396,7 +398,7 @@ def record_decisions(ds, particles: int, seed: int, source: str) -> list[dict]:
                     ],
                     "truth_walls": [ev.walls_confirmed, ev.walls_contradicted],
                     # robot sightings of the best and of the truth: expected, missed,
-                    # detected, contradicted (None: the dataset states no detector)
+                    # detected (`sightings.Sightings`; None: the dataset states no detector)
                     "sight": sight,
                     "truth_sight": truth_sight,
                 }
