@@ -20,8 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrslam.algorithms.rbpf import LaserGeometry
+from mrslam.algorithms.rbpf import LaserGeometry, odometry_at
 from mrslam.core.se2 import compose
+from mrslam.core.streams import Poses
 
 
 @dataclass(frozen=True)
@@ -134,12 +135,9 @@ def check(
 
 
 def _at(track: Track, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Poses of `track` at times `t` (linear, heading unwrapped) and which
-    of `t` its time span covers."""
+    """Poses of `track` at times `t` and which of `t` its time span covers."""
     inside = (t >= track.t[0]) & (t <= track.t[-1])
-    th = np.unwrap(track.pose[:, 2])
-    pose = np.column_stack([np.interp(t, track.t, track.pose[:, k]) for k in (0, 1)] + [np.interp(t, track.t, th)])
-    return pose, inside
+    return odometry_at(Poses(track.t, track.pose), t), inside
 
 
 def _relative(observer_pose: np.ndarray, xy: np.ndarray) -> np.ndarray:

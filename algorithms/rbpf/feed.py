@@ -8,15 +8,15 @@ import numpy as np
 
 from mrslam.algorithms.interface import PhaseTimer
 from mrslam.core.se2 import wrap
-from mrslam.core.streams import Odometry
+from mrslam.core.streams import Odometry, Poses
 
 from .filter import ParticleFilter
 from .laser import LaserGeometry
 from .params import RBPFParams
 
 
-def odometry_at(odom: Odometry, t: np.ndarray) -> np.ndarray:
-    """Odometry poses at times `t`: the recorded pose where the times are the
+def odometry_at(odom: Odometry | Poses, t: np.ndarray) -> np.ndarray:
+    """Odometry (or any timed) poses at times `t`: the recorded pose where the times are the
     same, else linear in x, y and unwrapped heading, held at the ends."""
     t = np.asarray(t, dtype=float)
     if len(odom.t) == len(t) and np.array_equal(odom.t, t):
