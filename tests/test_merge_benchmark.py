@@ -18,6 +18,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
+
+from mrslam.datasets.simulator.scenario import build_scenario
+from mrslam.datasets.simulator.world import build_world
+from mrslam.datasets.simulator.worldgen import generate_world
 
 from helpers.merge_bench import load_merge_bench
 
@@ -278,3 +283,15 @@ def test_source_groups_tell_the_seed_ranges_apart(classification):
     assert classification.source_group("warehouse-5") == "generated warehouse (tuning; unseen by the current gate)"
     assert classification.source_group("office-1/poor") == "poor filter"
     assert classification.is_held_out("corridor-120") and not classification.is_held_out("corridor-20")
+
+
+@pytest.mark.parametrize("source", ["outdoor-4", "warehouse-11", "outdoor_sparse-101"])
+def test_generated_worlds_start_their_robots_apart(bench, source):
+    # worlds whose tours drew one start node for two robots before tours avoided each other's
+    kind, _, seed = source.partition("-")
+    spec = yaml.safe_load(bench.generated_scenario(kind, int(seed)))
+    params = {k: v for k, v in spec["world"].items() if k not in ("generate", "seed")}
+    generated = generate_world(kind, int(seed), **params)
+    sc = build_scenario(spec, build_world(generated.spec), roadmap=generated.roadmap)
+    starts = [r.route.start[:2] for r in sc.robots]
+    assert len(set(starts)) == len(starts)

@@ -121,6 +121,21 @@ def test_a_scenario_file_names_a_generated_world_and_its_robots_tour_it(tmp_path
         assert len(ds.robots[name].scans.t) == 301
 
 
+def test_tours_of_one_scenario_start_on_distinct_nodes(tmp_path):
+    # Walks 5 and 26 of office world 2 draw the same first node (of 102).
+    g = generate_world("office", 2)
+    alone = [tour(g.roadmap, 40.0, seed=s) for s in (5, 26)]
+    assert alone[0][0] == alone[1][0]
+    path = _scenario(tmp_path, robot1="{route: {tour: 40, seed: 5}}").read_text()
+    (tmp_path / "scenario.yaml").write_text(path.replace("seed: 2}}", "seed: 26}}"))
+    sc = load_scenario(tmp_path / "scenario.yaml")
+    first, second = (sc.robot(n).route for n in ("robot1", "robot2"))
+    assert first.start[:2] == alone[0][0] and first.waypoints[0].x == alone[0][1][0]  # the first tour as drawn
+    assert second.start[:2] != first.start[:2]  # the second drawn again, elsewhere
+    with pytest.raises(WorldGenError, match="all other robots' starts"):
+        tour(g.roadmap, 40.0, seed=5, avoid=range(len(g.roadmap.nodes)))
+
+
 @pytest.mark.parametrize(
     "world, robot1, match",
     [

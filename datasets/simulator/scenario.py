@@ -33,7 +33,8 @@ A generated world (see worldgen.py) instead of a world file:
     world: {generate: office, seed: 3, size: [40, 26]}   # + the kind's parameters
 
 and, in such a world, a route that explores its roadmap instead of
-waypoints (the start is then the tour's first node, facing the second):
+waypoints (the start is then the tour's first node, facing the second;
+robots' tours start on distinct nodes):
 
         route: {tour: 150, seed: 2}   # metres of roadmap; seed of the walk
 
@@ -64,7 +65,7 @@ from .sensors import (
     MocapConfig,
     OdometryConfig,
 )
-from .tours import tour
+from .tours import tour_nodes
 from .world import World, WorldError, build_world
 from .worldgen import Roadmap, WorldGenError, from_spec
 
@@ -194,9 +195,9 @@ class _Reader:
         return cfg
 
 
-def _route(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None = None) -> Route:
+def _route(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None = None, starts: set | None = None) -> Route:
     if isinstance(spec.get("route"), Mapping):
-        return _tour(r, spec, path, roadmap)
+        return _tour(r, spec, path, roadmap, set() if starts is None else starts)
     if "start" not in spec:
         r.fail(f"{path}.start", "missing")
     x, y, yaw_deg = r.point(spec["start"], f"{path}.start", 3)
@@ -219,7 +220,9 @@ def _route(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None = None)
     return Route(start=(x, y, math.radians(yaw_deg)), waypoints=tuple(wps), start_time=start_time)
 
 
-def _tour(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None) -> Route:
+def _tour(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None, starts: set) -> Route:
+    """The route of a tour; its start node joins `starts`, the nodes the
+    scenario's earlier tours start on, which it avoids."""
     raw, key = spec["route"], f"{path}.route"
     unknown = set(raw) - {"tour", "seed"}
     if unknown:
@@ -233,9 +236,11 @@ def _tour(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None) -> Rout
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         r.fail(f"{key}.seed", f"expected an integer >= 0, got {seed!r}")
     try:
-        nodes = tour(roadmap, length, seed)
+        ids = tour_nodes(roadmap, length, seed, avoid=starts)
     except WorldGenError as err:
         r.fail(key, str(err))
+    starts.add(ids[0])
+    nodes = [(float(px), float(py)) for px, py in roadmap.nodes[ids]]
     (x, y), (nx, ny) = nodes[0], nodes[1]
     wps = tuple(Waypoint(px, py) for px, py in nodes[1:])
     return Route(
@@ -285,6 +290,7 @@ def build_scenario(
         r.fail("robots", f"robots must be numbered {want[0]}..{want[-1]} without gaps, got {names}")
 
     robots = []
+    starts: set[int] = set()  # roadmap nodes the tours so far start on
     for n in want:
         own = robots_spec[n]
         if not isinstance(own, Mapping):
@@ -305,7 +311,7 @@ def build_scenario(
             RobotSpec(
                 name=n,
                 radius=r.number(merged, "radius", path, default=0.2, positive=True),
-                route=_route(r, merged, path, roadmap),
+                route=_route(r, merged, path, roadmap, starts),
                 limits=r.config(MotionLimits, merged.get("motion") or {}, f"{path}.motion"),
                 **cfgs,
             )

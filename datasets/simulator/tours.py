@@ -3,21 +3,43 @@ drawn from a seed (a scenario route `{tour: <metres>, seed: <k>}`)."""
 
 from __future__ import annotations
 
+from collections.abc import Collection
+
 import numpy as np
 
 from .worldgen import Roadmap, WorldGenError
 
 
-def tour(roadmap: Roadmap, length: float, seed: int, start: int | None = None) -> list[tuple[float, float]]:
+def tour(
+    roadmap: Roadmap, length: float, seed: int, start: int | None = None, avoid: Collection[int] = ()
+) -> list[tuple[float, float]]:
     """Roadmap nodes a robot visits on a walk of about `length` metres that
-    explores: from `start` (drawn with `seed` if None), each step along an
-    edge it has not driven yet where there is one (drawn with `seed`), else
-    towards the nearest node with such an edge; never straight back unless
-    at a dead end."""
+    explores (`tour_nodes`), as coordinates."""
+    return [(float(x), float(y)) for x, y in roadmap.nodes[tour_nodes(roadmap, length, seed, start, avoid)]]
+
+
+def tour_nodes(
+    roadmap: Roadmap, length: float, seed: int, start: int | None = None, avoid: Collection[int] = ()
+) -> list[int]:
+    """Indices of the roadmap nodes a robot visits on a walk of about
+    `length` metres that explores: from `start` (drawn with `seed` if None,
+    again while it is one of `avoid`, the other robots' starts: two robots
+    cannot stand in one place), each step along an edge it has not driven
+    yet where there is one (drawn with `seed`), else towards the nearest
+    node with such an edge; never straight back unless at a dead end."""
     if len(roadmap.nodes) < 2 or not roadmap.edges:
         raise WorldGenError("tour: the world's roadmap has no edges")
     rng = np.random.default_rng(np.random.SeedSequence([seed, 77]))
-    here = int(rng.integers(len(roadmap.nodes))) if start is None else int(start)
+    if start is None:
+        if len(set(avoid)) >= len(roadmap.nodes):
+            raise WorldGenError(f"tour: the roadmap's {len(roadmap.nodes)} nodes are all other robots' starts")
+        # Redrawn from the same generator, so a tour whose first draw is free
+        # is the one it was before any other robot was considered.
+        here = int(rng.integers(len(roadmap.nodes)))
+        while here in avoid:
+            here = int(rng.integers(len(roadmap.nodes)))
+    else:
+        here = int(start)
     nbrs = {i: roadmap.neighbours(i) for i in range(len(roadmap.nodes))}
     driven: set[tuple[int, int]] = set()
     out, prev, total = [here], None, 0.0
@@ -37,7 +59,7 @@ def tour(roadmap: Roadmap, length: float, seed: int, start: int | None = None) -
         total += float(np.hypot(*(roadmap.nodes[nxt] - roadmap.nodes[here])))
         prev, here = here, nxt
         out.append(here)
-    return [(float(x), float(y)) for x, y in roadmap.nodes[out]]
+    return out
 
 
 def _towards_fresh(here: int, nbrs: dict[int, list[int]], driven: set) -> int | None:
