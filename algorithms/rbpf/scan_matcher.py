@@ -17,14 +17,18 @@ without gain; stop after `refinements` halvings once nothing improves.
 Particles are independent and run in parallel; each one is written by one
 thread only, so results do not depend on the thread count.
 
-Two shortcuts change no bit of the result (`tests/test_rbpf_scan_matcher.py`
-compares with the plain climb): a candidate pose is given up once its
-score could not beat the best even if every remaining beam added the most
-a beam can, 1; and each beam remembers the explaining points of the last
-endpoint cells it fell in (`_WAYS`, one per heading a round tries), since
-the climb's steps are mostly smaller than a cell, so an endpoint landing
-in a remembered cell reads no map. Measured in tests/benchmarks/RESULTS.md
-("Engine").
+Four shortcuts change no bit of the result (`tests/test_rbpf_scan_matcher.py`
+compares with the plain climb, `_evaluate` pose by pose): a candidate pose
+is given up once its score could not beat the best even if every
+remaining beam added the most a beam can, 1; each beam remembers the
+explaining points of the endpoint cells it fell in (`_ENTRIES`, enough for
+every cell of the 3x3 block around its endpoint), since the climb's steps
+are mostly smaller than a cell, so an endpoint landing in a remembered
+cell reads no map; a candidate's exps are only taken when it may win, for
+its score is first bounded from above by chords of exp (`_KNOTS`), which
+rule out almost every losing candidate, and most lose; and a pose tried
+before in the climb is not tried again, since it scored at most the best
+then. Measured in tests/benchmarks/RESULTS.md ("Engine").
 """
 
 from __future__ import annotations
@@ -41,7 +45,12 @@ _SECTOR = math.sin(math.pi / 8)  # beam direction components below it round to 0
 # A candidate whose score provably stays below the best by more than this
 # is given up early (far above the rounding of a sum of a few hundred terms).
 _SLACK = 1e-6
-_WAYS = 3  # neighbourhoods remembered per beam: the headings of a round
+# Entries of a beam's cache: (ix + 5 iy) mod 16 differs between the cells
+# of any 3x3 block, so the cells a round's moves and small turns reach
+# around an endpoint never evict each other.
+_ENTRIES = 16
+_KNOTS = 1024  # chords of the bound on exp(-d^2 / score_sigma)
+_NOTHING_PENDING = np.empty(0, np.int32)
 
 
 @nb.njit(cache=True, inline="always")
@@ -71,19 +80,6 @@ def _rotate(th, r, cos_a, sin_a, beams):
 
 
 @nb.njit(cache=True)
-def _new_memo(n_beams, kernel):
-    """An empty memo of each beam's neighbourhood for `_evaluate`: per beam
-    and way the key (endpoint cell and step back), when it was last used,
-    and the points that can explain an endpoint in that cell."""
-    keys = np.full((n_beams, _WAYS, 3), np.iinfo(np.int64).min, np.int64)
-    used = np.zeros((n_beams, _WAYS), np.int64)
-    count = np.zeros((n_beams, _WAYS), np.int64)
-    points = np.empty((n_beams, _WAYS, (2 * kernel + 1) ** 2, 2))
-    clock = np.zeros(1, np.int64)
-    return keys, used, count, points, clock
-
-
-@nb.njit(cache=True)
 def _evaluate(
     cells,
     tables,
@@ -103,85 +99,52 @@ def _evaluate(
     score_sigma,
     likelihood_sigma,
     null_likelihood,
-    pending,
-    wanted,
-    missed,
-    memo,
-    beat=-np.inf,
 ):
     """(score, log-likelihood) of particle p's map for the scan `beams`
-    (from `_rotate`) seen from (x, y). A tile whose deferred fill is still
-    pending (pending[slot] >= 0) is not read correctly: it is marked in
-    `wanted` and the particle in `missed`, for the caller to fill the tiles
-    and match the particle again. Once the score can no longer exceed
-    `beat` the scan is given up and -1 returned as its score. `memo`
-    (from `_new_memo`) holds the neighbourhoods read before in this map."""
+    (from `_rotate`) seen from (x, y), each beam's neighbourhood read
+    afresh: the plain definition the climb's shortcuts must reproduce (for
+    a map without pending tiles)."""
     size = 1 << shift
     mask = size - 1
     inv = 1.0 / res
-    keys, used, count, points, clock = memo
-    # Endpoints whose whole neighbourhood (kernel, plus the cell behind) lies
-    # in one tile need one table lookup instead of one per cell.
-    margin = kernel + 1
+    points = np.empty(((2 * kernel + 1) ** 2, 2))
+    wanted, missed = np.zeros(0, np.uint8), np.zeros(p + 1, np.uint8)
     score = 0.0
     lik = 0.0
     no_hit = null_likelihood / likelihood_sigma
-    n = beams.shape[1]
-    for b in range(n):
-        if score + (n - b) < beat:  # each beam adds at most 1
-            return -1.0, lik
+    for b in range(beams.shape[1]):
         hx = x + beams[0, b]
         hy = y + beams[1, b]
         ix = int(math.floor(hx * inv))
         iy = int(math.floor(hy * inv))
-        fx = int(beams[2, b])
-        fy = int(beams[3, b])
-        step = (fx + 1) * 3 + fy + 1
-        clock[0] += 1
-        way = -1
-        for w in range(_WAYS):
-            if keys[b, w, 0] == ix and keys[b, w, 1] == iy and keys[b, w, 2] == step:
-                way = w
-                break
-        if way < 0:
-            way = 0
-            for w in range(1, _WAYS):
-                if used[b, w] < used[b, way]:
-                    way = w
-            keys[b, way, 0] = ix
-            keys[b, way, 1] = iy
-            keys[b, way, 2] = step
-            count[b, way] = _explaining(
-                cells,
-                tables,
-                p,
-                tx0,
-                ty0,
-                shift,
-                res,
-                ix,
-                iy,
-                fx,
-                fy,
-                occ,
-                kernel,
-                margin,
-                size,
-                mask,
-                free_check,
-                same_surface2,
-                use_mean,
-                pending,
-                wanted,
-                missed,
-                points[b, way],
-            )
-        used[b, way] = clock[0]
+        count = _explaining(
+            cells,
+            tables,
+            p,
+            tx0,
+            ty0,
+            shift,
+            res,
+            ix,
+            iy,
+            int(beams[2, b]),
+            int(beams[3, b]),
+            occ,
+            kernel,
+            kernel + 1,
+            size,
+            mask,
+            free_check,
+            same_surface2,
+            use_mean,
+            _NOTHING_PENDING,
+            wanted,
+            missed,
+            points,
+        )
         best = np.inf
-        for j in range(count[b, way]):
-            d2 = (hx - points[b, way, j, 0]) * (hx - points[b, way, j, 0]) + (hy - points[b, way, j, 1]) * (
-                hy - points[b, way, j, 1]
-            )
+        for j in range(count):
+            d2 = (hx - points[j, 0]) * (hx - points[j, 0]) + (hy - points[j, 1]) * (hy - points[j, 1])
             if d2 < best:
                 best = d2
         if best < np.inf:
@@ -279,6 +242,178 @@ def _explaining(
     return found
 
 
+@nb.njit(cache=True)
+def _new_cache(n_beams, kernel):
+    """An empty cache of each beam's neighbourhoods for `_distances`: per
+    beam and entry the key (endpoint cell; its row and step back) and the
+    points that can explain an endpoint in that cell."""
+    keys = np.full((n_beams, _ENTRIES, 2), np.iinfo(np.int64).min, np.int64)
+    count = np.zeros((n_beams, _ENTRIES), np.int64)
+    points = np.empty((n_beams, _ENTRIES, (2 * kernel + 1) ** 2, 2))
+    return keys, count, points
+
+
+@nb.njit(cache=True)
+def _distances(
+    cells,
+    tables,
+    p,
+    tx0,
+    ty0,
+    shift,
+    res,
+    x,
+    y,
+    beams,
+    occ,
+    kernel,
+    free_check,
+    same_surface2,
+    use_mean,
+    pending,
+    wanted,
+    missed,
+    cache,
+    bounds,
+    beat,
+    dist,
+):
+    """Per beam of `beams` (from `_rotate`) seen from (x, y), the least d^2
+    to a point that can explain its endpoint in particle p's map (inf if
+    none), into `dist`; returns the chords' bound on the score, or -inf
+    once that bound shows the score cannot exceed `beat` (`dist` is then
+    incomplete). A tile whose deferred fill is still pending
+    (pending[slot] >= 0) is not read correctly: it is marked in `wanted`
+    and the particle in `missed`, for the caller to fill the tiles and
+    match the particle again. `cache` (from `_new_cache`) holds the
+    neighbourhoods read before in this map."""
+    size = 1 << shift
+    mask = size - 1
+    inv = 1.0 / res
+    keys, count, points = cache
+    margin = kernel + 1
+    n = beams.shape[1]
+    above = 0.0
+    for b in range(n):
+        if above + (n - b) < beat:  # each beam adds at most 1
+            return -np.inf
+        hx = x + beams[0, b]
+        hy = y + beams[1, b]
+        ix = int(math.floor(hx * inv))
+        iy = int(math.floor(hy * inv))
+        fx = int(beams[2, b])
+        fy = int(beams[3, b])
+        e = (ix + 5 * iy) & (_ENTRIES - 1)
+        row = iy * 16 + (fx + 1) * 3 + fy + 1
+        if keys[b, e, 0] != ix or keys[b, e, 1] != row:
+            keys[b, e, 0] = ix
+            keys[b, e, 1] = row
+            count[b, e] = _explaining(
+                cells,
+                tables,
+                p,
+                tx0,
+                ty0,
+                shift,
+                res,
+                ix,
+                iy,
+                fx,
+                fy,
+                occ,
+                kernel,
+                margin,
+                size,
+                mask,
+                free_check,
+                same_surface2,
+                use_mean,
+                pending,
+                wanted,
+                missed,
+                points[b, e],
+            )
+        best = np.inf
+        for j in range(count[b, e]):
+            d2 = (hx - points[b, e, j, 0]) * (hx - points[b, e, j, 0]) + (hy - points[b, e, j, 1]) * (
+                hy - points[b, e, j, 1]
+            )
+            if d2 < best:
+                best = d2
+        dist[b] = best
+        if best < np.inf:
+            above += _above(bounds, best)
+    return -np.inf if above < beat else above
+
+
+@nb.njit(cache=True)
+def _exp_bounds(kernel, res, score_sigma):
+    """exp(-d2 / score_sigma) at evenly spaced d2 over the squared distances
+    an explaining point can have (below 2 ((kernel + 1) res)^2), and the
+    slopes between, for `_above`."""
+    top = 2.0 * ((kernel + 1) * res) ** 2
+    knots = np.empty(_KNOTS + 1)
+    value = np.empty(_KNOTS + 1)
+    slope = np.empty(_KNOTS)
+    for j in range(_KNOTS + 1):
+        knots[j] = top * j / _KNOTS
+        value[j] = math.exp(-knots[j] / score_sigma)
+    for j in range(_KNOTS):
+        slope[j] = (value[j + 1] - value[j]) / (knots[j + 1] - knots[j])
+    return knots, value, slope, _KNOTS / top
+
+
+@nb.njit(cache=True, inline="always")
+def _above(bounds, d2):
+    """An upper bound on exp(-d2 / score_sigma): the chord between the
+    knots around d2 lies above the convex curve."""
+    knots, value, slope, scale = bounds
+    j = int(d2 * scale)
+    if j >= _KNOTS:  # beyond the last knot (by rounding): the curve only falls
+        return value[_KNOTS]
+    return value[j] + (d2 - knots[j]) * slope[j]
+
+
+@nb.njit(cache=True)
+def _score(dist, score_sigma):
+    """`_evaluate`'s score from the distances of `_distances` (the same
+    terms in the same order)."""
+    score = 0.0
+    for b in range(dist.shape[0]):
+        if dist[b] < np.inf:
+            score += math.exp(-dist[b] / score_sigma)
+    return score
+
+
+@nb.njit(cache=True)
+def _log_likelihood(dist, likelihood_sigma, null_likelihood):
+    """`_evaluate`'s log-likelihood from the distances of `_distances`."""
+    lik = 0.0
+    no_hit = null_likelihood / likelihood_sigma
+    for b in range(dist.shape[0]):
+        if dist[b] < np.inf:
+            lik -= dist[b] / likelihood_sigma
+        else:
+            lik += no_hit
+    return lik
+
+
+@nb.njit(cache=True, inline="always")
+def _seen(tried, ntried, x, y, th):
+    for i in range(ntried):
+        if tried[i, 0] == x and tried[i, 1] == y and tried[i, 2] == th:
+            return True
+    return False
+
+
+@nb.njit(cache=True, inline="always")
+def _note(tried, ntried, x, y, th):
+    tried[ntried, 0] = x
+    tried[ntried, 1] = y
+    tried[ntried, 2] = th
+    return ntried + 1
+
+
 @nb.njit(cache=True, inline="always")
 def _wrap(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi
@@ -305,8 +440,6 @@ def _climb(
     same_surface2,
     use_mean,
     score_sigma,
-    likelihood_sigma,
-    null_likelihood,
     linear_step,
     angular_step,
     refinements,
@@ -314,7 +447,9 @@ def _climb(
     pending,
     wanted,
     missed,
-    memo,
+    cache,
+    bounds,
+    dist,
 ):
     """GMapping's ScanMatcher::optimize: best pose and its score (given up
     once the particle has read a pending tile: it is matched again)."""
@@ -323,7 +458,7 @@ def _climb(
     here = np.empty((4, r.shape[0]))
     turned = np.empty((4, r.shape[0]))
     _rotate(th, r, cos_a, sin_a, here)
-    current, _ = _evaluate(
+    _distances(
         cells,
         tables,
         p,
@@ -339,14 +474,15 @@ def _climb(
         free_check,
         same_surface2,
         use_mean,
-        score_sigma,
-        likelihood_sigma,
-        null_likelihood,
         pending,
         wanted,
         missed,
-        memo,
+        cache,
+        bounds,
+        -np.inf,
+        dist,
     )
+    current = _score(dist, score_sigma)
     best = -1.0
     ld = linear_step
     ad = angular_step
@@ -355,6 +491,10 @@ def _climb(
     # The move back to where the last round came from, at the same step,
     # returns to a pose known to score lower: it is not evaluated again.
     undo = -1
+    # Nor is any pose tried before: it scored at most `current` then, and
+    # `current` only grows.
+    tried = np.empty((6 * max_rounds + 1, 3))
+    ntried = _note(tried, 0, x, y, th)
     while True:
         if best >= current:
             halvings += 1
@@ -380,11 +520,15 @@ def _climb(
                 cth += ad
             else:
                 cth -= ad
+            if _seen(tried, ntried, cx, cy, cth):
+                continue
+            ntried = _note(tried, ntried, cx, cy, cth)
             beams = here
             if move >= 4:
                 _rotate(cth, r, cos_a, sin_a, turned)
                 beams = turned
-            sc, _ = _evaluate(
+            beat = current - _SLACK
+            above = _distances(
                 cells,
                 tables,
                 p,
@@ -400,19 +544,21 @@ def _climb(
                 free_check,
                 same_surface2,
                 use_mean,
-                score_sigma,
-                likelihood_sigma,
-                null_likelihood,
                 pending,
                 wanted,
                 missed,
-                memo,
-                current - _SLACK,
+                cache,
+                bounds,
+                beat,
+                dist,
             )
-            if sc > current:
-                current = sc
-                bx, by, bth = cx, cy, cth
-                taken = move
+            # The exps only for a candidate the bound cannot rule out.
+            if above >= beat:
+                sc = _score(dist, score_sigma)
+                if sc > current:
+                    current = sc
+                    bx, by, bth = cx, cy, cth
+                    taken = move
         if taken >= 4:
             _rotate(bth, r, cos_a, sin_a, here)
         x, y, th = bx, by, bth
@@ -454,9 +600,11 @@ def _match_all(
     wanted,
     missed,
 ):
+    bounds = _exp_bounds(kernel, res, score_sigma)
     for i in nb.prange(which.shape[0]):
         p = which[i]
-        memo = _new_memo(r.shape[0], kernel)
+        cache = _new_cache(r.shape[0], kernel)
+        dist = np.empty(r.shape[0])
         x, y, th, sc, rounds = _climb(
             cells,
             tables,
@@ -477,8 +625,6 @@ def _match_all(
             same_surface2,
             use_mean,
             score_sigma,
-            likelihood_sigma,
-            null_likelihood,
             linear_step,
             angular_step,
             refinements,
@@ -486,14 +632,16 @@ def _match_all(
             pending,
             wanted,
             missed,
-            memo,
+            cache,
+            bounds,
+            dist,
         )
         matched = sc > min_score
         if not matched:
             x, y, th = poses[p, 0], poses[p, 1], poses[p, 2]
         beams = np.empty((4, r.shape[0]))
         _rotate(th, r, cos_a, sin_a, beams)
-        _, lik = _evaluate(
+        _distances(
             cells,
             tables,
             p,
@@ -509,14 +657,15 @@ def _match_all(
             free_check,
             same_surface2,
             use_mean,
-            score_sigma,
-            likelihood_sigma,
-            null_likelihood,
             pending,
             wanted,
             missed,
-            memo,
+            cache,
+            bounds,
+            -np.inf,
+            dist,
         )
+        lik = _log_likelihood(dist, likelihood_sigma, null_likelihood)
         out[p, 0] = x
         out[p, 1] = y
         out[p, 2] = th
@@ -524,9 +673,6 @@ def _match_all(
         out[p, 4] = lik
         out[p, 5] = 1.0 if matched else 0.0
         out[p, 6] = rounds
-
-
-_NOTHING_PENDING = np.empty(0, np.int32)
 
 
 @dataclass
@@ -609,7 +755,6 @@ def scan_likelihood(
     occ = int(round(params.occupied_threshold * LO_SCALE))
     r = np.ascontiguousarray(ranges, dtype=np.float64)
     maps.materialise_all()
-    wanted, missed = np.zeros(0, np.uint8), np.zeros(len(poses), np.uint8)
     cos_a, sin_a = np.ascontiguousarray(cos_a, dtype=np.float64), np.ascontiguousarray(sin_a, dtype=np.float64)
     beams = np.empty((4, len(r)))
     for p, (x, y, th) in enumerate(np.asarray(poses, dtype=np.float64)):
@@ -633,9 +778,5 @@ def scan_likelihood(
             float(params.score_sigma),
             float(params.likelihood_sigma),
             float(params.null_likelihood),
-            _NOTHING_PENDING,
-            wanted,
-            missed,
-            _new_memo(len(r), int(params.kernel)),
         )
     return out[:, 0], out[:, 1]
