@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 
 from mrslam.datasets.simulator import load_scenario, simulate
+from mrslam.datasets.simulator import scenario as scenario_module
+from mrslam.datasets.simulator.routes import drive
 from mrslam.datasets.simulator.tours import tour
 from mrslam.datasets.simulator.world import build_world, occupied
 from mrslam.datasets.simulator.worldgen import KINDS, WorldGenError, generate_world
@@ -134,6 +136,26 @@ def test_tours_of_one_scenario_start_on_distinct_nodes(tmp_path):
     assert second.start[:2] != first.start[:2]  # the second drawn again, elsewhere
     with pytest.raises(WorldGenError, match="all other robots' starts"):
         tour(g.roadmap, 40.0, seed=5, avoid=range(len(g.roadmap.nodes)))
+
+
+def test_a_tour_that_would_drive_through_an_earlier_robot_is_drawn_again(tmp_path, monkeypatch):
+    # In office world 2, walk 3 of 40 m crosses walk 1's robot (0.02 m apart at one moment).
+    path = tmp_path / "scenario.yaml"
+    path.write_text(SCENARIO.format(world="{generate: office, seed: 2}", robot1="{route: {tour: 40, seed: 1}}"))
+    path.write_text(path.read_text().replace("seed: 2}}", "seed: 3}}"))
+    sc = load_scenario(path)
+    g = generate_world("office", 2)
+    first, second = sc.robots
+    assert first.route.start[:2] == tour(g.roadmap, 40.0, seed=1)[0]  # robot1 drives its walk as drawn
+    taken = {[tuple(n) for n in g.roadmap.nodes].index(first.route.start[:2])}
+    walk = [second.route.start[:2], *((w.x, w.y) for w in second.route.waypoints)]
+    assert walk != tour(g.roadmap, 40.0, seed=3, avoid=taken)  # not walk 3 ...
+    assert walk == tour(g.roadmap, 40.0, seed=1003, avoid=taken)  # ... but the next draw, which keeps clear
+    a, b = (drive(r.route, r.limits, sc.duration, sc.step) for r in sc.robots)
+    assert np.hypot(*(a.pose[:, :2] - b.pose[:, :2]).T).min() >= first.radius + second.radius
+    monkeypatch.setattr(scenario_module, "_TOUR_DRAWS", 1)
+    with pytest.raises(ConfigError, match="robots.robot2.route: no tour of 1 drawn from seed 3 keeps clear"):
+        load_scenario(path)
 
 
 @pytest.mark.parametrize(

@@ -34,7 +34,7 @@ A generated world (see worldgen.py) instead of a world file:
 
 and, in such a world, a route that explores its roadmap instead of
 waypoints (the start is then the tour's first node, facing the second;
-robots' tours start on distinct nodes):
+a tour keeps clear of the robots on tours before it: docs/datasets.md):
 
         route: {tour: 150, seed: 2}   # metres of roadmap; seed of the walk
 
@@ -52,12 +52,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import NoReturn
 
+import numpy as np
 import yaml
 
 from mrslam.core.streams import robot_names, robot_number
 from mrslam.records.errors import ConfigError, MissingFileError
 
-from .routes import MotionLimits, Route, Waypoint
+from .routes import MotionLimits, Route, Trajectory, Waypoint, drive
 from .sensors import (
     DetectorConfig,
     LandmarkSensorConfig,
@@ -195,9 +196,11 @@ class _Reader:
         return cfg
 
 
-def _route(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None = None, starts: set | None = None) -> Route:
+def _route(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None = None, team: _Team | None = None) -> Route:
     if isinstance(spec.get("route"), Mapping):
-        return _tour(r, spec, path, roadmap, set() if starts is None else starts)
+        if team is None:
+            r.fail(f"{path}.route", "a tour needs the scenario's other robots")
+        return _tour(r, spec, path, roadmap, team)
     if "start" not in spec:
         r.fail(f"{path}.start", "missing")
     x, y, yaw_deg = r.point(spec["start"], f"{path}.start", 3)
@@ -220,9 +223,39 @@ def _route(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None = None,
     return Route(start=(x, y, math.radians(yaw_deg)), waypoints=tuple(wps), start_time=start_time)
 
 
-def _tour(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None, starts: set) -> Route:
-    """The route of a tour; its start node joins `starts`, the nodes the
-    scenario's earlier tours start on, which it avoids."""
+_TOUR_DRAWS = 50  # tours drawn for one robot before the scenario is refused
+
+
+@dataclass
+class _Team:
+    """What a tour must keep clear of: the roadmap nodes the scenario's
+    earlier tours start on and those robots' true motion with their radii;
+    and what the new robot drives with."""
+
+    duration: float
+    step: float
+    starts: set[int] = dataclasses.field(default_factory=set)
+    driven: list[tuple[Trajectory, float]] = dataclasses.field(default_factory=list)
+    limits: MotionLimits | None = None
+    radius: float = 0.2
+
+    def clear_of(self, route: Route) -> Trajectory | None:
+        """The route's motion if it never brings the new robot's body onto
+        an earlier one's, else None."""
+        assert self.limits is not None
+        motion = drive(route, self.limits, self.duration, self.step)
+        for other, radius in self.driven:
+            gap = np.hypot(*(motion.pose[:, :2] - other.pose[:, :2]).T)
+            if np.any(gap < self.radius + radius):
+                return None
+        return motion
+
+
+def _tour(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None, team: _Team) -> Route:
+    """The route of a tour that keeps clear of the team's earlier robots:
+    its start node not one of theirs, and its body never on one of theirs
+    (robots do not drive through each other), else drawn again with seed
+    + 1000, + 2000, ... (docs/datasets.md, "Generated worlds")."""
     raw, key = spec["route"], f"{path}.route"
     unknown = set(raw) - {"tour", "seed"}
     if unknown:
@@ -235,19 +268,25 @@ def _tour(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None, starts:
     seed = raw.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         r.fail(f"{key}.seed", f"expected an integer >= 0, got {seed!r}")
-    try:
-        ids = tour_nodes(roadmap, length, seed, avoid=starts)
-    except WorldGenError as err:
-        r.fail(key, str(err))
-    starts.add(ids[0])
-    nodes = [(float(px), float(py)) for px, py in roadmap.nodes[ids]]
-    (x, y), (nx, ny) = nodes[0], nodes[1]
-    wps = tuple(Waypoint(px, py) for px, py in nodes[1:])
-    return Route(
-        start=(x, y, math.atan2(ny - y, nx - x)),
-        waypoints=wps,
-        start_time=r.number(spec, "start_time", path, default=0.0),
-    )
+    start_time = r.number(spec, "start_time", path, default=0.0)
+    for draw in range(_TOUR_DRAWS):
+        try:
+            ids = tour_nodes(roadmap, length, seed + 1000 * draw, avoid=team.starts)
+        except WorldGenError as err:
+            r.fail(key, str(err))
+        nodes = [(float(px), float(py)) for px, py in roadmap.nodes[ids]]
+        (x, y), (nx, ny) = nodes[0], nodes[1]
+        route = Route(
+            start=(x, y, math.atan2(ny - y, nx - x)),
+            waypoints=tuple(Waypoint(px, py) for px, py in nodes[1:]),
+            start_time=start_time,
+        )
+        motion = team.clear_of(route)
+        if motion is not None:
+            team.starts.add(ids[0])
+            team.driven.append((motion, team.radius))
+            return route
+    r.fail(key, f"no tour of {_TOUR_DRAWS} drawn from seed {seed} keeps clear of the other robots")
 
 
 def build_scenario(
@@ -290,7 +329,7 @@ def build_scenario(
         r.fail("robots", f"robots must be numbered {want[0]}..{want[-1]} without gaps, got {names}")
 
     robots = []
-    starts: set[int] = set()  # roadmap nodes the tours so far start on
+    team = _Team(duration, step)
     for n in want:
         own = robots_spec[n]
         if not isinstance(own, Mapping):
@@ -307,12 +346,14 @@ def build_scenario(
         if "odometry" not in sensors:
             r.fail(f"{path}.sensors.odometry", "every robot needs odometry")
         cfgs = {k: r.config(SENSOR_TYPES[k], v, f"{path}.sensors.{k}") for k, v in sensors.items()}
+        team.radius = r.number(merged, "radius", path, default=0.2, positive=True)
+        team.limits = r.config(MotionLimits, merged.get("motion") or {}, f"{path}.motion")
         robots.append(
             RobotSpec(
                 name=n,
-                radius=r.number(merged, "radius", path, default=0.2, positive=True),
-                route=_route(r, merged, path, roadmap, starts),
-                limits=r.config(MotionLimits, merged.get("motion") or {}, f"{path}.motion"),
+                radius=team.radius,
+                route=_route(r, merged, path, roadmap, team),
+                limits=team.limits,
                 **cfgs,
             )
         )
