@@ -36,6 +36,7 @@ SCANS = (60, 150, 250)
 def capture(mcap: Path, out: Path) -> None:
     """Run howard on `mcap`, saving the kernels' inputs at SCANS (child)."""
     import mrslam.algorithms.rbpf.filter as F
+    import mrslam.algorithms.rbpf.raycast as R
     from mrslam.pipelines.cli import main
 
     calls = {"match": 0, "integrate": 0}
@@ -48,7 +49,7 @@ def capture(mcap: Path, out: Path) -> None:
             with open(out / f"{kind}_{calls[kind]}.pkl", "wb") as f:
                 pickle.dump(state | extra, f, protocol=5)
 
-    match, integrate = F.match_scan, F.integrate_scan
+    match, integrate = F.match_scan, R.integrate_scan  # the filter casts through raycast.cast_scan
 
     def match_and_save(maps, poses, ranges, cos_a, sin_a, params):
         snap(
@@ -72,7 +73,7 @@ def capture(mcap: Path, out: Path) -> None:
         )
         return integrate(maps, poses, ranges, cos_a, sin_a, **kw)
 
-    F.match_scan, F.integrate_scan = match_and_save, integrate_and_save
+    F.match_scan, R.integrate_scan = match_and_save, integrate_and_save
     main(
         [
             "run",
@@ -168,6 +169,7 @@ def replay(folder: Path) -> dict:
                 q(kw["l_min"]),
                 q(kw["l_max"]),
                 0,
+                bool(kw.get("endpoints_only", False)),
             )
             best = min(best, time.perf_counter() - t)
         times[Path(path).stem] = best

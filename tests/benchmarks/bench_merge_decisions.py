@@ -502,8 +502,11 @@ def bench_run(
 
     tasks = [(s, k, parts) for s in sources for k in seeds]
     out_path.parent.mkdir(parents=True, exist_ok=True)
+    # Inherited by the workers before they import numba: set later, a cold
+    # numba cache's first compilation fails on the changed thread count.
+    os.environ["NUMBA_NUM_THREADS"] = "1"
     t0 = time.time()
-    with open(out_path, "w") as out, get_context("spawn").Pool(jobs, initializer=_one_thread) as pool:
+    with open(out_path, "w") as out, get_context("spawn").Pool(jobs) as pool:
         for k, recs in enumerate(pool.imap_unordered(task, tasks), 1):
             for r in recs:
                 print(json.dumps(r), file=out, flush=True)
@@ -516,10 +519,6 @@ def bench_run(
                 file=sys.stderr,
                 flush=True,
             )
-
-
-def _one_thread():
-    os.environ["NUMBA_NUM_THREADS"] = "1"
 
 
 def main(argv=None) -> int:
