@@ -81,6 +81,21 @@ def test_both_sides_observe_and_times_outside_a_track_are_not_checked():
     assert s.expected == 20 and s.missed == 20
 
 
+def test_a_placement_that_stacks_two_robots_is_refuted_and_a_crossing_is_not():
+    # robot2 placed 0.1 m from robot1 for the whole run: too close to expect a sighting
+    s = check(np.array([0.1, 0.0, 0.0]), {"robot1": observer()}, {"robot2": target()}, {}, DETECTOR, RULE)
+    assert (s.expected, s.stacked) == (0, 40)  # each robot's 20 scans
+    assert s.refutes(RULE)
+    # robot2 drives through robot1's place once, 0.5 m a scan: one scan of each within 0.25 m,
+    # and 7 of those (as for robots passing each other on drifting tracks) do not refute either
+    # (robot1 walled in, so that no sighting is expected either)
+    passing = Track(T, np.column_stack([-5.0 + 0.5 * np.arange(len(T)), np.zeros((len(T), 2))]), LASER, None)
+    s = check(np.zeros(3), {"robot1": observer(0.2)}, {"robot2": passing}, {}, DETECTOR, RULE)
+    assert s.stacked == 2 and not s.refutes(RULE)
+    assert not Sightings(expected=0, missed=0, detected=0, stacked=7).refutes(RULE)
+    assert Sightings(expected=0, missed=0, detected=0, stacked=8).refutes(RULE)
+
+
 def test_few_misses_or_a_minority_of_them_do_not_refute():
     assert not Sightings(expected=2, missed=2, detected=0).refutes(RULE)
     assert Sightings(expected=3, missed=3, detected=0).refutes(RULE)

@@ -5,7 +5,8 @@ A placement of one side's frame (robot b, or the joint filter's robots) in
 the other's says where every robot of each side was at every scan of every
 robot of the other. A scan at which it puts a robot clearly in the
 observer's view with no detection of it is a miss; a placement whose
-misses are several and more than half of its checks is refused. The rule,
+misses are several and more than half of its checks is refused, as is one
+that puts a robot on top of another at several scans. The rule,
 its margins and why detections far from the placement are not held
 against it: docs/methods.md, "Merge safeguard".
 
@@ -42,12 +43,14 @@ class SightingRule:
     slack_s: float = 0.5  # a detection this close in time to a scan counts for it
     min_misses: int = 3  # refused with at least this many misses ...
     share: float = 0.5  # ... that are more than this share of the checks (expected sightings + detections)
+    body_m: float = 0.25  # two robots' centres closer than this: one on top of the other ...
+    min_bodies: int = 8  # ... at this many scans (the two robots' together) refuses the placement
 
     def __post_init__(self):
-        if min(self.margin_m, self.min_m, self.slack_s) < 0 or self.margin_beams < 0:
-            raise ValueError("sighting margins and slack must be >= 0")
-        if self.min_misses < 1 or not 0.0 <= self.share < 1.0:
-            raise ValueError("sighting min_misses must be >= 1 and share in [0, 1)")
+        if min(self.margin_m, self.min_m, self.slack_s, self.body_m) < 0 or self.margin_beams < 0:
+            raise ValueError("sighting margins, slack and body_m must be >= 0")
+        if self.min_misses < 1 or not 0.0 <= self.share < 1.0 or self.min_bodies < 1:
+            raise ValueError("sighting min_misses and min_bodies must be >= 1 and share in [0, 1)")
 
 
 @dataclass(frozen=True)
@@ -66,15 +69,22 @@ class Sightings:
     expected: int  # scans where the placement puts the other robot clearly in view
     missed: int  # of those, with no detection of it
     detected: int  # detections of the other robot while both tracks run
+    stacked: int = 0  # scans where the placement puts the other robot's centre within body_m of the observer's
 
     def refutes(self, rule: SightingRule) -> bool:
-        return self.missed >= rule.min_misses and self.missed > rule.share * (self.expected + self.detected)
+        missing = self.missed >= rule.min_misses and self.missed > rule.share * (self.expected + self.detected)
+        return missing or self.stacked >= rule.min_bodies
 
     def __add__(self, other: Sightings) -> Sightings:
-        return Sightings(self.expected + other.expected, self.missed + other.missed, self.detected + other.detected)
+        return Sightings(
+            self.expected + other.expected,
+            self.missed + other.missed,
+            self.detected + other.detected,
+            self.stacked + other.stacked,
+        )
 
 
-NONE = Sightings(0, 0, 0)
+NONE = Sightings(0, 0, 0, 0)
 
 
 @dataclass(frozen=True)
@@ -153,22 +163,26 @@ def _one_way(
         return NONE
     times = np.zeros(0) if seen is None else np.sort(np.asarray(seen, float))
     both = (times >= max(observer.t[0], target.t[0])) & (times <= min(observer.t[-1], target.t[-1]))
+    g, inside = _at(target, observer.t)
+    stacked = int(np.sum(inside & (np.hypot(*(g[:, :2] - observer.pose[:, :2]).T) < rule.body_m)))
     expected = missed = 0
     if observer.ranges is not None and len(observer.ranges):
-        due = _in_clear_view(observer, target, detector, rule)
+        due = _in_clear_view(observer, g, inside, detector, rule)
         expected = len(due)
         if expected:
             padded = np.concatenate([[-np.inf], times, [np.inf]])
             k = np.searchsorted(padded, due)
             gap = np.minimum(due - padded[k - 1], padded[k] - due)
             missed = int(np.sum(gap > rule.slack_s))
-    return Sightings(expected, missed, int(np.sum(both)))
+    return Sightings(expected, missed, int(np.sum(both)), stacked)
 
 
-def _in_clear_view(observer: Track, target: Track, detector: Detector, rule: SightingRule) -> np.ndarray:
-    """The observer's scan times at which the target is clearly in view."""
+def _in_clear_view(
+    observer: Track, g: np.ndarray, inside: np.ndarray, detector: Detector, rule: SightingRule
+) -> np.ndarray:
+    """The observer's scan times at which the target, at poses `g` then
+    (where `inside` its track), is clearly in view."""
     assert observer.ranges is not None
-    g, inside = _at(target, observer.t)
     rel = _relative(observer.pose, g[:, :2])
     d = np.hypot(rel[:, 0], rel[:, 1])
     angles = observer.laser.angles

@@ -255,7 +255,7 @@ def _tour(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None, team: _
     """The route of a tour that keeps clear of the team's earlier robots:
     its start node not one of theirs, and its body never on one of theirs
     (robots do not drive through each other), else drawn again with seed
-    + 1000, + 2000, ... (docs/datasets.md, "Generated worlds")."""
+    + 1000, + 2000, ... (docs/datasets.md, "Simulated scenarios")."""
     raw, key = spec["route"], f"{path}.route"
     unknown = set(raw) - {"tour", "seed"}
     if unknown:
