@@ -398,7 +398,8 @@ def record_decisions(ds, particles: int, seed: int, source: str) -> list[dict]:
                     ],
                     "truth_walls": [ev.walls_confirmed, ev.walls_contradicted],
                     # robot sightings of the best and of the truth: expected, missed,
-                    # detected (`sightings.Sightings`; None: the dataset states no detector)
+                    # detected, stacked (`sightings.Sightings`; None: the dataset states no
+                    # detector; records without stacked read it as 0)
                     "sight": sight,
                     "truth_sight": truth_sight,
                 }
