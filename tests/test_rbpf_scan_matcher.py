@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from mrslam.algorithms.rbpf import ParticleFilter, RBPFParams
-from mrslam.algorithms.rbpf.scan_matcher import match_scan, scan_likelihood
+from mrslam.algorithms.rbpf.scan_likelihood import scan_likelihood
+from mrslam.algorithms.rbpf.scan_matcher import match_scan
 
 from helpers.rbpf_world import cast, room_run
 

@@ -94,7 +94,8 @@ def gmapping_answers(exe: Path, laser, params, records, box: float) -> np.ndarra
 def engine_answers(laser, params, records) -> np.ndarray:
     from mrslam.algorithms.rbpf.grid import TiledMaps
     from mrslam.algorithms.rbpf.raycast import cast_scan
-    from mrslam.algorithms.rbpf.scan_matcher import match_scan, scan_likelihood
+    from mrslam.algorithms.rbpf.scan_likelihood import scan_likelihood
+    from mrslam.algorithms.rbpf.scan_matcher import match_scan
 
     half = np.array([params.resolution / 2, params.resolution / 2, 0.0])
     maps = TiledMaps(1, params.resolution, params.tile_size)
