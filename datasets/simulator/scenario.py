@@ -196,11 +196,9 @@ class _Reader:
         return cfg
 
 
-def _route(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None = None, team: _Team | None = None) -> Route:
+def _route(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None, team: _Team, body: _Body) -> Route:
     if isinstance(spec.get("route"), Mapping):
-        if team is None:
-            r.fail(f"{path}.route", "a tour needs the scenario's other robots")
-        return _tour(r, spec, path, roadmap, team)
+        return _tour(r, spec, path, roadmap, team, body)
     if "start" not in spec:
         r.fail(f"{path}.start", "missing")
     x, y, yaw_deg = r.point(spec["start"], f"{path}.start", 3)
@@ -226,32 +224,36 @@ def _route(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None = None,
 _TOUR_DRAWS = 50  # tours drawn for one robot before the scenario is refused
 
 
+@dataclass(frozen=True)
+class _Body:
+    """How a robot drives and how wide it is."""
+
+    limits: MotionLimits
+    radius: float
+
+
 @dataclass
 class _Team:
     """What a tour must keep clear of: the roadmap nodes the scenario's
-    earlier tours start on and those robots' true motion with their radii;
-    and what the new robot drives with."""
+    earlier tours start on, and those robots' true motion and radii."""
 
     duration: float
     step: float
     starts: set[int] = dataclasses.field(default_factory=set)
     driven: list[tuple[Trajectory, float]] = dataclasses.field(default_factory=list)
-    limits: MotionLimits | None = None
-    radius: float = 0.2
 
-    def clear_of(self, route: Route) -> Trajectory | None:
-        """The route's motion if it never brings the new robot's body onto
-        an earlier one's, else None."""
-        assert self.limits is not None
-        motion = drive(route, self.limits, self.duration, self.step)
+    def clear_of(self, route: Route, body: _Body) -> Trajectory | None:
+        """The motion of a robot of `body` on `route` if it never lies on
+        an earlier tour robot's body, else None."""
+        motion = drive(route, body.limits, self.duration, self.step)
         for other, radius in self.driven:
             gap = np.hypot(*(motion.pose[:, :2] - other.pose[:, :2]).T)
-            if np.any(gap < self.radius + radius):
+            if np.any(gap < body.radius + radius):
                 return None
         return motion
 
 
-def _tour(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None, team: _Team) -> Route:
+def _tour(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None, team: _Team, body: _Body) -> Route:
     """The route of a tour that keeps clear of the team's earlier robots:
     its start node not one of theirs, and its body never on one of theirs
     (robots do not drive through each other), else drawn again with seed
@@ -281,10 +283,10 @@ def _tour(r: _Reader, spec: Mapping, path: str, roadmap: Roadmap | None, team: _
             waypoints=tuple(Waypoint(px, py) for px, py in nodes[1:]),
             start_time=start_time,
         )
-        motion = team.clear_of(route)
+        motion = team.clear_of(route, body)
         if motion is not None:
             team.starts.add(ids[0])
-            team.driven.append((motion, team.radius))
+            team.driven.append((motion, body.radius))
             return route
     r.fail(key, f"no tour of {_TOUR_DRAWS} drawn from seed {seed} keeps clear of the other robots")
 
@@ -346,14 +348,16 @@ def build_scenario(
         if "odometry" not in sensors:
             r.fail(f"{path}.sensors.odometry", "every robot needs odometry")
         cfgs = {k: r.config(SENSOR_TYPES[k], v, f"{path}.sensors.{k}") for k, v in sensors.items()}
-        team.radius = r.number(merged, "radius", path, default=0.2, positive=True)
-        team.limits = r.config(MotionLimits, merged.get("motion") or {}, f"{path}.motion")
+        body = _Body(
+            r.config(MotionLimits, merged.get("motion") or {}, f"{path}.motion"),
+            r.number(merged, "radius", path, default=0.2, positive=True),
+        )
         robots.append(
             RobotSpec(
                 name=n,
-                radius=team.radius,
-                route=_route(r, merged, path, roadmap, team),
-                limits=team.limits,
+                radius=body.radius,
+                route=_route(r, merged, path, roadmap, team, body),
+                limits=body.limits,
                 **cfgs,
             )
         )
