@@ -14,7 +14,7 @@ from mrslam.datasets import registry
 from mrslam.pipelines.cli import configure_logging
 from mrslam.pipelines.code_digest import dataset_digest, stage_digests
 from mrslam.pipelines import config_checks, keep_outputs, methods, progress
-from mrslam.pipelines import results_lock, sensitivity
+from mrslam.pipelines import results_lock, scheduler_wake, sensitivity
 from mrslam.pipelines.chunk import chunk_label, seed_chunks
 from mrslam.reports.claims import claim_runs, load_claims
 
@@ -51,6 +51,8 @@ PROGRESS = (
     progress.install(workflow, RESULTS) if results_lock.should_lock(workflow) else None
 )
 CLI = f"{sys.executable} -m mrslam.pipelines.cli"
+# one pending scheduler wake-up, not one more per finished job (pipelines/scheduler_wake.py)
+scheduler_wake.install()
 # a job re-runs when the source of its stage changed (pipelines/code_digest.py)
 CODE = stage_digests()
 AVAILABLE = [n for n, e in ENTRIES.items() if registry.is_available(e, DATA_ROOT)]

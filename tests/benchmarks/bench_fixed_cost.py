@@ -49,7 +49,8 @@ def run_work(results: Path, log: Path) -> float:
     work = 0.0
     for seed in seeds:
         info = json.loads((folder / f"seed{seed}" / "run.json").read_text())
-        if info.get("status") == "ok":
+        # an imported (external) run has no method CPU of its own: all of it is fixed
+        if info.get("status") == "ok" and "cpu_timing" in info:
             work += info["cpu_timing"]["total_s"] + info["timing"].get("jit_compile_s", 0.0)
     return work
 
