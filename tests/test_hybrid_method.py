@@ -160,7 +160,7 @@ def test_a_wrong_first_success_is_never_committed_by_the_confirmed_rule(monkeypa
     cov = np.diag([0.02**2, 0.02**2, np.radians(0.5) ** 2])
     script = [np.array([25.0, 3.0, 0.0]), np.array([0.5, 0.2, 0.0]), np.array([0.51, 0.2, 0.0])]
 
-    def scripted(_a, _b, _p):
+    def scripted(_a, _b, _p, _carried=()):
         transform = script[min(scripted.calls, len(script) - 1)]
         scripted.calls += 1
         walls = Agreement(0.95, 950, 50, 200 + 50 * scripted.calls, walls_confirmed=180, walls_contradicted=20)
@@ -184,3 +184,76 @@ def test_a_wrong_first_success_is_never_committed_by_the_confirmed_rule(monkeypa
         committed[conf] = res.merges[0].start_in_common
     np.testing.assert_allclose(committed[0], script[0])
     np.testing.assert_allclose(committed[1], script[2])
+
+
+def test_merge_carry_feeds_each_pair_its_last_attempts_best_hypotheses(monkeypatch):
+    """relativePose scripted: robot1+robot2 merge at their first attempt,
+    robot3 never. With `merge_carry: 2` every attempt gets the two best
+    hypotheses of the last attempt on the same two frames; the joint
+    filter's first attempt with robot3 gets robot1's (the anchor's) with
+    robot3; with the default 0, nothing is carried."""
+    from mrslam.algorithms.hybrid import joint_filter
+    from mrslam.algorithms.map_merging import Hypothesis, MergeResult
+    from mrslam.algorithms.map_merging.alignment import Agreement
+
+    cov = np.diag([0.02**2, 0.02**2, np.radians(0.5) ** 2])
+
+    def scripted(map_a, map_b, _p, carried=()):
+        k = len(calls)
+        calls.append([np.array(c) for c in carried])
+        walls = Agreement(0.95, 950, 50, 300, walls_confirmed=180, walls_contradicted=20)
+        hyps = [Hypothesis(transform=np.array([float(k), j, 0.0]), score=walls) for j in (0.0, 1.0, 2.0)]
+        return MergeResult(
+            transform=hyps[0].transform,
+            covariance=cov,
+            success=k == 0,
+            acceptance=0.95,
+            reason="scripted",
+            hypotheses=hyps,
+        )
+
+    ds = room_dataset(robots=3, step=0.3)
+    params = {"particles": 4, "merge_interval_s": 1.0, "merge_rule": "literal"}
+    for carry in (0, 2):
+        calls: list = []
+        monkeypatch.setattr(joint_filter, "relative_pose", scripted)
+        res = hybrid_method.run(without_ground_truth(ds), params | {"merge_carry": carry}, seed=0)
+        assert [m.robot for m in res.merges] == ["robot2"] and len(calls) > 3
+        if carry == 0:
+            assert all(c == [] for c in calls) and res.labels == []
+            continue
+        assert res.labels == ["the 2 best hypotheses of each attempt carried into the next (not in Algorithm 3)"]
+        # call 0: robot1+robot2 (merged); call 1: the joint with robot3, which robot1 never tried
+        # alone (the first success ended that round), so nothing to start from; then each attempt
+        # carries the last one's two best
+        assert calls[0] == [] and calls[1] == []
+        for k in range(2, len(calls)):
+            np.testing.assert_array_equal(np.array(calls[k]), [[k - 1.0, 0.0, 0.0], [k - 1.0, 1.0, 0.0]])
+
+
+def test_merge_carry_must_not_be_negative():
+    with pytest.raises(ParamError, match="merge_carry"):
+        hybrid_method.parse_params({"merge_carry": -1})
+
+
+def test_the_joint_filter_starts_from_its_anchors_attempts_with_a_robot():
+    """The joint filter's frame is its anchor's: its first attempt with a
+    robot carries the anchor's own hypotheses for that robot (inverted when
+    the robot's frame was map a's)."""
+    from mrslam.algorithms.hybrid import HybridSLAM
+    from mrslam.algorithms.hybrid.joint_filter import JOINT
+    from mrslam.algorithms.rbpf import LaserGeometry
+    from mrslam.core.se2 import compose
+
+    ds = room_dataset(robots=3, step=0.3)
+    lasers = {n: LaserGeometry.from_scans(ds.robots[n].scans) for n in ds.robot_names()}
+    slam = HybridSLAM(lasers, hybrid_method.parse_params({"particles": 2, "merge_carry": 2}), seed=0)
+    slam.anchor = "robot2"
+    t = np.array([1.0, 2.0, 0.3])
+    slam.carried[("robot2", "robot3")] = [t]
+    slam.carried[("robot1", "robot2")] = [t]
+    np.testing.assert_array_equal(slam._carried((JOINT, "robot3"))[0], t)
+    (back,) = slam._carried((JOINT, "robot1"))  # robot1's frame was map a's: b's frame in a's, inverted
+    np.testing.assert_allclose(compose(t, back), [0.0, 0.0, 0.0], atol=1e-12)
+    slam.carried[(JOINT, "robot3")] = [2 * t]  # once the joint filter tried, its own
+    np.testing.assert_array_equal(slam._carried((JOINT, "robot3"))[0], 2 * t)

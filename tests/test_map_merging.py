@@ -101,3 +101,21 @@ def test_unknown_merge_parameters_are_rejected():
         load(MergeParams, {"acceptence_threshold": 0.9})
     with pytest.raises(ValueError, match="translation"):
         MergeParams(translation="phase")
+
+
+def test_a_carried_hypothesis_is_scored_refined_and_judged(map_a):
+    """relativePose(carried=): a transform from an earlier attempt competes
+    with the search's own hypotheses. With a search too narrow to find the
+    truth, the truth carried in (0.25 m and 1.5 degrees off) is refined to
+    it and wins; carried nothing, the same search fails."""
+    rng = np.random.default_rng(0)
+    frame_b = np.array([rng.uniform(3, 12), rng.uniform(2, 9), rng.uniform(0, 2 * np.pi)])
+    map_b = synthetic_map(OFFICE, frame_b, centre=(11.0, 6.0), radius=7.0, rng=rng)
+    narrow = MergeParams(rotation_candidates=1, translation_candidates=1, offset_candidates=1, rival_ratio=1.0)
+    alone = relative_pose(map_a, map_b, narrow)
+    assert not alone.success and transform_error(alone.transform, frame_b)[0] > 1.0
+    carried = relative_pose(map_a, map_b, narrow, [frame_b + np.array([0.2, -0.15, np.radians(1.5)])])
+    trans, rot = transform_error(carried.transform, frame_b)
+    assert carried.success, carried.reason
+    assert trans < 0.08 and rot < np.radians(0.8)
+    assert len(carried.hypotheses) == len(alone.hypotheses) + 1

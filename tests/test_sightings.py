@@ -140,7 +140,7 @@ def test_the_hybrid_refuses_a_placement_its_sightings_refute(monkeypatch):
     near = [hyp(1.5, 450, 10), hyp(9.5, 100, 80)]
     far = [hyp(200.0, 450, 10), hyp(208.0, 100, 80)]
 
-    def scripted(_a, _b, _p):
+    def scripted(_a, _b, _p, _carried=()):
         scripted.calls += 1
         if scripted.calls <= 2:
             return MergeResult(np.zeros(3), cov, False, 0.0, "scripted refusal", [])

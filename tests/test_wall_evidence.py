@@ -62,7 +62,7 @@ def test_the_hybrid_commits_the_first_unaliased_success_and_counts_the_refused(m
     aliased = [hyp(25.0, 400, 10), hyp(27.4, 390, 12)]
     clear = [hyp(0.5, 450, 10), hyp(8.0, 100, 80)]
 
-    def scripted(_a, _b, _p):
+    def scripted(_a, _b, _p, _carried=()):
         hyps = aliased if scripted.calls == 0 else clear
         scripted.calls += 1
         return MergeResult(hyps[0].transform, cov, True, 0.95, "scripted", hyps)

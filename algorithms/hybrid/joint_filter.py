@@ -35,13 +35,13 @@ from itertools import combinations
 import numpy as np
 
 from mrslam.algorithms.interface import PhaseTimer
-from mrslam.algorithms.map_merging import MergeParams, MergeResult, recheck, relative_pose
+from mrslam.algorithms.map_merging import MergeParams, MergeResult, carried_forward, recheck, relative_pose
 from mrslam.algorithms.map_merging.confirmation import CHI2_3_999, MergeGate
 from mrslam.algorithms.map_merging.wall_evidence import unaliased
 from mrslam.algorithms.rbpf import DenseGrid, LaserGeometry, RBPFParams, ScanPiece
 from mrslam.algorithms.rbpf.lineage import Lineage
 from mrslam.algorithms.rbpf.pool_transfer import warm_up
-from mrslam.core.se2 import compose
+from mrslam.core.se2 import compose, inverse
 
 from .batch_update import FUSION_OPTIONS, PAIRING_OPTIONS, batch_update
 from .regeneration import LUP_OPTIONS, regenerate
@@ -49,6 +49,7 @@ from .sightings import NONE, ScanLog, SightingLog, SightingRule, Sightings, Trac
 from .tracked import TrackedFilter
 
 MERGE_RULES = ("evidence", "confirmed", "literal")
+JOINT = "joint"  # the joint filter, where a pair of frames is named
 
 
 @dataclass(frozen=True)
@@ -68,6 +69,8 @@ class HybridParams:
     merge_rule: str = "evidence"
     merge_alias_share: float = 0.7  # evidence: wall evidence a distinct hypothesis may reach, of the best's
     merge_sightings: bool = True  # evidence: also refuse a placement the robots' sightings refute (`sightings.py`)
+    # the best hypotheses of a pair's last attempt scored again at its next (`map_merging.carried_forward`)
+    merge_carry: int = 0
     merge_confirmations: int = 1  # confirmed: later agreeing successes a merge waits for
     merge_gate_chi2: float = CHI2_3_999  # their agreement gate (squared Mahalanobis distance) ...
     merge_gate_floor_m: float = 0.3  # ... with these sd added to each attempt's (maps change between attempts)
@@ -91,6 +94,8 @@ class HybridParams:
             raise ValueError(f"pairing must be one of {PAIRING_OPTIONS}, got {self.pairing!r}")
         if self.fusion not in FUSION_OPTIONS:
             raise ValueError(f"fusion must be one of {FUSION_OPTIONS}, got {self.fusion!r}")
+        if self.merge_carry < 0:
+            raise ValueError(f"merge_carry must be >= 0, got {self.merge_carry}")
         if self.lazy_scans < 0:
             raise ValueError(f"lazy_scans must be >= 0, got {self.lazy_scans}")
         if not self.merge_interval_s > 0:
@@ -170,6 +175,8 @@ class HybridSLAM:
             params.merge_gate_growth,
         )
         self.tried: dict[tuple[str, str], tuple[int, int]] = {}
+        # per pair of frames, the hypotheses its last attempt carries into the next
+        self.carried: dict[tuple[str, str], list[np.ndarray]] = {}
         self.lazy_left = 0  # joint scans until the pending fused tiles are all filled
         self.retired_cast = 0  # scans cast for full maps by filters that joined since
         warm_up()
@@ -226,9 +233,8 @@ class HybridSLAM:
                 if not self._due((a.name, b.name), (self._processed(a), self._processed(b))):
                     continue
                 assert a.filter is not None and b.filter is not None  # ready: alone
-                result = self._commit(
-                    f"{a.name}+{b.name}", *self._relative_pose(a.filter, b.filter), t, b.name, [a.name]
-                )
+                pose = self._relative_pose(a.filter, b.filter, (a.name, b.name))
+                result = self._commit(f"{a.name}+{b.name}", *pose, t, b.name, [a.name])
                 if result is not None:
                     self.merge(
                         b.name, result.transform, result.covariance, t, into=a.name, acceptance=result.acceptance
@@ -237,10 +243,12 @@ class HybridSLAM:
             if self.joint is None:
                 return
         for b in ready:
-            if b.slot is not None or not self._due(("joint", b.name), (self._joint_processed(), self._processed(b))):
+            if b.slot is not None or not self._due((JOINT, b.name), (self._joint_processed(), self._processed(b))):
                 continue
             assert b.filter is not None
-            result = self._commit(b.name, *self._relative_pose(self.joint, b.filter), t, b.name, self.merged())
+            result = self._commit(
+                b.name, *self._relative_pose(self.joint, b.filter, (JOINT, b.name)), t, b.name, self.merged()
+            )
             if result is not None:
                 self.merge(b.name, result.transform, result.covariance, t, acceptance=result.acceptance)
 
@@ -254,14 +262,34 @@ class HybridSLAM:
         assert self.joint is not None
         return sum(s.processed for s in self.joint.robots)
 
-    def _relative_pose(self, fa: TrackedFilter, fb: TrackedFilter) -> tuple[MergeResult, tuple[DenseGrid, DenseGrid]]:
-        """relativePose's result, and the two maps it was run on."""
+    def _relative_pose(
+        self, fa: TrackedFilter, fb: TrackedFilter, frames: tuple[str, str]
+    ) -> tuple[MergeResult, tuple[DenseGrid, DenseGrid]]:
+        """relativePose's result, and the two maps it was run on; `frames`
+        names map a's and map b's frames (`JOINT`: the joint filter's)."""
         with self._phase("map_merging"):
             self.attempts += 1
             map_a = self.joint_map(endpoints=False) if fa is self.joint else fa.map_of(endpoints=False)
             map_b = fb.map_of(endpoints=False)
-            result = relative_pose(map_a, map_b, self.params.merge)
+            carried = self._carried(frames)
+            result = relative_pose(map_a, map_b, self.params.merge, carried)
+            if self.params.merge_carry:
+                # an attempt without hypotheses (too little map yet) keeps the earlier ones
+                self.carried[frames] = carried_forward(result, self.params.merge_carry) or carried
         return result, (map_a, map_b)
+
+    def _carried(self, frames: tuple[str, str]) -> list[np.ndarray]:
+        """What earlier attempts carry into this one. The joint filter's
+        frame is its anchor's, so its first attempt with robot b starts
+        from the anchor's own attempts with b."""
+        if not self.params.merge_carry:
+            return []
+        if frames in self.carried or frames[0] != JOINT:
+            return self.carried.get(frames, [])
+        anchor, b = self.anchor, frames[1]
+        if (anchor, b) in self.carried:
+            return self.carried[anchor, b]
+        return [inverse(c) for c in self.carried.get((b, anchor), [])]
 
     def _commit(
         self,

@@ -17,7 +17,8 @@ the first, as the seed's Algorithm 3 does; "confirmed", once
 `merge_confirmations` later attempts on grown maps agree with it,
 `merge_gate_chi2`, `merge_gate_floor_m`, `merge_gate_floor_deg`,
 `merge_gate_wall`, `merge_gate_growth`, `merge_gate_recheck`,
-`map_merging/confirmation.py`).
+`map_merging/confirmation.py`); `merge_carry` (0: the best hypotheses of
+a pair's last attempt scored again at its next, docs/methods.md).
 
 Result: frame "common" (the first merged robot's start frame; robot1's
 whenever robot1 merged) with every merged robot's trajectory, pre-merge
@@ -164,6 +165,9 @@ def _result(slam: HybridSLAM, timer: PhaseTimer, hp: HybridParams) -> MethodResu
             )
         elif hp.merge_sightings:
             notes.append("robot sightings not checked: the dataset states no line-of-sight detector")
+    if hp.merge_carry:
+        carry = f"the {hp.merge_carry} best hypotheses of each attempt carried into the next"
+        labels.append(f"{carry} (not in Algorithm 3)")
     if hp.merge_rule == "confirmed":
         labels.append(f"merges confirmed x{hp.merge_confirmations} (not in Algorithm 3)")
         notes.append(

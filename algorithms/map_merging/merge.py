@@ -63,6 +63,7 @@ the seed names the uncertain transform but not how it is obtained):
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -170,9 +171,14 @@ class MergeResult:
         return self.hypotheses[0] if self.hypotheses else None
 
 
-def relative_pose(map_a: DenseGrid, map_b: DenseGrid, params: MergeParams | None = None) -> MergeResult:
+def relative_pose(
+    map_a: DenseGrid, map_b: DenseGrid, params: MergeParams | None = None, carried: Sequence[np.ndarray] = ()
+) -> MergeResult:
     """The transform of map b's frame into map a's frame, its covariance and
-    whether it can be trusted (see the module docstring)."""
+    whether it can be trusted (see the module docstring). `carried`: more
+    transforms to score beside the search's own hypotheses (a caller's from
+    earlier attempts on the same two frames, `carried_forward`); they go
+    through the same refinement and verdict."""
     p = params or MergeParams()
     img_a = occupancy_image(map_a, p.resolution, p.occupied_threshold, p.free_threshold)
     img_b = occupancy_image(map_b, p.resolution, p.occupied_threshold, p.free_threshold)
@@ -180,7 +186,7 @@ def relative_pose(map_a: DenseGrid, map_b: DenseGrid, params: MergeParams | None
     if min(len(pts_a), len(pts_b)) < max(2 * p.directions, p.min_agreeing_occupied):
         return _failure(f"too few occupied cells ({len(pts_a)}, {len(pts_b)})")
     # Steps 1-2: hypotheses from the Hough transforms.
-    hyps = _hypotheses(img_a, pts_a, pts_b, p)
+    hyps = _hypotheses(img_a, pts_a, pts_b, p) + [Hypothesis(np.array(c, float)) for c in carried]
     if not hyps:
         return _failure("no translation hypothesis")
     # Steps 3-4: acceptance index, refinement of the best few, again.
@@ -300,6 +306,12 @@ def _hypotheses(img_a: OccupancyImage, pts_a: np.ndarray, pts_b: np.ndarray, p: 
     for k, rot_sd in _rotation_candidates(ht_a, ht_b, p):
         hyps += _translation_hypotheses(ht_a, ht_b.rotated(k), k * np.pi / p.n_theta, rot_sd, overlap, p)
     return hyps
+
+
+def carried_forward(result: MergeResult, count: int) -> list[np.ndarray]:
+    """The transforms of `result`'s best `count` hypotheses, to carry into
+    the next attempt on the same two frames (`relative_pose(carried=)`)."""
+    return [h.transform.copy() for h in result.hypotheses[:count]]
 
 
 def _failure(reason: str) -> MergeResult:

@@ -4,7 +4,7 @@ against the truth; and the merges the whole method commits, default and
 paper-literal.
 
     .venv/bin/python tests/benchmarks/bench_merge_decisions.py run [--sources all] [--seeds 1,2] \
-        [--jobs 2] [--out results/bench/merge_decisions.jsonl]
+        [--jobs 2] [--out results/bench/merge_decisions.jsonl] [--hybrid '{"merge_carry": 1}']
     .venv/bin/python tests/benchmarks/bench_merge_decisions.py table results/bench/merge_decisions.jsonl \
         [--figure results/bench/merge_roc.png]
     make bench-merge                       # both, on the default sources and seeds
@@ -320,14 +320,14 @@ def _rival_acceptance(result, p, need: int) -> float:
     return 0.0 if rival is None else rival.acceptance
 
 
-def record_decisions(ds, particles: int, seed: int, source: str) -> list[dict]:
+def record_decisions(ds, particles: int, seed: int, source: str, hybrid: dict | None = None) -> list[dict]:
     from mrslam.algorithms.hybrid import HybridSLAM
     from mrslam.algorithms.hybrid import method as hybrid_method
     from mrslam.algorithms.interface import without_ground_truth
-    from mrslam.algorithms.map_merging import evidence_at, relative_pose, transform_error
+    from mrslam.algorithms.map_merging import carried_forward, evidence_at, relative_pose, transform_error
     from mrslam.algorithms.rbpf import LaserGeometry
 
-    hp = hybrid_method.parse_params({"particles": particles})
+    hp = hybrid_method.parse_params({"particles": particles} | (hybrid or {}))
     low = replace(hp.merge, acceptance_threshold=LOW_THRESHOLD)
     hidden = without_ground_truth(ds)
     names = hidden.robot_names()
@@ -335,6 +335,7 @@ def record_decisions(ds, particles: int, seed: int, source: str) -> list[dict]:
     slam = HybridSLAM(lasers, hp, seed, sightings=hybrid_method.sighting_log(hidden))
     truths = {(a, b): true_between(ds, a, b) for a, b in combinations(names, 2)}
     stamps: dict = {}
+    carried: dict = {}  # per pair, what its last attempt carries into the next (`merge_carry`)
     out, due = [], hp.merge_interval_s
     for t, name, odom, ranges in hybrid_method.readings(hidden):
         slam.step(name, t, odom, ranges)
@@ -349,8 +350,10 @@ def record_decisions(ds, particles: int, seed: int, source: str) -> list[dict]:
             stamps[a, b] = stamp
             ma, mb = fa.map_of(), fb.map_of()
             c0 = time.process_time()
-            res = relative_pose(ma, mb, low)
+            res = relative_pose(ma, mb, low, carried.get((a, b), []))
             cpu = time.process_time() - c0
+            if hp.merge_carry:
+                carried[a, b] = carried_forward(res, hp.merge_carry) or carried.get((a, b), [])
             truth = truths[a, b]
             ev = evidence_at(ma, mb, truth, hp.merge)
             trans, rot = transform_error(res.transform, truth)
@@ -417,7 +420,9 @@ WHOLE_METHOD_PARAMS = {
 }
 
 
-def run_hybrid(ds, particles: int, seed: int, source: str, policies=("default", "literal")) -> list[dict]:
+def run_hybrid(
+    ds, particles: int, seed: int, source: str, policies=("default", "literal"), hybrid: dict | None = None
+) -> list[dict]:
     """The whole method, default and paper-literal; each merge it commits
     judged when it commits it, on the maps it merged: against the true
     relative pose of the two start frames, and against the alignment those
@@ -445,7 +450,7 @@ def run_hybrid(ds, particles: int, seed: int, source: str, policies=("default", 
         joint_filter.HybridSLAM.merge = judged
         try:
             c0 = time.process_time()
-            res = hybrid_method.run(without_ground_truth(ds), {"particles": particles} | extra, seed)
+            res = hybrid_method.run(without_ground_truth(ds), {"particles": particles} | (hybrid or {}) | extra, seed)
         finally:
             joint_filter.HybridSLAM.merge = original
         out.append(
@@ -480,7 +485,7 @@ def judge(transform, truth, supported) -> dict:
 
 
 def task(args) -> list[dict]:
-    source, seed, parts = args
+    source, seed, parts, hybrid = args
     try:
         with tempfile.TemporaryDirectory() as tmp:
             ds, particles = load_source(source, seed, Path(tmp))
@@ -488,20 +493,25 @@ def task(args) -> list[dict]:
         policies = [p for p in WHOLE_METHOD_PARAMS if p in parts or ("hybrid" in parts and p in ("default", "literal"))]
         decided = []
         if "decisions" in parts:
-            decided = record_decisions(ds, particles, seed, source)
+            decided = record_decisions(ds, particles, seed, source, hybrid)
             # says the decisions were recorded, even when there were none to record
             decided.append({"kind": "decisions", "source": source, "seed": seed, "attempts": len(decided)})
-        return decided + (run_hybrid(ds, particles, seed, source, policies) if policies else [])
+        return decided + (run_hybrid(ds, particles, seed, source, policies, hybrid) if policies else [])
     except Exception as err:  # reported by the parent: exceptions need not survive pickling
         return [{"kind": "error", "source": source, "seed": seed, "error": f"{type(err).__name__}: {err}"}]
 
 
 def bench_run(
-    sources: list[str], seeds: list[int], jobs: int, out_path: Path, parts: tuple[str, ...] = ("decisions", "hybrid")
+    sources: list[str],
+    seeds: list[int],
+    jobs: int,
+    out_path: Path,
+    parts: tuple[str, ...] = ("decisions", "hybrid"),
+    hybrid: dict | None = None,
 ) -> None:
     from multiprocessing import get_context
 
-    tasks = [(s, k, parts) for s in sources for k in seeds]
+    tasks = [(s, k, parts, hybrid or {}) for s in sources for k in seeds]
     out_path.parent.mkdir(parents=True, exist_ok=True)
     # Inherited by the workers before they import numba: set later, a cold
     # numba cache's first compilation fails on the changed thread count.
@@ -536,6 +546,12 @@ def main(argv=None) -> int:
         help="decisions and/or hybrid (module docstring); default, literal, walls, confirmed or recheck: one "
         "policy of hybrid (walls: default without sightings; recheck: confirmed with merge_gate_recheck)",
     )
+    r.add_argument(
+        "--hybrid",
+        default="{}",
+        help="JSON of hybrid parameters over its defaults, for the decisions and every policy "
+        "(e.g. '{\"merge_carry\": 3}')",
+    )
     t = sub.add_parser("table")
     t.add_argument("path", type=Path)
     t.add_argument("--figure", type=Path)
@@ -545,9 +561,12 @@ def main(argv=None) -> int:
         try:
             sources = expand_sources(a.sources, radish_root() is not None)
             seeds = parse_seeds(a.seeds, "--seeds")
+            hybrid = json.loads(a.hybrid)
+            if not isinstance(hybrid, dict):
+                raise ValueError(f"--hybrid must be a JSON object, got {a.hybrid}")
         except ValueError as err:
             ap.error(str(err))
-        bench_run(sources, seeds, a.jobs, a.out, tuple(a.parts.split(",")))
+        bench_run(sources, seeds, a.jobs, a.out, tuple(a.parts.split(",")), hybrid)
     else:
         bench_table(a.path, a.figure, a.explore)
     return 0
