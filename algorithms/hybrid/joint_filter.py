@@ -233,8 +233,8 @@ class HybridSLAM:
                 if not self._due((a.name, b.name), (self._processed(a), self._processed(b))):
                     continue
                 assert a.filter is not None and b.filter is not None  # ready: alone
-                pose = self._relative_pose(a.filter, b.filter, (a.name, b.name))
-                result = self._commit(f"{a.name}+{b.name}", *pose, t, b.name, [a.name])
+                attempt = self._relative_pose(a.filter, b.filter, (a.name, b.name))
+                result = self._commit(f"{a.name}+{b.name}", *attempt, t, b.name, [a.name])
                 if result is not None:
                     self.merge(
                         b.name, result.transform, result.covariance, t, into=a.name, acceptance=result.acceptance
@@ -287,6 +287,7 @@ class HybridSLAM:
         if frames in self.carried or frames[0] != JOINT:
             return self.carried.get(frames, [])
         anchor, b = self.anchor, frames[1]
+        assert anchor is not None  # the joint filter has one
         if (anchor, b) in self.carried:
             return self.carried[anchor, b]
         return [inverse(c) for c in self.carried.get((b, anchor), [])]
